@@ -1,0 +1,13 @@
+"""vibring_core: the vibration-ring model of the NASA Seedling Phase 1 report, in numpy.
+
+Modules follow the physics: :mod:`~vibring_core.stack` (eqs 5-31, Table 3),
+:mod:`~vibring_core.cage` (eqs 32-53), :mod:`~vibring_core.driveline` (eqs 1-4),
+:mod:`~vibring_core.study` (Table 10) and :mod:`~vibring_core.checks` (design verdicts).
+"""
+
+from .checks import Check, design_checks
+from .design import Design
+from .study import Spectra, compute_spectra
+
+__all__ = ["Check", "Design", "Spectra", "compute_spectra", "design_checks"]
+__version__ = "0.1.0"

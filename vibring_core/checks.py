@@ -1,0 +1,2 @@
+class Check: pass
+def design_checks(): pass

@@ -1,0 +1,69 @@
+"""Simplified driveline: shaft mass on a bearing spring, ring in series (Sec. 1, eqs 1-4).
+
+All functions broadcast over numpy arrays with frequency on the last axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+
+def complex_spring(stiffness, loss_factor):
+    """Complex spring ``k~ = k (1 + jη)`` (eqs 1-2) [N/m]."""
+    return np.asarray(stiffness, dtype=float) * (1.0 + 1j * np.asarray(loss_factor, dtype=float))
+
+
+def shaft_mass(k_b, f_nb):
+    """Shaft mass ``m_s = k_b / (2π f_n,b)²`` (Table 10 step 2) [kg].
+
+    Parameters
+    ----------
+    k_b : array_like
+        Bearing (baseline) stiffness [N/m].
+    f_nb : array_like
+        Baseline natural frequency [Hz].
+    """
+    return k_b / (TWO_PI * np.asarray(f_nb, dtype=float)) ** 2
+
+
+def series_stiffness(k_b_complex, k_vr_complex):
+    """Series combination ``k~_eff = k~_b k~_vr / (k~_b + k~_vr)`` (eq 3) [N/m]."""
+    return k_b_complex * k_vr_complex / (k_b_complex + k_vr_complex)
+
+
+def dynamic_compliance(frequency_hz, mass, k_eff):
+    """Shaft dynamic compliance ``c = x_s/F_in = 1 / (−(2πf)² m_s + k~_eff)`` (Table 10 step 7).
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Frequency [Hz].
+    mass : array_like
+        Shaft mass [kg].
+    k_eff : array_like
+        Effective complex support stiffness [N/m].
+
+    Returns
+    -------
+    ndarray
+        Complex compliance [m/N].
+    """
+    omega = TWO_PI * np.asarray(frequency_hz, dtype=float)
+    return 1.0 / (k_eff - omega**2 * mass)
+
+
+def force_transmissibility(frequency_hz, mass, k_eff):
+    """Force transmissibility ``FT = F_out/F_in = k~_eff / (−(2πf)² m_s + k~_eff)`` (eq 4) [-]."""
+    return k_eff * dynamic_compliance(frequency_hz, mass, k_eff)
+
+
+def ring_stiffness_for_shift(k_b, beta):
+    """Ring stiffness that moves the natural frequency to ``β f_n,b`` (Table 10 step 3) [N/m].
+
+    With ``k_eff,n = m_s (2π f_n)² = β² k_b``, ``k_vr,n = k_b k_eff,n / (k_b − k_eff,n)
+    = k_b β² / (1 − β²)`` (undamped single-degree-of-freedom formula).
+    """
+    b2 = np.asarray(beta, dtype=float) ** 2
+    return k_b * b2 / (1.0 - b2)

@@ -1,0 +1,395 @@
+"""Driveline damping study (report Sec. 3.4, Table 10 steps 1-8) and its result object.
+
+:func:`tune_ring` is steps 2-5 (choose the ring for the frequency shift, tune ``RC``, back out
+``k_sc``); :func:`driveline_spectra` is steps 6-8 (the spectra); both broadcast, so several
+designs are computed at once by giving e.g. ``kappa[:, None]`` against a frequency row.
+:func:`compute_spectra` runs the study for one :class:`~vibring_core.Design` and adds the
+summary numbers, with peaks refined beyond the grid.
+
+Departures from the report (model-notes):
+
+* steps 6 and 8 print ``f_n`` inside ``H`` and ``P_L``; the running frequency ``f`` is used;
+* ``P_L`` of eq 15 with phasor amplitudes is the peak instantaneous power; the mean power
+  ``|P_L|/2`` is reported beside it;
+* an undamped baseline (``η_b = 0``) has an unbounded peak, reported as ``None``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
+
+import numpy as np
+
+from . import cage, driveline, stack
+from ._validation import check_array
+from .design import Design
+from .peaks import COARSE_POINTS, refine_maxima
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class RingTuning:
+    """Constants of Table 10 steps 2-5 (arrays broadcast like the inputs).
+
+    Attributes are in SI units: ``m_s`` [kg], ``f_n`` [Hz], ``k_vr_n`` [N/m], ``rc`` [s],
+    ``eta_max`` [-], ``eta_vr_max`` [-], ``g`` [-], ``k_n`` [N/m], ``h_n`` [-] (complex),
+    ``k_sc`` [N/m], ``k_cage`` [N/m], ``k_b_complex`` [N/m], ``tan_phi`` [-], ``kappa`` [-],
+    ``alpha`` [-].
+    """
+
+    m_s: np.ndarray
+    f_n: np.ndarray
+    k_vr_n: np.ndarray
+    rc: np.ndarray
+    eta_max: np.ndarray
+    eta_vr_max: np.ndarray
+    g: np.ndarray
+    k_n: np.ndarray
+    h_n: np.ndarray
+    k_sc: np.ndarray
+    k_cage: np.ndarray
+    k_b_complex: np.ndarray
+    tan_phi: np.ndarray
+    kappa: np.ndarray
+    alpha: np.ndarray
+
+    def as_scalars(self) -> "RingTuning":
+        """The same tuning with Python scalars (faster arithmetic for a single design)."""
+        return RingTuning(**{k: v.item() for k, v in vars(self).items()})
+
+
+def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
+    """Size the ring and its shunt for a frequency shift (Table 10 steps 2-5).
+
+    Parameters
+    ----------
+    kappa : array_like
+        Stack coupling factor ``κ`` in (0, 1) [-].
+    alpha : array_like
+        Cage stiffness ratio ``α`` in [0, 1) [-].
+    beta : array_like
+        Frequency ratio ``β = f_n/f_n,b`` in (0, 1) [-].
+    link_angle : array_like
+        Unloaded link angle in (0, 90) [deg].
+    f_nb : array_like
+        Baseline natural frequency [Hz].
+    k_b : array_like
+        Bearing stiffness [N/m].
+    eta_b : array_like
+        Bearing loss factor [-].
+
+    Returns
+    -------
+    RingTuning
+        ``m_s = k_b/(2πf_n,b)²``; ``f_n = βf_n,b``; ``k_vr,n = k_b k_eff,n/(k_b − k_eff,n)``;
+        ``RC = 1/(2πf_n sqrt(1−κ²))`` (eq 30); ``η^max`` (eq 31); ``η_vr^max = (1−α)η^max``;
+        ``G`` (eq 44); ``k_n = (1−α)k_vr,n/G``; ``k_sc = k_n/Re(H_n)``; ``k_cage = αk_vr,n``.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    alpha = np.asarray(alpha, dtype=float)
+    phi = np.radians(link_angle)
+    m_s = driveline.shaft_mass(k_b, f_nb)
+    f_n = np.asarray(beta, dtype=float) * f_nb
+    k_vr_n = driveline.ring_stiffness_for_shift(k_b, beta)
+    rc = 1.0 / (TWO_PI * f_n * np.sqrt(1.0 - kappa**2))
+    eta_max = stack.max_loss_factor(kappa)
+    g = cage.g_linear(phi)
+    k_n = (1.0 - alpha) * k_vr_n / g
+    h_n = stack.resistive_stiffness_factor(kappa, f_n, rc)
+    k_sc = k_n / h_n.real
+    return RingTuning(
+        m_s=m_s, f_n=f_n, k_vr_n=k_vr_n, rc=rc, eta_max=eta_max,
+        eta_vr_max=cage.ring_loss_factor(eta_max, alpha), g=g, k_n=k_n, h_n=h_n, k_sc=k_sc,
+        k_cage=alpha * k_vr_n, k_b_complex=driveline.complex_spring(k_b, eta_b),
+        tan_phi=np.tan(phi), kappa=kappa, alpha=alpha)
+
+
+def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=None,
+                      baseline: bool = True) -> dict:
+    """Spectra of the ring in the driveline (Table 10 steps 6-8).
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Frequencies [Hz], last axis.
+    tuning : RingTuning
+        From :func:`tune_ring`.
+    force_in : array_like
+        Input force amplitude ``F_in`` [N].
+    capacitance : float, optional
+        Free stack capacitance [F]; when given the stack voltage is computed (eq 14).
+    baseline : bool, default True
+        Also compute the baseline (no ring) spectra.
+
+    Returns
+    -------
+    dict of ndarray
+        ``stack_stiffness`` k~ [N/m], ``ring_stiffness`` k~_vr [N/m], ``effective_stiffness``
+        k~_eff [N/m], ``dynamic_compliance`` c [m/N], ``force_transmissibility`` FT [-],
+        ``baseline_force_transmissibility`` [-], ``baseline_dynamic_compliance`` [m/N],
+        ``external_force`` F_ext [N], ``stack_force`` F' [N] (compression positive),
+        ``stack_loss_factor`` and ``ring_loss_factor`` [-] (``Im/Re`` of k~ and k~_vr),
+        ``power_peak`` ``|P_L|`` [W], ``power_mean`` ``|P_L|/2`` [W], and ``stack_voltage`` V [V]
+        (complex) when ``capacitance`` is given.
+    """
+    f = np.asarray(frequency_hz, dtype=float)
+    t = tuning
+    # Step 6: complex stiffness spectra (running frequency f inside H, not f_n).
+    h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
+    k_stack = t.k_sc * h
+    k_ring = cage.ring_complex_stiffness(t.k_cage, k_stack, t.g)
+    k_eff = driveline.series_stiffness(t.k_b_complex, k_ring)
+    # Step 7: driveline performance.
+    compliance = driveline.dynamic_compliance(f, t.m_s, k_eff)
+    ft = compliance * k_eff
+    # Step 8: forced response (f, not f_n, inside P_L).
+    f_ext = force_in * ft
+    f_stack = f_ext * t.tan_phi * cage.force_transfer_ratio(t.k_cage, k_ring)
+    power_peak = stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)
+    out = {
+        "stack_stiffness": k_stack,
+        "ring_stiffness": k_ring,
+        "effective_stiffness": k_eff,
+        "dynamic_compliance": compliance,
+        "force_transmissibility": ft,
+        "external_force": f_ext,
+        "stack_force": f_stack,
+        "stack_loss_factor": h.imag / h.real,
+        "ring_loss_factor": k_ring.imag / k_ring.real,
+        "power_peak": power_peak,
+        "power_mean": 0.5 * power_peak,
+    }
+    if baseline:
+        out["baseline_dynamic_compliance"] = driveline.dynamic_compliance(f, t.m_s,
+                                                                          t.k_b_complex)
+        out["baseline_force_transmissibility"] = (out["baseline_dynamic_compliance"]
+                                                  * t.k_b_complex)
+    if capacitance is not None:
+        u = TWO_PI * f * t.rc
+        out["stack_voltage"] = t.kappa * f_stack / (np.sqrt(capacitance * t.k_sc)
+                                                    * (1.0 - 1j / u))
+    return out
+
+
+@dataclass(frozen=True)
+class Derived:
+    """Scalar design quantities of Table 10 steps 2-5 (SI units)."""
+
+    m_s_kg: float
+    f_n_target_hz: float
+    k_vr_n_n_per_m: float
+    rc_s: float
+    eta_max: float
+    eta_vr_max: float
+    g: float
+    k_n_n_per_m: float
+    k_sc_n_per_m: float
+    k_oc_n_per_m: float
+    k_cage_n_per_m: float
+    r_l_ohm: float | None = None
+    d_eff_c_per_n: float | None = None
+
+    def to_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        if self.r_l_ohm is None:
+            del out["r_l_ohm"], out["d_eff_c_per_n"]
+        return out
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Headline numbers; peaks are refined beyond the grid over ``[f_min, f_max]``.
+
+    ``baseline_peak_ft_db`` and ``ft_reduction_db`` are ``None`` when the baseline peak is
+    unbounded (``η_b = 0`` with ``f_n,b`` in the band). ``peak_stack_voltage_v`` is ``None``
+    without a capacitance.
+    """
+
+    peak_ft_db: float
+    peak_ft_frequency_hz: float
+    baseline_peak_ft_db: float | None
+    baseline_peak_ft_frequency_hz: float
+    ft_reduction_db: float | None
+    peak_ring_loss_factor: float
+    peak_ring_loss_factor_frequency_hz: float
+    peak_power_mean_w: float
+    peak_power_mean_frequency_hz: float
+    peak_radial_force_n: float
+    force_transfer_ratio_at_fn: float
+    peak_stack_voltage_v: float | None = None
+    peak_stack_voltage_frequency_hz: float | None = None
+
+    def to_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        if self.peak_stack_voltage_v is None:
+            del out["peak_stack_voltage_v"], out["peak_stack_voltage_frequency_hz"]
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Spectra:
+    """Result of :func:`compute_spectra`: the spectra on the grid plus derived and summary numbers.
+
+    Arrays share the shape of ``frequency_hz``. Complex arrays are phasors; the force and
+    power arrays are for the input force amplitude ``F_in``.
+    """
+
+    inputs: dict
+    frequency_hz: np.ndarray
+    force_transmissibility: np.ndarray
+    baseline_force_transmissibility: np.ndarray
+    dynamic_compliance: np.ndarray
+    baseline_dynamic_compliance: np.ndarray
+    stack_stiffness: np.ndarray
+    ring_stiffness: np.ndarray
+    stack_force: np.ndarray
+    stack_loss_factor: np.ndarray
+    ring_loss_factor: np.ndarray
+    power_mean: np.ndarray
+    power_peak: np.ndarray
+    derived: Derived
+    summary: Summary
+    stack_voltage: np.ndarray | None = None
+    tuning: RingTuning = field(repr=False, default=None)
+
+    @property
+    def force_transmissibility_db(self) -> np.ndarray:
+        """``20 log10 |FT|`` [dB]."""
+        return 20.0 * np.log10(np.abs(self.force_transmissibility))
+
+
+@lru_cache(maxsize=16)
+def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
+    """Log-spaced grid from ``f_min`` to ``f_max`` [Hz], both ends included exactly.
+
+    The result is cached and read-only (the explorer asks for the same grid on every move).
+    """
+    grid = np.geomspace(f_min, f_max, points)
+    grid[0], grid[-1] = f_min, f_max
+    grid.flags.writeable = False
+    return grid
+
+
+def _db(x):
+    return 20.0 * np.log10(x)
+
+
+def _finite_or_none(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
+    """Run the driveline damping study (Table 10) for one design.
+
+    Parameters
+    ----------
+    design : Design
+        The inputs; validated first.
+    frequency_hz : array_like, optional
+        Frequencies [Hz], positive and finite; default: the design's log grid
+        (``f_min``, ``f_max``, ``points``). Summary peaks are searched over
+        ``[f_min, f_max]`` of the design when this is omitted, else over the span of the given
+        frequencies, and never depend on the number of points.
+
+    Returns
+    -------
+    Spectra
+
+    Raises
+    ------
+    ValueError
+        Invalid design or frequencies (message names the parameter, range and value).
+    """
+    p = design.validate()  # one read of the parameters: param attribute access is slow
+    if frequency_hz is None:
+        f = frequency_grid(p["f_min"], p["f_max"], p["points"])
+        band = (p["f_min"], p["f_max"])
+    else:
+        f = check_array("frequency_hz", frequency_hz, 0.0, None)
+        if f.size == 0:
+            raise ValueError("frequency_hz must hold at least one frequency in (0, inf); got []")
+        band = (float(f.min()), float(f.max()))
+    t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
+                  p["eta_b"]).as_scalars()
+    capacitance = p["capacitance"]
+    s = driveline_spectra(f, t, p["f_in"], capacitance)
+    summary = _summarise(p, t, band, (f, s) if frequency_hz is None else None)
+    r_l = None if capacitance is None else float(t.rc) / capacitance
+    derived = Derived(
+        m_s_kg=float(t.m_s), f_n_target_hz=float(t.f_n), k_vr_n_n_per_m=float(t.k_vr_n),
+        rc_s=float(t.rc), eta_max=float(t.eta_max), eta_vr_max=float(t.eta_vr_max),
+        g=float(t.g), k_n_n_per_m=float(t.k_n), k_sc_n_per_m=float(t.k_sc),
+        k_oc_n_per_m=float(t.k_sc / (1.0 - t.kappa**2)), k_cage_n_per_m=float(t.k_cage),
+        r_l_ohm=r_l,
+        d_eff_c_per_n=None if capacitance is None else float(
+            t.kappa * np.sqrt(capacitance / t.k_sc)))
+    return Spectra(
+        inputs=p, frequency_hz=f,
+        force_transmissibility=s["force_transmissibility"],
+        baseline_force_transmissibility=s["baseline_force_transmissibility"],
+        dynamic_compliance=s["dynamic_compliance"],
+        baseline_dynamic_compliance=s["baseline_dynamic_compliance"],
+        stack_stiffness=s["stack_stiffness"], ring_stiffness=s["ring_stiffness"],
+        stack_force=s["stack_force"], stack_loss_factor=s["stack_loss_factor"],
+        ring_loss_factor=s["ring_loss_factor"], power_mean=s["power_mean"],
+        power_peak=s["power_peak"], derived=derived, summary=summary,
+        stack_voltage=s.get("stack_voltage"), tuning=t)
+
+
+def _peak_rows(s: dict, capacitance) -> list:
+    """The spectra whose maxima the summary reports, in a fixed order."""
+    rows = [np.abs(s["force_transmissibility"]), s["ring_loss_factor"], s["power_mean"]]
+    if capacitance is not None:
+        rows.append(np.abs(s["stack_voltage"]))
+    return rows
+
+
+def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
+               grid_spectra: tuple[np.ndarray, dict] | None = None) -> Summary:
+    """Refined peaks over ``band`` for the validated inputs ``p``, and the verdict numbers.
+
+    ``grid_spectra`` (the plot grid and its spectra) seeds the peak search when it is fine
+    enough; the refined numbers do not depend on it.
+    """
+    capacitance = p["capacitance"]
+    count = 3 if capacitance is None else 4
+
+    def evaluate(f):
+        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False)
+        return np.stack([row[i] for i, row in enumerate(_peak_rows(s, capacitance))])
+
+    coarse = None
+    if grid_spectra is not None and grid_spectra[0].size >= COARSE_POINTS:
+        coarse = (grid_spectra[0], np.stack(_peak_rows(grid_spectra[1], capacitance)))
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        f_peak, v_peak = refine_maxima(evaluate, band[0], band[1], count, coarse)
+    # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge).
+    f_b = min(max(p["f_nb"], band[0]), band[1])
+    if p["eta_b"] == 0.0 and f_b == p["f_nb"]:
+        baseline_db = None
+    else:
+        baseline = driveline.force_transmissibility(f_b, t.m_s, t.k_b_complex)
+        with np.errstate(divide="ignore"):
+            baseline_db = _finite_or_none(_db(np.abs(baseline)))
+    peak_db = _finite_or_none(_db(v_peak[0]))
+    k_ring_n = cage.ring_complex_stiffness(
+        t.k_cage, t.k_sc * stack.resistive_stiffness_factor(t.kappa, t.f_n, t.rc), t.g)
+    return Summary(
+        peak_ft_db=peak_db,
+        peak_ft_frequency_hz=float(f_peak[0]),
+        baseline_peak_ft_db=baseline_db,
+        baseline_peak_ft_frequency_hz=f_b,
+        ft_reduction_db=None if baseline_db is None or peak_db is None
+        else baseline_db - peak_db,
+        peak_ring_loss_factor=float(v_peak[1]),
+        peak_ring_loss_factor_frequency_hz=float(f_peak[1]),
+        peak_power_mean_w=float(v_peak[2]),
+        peak_power_mean_frequency_hz=float(f_peak[2]),
+        peak_radial_force_n=float(p["f_in"] * v_peak[0]),
+        force_transfer_ratio_at_fn=float(np.abs(cage.force_transfer_ratio(t.k_cage, k_ring_n))),
+        peak_stack_voltage_v=None if capacitance is None else float(v_peak[3]),
+        peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_peak[3]),
+    )
