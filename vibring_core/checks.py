@@ -1,2 +1,165 @@
-class Check: pass
-def design_checks(): pass
+"""Design checks: verdicts on a design against the report's findings and limits.
+
+Each check is a :class:`Check` with ``status`` one of ``pass``, ``warn``, ``fail`` or ``info``,
+the measured ``value``, the pass ``limit`` (both in the check's ``unit``, SI) and a one-sentence
+``message`` that says why, citing the report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import cage
+from .design import Design
+from .study import Spectra, compute_spectra
+
+STATUSES = ("pass", "warn", "fail", "info")
+
+#: Thresholds (report references in the messages).
+FREQUENCY_SHIFT_TOLERANCE = 0.02
+LINEARIZATION_TOLERANCE = 0.01
+FORCE_TRANSFER_MIN = 0.7
+LOSS_FACTOR_TOLERANCE = 0.01
+RADIAL_LOAD_NOMINAL_N = 400.0
+RADIAL_LOAD_MAX_N = 845.0
+COUPLING_CERAMIC_MAX = 0.75
+COUPLING_CRYSTAL_MAX = 0.95
+VOLTAGE_PASS_FRACTION = 0.8
+
+
+@dataclass(frozen=True)
+class Check:
+    """One verdict. ``value`` and ``limit`` are ``None`` for an ``info`` check."""
+
+    id: str
+    status: str
+    value: float | None
+    limit: float | None
+    unit: str
+    message: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _frequency_shift(p, s: Spectra) -> Check:
+    target = s.derived.f_n_target_hz
+    achieved = s.summary.peak_ft_frequency_hz
+    dev = achieved / target - 1.0
+    ok = abs(dev) <= FREQUENCY_SHIFT_TOLERANCE
+    msg = (f"The FT peak is at {achieved:.1f} Hz, {dev:+.1%} from the target β·f_n,b = "
+           f"{target:.1f} Hz")
+    msg += (", within ±2 %." if ok else
+            ": the undamped formula of Table 10 step 3 is imprecise for heavily damped rings "
+            "(Sec. 3.4.4).")
+    return Check("frequency_shift", "pass" if ok else "warn", dev, FREQUENCY_SHIFT_TOLERANCE,
+                 "-", msg)
+
+
+def _ring_stiffer(p, s: Spectra) -> Check:
+    ratio = s.derived.k_vr_n_n_per_m / p["k_b"]
+    ok = ratio >= 1.0
+    msg = (f"The ring is {ratio:.2f}× as stiff as the bearing at f_n; Lesson 1 asks for a ring "
+           "stiffer than the other driveline components" +
+           ("." if ok else ", so the natural frequency shift is large (raise β)."))
+    return Check("ring_stiffer_than_bearing", "pass" if ok else "warn", ratio, 1.0, "-", msg)
+
+
+def _linearization(p, s: Spectra) -> Check:
+    err = float(cage.linearization_error(np.radians(p["link_angle"]), p["deflection_ratio"]))
+    ok = err < LINEARIZATION_TOLERANCE
+    msg = (f"Eq 44 overestimates the ring stiffness of eq 43 by {err:.2%} at φ = "
+           f"{p['link_angle']:g}° and x/a = {p['deflection_ratio']:g} (k_cage = 0, the worst case"
+           " of Fig. 25)" + ("." if ok else "; Fig. 25 shows this above 1 % below about 35°."))
+    return Check("link_angle_linearization", "pass" if ok else "warn", err,
+                 LINEARIZATION_TOLERANCE, "-", msg)
+
+
+def _force_transfer(p, s: Spectra) -> Check:
+    ftr = s.summary.force_transfer_ratio_at_fn
+    ok = ftr >= FORCE_TRANSFER_MIN
+    msg = (f"|FTR| at f_n is {ftr:.2f} (eq 53)" +
+           ("; the cage passes most of the force to the stack." if ok else
+            ", below 0.7: the cage shunts the force around the stack (lower α, eq 53)."))
+    return Check("force_transfer", "pass" if ok else "warn", ftr, FORCE_TRANSFER_MIN, "-", msg)
+
+
+def _loss_factor_tuning(p, s: Spectra) -> Check:
+    expected = s.derived.eta_vr_max
+    peak = s.summary.peak_ring_loss_factor
+    f_peak = s.summary.peak_ring_loss_factor_frequency_hz
+    dev = peak / expected - 1.0
+    ok = abs(dev) <= LOSS_FACTOR_TOLERANCE
+    msg = (f"The ring loss factor peaks at {peak:.4f} ({f_peak:.0f} Hz), {dev:+.2%} from "
+           f"(1−α)η^max = {expected:.4f} at f_n = {s.derived.f_n_target_hz:.0f} Hz (eqs 31, 50)")
+    msg += ("." if ok else "; eq 50 holds only at f_n, where α is fixed, so the shunt tuning of "
+            "Table 10 step 4 no longer gives the peak.")
+    return Check("loss_factor_tuning", "pass" if ok else "warn", dev, LOSS_FACTOR_TOLERANCE,
+                 "-", msg)
+
+
+def _radial_load(p, s: Spectra) -> Check:
+    load = s.summary.peak_radial_force_n
+    if load <= RADIAL_LOAD_NOMINAL_N:
+        status, tail = "pass", "within the 400 N nominal radial load of Table 1."
+    elif load <= RADIAL_LOAD_MAX_N:
+        status, tail = "warn", "above the 400 N nominal but within the 845 N maximum of Table 1."
+    else:
+        status, tail = "fail", "above the 845 N maximum radial load of Table 1."
+    msg = f"The peak ring force F_in·max|FT| is {load:.1f} N, {tail}"
+    return Check("radial_load", status, load, RADIAL_LOAD_NOMINAL_N, "N", msg)
+
+
+def _coupling(p, s: Spectra) -> Check:
+    k = p["kappa"]
+    if k <= COUPLING_CERAMIC_MAX:
+        status, tail = "pass", "reachable with piezoceramic stacks (Table 1 stack: 0.72)."
+    elif k <= COUPLING_CRYSTAL_MAX:
+        status, tail = "warn", ("above piezoceramics: a single-crystal stack is needed "
+                                "(Sec. 3.4.4, PMN-PT ≈ 0.92).")
+    else:
+        status, tail = "fail", "above what any stack material offers (single crystal ≤ 0.95)."
+    return Check("coupling_realism", status, k, COUPLING_CERAMIC_MAX, "-",
+                 f"κ = {k:.3f} is {tail}")
+
+
+def _stack_voltage(p, s: Spectra) -> Check:
+    if p["capacitance"] is None:
+        return Check("stack_voltage", "info", None, None, "V",
+                     "Not evaluated: give the stack capacitance C to get R_L^max (eq 30) and the"
+                     " stack voltage (eq 14).")
+    v = s.summary.peak_stack_voltage_v
+    rated = p["rated_voltage"]
+    frac = v / rated
+    status = "pass" if frac <= VOLTAGE_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
+    msg = (f"The peak stack voltage is {v:.1f} V, {frac:.0%} of the {rated:g} V rating, with "
+           f"R_L^max = {s.derived.r_l_ohm:.4g} Ω (eqs 14, 30)" +
+           {"pass": ".", "warn": "; above 80 % of the rating.",
+            "fail": "; above the rating: lower F_in or pick a larger stack."}[status])
+    return Check("stack_voltage", status, v, VOLTAGE_PASS_FRACTION * rated, "V", msg)
+
+
+_CHECKS = (_frequency_shift, _ring_stiffer, _linearization, _force_transfer,
+           _loss_factor_tuning, _radial_load, _coupling, _stack_voltage)
+
+
+def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]:
+    """All design checks, in a fixed order.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    spectra : Spectra, optional
+        ``compute_spectra(design)``, to avoid computing it again; it must belong to ``design``.
+
+    Returns
+    -------
+    list of Check
+    """
+    p = design.validate()
+    if spectra is None:
+        spectra = compute_spectra(design)
+    return [check(p, spectra) for check in _CHECKS]

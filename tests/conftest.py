@@ -1,0 +1,44 @@
+"""Shared fixtures, named after the report table or figure they reproduce."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vibring_core import Design, compute_spectra
+
+CASE1_KAPPAS = (0.5, 0.7, 0.9)  # Sec. 3.4.4, Figs 37-38
+CASE2_ALPHAS = (0.3, 0.2, 0.1)  # Sec. 3.4.5, Figs 39-40
+
+
+@pytest.fixture(scope="session")
+def table10_case1():
+    """Case 1 of the driveline study: κ ∈ {0.5, 0.7, 0.9}, α = 0.2, β = 0.8, φ = 45°, η_b = 0."""
+    return {k: compute_spectra(Design(kappa=k, alpha=0.2, eta_b=0.0)) for k in CASE1_KAPPAS}
+
+
+@pytest.fixture(scope="session")
+def table10_case2():
+    """Case 2 of the driveline study: α ∈ {0.3, 0.2, 0.1}, κ = 0.7, η_b = 0."""
+    return {a: compute_spectra(Design(kappa=0.7, alpha=a, eta_b=0.0)) for a in CASE2_ALPHAS}
+
+
+@pytest.fixture(scope="session")
+def table10_default():
+    """The study with the default design (κ 0.7, α 0.2, β 0.8, 45°, η_b 0.01)."""
+    return compute_spectra(Design())
+
+
+@pytest.fixture
+def fig25_link_angles():
+    """Link angles of Fig. 25 [deg] and its practical deflection range x/a."""
+    return np.array([30.0, 35.0, 40.0, 45.0, 50.0, 60.0, 70.0, 80.0]), np.linspace(1e-5, 2e-3, 50)
+
+
+@pytest.fixture
+def nce51_element():
+    """Noliac NCE51 soft PZT element (model-notes): d33, ε33T, s33E, plus a 5×5 mm × 0.1 mm plate
+    stacked 158 high, the Table 1 NAC2013-H16 stack (15.8 mm, 5 × 5 mm)."""
+    eps0 = 8.8541878128e-12
+    return dict(n_elements=158, area=25e-6, thickness=1e-4, compliance=19e-12,
+                permittivity=1850 * eps0, piezo_constant=460e-12)

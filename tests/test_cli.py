@@ -1,0 +1,129 @@
+"""The `vibring` command line: JSON and CSV round trips, checks, and bad input."""
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vibring_core import Design, compute_spectra
+from vibring_core.cli import main
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _strict_json(text):
+    def no_constant(name):
+        raise AssertionError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=no_constant)
+
+
+def test_spectra_json_round_trip(capsys):
+    code, out, err = _run(capsys, "spectra", "--kappa", "0.9", "--points", "301",
+                          "--capacitance", "1e-6")
+    assert code == 0 and err == ""
+    data = _strict_json(out)
+    ref = compute_spectra(Design(kappa=0.9, points=301, capacitance=1e-6))
+    assert data["inputs"]["kappa"] == 0.9 and data["inputs"]["points"] == 301
+    assert len(data["frequency_hz"]) == 301
+    ft = np.array(data["force_transmissibility"]["re"]) + 1j * np.array(
+        data["force_transmissibility"]["im"])
+    np.testing.assert_array_equal(ft, ref.force_transmissibility)
+    np.testing.assert_array_equal(data["power_mean_w"], ref.power_mean)
+    for key in ("baseline_force_transmissibility", "dynamic_compliance_m_per_n",
+                "stack_stiffness_n_per_m", "ring_stiffness_n_per_m", "stack_force_n",
+                "stack_voltage_v"):
+        assert len(data[key]["re"]) == len(data[key]["im"]) == 301
+    for key in ("stack_loss_factor", "ring_loss_factor", "power_mean_w", "power_peak_w"):
+        assert len(data[key]) == 301
+    assert set(data["derived"]) >= {"m_s_kg", "f_n_target_hz", "k_vr_n_n_per_m", "rc_s",
+                                    "eta_max", "eta_vr_max", "g", "k_n_n_per_m", "k_sc_n_per_m",
+                                    "k_cage_n_per_m", "r_l_ohm"}
+    assert data["summary"]["peak_ft_db"] == ref.summary.peak_ft_db
+    assert set(data["summary"]) >= {"peak_ft_db", "peak_ft_frequency_hz", "baseline_peak_ft_db",
+                                    "ft_reduction_db", "peak_ring_loss_factor",
+                                    "peak_ring_loss_factor_frequency_hz", "peak_power_mean_w"}
+
+
+def test_unbounded_baseline_is_null(capsys):
+    code, out, _ = _run(capsys, "spectra", "--eta-b", "0", "--points", "11")
+    data = _strict_json(out)
+    assert code == 0
+    assert data["summary"]["baseline_peak_ft_db"] is None
+    assert data["summary"]["ft_reduction_db"] is None
+    assert "r_l_ohm" not in data["derived"]
+
+
+def test_spectra_csv(capsys, tmp_path):
+    target = tmp_path / "s.csv"
+    code, out, err = _run(capsys, "spectra", "--format", "csv", "--points", "51",
+                          "--output", str(target))
+    assert code == 0 and out == "" and err == ""
+    lines = target.read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[0] == "frequency_hz [Hz]"
+    assert all("[" in h and h.endswith("]") for h in header)
+    assert "power_mean_w [W]" in header and "force_transmissibility_re [-]" in header
+    table = np.loadtxt(target, delimiter=",", skiprows=1)
+    assert table.shape == (51, len(header))
+    ref = compute_spectra(Design(points=51))
+    np.testing.assert_array_equal(table[:, 0], ref.frequency_hz)
+    np.testing.assert_array_equal(table[:, header.index("power_mean_w [W]")], ref.power_mean)
+
+
+def test_check_json_and_text(capsys):
+    code, out, _ = _run(capsys, "check", "--kappa", "0.96")
+    checks = _strict_json(out)["checks"]
+    assert code == 0
+    assert {c["id"]: c["status"] for c in checks}["coupling_realism"] == "fail"
+    assert all(set(c) >= {"id", "status", "value", "limit", "message"} for c in checks)
+    code, out, _ = _run(capsys, "check", "--format", "text", "--link-angle", "30")
+    assert code == 0
+    row = next(line for line in out.splitlines() if "link_angle_linearization" in line)
+    assert row.startswith("WARN") and "Fig. 25" in row
+
+
+@pytest.mark.parametrize("argv,pattern", [
+    (["--kappa", "1.5"], r"kappa must be in \(0, 1\); got 1.5"),
+    (["--kappa", "nan"], r"kappa must be in \(0, 1\); got nan"),
+    (["--alpha", "inf"], r"alpha must be in \[0, 1\); got inf"),
+    (["--beta", "abc"], r"--beta: must be a number in \(0, 1\); got 'abc'"),
+    (["--f-min", "20000"], r"f_min must be less than f_max=10000 Hz"),
+    (["--points", "0"], r"points must be in \[2, 100000\]; got 0"),
+    (["--points", "200000"], r"points must be in \[2, 100000\]; got 200000"),
+    (["--points", "2.5"], r"--points: must be an integer in \[2, 100000\]; got '2.5'"),
+    (["--link-angle", "90"], r"link_angle must be in \(0, 90\); got 90"),
+    (["--capacitance", "-1"], r"capacitance must be in \(0, 1\]; got -1"),
+])
+@pytest.mark.parametrize("command", ["spectra", "check"])
+def test_bad_input_exits_2_with_one_line(capsys, command, argv, pattern):
+    code, out, err = _run(capsys, command, *argv)
+    assert code == 2
+    assert out == ""
+    assert len(err.strip().splitlines()) == 1 and re.search(pattern, err)
+
+
+def test_bad_input_in_a_real_process_has_no_traceback():
+    for argv in (["spectra", "--kappa", "2"], ["check", "--beta", "x"], ["spectra", "--bogus"]):
+        proc = subprocess.run([sys.executable, "-m", "vibring_core", *argv],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, argv
+        assert proc.stdout == ""
+        assert "Traceback" not in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
+        assert proc.stderr.startswith("vibring: error:")
+
+
+def test_valid_output_never_holds_nan_or_infinity():
+    proc = subprocess.run([sys.executable, "-m", "vibring_core", "spectra", "--eta-b", "0",
+                           "--kappa", "0.01", "--points", "2001"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    assert "NaN" not in proc.stdout and "Infinity" not in proc.stdout
+    _strict_json(proc.stdout)
