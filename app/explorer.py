@@ -1,0 +1,174 @@
+"""The vibration-ring design explorer: a Panel app over vibring_core.
+
+Run with ``vibring serve`` or ``panel serve app/explorer.py``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import panel as pn
+import param
+
+from vibring_core.design import PARAMETER_INFO, Design
+from vibring_core.export import checks_json, spectra_csv, spectra_json
+
+from . import theme
+from .controls import Controls
+from .plots import SpectraPlots
+from .state import PRESETS, ExplorerState
+from .summary import SummaryPanel
+
+TITLE = "vibring · vibration-ring design explorer"
+
+
+def parse_query(args: dict) -> tuple[dict, dict]:
+    """Design values from URL query arguments (str or bytes lists); returns (values, errors)."""
+    values, errors = {}, {}
+    for name in PARAMETER_INFO:
+        if name not in args:
+            continue
+        raw = args[name]
+        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+        text = raw.decode() if isinstance(raw, bytes) else str(raw)
+        try:
+            value = int(text) if name == "points" else float(text)
+        except ValueError:
+            errors[name] = (f"Link value {name}={text!r} is not a number; "
+                            "kept the default.")
+            continue
+        values[name] = value
+    return values, errors
+
+
+class Explorer(pn.viewable.Viewer):
+    """Sidebar controls, five plots, headline and checks, presets, pinning and downloads."""
+
+    state = param.ClassSelector(class_=ExplorerState)
+
+    def __init__(self, query: dict | None = None, **params):
+        params.setdefault("state", ExplorerState())
+        super().__init__(**params)
+        self.plots = SpectraPlots()
+        self.summary = SummaryPanel()
+        self.controls = Controls(self.state.design, self._apply)
+        self._presets = {key: pn.widgets.Button(label=label, color="light",
+                                                sizing_mode="stretch_width", margin=(2, 8))
+                         for key, (label, _, _) in PRESETS.items()}
+        self._presets["reset"] = pn.widgets.Button(label="Reset", color="light",
+                                                   sizing_mode="stretch_width", margin=(2, 8))
+        for key, button in self._presets.items():
+            button.on_click(lambda event, key=key: self.load_preset(key))
+        self.pin_button = pn.widgets.Button(label="Pin as reference", color="primary",
+                                            sizing_mode="stretch_width", margin=(2, 8))
+        self.unpin_button = pn.widgets.Button(label="Clear reference", color="light",
+                                              sizing_mode="stretch_width", margin=(2, 8),
+                                              disabled=True)
+        self.pin_button.on_click(lambda event: self.pin())
+        self.unpin_button.on_click(lambda event: self.unpin())
+        download = dict(sizing_mode="stretch_width", margin=(2, 8), color="light",
+                        embed=False)
+        self.downloads = [
+            pn.widgets.FileDownload(callback=self._csv, filename="vibring-spectra.csv",
+                                    label="Spectra CSV", **download),
+            pn.widgets.FileDownload(callback=self._spectra_json, filename="vibring-spectra.json",
+                                    label="Spectra JSON", **download),
+            pn.widgets.FileDownload(callback=self._checks_json, filename="vibring-checks.json",
+                                    label="Checks JSON", **download),
+        ]
+        if query:
+            values, errors = parse_query(query)
+            self.state.apply(values)
+            self.state.errors = {**self.state.errors, **{
+                k: f"Link value ignored, kept the default: {v}" for k, v in
+                self.state.errors.items() if k in values}, **errors}
+        self.refresh(update_url=False)
+
+    # -- actions -------------------------------------------------------------------------
+    def _apply(self, changes: dict) -> None:
+        self.state.apply(changes)
+        self.refresh()
+
+    def load_preset(self, key: str) -> None:
+        self.state.load_preset(key)
+        self.refresh()
+
+    def pin(self) -> None:
+        self.state.pin()
+        self.unpin_button.disabled = False
+        self.refresh(update_url=False)
+
+    def unpin(self) -> None:
+        self.state.unpin()
+        self.unpin_button.disabled = True
+        self.refresh(update_url=False)
+
+    def refresh(self, update_url: bool = True) -> None:
+        """Redraw everything from the state in one batched update (last good state)."""
+        s = self.state
+        with pn.io.hold():
+            self.controls.show(s.design, s.errors)
+            self.plots.update(s.spectra, s.overlays(), s.reference_spectra())
+            self.summary.update(s.spectra, s.checks)
+            if update_url and pn.state.location is not None:
+                pn.state.location.update_query(**{k: _query_text(v)
+                                                  for k, v in s.query().items()})
+
+    # -- downloads -----------------------------------------------------------------------
+    def _csv(self):
+        return io.StringIO(spectra_csv(self.state.spectra))
+
+    def _spectra_json(self):
+        return io.StringIO(spectra_json(self.state.spectra, indent=1))
+
+    def _checks_json(self):
+        return io.StringIO(checks_json(self.state.checks))
+
+    # -- layout --------------------------------------------------------------------------
+    def sidebar(self) -> list:
+        section = dict(margin=(10, 8, 0, 8))
+        return [
+            *self.controls.cards,
+            pn.pane.HTML("<b>Presets</b> (report Figs 37-40)", **section),
+            *self._presets.values(),
+            pn.pane.HTML("<b>Compare</b>", **section),
+            self.pin_button, self.unpin_button,
+            pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
+            *self.downloads,
+        ]
+
+    def main(self) -> list:
+        checks = pn.Column(pn.pane.HTML("<b>Design checks</b>", margin=(4, 10, 0, 10)),
+                           self.summary.checks, width=430, margin=(0, 0, 0, 6),
+                           styles={"border-left": "1px solid #ddd"})
+        return [pn.Column(self.summary.headline,
+                          pn.Row(self.plots, checks, sizing_mode="stretch_width"),
+                          sizing_mode="stretch_width")]
+
+    def __panel__(self):
+        return pn.Row(pn.Column(*self.sidebar(), width=330), *self.main())
+
+
+def _query_text(value) -> str:
+    if isinstance(value, float) and math.isfinite(value) and value == int(value) and abs(
+            value) < 1e15:
+        return str(int(value)) if abs(value) >= 1 else repr(value)
+    return repr(value)
+
+
+def create_app() -> pn.template.BaseTemplate:
+    """One session's page: the template with the explorer, state from the URL query."""
+    pn.extension(raw_css=[theme.CSS], notifications=False)
+    query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
+    explorer = Explorer(query=query)
+    # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts).
+    template = pn.template.BootstrapTemplate(
+        title=TITLE, sidebar=explorer.sidebar(), main=explorer.main(), sidebar_width=350,
+        header_background=theme.BLUE)
+    template.explorer = explorer  # for tests and snapshots
+    return template
+
+
+if pn.state.served:
+    create_app().servable(title=TITLE)

@@ -1,0 +1,154 @@
+"""The five spectra plots (report Figs 37-40): one ColumnDataSource each, updated in place."""
+
+from __future__ import annotations
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import (ColumnDataSource, HoverTool, Label, Legend, LegendItem, Range1d,
+                          Span)
+from bokeh.plotting import figure
+
+from vibring_core.study import Spectra
+
+from . import series, theme
+
+OVERLAYS = ("p0", "p1", "p2")
+
+#: key, title, y label, y axis type, hover format, secondary column (label, colour, dash)
+PLOTS = (
+    ("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "linear",
+     "@y{0.00} dB", ("baseline", "baseline, no ring", theme.BLACK, "dotted")),
+    ("compliance", "(b) Dynamic compliance |c| (Table 10, 7)", "|c| [µm/N]",
+     "log", "@y{0.000e} µm/N", ("baseline", "baseline, no ring", theme.BLACK, "dotted")),
+    ("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "linear", "@y{0.0000}",
+     ("stack", "stack η", theme.SKY, "dashed")),
+    ("power", "(d) Mean electrical power |P_L|/2 (eq 15)", "P_mean [mW]", "log",
+     "@y{0.000e} mW", None),
+    ("stiffness", "(e) Stiffness, real part (eqs 20, 42)", "Re k [N/µm]", "linear",
+     "@y{0.0} N/µm", ("stack", "stack k", theme.SKY, "dashed")),
+)
+PRIMARY_LABEL = {"ft": "with ring", "compliance": "with ring", "loss": "ring η_vr",
+                 "power": "P_mean", "stiffness": "ring k_vr"}
+
+
+class SpectraPlots(pn.viewable.Viewer):
+    """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
+
+    overlay_labels = param.List(default=[], doc="Legend labels of the shown overlays.")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.sources: dict[str, ColumnDataSource] = {}
+        self.figures: dict[str, figure] = {}
+        self._target_spans: list[Span] = []
+        self._overlay_renderers: dict[str, list] = {name: [] for name in (*OVERLAYS, "ref")}
+        self._overlay_items: dict[str, list[LegendItem]] = {name: [] for name in
+                                                            (*OVERLAYS, "ref")}
+        self.x_range = Range1d(10.0, 10_000.0)
+        for spec in PLOTS:
+            self._build(*spec)
+        eta = dict(line_dash="dashed", line_width=1.2, dimension="width")
+        self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
+        self.eta_vr_span = Span(location=0.0, line_color=theme.BLUE, **eta)
+        self.eta_max_label = Label(x=12.0, y=0.0, text="η^max", text_font_size="11px",
+                                   text_color=theme.SKY, y_offset=2)
+        self.eta_vr_label = Label(x=12.0, y=0.0, text="(1−α)η^max", text_font_size="11px",
+                                  text_color=theme.BLUE, y_offset=2)
+        loss = self.figures["loss"]
+        for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
+                     self.eta_vr_label):
+            loss.add_layout(item)
+        self._layout = pn.GridBox(
+            *[pn.pane.Bokeh(self.figures[key], sizing_mode="stretch_width")
+              for key, *_ in PLOTS], ncols=2, sizing_mode="stretch_width")
+
+    def _build(self, key, title, ylabel, y_type, hover_fmt, secondary):
+        empty = np.zeros(0)
+        data = {"f": empty, "y": empty, "ref": empty, **{o: empty for o in OVERLAYS}}
+        if secondary:
+            data[secondary[0]] = empty
+        source = ColumnDataSource(data=data, name=f"source_{key}")
+        fig = figure(title=title, x_axis_type="log", y_axis_type=y_type, x_range=self.x_range,
+                     height=265, min_width=380, sizing_mode="stretch_width",
+                     tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="right",
+                     name=f"plot_{key}", min_border_left=64, min_border_right=12,
+                     min_border_top=8, min_border_bottom=40, output_backend="canvas")
+        fig.xaxis.axis_label = "frequency f [Hz]"
+        fig.yaxis.axis_label = ylabel
+        for axis in (fig.xaxis, fig.yaxis):
+            axis.axis_label_text_font_style = "normal"
+            axis.axis_label_text_font_size = "12px"
+            axis.major_label_text_font_size = "11px"
+        fig.title.text_font_size = "13px"
+        fig.title.text_font_style = "bold"
+        items = []
+        main = fig.line("f", "y", source=source, line_color=theme.BLUE, line_width=2.4)
+        items.append(LegendItem(label=PRIMARY_LABEL[key], renderers=[main]))
+        if secondary:
+            col, label, colour, dash = secondary
+            r = fig.line("f", col, source=source, line_color=colour, line_width=1.6,
+                         line_dash=dash)
+            items.append(LegendItem(label=label, renderers=[r]))
+        for name, colour in zip(OVERLAYS, theme.PRESET_COLOURS):
+            r = fig.line("f", name, source=source, line_color=colour, line_width=1.7,
+                         visible=False)
+            self._overlay_renderers[name].append(r)
+            item = LegendItem(label=name, renderers=[r], visible=False)
+            self._overlay_items[name].append(item)
+            items.append(item)
+        ref = fig.line("f", "ref", source=source, line_color=theme.REFERENCE_COLOUR,
+                       line_width=2.0, line_dash="dashed", visible=False)
+        self._overlay_renderers["ref"].append(ref)
+        ref_item = LegendItem(label="pinned reference", renderers=[ref], visible=False)
+        self._overlay_items["ref"].append(ref_item)
+        items.append(ref_item)
+        legend = Legend(items=items, orientation="horizontal", label_text_font_size="11px",
+                        glyph_width=18, spacing=8, padding=2, margin=0, click_policy="hide",
+                        border_line_alpha=0, location="top_left")
+        fig.add_layout(legend, "above")
+        span = Span(location=800.0, dimension="height", line_dash="dashed",
+                    line_color=theme.GREY, line_width=1.2)
+        fig.add_layout(span)
+        self._target_spans.append(span)
+        fig.add_tools(HoverTool(renderers=[main], mode="vline",
+                                tooltips=[("f", "@f{0.0} Hz"), (PRIMARY_LABEL[key], hover_fmt)]))
+        fig.toolbar.logo = None
+        self.sources[key] = source
+        self.figures[key] = fig
+
+    def update(self, spectra: Spectra, overlays: dict[str, tuple[str, Spectra]],
+               reference: Spectra | None) -> None:
+        """Assign every source in place (call under ``pn.io.hold``).
+
+        ``overlays`` maps ``p0..p2`` to ``(label, spectra)`` on the same grid; ``reference`` is
+        the pinned design's spectra, or ``None``.
+        """
+        f = spectra.frequency_hz
+        cols = series.columns(spectra)
+        for key, *_ in PLOTS:
+            data = {"f": f, **cols[key]}
+            primary = series.PRIMARY[key]
+            for name in OVERLAYS:
+                data[name] = primary(overlays[name][1]) if name in overlays else np.zeros_like(f)
+            data["ref"] = primary(reference) if reference is not None else np.zeros_like(f)
+            self.sources[key].data = data
+        for name in (*OVERLAYS, "ref"):
+            shown = name in overlays if name != "ref" else reference is not None
+            for r in self._overlay_renderers[name]:
+                r.visible = shown
+            for item in self._overlay_items[name]:
+                item.visible = shown
+                if shown and name != "ref":
+                    item.label = {"value": overlays[name][0]}
+        target = spectra.derived.f_n_target_hz
+        for span in self._target_spans:
+            span.location = target
+        self.eta_max_span.location = self.eta_max_label.y = spectra.derived.eta_max
+        self.eta_vr_span.location = self.eta_vr_label.y = spectra.derived.eta_vr_max
+        self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
+        if (self.x_range.start, self.x_range.end) != (float(f[0]), float(f[-1])):
+            self.x_range.update(start=float(f[0]), end=float(f[-1]))
+
+    def __panel__(self):
+        return self._layout

@@ -1,0 +1,66 @@
+"""Display transforms: a core result to the columns each plot draws.
+
+The core is SI; this is where dB, µm and N/µm appear (display layer only).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vibring_core.study import Spectra
+
+N_PER_UM = 1e6  # N/m per N/µm
+
+
+def ft_db(s: Spectra) -> np.ndarray:
+    """Force transmissibility [dB]."""
+    return 20.0 * np.log10(np.abs(s.force_transmissibility))
+
+
+def baseline_ft_db(s: Spectra) -> np.ndarray:
+    return 20.0 * np.log10(np.abs(s.baseline_force_transmissibility))
+
+
+def compliance_um_per_n(s: Spectra) -> np.ndarray:
+    """|c| [µm/N]."""
+    return np.abs(s.dynamic_compliance) * 1e6
+
+
+def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
+    return np.abs(s.baseline_dynamic_compliance) * 1e6
+
+
+def ring_stiffness_n_per_um(s: Spectra) -> np.ndarray:
+    """Re k~_vr [N/µm]."""
+    return s.ring_stiffness.real / N_PER_UM
+
+
+def stack_stiffness_n_per_um(s: Spectra) -> np.ndarray:
+    """Re k~ [N/µm]."""
+    return s.stack_stiffness.real / N_PER_UM
+
+
+def power_mean_mw(s: Spectra) -> np.ndarray:
+    """Mean electrical power [mW]."""
+    return s.power_mean * 1e3
+
+
+#: Per plot: the primary quantity, which presets and the pinned reference overlay.
+PRIMARY = {
+    "ft": ft_db,
+    "compliance": compliance_um_per_n,
+    "loss": lambda s: s.ring_loss_factor,
+    "power": power_mean_mw,
+    "stiffness": ring_stiffness_n_per_um,
+}
+
+
+def columns(s: Spectra) -> dict[str, dict[str, np.ndarray]]:
+    """The current design's columns of every plot (the overlays are added by the plots)."""
+    return {
+        "ft": {"y": ft_db(s), "baseline": baseline_ft_db(s)},
+        "compliance": {"y": compliance_um_per_n(s), "baseline": baseline_compliance_um_per_n(s)},
+        "loss": {"y": s.ring_loss_factor, "stack": s.stack_loss_factor},
+        "power": {"y": power_mean_mw(s)},
+        "stiffness": {"y": ring_stiffness_n_per_um(s), "stack": stack_stiffness_n_per_um(s)},
+    }

@@ -1,0 +1,71 @@
+"""Headline numbers and the design-check table (report Sec. 3.4, Lessons, Table 1)."""
+
+from __future__ import annotations
+
+import html
+
+import panel as pn
+
+from vibring_core.checks import Check
+from vibring_core.study import Spectra
+
+from . import theme
+
+
+def headline_html(s: Spectra) -> str:
+    """The headline numbers as HTML; ``Peak FT: 12.34 dB`` is the CLI's refined number."""
+    m, d = s.summary, s.derived
+    shift = m.peak_ft_frequency_hz / d.f_n_target_hz - 1.0
+    if m.ft_reduction_db is None:
+        reduction = "Reduction: unbounded baseline (η_b = 0)"
+    else:
+        reduction = (f"Reduction: {m.ft_reduction_db:.2f} dB "
+                     f"(baseline {m.baseline_peak_ft_db:.2f} dB)")
+    parts = [
+        f'<b class="vr-big" id="peak-ft">Peak FT: {m.peak_ft_db:.2f} dB</b>',
+        f"<span>{reduction}</span>",
+        f"<span>f_n: {m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz "
+        f"target ({shift:+.1%})</span>",
+        f"<span>Peak ring η_vr: {m.peak_ring_loss_factor:.4f} at "
+        f"{m.peak_ring_loss_factor_frequency_hz:.0f} Hz</span>",
+        f"<span>Peak P_mean: {m.peak_power_mean_w * 1e3:.4g} mW</span>",
+        f"<span>Peak ring force: {m.peak_radial_force_n:.1f} N</span>",
+    ]
+    if d.r_l_ohm is not None:
+        parts.append(f"<span>R_L^max: {d.r_l_ohm:.4g} Ω</span>")
+        parts.append(f"<span>Peak stack voltage: {m.peak_stack_voltage_v:.3g} V</span>")
+    return '<div class="vr-headline">' + "".join(parts) + "</div>"
+
+
+def badge(status: str) -> str:
+    fg, bg = theme.STATUS_COLOURS[status]
+    return (f'<span class="vr-badge vr-{status}" style="color:{fg};background:{bg};'
+            f'border:1px solid {fg}">{status}</span>')
+
+
+def checks_html(checks: list[Check]) -> str:
+    rows = "".join(
+        f'<tr data-check="{c.id}"><td>{badge(c.status)} <span class="vr-id">{c.id}</span>'
+        f'<div class="vr-msg">{html.escape(c.message)}</div></td></tr>' for c in checks)
+    counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
+    tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
+    return (f'<div style="font-size:12px;color:#555;margin-bottom:4px">{tally}</div>'
+            f'<table class="vr-checks">{rows}</table>')
+
+
+class SummaryPanel(pn.viewable.Viewer):
+    """Headline pane and checks pane; ``update`` only swaps their HTML."""
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.headline = pn.pane.HTML("", sizing_mode="stretch_width", name="headline",
+                                     margin=(4, 10))
+        self.checks = pn.pane.HTML("", sizing_mode="stretch_width", name="checks",
+                                   margin=(0, 10))
+
+    def update(self, spectra: Spectra, checks: list[Check]) -> None:
+        self.headline.object = headline_html(spectra)
+        self.checks.object = checks_html(checks)
+
+    def __panel__(self):
+        return pn.Column(self.headline, self.checks, sizing_mode="stretch_width")

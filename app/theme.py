@@ -1,0 +1,36 @@
+"""Look of the explorer: a colour-blind-safe palette (Okabe-Ito), fonts and page CSS."""
+
+#: Okabe & Ito (2008) colour-blind-safe palette.
+BLUE = "#0072B2"
+VERMILLION = "#D55E00"
+GREEN = "#009E73"
+ORANGE = "#E69F00"
+PURPLE = "#CC79A7"
+SKY = "#56B4E9"
+BLACK = "#000000"
+GREY = "#6E6E6E"
+
+#: Colours of the three preset overlay designs (report Figs 37-40 use blue/green/red-ish).
+PRESET_COLOURS = (VERMILLION, GREEN, PURPLE)
+REFERENCE_COLOUR = ORANGE
+
+#: One font family everywhere; fonts-dejavu-core is installed by CI, so pixels are stable.
+FONT = "DejaVu Sans, Verdana, sans-serif"
+
+STATUS_COLOURS = {"pass": ("#0B6E4F", "#E3F4EC"), "warn": ("#8A5A00", "#FFF3D6"),
+                  "fail": ("#A3190B", "#FDE4E0"), "info": ("#30566F", "#E4EEF5")}
+
+CSS = f"""
+:root, body {{ font-family: {FONT}; }}
+.vr-headline {{ display: flex; flex-wrap: wrap; gap: 6px 22px; font-size: 15px; }}
+.vr-headline b {{ font-size: 17px; }}
+.vr-headline .vr-big {{ font-size: 19px; color: {BLUE}; }}
+.vr-error {{ color: #A3190B; font-size: 12px; margin: -4px 0 4px 2px; }}
+.vr-badge {{ display: inline-block; min-width: 40px; text-align: center; padding: 1px 6px;
+             border-radius: 9px; font-weight: bold; font-size: 11px; text-transform: uppercase; }}
+table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
+table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
+table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 12px;
+                         font-weight: bold; }}
+table.vr-checks .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
+"""
