@@ -64,11 +64,16 @@ def to_display(name: str, value):
 
 
 def to_si(name: str, value):
+    """Display value → SI; slider steps like 0.7 + 5 × 0.01 are cleaned to 12 significant
+    digits (0.75, not 0.7499999999999999), which keeps any typed value's precision."""
     if value is None:
         return None
     if CONTROL_SPECS[name][2] == "int":
         return int(value)
-    return float(value) * CONTROL_SPECS[name][1]
+    value = float(value)
+    if math.isfinite(value):
+        value = float(f"{value:.12g}")
+    return value * CONTROL_SPECS[name][1]
 
 
 def make_widget(name: str, value):

@@ -50,8 +50,8 @@ class Explorer(pn.viewable.Viewer):
     def __init__(self, query: dict | None = None, **params):
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
-        self.plots = SpectraPlots()
         self.summary = SummaryPanel()
+        self.plots = SpectraPlots(extra=self.summary.derived)
         self.controls = Controls(self.state.design, self._apply)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
                                                 sizing_mode="stretch_width", margin=(2, 8))
@@ -140,7 +140,7 @@ class Explorer(pn.viewable.Viewer):
 
     def main(self) -> list:
         checks = pn.Column(pn.pane.HTML("<b>Design checks</b>", margin=(4, 10, 0, 10)),
-                           self.summary.checks, width=430, margin=(0, 0, 0, 6),
+                           self.summary.checks, width=340, margin=(0, 0, 0, 6),
                            styles={"border-left": "1px solid #ddd"})
         return [pn.Column(self.summary.headline,
                           pn.Row(self.plots, checks, sizing_mode="stretch_width"),
@@ -164,7 +164,7 @@ def create_app() -> pn.template.BaseTemplate:
     explorer = Explorer(query=query)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts).
     template = pn.template.BootstrapTemplate(
-        title=TITLE, sidebar=explorer.sidebar(), main=explorer.main(), sidebar_width=350,
+        title=TITLE, sidebar=explorer.sidebar(), main=explorer.main(), sidebar_width=330,
         header_background=theme.BLUE)
     template.explorer = explorer  # for tests and snapshots
     return template

@@ -37,7 +37,7 @@ class SpectraPlots(pn.viewable.Viewer):
 
     overlay_labels = param.List(default=[], doc="Legend labels of the shown overlays.")
 
-    def __init__(self, **params):
+    def __init__(self, extra=None, **params):
         super().__init__(**params)
         self.sources: dict[str, ColumnDataSource] = {}
         self.figures: dict[str, figure] = {}
@@ -52,16 +52,20 @@ class SpectraPlots(pn.viewable.Viewer):
         self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
         self.eta_vr_span = Span(location=0.0, line_color=theme.BLUE, **eta)
         self.eta_max_label = Label(x=12.0, y=0.0, text="η^max", text_font_size="11px",
-                                   text_color=theme.SKY, y_offset=2)
+                                   text_color=theme.SKY, y_offset=-14)
         self.eta_vr_label = Label(x=12.0, y=0.0, text="(1−α)η^max", text_font_size="11px",
-                                  text_color=theme.BLUE, y_offset=2)
+                                  text_color=theme.BLUE, y_offset=-14)
         loss = self.figures["loss"]
         for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
                      self.eta_vr_label):
             loss.add_layout(item)
-        self._layout = pn.GridBox(
-            *[pn.pane.Bokeh(self.figures[key], sizing_mode="stretch_width")
-              for key, *_ in PLOTS], ncols=2, sizing_mode="stretch_width")
+        cells = [pn.pane.Bokeh(self.figures[key], sizing_mode="stretch_width", min_width=270,
+                               margin=(0, 4)) for key, *_ in PLOTS]
+        if extra is not None:
+            cells.append(extra)
+        self._layout = pn.Column(
+            *[pn.Row(*cells[i:i + 2], sizing_mode="stretch_width") for i in range(0, 6, 2)],
+            sizing_mode="stretch_width", min_width=560)
 
     def _build(self, key, title, ylabel, y_type, hover_fmt, secondary):
         empty = np.zeros(0)
@@ -70,7 +74,7 @@ class SpectraPlots(pn.viewable.Viewer):
             data[secondary[0]] = empty
         source = ColumnDataSource(data=data, name=f"source_{key}")
         fig = figure(title=title, x_axis_type="log", y_axis_type=y_type, x_range=self.x_range,
-                     height=265, min_width=380, sizing_mode="stretch_width",
+                     height=265, min_width=270, sizing_mode="stretch_width",
                      tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="right",
                      name=f"plot_{key}", min_border_left=64, min_border_right=12,
                      min_border_top=8, min_border_bottom=40, output_backend="canvas")

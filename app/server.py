@@ -30,7 +30,12 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
     from .explorer import TITLE, create_app
 
     if port is None:
-        port = int(os.environ.get("VIBRING_PORT", DEFAULT_PORT))
+        text = os.environ.get("VIBRING_PORT", str(DEFAULT_PORT))
+        try:
+            port = int(text)
+        except ValueError:
+            raise ValueError(f"VIBRING_PORT must be an integer in [1, 65535]; got {text!r}"
+                             ) from None
     if not 0 < port < 65536:
         raise ValueError(f"port must be in [1, 65535]; got {port}")
     if num_procs < 1:

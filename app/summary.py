@@ -37,6 +37,28 @@ def headline_html(s: Spectra) -> str:
     return '<div class="vr-headline">' + "".join(parts) + "</div>"
 
 
+def derived_html(s: Spectra) -> str:
+    """The Table 10 steps 2-5 design numbers, in display units."""
+    d = s.derived
+    rows = [
+        ("m_s", "shaft mass", f"{d.m_s_kg:.4g} kg"),
+        ("f_n", "target natural frequency β·f_n,b", f"{d.f_n_target_hz:.1f} Hz"),
+        ("k_vr,n", "ring stiffness at f_n", f"{d.k_vr_n_n_per_m / 1e6:.4g} N/µm"),
+        ("k_cage", "cage stiffness α·k_vr,n", f"{d.k_cage_n_per_m / 1e6:.4g} N/µm"),
+        ("G", "eq 44, cot²φ", f"{d.g:.4g}"),
+        ("k_sc / k_oc", "stack short / open circuit", f"{d.k_sc_n_per_m / 1e6:.4g} / "
+                                                      f"{d.k_oc_n_per_m / 1e6:.4g} N/µm"),
+        ("R_L C", "shunt time constant (eq 30)", f"{d.rc_s * 1e3:.4g} ms"),
+        ("η^max / η_vr^max", "eqs 31, 50", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
+    ]
+    if d.r_l_ohm is not None:
+        rows.append(("R_L^max", "load resistance (eq 30)", f"{d.r_l_ohm:.4g} Ω"))
+    body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right'>{c}</td>"
+                   "</tr>" for a, b, c in rows)
+    return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Design numbers '
+            '(Table 10 steps 2-5)</div><table class="vr-checks">' + body + "</table>")
+
+
 def badge(status: str) -> str:
     fg, bg = theme.STATUS_COLOURS[status]
     return (f'<span class="vr-badge vr-{status}" style="color:{fg};background:{bg};'
@@ -62,10 +84,13 @@ class SummaryPanel(pn.viewable.Viewer):
                                      margin=(4, 10))
         self.checks = pn.pane.HTML("", sizing_mode="stretch_width", name="checks",
                                    margin=(0, 10))
+        self.derived = pn.pane.HTML("", sizing_mode="stretch_width", name="derived",
+                                    margin=(6, 16, 0, 16))
 
     def update(self, spectra: Spectra, checks: list[Check]) -> None:
         self.headline.object = headline_html(spectra)
         self.checks.object = checks_html(checks)
+        self.derived.object = derived_html(spectra)
 
     def __panel__(self):
         return pn.Column(self.headline, self.checks, sizing_mode="stretch_width")

@@ -42,3 +42,45 @@ def nce51_element():
     eps0 = 8.8541878128e-12
     return dict(n_elements=158, area=25e-6, thickness=1e-4, compliance=19e-12,
                 permittivity=1850 * eps0, piezo_constant=460e-12)
+
+
+# -- real browser ------------------------------------------------------------------------------
+@pytest.fixture(scope="session")
+def explorer_url():
+    """The explorer served in a background thread for the whole session."""
+    from browser_support import require_chromium
+
+    require_chromium()
+    from app.browser import served_explorer
+
+    with served_explorer() as url:
+        yield url
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    from browser_support import require_chromium
+
+    require_chromium()
+    from playwright.sync_api import sync_playwright
+
+    from app.browser import launch
+
+    with sync_playwright() as pw:
+        browser = launch(pw)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def page(chromium, explorer_url):
+    """A fresh 1600×1000 page that records console errors and failed requests."""
+    context = chromium.new_context(viewport={"width": 1600, "height": 1000},
+                                   accept_downloads=True)
+    pg = context.new_page()
+    pg.console_errors = []
+    pg.on("console", lambda m: pg.console_errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: pg.console_errors.append(str(e)))
+    pg.on("requestfailed", lambda r: pg.console_errors.append(f"request failed: {r.url}"))
+    yield pg
+    context.close()

@@ -89,9 +89,14 @@ def _cmd_check(args) -> None:
 
 
 def _cmd_serve(args) -> None:
+    import os
+
     from app.server import serve  # the UI lives outside the core, imported only here
 
-    serve(port=args.port, address=args.address, allow_websocket_origin=args.allow_websocket_origin,
+    origins = args.allow_websocket_origin
+    if not origins and os.environ.get("VIBRING_ALLOWED_ORIGIN"):
+        origins = [o.strip() for o in os.environ["VIBRING_ALLOWED_ORIGIN"].split(",") if o.strip()]
+    serve(port=args.port, address=args.address, allow_websocket_origin=origins,
           num_procs=args.num_procs)
 
 
@@ -121,13 +126,12 @@ def build_parser() -> argparse.ArgumentParser:
     ck.set_defaults(func=_cmd_check)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
-    import os
-
-    sv.add_argument("--port", type=_number(int), default=int(os.environ.get("VIBRING_PORT", 5006)),
-                    help="default 5006 or $VIBRING_PORT")
+    sv.add_argument("--port", type=_number(int, "[1, 65535]"), default=None,
+                    help="default $VIBRING_PORT or 5006")
     sv.add_argument("--address", default="127.0.0.1")
     sv.add_argument("--allow-websocket-origin", action="append", metavar="HOST[:PORT]",
-                    default=None, help="may be repeated")
+                    default=None, help="may be repeated; default $VIBRING_ALLOWED_ORIGIN "
+                    "(comma-separated) or localhost and 127.0.0.1 on the port")
     sv.add_argument("--num-procs", type=_number(int), default=1)
     sv.set_defaults(func=_cmd_serve)
 

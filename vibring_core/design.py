@@ -69,7 +69,7 @@ PARAMETER_INFO = {
     "link_angle": ("φ", "link angle", "deg", "eqs 32-44"),
     "deflection_ratio": ("x/a", "deflection ratio", "-", "eq 43, Fig. 25"),
     "beta": ("β", "frequency ratio", "-", "Table 10 step 3"),
-    "f_nb": ("f_n,b", "baseline natural frequency", "Hz", "Table 10 step 1"),
+    "f_nb": ("f_n,b", "baseline natural freq.", "Hz", "Table 10 step 1"),
     "k_b": ("k_b", "bearing stiffness", "N/m", "eq 1"),
     "eta_b": ("η_b", "bearing loss factor", "-", "eq 1"),
     "f_in": ("F_in", "input force", "N", "eq 4"),

@@ -1,0 +1,79 @@
+"""Headless Chromium (Debian's package, never a downloaded browser) and a served explorer."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import sys
+import time
+import urllib.request
+
+CHROMIUM_ENV = "VIBRING_CHROMIUM"
+DEFAULT_CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-quic", "--no-first-run", "--disable-component-update",
+                 "--disable-sync", "--font-render-hinting=none", "--hide-scrollbars"]
+
+
+def chromium_path() -> str:
+    """Path of the Chromium binary: ``$VIBRING_CHROMIUM`` or ``/usr/bin/chromium``."""
+    return os.environ.get(CHROMIUM_ENV, DEFAULT_CHROMIUM)
+
+
+def launch(playwright):
+    """Launch headless Chromium with the flags this machine needs."""
+    path = chromium_path()
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"Chromium not found at {path}; install Debian's chromium "
+                                f"package or set {CHROMIUM_ENV}")
+    return playwright.chromium.launch(executable_path=path, args=CHROMIUM_ARGS)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_until_live(url: str, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{url} did not answer within {timeout:g} s")
+        time.sleep(0.1)
+
+
+@contextlib.contextmanager
+def served_explorer(port: int | None = None):
+    """Serve the explorer in a background thread; yields its base URL."""
+    import panel as pn
+
+    from .explorer import TITLE, create_app
+
+    port = port or free_port()
+    with contextlib.redirect_stdout(sys.stderr):  # pn.serve prints "Launching server at …"
+        server = pn.serve({"/": create_app}, port=port, address="127.0.0.1",
+                          websocket_origin=[f"127.0.0.1:{port}", f"localhost:{port}"],
+                          show=False, threaded=True, title=TITLE, liveness=True)
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness")
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.stop()
+        server.join(timeout=10)
+
+
+def wait_for_render(page, timeout_ms: int = 30_000) -> None:
+    """Wait until the headline and all five plots are drawn."""
+    page.wait_for_selector("#peak-ft", timeout=timeout_ms)
+    page.wait_for_function(
+        "() => window.Bokeh && Bokeh.documents.length > 0 && "
+        "Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null", timeout=timeout_ms)
+    page.wait_for_timeout(400)  # one paint after the last layout

@@ -1,0 +1,108 @@
+"""The explorer in real headless Chromium (Debian's package, driven by Playwright)."""
+
+import json
+import urllib.parse
+
+import pytest
+
+from app.browser import wait_for_render
+from vibring_core import Design, compute_spectra
+from vibring_core.export import checks_json, spectra_csv, spectra_json
+from vibring_core.checks import design_checks
+
+pytestmark = pytest.mark.browser
+
+
+def _peak_text(page):
+    return page.locator("#peak-ft").inner_text()
+
+
+def _js_column(page, source, column):
+    return page.evaluate(
+        "([s, c]) => Array.from(Bokeh.documents[0].get_model_by_name(s).data[c])",
+        [source, column])
+
+
+def _open(page, url, query=None):
+    page.goto(url + "/" + ("?" + urllib.parse.urlencode(query) if query else ""))
+    wait_for_render(page)
+
+
+def test_page_loads_without_console_errors(page, explorer_url):
+    _open(page, explorer_url)
+    assert page.console_errors == []
+    expected = compute_spectra(Design()).summary.peak_ft_db
+    assert _peak_text(page) == f"Peak FT: {expected:.2f} dB"
+    for label in ("κ, stack coupling factor [-]", "α, cage stiffness ratio [-]",
+                  "φ, link angle [deg]", "β, frequency ratio [-]"):
+        assert page.get_by_text(label).count() >= 1, label
+    assert page.locator("text=PASS").count() >= 1 or page.locator(".vr-pass").count() >= 1
+
+
+def test_kappa_slider_by_keyboard_changes_plots_and_peak(page, explorer_url):
+    _open(page, explorer_url)
+    before_y = _js_column(page, "source_ft", "y")
+    before_text = _peak_text(page)
+    handle = page.locator(".noUi-handle").first
+    handle.focus()
+    for _ in range(5):
+        page.keyboard.press("ArrowRight")
+    expected = compute_spectra(Design(kappa=0.75)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+    after_y = _js_column(page, "source_ft", "y")
+    assert after_y != before_y
+    assert _peak_text(page) != before_text
+    assert "kappa=0.75" in page.url
+    assert page.console_errors == []
+
+
+def test_url_state_reproduces_a_design(page, explorer_url):
+    query = {"kappa": "0.9", "alpha": "0.1", "beta": "0.75", "eta_b": "0"}
+    _open(page, explorer_url, query)
+    expected = compute_spectra(Design(kappa=0.9, alpha=0.1, beta=0.75, eta_b=0.0)).summary
+    assert _peak_text(page) == f"Peak FT: {expected.peak_ft_db:.2f} dB"
+    assert page.get_by_text("unbounded baseline").count() == 1
+
+
+def test_invalid_url_value_shows_message_and_keeps_default(page, explorer_url):
+    _open(page, explorer_url, {"kappa": "1.7", "alpha": "abc"})
+    assert page.get_by_text("kappa must be in (0, 1); got 1.7").count() == 1
+    assert page.get_by_text("alpha='abc' is not a number").count() == 1
+    expected = compute_spectra(Design()).summary.peak_ft_db
+    assert _peak_text(page) == f"Peak FT: {expected:.2f} dB"
+    assert "NaN" not in page.locator("body").inner_text()
+
+
+def test_preset_overlays_three_designs_and_reset(page, explorer_url):
+    _open(page, explorer_url)
+    page.get_by_role("button", name="Report case 1 (κ sweep)").click()
+    expected = compute_spectra(Design(eta_b=0.0)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+    overlay = _js_column(page, "source_ft", "p2")
+    ref = compute_spectra(Design(kappa=0.9, eta_b=0.0))
+    assert overlay == pytest.approx(list(20 * __import__("numpy").log10(
+        abs(ref.force_transmissibility))), rel=1e-9)
+    visible = page.evaluate(
+        "() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
+        ".filter(r => r.visible).length")
+    assert visible == 5, "with ring, baseline and the three κ designs"
+    page.get_by_role("button", name="Reset").click()
+    default = compute_spectra(Design()).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {default:.2f} dB").wait_for(timeout=10_000)
+
+
+def test_downloads_match_the_cli(page, explorer_url):
+    _open(page, explorer_url, {"kappa": "0.8", "points": "201"})
+    design = Design(kappa=0.8, points=201)
+    spectra = compute_spectra(design)
+    for label, expected in (("Spectra CSV", spectra_csv(spectra)),
+                            ("Spectra JSON", spectra_json(spectra)),
+                            ("Checks JSON", checks_json(design_checks(design, spectra)))):
+        with page.expect_download(timeout=15_000) as info:
+            page.get_by_role("button", name=label).click()
+        with open(info.value.path(), encoding="utf-8") as fh:
+            text = fh.read()
+        if label == "Spectra CSV":
+            assert text == expected
+        else:
+            assert json.loads(text) == json.loads(expected)
