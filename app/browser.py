@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
-import sys
 import time
 import urllib.request
 
@@ -58,10 +57,9 @@ def served_explorer(port: int | None = None):
     from .explorer import TITLE, create_app
 
     port = port or free_port()
-    with contextlib.redirect_stdout(sys.stderr):  # pn.serve prints "Launching server at …"
-        server = pn.serve({"/": create_app}, port=port, address="127.0.0.1",
-                          websocket_origin=[f"127.0.0.1:{port}", f"localhost:{port}"],
-                          show=False, threaded=True, title=TITLE, liveness=True)
+    server = pn.serve({"/": create_app}, port=port, address="127.0.0.1",
+                      websocket_origin=[f"127.0.0.1:{port}", f"localhost:{port}"],
+                      show=False, threaded=True, title=TITLE, liveness=True, verbose=False)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"

@@ -47,7 +47,7 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
             origins.append(f"{address}:{port}")
     server = pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                       num_procs=num_procs, show=show, start=False, title=TITLE,
-                      liveness=True)
+                      liveness=True, verbose=False)
 
     def stop(signum, frame):  # SIGTERM like Ctrl-C: stop the loop, exit 0
         server.io_loop.add_callback_from_signal(server.io_loop.stop)

@@ -1,0 +1,186 @@
+"""The explorer without a browser: sources, summary, presets, pinning, last good state."""
+
+import numpy as np
+import pytest
+
+from app.explorer import Explorer, parse_query
+from app.plots import OVERLAYS, PLOTS
+from app.state import ExplorerState
+from vibring_core import Design, compute_spectra
+
+
+@pytest.fixture
+def explorer():
+    return Explorer()
+
+
+def _snapshot(explorer):
+    return {k: {c: np.array(v) for c, v in src.data.items()}
+            for k, src in explorer.plots.sources.items()}
+
+
+def test_initial_sources_hold_the_default_design(explorer):
+    ref = compute_spectra(Design())
+    ft = explorer.plots.sources["ft"].data
+    np.testing.assert_array_equal(ft["f"], ref.frequency_hz)
+    np.testing.assert_allclose(ft["y"], 20 * np.log10(np.abs(ref.force_transmissibility)))
+    np.testing.assert_allclose(explorer.plots.sources["stiffness"].data["y"],
+                               ref.ring_stiffness.real / 1e6)
+    assert f"Peak FT: {ref.summary.peak_ft_db:.2f} dB" in explorer.summary.headline.object
+
+
+@pytest.mark.parametrize("name,value", [("kappa", 0.9), ("alpha", 0.35), ("beta", 0.6),
+                                        ("link_angle", 30.0), ("f_nb", 1500.0), ("k_b", 3e8),
+                                        ("eta_b", 0.05), ("f_in", 40.0)])
+def test_every_parameter_updates_every_source_and_the_summary(explorer, name, value):
+    before = _snapshot(explorer)
+    headline, checks = explorer.summary.headline.object, explorer.summary.checks.object
+    explorer.controls.widgets[name].value = explorer.controls.widgets[name].value  # no-op
+    from app.controls import to_display
+
+    explorer.controls.widgets[name].value = to_display(name, value)
+    assert getattr(explorer.state.design, name) == pytest.approx(value)
+    after = _snapshot(explorer)
+    expected = compute_spectra(Design(**{name: value}))
+    np.testing.assert_allclose(after["ft"]["y"],
+                               20 * np.log10(np.abs(expected.force_transmissibility)), rtol=1e-12)
+    changed = [k for k in after if not np.allclose(after[k]["y"], before[k]["y"], rtol=1e-9)]
+    # f_in scales forces and power only; link angle changes the stack, not the driveline;
+    # k_b scales every stiffness and the mass together, so FT (a ratio) stays put.
+    if name == "k_b":
+        assert set(changed) == {"compliance", "power", "stiffness"}
+    elif name == "f_in":
+        assert changed == ["power"]
+    elif name == "link_angle":
+        assert changed == [] and not np.allclose(after["stiffness"]["stack"],
+                                                 before["stiffness"]["stack"], rtol=1e-9)
+    else:
+        assert set(changed) >= {"ft", "compliance", "power"}
+    if name not in ("link_angle",):
+        assert explorer.summary.headline.object != headline or name == "f_in"
+    if name in ("kappa", "link_angle", "alpha"):
+        assert explorer.summary.checks.object != checks
+
+
+def test_invalid_value_keeps_last_good_state(explorer):
+    explorer.controls.widgets["kappa"].value = 0.9
+    good = _snapshot(explorer)
+    headline = explorer.summary.headline.object
+    explorer.controls.widgets["kappa"].value = 1.0  # open bound: κ < 1
+    assert explorer.state.design.kappa == 0.9
+    assert explorer.controls.widgets["kappa"].value == 0.9, "the control shows the good value"
+    err = explorer.controls.errors["kappa"]
+    assert err.visible and "kappa must be in (0, 1); got 1" in err.object
+    assert explorer.summary.headline.object == headline
+    for k, cols in _snapshot(explorer).items():
+        np.testing.assert_array_equal(cols["y"], good[k]["y"])
+    explorer.controls.widgets["kappa"].value = 0.8
+    assert not explorer.controls.errors["kappa"].visible
+
+
+def test_inconsistent_grid_is_rejected_with_a_message(explorer):
+    explorer.controls.widgets["f_min"].value = 20_000.0
+    assert explorer.state.design.f_min == 10.0
+    assert "f_min must be less than f_max" in explorer.controls.errors["f_min"].object
+    explorer.controls.widgets["points"].value = 501
+    assert len(explorer.plots.sources["ft"].data["f"]) == 501
+
+
+def test_capacitance_shows_resistance_and_voltage(explorer):
+    explorer.controls.widgets["capacitance"].value = 1.6  # µF
+    assert explorer.state.design.capacitance == pytest.approx(1.6e-6)
+    s = compute_spectra(Design(capacitance=1.6e-6))
+    assert f"R_L^max: {s.derived.r_l_ohm:.4g} Ω" in explorer.summary.headline.object
+    assert "Peak stack voltage" in explorer.summary.headline.object
+    explorer.controls.widgets["capacitance"].value = None
+    assert explorer.state.design.capacitance is None
+    assert "R_L^max" not in explorer.summary.headline.object
+
+
+@pytest.mark.parametrize("key,values,label", [
+    ("case1", {"kappa": (0.5, 0.7, 0.9)}, "κ = 0.5"),
+    ("case2", {"alpha": (0.3, 0.2, 0.1)}, "α = 0.3"),
+])
+def test_report_presets_overlay_three_designs(explorer, key, values, label):
+    explorer.load_preset(key)
+    assert explorer.state.design.eta_b == 0.0 and explorer.state.design.kappa == 0.7
+    (name, variants), = values.items()
+    for overlay, v in zip(OVERLAYS, variants):
+        expected = compute_spectra(Design(eta_b=0.0, **{name: v}))
+        np.testing.assert_allclose(explorer.plots.sources["loss"].data[overlay],
+                                   expected.ring_loss_factor, rtol=1e-12)
+        assert all(r.visible for r in explorer.plots._overlay_renderers[overlay])
+    assert explorer.plots._overlay_items["p0"][0].label.value == label
+    # Overlays stay while the sliders move.
+    explorer.controls.widgets["kappa"].value = 0.8
+    assert all(r.visible for r in explorer.plots._overlay_renderers["p1"])
+    explorer.load_preset("reset")
+    assert explorer.state.design.inputs() == Design().inputs()
+    assert not any(r.visible for r in explorer.plots._overlay_renderers["p0"])
+
+
+def test_table1_preset(explorer):
+    explorer.load_preset("table1")
+    assert explorer.state.design.kappa == 0.72
+
+
+def test_pin_reference_then_move(explorer):
+    explorer.pin()
+    pinned = np.array(explorer.plots.sources["ft"].data["y"])
+    explorer.controls.widgets["kappa"].value = 0.9
+    np.testing.assert_array_equal(explorer.plots.sources["ft"].data["ref"], pinned)
+    assert all(r.visible for r in explorer.plots._overlay_renderers["ref"])
+    assert not np.array_equal(explorer.plots.sources["ft"].data["y"], pinned)
+    explorer.unpin()
+    assert not any(r.visible for r in explorer.plots._overlay_renderers["ref"])
+
+
+def test_target_frequency_marker_and_eta_levels_follow_the_design(explorer):
+    explorer.controls.widgets["beta"].value = 0.6
+    assert all(span.location == pytest.approx(600.0) for span in explorer.plots._target_spans)
+    s = compute_spectra(Design(beta=0.6))
+    assert explorer.plots.eta_vr_span.location == pytest.approx(s.derived.eta_vr_max)
+
+
+def test_query_round_trip_and_invalid_query():
+    values, errors = parse_query({"kappa": [b"0.9"], "alpha": [b"x"], "points": [b"301"],
+                                  "unknown": [b"1"]})
+    assert values == {"kappa": 0.9, "points": 301}
+    assert "alpha='x' is not a number" in errors["alpha"]
+    e = Explorer(query={"kappa": [b"0.9"], "beta": [b"2"]})
+    assert e.state.design.kappa == 0.9 and e.state.design.beta == 0.8
+    assert "beta must be in (0, 1); got 2" in e.controls.errors["beta"].object
+    state = ExplorerState(design=Design(kappa=0.9, capacitance=1e-6))
+    assert state.query()["kappa"] == 0.9 and state.query()["capacitance"] == 1e-6
+    assert set(state.query()) >= {"kappa", "alpha", "beta", "link_angle", "f_nb", "k_b",
+                                  "eta_b", "f_in"}
+
+
+def test_sources_never_hold_nan(explorer):
+    for key in ("case1", "case2"):
+        explorer.load_preset(key)
+        explorer.pin()
+        for name, src in explorer.plots.sources.items():
+            for col, values in src.data.items():
+                assert np.all(np.isfinite(values)), (name, col)
+
+
+def test_one_source_per_plot_and_figures_are_not_rebuilt(explorer):
+    figures = dict(explorer.plots.figures)
+    sources = dict(explorer.plots.sources)
+    explorer.controls.widgets["kappa"].value = 0.6
+    explorer.load_preset("case2")
+    assert explorer.plots.figures == figures and explorer.plots.sources == sources
+    assert len(sources) == len(PLOTS) == 5
+
+
+def test_importing_the_app_does_not_call_pn_extension():
+    import subprocess
+    import sys
+
+    code = ("import panel as pn; calls = []; pn.extension = lambda *a, **k: calls.append(1); "
+            "import app.explorer, app.plots, app.server; print(len(calls))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "0"
