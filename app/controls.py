@@ -84,8 +84,10 @@ def make_widget(name: str, value):
     shown = to_display(name, value)
     if kind == "slider":
         low, high = p.bounds
+        # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
+        common.pop("sizing_mode")
         return pn.widgets.EditableFloatSlider(
-            start=start, end=end, step=step, value=shown, format=fmt,
+            start=start, end=end, step=step, value=shown, format=fmt, width=272,
             fixed_start=low / factor, fixed_end=high / factor, **common)
     common["description"] = description(name)
     if kind == "int":
