@@ -130,13 +130,18 @@ class SpectraPlots(pn.viewable.Viewer):
         """
         f = spectra.frequency_hz
         cols = series.columns(spectra)
+        zeros = None
         for key, *_ in PLOTS:
             data = {"f": f, **cols[key]}
             primary = series.PRIMARY[key]
             for name in OVERLAYS:
-                data[name] = primary(overlays[name][1]) if name in overlays else np.zeros_like(f)
-            data["ref"] = primary(reference) if reference is not None else np.zeros_like(f)
-            self.sources[key].data = data
+                if name in overlays:
+                    data[name] = primary(overlays[name][1])
+                else:
+                    data[name] = zeros = np.zeros_like(f) if zeros is None else zeros
+            data["ref"] = primary(reference) if reference is not None else (
+                np.zeros_like(f) if zeros is None else zeros)
+            self._assign(self.sources[key], data)
         for name in (*OVERLAYS, "ref"):
             shown = name in overlays if name != "ref" else reference is not None
             for r in self._overlay_renderers[name]:
@@ -153,6 +158,22 @@ class SpectraPlots(pn.viewable.Viewer):
         self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
         if (self.x_range.start, self.x_range.end) != (float(f[0]), float(f[-1])):
             self.x_range.update(start=float(f[0]), end=float(f[-1]))
+
+    @staticmethod
+    def _assign(source: ColumnDataSource, data: dict) -> None:
+        """Send only the columns that changed, as float32 (display precision, half the bytes).
+
+        A slider move usually changes the design's own columns; the grid, the overlays and the
+        pinned reference stay, and are not sent again.
+        """
+        data = {k: np.asarray(v, dtype=np.float32) for k, v in data.items()}
+        old = source.data
+        if set(old) != set(data) or len(old["f"]) != len(data["f"]):
+            source.data = data
+            return
+        changed = {k: v for k, v in data.items() if not np.array_equal(old[k], v)}
+        if changed:
+            source.data.update(changed)
 
     def __panel__(self):
         return self._layout

@@ -8,6 +8,9 @@ from app.plots import OVERLAYS, PLOTS
 from app.state import ExplorerState
 from vibring_core import Design, compute_spectra
 
+#: The plots carry float32 (display precision); the model itself is float64.
+DISPLAY_RTOL = 1e-6
+
 
 @pytest.fixture
 def explorer():
@@ -22,10 +25,12 @@ def _snapshot(explorer):
 def test_initial_sources_hold_the_default_design(explorer):
     ref = compute_spectra(Design())
     ft = explorer.plots.sources["ft"].data
-    np.testing.assert_array_equal(ft["f"], ref.frequency_hz)
-    np.testing.assert_allclose(ft["y"], 20 * np.log10(np.abs(ref.force_transmissibility)))
+    np.testing.assert_allclose(ft["f"], ref.frequency_hz, rtol=DISPLAY_RTOL)
+    np.testing.assert_allclose(ft["y"], 20 * np.log10(np.abs(ref.force_transmissibility)),
+                               rtol=DISPLAY_RTOL, atol=1e-5)
     np.testing.assert_allclose(explorer.plots.sources["stiffness"].data["y"],
-                               ref.ring_stiffness.real / 1e6)
+                               ref.ring_stiffness.real / 1e6, rtol=DISPLAY_RTOL)
+    assert ft["y"].dtype == np.float32
     assert f"Peak FT: {ref.summary.peak_ft_db:.2f} dB" in explorer.summary.headline.object
 
 
@@ -43,7 +48,8 @@ def test_every_parameter_updates_every_source_and_the_summary(explorer, name, va
     after = _snapshot(explorer)
     expected = compute_spectra(Design(**{name: value}))
     np.testing.assert_allclose(after["ft"]["y"],
-                               20 * np.log10(np.abs(expected.force_transmissibility)), rtol=1e-12)
+                               20 * np.log10(np.abs(expected.force_transmissibility)),
+                               rtol=DISPLAY_RTOL, atol=1e-5)
     changed = [k for k in after if not np.allclose(after[k]["y"], before[k]["y"], rtol=1e-9)]
     # f_in scales forces and power only; link angle changes the stack, not the driveline;
     # k_b scales every stiffness and the mass together, so FT (a ratio) stays put.
@@ -108,7 +114,7 @@ def test_report_presets_overlay_three_designs(explorer, key, values, label):
     for overlay, v in zip(OVERLAYS, variants):
         expected = compute_spectra(Design(eta_b=0.0, **{name: v}))
         np.testing.assert_allclose(explorer.plots.sources["loss"].data[overlay],
-                                   expected.ring_loss_factor, rtol=1e-12)
+                                   expected.ring_loss_factor, rtol=DISPLAY_RTOL)
         assert all(r.visible for r in explorer.plots._overlay_renderers[overlay])
     assert explorer.plots._overlay_items["p0"][0].label.value == label
     # Overlays stay while the sliders move.
@@ -163,6 +169,18 @@ def test_sources_never_hold_nan(explorer):
         for name, src in explorer.plots.sources.items():
             for col, values in src.data.items():
                 assert np.all(np.isfinite(values)), (name, col)
+
+
+def test_a_move_sends_only_the_columns_that_changed(explorer):
+    explorer.load_preset("case1")
+    explorer.pin()
+    source = explorer.plots.sources["ft"]
+    keep = {c: source.data[c] for c in ("f", "p0", "p1", "p2", "ref", "baseline")}
+    explorer.controls.widgets["kappa"].value = 0.8
+    for c, array in keep.items():
+        assert source.data[c] is array, f"{c} was sent again"
+    assert source.data["y"] is not None and not np.array_equal(
+        source.data["y"], explorer.plots.sources["ft"].data["ref"])
 
 
 def test_one_source_per_plot_and_figures_are_not_rebuilt(explorer):

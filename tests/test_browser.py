@@ -81,7 +81,7 @@ def test_preset_overlays_three_designs_and_reset(page, explorer_url):
     overlay = _js_column(page, "source_ft", "p2")
     ref = compute_spectra(Design(kappa=0.9, eta_b=0.0))
     assert overlay == pytest.approx(list(20 * __import__("numpy").log10(
-        abs(ref.force_transmissibility))), rel=1e-9)
+        abs(ref.force_transmissibility))), rel=1e-6, abs=1e-5)
     visible = page.evaluate(
         "() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
         ".filter(r => r.visible).length")

@@ -62,3 +62,11 @@ def check_array(name: str, value, low=None, high=None, inclusive=(False, False))
         bad = arr[~ok].ravel()[0]
         raise ValueError(f"{name} must be in {rng}; got {bad:g}")
     return arr
+
+
+def as_float(x):
+    """``x`` for arithmetic: scalars and arrays pass through (fast), anything else becomes a
+    float array (lists, tuples). Keeps Python-scalar arithmetic cheap on the hot path."""
+    if isinstance(x, (float, int, np.ndarray, np.generic)):
+        return x
+    return np.asarray(x, dtype=float)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validation import as_float
+
 
 def link_geometry(x_unload, w, y_unload, link_angle):
     """Fixed link and wall lengths (eqs 32-33).
@@ -161,7 +163,7 @@ def ring_loss_factor(stack_loss_factor, alpha):
     Exact only where ``α`` is evaluated (the study fixes it at ``f_n``); elsewhere the ring loss
     factor is ``Im k~_vr / Re k~_vr`` of eq 42.
     """
-    return (1.0 - np.asarray(alpha, dtype=float)) * stack_loss_factor
+    return (1.0 - as_float(alpha)) * stack_loss_factor
 
 
 def force_transfer_ratio(k_cage, ring_stiffness_complex):

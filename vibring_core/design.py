@@ -144,9 +144,20 @@ class Design(param.Parameterized):
                              f"(0, {values['f_max']:g}); got {values['f_min']:g}")
         return values
 
+    _inputs_cache = None
+
+    def __setattr__(self, name, value):
+        # Reading param attributes costs microseconds each, so inputs() keeps one dict; every
+        # assignment (also under param.discard_events or via param.update) drops it.
+        super().__setattr__(name, value)
+        if name in PARAMETER_INFO:
+            object.__setattr__(self, "_inputs_cache", None)
+
     def inputs(self) -> dict:
-        """Every resolved input as a plain dict (SI units, link angle in degrees)."""
-        return {name: getattr(self, name) for name in PARAMETER_INFO}
+        """Every resolved input as a plain dict (SI units, link angle in degrees); a copy."""
+        if self._inputs_cache is None:
+            self._inputs_cache = {name: getattr(self, name) for name in PARAMETER_INFO}
+        return dict(self._inputs_cache)
 
     def copy(self, **changes) -> "Design":
         """A new design with ``changes`` applied (validated)."""

@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validation import as_float
+
 TWO_PI = 2.0 * np.pi
 
 
 def complex_spring(stiffness, loss_factor):
     """Complex spring ``k~ = k (1 + jη)`` (eqs 1-2) [N/m]."""
-    return np.asarray(stiffness, dtype=float) * (1.0 + 1j * np.asarray(loss_factor, dtype=float))
+    return as_float(stiffness) * (1.0 + 1j * as_float(loss_factor))
 
 
 def shaft_mass(k_b, f_nb):
@@ -25,7 +27,7 @@ def shaft_mass(k_b, f_nb):
     f_nb : array_like
         Baseline natural frequency [Hz].
     """
-    return k_b / (TWO_PI * np.asarray(f_nb, dtype=float)) ** 2
+    return k_b / (TWO_PI * as_float(f_nb)) ** 2
 
 
 def series_stiffness(k_b_complex, k_vr_complex):
@@ -50,8 +52,8 @@ def dynamic_compliance(frequency_hz, mass, k_eff):
     ndarray
         Complex compliance [m/N].
     """
-    omega = TWO_PI * np.asarray(frequency_hz, dtype=float)
-    return 1.0 / (k_eff - omega**2 * mass)
+    f = as_float(frequency_hz)
+    return 1.0 / (k_eff - (f * f) * (TWO_PI**2 * mass))
 
 
 def force_transmissibility(frequency_hz, mass, k_eff):
@@ -65,5 +67,5 @@ def ring_stiffness_for_shift(k_b, beta):
     With ``k_eff,n = m_s (2π f_n)² = β² k_b``, ``k_vr,n = k_b k_eff,n / (k_b − k_eff,n)
     = k_b β² / (1 − β²)`` (undamped single-degree-of-freedom formula).
     """
-    b2 = np.asarray(beta, dtype=float) ** 2
+    b2 = as_float(beta) ** 2
     return k_b * b2 / (1.0 - b2)

@@ -1,90 +1,105 @@
 """Locating spectral peaks beyond the plot grid.
 
-Summary peaks must not depend on how many plot points were asked for (model-notes), so they are
-found on an internal grid of their own, then refined by zooming and a final parabola in
-``log f``. Several quantities are refined at once, one per row, in a handful of vectorised
-evaluations.
+Summary peaks must not depend on how many plot points were asked for (model-notes). Each
+maximum is bracketed on a coarse sampling (the plot grid when it is fine enough, else an
+internal grid), then the bracket is sampled densely and a parabola in ``log f`` through the
+three best samples gives the peak. A peak gets further zoom steps until the sampling is fine
+against its own width. All unfinished quantities share one vectorised evaluation per step; the
+per-quantity bookkeeping is scalar Python, which is cheaper than numpy for a handful of rows.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+import math
+from typing import Callable, Sequence
 
 import numpy as np
 
-#: Points of the internal coarse grid over the band, and of each zoom step.
+#: Points of the internal coarse grid over the band (used when no fine samples are given).
 COARSE_POINTS = 512
-ZOOM_POINTS = 65
-ZOOM_STEPS = 2
+#: Points of each dense local step, and the most steps taken.
+ZOOM_POINTS = 33
+MAX_STEPS = 8
+#: Stop zooming when the sample spacing is below this fraction of the peak's width in log f.
+RESOLUTION = 5e-4
+
 _ZOOM = np.linspace(0.0, 1.0, ZOOM_POINTS)
 
 
-def refine_maxima(evaluate: Callable[[np.ndarray], np.ndarray], f_min: float, f_max: float,
-                  count: int, coarse: tuple[np.ndarray, np.ndarray] | None = None
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f_min: float,
+                  f_max: float, count: int,
+                  coarse: tuple[np.ndarray, Sequence[np.ndarray]] | None = None
+                  ) -> tuple[list[float], list[float]]:
     """Frequencies and values of the maxima of ``count`` spectra over ``[f_min, f_max]``.
 
     Parameters
     ----------
     evaluate : callable
-        ``evaluate(f)`` with ``f`` of shape ``(count, m)`` [Hz] returns the ``count`` spectra, row
-        ``i`` being quantity ``i`` at the frequencies of row ``i``.
+        ``evaluate(f, which)``: ``f`` of shape ``(len(which), m)`` [Hz]; returns an array of the
+        same shape whose row ``r`` is spectrum ``which[r]`` at the frequencies of row ``r``.
     f_min, f_max : float
         Search band [Hz]; a maximum at an edge stays at that edge.
     count : int
         Number of spectra.
-    coarse : (frequency, values), optional
-        Samples already computed, ``frequency`` of shape ``(m,)`` spanning the band with
-        ``m >= COARSE_POINTS`` and ``values`` of shape ``(count, m)``, used instead of the
-        internal coarse grid (this saves one evaluation; the refined result is the same to
-        rounding because only the bracket of the maximum comes from it).
+    coarse : (frequency, rows), optional
+        Samples already computed: ``frequency`` of shape ``(m,)`` spanning the band and
+        ``rows``, ``count`` arrays of shape ``(m,)``. Only the bracket of each maximum comes
+        from them, so the result is the same to rounding with or without them.
 
     Returns
     -------
-    frequency : ndarray, shape (count,)
-        Frequency of each maximum [Hz].
-    value : ndarray, shape (count,)
-        Value at that frequency.
+    frequency, value : list of float
+        Frequency [Hz] and value of each maximum (the vertex of the final parabola, or the
+        sample at an edge).
 
     Notes
     -----
     Each spectrum is assumed unimodal within one coarse cell either side of its largest coarse
-    sample, which holds for the resonant spectra of the study. The relative location error is
-    below 1e-9 after the final parabolic step.
+    sample, which holds for the resonant spectra of the study.
     """
-    lo, hi = np.log(f_min), np.log(f_max)
+    everything = list(range(count))
     if coarse is None:
-        grid = np.exp(np.linspace(lo, hi, COARSE_POINTS))
-        values = evaluate(np.broadcast_to(grid, (count, COARSE_POINTS)))
+        grid = np.exp(np.linspace(math.log(f_min), math.log(f_max), COARSE_POINTS))
+        rows = evaluate(np.broadcast_to(grid, (count, COARSE_POINTS)), everything)
     else:
-        grid, values = coarse
-    logf = np.broadcast_to(np.log(grid), (count, grid.size))
-    for step in range(ZOOM_STEPS + 1):
-        if step:
-            values = evaluate(np.exp(logf))
-        k = np.argmax(values, axis=1)
-        rows = np.arange(count)
-        left = logf[rows, np.maximum(k - 1, 0)]
-        right = logf[rows, np.minimum(k + 1, logf.shape[1] - 1)]
-        if step == ZOOM_STEPS:
+        grid, rows = coarse
+    last = grid.size - 1
+    brackets = {}
+    for i, row in enumerate(rows):
+        k = int(np.argmax(row))
+        brackets[i] = (math.log(grid[max(k - 1, 0)]), math.log(grid[min(k + 1, last)]))
+    f_best = [0.0] * count
+    v_best = [0.0] * count
+    pending = everything
+    lo_edge, hi_edge = math.log(f_min), math.log(f_max)
+    for step in range(MAX_STEPS):
+        ends = np.array([brackets[i] for i in pending])
+        logf = ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * _ZOOM
+        values = evaluate(np.exp(logf), pending).tolist()
+        still = []
+        for r, i in enumerate(pending):
+            ys = values[r]
+            j = max(range(ZOOM_POINTS), key=ys.__getitem__)
+            left, right = brackets[i]
+            h = (right - left) / (ZOOM_POINTS - 1)
+            x_j = left + j * h
+            if 0 < j < ZOOM_POINTS - 1:
+                y0, y1, y2 = ys[j - 1], ys[j], ys[j + 1]
+                curvature = y0 - 2.0 * y1 + y2
+            else:
+                curvature = 0.0
+            if not curvature < 0.0:  # an edge maximum, or flat to rounding: take the sample
+                f_best[i], v_best[i] = math.exp(x_j), ys[j]
+                continue
+            shift = 0.5 * (y0 - y2) / curvature  # vertex offset in units of h, |shift| <= 1/2
+            f_best[i] = math.exp(min(max(x_j + shift * h, lo_edge), hi_edge))
+            v_best[i] = max(y1 - 0.125 * (y0 - y2) ** 2 / curvature, y1)
+            # Width of the peak in log f from y'' = -y/w² (a resonance), against the spacing.
+            width = math.sqrt(abs(y1 / curvature)) * h
+            if h >= RESOLUTION * width and step < MAX_STEPS - 1:
+                brackets[i] = (x_j - h, x_j + h)
+                still.append(i)
+        if not still:
             break
-        logf = left[:, None] + (right - left)[:, None] * _ZOOM
-    # Parabola through the three samples around each interior maximum (in log f).
-    interior = (k > 0) & (k < logf.shape[1] - 1)
-    kk = np.minimum(np.maximum(k, 1), logf.shape[1] - 2)
-    y0, y1, y2 = (values[rows, kk - 1], values[rows, kk], values[rows, kk + 1])
-    h = logf[rows, kk] - logf[rows, kk - 1]
-    curvature = y0 - 2.0 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.where(curvature < 0, 0.5 * h * (y0 - y2) / curvature, 0.0)
-    shift = np.minimum(np.maximum(shift, -h), h)
-    best = np.where(interior, logf[rows, kk] + shift, logf[rows, k])
-    best = np.minimum(np.maximum(best, lo), hi)
-    f_best = np.exp(best)
-    v_best = evaluate(f_best[:, None])[:, 0]
-    # Never report less than a sample actually seen.
-    seen = values[rows, k]
-    better = seen > v_best
-    f_best = np.where(better, np.exp(logf[rows, k]), f_best)
-    v_best = np.where(better, seen, v_best)
+        pending = still
     return f_best, v_best

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_scalar
+from ._validation import as_float, check_scalar
 
 TWO_PI = 2.0 * np.pi
 
@@ -232,10 +232,22 @@ def resistive_stiffness_factor(kappa, frequency_hz, time_constant):
     -----
     Table 10 step 6 prints ``f_n`` inside ``H``; that is a typo (model-notes): the spectrum uses
     the running frequency ``f``.
+
+    Evaluated in real arithmetic: with ``u = ωRC`` and ``a = 1 − κ²``, eq 20 is
+    ``H = (1 + ju)/(1 + jau)``, so ``Re H = (1 + a u²)/(1 + a² u²)`` and
+    ``Im H = κ² u/(1 + a² u²)`` (their ratio is eq 29).
     """
-    kap2 = np.asarray(kappa, dtype=float) ** 2
-    u = TWO_PI * np.asarray(frequency_hz, dtype=float) * time_constant  # ωRC
-    return 1.0 + kap2 / (1.0 - kap2 - 1j / u)
+    kap2 = as_float(kappa) ** 2
+    a = 1.0 - kap2
+    u = as_float(frequency_hz) * (TWO_PI * time_constant)  # ωRC
+    au = a * u
+    den = 1.0 + au * au
+    if np.ndim(den) == 0:
+        return complex((1.0 + au * u) / den, kap2 * u / den)
+    h = np.empty(np.shape(den), dtype=complex)
+    h.real = (1.0 + au * u) / den
+    h.imag = kap2 * u / den
+    return h
 
 
 def complex_stiffness(k_sc, kappa, frequency_hz, capacitance, load_impedance):
@@ -300,9 +312,10 @@ def resistive_power(stack_force, kappa, k_sc, frequency_hz, time_constant):
     Table 10 step 8 prints ``f_n``; the running frequency ``f`` is used (model-notes). The value
     depends on ``R`` and ``C`` only through ``RC``.
     """
-    u = TWO_PI * np.asarray(frequency_hz, dtype=float) * time_constant
-    return (np.asarray(kappa, dtype=float) ** 2 * np.abs(stack_force) ** 2
-            / (k_sc * (1.0 + 1.0 / u**2) * time_constant))
+    u = as_float(frequency_hz) * (TWO_PI * time_constant)
+    force = np.asarray(stack_force)
+    force2 = force.real * force.real + force.imag * force.imag  # |F'|²
+    return (as_float(kappa) ** 2 / (k_sc * time_constant)) * force2 / (1.0 + 1.0 / (u * u))
 
 
 def loss_factor(kappa, frequency_hz, capacitance, resistance):
@@ -330,5 +343,5 @@ def max_loss_factor(kappa):
 
     ``η^max = κ² / (2 sqrt(1 − κ²))``.
     """
-    kap2 = np.asarray(kappa, dtype=float) ** 2
+    kap2 = as_float(kappa) ** 2
     return kap2 / (2.0 * np.sqrt(1.0 - kap2))

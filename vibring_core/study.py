@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import cage, driveline, stack
-from ._validation import check_array
+from ._validation import as_float, check_array
 from .design import Design
 from .peaks import COARSE_POINTS, refine_maxima
 
@@ -55,9 +55,6 @@ class RingTuning:
     kappa: np.ndarray
     alpha: np.ndarray
 
-    def as_scalars(self) -> "RingTuning":
-        """The same tuning with Python scalars (faster arithmetic for a single design)."""
-        return RingTuning(**{k: v.item() for k, v in vars(self).items()})
 
 
 def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
@@ -87,11 +84,10 @@ def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
         ``RC = 1/(2πf_n sqrt(1−κ²))`` (eq 30); ``η^max`` (eq 31); ``η_vr^max = (1−α)η^max``;
         ``G`` (eq 44); ``k_n = (1−α)k_vr,n/G``; ``k_sc = k_n/Re(H_n)``; ``k_cage = αk_vr,n``.
     """
-    kappa = np.asarray(kappa, dtype=float)
-    alpha = np.asarray(alpha, dtype=float)
+    kappa, alpha, beta = as_float(kappa), as_float(alpha), as_float(beta)
     phi = np.radians(link_angle)
     m_s = driveline.shaft_mass(k_b, f_nb)
-    f_n = np.asarray(beta, dtype=float) * f_nb
+    f_n = beta * f_nb
     k_vr_n = driveline.ring_stiffness_for_shift(k_b, beta)
     rc = 1.0 / (TWO_PI * f_n * np.sqrt(1.0 - kappa**2))
     eta_max = stack.max_loss_factor(kappa)
@@ -134,7 +130,7 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
         ``power_peak`` ``|P_L|`` [W], ``power_mean`` ``|P_L|/2`` [W], and ``stack_voltage`` V [V]
         (complex) when ``capacitance`` is given.
     """
-    f = np.asarray(frequency_hz, dtype=float)
+    f = as_float(frequency_hz)
     t = tuning
     # Step 6: complex stiffness spectra (running frequency f inside H, not f_n).
     h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
@@ -313,7 +309,7 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
             raise ValueError("frequency_hz must hold at least one frequency in (0, inf); got []")
         band = (float(f.min()), float(f.max()))
     t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
-                  p["eta_b"]).as_scalars()
+                  p["eta_b"])
     capacitance = p["capacitance"]
     s = driveline_spectra(f, t, p["f_in"], capacitance)
     summary = _summarise(p, t, band, (f, s) if frequency_hz is None else None)
@@ -357,13 +353,14 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
     capacitance = p["capacitance"]
     count = 3 if capacitance is None else 4
 
-    def evaluate(f):
-        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False)
-        return np.stack([row[i] for i, row in enumerate(_peak_rows(s, capacitance))])
+    def evaluate(f, which):
+        rows = _peak_rows(driveline_spectra(f, t, p["f_in"], capacitance, baseline=False),
+                          capacitance)
+        return np.stack([rows[q][r] for r, q in enumerate(which)])
 
     coarse = None
     if grid_spectra is not None and grid_spectra[0].size >= COARSE_POINTS:
-        coarse = (grid_spectra[0], np.stack(_peak_rows(grid_spectra[1], capacitance)))
+        coarse = (grid_spectra[0], _peak_rows(grid_spectra[1], capacitance))
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         f_peak, v_peak = refine_maxima(evaluate, band[0], band[1], count, coarse)
     # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge).
@@ -375,8 +372,7 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         with np.errstate(divide="ignore"):
             baseline_db = _finite_or_none(_db(np.abs(baseline)))
     peak_db = _finite_or_none(_db(v_peak[0]))
-    k_ring_n = cage.ring_complex_stiffness(
-        t.k_cage, t.k_sc * stack.resistive_stiffness_factor(t.kappa, t.f_n, t.rc), t.g)
+    k_ring_n = cage.ring_complex_stiffness(t.k_cage, t.k_sc * t.h_n, t.g)
     return Summary(
         peak_ft_db=peak_db,
         peak_ft_frequency_hz=float(f_peak[0]),

@@ -1,0 +1,322 @@
+"""vibring benchmarks: core speed, the server-side update, and end-to-end latency in Chromium.
+
+    python benchmarks/run.py [--presses 60] [--output benchmarks/results.json]
+
+Every comparison is measured side by side in the same run (absolute times drift on a shared
+machine). Latencies are reported as p50 and p95.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cmath
+import io
+import json
+import math
+import os
+import platform
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from vibring_core import Design, compute_spectra, design_checks  # noqa: E402
+from vibring_core.study import frequency_grid  # noqa: E402
+
+
+def timeit(fn, repeat: int, warmup: int = 3) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def stats(samples_s: list[float]) -> dict:
+    ms = sorted(x * 1e3 for x in samples_s)
+    return {"p50_ms": statistics.median(ms), "p95_ms": ms[min(len(ms) - 1,
+                                                               int(0.95 * len(ms)))],
+            "n": len(ms)}
+
+
+# -- 1. core ---------------------------------------------------------------------------------
+def scalar_loop(design: Design, frequencies) -> list:
+    """The straightforward script: Table 10 one frequency at a time with cmath."""
+    k, a, b = design.kappa, design.alpha, design.beta
+    phi = math.radians(design.link_angle)
+    m = design.k_b / (2 * math.pi * design.f_nb) ** 2
+    f_n = b * design.f_nb
+    k_vr_n = design.k_b * b * b / (1 - b * b)
+    rc = 1 / (2 * math.pi * f_n * math.sqrt(1 - k * k))
+    g = 1 + math.cos(2 * phi) / math.sin(phi) ** 2
+    h_n = 1 + k * k / (1 - k * k + 1 / (2j * math.pi * f_n * rc))
+    k_sc = (1 - a) * k_vr_n / g / h_n.real
+    k_cage = a * k_vr_n
+    kb = design.k_b * (1 + 1j * design.eta_b)
+    rows = []
+    for f in frequencies:
+        w = 2 * math.pi * f
+        h = 1 + k * k / (1 - k * k + 1 / (1j * w * rc))
+        ks = k_sc * h
+        kvr = k_cage + ks * g
+        keff = kb * kvr / (kb + kvr)
+        c = 1 / (-w * w * m + keff)
+        ft = c * keff
+        fs = design.f_in * ft * math.tan(phi) * (1 - k_cage / kvr)
+        p = k * k * abs(fs) ** 2 / (k_sc * abs(1 + 1 / (1j * w * rc)) ** 2 * rc)
+        rows.append((ft, c, ks, kvr, fs, (ks.imag / ks.real), (kvr.imag / kvr.real), p / 2,
+                     20 * math.log10(abs(ft)), cmath.phase(ft)))
+    return rows
+
+
+def bench_core(repeat: int) -> dict:
+    design = Design()
+    f = frequency_grid(design.f_min, design.f_max, design.points)
+    vec = timeit(lambda: compute_spectra(design), repeat)
+    loop = timeit(lambda: scalar_loop(design, f), max(20, repeat // 20))
+    spectra = compute_spectra(design)
+    checks = timeit(lambda: design_checks(design, spectra), repeat)
+    return {"compute_spectra_2001": stats(vec), "scalar_loop_2001": stats(loop),
+            "design_checks": stats(checks),
+            "speedup_vs_scalar_loop": statistics.median(loop) / statistics.median(vec)}
+
+
+def bench_server_update(repeat: int) -> dict:
+    """One parameter change → every data source and the summary assigned (no browser)."""
+    from bokeh.document import Document
+
+    from app.explorer import Explorer
+
+    explorer = Explorer()
+    doc = Document()
+    for fig in explorer.plots.figures.values():
+        doc.add_root(fig)  # attached models, as in a session (events are generated)
+    widget = explorer.controls.widgets["kappa"]
+    values = [0.70, 0.71]
+    i = [0]
+
+    def move():
+        i[0] ^= 1
+        widget.value = values[i[0]]
+
+    return stats(timeit(move, repeat))
+
+
+# -- notebook way: recompute, then redraw five plots with matplotlib ---------------------------
+def bench_matplotlib(repeat: int) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 2, figsize=(12, 9), dpi=100)
+    values = [0.70, 0.71]
+    i = [0]
+
+    def redraw():
+        i[0] ^= 1
+        s = compute_spectra(Design(kappa=values[i[0]]))
+        f = s.frequency_hz
+        panels = [(20 * np.log10(np.abs(s.force_transmissibility)), "FT [dB]", "linear"),
+                  (np.abs(s.dynamic_compliance) * 1e6, "|c| [µm/N]", "log"),
+                  (s.ring_loss_factor, "η", "linear"),
+                  (s.power_mean * 1e3, "P_mean [mW]", "log"),
+                  (s.ring_stiffness.real / 1e6, "Re k [N/µm]", "linear")]
+        for ax, (y, label, yscale) in zip(axes.flat, panels):
+            ax.clear()
+            ax.plot(f, y)
+            ax.set_xscale("log")
+            ax.set_yscale(yscale)
+            ax.set_ylabel(label)
+            ax.axvline(s.derived.f_n_target_hz, ls="--")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+
+    return stats(timeit(redraw, max(20, repeat // 10), warmup=2))
+
+
+# -- 2./3. browser -------------------------------------------------------------------------------
+E2E_JS = """
+([sourceName, textName]) => { window.__done = new Promise(resolve => {
+  const doc = Bokeh.documents[0];
+  const source = doc.get_model_by_name(sourceName);
+  const text = doc.get_model_by_name(textName) ||
+    [...doc.all_models].find(m => typeof m.text === "string" && m.text.includes("peak-ft"));
+  let t0 = null, dataAt = null, textAt = null, done = false;
+  const finish = () => {
+    if (done || dataAt === null || textAt === null) return;
+    done = true;
+    requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0)));
+  };
+  window.addEventListener("keydown", () => { t0 = performance.now(); }, {capture: true, once: true});
+  source.properties.data.change.connect(() => { if (t0 !== null && dataAt === null) { dataAt = performance.now(); finish(); } });
+  text.properties.text.change.connect(() => { if (t0 !== null && textAt === null) { textAt = performance.now(); finish(); } });
+}); }
+"""
+
+
+def _rss_kb(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise RuntimeError("no VmRSS")
+
+
+def _start(argv, port):
+    from app.browser import wait_until_live
+
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            cwd=ROOT)
+    wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+    return proc
+
+
+def _stop(proc):
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def bench_browser(presses: int, loads: int, sessions: int) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    from app.browser import free_port, launch, wait_for_render
+
+    port_app, port_floor = free_port(), free_port()
+    app = _start([sys.executable, "-m", "vibring_core", "serve", "--port", str(port_app)],
+                 port_app)
+    floor = _start([sys.executable, str(ROOT / "benchmarks" / "floor_app.py"), str(port_floor)],
+                   port_floor)
+    out = {}
+    try:
+        with sync_playwright() as pw:
+            browser = launch(pw)
+            for name, url, ready in (
+                    ("explorer", f"http://127.0.0.1:{port_app}/", wait_for_render),
+                    ("floor", f"http://127.0.0.1:{port_floor}/",
+                     lambda pg: pg.wait_for_selector("#peak-ft"))):
+                ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+                page = ctx.new_page()
+                received = []
+                page.on("websocket", lambda ws: ws.on(
+                    "framereceived", lambda payload: received.append(
+                        len(payload) if isinstance(payload, (bytes, str)) else 0)))
+                page.goto(url)
+                ready(page)
+                page.wait_for_timeout(500)
+                lat = []
+                bytes_per = []
+                handle = page.locator(".noUi-handle").first
+                handle.focus()
+                for n in range(presses + 5):
+                    page.evaluate(E2E_JS, ["source_ft", "headline"])  # arms window.__done
+                    received.clear()
+                    page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
+                    value = page.evaluate("() => window.__done")
+                    page.wait_for_timeout(40)
+                    if n >= 5:  # warm-up presses dropped
+                        lat.append(value / 1e3)
+                        bytes_per.append(sum(received))
+                out[name] = {**stats(lat), "bytes_per_update_p50": statistics.median(bytes_per)}
+                ctx.close()
+            # first-page-load time and memory per session, explorer only
+            load_times = []
+            for _ in range(loads):
+                ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+                page = ctx.new_page()
+                t = time.perf_counter()
+                page.goto(f"http://127.0.0.1:{port_app}/")
+                wait_for_render(page)
+                load_times.append(time.perf_counter() - t)
+                ctx.close()
+            out["first_load"] = stats(load_times)
+            time.sleep(1.0)
+            rss0 = _rss_kb(app.pid)
+            ctxs = []
+            for _ in range(sessions):
+                ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+                page = ctx.new_page()
+                page.goto(f"http://127.0.0.1:{port_app}/")
+                wait_for_render(page)
+                ctxs.append(ctx)
+            time.sleep(1.0)
+            rss1 = _rss_kb(app.pid)
+            out["memory_per_session_mb"] = (rss1 - rss0) / sessions / 1024
+            out["server_rss_mb"] = rss1 / 1024
+            for ctx in ctxs:
+                ctx.close()
+            browser.close()
+    finally:
+        _stop(app)
+        _stop(floor)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presses", type=int, default=60)
+    parser.add_argument("--repeat", type=int, default=400)
+    parser.add_argument("--loads", type=int, default=5)
+    parser.add_argument("--sessions", type=int, default=5)
+    parser.add_argument("--output", default=str(ROOT / "benchmarks" / "results.json"))
+    parser.add_argument("--no-browser", action="store_true")
+    args = parser.parse_args(argv)
+
+    results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
+                           "platform": platform.platform(),
+                           "numpy": np.__version__}}
+    results["core"] = bench_core(args.repeat)
+    results["server_update"] = bench_server_update(args.repeat // 4)
+    results["matplotlib_redraw"] = bench_matplotlib(args.repeat)
+    if not args.no_browser:
+        results["browser"] = bench_browser(args.presses, args.loads, args.sessions)
+
+    core, mpl = results["core"], results["matplotlib_redraw"]
+    rows = [
+        ("compute_spectra, 2001 points", core["compute_spectra_2001"]),
+        ("scalar Python loop, 2001 points", core["scalar_loop_2001"]),
+        ("design_checks (spectra given)", core["design_checks"]),
+        ("server-side update (sources + summary)", results["server_update"]),
+        ("recompute + matplotlib redraw to PNG", mpl),
+    ]
+    ratios = {"core_speedup_vs_scalar_loop": core["speedup_vs_scalar_loop"]}
+    if "browser" in results:
+        b = results["browser"]
+        rows += [("end to end: explorer", b["explorer"]), ("end to end: framework floor",
+                                                          b["floor"]),
+                 ("first page load: explorer", b["first_load"])]
+        ratios["explorer_p50_over_floor_p50"] = b["explorer"]["p50_ms"] / b["floor"]["p50_ms"]
+        ratios["explorer_p50_over_matplotlib_p50"] = b["explorer"]["p50_ms"] / mpl["p50_ms"]
+        ratios["server_update_share_of_e2e"] = (results["server_update"]["p50_ms"]
+                                                / b["explorer"]["p50_ms"])
+    results["ratios"] = ratios
+    print(f"{'measurement':<42} {'p50 [ms]':>10} {'p95 [ms]':>10} {'n':>6}")
+    for label, st in rows:
+        print(f"{label:<42} {st['p50_ms']:>10.3f} {st['p95_ms']:>10.3f} {st['n']:>6}")
+    if "browser" in results:
+        b = results["browser"]
+        print(f"websocket bytes per update (p50): explorer {b['explorer']['bytes_per_update_p50']:.0f}"
+              f", floor {b['floor']['bytes_per_update_p50']:.0f}")
+        print(f"server memory per session: {b['memory_per_session_mb']:.1f} MB "
+              f"(server RSS {b['server_rss_mb']:.0f} MB with {args.sessions} sessions)")
+    for k, v in ratios.items():
+        print(f"{k}: {v:.3f}")
+    Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
