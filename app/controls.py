@@ -109,8 +109,11 @@ class Controls(pn.viewable.Viewer):
         self._syncing = False
         self.widgets = {}
         self.errors = {}
+        self._shown: dict = {}  # what each widget shows (display units), to skip no-op syncs
+        self._shown_errors: dict = {}
         for name in CONTROL_SPECS:
             w = make_widget(name, getattr(design, name))
+            self._shown[name] = w.value
             w.param.watch(self._changed, "value")
             self.widgets[name] = w
             self.errors[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
@@ -134,22 +137,36 @@ class Controls(pn.viewable.Viewer):
             return
         name = next(n for n, w in self.widgets.items() if w is event.obj)
         value = event.new
+        self._shown[name] = value
         if isinstance(value, float) and not math.isfinite(value):
             value = float("nan")  # let the core produce the message
         self._on_change({name: to_si(name, value)})
 
     def show(self, design: Design, errors: dict[str, str]) -> None:
-        """Show the design's values (last good state) and the current error messages."""
+        """Show the design's values (last good state) and the current error messages.
+
+        Only what differs is sent: on an ordinary slider move nothing here changes.
+        """
+        values = design.inputs()
         self._syncing = True
         try:
             for name, w in self.widgets.items():
-                shown = to_display(name, getattr(design, name))
-                if w.value != shown:
-                    w.value = shown
+                target = to_display(name, values[name])
+                shown = self._shown[name]
+                if target is None or shown is None or isinstance(target, int):
+                    same = target == shown
+                else:
+                    same = math.isclose(target, shown, rel_tol=1e-12, abs_tol=0.0)
+                if not same:
+                    w.value = target
+                    self._shown[name] = target
         finally:
             self._syncing = False
         for name, pane in self.errors.items():
             message = errors.get(name)
+            if self._shown_errors.get(name) == message:
+                continue
+            self._shown_errors[name] = message
             pane.object = f"⚠ {message}" if message else ""
             pane.visible = bool(message)
 

@@ -50,6 +50,7 @@ class Explorer(pn.viewable.Viewer):
     def __init__(self, query: dict | None = None, **params):
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
+        self._url_callback = None
         self.summary = SummaryPanel()
         self.plots = SpectraPlots(extra=self.summary.derived)
         self.controls = Controls(self.state.design, self._apply)
@@ -111,9 +112,31 @@ class Explorer(pn.viewable.Viewer):
             self.controls.show(s.design, s.errors)
             self.plots.update(s.spectra, s.overlays(), s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
-            if update_url and pn.state.location is not None:
-                pn.state.location.update_query(**{k: _query_text(v)
-                                                  for k, v in s.query().items()})
+        if update_url:
+            self._schedule_url()
+
+    #: The URL follows the design once a drag pauses, not on every step (history stays clean
+    #: and the update path stays short).
+    URL_DELAY_MS = 250
+
+    def _schedule_url(self) -> None:
+        location, doc = pn.state.location, pn.state.curdoc
+        if location is None:
+            return
+        if doc is None or doc.session_context is None:
+            self._write_url(location)
+            return
+        if self._url_callback is not None:
+            try:
+                doc.remove_timeout_callback(self._url_callback)
+            except ValueError:  # already ran
+                pass
+        self._url_callback = doc.add_timeout_callback(lambda: self._write_url(location),
+                                                      self.URL_DELAY_MS)
+
+    def _write_url(self, location) -> None:
+        self._url_callback = None
+        location.update_query(**{k: _query_text(v) for k, v in self.state.query().items()})
 
     # -- downloads -----------------------------------------------------------------------
     def _csv(self):

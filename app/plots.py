@@ -45,6 +45,11 @@ class SpectraPlots(pn.viewable.Viewer):
         self._overlay_renderers: dict[str, list] = {name: [] for name in (*OVERLAYS, "ref")}
         self._overlay_items: dict[str, list[LegendItem]] = {name: [] for name in
                                                             (*OVERLAYS, "ref")}
+        # Per figure: the always-drawn renderers and legend items, and the overlay ones.
+        self._base: dict[str, tuple[list, list]] = {}
+        self._overlays_of: dict[str, dict[str, tuple]] = {}
+        self._legends: dict[str, Legend] = {}
+        self._shown_overlays: tuple | None = None
         self.x_range = Range1d(10.0, 10_000.0)
         for spec in PLOTS:
             self._build(*spec)
@@ -87,6 +92,7 @@ class SpectraPlots(pn.viewable.Viewer):
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
         items = []
+        overlays_here = {}
         main = fig.line("f", "y", source=source, line_color=theme.BLUE, line_width=2.4)
         items.append(LegendItem(label=PRIMARY_LABEL[key], renderers=[main]))
         if secondary:
@@ -100,17 +106,26 @@ class SpectraPlots(pn.viewable.Viewer):
             self._overlay_renderers[name].append(r)
             item = LegendItem(label=name, renderers=[r], visible=False)
             self._overlay_items[name].append(item)
-            items.append(item)
+            overlays_here[name] = (r, item)
         ref = fig.line("f", "ref", source=source, line_color=theme.REFERENCE_COLOUR,
                        line_width=2.0, line_dash="dashed", visible=False)
         self._overlay_renderers["ref"].append(ref)
         ref_item = LegendItem(label="pinned reference", renderers=[ref], visible=False)
         self._overlay_items["ref"].append(ref_item)
-        items.append(ref_item)
+        overlays_here["ref"] = (ref, ref_item)
+        base_renderers = [r for r in fig.renderers if all(r is not o[0] for o in
+                                                          overlays_here.values())]
+        # Hidden overlays are detached from the figure: a renderer on the plot's source
+        # re-processes every data change even when invisible.
+        fig.renderers = base_renderers
+        fig.y_range.only_visible = True
+        self._base[key] = (base_renderers, list(items))
+        self._overlays_of[key] = overlays_here
         legend = Legend(items=items, orientation="horizontal", label_text_font_size="11px",
                         glyph_width=18, spacing=8, padding=2, margin=0, click_policy="hide",
                         border_line_alpha=0, location="top_left")
         fig.add_layout(legend, "above")
+        self._legends[key] = legend
         span = Span(location=800.0, dimension="height", line_dash="dashed",
                     line_color=theme.GREY, line_width=1.2)
         fig.add_layout(span)
@@ -142,14 +157,12 @@ class SpectraPlots(pn.viewable.Viewer):
             data["ref"] = primary(reference) if reference is not None else (
                 np.zeros_like(f) if zeros is None else zeros)
             self._assign(self.sources[key], data)
-        for name in (*OVERLAYS, "ref"):
-            shown = name in overlays if name != "ref" else reference is not None
-            for r in self._overlay_renderers[name]:
-                r.visible = shown
-            for item in self._overlay_items[name]:
-                item.visible = shown
-                if shown and name != "ref":
-                    item.label = {"value": overlays[name][0]}
+        shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
+        if reference is not None:
+            shown += (("ref", "pinned reference"),)
+        if shown != self._shown_overlays:
+            self._show_overlays(dict(shown))
+            self._shown_overlays = shown
         target = spectra.derived.f_n_target_hz
         for span in self._target_spans:
             span.location = target
@@ -158,6 +171,21 @@ class SpectraPlots(pn.viewable.Viewer):
         self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
         if (self.x_range.start, self.x_range.end) != (float(f[0]), float(f[-1])):
             self.x_range.update(start=float(f[0]), end=float(f[-1]))
+
+    def _show_overlays(self, labels: dict[str, str]) -> None:
+        """Attach the shown overlays (with their legend labels) and detach the others."""
+        for name in (*OVERLAYS, "ref"):
+            for r in self._overlay_renderers[name]:
+                r.visible = name in labels
+            for item in self._overlay_items[name]:
+                item.visible = name in labels
+                if name in labels:
+                    item.label = {"value": labels[name]}
+        for key, fig in self.figures.items():
+            renderers, items = self._base[key]
+            extra = [self._overlays_of[key][name] for name in labels]
+            fig.renderers = renderers + [r for r, _ in extra]
+            self._legends[key].items = items + [item for _, item in extra]
 
     @staticmethod
     def _assign(source: ColumnDataSource, data: dict) -> None:

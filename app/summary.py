@@ -88,9 +88,12 @@ class SummaryPanel(pn.viewable.Viewer):
                                     margin=(6, 16, 0, 16))
 
     def update(self, spectra: Spectra, checks: list[Check]) -> None:
-        self.headline.object = headline_html(spectra)
-        self.checks.object = checks_html(checks)
-        self.derived.object = derived_html(spectra)
+        """Swap the HTML of the panes whose text changed (unchanged panes send nothing)."""
+        for pane, text in ((self.headline, headline_html(spectra)),
+                           (self.checks, checks_html(checks)),
+                           (self.derived, derived_html(spectra))):
+            if pane.object != text:
+                pane.object = text
 
     def __panel__(self):
         return pn.Column(self.headline, self.checks, sizing_mode="stretch_width")

@@ -52,7 +52,7 @@ def test_kappa_slider_by_keyboard_changes_plots_and_peak(page, explorer_url):
     after_y = _js_column(page, "source_ft", "y")
     assert after_y != before_y
     assert _peak_text(page) != before_text
-    assert "kappa=0.75" in page.url
+    page.wait_for_function("() => location.search.includes('kappa=0.75')", timeout=5_000)
     assert page.console_errors == []
 
 
