@@ -18,9 +18,9 @@ OVERLAYS = ("p0", "p1", "p2")
 #: key, title, y label, y axis type, hover format, secondary column (label, colour, dash)
 PLOTS = (
     ("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "linear",
-     "@y{0.00} dB", ("baseline", "baseline, no ring", theme.BLACK, "dotted")),
+     "@y{0.00} dB", ("baseline", "no ring", theme.BLACK, "dotted")),
     ("compliance", "(b) Dynamic compliance |c| (Table 10, 7)", "|c| [µm/N]",
-     "log", "@y{0.000e} µm/N", ("baseline", "baseline, no ring", theme.BLACK, "dotted")),
+     "log", "@y{0.000e} µm/N", ("baseline", "no ring", theme.BLACK, "dotted")),
     ("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "linear", "@y{0.0000}",
      ("stack", "stack η", theme.SKY, "dashed")),
     ("power", "(d) Mean electrical power |P_L|/2 (eq 15)", "P_mean [mW]", "log",
@@ -28,7 +28,7 @@ PLOTS = (
     ("stiffness", "(e) Stiffness, real part (eqs 20, 42)", "Re k [N/µm]", "linear",
      "@y{0.0} N/µm", ("stack", "stack k", theme.SKY, "dashed")),
 )
-PRIMARY_LABEL = {"ft": "with ring", "compliance": "with ring", "loss": "ring η_vr",
+PRIMARY_LABEL = {"ft": "ring", "compliance": "ring", "loss": "ring η_vr",
                  "power": "P_mean", "stiffness": "ring k_vr"}
 
 
@@ -110,7 +110,7 @@ class SpectraPlots(pn.viewable.Viewer):
         ref = fig.line("f", "ref", source=source, line_color=theme.REFERENCE_COLOUR,
                        line_width=2.0, line_dash="dashed", visible=False)
         self._overlay_renderers["ref"].append(ref)
-        ref_item = LegendItem(label="pinned reference", renderers=[ref], visible=False)
+        ref_item = LegendItem(label="pinned", renderers=[ref], visible=False)
         self._overlay_items["ref"].append(ref_item)
         overlays_here["ref"] = (ref, ref_item)
         base_renderers = [r for r in fig.renderers if all(r is not o[0] for o in
@@ -122,7 +122,7 @@ class SpectraPlots(pn.viewable.Viewer):
         self._base[key] = (base_renderers, list(items))
         self._overlays_of[key] = overlays_here
         legend = Legend(items=items, orientation="horizontal", label_text_font_size="11px",
-                        glyph_width=18, spacing=8, padding=2, margin=0, click_policy="hide",
+                        glyph_width=16, spacing=6, padding=2, margin=0, click_policy="hide",
                         border_line_alpha=0, location="top_left")
         fig.add_layout(legend, "above")
         self._legends[key] = legend
@@ -159,7 +159,7 @@ class SpectraPlots(pn.viewable.Viewer):
             self._assign(self.sources[key], data)
         shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
         if reference is not None:
-            shown += (("ref", "pinned reference"),)
+            shown += (("ref", "pinned"),)
         if shown != self._shown_overlays:
             self._show_overlays(dict(shown))
             self._shown_overlays = shown
