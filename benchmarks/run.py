@@ -50,8 +50,9 @@ def stats(samples_s: list[float]) -> dict:
 
 
 # -- 1. core ---------------------------------------------------------------------------------
-def scalar_loop(design: Design, frequencies) -> list:
-    """The straightforward script: Table 10 one frequency at a time with cmath."""
+def scalar_loop(design: Design, frequencies) -> dict:
+    """The straightforward script: Table 10 one frequency at a time with cmath, producing the
+    same spectra as :class:`~vibring_core.Spectra` (lists instead of arrays)."""
     k, a, b = design.kappa, design.alpha, design.beta
     phi = math.radians(design.link_angle)
     m = design.k_b / (2 * math.pi * design.f_nb) ** 2
@@ -63,7 +64,11 @@ def scalar_loop(design: Design, frequencies) -> list:
     k_sc = (1 - a) * k_vr_n / g / h_n.real
     k_cage = a * k_vr_n
     kb = design.k_b * (1 + 1j * design.eta_b)
-    rows = []
+    out = {name: [] for name in ("force_transmissibility", "baseline_force_transmissibility",
+                                 "dynamic_compliance", "baseline_dynamic_compliance",
+                                 "stack_stiffness", "ring_stiffness", "stack_force",
+                                 "stack_loss_factor", "ring_loss_factor", "power_mean",
+                                 "power_peak")}
     for f in frequencies:
         w = 2 * math.pi * f
         h = 1 + k * k / (1 - k * k + 1 / (1j * w * rc))
@@ -71,20 +76,30 @@ def scalar_loop(design: Design, frequencies) -> list:
         kvr = k_cage + ks * g
         keff = kb * kvr / (kb + kvr)
         c = 1 / (-w * w * m + keff)
+        cb = 1 / (-w * w * m + kb)
         ft = c * keff
         fs = design.f_in * ft * math.tan(phi) * (1 - k_cage / kvr)
         p = k * k * abs(fs) ** 2 / (k_sc * abs(1 + 1 / (1j * w * rc)) ** 2 * rc)
-        rows.append((ft, c, ks, kvr, fs, (ks.imag / ks.real), (kvr.imag / kvr.real), p / 2,
-                     20 * math.log10(abs(ft)), cmath.phase(ft)))
-    return rows
+        for name, value in (("force_transmissibility", ft),
+                            ("baseline_force_transmissibility", cb * kb),
+                            ("dynamic_compliance", c), ("baseline_dynamic_compliance", cb),
+                            ("stack_stiffness", ks), ("ring_stiffness", kvr),
+                            ("stack_force", fs), ("stack_loss_factor", ks.imag / ks.real),
+                            ("ring_loss_factor", kvr.imag / kvr.real), ("power_mean", p / 2),
+                            ("power_peak", p)):
+            out[name].append(value)
+    return out
 
 
 def bench_core(repeat: int) -> dict:
     design = Design()
     f = frequency_grid(design.f_min, design.f_max, design.points)
+    spectra = compute_spectra(design)
+    reference = scalar_loop(design, f)
+    for name, values in reference.items():  # the two ways compute the same thing
+        np.testing.assert_allclose(getattr(spectra, name), values, rtol=1e-9)
     vec = timeit(lambda: compute_spectra(design), repeat)
     loop = timeit(lambda: scalar_loop(design, f), max(20, repeat // 20))
-    spectra = compute_spectra(design)
     checks = timeit(lambda: design_checks(design, spectra), repeat)
     return {"compute_spectra_2001": stats(vec), "scalar_loop_2001": stats(loop),
             "design_checks": stats(checks),
