@@ -136,11 +136,8 @@ class Controls(pn.viewable.Viewer):
         if self._syncing:
             return
         name = next(n for n, w in self.widgets.items() if w is event.obj)
-        value = event.new
-        self._shown[name] = value
-        if isinstance(value, float) and not math.isfinite(value):
-            value = float("nan")  # let the core produce the message
-        self._on_change({name: to_si(name, value)})
+        self._shown[name] = event.new
+        self._on_change({name: to_si(name, event.new)})
 
     def show(self, design: Design, errors: dict[str, str]) -> None:
         """Show the design's values (last good state) and the current error messages.

@@ -78,12 +78,11 @@ class Explorer(pn.viewable.Viewer):
             pn.widgets.FileDownload(callback=self._checks_json, filename="vibring-checks.json",
                                     label="Checks JSON", **download),
         ]
-        if query:
+        if query:  # a shared link: keep every valid value, explain every rejected one
             values, errors = parse_query(query)
             self.state.apply(values)
-            self.state.errors = {**self.state.errors, **{
-                k: f"Link value ignored, kept the default: {v}" for k, v in
-                self.state.errors.items() if k in values}, **errors}
+            self.state.errors = {**{k: f"Link value ignored, kept the default: {msg}"
+                                    for k, msg in self.state.errors.items()}, **errors}
         self.refresh(update_url=False)
 
     # -- actions -------------------------------------------------------------------------
