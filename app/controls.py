@@ -10,6 +10,7 @@ import math
 
 import panel as pn
 
+from vibring_core._validation import format_range
 from vibring_core.design import PARAMETER_INFO, Design
 
 #: name → (display unit, factor display→SI, widget kind, slider start, end, step, format)
@@ -50,9 +51,8 @@ def description(name: str) -> str:
     _, _, _, ref = PARAMETER_INFO[name]
     unit, factor = CONTROL_SPECS[name][:2]
     low, high = p.bounds
-    rng = (f"{'[' if p.inclusive_bounds[0] else '('}{low / factor:g}, "
-           f"{'inf' if high is None else f'{high / factor:g}'}"
-           f"{']' if p.inclusive_bounds[1] else ')'}")
+    rng = format_range(None if low is None else low / factor,
+                       None if high is None else high / factor, p.inclusive_bounds)
     optional = " Leave empty for none." if p.allow_None else ""
     return f"{p.doc} Report: {ref}. Valid: {rng} {unit}.{optional}"
 

@@ -6,18 +6,17 @@ Run with ``vibring serve`` or ``panel serve app/explorer.py``.
 from __future__ import annotations
 
 import io
-import math
 
 import panel as pn
 import param
 
-from vibring_core.design import PARAMETER_INFO, Design
+from vibring_core.design import PARAMETER_INFO
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from . import theme
 from .controls import Controls
 from .plots import SpectraPlots
-from .state import PRESETS, ExplorerState
+from .state import PRESETS, ExplorerState, query_text
 from .summary import SummaryPanel
 
 TITLE = "vibring · vibration-ring design explorer"
@@ -135,7 +134,7 @@ class Explorer(pn.viewable.Viewer):
 
     def _write_url(self, location) -> None:
         self._url_callback = None
-        location.update_query(**{k: _query_text(v) for k, v in self.state.query().items()})
+        location.update_query(**{k: query_text(v) for k, v in self.state.query().items()})
 
     # -- downloads -----------------------------------------------------------------------
     def _csv(self):
@@ -170,13 +169,6 @@ class Explorer(pn.viewable.Viewer):
 
     def __panel__(self):
         return pn.Row(pn.Column(*self.sidebar(), width=330), *self.main())
-
-
-def _query_text(value) -> str:
-    if isinstance(value, float) and math.isfinite(value) and value == int(value) and abs(
-            value) < 1e15:
-        return str(int(value)) if abs(value) >= 1 else repr(value)
-    return repr(value)
 
 
 def create_app() -> pn.template.BaseTemplate:

@@ -9,13 +9,13 @@ from vibring_core import Design, compute_spectra
 from vibring_core.export import spectra_json
 
 from .browser import launch, served_explorer, wait_for_render
-from .state import ExplorerState
+from .state import design_query, query_text
 
 
 def design_url(base: str, design: Design) -> str:
     """The explorer URL whose query string reproduces ``design``."""
-    query = ExplorerState(design=design.copy()).query()
-    return f"{base}/?{urllib.parse.urlencode({k: repr(v) for k, v in query.items()})}"
+    query = design_query(design)
+    return f"{base}/?{urllib.parse.urlencode({k: query_text(v) for k, v in query.items()})}"
 
 
 def snapshot(design: Design, output_dir: str, width: int = 1600, height: int = 1000

@@ -136,12 +136,24 @@ class ExplorerState(param.Parameterized):
         return cached[1]
 
     def query(self) -> dict:
-        """The design as URL query values (every core parameter, and the optional ones set)."""
-        d = self.design
-        out = {name: getattr(d, name) for name in CORE_PARAMETERS}
-        defaults = Design()
-        for name in ("capacitance", "rated_voltage", "deflection_ratio", *GRID):
-            value = getattr(d, name)
-            if value is not None and value != getattr(defaults, name):
-                out[name] = value
-        return out
+        """The current design as URL query values (see :func:`design_query`)."""
+        return design_query(self.design)
+
+
+def design_query(design: Design) -> dict:
+    """A design as URL query values: every core parameter, and the optional ones that differ
+    from their defaults."""
+    out = {name: getattr(design, name) for name in CORE_PARAMETERS}
+    defaults = Design()
+    for name in ("capacitance", "rated_voltage", "deflection_ratio", *GRID):
+        value = getattr(design, name)
+        if value is not None and value != getattr(defaults, name):
+            out[name] = value
+    return out
+
+
+def query_text(value) -> str:
+    """A query value as short text: ``45`` for 45.0, ``0.75``, ``1e-06``."""
+    if isinstance(value, float) and value.is_integer() and 1 <= abs(value) < 1e15:
+        return str(int(value))
+    return repr(value)

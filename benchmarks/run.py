@@ -9,7 +9,6 @@ machine). Latencies are reported as p50 and p95.
 from __future__ import annotations
 
 import argparse
-import cmath
 import io
 import json
 import math
