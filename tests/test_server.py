@@ -103,3 +103,31 @@ def test_serve_bad_options(argv, pattern):
                           text=True, timeout=60)
     assert proc.returncode == 2
     assert re.search(pattern, proc.stderr) and "Traceback" not in proc.stderr
+
+
+def test_invalid_vibring_port_environment_is_a_clear_error():
+    proc = subprocess.run([sys.executable, "-m", "vibring_core", "serve"], capture_output=True,
+                          text=True, timeout=60, env={**os.environ, "VIBRING_PORT": "abc"})
+    assert proc.returncode == 2
+    assert "VIBRING_PORT must be an integer in [1, 65535]; got 'abc'" in proc.stderr
+
+
+@pytest.mark.parametrize("size,pattern", [
+    ({"width": 100}, r"width must be in \[320, 8000\] px; got 100"),
+    ({"height": 9000}, r"height must be in \[320, 8000\] px; got 9000"),
+])
+def test_snapshot_size_validation(tmp_path, size, pattern):
+    from app.snapshot import snapshot
+    from vibring_core import Design
+
+    with pytest.raises(ValueError, match=pattern):
+        snapshot(Design(), str(tmp_path), **size)
+    assert not any(tmp_path.iterdir()), "nothing is written for a rejected size"
+
+
+def test_snapshot_rejects_an_invalid_design_before_starting_a_browser(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "vibring_core", "snapshot", "--output",
+                           str(tmp_path), "--f-min", "5e4"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and "f_min must be less than f_max" in proc.stderr
+    assert not any(tmp_path.iterdir())
