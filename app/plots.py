@@ -50,6 +50,7 @@ class SpectraPlots(pn.viewable.Viewer):
         self._overlays_of: dict[str, dict[str, tuple]] = {}
         self._legends: dict[str, Legend] = {}
         self._shown_overlays: tuple | None = None
+        self._overlay_drawn: dict = {}  # (plot, overlay) → the spectra last drawn there
         self.x_range = Range1d(10.0, 10_000.0)
         for spec in PLOTS:
             self._build(*spec)
@@ -145,17 +146,20 @@ class SpectraPlots(pn.viewable.Viewer):
         """
         f = spectra.frequency_hz
         cols = series.columns(spectra)
-        zeros = None
+        zeros = np.zeros(f.size, dtype=np.float32)
+        sources = {name: overlays[name][1] if name in overlays else None for name in OVERLAYS}
+        sources["ref"] = reference
         for key, *_ in PLOTS:
             data = {"f": f, **cols[key]}
             primary = series.PRIMARY[key]
-            for name in OVERLAYS:
-                if name in overlays:
-                    data[name] = primary(overlays[name][1])
-                else:
-                    data[name] = zeros = np.zeros_like(f) if zeros is None else zeros
-            data["ref"] = primary(reference) if reference is not None else (
-                np.zeros_like(f) if zeros is None else zeros)
+            # Overlay and reference columns are derived again only when their spectra change
+            # (preset, pin, grid), not on every move of the design's own sliders.
+            new_grid = len(self.sources[key].data["f"]) != f.size
+            for name, other in sources.items():
+                if not new_grid and self._overlay_drawn.get((key, name), ...) is other:
+                    continue
+                data[name] = zeros if other is None else primary(other)
+                self._overlay_drawn[(key, name)] = other
             self._assign(self.sources[key], data)
         shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
         if reference is not None:
@@ -196,7 +200,7 @@ class SpectraPlots(pn.viewable.Viewer):
         """
         data = {k: np.asarray(v, dtype=np.float32) for k, v in data.items()}
         old = source.data
-        if set(old) != set(data) or len(old["f"]) != len(data["f"]):
+        if len(old["f"]) != len(data["f"]):  # a new grid: every column is new
             source.data = data
             return
         changed = {k: v for k, v in data.items() if not np.array_equal(old[k], v)}

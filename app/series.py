@@ -17,8 +17,16 @@ def ft_db(s: Spectra) -> np.ndarray:
     return 20.0 * np.log10(np.abs(s.force_transmissibility))
 
 
+def _gap_if_unbounded(values: np.ndarray) -> np.ndarray:
+    """The undamped baseline is unbounded exactly at f_n,b: leave a gap there (NaN breaks the
+    line in Bokeh and is ignored by auto-ranging) instead of an infinite sample."""
+    return values if np.all(np.isfinite(values)) else np.where(np.isfinite(values), values,
+                                                               np.nan)
+
+
 def baseline_ft_db(s: Spectra) -> np.ndarray:
-    return 20.0 * np.log10(np.abs(s.baseline_force_transmissibility))
+    with np.errstate(over="ignore"):
+        return _gap_if_unbounded(20.0 * np.log10(np.abs(s.baseline_force_transmissibility)))
 
 
 def compliance_um_per_n(s: Spectra) -> np.ndarray:
@@ -27,7 +35,7 @@ def compliance_um_per_n(s: Spectra) -> np.ndarray:
 
 
 def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
-    return np.abs(s.baseline_dynamic_compliance) * 1e6
+    return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance) * 1e6)
 
 
 def ring_stiffness_n_per_um(s: Spectra) -> np.ndarray:

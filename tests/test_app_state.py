@@ -202,3 +202,31 @@ def test_importing_the_app_does_not_call_pn_extension():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "0"
+
+
+def test_grid_changes_keep_every_column_with_overlays_and_without(explorer):
+    for points in (501, 2001, 501):
+        explorer.controls.widgets["points"].value = points
+        for src in explorer.plots.sources.values():
+            assert {len(v) for v in src.data.values()} == {points}
+            assert {"f", "y", "p0", "p1", "p2", "ref"} <= set(src.data)
+    explorer.load_preset("case2")
+    explorer.pin()
+    explorer.controls.widgets["points"].value = 301
+    ref = compute_spectra(Design(kappa=0.7, eta_b=0.0, points=301))
+    np.testing.assert_allclose(explorer.plots.sources["loss"].data["p1"], ref.ring_loss_factor,
+                               rtol=DISPLAY_RTOL)
+    np.testing.assert_allclose(explorer.plots.sources["loss"].data["ref"], ref.ring_loss_factor,
+                               rtol=DISPLAY_RTOL)
+
+
+def test_unbounded_baseline_sample_is_a_gap_not_a_number():
+    from test_properties import EXACT_RESONANCE
+
+    e = Explorer(state=ExplorerState(design=Design(**EXACT_RESONANCE)))
+    data = e.plots.sources["ft"].data
+    gap = ~np.isfinite(data["baseline"])
+    assert gap.sum() == 1 and np.isnan(data["baseline"][gap]).all()
+    assert np.all(np.isfinite(data["y"]))
+    assert "unbounded baseline" in e.summary.headline.object
+    assert "nan" not in e.summary.headline.object.lower()

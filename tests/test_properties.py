@@ -4,13 +4,15 @@ The open ends of singular ranges are sampled down to 1e-6 of their bound: closer
 over- or underflow (e.g. cot² of a link angle below 1e-150°), which is numerics, not physics.
 """
 
+import os
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vibring_core import Design, compute_spectra, design_checks, stack
 from vibring_core.checks import STATUSES
-from vibring_core.export import spectra_json
+from vibring_core.export import spectra_csv, spectra_json
 
 
 def _open(lo, hi, margin=1e-6):
@@ -31,7 +33,30 @@ designs = st.builds(
     points=st.integers(2, 600),
 )
 
-SETTINGS = settings(max_examples=60, deadline=None)
+#: 60 examples per property by default; VIBRING_HYPOTHESIS_EXAMPLES=2000 for a deeper search.
+SETTINGS = settings(max_examples=int(os.environ.get("VIBRING_HYPOTHESIS_EXAMPLES", "60")),
+                    deadline=None)
+
+#: Found by hypothesis: a 64-point grid from 10 Hz hits f_n,b = 1000 Hz exactly, and with
+#: k_b = 1000 N/m the undamped baseline's denominator is exactly zero there.
+EXACT_RESONANCE = dict(kappa=0.5, alpha=0.0, beta=0.5, link_angle=1.0, f_nb=1000.0, k_b=1000.0,
+                       eta_b=0.0, f_in=1.0, points=64)
+
+
+def test_undamped_baseline_exactly_at_resonance_is_unbounded_not_nan():
+    import json
+
+    s = compute_spectra(Design(**EXACT_RESONANCE))
+    hit = np.flatnonzero(s.frequency_hz == 1000.0)
+    assert hit.size == 1
+    assert np.isinf(s.baseline_force_transmissibility.real[hit[0]])
+    assert s.baseline_force_transmissibility.imag[hit[0]] == 0.0
+    assert np.sum(~np.isfinite(s.baseline_force_transmissibility)) == 1
+    data = json.loads(spectra_json(s))
+    assert data["baseline_force_transmissibility"]["re"][hit[0]] is None
+    assert data["summary"]["baseline_peak_ft_db"] is None
+    row = spectra_csv(s).splitlines()[1 + hit[0]].split(",")
+    assert row[3] == "" and row[0] == "1000"
 
 
 @SETTINGS
@@ -42,7 +67,14 @@ def test_outputs_are_finite_and_serialisable(design):
                  "ring_stiffness", "stack_force", "stack_loss_factor", "ring_loss_factor",
                  "power_mean", "power_peak"):
         assert np.all(np.isfinite(getattr(s, name))), name
-    spectra_json(s)  # raises on NaN or infinity
+    # The baseline is unbounded only where it must be: undamped, exactly at resonance.
+    for name in ("baseline_force_transmissibility", "baseline_dynamic_compliance"):
+        values = getattr(s, name)
+        assert not np.any(np.isnan(values)), name
+        if design.eta_b > 0:
+            assert np.all(np.isfinite(values)), name
+    spectra_json(s)  # raises on NaN or on an infinity other than the unbounded baseline
+    spectra_csv(s)
     assert all(c.status in STATUSES for c in design_checks(design, s))
 
 

@@ -50,15 +50,42 @@ def dynamic_compliance(frequency_hz, mass, k_eff):
     Returns
     -------
     ndarray
-        Complex compliance [m/N].
+        Complex compliance [m/N]. Exactly at an undamped resonance (a real ``k~_eff`` equal to
+        ``(2πf)² m_s``, e.g. the baseline with ``η_b = 0`` at ``f = f_n,b``) it is unbounded and
+        returned as ``inf`` (real part), never NaN.
     """
     f = as_float(frequency_hz)
-    return 1.0 / (k_eff - (f * f) * (TWO_PI**2 * mass))
+    denominator = k_eff - (f * f) * (TWO_PI**2 * mass)
+    return _reciprocal(denominator)
+
+
+def _reciprocal(z):
+    """``1/z`` with ``inf + 0j`` where ``z == 0`` (numpy would give ``inf + nan j`` and warn)."""
+    z = np.asarray(z)
+    zero = z == 0
+    if not np.any(zero):
+        return 1.0 / z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(zero, complex(np.inf, 0.0), 1.0 / np.where(zero, 1.0, z))
 
 
 def force_transmissibility(frequency_hz, mass, k_eff):
-    """Force transmissibility ``FT = F_out/F_in = k~_eff / (−(2πf)² m_s + k~_eff)`` (eq 4) [-]."""
-    return k_eff * dynamic_compliance(frequency_hz, mass, k_eff)
+    """Force transmissibility ``FT = F_out/F_in = k~_eff / (−(2πf)² m_s + k~_eff)`` (eq 4) [-].
+
+    ``inf`` exactly at an undamped resonance (see :func:`dynamic_compliance`).
+    """
+    compliance = dynamic_compliance(frequency_hz, mass, k_eff)
+    return _times_unbounded(compliance, k_eff)
+
+
+def _times_unbounded(compliance, stiffness):
+    """``c·k`` keeping ``inf`` entries as ``inf + 0j`` (``inf·k`` would make a NaN part)."""
+    unbounded = np.isinf(compliance)
+    with np.errstate(over="ignore"):  # a (numerically) undamped resonance may overflow to inf
+        if not np.any(unbounded):
+            return compliance * stiffness
+        with np.errstate(invalid="ignore"):
+            return np.where(unbounded, complex(np.inf, 0.0), compliance * stiffness)
 
 
 def ring_stiffness_for_shift(k_b, beta):

@@ -1,7 +1,9 @@
 """Serialisation of results: the JSON and CSV formats of the CLI and of the explorer's downloads.
 
 SI units throughout; complex arrays as ``{"re": [...], "im": [...]}``. Output never holds NaN
-or infinity: :func:`spectra_json` raises ``ValueError`` instead.
+or infinity. The one unbounded value the model has, the undamped baseline (``η_b = 0``) exactly
+at ``f = f_n,b``, is written as ``null`` in JSON and as an empty field in CSV; any other
+non-finite number makes :func:`spectra_json` and :func:`spectra_csv` raise ``ValueError``.
 """
 
 from __future__ import annotations
@@ -33,15 +35,28 @@ REAL_SERIES = (
 )
 
 
+#: Series that may be unbounded (``inf``): the undamped baseline at its resonance.
+UNBOUNDED_OK = {"baseline_force_transmissibility", "baseline_dynamic_compliance"}
+
+
+def _as_list(values: np.ndarray, attr: str) -> list:
+    if np.all(np.isfinite(values)):
+        return values.tolist()
+    if attr not in UNBOUNDED_OK or np.any(np.isnan(values)):
+        raise ValueError(f"{attr} holds a non-finite number (NaN or infinity); the design is "
+                         "outside the range the model can evaluate")
+    return [v if np.isfinite(v) else None for v in values.tolist()]
+
+
 def spectra_dict(spectra: Spectra) -> dict:
     """The result as plain Python data (lists and floats), in the CLI's JSON layout."""
     out = {"inputs": dict(spectra.inputs), "frequency_hz": spectra.frequency_hz.tolist()}
     for key, attr, _ in COMPLEX_SERIES:
         values = getattr(spectra, attr)
         if values is not None:
-            out[key] = {"re": values.real.tolist(), "im": values.imag.tolist()}
+            out[key] = {"re": _as_list(values.real, attr), "im": _as_list(values.imag, attr)}
     for key, attr, _ in REAL_SERIES:
-        out[key] = getattr(spectra, attr).tolist()
+        out[key] = _as_list(getattr(spectra, attr), attr)
     out["derived"] = spectra.derived.to_dict()
     out["summary"] = spectra.summary.to_dict()
     return out
@@ -81,14 +96,27 @@ def csv_columns(spectra: Spectra) -> list[tuple[str, np.ndarray]]:
 def spectra_csv(spectra: Spectra) -> str:
     """One row per frequency, a header naming each column and its unit."""
     cols = csv_columns(spectra)
+    for (_, values), attr in zip(cols, _csv_attributes(spectra)):
+        if not np.all(np.isfinite(values)):
+            _as_list(values, attr)  # raises unless this is the unbounded baseline
     table = np.column_stack([np.ravel(v) for _, v in cols])
-    if not np.all(np.isfinite(table)):
-        raise ValueError("the result holds a non-finite number (NaN or infinity); the design "
-                         "is outside the range the model can evaluate")
     buf = io.StringIO()
     buf.write(",".join(h for h, _ in cols) + "\n")
-    np.savetxt(buf, table, delimiter=",", fmt="%.17g")
+    if np.all(np.isfinite(table)):
+        np.savetxt(buf, table, delimiter=",", fmt="%.17g")
+    else:  # unbounded baseline samples become empty fields
+        for row in table:
+            buf.write(",".join(f"{v:.17g}" if np.isfinite(v) else "" for v in row) + "\n")
     return buf.getvalue()
+
+
+def _csv_attributes(spectra: Spectra) -> list[str]:
+    """The Spectra attribute of each CSV column, in the order of :func:`csv_columns`."""
+    out = ["frequency_hz"]
+    for _, attr, _ in COMPLEX_SERIES:
+        if getattr(spectra, attr) is not None:
+            out += [attr, attr]
+    return out + [attr for _, attr, _ in REAL_SERIES]
 
 
 def checks_text(checks: list[Check]) -> str:

@@ -124,7 +124,8 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     dict of ndarray
         ``stack_stiffness`` k~ [N/m], ``ring_stiffness`` k~_vr [N/m], ``effective_stiffness``
         k~_eff [N/m], ``dynamic_compliance`` c [m/N], ``force_transmissibility`` FT [-],
-        ``baseline_force_transmissibility`` [-], ``baseline_dynamic_compliance`` [m/N],
+        ``baseline_force_transmissibility`` [-], ``baseline_dynamic_compliance`` [m/N] (both
+        ``inf`` exactly at ``f = f_n,b`` when ``η_b = 0``: the undamped peak is unbounded),
         ``external_force`` F_ext [N], ``stack_force`` F' [N] (compression positive),
         ``stack_loss_factor`` and ``ring_loss_factor`` [-] (``Im/Re`` of k~ and k~_vr),
         ``power_peak`` ``|P_L|`` [W], ``power_mean`` ``|P_L|/2`` [W], and ``stack_voltage`` V [V]
@@ -160,8 +161,8 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     if baseline:
         out["baseline_dynamic_compliance"] = driveline.dynamic_compliance(f, t.m_s,
                                                                           t.k_b_complex)
-        out["baseline_force_transmissibility"] = (out["baseline_dynamic_compliance"]
-                                                  * t.k_b_complex)
+        out["baseline_force_transmissibility"] = driveline._times_unbounded(
+            out["baseline_dynamic_compliance"], t.k_b_complex)
     if capacitance is not None:
         u = TWO_PI * f * t.rc
         out["stack_voltage"] = t.kappa * f_stack / (np.sqrt(capacitance * t.k_sc)
@@ -363,14 +364,16 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         coarse = (grid_spectra[0], _peak_rows(grid_spectra[1], capacitance))
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         f_peak, v_peak = refine_maxima(evaluate, band[0], band[1], count, coarse)
-    # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge).
+    # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge):
+    # there its level is sqrt(1+η²)/η, written in dB so that no η > 0 overflows.
     f_b = min(max(p["f_nb"], band[0]), band[1])
-    if p["eta_b"] == 0.0 and f_b == p["f_nb"]:
-        baseline_db = None
+    eta_b = p["eta_b"]
+    if f_b == p["f_nb"]:
+        baseline_db = (None if eta_b == 0.0 else
+                       float(10.0 * np.log10(1.0 + eta_b * eta_b) - 20.0 * np.log10(eta_b)))
     else:
         baseline = driveline.force_transmissibility(f_b, t.m_s, t.k_b_complex)
-        with np.errstate(divide="ignore"):
-            baseline_db = _finite_or_none(_db(np.abs(baseline)))
+        baseline_db = _finite_or_none(_db(np.abs(baseline)))
     peak_db = _finite_or_none(_db(v_peak[0]))
     k_ring_n = cage.ring_complex_stiffness(t.k_cage, t.k_sc * t.h_n, t.g)
     return Summary(
