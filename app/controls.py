@@ -164,6 +164,9 @@ class Controls(pn.viewable.Viewer):
             if self._shown_errors.get(name) == message:
                 continue
             self._shown_errors[name] = message
+            unit, factor = CONTROL_SPECS[name][:2]
+            if message and factor != 1.0:  # the core speaks SI; this control does not
+                message = f"{message} (SI units; this control is in {unit})"
             pane.object = f"⚠ {message}" if message else ""
             pane.visible = bool(message)
 

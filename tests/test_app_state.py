@@ -230,3 +230,14 @@ def test_unbounded_baseline_sample_is_a_gap_not_a_number():
     assert np.all(np.isfinite(data["y"]))
     assert "unbounded baseline" in e.summary.headline.object
     assert "nan" not in e.summary.headline.object.lower()
+
+
+def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
+    explorer.controls.widgets["capacitance"].value = 0.0  # µF
+    text = explorer.controls.errors["capacitance"].object
+    assert "capacitance must be in (0, 1]; got 0" in text and "this control is in µF" in text
+    assert explorer.state.design.capacitance is None
+    explorer.controls.widgets["f_min"].value = None
+    assert "f_min must be a number in (0, 1e+07]; got None" in (
+        explorer.controls.errors["f_min"].object)
+    assert explorer.controls.widgets["f_min"].value == 10.0
