@@ -176,9 +176,13 @@ def create_app() -> pn.template.BaseTemplate:
     pn.extension(raw_css=[theme.CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     explorer = Explorer(query=query)
-    # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts).
+    # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
+    # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
+    # again, and 22 roots cost ~0.3 s more per session than 7.
     template = pn.template.BootstrapTemplate(
-        title=TITLE, sidebar=explorer.sidebar(), main=explorer.main(), sidebar_width=330,
+        title=TITLE, sidebar=[pn.Column(*explorer.sidebar(), sizing_mode="stretch_width",
+                                        margin=0)],
+        main=explorer.main(), sidebar_width=330,
         header_background=theme.BLUE)
     template.explorer = explorer  # for tests and snapshots
     return template
