@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import panel as pn
-import param
 from bokeh.models import (ColumnDataSource, HoverTool, Label, Legend, LegendItem, Range1d,
                           Span)
 from bokeh.plotting import figure
@@ -34,8 +33,6 @@ PRIMARY_LABEL = {"ft": "ring", "compliance": "ring", "loss": "ring η_vr",
 
 class SpectraPlots(pn.viewable.Viewer):
     """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
-
-    overlay_labels = param.List(default=[], doc="Legend labels of the shown overlays.")
 
     def __init__(self, extra=None, **params):
         super().__init__(**params)

@@ -14,7 +14,7 @@ N_PER_UM = 1e6  # N/m per N/µm
 
 def ft_db(s: Spectra) -> np.ndarray:
     """Force transmissibility [dB]."""
-    return 20.0 * np.log10(np.abs(s.force_transmissibility))
+    return s.force_transmissibility_db
 
 
 def _gap_if_unbounded(values: np.ndarray) -> np.ndarray:

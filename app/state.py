@@ -75,7 +75,8 @@ class ExplorerState(param.Parameterized):
             except ValueError as exc:  # the model refused the combination: roll back all
                 for name in changes:
                     errors[name] = str(exc)
-                self.design.param.update(**{k: getattr(self._last_good, k) for k in changes})
+                good = self.spectra.inputs  # the inputs of the last good result
+                self.design.param.update(**{k: good[k] for k in changes})
                 changed = False
         self.errors = errors
         return changed
@@ -84,7 +85,6 @@ class ExplorerState(param.Parameterized):
         spectra = compute_spectra(self.design)
         checks = design_checks(self.design, spectra)
         self.spectra, self.checks = spectra, checks
-        self._last_good = self.design.copy()
 
     # -- presets, pinning ------------------------------------------------------------------
     def load_preset(self, key: str) -> None:
@@ -129,7 +129,7 @@ class ExplorerState(param.Parameterized):
         if self.reference is None:
             return None
         grid = {g: getattr(self.design, g) for g in GRID}
-        cached = getattr(self, "_reference_cache", None)
+        cached = self._reference_cache
         if cached is None or cached[0] != grid:
             cached = (grid, compute_spectra(self.reference.copy(**grid)))
             self._reference_cache = cached
