@@ -13,6 +13,8 @@ import panel as pn
 from vibring_core._validation import format_range
 from vibring_core.design import PARAMETER_INFO, Design
 
+from . import theme
+
 #: name → (display unit, factor display→SI, widget kind, slider start, end, step, format)
 CONTROL_SPECS = {
     "kappa": ("-", 1.0, "slider", 0.05, 0.99, 0.01, "0.00"),
@@ -95,6 +97,19 @@ def make_widget(name: str, value):
     return pn.widgets.FloatInput(value=shown, step=step, **common)
 
 
+#: Panel waits this long after a browser change before running its Python callback
+#: (``Syncable._debounce``, 50 ms by default) so that bursts coalesce. The explorer's whole
+#: server-side update takes ~2 ms, so its controls answer at once; changes that arrive while
+#: one is being handled still coalesce (Panel keeps the latest value of each property).
+DEBOUNCE_MS = 0
+
+
+def respond_immediately(widget) -> None:
+    """Drop Panel's debounce of browser changes for ``widget`` and its parts."""
+    for part in widget.select(pn.widgets.Widget):
+        part._debounce = DEBOUNCE_MS
+
+
 def help_icon(name: str):
     """A tooltip icon with the description, for widgets that have no ``description``."""
     return pn.widgets.TooltipIcon(value=description(name), margin=(24, 6, 0, 0), width=18)
@@ -113,10 +128,12 @@ class Controls(pn.viewable.Viewer):
         self._shown_errors: dict = {}
         for name in CONTROL_SPECS:
             w = make_widget(name, getattr(design, name))
+            respond_immediately(w)
             self._shown[name] = w.value
             w.param.watch(self._changed, "value")
             self.widgets[name] = w
             self.errors[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                             stylesheets=[theme.ERROR_CSS],
                                              margin=(0, 10), name=f"error_{name}",
                                              sizing_mode="stretch_width")
         self.cards = [

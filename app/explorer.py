@@ -13,7 +13,7 @@ import param
 from vibring_core.design import PARAMETER_INFO
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from . import theme
+from . import bokeh_fixes, theme
 from .controls import Controls
 from .plots import SpectraPlots
 from .state import PRESETS, ExplorerState, query_text
@@ -173,8 +173,12 @@ class Explorer(pn.viewable.Viewer):
 
 def create_app() -> pn.template.BaseTemplate:
     """One session's page: the template with the explorer, state from the URL query."""
-    pn.extension(raw_css=[theme.CSS], notifications=False)
+    # The page font is global; the explorer's own classes are given only to the panes that
+    # use them (raw_css would be copied into the shadow root of every one of ~200 components,
+    # and the browser matches it in each on every style pass).
+    pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
+    bokeh_fixes.install(pn.state.curdoc)
     explorer = Explorer(query=query)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
@@ -183,7 +187,7 @@ def create_app() -> pn.template.BaseTemplate:
         title=TITLE, sidebar=[pn.Column(*explorer.sidebar(), sizing_mode="stretch_width",
                                         margin=0)],
         main=explorer.main(), sidebar_width=330,
-        header_background=theme.BLUE)
+        header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
     return template
 

@@ -46,6 +46,9 @@ class SpectraPlots(pn.viewable.Viewer):
         self._base: dict[str, tuple[list, list]] = {}
         self._overlays_of: dict[str, dict[str, tuple]] = {}
         self._legends: dict[str, Legend] = {}
+        self._proxies: dict = {}  # plotted line → its legend proxy (see _build)
+        self._log_y: dict[str, bool] = {}
+        self._auto_y: dict[str, tuple] = {}  # the y range last set from the data, per plot
         self._shown_overlays: tuple | None = None
         self._overlay_drawn: dict = {}  # (plot, overlay) → the spectra last drawn there
         self.x_range = Range1d(10.0, 10_000.0)
@@ -76,7 +79,10 @@ class SpectraPlots(pn.viewable.Viewer):
         if secondary:
             data[secondary[0]] = empty
         source = ColumnDataSource(data=data, name=f"source_{key}")
+        y_range = Range1d(1e-3, 1.0) if y_type == "log" else Range1d(0.0, 1.0)
+        self._log_y[key] = y_type == "log"
         fig = figure(title=title, x_axis_type="log", y_axis_type=y_type, x_range=self.x_range,
+                     y_range=y_range,
                      height=265, min_width=270, sizing_mode="stretch_width",
                      tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="right",
                      name=f"plot_{key}", min_border_left=64, min_border_right=12,
@@ -91,32 +97,42 @@ class SpectraPlots(pn.viewable.Viewer):
         fig.title.text_font_style = "bold"
         items = []
         overlays_here = {}
-        main = fig.line("f", "y", source=source, line_color=theme.BLUE, line_width=2.4)
-        items.append(LegendItem(label=PRIMARY_LABEL[key], renderers=[main]))
+        proxy_source = ColumnDataSource(data={"f": [], "y": []})
+
+        def line(column, label, visible=True, **style):
+            """A line on the plot's source and its legend item. The item points at a proxy
+            line on an empty source with the same style, its visibility linked to the real
+            one: BokehJS re-renders a legend whenever anything its renderers reference
+            changes, data included, which cost ~20 ms of browser time per slider step."""
+            real = fig.line("f", column, source=source, visible=visible, **style)
+            proxy = fig.line("f", "y", source=proxy_source, visible=visible, **style)
+            proxy.js_link("visible", real, "visible")  # a click on the legend hides the line
+            real.on_change("visible", lambda attr, old, new: self._fit_y(key))
+            self._proxies[real] = proxy
+            return real, LegendItem(label=label, renderers=[proxy], visible=visible)
+
+        main, item = line("y", PRIMARY_LABEL[key], line_color=theme.BLUE, line_width=2.4)
+        items.append(item)
         if secondary:
             col, label, colour, dash = secondary
-            r = fig.line("f", col, source=source, line_color=colour, line_width=1.6,
-                         line_dash=dash)
-            items.append(LegendItem(label=label, renderers=[r]))
+            _, item = line(col, label, line_color=colour, line_width=1.6, line_dash=dash)
+            items.append(item)
         for name, colour in zip(OVERLAYS, theme.PRESET_COLOURS):
-            r = fig.line("f", name, source=source, line_color=colour, line_width=1.7,
-                         visible=False)
+            r, item = line(name, name, visible=False, line_color=colour, line_width=1.7)
             self._overlay_renderers[name].append(r)
-            item = LegendItem(label=name, renderers=[r], visible=False)
             self._overlay_items[name].append(item)
             overlays_here[name] = (r, item)
-        ref = fig.line("f", "ref", source=source, line_color=theme.REFERENCE_COLOUR,
-                       line_width=2.0, line_dash="dashed", visible=False)
+        ref, ref_item = line("ref", "pinned", visible=False, line_color=theme.REFERENCE_COLOUR,
+                             line_width=2.0, line_dash="dashed")
         self._overlay_renderers["ref"].append(ref)
-        ref_item = LegendItem(label="pinned", renderers=[ref], visible=False)
         self._overlay_items["ref"].append(ref_item)
         overlays_here["ref"] = (ref, ref_item)
-        base_renderers = [r for r in fig.renderers if all(r is not o[0] for o in
-                                                          overlays_here.values())]
+        overlay_lines = {r for r, _ in overlays_here.values()}
+        overlay_lines |= {self._proxies[r] for r in overlay_lines}
+        base_renderers = [r for r in fig.renderers if r not in overlay_lines]
         # Hidden overlays are detached from the figure: a renderer on the plot's source
         # re-processes every data change even when invisible.
         fig.renderers = base_renderers
-        fig.y_range.only_visible = True
         self._base[key] = (base_renderers, list(items))
         self._overlays_of[key] = overlays_here
         legend = Legend(items=items, orientation="horizontal", label_text_font_size="11px",
@@ -164,20 +180,40 @@ class SpectraPlots(pn.viewable.Viewer):
         if shown != self._shown_overlays:
             self._show_overlays(dict(shown))
             self._shown_overlays = shown
+        for key in self.figures:
+            self._fit_y(key)
         target = spectra.derived.f_n_target_hz
         for span in self._target_spans:
             span.location = target
         self.eta_max_span.location = self.eta_max_label.y = spectra.derived.eta_max
         self.eta_vr_span.location = self.eta_vr_label.y = spectra.derived.eta_vr_max
         self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
-        if (self.x_range.start, self.x_range.end) != (float(f[0]), float(f[-1])):
-            self.x_range.update(start=float(f[0]), end=float(f[-1]))
+        band = (float(f[0]), float(f[-1]))
+        if (self.x_range.start, self.x_range.end) != band:
+            self.x_range.update(start=band[0], end=band[1], reset_start=band[0],
+                                reset_end=band[1])
+
+    def _fit_y(self, key: str) -> None:
+        """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
+        only the reset tool's target moves, and a reset brings the fitting back)."""
+        fig, data = self.figures[key], self.sources[key].data
+        shown = [data[r.glyph.y] for r in fig.renderers
+                 if r.visible and r.data_source is self.sources[key]]
+        fitted = series.axis_range(shown, self._log_y[key])
+        if fitted is None:
+            return
+        y = fig.y_range
+        if self._auto_y.get(key, (y.start, y.end)) == (y.start, y.end):
+            y.update(start=fitted[0], end=fitted[1], reset_start=fitted[0], reset_end=fitted[1])
+        elif (y.reset_start, y.reset_end) != fitted:
+            y.update(reset_start=fitted[0], reset_end=fitted[1])
+        self._auto_y[key] = fitted
 
     def _show_overlays(self, labels: dict[str, str]) -> None:
         """Attach the shown overlays (with their legend labels) and detach the others."""
         for name in (*OVERLAYS, "ref"):
             for r in self._overlay_renderers[name]:
-                r.visible = name in labels
+                r.visible = self._proxies[r].visible = name in labels
             for item in self._overlay_items[name]:
                 item.visible = name in labels
                 if name in labels:
@@ -185,7 +221,7 @@ class SpectraPlots(pn.viewable.Viewer):
         for key, fig in self.figures.items():
             renderers, items = self._base[key]
             extra = [self._overlays_of[key][name] for name in labels]
-            fig.renderers = renderers + [r for r, _ in extra]
+            fig.renderers = renderers + [x for r, _ in extra for x in (r, self._proxies[r])]
             self._legends[key].items = items + [item for _, item in extra]
 
     @staticmethod

@@ -53,6 +53,42 @@ def power_mean_mw(s: Spectra) -> np.ndarray:
     return s.power_mean * 1e3
 
 
+#: Each y axis shows the data with this fraction of its span added at either end (in log10 for
+#: a log axis), as Bokeh's auto-ranging does by default.
+RANGE_PADDING = 0.05
+
+
+def axis_range(columns, log: bool = False) -> tuple[float, float] | None:
+    """``(start, end)`` of a y axis showing every finite sample of ``columns`` (and only the
+    positive ones on a log axis), padded by :data:`RANGE_PADDING`; ``None`` if none is shown.
+
+    The explorer sets its y ranges from here, with the data, rather than letting BokehJS
+    auto-range: an auto range changes during the paint that follows a data update, which
+    makes BokehJS paint every plot a second time.
+    """
+    lo, hi = np.inf, -np.inf
+    for column in columns:
+        c = np.asarray(column)
+        if c.size == 0:
+            continue
+        c_lo, c_hi = c.min(), c.max()  # NaN or inf only where a gap was left (rare)
+        if log or not (np.isfinite(c_lo) and np.isfinite(c_hi)):
+            keep = np.isfinite(c) & (c > 0.0) if log else np.isfinite(c)
+            if not keep.any():
+                continue
+            c_lo, c_hi = c[keep].min(), c[keep].max()
+        lo, hi = min(lo, float(c_lo)), max(hi, float(c_hi))
+    if lo > hi:
+        return None
+    if log:
+        lo, hi = np.log10(lo), np.log10(hi)
+    span = hi - lo
+    if span <= 0.0:  # a flat line: give it some room
+        span = abs(hi) if hi != 0.0 else 1.0
+    lo, hi = lo - RANGE_PADDING * span, hi + RANGE_PADDING * span
+    return (float(10.0**lo), float(10.0**hi)) if log else (float(lo), float(hi))
+
+
 #: Per plot: the primary quantity, which presets and the pinned reference overlay.
 PRIMARY = {
     "ft": ft_db,

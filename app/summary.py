@@ -80,12 +80,10 @@ class SummaryPanel(pn.viewable.Viewer):
 
     def __init__(self, **params):
         super().__init__(**params)
-        self.headline = pn.pane.HTML("", sizing_mode="stretch_width", name="headline",
-                                     margin=(4, 10))
-        self.checks = pn.pane.HTML("", sizing_mode="stretch_width", name="checks",
-                                   margin=(0, 10))
-        self.derived = pn.pane.HTML("", sizing_mode="stretch_width", name="derived",
-                                    margin=(6, 16, 0, 16))
+        own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
+        self.headline = pn.pane.HTML("", name="headline", margin=(4, 10), **own)
+        self.checks = pn.pane.HTML("", name="checks", margin=(0, 10), **own)
+        self.derived = pn.pane.HTML("", name="derived", margin=(6, 16, 0, 16), **own)
 
     def update(self, spectra: Spectra, checks: list[Check]) -> None:
         """Swap the HTML of the panes whose text changed (unchanged panes send nothing)."""

@@ -20,12 +20,17 @@ FONT = "DejaVu Sans, Verdana, sans-serif"
 STATUS_COLOURS = {"pass": ("#0B6E4F", "#E3F4EC"), "warn": ("#8A5A00", "#FFF3D6"),
                   "fail": ("#A3190B", "#FDE4E0"), "info": ("#30566F", "#E4EEF5")}
 
+#: Page-wide CSS (document head).
+PAGE_CSS = f":root, body {{ font-family: {FONT}; }}"
+
+#: An error line under a control (the class sits on the pane's host element).
+ERROR_CSS = ":host(.vr-error) { color: #A3190B; font-size: 12px; margin: -4px 0 4px 2px; }"
+
+#: The explorer's classes, given as ``stylesheets`` to the panes that use them.
 CSS = f"""
-:root, body {{ font-family: {FONT}; }}
 .vr-headline {{ display: flex; flex-wrap: wrap; gap: 6px 22px; font-size: 15px; }}
 .vr-headline b {{ font-size: 17px; }}
 .vr-headline .vr-big {{ font-size: 19px; color: {BLUE}; }}
-.vr-error {{ color: #A3190B; font-size: 12px; margin: -4px 0 4px 2px; }}
 .vr-badge {{ display: inline-block; min-width: 40px; text-align: center; padding: 1px 6px;
              border-radius: 9px; font-weight: bold; font-size: 11px; text-transform: uppercase; }}
 table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}

@@ -84,7 +84,7 @@ def test_preset_overlays_three_designs_and_reset(page, explorer_url):
         abs(ref.force_transmissibility))), rel=1e-6, abs=1e-5)
     visible = page.evaluate(
         "() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
-        ".filter(r => r.visible).length")
+        ".filter(r => r.visible && r.data_source.name === 'source_ft').length")
     assert visible == 5, "with ring, baseline and the three κ designs"
     page.get_by_role("button", name="Reset").click()
     default = compute_spectra(Design()).summary.peak_ft_db
