@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vibring_core import Design, compute_spectra, design_checks  # noqa: E402
-from vibring_core.study import frequency_grid  # noqa: E402
+from vibring_core.study import _baseline_on_grid, frequency_grid  # noqa: E402
 
 
 def timeit(fn, repeat: int, warmup: int = 3) -> list[float]:
@@ -97,12 +97,27 @@ def bench_core(repeat: int) -> dict:
     reference = scalar_loop(design, f)
     for name, values in reference.items():  # the two ways compute the same thing
         np.testing.assert_allclose(getattr(spectra, name), values, rtol=1e-9)
-    vec = timeit(lambda: compute_spectra(design), repeat)
+    # A κ move, as on the explorer's slider: everything that depends on the ring is computed
+    # again; the baseline (driveline only) is reused, as compute_spectra does.
+    moves = [Design(kappa=0.70), Design(kappa=0.71)]
+    i = [0]
+
+    def alternate(designs, cold=False):
+        def run():
+            i[0] ^= 1
+            if cold:  # nothing reused: the baseline is computed again too
+                _baseline_on_grid.cache_clear()
+            return compute_spectra(designs[i[0]])
+        return run
+
+    vec = timeit(alternate(moves), repeat)
+    cold = timeit(alternate(moves, cold=True), repeat)
     loop = timeit(lambda: scalar_loop(design, f), max(20, repeat // 20))
     checks = timeit(lambda: design_checks(design, spectra), repeat)
-    return {"compute_spectra_2001": stats(vec), "scalar_loop_2001": stats(loop),
-            "design_checks": stats(checks),
-            "speedup_vs_scalar_loop": statistics.median(loop) / statistics.median(vec)}
+    return {"compute_spectra_2001": stats(vec), "compute_spectra_2001_cold": stats(cold),
+            "scalar_loop_2001": stats(loop), "design_checks": stats(checks),
+            "speedup_vs_scalar_loop": statistics.median(loop) / statistics.median(vec),
+            "speedup_cold_vs_scalar_loop": statistics.median(loop) / statistics.median(cold)}
 
 
 def bench_server_update(repeat: int) -> dict:
@@ -299,13 +314,15 @@ def main(argv=None) -> int:
 
     core, mpl = results["core"], results["matplotlib_redraw"]
     rows = [
-        ("compute_spectra, 2001 points", core["compute_spectra_2001"]),
+        ("compute_spectra, 2001 points, κ move", core["compute_spectra_2001"]),
+        ("compute_spectra, 2001 points, cold", core["compute_spectra_2001_cold"]),
         ("scalar Python loop, 2001 points", core["scalar_loop_2001"]),
         ("design_checks (spectra given)", core["design_checks"]),
         ("server-side update (sources + summary)", results["server_update"]),
         ("recompute + matplotlib redraw to PNG", mpl),
     ]
-    ratios = {"core_speedup_vs_scalar_loop": core["speedup_vs_scalar_loop"]}
+    ratios = {"core_speedup_vs_scalar_loop": core["speedup_vs_scalar_loop"],
+              "core_cold_speedup_vs_scalar_loop": core["speedup_cold_vs_scalar_loop"]}
     if "browser" in results:
         b = results["browser"]
         rows += [("end to end: explorer", b["explorer"]), ("end to end: framework floor",

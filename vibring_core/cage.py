@@ -166,6 +166,48 @@ def ring_loss_factor(stack_loss_factor, alpha):
     return (1.0 - as_float(alpha)) * stack_loss_factor
 
 
+def ring_loss_factor_peak(k_cage, k_sc, g, kappa, time_constant, f_min, f_max):
+    """Largest ring loss factor ``Im k~_vr / Re k~_vr`` over ``[f_min, f_max]`` and where it is
+    (eq 42 with the resistively shunted stack of eq 20), in closed form.
+
+    Parameters
+    ----------
+    k_cage : array_like
+        Cage stiffness [N/m].
+    k_sc : array_like
+        Short-circuit stack stiffness [N/m].
+    g : array_like
+        ``G`` (eq 43 or 44) [-].
+    kappa : array_like
+        Coupling factor ``κ`` [-].
+    time_constant : array_like
+        ``R_L C`` [s].
+    f_min, f_max : array_like
+        Band [Hz], ``0 < f_min <= f_max``.
+
+    Returns
+    -------
+    frequency, value : ndarray
+        Frequency of the maximum [Hz] and the maximum ring loss factor [-].
+
+    Notes
+    -----
+    Not in the report, which evaluates the ring loss factor at ``f_n`` only (eq 50). With
+    ``u = ωRC``, ``a = 1 − κ²`` and ``H = (1 + ju)/(1 + jau)`` (eq 20), eq 42 gives
+    ``η_vr(u) = A u / (B + C u²)`` with ``A = G k_sc κ²``, ``B = k_cage + G k_sc`` and
+    ``C = a (a k_cage + G k_sc)``. That rises then falls in ``u``, with its maximum
+    ``A / (2 sqrt(BC))`` at ``u* = sqrt(B/C)``; over a band the maximum is at ``u*`` clamped to
+    the band. With ``k_cage = 0`` this is eqs 30-31 (``u* = 1/sqrt(1−κ²)``).
+    """
+    kap2 = as_float(kappa) ** 2
+    a = 1.0 - kap2
+    gk = as_float(g) * k_sc
+    big_a, big_b, big_c = gk * kap2, k_cage + gk, a * (a * as_float(k_cage) + gk)
+    scale = 2.0 * np.pi * as_float(time_constant)  # u = scale · f
+    u = np.minimum(np.maximum(np.sqrt(big_b / big_c), scale * f_min), scale * f_max)
+    return u / scale, big_a * u / (big_b + big_c * u * u)
+
+
 def force_transfer_ratio(k_cage, ring_stiffness_complex):
     """Force transfer ratio ``FTR = 1 − k_cage / k~_vr`` (eq 53) [-] (complex in general)."""
     return 1.0 - k_cage / ring_stiffness_complex

@@ -62,9 +62,9 @@ def dynamic_compliance(frequency_hz, mass, k_eff):
 def _reciprocal(z):
     """``1/z`` with ``inf + 0j`` where ``z == 0`` (numpy would give ``inf + nan j`` and warn)."""
     z = np.asarray(z)
-    zero = z == 0
-    if not np.any(zero):
+    if z.all():  # no exact zero (the usual case): one pass, no mask
         return 1.0 / z
+    zero = z == 0
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(zero, complex(np.inf, 0.0), 1.0 / np.where(zero, 1.0, z))
 

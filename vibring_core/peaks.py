@@ -64,23 +64,32 @@ def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f
     else:
         grid, rows = coarse
     last = grid.size - 1
-    brackets = {}
+    brackets, fallback = {}, {}
     for i, row in enumerate(rows):
         k = int(np.argmax(row))
-        brackets[i] = (math.log(grid[max(k - 1, 0)]), math.log(grid[min(k + 1, last)]))
+        full = (math.log(grid[max(k - 1, 0)]), math.log(grid[min(k + 1, last)]))
+        brackets[i] = _narrowed(full, grid, row, k) if 0 < k < last else full
+        if brackets[i] is not full:
+            fallback[i] = full
     f_best = [0.0] * count
     v_best = [0.0] * count
     pending = everything
     lo_edge, hi_edge = math.log(f_min), math.log(f_max)
     for step in range(MAX_STEPS):
         ends = np.array([brackets[i] for i in pending])
-        logf = ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * _ZOOM
-        values = evaluate(np.exp(logf), pending).tolist()
+        values = evaluate(np.exp(ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * _ZOOM), pending)
+        best = values.argmax(axis=1).tolist()
+        values = values.tolist()
         still = []
         for r, i in enumerate(pending):
-            ys = values[r]
-            j = max(range(ZOOM_POINTS), key=ys.__getitem__)
+            ys, j = values[r], best[r]
             left, right = brackets[i]
+            if i in fallback and not 0 < j < ZOOM_POINTS - 1:
+                # The narrowed bracket missed the peak: search the whole coarse bracket.
+                brackets[i] = fallback.pop(i)
+                still.append(i)
+                continue
+            fallback.pop(i, None)
             h = (right - left) / (ZOOM_POINTS - 1)
             x_j = left + j * h
             if 0 < j < ZOOM_POINTS - 1:
@@ -103,3 +112,85 @@ def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f
             break
         pending = still
     return f_best, v_best
+
+
+def _narrowed(full: tuple[float, float], grid: np.ndarray, row: np.ndarray, k: int
+              ) -> tuple[float, float]:
+    """A bracket around the vertex of the parabola through coarse samples ``k−1, k, k+1``.
+
+    The vertex of a parabola through samples ``h`` apart misses a resonance peak of width
+    ``w`` by at most ~0.11 ``h²/w`` (measured over the study's designs and grids of 512 to
+    2001 points); ``±h²/(2w)`` is searched (at least ``±h/64``), so that the first dense step
+    is usually fine enough to finish. A peak outside it is caught by the caller
+    (the best sample falls on the bracket's edge) and the whole coarse bracket is searched.
+    ``full`` is returned when the samples are not evenly spaced in ``log f`` or not peaked.
+    """
+    x0, x1, x2 = math.log(grid[k - 1]), math.log(grid[k]), math.log(grid[k + 1])
+    h = x1 - x0
+    y0, y1, y2 = float(row[k - 1]), float(row[k]), float(row[k + 1])
+    curvature = y0 - 2.0 * y1 + y2
+    if not (curvature < 0.0 and y1 > 0.0) or abs((x2 - x1) - h) > 1e-9 * h:
+        return full
+    vertex = x1 + 0.5 * (y0 - y2) / curvature * h
+    width = math.sqrt(y1 / -curvature) * h
+    half = min(h, max(0.5 * h * h / width, h / 64.0))
+    return (max(vertex - half, full[0]), min(vertex + half, full[1]))
+
+
+def _horner(coefficients: Sequence[float], x: float) -> float:
+    """``Σ c_n x^n`` (ascending coefficients)."""
+    out = 0.0
+    for c in reversed(coefficients):
+        out = out * x + c
+    return out
+
+
+def _with_derivatives(coefficients: Sequence[float], x: float) -> tuple[float, float, float]:
+    """``p(x), p'(x), p''(x)`` of a polynomial (ascending coefficients), by Horner's scheme."""
+    p = dp = ddp = 0.0
+    for c in reversed(coefficients):
+        ddp = ddp * x + 2.0 * dp
+        dp = dp * x + p
+        p = p * x + c
+    return p, dp, ddp
+
+
+def rational_maximum(numerator: Sequence[float], denominator: Sequence[float], start: float,
+                     low: float, high: float, max_steps: int = 40) -> float | None:
+    """Local maximum of ``N(x)/D(x)`` (real polynomials, ``D > 0``) near ``start``.
+
+    Newton's method on ``R = N'D − ND'`` (zero where the ratio is stationary; its slope is
+    ``R' = N''D − ND''``, negative at a maximum), started at ``start`` and kept inside
+    ``[low, high]``, the coarse bracket of the maximum.
+
+    Parameters
+    ----------
+    numerator, denominator : sequence of float
+        Polynomial coefficients, ascending powers.
+    start, low, high : float
+        First guess and the bracket, ``low <= start <= high``.
+    max_steps : int
+        Newton steps allowed.
+
+    Returns
+    -------
+    float or None
+        The maximum's abscissa, converged to rounding; ``None`` if Newton's method leaves the
+        bracket, does not converge or heads for a minimum (the caller then searches
+        numerically).
+    """
+    x, polish = start, False
+    for _ in range(max_steps):
+        n, dn, ddn = _with_derivatives(numerator, x)
+        d, dd, ddd = _with_derivatives(denominator, x)
+        slope = ddn * d - n * ddd
+        if not slope < 0.0:
+            return None
+        step = (dn * d - n * dd) / slope
+        x -= step
+        if not low <= x <= high:
+            return None
+        if polish:  # one step after convergence: quadratic, so this one is at rounding level
+            return x
+        polish = abs(step) <= 1e-10 * abs(x)
+    return None

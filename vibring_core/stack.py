@@ -234,19 +234,19 @@ def resistive_stiffness_factor(kappa, frequency_hz, time_constant):
     the running frequency ``f``.
 
     Evaluated in real arithmetic: with ``u = ωRC`` and ``a = 1 − κ²``, eq 20 is
-    ``H = (1 + ju)/(1 + jau)``, so ``Re H = (1 + a u²)/(1 + a² u²)`` and
-    ``Im H = κ² u/(1 + a² u²)`` (their ratio is eq 29).
+    ``H = (1 + ju)/(1 + jau)``, so ``Im H = q = κ² u/(1 + a² u²)`` and
+    ``Re H = (1 + a u²)/(1 + a² u²) = 1 + a u q`` (their ratio is eq 29).
     """
     kap2 = as_float(kappa) ** 2
     a = 1.0 - kap2
     u = as_float(frequency_hz) * (TWO_PI * time_constant)  # ωRC
     au = a * u
-    den = 1.0 + au * au
-    if np.ndim(den) == 0:
-        return complex((1.0 + au * u) / den, kap2 * u / den)
-    h = np.empty(np.shape(den), dtype=complex)
-    h.real = (1.0 + au * u) / den
-    h.imag = kap2 * u / den
+    q = kap2 * u / (1.0 + au * au)
+    if np.ndim(q) == 0:
+        return complex(1.0 + au * q, q)
+    h = np.empty(np.shape(q), dtype=complex)
+    h.real = 1.0 + au * q
+    h.imag = q
     return h
 
 
@@ -314,8 +314,9 @@ def resistive_power(stack_force, kappa, k_sc, frequency_hz, time_constant):
     """
     u = as_float(frequency_hz) * (TWO_PI * time_constant)
     force = np.asarray(stack_force)
-    force2 = force.real * force.real + force.imag * force.imag  # |F'|²
-    return (as_float(kappa) ** 2 / (k_sc * time_constant)) * force2 / (1.0 + 1.0 / (u * u))
+    force2 = (force * force.conjugate()).real  # |F'|²
+    u2 = u * u
+    return (as_float(kappa) ** 2 / (k_sc * time_constant)) * force2 * u2 / (u2 + 1.0)
 
 
 def loss_factor(kappa, frequency_hz, capacitance, resistance):

@@ -16,6 +16,7 @@ Departures from the report (model-notes):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
 
@@ -24,7 +25,7 @@ import numpy as np
 from . import cage, driveline, stack
 from ._validation import as_float, check_array
 from .design import Design
-from .peaks import COARSE_POINTS, refine_maxima
+from .peaks import COARSE_POINTS, _horner, rational_maximum, refine_maxima
 
 TWO_PI = 2.0 * np.pi
 
@@ -143,7 +144,7 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     ft = compliance * k_eff
     # Step 8: forced response (f, not f_n, inside P_L).
     f_ext = force_in * ft
-    f_stack = f_ext * t.tan_phi * cage.force_transfer_ratio(t.k_cage, k_ring)
+    f_stack = (force_in * t.tan_phi) * ft * cage.force_transfer_ratio(t.k_cage, k_ring)
     power_peak = stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)
     out = {
         "stack_stiffness": k_stack,
@@ -269,6 +270,24 @@ def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
     return grid
 
 
+@lru_cache(maxsize=16)
+def _baseline_on_grid(f_min: float, f_max: float, points: int, f_nb: float, k_b: float,
+                      eta_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Baseline dynamic compliance and force transmissibility on :func:`frequency_grid`.
+
+    They depend on the driveline alone, not on the ring, so a move of κ, α, β, the link angle
+    or ``F_in`` reuses them; the arrays are read-only. Computed exactly as in
+    :func:`driveline_spectra`.
+    """
+    f = frequency_grid(f_min, f_max, points)
+    m_s = driveline.shaft_mass(k_b, f_nb)
+    k_b_complex = driveline.complex_spring(k_b, eta_b)
+    compliance = driveline.dynamic_compliance(f, m_s, k_b_complex)
+    ft = driveline._times_unbounded(compliance, k_b_complex)
+    compliance.flags.writeable = ft.flags.writeable = False
+    return compliance, ft
+
+
 def _db(x):
     return 20.0 * np.log10(x)
 
@@ -312,7 +331,13 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
     t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
                   p["eta_b"])
     capacitance = p["capacitance"]
-    s = driveline_spectra(f, t, p["f_in"], capacitance)
+    if frequency_hz is None:
+        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False)
+        s["baseline_dynamic_compliance"], s["baseline_force_transmissibility"] = (
+            _baseline_on_grid(p["f_min"], p["f_max"], p["points"], p["f_nb"], p["k_b"],
+                              p["eta_b"]))
+    else:
+        s = driveline_spectra(f, t, p["f_in"], capacitance)
     summary = _summarise(p, t, band, (f, s) if frequency_hz is None else None)
     r_l = None if capacitance is None else float(t.rc) / capacitance
     derived = Derived(
@@ -337,45 +362,125 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
 
 
 def _peak_rows(s: dict, capacitance) -> list:
-    """The spectra whose maxima the summary reports, in a fixed order."""
-    rows = [np.abs(s["force_transmissibility"]), s["ring_loss_factor"], s["power_mean"]]
+    """The spectra whose maxima are searched numerically, in a fixed order."""
+    rows = [np.abs(s["force_transmissibility"]), s["power_mean"]]
     if capacitance is not None:
         rows.append(np.abs(s["stack_voltage"]))
     return rows
 
 
+def _peak_quantities(f, t: RingTuning, force_in, capacitance) -> list:
+    """``|FT|``, ``|P_L|/2`` and (with a capacitance) ``|V|`` at ``f``: the chain of
+    :func:`driveline_spectra` without the quantities the peak search does not need."""
+    h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
+    k_ring = cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
+    k_eff = driveline.series_stiffness(t.k_b_complex, k_ring)
+    ft = driveline.dynamic_compliance(f, t.m_s, k_eff) * k_eff
+    f_stack = (force_in * t.tan_phi) * ft * cage.force_transfer_ratio(t.k_cage, k_ring)
+    rows = [np.abs(ft), 0.5 * stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)]
+    if capacitance is not None:
+        u = TWO_PI * f * t.rc
+        rows.append(np.abs(t.kappa * f_stack / (np.sqrt(capacitance * t.k_sc) * (1.0 - 1j / u))))
+    return rows
+
+
+def _response_polynomials(t: RingTuning) -> tuple[list[float], float, float]:
+    """``|D(u)|²`` (coefficients of ``u⁰ … u⁶``), ``P`` and ``Q``: Table 10 steps 6-8 as rational
+    functions of ``u = 2πf·RC``.
+
+    With ``a = 1 − κ²``, eq 20 is ``H = (1 + ju)/(1 + jau)`` and eq 42
+    ``k~_vr = (P + jQu)/(1 + jau)`` with ``P = k_cage + G k_sc``, ``Q = a k_cage + G k_sc``.
+    Eqs 3-4 then give ``FT = k~_b (P + jQu) / D(u)`` with
+    ``D = k~_b P + j k~_b Q u − M (k~_b + P) u² − j M (a k~_b + Q) u³``, ``M = m_s/(RC)²``, and
+    eq 53 ``FT·FTR = k~_b G k_sc (1 + ju)/D(u)``, so the power of eq 15 is
+    ``|P_L| = κ² (F_in tanφ)² |k~_b|² G² k_sc u² / (RC |D|²)`` and ``|V| = sqrt(R_L |P_L|)``.
+    """
+    a = 1.0 - float(t.kappa) ** 2
+    gk, kc = float(t.g) * float(t.k_sc), float(t.k_cage)
+    p, q = kc + gk, a * kc + gk
+    kb = complex(t.k_b_complex)
+    m = float(t.m_s) / float(t.rc) ** 2
+    d = (kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q))
+    d2 = [0.0] * 7
+    for j, x in enumerate(d):
+        for k, y in enumerate(d):
+            d2[j + k] += (x * y.conjugate()).real
+    return d2, p, q
+
+
+def _grid_vertex(grid: np.ndarray, row: np.ndarray, k: int) -> float:
+    """Frequency of the vertex of the parabola in ``log f`` through samples ``k−1, k, k+1``."""
+    x0, x1 = math.log(grid[k - 1]), math.log(grid[k])
+    y0, y1, y2 = float(row[k - 1]), float(row[k]), float(row[k + 1])
+    curvature = y0 - 2.0 * y1 + y2
+    shift = 0.5 * (y0 - y2) / curvature if curvature < 0.0 else 0.0
+    return math.exp(x1 + shift * (x1 - x0))
+
+
 def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
                grid_spectra: tuple[np.ndarray, dict] | None = None) -> Summary:
-    """Refined peaks over ``band`` for the validated inputs ``p``, and the verdict numbers.
+    """Peaks over ``band`` for the validated inputs ``p``, and the verdict numbers.
 
-    ``grid_spectra`` (the plot grid and its spectra) seeds the peak search when it is fine
-    enough; the refined numbers do not depend on it.
+    The maxima of ``|FT|`` and ``|P_L|`` are bracketed on the plot grid (when it has at least
+    :data:`~vibring_core.peaks.COARSE_POINTS` points; else on an internal grid) and then found
+    exactly: each is a ratio of polynomials in ``u = 2πf·RC`` (:func:`_response_polynomials`),
+    whose stationary point Newton's method converges to from the grid's best sample. The rare
+    case Newton's method cannot settle (a maximum on the band's edge) falls back to the dense
+    numerical search of :func:`~vibring_core.peaks.refine_maxima`. ``|V|`` peaks where
+    ``|P_L|`` does; the ring loss factor's maximum is in closed form
+    (:func:`~vibring_core.cage.ring_loss_factor_peak`). None of it depends on the grid size.
     """
-    capacitance = p["capacitance"]
-    count = 3 if capacitance is None else 4
-
-    def evaluate(f, which):
-        rows = _peak_rows(driveline_spectra(f, t, p["f_in"], capacitance, baseline=False),
-                          capacitance)
-        return np.stack([rows[q][r] for r, q in enumerate(which)])
-
-    coarse = None
+    capacitance, f_in = p["capacitance"], p["f_in"]
     if grid_spectra is not None and grid_spectra[0].size >= COARSE_POINTS:
-        coarse = (grid_spectra[0], _peak_rows(grid_spectra[1], capacitance))
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        f_peak, v_peak = refine_maxima(evaluate, band[0], band[1], count, coarse)
+        grid = grid_spectra[0]
+        rows = _peak_rows(grid_spectra[1], None)
+    else:
+        grid = np.exp(np.linspace(math.log(band[0]), math.log(band[1]), COARSE_POINTS))
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            rows = _peak_quantities(grid, t, f_in, None)
+    d2, big_p, big_q = _response_polynomials(t)
+    scale = TWO_PI * float(t.rc)  # u = scale · f
+    kb2 = abs(complex(t.k_b_complex)) ** 2
+    power_factor = (0.5 * float(t.kappa) ** 2 * (f_in * float(t.tan_phi)) ** 2 * kb2
+                    * float(t.g) ** 2 * float(t.k_sc) / float(t.rc))
+    shapes = (([big_p * big_p, 0.0, big_q * big_q], lambda r: math.sqrt(kb2 * r)),
+              ([0.0, 0.0, 1.0], lambda r: power_factor * r))
+    f_peak, v_peak, missed = [0.0, 0.0], [0.0, 0.0], []
+    last = grid.size - 1
+    for i, ((numerator, value), row) in enumerate(zip(shapes, rows)):
+        k = int(row.argmax())
+        u = None
+        if 0 < k < last:
+            u = rational_maximum(numerator, d2, scale * _grid_vertex(grid, row, k),
+                                 scale * grid[k - 1], scale * grid[k + 1])
+        if u is None:
+            missed.append(i)
+            continue
+        f_peak[i] = min(max(u / scale, band[0]), band[1])
+        u = scale * f_peak[i]
+        v_peak[i] = value(_horner(numerator, u) / _horner(d2, u))
+    if missed:
+        def evaluate(f, which):
+            quantities = _peak_quantities(f, t, f_in, None)
+            return np.array([quantities[q][r] for r, q in enumerate(which)])
+
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            found = refine_maxima(evaluate, band[0], band[1], 2, (grid, rows))
+        for i in missed:
+            f_peak[i], v_peak[i] = found[0][i], found[1][i]
+    f_loss, v_loss = cage.ring_loss_factor_peak(t.k_cage, t.k_sc, t.g, t.kappa, t.rc, *band)
     # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge):
     # there its level is sqrt(1+η²)/η, written in dB so that no η > 0 overflows.
     f_b = min(max(p["f_nb"], band[0]), band[1])
     eta_b = p["eta_b"]
     if f_b == p["f_nb"]:
         baseline_db = (None if eta_b == 0.0 else
-                       float(10.0 * np.log10(1.0 + eta_b * eta_b) - 20.0 * np.log10(eta_b)))
+                       10.0 * math.log10(1.0 + eta_b * eta_b) - 20.0 * math.log10(eta_b))
     else:
         baseline = driveline.force_transmissibility(f_b, t.m_s, t.k_b_complex)
         baseline_db = _finite_or_none(_db(np.abs(baseline)))
-    peak_db = _finite_or_none(_db(v_peak[0]))
-    k_ring_n = cage.ring_complex_stiffness(t.k_cage, t.k_sc * t.h_n, t.g)
+    peak_db = 20.0 * math.log10(v_peak[0]) if 0.0 < v_peak[0] < math.inf else None
+    k_ring_n = complex(cage.ring_complex_stiffness(t.k_cage, t.k_sc * t.h_n, t.g))
     return Summary(
         peak_ft_db=peak_db,
         peak_ft_frequency_hz=float(f_peak[0]),
@@ -383,12 +488,13 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         baseline_peak_ft_frequency_hz=f_b,
         ft_reduction_db=None if baseline_db is None or peak_db is None
         else baseline_db - peak_db,
-        peak_ring_loss_factor=float(v_peak[1]),
-        peak_ring_loss_factor_frequency_hz=float(f_peak[1]),
-        peak_power_mean_w=float(v_peak[2]),
-        peak_power_mean_frequency_hz=float(f_peak[2]),
+        peak_ring_loss_factor=float(v_loss),
+        peak_ring_loss_factor_frequency_hz=float(f_loss),
+        peak_power_mean_w=float(v_peak[1]),
+        peak_power_mean_frequency_hz=float(f_peak[1]),
         peak_radial_force_n=float(p["f_in"] * v_peak[0]),
-        force_transfer_ratio_at_fn=float(np.abs(cage.force_transfer_ratio(t.k_cage, k_ring_n))),
-        peak_stack_voltage_v=None if capacitance is None else float(v_peak[3]),
-        peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_peak[3]),
+        force_transfer_ratio_at_fn=abs(1.0 - float(t.k_cage) / k_ring_n),  # eq 53
+        peak_stack_voltage_v=None if capacitance is None else math.sqrt(
+            2.0 * float(t.rc) / capacitance * v_peak[1]),
+        peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_peak[1]),
     )
