@@ -48,6 +48,7 @@ class SpectraPlots(pn.viewable.Viewer):
         self._legends: dict[str, Legend] = {}
         self._proxies: dict = {}  # plotted line → its legend proxy (see _build)
         self._log_y: dict[str, bool] = {}
+        self._lines: dict[str, list] = {}  # per plot: (renderer, column) of the lines on its source
         self._auto_y: dict[str, tuple] = {}  # the y range last set from the data, per plot
         self._shown_overlays: tuple | None = None
         self._overlay_drawn: dict = {}  # (plot, overlay) → the spectra last drawn there
@@ -105,6 +106,7 @@ class SpectraPlots(pn.viewable.Viewer):
             one: BokehJS re-renders a legend whenever anything its renderers reference
             changes, data included, which cost ~20 ms of browser time per slider step."""
             real = fig.line("f", column, source=source, visible=visible, **style)
+            self._lines.setdefault(key, []).append((real, column))
             proxy = fig.line("f", "y", source=proxy_source, visible=visible, **style)
             proxy.js_link("visible", real, "visible")  # a click on the legend hides the line
             real.on_change("visible", lambda attr, old, new: self._fit_y(key))
@@ -196,13 +198,12 @@ class SpectraPlots(pn.viewable.Viewer):
     def _fit_y(self, key: str) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
         only the reset tool's target moves, and a reset brings the fitting back)."""
-        fig, data = self.figures[key], self.sources[key].data
-        shown = [data[r.glyph.y] for r in fig.renderers
-                 if r.visible and r.data_source is self.sources[key]]
+        data = self.sources[key].data
+        shown = [data[column] for r, column in self._lines[key] if r.visible]
         fitted = series.axis_range(shown, self._log_y[key])
         if fitted is None:
             return
-        y = fig.y_range
+        y = self.figures[key].y_range
         if self._auto_y.get(key, (y.start, y.end)) == (y.start, y.end):
             y.update(start=fitted[0], end=fitted[1], reset_start=fitted[0], reset_end=fitted[1])
         elif (y.reset_start, y.reset_end) != fitted:

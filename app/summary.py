@@ -59,6 +59,19 @@ def derived_html(s: Spectra) -> str:
             '(Table 10 steps 2-5)</div><table class="vr-checks">' + body + "</table>")
 
 
+class LiveHTML(pn.pane.HTML):
+    """An HTML pane for text that changes on every slider move.
+
+    A change of ``object`` makes :class:`panel.pane.HTML` recompute every property of its model
+    (the design's stylesheets included) before sending the one that changed: ~0.8 ms a pane,
+    most of the server-side update. This pane sends only the new text; everything else about
+    it is Panel's HTML pane.
+    """
+
+    def _update(self, ref, model) -> None:
+        model.update(**self._process_param_change({"object": self.object}))
+
+
 def badge(status: str) -> str:
     fg, bg = theme.STATUS_COLOURS[status]
     return (f'<span class="vr-badge vr-{status}" style="color:{fg};background:{bg};'
@@ -81,9 +94,9 @@ class SummaryPanel(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
-        self.headline = pn.pane.HTML("", name="headline", margin=(4, 10), **own)
-        self.checks = pn.pane.HTML("", name="checks", margin=(0, 10), **own)
-        self.derived = pn.pane.HTML("", name="derived", margin=(6, 16, 0, 16), **own)
+        self.headline = LiveHTML("", name="headline", margin=(4, 10), **own)
+        self.checks = LiveHTML("", name="checks", margin=(0, 10), **own)
+        self.derived = LiveHTML("", name="derived", margin=(6, 16, 0, 16), **own)
 
     def update(self, spectra: Spectra, checks: list[Check]) -> None:
         """Swap the HTML of the panes whose text changed (unchanged panes send nothing)."""

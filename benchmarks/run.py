@@ -121,24 +121,36 @@ def bench_core(repeat: int) -> dict:
 
 
 def bench_server_update(repeat: int) -> dict:
-    """One parameter change → every data source and the summary assigned (no browser)."""
+    """One κ change arriving as the browser sends it (the slider's Bokeh model changes) → Panel
+    processes it → every data source, range, pane and widget model of the page is assigned.
+
+    The whole page is built into a document, as for a session, so every Panel pane and widget
+    has its Bokeh model and really updates it. Not included: decoding the browser's message,
+    encoding the patch and writing it to the socket (measured live, in the browser run).
+    """
     from bokeh.document import Document
+    from panel.io.state import set_curdoc
 
-    from app.explorer import Explorer
+    from app.explorer import create_app
 
-    explorer = Explorer()
     doc = Document()
-    for fig in explorer.plots.figures.values():
-        doc.add_root(fig)  # attached models, as in a session (events are generated)
-    widget = explorer.controls.widgets["kappa"]
-    values = [0.70, 0.71]
+    with set_curdoc(doc):
+        template = create_app()
+        template.server_doc(doc)
+    slider = template.explorer.controls.widgets["kappa"]._slider  # the part with the model
+    model = next(iter(slider._models.values()))[0]
+    values = [0.71, 0.72]
     i = [0]
 
     def move():
         i[0] ^= 1
-        widget.value = values[i[0]]
+        with set_curdoc(doc):
+            model.value = values[i[0]]
 
-    return stats(timeit(move, repeat))
+    out = stats(timeit(move, repeat))
+    if template.explorer.state.design.kappa not in values:  # the change must have landed
+        raise RuntimeError("the κ change did not reach the explorer")
+    return out
 
 
 # -- notebook way: recompute, then redraw five plots with matplotlib ---------------------------
