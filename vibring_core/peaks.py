@@ -145,8 +145,9 @@ def _horner(coefficients: Sequence[float], x: float) -> float:
     return out
 
 
-def _with_derivatives(coefficients: Sequence[float], x: float) -> tuple[float, float, float]:
-    """``p(x), p'(x), p''(x)`` of a polynomial (ascending coefficients), by Horner's scheme."""
+def _with_derivatives(coefficients, x: float):
+    """``p(x), p'(x), p''(x)`` of a polynomial (ascending coefficients, real or complex), by
+    Horner's scheme."""
     p = dp = ddp = 0.0
     for c in reversed(coefficients):
         ddp = ddp * x + 2.0 * dp
@@ -155,18 +156,22 @@ def _with_derivatives(coefficients: Sequence[float], x: float) -> tuple[float, f
     return p, dp, ddp
 
 
-def rational_maximum(numerator: Sequence[float], denominator: Sequence[float], start: float,
+def rational_maximum(numerator: Sequence[float], denominator: Sequence[complex], start: float,
                      low: float, high: float, max_steps: int = 40) -> float | None:
-    """Local maximum of ``N(x)/D(x)`` (real polynomials, ``D > 0``) near ``start``.
+    """Local maximum of ``N(x) / |C(x)|²`` near ``start`` (``N`` real, ``C`` complex
+    polynomials).
 
-    Newton's method on ``R = N'D − ND'`` (zero where the ratio is stationary; its slope is
-    ``R' = N''D − ND''``, negative at a maximum), started at ``start`` and kept inside
-    ``[low, high]``, the coarse bracket of the maximum.
+    Newton's method on the derivative of the ratio, started at ``start`` and kept inside
+    ``[low, high]``, the coarse bracket of the maximum. ``|C|²`` and its derivatives are taken
+    from ``C, C', C''`` (``|C|²' = 2 Re(C̄C')``, ``|C|²'' = 2 (|C'|² + Re(C̄C''))``), never from
+    the expanded real polynomial, whose coefficients cancel near a lightly damped resonance.
 
     Parameters
     ----------
-    numerator, denominator : sequence of float
-        Polynomial coefficients, ascending powers.
+    numerator : sequence of float
+        Coefficients of ``N``, ascending powers.
+    denominator : sequence of complex
+        Coefficients of ``C``, ascending powers.
     start, low, high : float
         First guess and the bracket, ``low <= start <= high``.
     max_steps : int
@@ -182,7 +187,12 @@ def rational_maximum(numerator: Sequence[float], denominator: Sequence[float], s
     x, polish = start, False
     for _ in range(max_steps):
         n, dn, ddn = _with_derivatives(numerator, x)
-        d, dd, ddd = _with_derivatives(denominator, x)
+        c, dc, ddc = _with_derivatives(denominator, x)
+        d = c.real * c.real + c.imag * c.imag
+        dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
+        ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real
+                     + c.imag * ddc.imag)
+        # (N/D)' = (N'D − ND')/D², and at its zero (N/D)'' has the sign of N''D − ND''.
         slope = ddn * d - n * ddd
         if not slope < 0.0:
             return None

@@ -384,9 +384,9 @@ def _peak_quantities(f, t: RingTuning, force_in, capacitance) -> list:
     return rows
 
 
-def _response_polynomials(t: RingTuning) -> tuple[list[float], float, float]:
-    """``|D(u)|²`` (coefficients of ``u⁰ … u⁶``), ``P`` and ``Q``: Table 10 steps 6-8 as rational
-    functions of ``u = 2πf·RC``.
+def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, float]:
+    """``D(u)`` (complex coefficients of ``u⁰ … u³``), ``P`` and ``Q``: Table 10 steps 6-8 as
+    rational functions of ``u = 2πf·RC``.
 
     With ``a = 1 − κ²``, eq 20 is ``H = (1 + ju)/(1 + jau)`` and eq 42
     ``k~_vr = (P + jQu)/(1 + jau)`` with ``P = k_cage + G k_sc``, ``Q = a k_cage + G k_sc``.
@@ -400,12 +400,7 @@ def _response_polynomials(t: RingTuning) -> tuple[list[float], float, float]:
     p, q = kc + gk, a * kc + gk
     kb = complex(t.k_b_complex)
     m = float(t.m_s) / float(t.rc) ** 2
-    d = (kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q))
-    d2 = [0.0] * 7
-    for j, x in enumerate(d):
-        for k, y in enumerate(d):
-            d2[j + k] += (x * y.conjugate()).real
-    return d2, p, q
+    return (kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)), p, q
 
 
 def _grid_vertex(grid: np.ndarray, row: np.ndarray, k: int) -> float:
@@ -438,7 +433,7 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         grid = np.exp(np.linspace(math.log(band[0]), math.log(band[1]), COARSE_POINTS))
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             rows = _peak_quantities(grid, t, f_in, None)
-    d2, big_p, big_q = _response_polynomials(t)
+    d, big_p, big_q = _response_polynomials(t)
     scale = TWO_PI * float(t.rc)  # u = scale · f
     kb2 = abs(complex(t.k_b_complex)) ** 2
     power_factor = (0.5 * float(t.kappa) ** 2 * (f_in * float(t.tan_phi)) ** 2 * kb2
@@ -451,14 +446,17 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         k = int(row.argmax())
         u = None
         if 0 < k < last:
-            u = rational_maximum(numerator, d2, scale * _grid_vertex(grid, row, k),
+            u = rational_maximum(numerator, d, scale * _grid_vertex(grid, row, k),
                                  scale * grid[k - 1], scale * grid[k + 1])
-        if u is None:
-            missed.append(i)
-            continue
-        f_peak[i] = min(max(u / scale, band[0]), band[1])
-        u = scale * f_peak[i]
-        v_peak[i] = value(_horner(numerator, u) / _horner(d2, u))
+        if u is not None:
+            f_peak[i] = min(max(u / scale, band[0]), band[1])
+            u = scale * f_peak[i]
+            den = abs(_horner(d, u)) ** 2
+            if den > 0.0:  # else a (numerically) undamped peak: the dense search bounds it
+                v_peak[i] = value(_horner(numerator, u) / den)
+                if math.isfinite(v_peak[i]):
+                    continue
+        missed.append(i)
     if missed:
         def evaluate(f, which):
             quantities = _peak_quantities(f, t, f_in, None)
