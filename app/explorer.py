@@ -13,7 +13,7 @@ import param
 from vibring_core.design import PARAMETER_INFO
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from . import bokeh_fixes, theme
+from . import bokeh_fixes, memory, theme
 from .controls import Controls
 from .plots import SpectraPlots
 from .state import PRESETS, ExplorerState, query_text
@@ -179,6 +179,7 @@ def create_app() -> pn.template.BaseTemplate:
     pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     bokeh_fixes.install(pn.state.curdoc)
+    memory.install(pn.state)
     explorer = Explorer(query=query)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import panel as pn
-from bokeh.models import (ColumnDataSource, HoverTool, Label, Legend, LegendItem, Range1d,
-                          Span)
+import html
+
+from bokeh.models import ColumnDataSource, HoverTool, Label, Range1d, Span
 from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
@@ -18,17 +19,52 @@ OVERLAYS = ("p0", "p1", "p2")
 PLOTS = (
     ("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "linear",
      "@y{0.00} dB", ("baseline", "no ring", theme.BLACK, "dotted")),
-    ("compliance", "(b) Dynamic compliance |c| (Table 10, 7)", "|c| [µm/N]",
+    ("compliance", "(b) Dynamic compliance |c| (step 7)", "|c| [µm/N]",
      "log", "@y{0.000e} µm/N", ("baseline", "no ring", theme.BLACK, "dotted")),
     ("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "linear", "@y{0.0000}",
-     ("stack", "stack η", theme.SKY, "dashed")),
-    ("power", "(d) Mean electrical power |P_L|/2 (eq 15)", "P_mean [mW]", "log",
+     ("stack", "stack", theme.SKY, "dashed")),
+    ("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean [mW]", "log",
      "@y{0.000e} mW", None),
-    ("stiffness", "(e) Stiffness, real part (eqs 20, 42)", "Re k [N/µm]", "linear",
-     "@y{0.0} N/µm", ("stack", "stack k", theme.SKY, "dashed")),
+    ("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k [N/µm]", "linear",
+     "@y{0.0} N/µm", ("stack", "stack", theme.SKY, "dashed")),
 )
 PRIMARY_LABEL = {"ft": "ring", "compliance": "ring", "loss": "ring η_vr",
                  "power": "P_mean", "stiffness": "ring k_vr"}
+
+#: Line styles: (colour, width, dash) of the design, the secondary lines and the
+#: overlays, shared by the plots and the legend.
+DESIGN_STYLE = (theme.BLUE, 2.4, "solid")
+OVERLAY_STYLES = {name: (colour, 1.7, "solid") for name, colour in
+                  zip(OVERLAYS, theme.PRESET_COLOURS)}
+OVERLAY_STYLES["ref"] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
+SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3"}
+
+
+def swatch(colour: str, width: float, dash: str) -> str:
+    """A short line in SVG, drawn like the plotted line."""
+    pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
+    return (f'<svg width="22" height="10" style="vertical-align:middle">'
+            f'<line x1="1" y1="5" x2="21" y2="5" stroke="{colour}" stroke-width="{width}"'
+            f'{pattern}/></svg>')
+
+
+def legend_html(overlays: dict[str, str]) -> str:
+    """One legend for all five plots: the design, the secondary lines of the plots that have
+    them, and the overlays shown (``name → label``)."""
+    entries = [(DESIGN_STYLE, "this design (ring)")]
+    seconds: dict = {}
+    for key, _, _, _, _, secondary in PLOTS:
+        if secondary:
+            _, label, colour, dash = secondary
+            seconds.setdefault((label, colour, dash), []).append(
+                "abcde"[[p[0] for p in PLOTS].index(key)])
+    for (label, colour, dash), plots in seconds.items():
+        entries.append(((colour, 1.6, dash), f"{label} ({', '.join(plots)})"))
+    for name, label in overlays.items():
+        entries.append((OVERLAY_STYLES[name][:3], label))
+    items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
+                    for style, text in entries)
+    return f'<div class="vr-legend">{items}</div>'
 
 
 class SpectraPlots(pn.viewable.Viewer):
@@ -40,13 +76,13 @@ class SpectraPlots(pn.viewable.Viewer):
         self.figures: dict[str, figure] = {}
         self._target_spans: list[Span] = []
         self._overlay_renderers: dict[str, list] = {name: [] for name in (*OVERLAYS, "ref")}
-        self._overlay_items: dict[str, list[LegendItem]] = {name: [] for name in
-                                                            (*OVERLAYS, "ref")}
-        # Per figure: the always-drawn renderers and legend items, and the overlay ones.
-        self._base: dict[str, tuple[list, list]] = {}
-        self._overlays_of: dict[str, dict[str, tuple]] = {}
-        self._legends: dict[str, Legend] = {}
-        self._proxies: dict = {}  # plotted line → its legend proxy (see _build)
+        # Per figure: the always-drawn renderers, and the overlay ones.
+        self._base: dict[str, list] = {}
+        self._overlays_of: dict[str, dict] = {}
+        # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a legend's
+        # DOM box on every paint, ~14 ms of browser time per slider step for five of them.
+        self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
+                                   margin=(0, 10), stylesheets=[theme.CSS], name="legend")
         self._log_y: dict[str, bool] = {}
         self._lines: dict[str, list] = {}  # per plot: (renderer, column) of the lines on its source
         self._auto_y: dict[str, tuple] = {}  # the y range last set from the data, per plot
@@ -71,6 +107,7 @@ class SpectraPlots(pn.viewable.Viewer):
         if extra is not None:
             cells.append(extra)
         self._layout = pn.Column(
+            self.legend,
             *[pn.Row(*cells[i:i + 2], sizing_mode="stretch_width") for i in range(0, 6, 2)],
             sizing_mode="stretch_width", min_width=560)
 
@@ -96,52 +133,30 @@ class SpectraPlots(pn.viewable.Viewer):
             axis.major_label_text_font_size = "11px"
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
-        items = []
         overlays_here = {}
-        proxy_source = ColumnDataSource(data={"f": [], "y": []})
+        self._lines[key] = []
 
-        def line(column, label, visible=True, **style):
-            """A line on the plot's source and its legend item. The item points at a proxy
-            line on an empty source with the same style, its visibility linked to the real
-            one: BokehJS re-renders a legend whenever anything its renderers reference
-            changes, data included, which cost ~20 ms of browser time per slider step."""
-            real = fig.line("f", column, source=source, visible=visible, **style)
-            self._lines.setdefault(key, []).append((real, column))
-            proxy = fig.line("f", "y", source=proxy_source, visible=visible, **style)
-            proxy.js_link("visible", real, "visible")  # a click on the legend hides the line
-            real.on_change("visible", lambda attr, old, new: self._fit_y(key))
-            self._proxies[real] = proxy
-            return real, LegendItem(label=label, renderers=[proxy], visible=visible)
+        def line(column, style, visible=True):
+            colour, width, dash = style
+            r = fig.line("f", column, source=source, visible=visible, line_color=colour,
+                         line_width=width, line_dash=dash)
+            self._lines[key].append((r, column))
+            return r
 
-        main, item = line("y", PRIMARY_LABEL[key], line_color=theme.BLUE, line_width=2.4)
-        items.append(item)
+        main = line("y", DESIGN_STYLE)
         if secondary:
-            col, label, colour, dash = secondary
-            _, item = line(col, label, line_color=colour, line_width=1.6, line_dash=dash)
-            items.append(item)
-        for name, colour in zip(OVERLAYS, theme.PRESET_COLOURS):
-            r, item = line(name, name, visible=False, line_color=colour, line_width=1.7)
+            col, _, colour, dash = secondary
+            line(col, (colour, 1.6, dash))
+        for name, style in OVERLAY_STYLES.items():
+            r = line(name, style, visible=False)
             self._overlay_renderers[name].append(r)
-            self._overlay_items[name].append(item)
-            overlays_here[name] = (r, item)
-        ref, ref_item = line("ref", "pinned", visible=False, line_color=theme.REFERENCE_COLOUR,
-                             line_width=2.0, line_dash="dashed")
-        self._overlay_renderers["ref"].append(ref)
-        self._overlay_items["ref"].append(ref_item)
-        overlays_here["ref"] = (ref, ref_item)
-        overlay_lines = {r for r, _ in overlays_here.values()}
-        overlay_lines |= {self._proxies[r] for r in overlay_lines}
-        base_renderers = [r for r in fig.renderers if r not in overlay_lines]
+            overlays_here[name] = r
         # Hidden overlays are detached from the figure: a renderer on the plot's source
         # re-processes every data change even when invisible.
+        base_renderers = [r for r in fig.renderers if r not in overlays_here.values()]
         fig.renderers = base_renderers
-        self._base[key] = (base_renderers, list(items))
+        self._base[key] = base_renderers
         self._overlays_of[key] = overlays_here
-        legend = Legend(items=items, orientation="horizontal", label_text_font_size="11px",
-                        glyph_width=16, spacing=6, padding=2, margin=0, click_policy="hide",
-                        border_line_alpha=0, location="top_left")
-        fig.add_layout(legend, "above")
-        self._legends[key] = legend
         span = Span(location=800.0, dimension="height", line_dash="dashed",
                     line_color=theme.GREY, line_width=1.2)
         fig.add_layout(span)
@@ -211,19 +226,13 @@ class SpectraPlots(pn.viewable.Viewer):
         self._auto_y[key] = fitted
 
     def _show_overlays(self, labels: dict[str, str]) -> None:
-        """Attach the shown overlays (with their legend labels) and detach the others."""
+        """Attach the shown overlays (and list them in the legend) and detach the others."""
         for name in (*OVERLAYS, "ref"):
             for r in self._overlay_renderers[name]:
-                r.visible = self._proxies[r].visible = name in labels
-            for item in self._overlay_items[name]:
-                item.visible = name in labels
-                if name in labels:
-                    item.label = {"value": labels[name]}
+                r.visible = name in labels
         for key, fig in self.figures.items():
-            renderers, items = self._base[key]
-            extra = [self._overlays_of[key][name] for name in labels]
-            fig.renderers = renderers + [x for r, _ in extra for x in (r, self._proxies[r])]
-            self._legends[key].items = items + [item for _, item in extra]
+            fig.renderers = self._base[key] + [self._overlays_of[key][name] for name in labels]
+        self.legend.object = legend_html(labels)
 
     @staticmethod
     def _assign(source: ColumnDataSource, data: dict) -> None:

@@ -33,6 +33,8 @@ CSS = f"""
 .vr-headline .vr-big {{ font-size: 19px; color: {BLUE}; }}
 .vr-badge {{ display: inline-block; min-width: 40px; text-align: center; padding: 1px 6px;
              border-radius: 9px; font-weight: bold; font-size: 11px; text-transform: uppercase; }}
+.vr-legend {{ display: flex; flex-wrap: wrap; gap: 2px 16px; font-size: 12px; color: #333; }}
+.vr-key {{ white-space: nowrap; }}
 table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
 table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
 table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 12px;

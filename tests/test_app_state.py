@@ -116,13 +116,14 @@ def test_report_presets_overlay_three_designs(explorer, key, values, label):
         np.testing.assert_allclose(explorer.plots.sources["loss"].data[overlay],
                                    expected.ring_loss_factor, rtol=DISPLAY_RTOL)
         assert all(r.visible for r in explorer.plots._overlay_renderers[overlay])
-    assert explorer.plots._overlay_items["p0"][0].label.value == label
+    assert f"{label}</span>" in explorer.plots.legend.object, "the shared legend names p0"
     # Overlays stay while the sliders move.
     explorer.controls.widgets["kappa"].value = 0.8
     assert all(r.visible for r in explorer.plots._overlay_renderers["p1"])
     explorer.load_preset("reset")
     assert explorer.state.design.inputs() == Design().inputs()
     assert not any(r.visible for r in explorer.plots._overlay_renderers["p0"])
+    assert label not in explorer.plots.legend.object
 
 
 def test_table1_preset(explorer):

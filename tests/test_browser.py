@@ -106,3 +106,21 @@ def test_downloads_match_the_cli(page, explorer_url):
             assert text == expected
         else:
             assert json.loads(text) == json.loads(expected)
+
+
+def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explorer_url):
+    """The BokehJS fix (app/bokeh_fixes.py) is installed, and a κ step paints each plot once:
+    the y ranges arrive with the data instead of changing during the paint."""
+    _open(page, explorer_url)
+    assert page.evaluate("(m) => Bokeh.require('core/dom').InlineStyleSheet.prototype[m]",
+                         __import__("app.bokeh_fixes", fromlist=["MARKER"]).MARKER) is True
+    page.evaluate("""() => { window.__paints = 0;
+      const PV = Bokeh.require("models/plots/plot_canvas").PlotView;
+      const paint = PV.prototype.paint;
+      PV.prototype.paint = function () { window.__paints++; return paint.call(this) } }""")
+    before = _peak_text(page)
+    page.locator(".noUi-handle").first.focus()
+    page.keyboard.press("ArrowRight")
+    page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
+    page.wait_for_timeout(500)
+    assert page.evaluate("() => window.__paints") == 5, "one paint for each of the 5 plots"

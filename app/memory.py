@@ -1,0 +1,35 @@
+"""Keep Python's full garbage collections off the slider's update path.
+
+A session holds ~600 Bokeh/Panel models and their Python objects for as long as it is open. A
+full (generation 2) collection walks all of them, every session's: 15-85 ms on this machine,
+measured with ``gc.callbacks`` during slider steps, and each one that lands during an update
+is a visible stall. Once a page is built its objects are moved out of the collector's view
+(:func:`gc.freeze`); when a session closes they are handed back and collected once, off the
+update path, so closed sessions do not leak.
+"""
+
+from __future__ import annotations
+
+import gc
+
+
+def freeze_built_objects() -> None:
+    """Exempt every object alive now (the page just built) from automatic collection."""
+    gc.freeze()
+
+
+def collect_closed_session(session_context) -> None:
+    """After a session closes: collect everything once (its objects included), then exempt the
+    survivors again."""
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
+
+
+def install(state) -> None:
+    """Register both with Panel for the current session (``pn.state``); no-op outside one."""
+    doc = state.curdoc
+    if doc is None or doc.session_context is None:
+        return
+    state.onload(freeze_built_objects)
+    state.on_session_destroyed(collect_closed_session)

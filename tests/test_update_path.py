@@ -1,0 +1,138 @@
+"""The fast update path: what each fix promises, checked without a browser."""
+
+import gc
+
+import numpy as np
+import pytest
+from bokeh.document import Document
+
+from app import bokeh_fixes, memory, series
+from app.controls import DEBOUNCE_MS
+from app.explorer import Explorer
+from app.plots import OVERLAYS, legend_html
+from app.summary import LiveHTML
+
+
+@pytest.fixture
+def explorer():
+    return Explorer()
+
+
+# -- y ranges set from the data ------------------------------------------------------------------
+def test_axis_range_pads_five_percent_of_the_span():
+    assert series.axis_range([np.array([0.0, 10.0]), np.array([2.0, 4.0])]) == pytest.approx(
+        (-0.5, 10.5))
+
+
+def test_axis_range_pads_in_decades_on_a_log_axis():
+    lo, hi = series.axis_range([np.array([1e-3, 1.0, 0.0, -1.0])], log=True)
+    assert (np.log10(lo), np.log10(hi)) == pytest.approx((-3.15, 0.15)), "non-positive dropped"
+
+
+def test_axis_range_skips_gaps_and_empty_columns():
+    assert series.axis_range([np.array([np.nan, 1.0, 3.0]), np.zeros(0)]) == pytest.approx(
+        (0.9, 3.1))
+    assert series.axis_range([np.array([np.nan, np.inf])]) is None
+    assert series.axis_range([]) is None
+
+
+def test_axis_range_gives_a_flat_line_room():
+    lo, hi = series.axis_range([np.full(5, 2.0)])
+    assert lo < 2.0 < hi
+    lo, hi = series.axis_range([np.zeros(5)])
+    assert lo < 0.0 < hi
+
+
+def test_y_ranges_follow_the_shown_lines(explorer):
+    for key, fig in explorer.plots.figures.items():
+        data = explorer.plots.sources[key].data
+        shown = [data[c] for r, c in explorer.plots._lines[key] if r.visible]
+        lo = min(float(np.nanmin(c)) for c in shown)
+        hi = max(float(np.nanmax(c)) for c in shown)
+        assert fig.y_range.start < lo and hi < fig.y_range.end, key
+        assert (fig.y_range.reset_start, fig.y_range.reset_end) == (fig.y_range.start,
+                                                                    fig.y_range.end)
+
+
+def test_a_zoomed_y_axis_is_kept_and_reset_brings_fitting_back(explorer):
+    y = explorer.plots.figures["ft"].y_range
+    y.update(start=-5.0, end=5.0)  # as a wheel zoom in the browser would
+    explorer.controls.widgets["kappa"].value = 0.9
+    assert (y.start, y.end) == (-5.0, 5.0), "the user's zoom stays while sliders move"
+    assert y.reset_end > 5.0, "the reset target follows the data"
+    y.update(start=y.reset_start, end=y.reset_end)  # the reset tool
+    explorer.controls.widgets["kappa"].value = 0.5
+    fitted = series.axis_range([explorer.plots.sources["ft"].data["y"],
+                                explorer.plots.sources["ft"].data["baseline"]])
+    assert (y.start, y.end) == pytest.approx(fitted)
+
+
+def test_y_range_includes_overlays_only_while_shown(explorer):
+    explorer.load_preset("case1")
+    with_overlays = explorer.plots.figures["ft"].y_range.end
+    explorer.load_preset("reset")
+    assert explorer.plots.figures["ft"].y_range.end != with_overlays
+
+
+# -- one legend for the five plots ---------------------------------------------------------------
+def test_legend_lists_design_secondaries_and_shown_overlays():
+    text = legend_html({"p0": "κ = 0.5", "ref": "pinned <old>"})
+    assert "this design (ring)" in text and "no ring (a, b)" in text and "stack (c, e)" in text
+    assert "κ = 0.5" in text and "pinned &lt;old&gt;" in text, "labels are escaped"
+    assert 'stroke-dasharray="6 4"' in text, "the pinned line is dashed, as plotted"
+
+
+def test_plots_have_no_bokeh_legends(explorer):
+    for fig in explorer.plots.figures.values():
+        assert not fig.legend, "BokehJS measures legend boxes on every paint"
+
+
+def test_overlays_are_detached_when_hidden(explorer):
+    for fig in explorer.plots.figures.values():
+        assert len(fig.renderers) <= 2
+    explorer.load_preset("case2")
+    for key, fig in explorer.plots.figures.items():
+        assert all(explorer.plots._overlays_of[key][name] in fig.renderers for name in OVERLAYS)
+
+
+# -- summary panes send only their text ----------------------------------------------------------
+def test_live_html_sends_the_same_text_as_panel_html():
+    import panel as pn
+
+    text = "<b>Peak FT: 1.00 dB</b> & more"
+    live, plain = LiveHTML(text), pn.pane.HTML(text)
+    live_model, plain_model = live.get_root(Document()), plain.get_root(Document())
+    live.object = plain.object = "<b>Peak FT: 2.00 dB</b> <i>&</i>"
+    assert live_model.text == plain_model.text
+    assert "Peak FT: 2.00 dB" in live_model.text
+
+
+# -- framework settings --------------------------------------------------------------------------
+def test_controls_answer_without_panel_debounce(explorer):
+    assert DEBOUNCE_MS == 0
+    for widget in explorer.controls.widgets.values():
+        for part in widget.select(__import__("panel").widgets.Widget):
+            assert part._debounce == 0
+
+
+def test_bokeh_fix_runs_on_document_ready():
+    doc = Document()
+    bokeh_fixes.install(doc)
+    (callback,) = doc.callbacks.js_event_callbacks["document_ready"]
+    assert bokeh_fixes.MARKER in callback.code and "InlineStyleSheet" in callback.code
+    bokeh_fixes.install(None)  # outside a session: nothing to do, no error
+
+
+def test_memory_hooks_only_in_a_session():
+    class State:
+        curdoc = None
+    memory.install(State())  # no document: no hooks, no error
+
+
+def test_collect_closed_session_collects_and_refreezes():
+    gc.freeze()
+    before = gc.get_freeze_count()
+    memory.collect_closed_session(None)
+    assert gc.get_freeze_count() > 0
+    gc.unfreeze()
+    assert before > 0
