@@ -210,6 +210,12 @@ class SpectraPlots(pn.viewable.Viewer):
             self.x_range.update(start=band[0], end=band[1], reset_start=band[0],
                                 reset_end=band[1])
 
+    #: A y range is kept while the fitted one lies inside it and spans at least this fraction
+    #: of it (in decades on a log axis): small slider steps then leave the axes still (no
+    #: jittering ticks, nothing sent), and a range is refitted once the lines outgrow it or
+    #: shrink well inside it.
+    KEEP_FRACTION = 0.85
+
     def _fit_y(self, key: str) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
         only the reset tool's target moves, and a reset brings the fitting back)."""
@@ -219,11 +225,28 @@ class SpectraPlots(pn.viewable.Viewer):
         if fitted is None:
             return
         y = self.figures[key].y_range
-        if self._auto_y.get(key, (y.start, y.end)) == (y.start, y.end):
+        current = (y.start, y.end)
+        auto = self._auto_y.get(key, current) == current
+        target = current if auto else (y.reset_start, y.reset_end)
+        if self._keeps(fitted, target, self._log_y[key]):
+            return
+        if auto:
             y.update(start=fitted[0], end=fitted[1], reset_start=fitted[0], reset_end=fitted[1])
-        elif (y.reset_start, y.reset_end) != fitted:
+            self._auto_y[key] = fitted
+        else:
             y.update(reset_start=fitted[0], reset_end=fitted[1])
-        self._auto_y[key] = fitted
+
+    @classmethod
+    def _keeps(cls, fitted, shown, log: bool) -> bool:
+        """Whether the range ``shown`` still serves data fitted by ``fitted``."""
+        if None in shown or not shown[0] < shown[1]:
+            return False
+        lo, hi, s_lo, s_hi = (*fitted, *shown)
+        if log:
+            if min(lo, s_lo) <= 0.0:
+                return False
+            lo, hi, s_lo, s_hi = (np.log10(v) for v in (lo, hi, s_lo, s_hi))
+        return s_lo <= lo and hi <= s_hi and (hi - lo) >= cls.KEEP_FRACTION * (s_hi - s_lo)
 
     def _show_overlays(self, labels: dict[str, str]) -> None:
         """Attach the shown overlays (and list them in the legend) and detach the others."""

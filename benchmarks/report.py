@@ -12,12 +12,17 @@ def tables(r: dict) -> str:
     c, b, m, s, q = (r["core"], r["browser"], r["matplotlib_redraw"], r["server_update"],
                      r["ratios"])
     rows = [
-        ("`compute_spectra`, 2001 points (spectra, derived numbers, refined summary)",
-         c["compute_spectra_2001"], 3),
+        ("`compute_spectra`, 2001 points, a κ move (spectra, derived numbers, exact peaks; "
+         "the driveline-only baseline reused)", c["compute_spectra_2001"], 3),
+        ("`compute_spectra`, 2001 points, cold (nothing reused)",
+         c["compute_spectra_2001_cold"], 3),
         ("plain scalar Python loop, same 2001 frequencies, same spectra",
          c["scalar_loop_2001"], 1),
         ("`design_checks` (spectra given)", c["design_checks"], 3),
-        ("server-side update: one κ change → every source and the summary assigned", s, 1),
+        ("server-side update in process: the slider's model changes → Panel → every source, "
+         "range and pane assigned", s, 1),
+        ("server-side update live, in the benchmark's server: first frame in → last frame "
+         "of the data patch out", b["server_live"], 0),
         (f"end to end in Chromium: κ arrow key → `Peak FT` changed and plots repainted "
          f"({b['explorer']['n']} presses)", b["explorer"], 0),
         ("framework floor: bare Panel app, one slider, one 2001-point line, one text",
@@ -36,16 +41,19 @@ def tables(r: dict) -> str:
         return "met" if ok else "not met"
 
     out += [
-        f"| scalar loop / `compute_spectra` | {q['core_speedup_vs_scalar_loop']:.0f}× | "
+        f"| scalar loop / `compute_spectra`, κ move | {q['core_speedup_vs_scalar_loop']:.0f}× | "
         f"≥ 100× — {verdict(q['core_speedup_vs_scalar_loop'] >= 100)} |",
+        f"| scalar loop / `compute_spectra`, cold | "
+        f"{q['core_cold_speedup_vs_scalar_loop']:.0f}× | "
+        f"≥ 100× — {verdict(q['core_cold_speedup_vs_scalar_loop'] >= 100)} |",
         f"| explorer p50 / framework floor p50 | {q['explorer_p50_over_floor_p50']:.2f} | "
         f"≤ 1.3 — {verdict(q['explorer_p50_over_floor_p50'] <= 1.3)} |",
         f"| explorer p50 / matplotlib redraw p50 | {q['explorer_p50_over_matplotlib_p50']:.2f} | "
         f"≤ 0.25 — {verdict(q['explorer_p50_over_matplotlib_p50'] <= 0.25)} |",
         f"| explorer p95 | {b['explorer']['p95_ms']:.0f} ms | "
         f"≤ 150 ms — {verdict(b['explorer']['p95_ms'] <= 150)} |",
-        f"| server-side update / end-to-end p50 | {q['server_update_share_of_e2e']:.3f} | "
-        "a small fraction — met |",
+        f"| server-side update / end-to-end p50 | {q['server_update_share_of_e2e']:.2f} in "
+        f"process, {q['server_live_share_of_e2e']:.2f} live | a small fraction |",
         "",
         f"Websocket bytes per κ step: {b['explorer']['bytes_per_update_p50'] / 1000:.0f} kB "
         f"(floor {b['floor']['bytes_per_update_p50'] / 1000:.0f} kB). Server memory: "

@@ -18,6 +18,7 @@ import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -236,11 +237,12 @@ def bench_browser(presses: int, loads: int, sessions: int) -> dict:
     from app.browser import free_port, launch, wait_for_render
 
     port_app, port_floor = free_port(), free_port()
-    app = _start([sys.executable, "-m", "vibring_core", "serve", "--port", str(port_app)],
-                 port_app)
+    trace = Path(tempfile.mkdtemp()) / "frames.json"
+    app = _start([sys.executable, str(ROOT / "benchmarks" / "traced_server.py"), str(port_app),
+                  str(trace)], port_app)
     floor = _start([sys.executable, str(ROOT / "benchmarks" / "floor_app.py"), str(port_floor)],
                    port_floor)
-    out = {}
+    out, explorer_windows = {}, []
     try:
         with sync_playwright() as pw:
             browser = launch(pw)
@@ -261,15 +263,20 @@ def bench_browser(presses: int, loads: int, sessions: int) -> dict:
                 bytes_per = []
                 handle = page.locator(".noUi-handle").first
                 handle.focus()
+                windows = []  # each measured press, on the monotonic clock the server shares
                 for n in range(presses + 5):
                     page.evaluate(E2E_JS, ["source_ft", "headline"])  # arms window.__done
                     received.clear()
+                    start = time.perf_counter()
                     page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
                     value = page.evaluate("() => window.__done")
+                    windows.append((start * 1e3, time.perf_counter() * 1e3))
                     page.wait_for_timeout(40)
                     if n >= 5:  # warm-up presses dropped
                         lat.append(value / 1e3)
                         bytes_per.append(sum(received))
+                if name == "explorer":
+                    explorer_windows = windows[5:]
                 out[name] = {**stats(lat), "bytes_per_update_p50": statistics.median(bytes_per)}
                 ctx.close()
             # first-page-load time and memory per session, explorer only
@@ -302,7 +309,23 @@ def bench_browser(presses: int, loads: int, sessions: int) -> dict:
     finally:
         _stop(app)
         _stop(floor)
+    if trace.exists():
+        out["server_live"] = server_live(json.loads(trace.read_text()), explorer_windows)
     return out
+
+
+def server_live(frames: list, windows: list) -> dict:
+    """Server-side time per κ press in the running server: from the first frame it received
+    in the press's window to the last frame of the data patch it sent (the plots' columns are
+    the big binary frames). Both sides read the same monotonic clock (CLOCK_MONOTONIC)."""
+    spans = []
+    for start, end in windows:
+        inside = [(t, kind, size) for t, kind, size in frames if start <= t <= end]
+        received = [t for t, kind, _ in inside if kind == "recv"]
+        data = [t for t, kind, size in inside if kind == "send" and size > 4000]
+        if received and data:
+            spans.append((data[-1] - received[0]) / 1e3)
+    return stats(spans) if spans else {}
 
 
 def main(argv=None) -> int:
@@ -330,7 +353,7 @@ def main(argv=None) -> int:
         ("compute_spectra, 2001 points, cold", core["compute_spectra_2001_cold"]),
         ("scalar Python loop, 2001 points", core["scalar_loop_2001"]),
         ("design_checks (spectra given)", core["design_checks"]),
-        ("server-side update (sources + summary)", results["server_update"]),
+        ("server-side update, in process", results["server_update"]),
         ("recompute + matplotlib redraw to PNG", mpl),
     ]
     ratios = {"core_speedup_vs_scalar_loop": core["speedup_vs_scalar_loop"],
@@ -339,15 +362,17 @@ def main(argv=None) -> int:
         b = results["browser"]
         rows += [("end to end: explorer", b["explorer"]), ("end to end: framework floor",
                                                           b["floor"]),
+                 ("server-side update, live (frame in → patch out)", b["server_live"]),
                  ("first page load: explorer", b["first_load"])]
         ratios["explorer_p50_over_floor_p50"] = b["explorer"]["p50_ms"] / b["floor"]["p50_ms"]
         ratios["explorer_p50_over_matplotlib_p50"] = b["explorer"]["p50_ms"] / mpl["p50_ms"]
         ratios["server_update_share_of_e2e"] = (results["server_update"]["p50_ms"]
                                                 / b["explorer"]["p50_ms"])
+        ratios["server_live_share_of_e2e"] = b["server_live"]["p50_ms"] / b["explorer"]["p50_ms"]
     results["ratios"] = ratios
-    print(f"{'measurement':<42} {'p50 [ms]':>10} {'p95 [ms]':>10} {'n':>6}")
+    print(f"{'measurement':<50} {'p50 [ms]':>10} {'p95 [ms]':>10} {'n':>6}")
     for label, st in rows:
-        print(f"{label:<42} {st['p50_ms']:>10.3f} {st['p95_ms']:>10.3f} {st['n']:>6}")
+        print(f"{label:<50} {st['p50_ms']:>10.3f} {st['p95_ms']:>10.3f} {st['n']:>6}")
     if "browser" in results:
         b = results["browser"]
         print(f"websocket bytes per update (p50): explorer {b['explorer']['bytes_per_update_p50']:.0f}"

@@ -68,10 +68,23 @@ def test_a_zoomed_y_axis_is_kept_and_reset_brings_fitting_back(explorer):
 
 
 def test_y_range_includes_overlays_only_while_shown(explorer):
-    explorer.load_preset("case1")
-    with_overlays = explorer.plots.figures["ft"].y_range.end
-    explorer.load_preset("reset")
-    assert explorer.plots.figures["ft"].y_range.end != with_overlays
+    explorer.load_preset("case1")  # the κ = 0.9 overlay's ring loss factor reaches 0.75
+    y = explorer.plots.figures["loss"].y_range
+    assert y.end > 0.75
+    explorer.load_preset("reset")  # alone again, the design's reaches 0.34: refitted
+    assert y.end < 0.4
+
+
+def test_small_steps_keep_the_axes_still_and_large_ones_refit(explorer):
+    ranges = {k: (f.y_range.start, f.y_range.end) for k, f in explorer.plots.figures.items()}
+    explorer.controls.widgets["kappa"].value = 0.71
+    kept = [k for k, f in explorer.plots.figures.items()
+            if (f.y_range.start, f.y_range.end) == ranges[k]]
+    assert len(kept) >= 3, "a 0.01 step of κ moves few axes"
+    explorer.controls.widgets["kappa"].value = 0.2  # the loss factor peak falls ~15×
+    y = explorer.plots.figures["loss"].y_range
+    data = explorer.plots.sources["loss"].data
+    assert (y.start, y.end) == pytest.approx(series.axis_range([data["y"], data["stack"]]))
 
 
 # -- one legend for the five plots ---------------------------------------------------------------
