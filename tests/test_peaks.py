@@ -42,7 +42,7 @@ def test_response_polynomials_reproduce_the_equation_chain(design, u):
     d, p, q = _response_polynomials(t)
     f = u / (2.0 * math.pi * float(t.rc))
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        ft, power = _peak_quantities(np.array([f]), t, s.inputs["f_in"], None)
+        ft, power = _peak_quantities(np.array([f]), t, s.inputs["f_in"])
     kb2 = abs(complex(t.k_b_complex)) ** 2
     c = _horner(d, u)
     den = abs(c) ** 2
@@ -67,7 +67,7 @@ def test_exact_peaks_agree_with_the_dense_numerical_search(design):
     band = (s.inputs["f_min"], s.inputs["f_max"])
 
     def evaluate(f, which):
-        rows = _peak_quantities(f, t, s.inputs["f_in"], None)
+        rows = _peak_quantities(f, t, s.inputs["f_in"])
         return np.array([rows[q][r] for r, q in enumerate(which)])
 
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):

@@ -361,27 +361,20 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         stack_voltage=s.get("stack_voltage"), tuning=t)
 
 
-def _peak_rows(s: dict, capacitance) -> list:
-    """The spectra whose maxima are searched numerically, in a fixed order."""
-    rows = [np.abs(s["force_transmissibility"]), s["power_mean"]]
-    if capacitance is not None:
-        rows.append(np.abs(s["stack_voltage"]))
-    return rows
+def _peak_rows(s: dict) -> list:
+    """``|FT|`` and ``|P_L|/2`` on the grid: the spectra whose maxima are searched."""
+    return [np.abs(s["force_transmissibility"]), s["power_mean"]]
 
 
-def _peak_quantities(f, t: RingTuning, force_in, capacitance) -> list:
-    """``|FT|``, ``|P_L|/2`` and (with a capacitance) ``|V|`` at ``f``: the chain of
-    :func:`driveline_spectra` without the quantities the peak search does not need."""
+def _peak_quantities(f, t: RingTuning, force_in) -> list:
+    """``|FT|`` and ``|P_L|/2`` at ``f``: the chain of :func:`driveline_spectra` without the
+    quantities the peak search does not need."""
     h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
     k_ring = cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
     k_eff = driveline.series_stiffness(t.k_b_complex, k_ring)
     ft = driveline.dynamic_compliance(f, t.m_s, k_eff) * k_eff
     f_stack = (force_in * t.tan_phi) * ft * cage.force_transfer_ratio(t.k_cage, k_ring)
-    rows = [np.abs(ft), 0.5 * stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)]
-    if capacitance is not None:
-        u = TWO_PI * f * t.rc
-        rows.append(np.abs(t.kappa * f_stack / (np.sqrt(capacitance * t.k_sc) * (1.0 - 1j / u))))
-    return rows
+    return [np.abs(ft), 0.5 * stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)]
 
 
 def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, float]:
@@ -428,11 +421,11 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
     capacitance, f_in = p["capacitance"], p["f_in"]
     if grid_spectra is not None and grid_spectra[0].size >= COARSE_POINTS:
         grid = grid_spectra[0]
-        rows = _peak_rows(grid_spectra[1], None)
+        rows = _peak_rows(grid_spectra[1])
     else:
         grid = np.exp(np.linspace(math.log(band[0]), math.log(band[1]), COARSE_POINTS))
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            rows = _peak_quantities(grid, t, f_in, None)
+            rows = _peak_quantities(grid, t, f_in)
     d, big_p, big_q = _response_polynomials(t)
     scale = TWO_PI * float(t.rc)  # u = scale · f
     kb2 = abs(complex(t.k_b_complex)) ** 2
@@ -459,7 +452,7 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         missed.append(i)
     if missed:
         def evaluate(f, which):
-            quantities = _peak_quantities(f, t, f_in, None)
+            quantities = _peak_quantities(f, t, f_in)
             return np.array([quantities[q][r] for r, q in enumerate(which)])
 
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
