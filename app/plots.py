@@ -226,7 +226,9 @@ class SpectraPlots(pn.viewable.Viewer):
             return
         y = self.figures[key].y_range
         current = (y.start, y.end)
-        auto = self._auto_y.get(key, current) == current
+        # Fitting is on unless the user moved the range: it is still the one last fitted, or
+        # the reset tool has just put it back on the reset target.
+        auto = current in (self._auto_y.get(key, current), (y.reset_start, y.reset_end))
         target = current if auto else (y.reset_start, y.reset_end)
         if self._keeps(fitted, target, self._log_y[key]):
             return

@@ -124,3 +124,29 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
     page.wait_for_timeout(500)
     assert page.evaluate("() => window.__paints") == 5, "one paint for each of the 5 plots"
+
+
+def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_url):
+    """Zoom a plot's y axis in the browser, move κ: the zoom stays; the reset tool then fits the
+    current data (the server keeps the reset target up to date)."""
+    _open(page, explorer_url)
+    get = "() => { const r = Bokeh.documents[0].get_model_by_name('plot_ft').y_range; " \
+          "return [r.start, r.end] }"
+    page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').y_range"
+                  ".setv({start: -5, end: 5})")
+    page.wait_for_timeout(300)  # the zoom reaches the server
+    before = _peak_text(page)
+    page.locator(".noUi-handle").first.focus()
+    for _ in range(3):
+        page.keyboard.press("ArrowLeft")
+    page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
+    page.wait_for_timeout(300)
+    assert page.evaluate(get) == [-5, 5], "the user's zoom is kept"
+    # What the reset tool does to a Range1d.
+    page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').y_range.reset()")
+    page.wait_for_timeout(300)
+    start, end = page.evaluate(get)
+    ft = _js_column(page, "source_ft", "y")
+    baseline = [v for v in _js_column(page, "source_ft", "baseline") if v == v]
+    assert start < min(ft + baseline) and max(ft + baseline) < end
+    assert end - start > 20, "fitted to the data, not the zoom"

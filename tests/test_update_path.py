@@ -55,16 +55,18 @@ def test_y_ranges_follow_the_shown_lines(explorer):
 
 
 def test_a_zoomed_y_axis_is_kept_and_reset_brings_fitting_back(explorer):
-    y = explorer.plots.figures["ft"].y_range
-    y.update(start=-5.0, end=5.0)  # as a wheel zoom in the browser would
+    y = explorer.plots.figures["loss"].y_range
+    data = explorer.plots.sources["loss"].data
+    y.update(start=0.1, end=0.2)  # as a wheel zoom in the browser would
     explorer.controls.widgets["kappa"].value = 0.9
-    assert (y.start, y.end) == (-5.0, 5.0), "the user's zoom stays while sliders move"
-    assert y.reset_end > 5.0, "the reset target follows the data"
+    assert (y.start, y.end) == (0.1, 0.2), "the user's zoom stays while sliders move"
+    assert (y.reset_start, y.reset_end) == pytest.approx(
+        series.axis_range([data["y"], data["stack"]])), "the reset target follows the data"
     y.update(start=y.reset_start, end=y.reset_end)  # the reset tool
-    explorer.controls.widgets["kappa"].value = 0.5
-    fitted = series.axis_range([explorer.plots.sources["ft"].data["y"],
-                                explorer.plots.sources["ft"].data["baseline"]])
-    assert (y.start, y.end) == pytest.approx(fitted)
+    for kappa in (0.5, 0.2):  # fitting is back on: the ring loss factor falls ~15×
+        explorer.controls.widgets["kappa"].value = kappa
+    assert (y.start, y.end) == pytest.approx(series.axis_range([data["y"], data["stack"]]))
+    assert y.end < 0.1
 
 
 def test_y_range_includes_overlays_only_while_shown(explorer):
