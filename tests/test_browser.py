@@ -150,3 +150,30 @@ def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_ur
     baseline = [v for v in _js_column(page, "source_ft", "baseline") if v == v]
     assert start < min(ft + baseline) and max(ft + baseline) < end
     assert end - start > 20, "fitted to the data, not the zoom"
+
+
+def test_fast_drag_ends_on_the_released_value(page, explorer_url):
+    """A quick drag sends a burst of changes; each is answered at once (no debounce), bursts
+    coalesce, and when the hand stops the page shows the design at the released value."""
+    _open(page, explorer_url)
+    handle = page.locator(".noUi-handle").first
+    box = handle.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for i in range(1, 41):
+        page.mouse.move(x - 3 * i, y)  # ~120 px to the left in 40 quick steps
+    page.mouse.up()
+    kappa = None
+    for _ in range(50):  # settle: the server has answered the last change
+        page.wait_for_timeout(200)
+        text = _peak_text(page)
+        kappa = page.evaluate(
+            "() => [...Bokeh.documents[0].all_models].find(m => m.type === 'Slider' && "
+            "m.start === 0.05 && m.end === 0.99).value")  # the κ slider (CONTROL_SPECS)
+        expected = compute_spectra(Design(kappa=round(kappa, 2))).summary.peak_ft_db
+        if text == f"Peak FT: {expected:.2f} dB":
+            break
+    assert kappa < 0.65, "the drag moved κ down"
+    assert text == f"Peak FT: {expected:.2f} dB"
+    assert page.console_errors == []
