@@ -114,9 +114,26 @@ def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f
     return f_best, v_best
 
 
+def coarse_vertex(grid: np.ndarray, row: np.ndarray, k: int
+                  ) -> tuple[float, float, float] | None:
+    """Vertex of the parabola in ``log f`` through samples ``k−1, k, k+1`` of ``row``.
+
+    Returns ``(log f of the vertex, peak width in log f, sample spacing h in log f)``, the width
+    from ``y'' = −y/w²`` (a resonance); ``None`` when the samples are not evenly spaced in
+    ``log f`` or not peaked.
+    """
+    x0, x1, x2 = math.log(grid[k - 1]), math.log(grid[k]), math.log(grid[k + 1])
+    h = x1 - x0
+    y0, y1, y2 = float(row[k - 1]), float(row[k]), float(row[k + 1])
+    curvature = y0 - 2.0 * y1 + y2
+    if not (curvature < 0.0 and y1 > 0.0) or abs((x2 - x1) - h) > 1e-9 * h:
+        return None
+    return x1 + 0.5 * (y0 - y2) / curvature * h, math.sqrt(y1 / -curvature) * h, h
+
+
 def _narrowed(full: tuple[float, float], grid: np.ndarray, row: np.ndarray, k: int
               ) -> tuple[float, float]:
-    """A bracket around the vertex of the parabola through coarse samples ``k−1, k, k+1``.
+    """A bracket around the :func:`coarse_vertex` of samples ``k−1, k, k+1``.
 
     The vertex of a parabola through samples ``h`` apart misses a resonance peak of width
     ``w`` by at most ~0.11 ``h²/w`` (measured over the study's designs and grids of 512 to
@@ -125,14 +142,10 @@ def _narrowed(full: tuple[float, float], grid: np.ndarray, row: np.ndarray, k: i
     (the best sample falls on the bracket's edge) and the whole coarse bracket is searched.
     ``full`` is returned when the samples are not evenly spaced in ``log f`` or not peaked.
     """
-    x0, x1, x2 = math.log(grid[k - 1]), math.log(grid[k]), math.log(grid[k + 1])
-    h = x1 - x0
-    y0, y1, y2 = float(row[k - 1]), float(row[k]), float(row[k + 1])
-    curvature = y0 - 2.0 * y1 + y2
-    if not (curvature < 0.0 and y1 > 0.0) or abs((x2 - x1) - h) > 1e-9 * h:
+    found = coarse_vertex(grid, row, k)
+    if found is None:
         return full
-    vertex = x1 + 0.5 * (y0 - y2) / curvature * h
-    width = math.sqrt(y1 / -curvature) * h
+    vertex, width, h = found
     half = min(h, max(0.5 * h * h / width, h / 64.0))
     return (max(vertex - half, full[0]), min(vertex + half, full[1]))
 

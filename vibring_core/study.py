@@ -25,7 +25,7 @@ import numpy as np
 from . import cage, driveline, stack
 from ._validation import as_float, check_array
 from .design import Design
-from .peaks import COARSE_POINTS, _horner, rational_maximum, refine_maxima
+from .peaks import COARSE_POINTS, _horner, coarse_vertex, rational_maximum, refine_maxima
 
 TWO_PI = 2.0 * np.pi
 
@@ -55,7 +55,6 @@ class RingTuning:
     tan_phi: np.ndarray
     kappa: np.ndarray
     alpha: np.ndarray
-
 
 
 def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
@@ -367,14 +366,8 @@ def _peak_rows(s: dict) -> list:
 
 
 def _peak_quantities(f, t: RingTuning, force_in) -> list:
-    """``|FT|`` and ``|P_L|/2`` at ``f``: the chain of :func:`driveline_spectra` without the
-    quantities the peak search does not need."""
-    h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
-    k_ring = cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
-    k_eff = driveline.series_stiffness(t.k_b_complex, k_ring)
-    ft = driveline.dynamic_compliance(f, t.m_s, k_eff) * k_eff
-    f_stack = (force_in * t.tan_phi) * ft * cage.force_transfer_ratio(t.k_cage, k_ring)
-    return [np.abs(ft), 0.5 * stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)]
+    """``|FT|`` and ``|P_L|/2`` at ``f`` (:func:`driveline_spectra` without the baseline)."""
+    return _peak_rows(driveline_spectra(f, t, force_in, baseline=False))
 
 
 def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, float]:
@@ -394,15 +387,6 @@ def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, fl
     kb = complex(t.k_b_complex)
     m = float(t.m_s) / float(t.rc) ** 2
     return (kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)), p, q
-
-
-def _grid_vertex(grid: np.ndarray, row: np.ndarray, k: int) -> float:
-    """Frequency of the vertex of the parabola in ``log f`` through samples ``k−1, k, k+1``."""
-    x0, x1 = math.log(grid[k - 1]), math.log(grid[k])
-    y0, y1, y2 = float(row[k - 1]), float(row[k]), float(row[k + 1])
-    curvature = y0 - 2.0 * y1 + y2
-    shift = 0.5 * (y0 - y2) / curvature if curvature < 0.0 else 0.0
-    return math.exp(x1 + shift * (x1 - x0))
 
 
 def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
@@ -439,8 +423,10 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         k = int(row.argmax())
         u = None
         if 0 < k < last:
-            u = rational_maximum(numerator, d, scale * _grid_vertex(grid, row, k),
-                                 scale * grid[k - 1], scale * grid[k + 1])
+            vertex = coarse_vertex(grid, row, k)  # Newton's start: the grid's parabola
+            start = grid[k] if vertex is None else math.exp(vertex[0])
+            u = rational_maximum(numerator, d, scale * start, scale * grid[k - 1],
+                                 scale * grid[k + 1])
         if u is not None:
             f_peak[i] = min(max(u / scale, band[0]), band[1])
             u = scale * f_peak[i]
