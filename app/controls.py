@@ -99,7 +99,7 @@ def make_widget(name: str, value):
 
 #: Panel waits this long after a browser change before running its Python callback
 #: (``Syncable._debounce``, 50 ms by default) so that bursts coalesce. The explorer's whole
-#: server-side update takes ~2 ms, so its controls answer at once; changes that arrive while
+#: server-side update takes ~5 ms, so its controls answer at once; changes that arrive while
 #: one is being handled still coalesce (Panel keeps the latest value of each property).
 DEBOUNCE_MS = 0
 

@@ -37,6 +37,7 @@ DESIGN_STYLE = (theme.BLUE, 2.4, "solid")
 OVERLAY_STYLES = {name: (colour, 1.7, "solid") for name, colour in
                   zip(OVERLAYS, theme.PRESET_COLOURS)}
 OVERLAY_STYLES["ref"] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
+SECONDARY_WIDTH = 1.6  # the baseline and stack lines
 SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3"}
 
 
@@ -53,15 +54,13 @@ def legend_html(overlays: dict[str, str]) -> str:
     them, and the overlays shown (``name → label``)."""
     entries = [(DESIGN_STYLE, "this design (ring)")]
     seconds: dict = {}
-    for key, _, _, _, _, secondary in PLOTS:
+    for letter, (*_, secondary) in zip("abcde", PLOTS):
         if secondary:
             _, label, colour, dash = secondary
-            seconds.setdefault((label, colour, dash), []).append(
-                "abcde"[[p[0] for p in PLOTS].index(key)])
+            seconds.setdefault((label, colour, dash), []).append(letter)
     for (label, colour, dash), plots in seconds.items():
-        entries.append(((colour, 1.6, dash), f"{label} ({', '.join(plots)})"))
-    for name, label in overlays.items():
-        entries.append((OVERLAY_STYLES[name][:3], label))
+        entries.append(((colour, SECONDARY_WIDTH, dash), f"{label} ({', '.join(plots)})"))
+    entries += [(OVERLAY_STYLES[name], label) for name, label in overlays.items()]
     items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
                     for style, text in entries)
     return f'<div class="vr-legend">{items}</div>'
@@ -146,7 +145,7 @@ class SpectraPlots(pn.viewable.Viewer):
         main = line("y", DESIGN_STYLE)
         if secondary:
             col, _, colour, dash = secondary
-            line(col, (colour, 1.6, dash))
+            line(col, (colour, SECONDARY_WIDTH, dash))
         for name, style in OVERLAY_STYLES.items():
             r = line(name, style, visible=False)
             self._overlay_renderers[name].append(r)
