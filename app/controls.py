@@ -1,137 +1,126 @@
-"""Sidebar controls: one widget per design input, grouped as in the report, with an error line.
+"""Sidebar controls: one widget per design input, grouped as the design declares, with an
+error line under each.
 
-Widgets show display units (N/µm for k_b, µF for C); values are converted to SI before they
-reach the core.
+Everything about a control (label, tooltip, slider range, step, display unit) comes from the
+parameter's declaration on :class:`vibring_core.Design` (param's slots and its
+:class:`~vibring_core.design.Spec`). Widgets show display units (N/µm for k_b, µF for C);
+values are converted to SI before they reach the core.
+
+The update path is one way: a widget change goes to the state (``on_change``); the explorer
+writes a value back into a widget only when the state changed it (a preset, a link, a
+rejected value), never as an echo.
 """
 
 from __future__ import annotations
 
+import html
 import math
 
 import panel as pn
+import param
 
-from vibring_core._validation import format_range
-from vibring_core.design import PARAMETER_INFO, Design
+from vibring_core.design import Design
+from vibring_core.validation import format_range
 
-from . import theme
-
-#: name → (display unit, factor display→SI, widget kind, slider start, end, step, format)
-CONTROL_SPECS = {
-    "kappa": ("-", 1.0, "slider", 0.05, 0.99, 0.01, "0.00"),
-    "capacitance": ("µF", 1e-6, "float", None, None, 0.1, None),
-    "rated_voltage": ("V", 1.0, "float", None, None, 10.0, None),
-    "alpha": ("-", 1.0, "slider", 0.0, 0.6, 0.01, "0.00"),
-    "link_angle": ("deg", 1.0, "slider", 10.0, 80.0, 0.5, "0.0"),
-    "deflection_ratio": ("-", 1.0, "slider", 0.0001, 0.01, 0.0001, "0.0000"),
-    "beta": ("-", 1.0, "slider", 0.3, 0.95, 0.01, "0.00"),
-    "f_nb": ("Hz", 1.0, "slider", 100.0, 5000.0, 10.0, "0"),
-    "k_b": ("N/µm", 1e6, "slider", 10.0, 1000.0, 1.0, "0"),
-    "eta_b": ("-", 1.0, "slider", 0.0, 0.1, 0.001, "0.000"),
-    "f_in": ("N", 1.0, "slider", 1.0, 100.0, 1.0, "0"),
-    "f_min": ("Hz", 1.0, "float", None, None, 1.0, None),
-    "f_max": ("Hz", 1.0, "float", None, None, 100.0, None),
-    "points": ("-", 1.0, "int", None, None, 100, None),
-}
-
-GROUPS = (
-    ("Stack and shunt", ("kappa", "capacitance", "rated_voltage")),
-    ("Compression cage", ("alpha", "link_angle", "deflection_ratio")),
-    ("Driveline", ("beta", "f_nb", "k_b", "eta_b", "f_in")),
-    ("Frequency grid", ("f_min", "f_max", "points")),
-)
+from app import theme
+from app.internals import respond_immediately
 
 
-def label(name: str) -> str:
+def label(p: param.Parameter) -> str:
     """``κ, stack coupling factor [-]``: symbol, name and display unit."""
-    symbol, text, _, _ = PARAMETER_INFO[name]
-    return f"{symbol}, {text} [{CONTROL_SPECS[name][0]}]"
+    return f"{p.spec.symbol}, {p.label} [{p.spec.display_unit}]"
 
 
-def description(name: str) -> str:
-    """Tooltip: the parameter's doc, the report reference and the valid range."""
-    p = Design.param[name]
-    _, _, _, ref = PARAMETER_INFO[name]
-    unit, factor = CONTROL_SPECS[name][:2]
-    low, high = p.bounds
+def display_range(p: param.Parameter) -> str:
+    """The valid range in display units, e.g. ``(0, 1e+07] N/µm``."""
+    factor = p.spec.display_factor
+    low, high = p.bounds or (None, None)
     rng = format_range(None if low is None else low / factor,
                        None if high is None else high / factor, p.inclusive_bounds)
+    unit = p.spec.display_unit
+    return rng if unit == "-" else f"{rng} {unit}"
+
+
+def description(p: param.Parameter) -> str:
+    """Tooltip: the parameter's doc, the report reference and the valid range."""
     optional = " Leave empty for none." if p.allow_None else ""
-    return f"{p.doc} Report: {ref}. Valid: {rng} {unit}.{optional}"
+    return f"{p.doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
 
 
-def to_display(name: str, value):
-    if value is None or CONTROL_SPECS[name][2] == "int":
+def is_integer(p: param.Parameter) -> bool:
+    return isinstance(p, param.Integer)
+
+
+def to_display(p: param.Parameter, value):
+    """SI value → the control's value (display units)."""
+    if value is None or is_integer(p):
         return value
-    return value / CONTROL_SPECS[name][1]
+    return value / p.spec.display_factor
 
 
-def to_si(name: str, value):
+def to_si(p: param.Parameter, value):
     """Display value → SI; slider steps like 0.7 + 5 × 0.01 are cleaned to 12 significant
     digits (0.75, not 0.7499999999999999), which keeps any typed value's precision."""
     if value is None:
         return None
-    if CONTROL_SPECS[name][2] == "int":
+    if is_integer(p):
         return int(value)
     value = float(value)
     if math.isfinite(value):
         value = float(f"{value:.12g}")
-    return value * CONTROL_SPECS[name][1]
+    return value * p.spec.display_factor
 
 
-def make_widget(name: str, value):
+def number_format(step: float) -> str:
+    """A slider's number format with the decimals of its step: ``0.01`` → ``0.00``."""
+    decimals = max(0, -math.floor(math.log10(step) + 1e-9))
+    return "0" if decimals == 0 else "0." + "0" * decimals
+
+
+def make_widget(p: param.Parameter, value):
     """The widget of one design input, showing ``value`` (SI) in display units."""
-    unit, factor, kind, start, end, step, fmt = CONTROL_SPECS[name]
-    p = Design.param[name]
-    common = dict(label=label(name), sizing_mode="stretch_width", margin=(2, 4, 2, 8))
-    shown = to_display(name, value)
-    if kind == "slider":
+    factor = p.spec.display_factor
+    common = dict(label=label(p), margin=(2, 4, 2, 8))
+    shown = to_display(p, value)
+    step = p.step / factor if p.step else None
+    if p.spec.control == "slider":
         low, high = p.bounds
+        soft_low, soft_high = p.softbounds
         # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
-        common.pop("sizing_mode")
         return pn.widgets.EditableFloatSlider(
-            start=start, end=end, step=step, value=shown, format=fmt, width=272,
-            fixed_start=low / factor, fixed_end=high / factor, **common)
-    common["description"] = description(name)
-    if kind == "int":
-        return pn.widgets.IntInput(value=shown, step=step, **common)
+            start=soft_low / factor, end=soft_high / factor, step=step, value=shown,
+            format=number_format(step), width=272,
+            fixed_start=None if low is None else low / factor,
+            fixed_end=None if high is None else high / factor, **common)
+    common.update(description=description(p), sizing_mode="stretch_width")
+    if is_integer(p):
+        return pn.widgets.IntInput(value=shown, step=int(p.step or 1), **common)
     return pn.widgets.FloatInput(value=shown, step=step, **common)
 
 
-#: Panel waits this long after a browser change before running its Python callback
-#: (``Syncable._debounce``, 50 ms by default) so that bursts coalesce. The explorer's whole
-#: server-side update takes ~5 ms, so its controls answer at once; changes that arrive while
-#: one is being handled still coalesce (Panel keeps the latest value of each property).
-DEBOUNCE_MS = 0
-
-
-def respond_immediately(widget) -> None:
-    """Drop Panel's debounce of browser changes for ``widget`` and its parts."""
-    for part in widget.select(pn.widgets.Widget):
-        part._debounce = DEBOUNCE_MS
-
-
-def help_icon(name: str):
+def help_icon(p: param.Parameter):
     """A tooltip icon with the description, for widgets that have no ``description``."""
-    return pn.widgets.TooltipIcon(value=description(name), margin=(24, 6, 0, 0), width=18)
+    return pn.widgets.TooltipIcon(value=description(p), margin=(24, 6, 0, 0), width=18)
 
 
 class Controls(pn.viewable.Viewer):
-    """All design widgets with an error line under each."""
+    """A widget and an error line for every input of the design's class, in its groups."""
 
     def __init__(self, design: Design, on_change, **params):
         super().__init__(**params)
         self._on_change = on_change
-        self._syncing = False
-        self.widgets = {}
-        self.errors = {}
-        self._shown: dict = {}  # what each widget shows (display units), to skip no-op syncs
-        self._shown_errors: dict = {}
-        for name in CONTROL_SPECS:
-            w = make_widget(name, getattr(design, name))
+        self.parameters = type(design).input_parameters()
+        self.widgets: dict[str, pn.widgets.Widget] = {}
+        self.errors: dict[str, pn.pane.HTML] = {}
+        self._names: dict[int, str] = {}
+        self._shown_errors: dict[str, str | None] = {}
+        values = design.inputs()
+        for name, p in self.parameters.items():
+            w = make_widget(p, values[name])
             respond_immediately(w)
-            self._shown[name] = w.value
             w.param.watch(self._changed, "value")
             self.widgets[name] = w
+            self._names[id(w)] = name
             self.errors[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
                                              stylesheets=[theme.ERROR_CSS],
                                              margin=(0, 10), name=f"error_{name}",
@@ -140,51 +129,41 @@ class Controls(pn.viewable.Viewer):
             pn.Card(*[pn.Column(self._with_help(n), self.errors[n], margin=0) for n in names],
                     title=title, collapsible=False, sizing_mode="stretch_width",
                     margin=(4, 2))
-            for title, names in GROUPS
+            for title, names in type(design).groups().items()
         ]
 
     def _with_help(self, name):
         w = self.widgets[name]
         if "description" in w.param:
             return w
-        return pn.Row(w, help_icon(name), margin=0, sizing_mode="stretch_width")
+        return pn.Row(w, help_icon(self.parameters[name]), margin=0,
+                      sizing_mode="stretch_width")
 
     def _changed(self, event):
-        if self._syncing:
-            return
-        name = next(n for n, w in self.widgets.items() if w is event.obj)
-        self._shown[name] = event.new
-        self._on_change({name: to_si(name, event.new)})
+        name = self._names[id(event.obj)]
+        self._on_change({name: to_si(self.parameters[name], event.new)})
 
-    def show(self, design: Design, errors: dict[str, str]) -> None:
-        """Show the design's values (last good state) and the current error messages.
-
-        Only what differs is sent: on an ordinary slider move nothing here changes.
-        """
+    def show_values(self, design: Design, names) -> None:
+        """Write the design's value into those widgets of ``names`` that do not show it (a
+        preset, a link, a rejection: the state set or kept the value). The widget a value came
+        from already shows it and is left alone (no echo)."""
         values = design.inputs()
-        self._syncing = True
-        try:
-            for name, w in self.widgets.items():
-                target = to_display(name, values[name])
-                shown = self._shown[name]
-                if target is None or shown is None or isinstance(target, int):
-                    same = target == shown
-                else:
-                    same = math.isclose(target, shown, rel_tol=1e-12, abs_tol=0.0)
-                if not same:
-                    w.value = target
-                    self._shown[name] = target
-        finally:
-            self._syncing = False
+        for name in names:
+            p, w = self.parameters[name], self.widgets[name]
+            if to_si(p, w.value) != values[name]:
+                w.value = to_display(p, values[name])
+
+    def show_errors(self, errors: dict[str, str]) -> None:
+        """Show each message beside its control; hide the others. Only changes are sent."""
         for name, pane in self.errors.items():
             message = errors.get(name)
             if self._shown_errors.get(name) == message:
                 continue
             self._shown_errors[name] = message
-            unit, factor = CONTROL_SPECS[name][:2]
-            if message and factor != 1.0:  # the core speaks SI; this control does not
-                message = f"{message} (SI units; this control is in {unit})"
-            pane.object = f"⚠ {message}" if message else ""
+            p = self.parameters[name]
+            if message and p.spec.display_factor != 1.0:  # the core speaks SI
+                message = f"{message} (SI units; this control is in {p.spec.display_unit})"
+            pane.object = f"⚠ {html.escape(message)}" if message else ""
             pane.visible = bool(message)
 
     def __panel__(self):

@@ -6,39 +6,22 @@ Run with ``vibring serve`` or ``panel serve app/explorer.py``.
 from __future__ import annotations
 
 import io
+import urllib.parse
 
 import panel as pn
 import param
 
-from vibring_core.design import PARAMETER_INFO
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from . import bokeh_fixes, memory, theme
-from .controls import Controls
-from .plots import SpectraPlots
-from .state import PRESETS, ExplorerState, query_text
-from .summary import SummaryPanel
+from app import internals, memory, theme
+from app.controls import Controls
+from app.links import parse_query, query_text
+from app.plots import SpectraPlots
+from app.series import plotted_table
+from app.state import PRESETS, ExplorerState, Outcome
+from app.summary import SummaryPanel
 
 TITLE = "vibring · vibration-ring design explorer"
-
-
-def parse_query(args: dict) -> tuple[dict, dict]:
-    """Design values from URL query arguments (str or bytes lists); returns (values, errors)."""
-    values, errors = {}, {}
-    for name in PARAMETER_INFO:
-        if name not in args:
-            continue
-        raw = args[name]
-        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-        text = raw.decode() if isinstance(raw, bytes) else str(raw)
-        try:
-            value = int(text) if name == "points" else float(text)
-        except ValueError:
-            errors[name] = (f"Link value {name}={text!r} is not a number; "
-                            "kept the default.")
-            continue
-        values[name] = value
-    return values, errors
 
 
 class Explorer(pn.viewable.Viewer):
@@ -50,9 +33,15 @@ class Explorer(pn.viewable.Viewer):
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
         self._url_callback = None
+        if query:  # a shared link: keep every valid value, explain every rejected one
+            values, errors = parse_query(query, type(self.state.design))
+            self.state.apply(values)
+            self.state.errors = {**{k: f"Link value ignored, kept the default: {msg}"
+                                    for k, msg in self.state.errors.items()}, **errors}
         self.summary = SummaryPanel()
         self.plots = SpectraPlots(extra=self.summary.derived)
         self.controls = Controls(self.state.design, self._apply)
+        self.controls.show_errors(self.state.errors)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
                                                 sizing_mode="stretch_width", margin=(2, 8))
                          for key, (label, _, _) in PRESETS.items()}
@@ -76,22 +65,29 @@ class Explorer(pn.viewable.Viewer):
                                     label="Spectra JSON", **download),
             pn.widgets.FileDownload(callback=self._checks_json, filename="vibring-checks.json",
                                     label="Checks JSON", **download),
+            pn.widgets.FileDownload(callback=self._plotted_csv,
+                                    filename="vibring-plotted.csv",
+                                    label="Plotted data CSV (display units)", **download),
         ]
-        if query:  # a shared link: keep every valid value, explain every rejected one
-            values, errors = parse_query(query)
-            self.state.apply(values)
-            self.state.errors = {**{k: f"Link value ignored, kept the default: {msg}"
-                                    for k, msg in self.state.errors.items()}, **errors}
         self.refresh(update_url=False)
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
-        self.state.apply(changes)
-        self.refresh()
+        """A widget changed: the state takes it; the plots, summary and URL follow. Only a
+        rejected value is written back (the widget shows the last good one)."""
+        self._show(self.state.apply(changes))
 
     def load_preset(self, key: str) -> None:
-        self.state.load_preset(key)
-        self.refresh()
+        self._show(self.state.load_preset(key))
+        if key == "reset":  # the reference is cleared with everything else
+            self.unpin_button.disabled = True
+
+    def _show(self, outcome: Outcome) -> None:
+        with pn.io.hold():
+            self.controls.show_values(self.state.design, outcome.touched)
+            self.controls.show_errors(self.state.errors)
+            if outcome.changed:
+                self.refresh(update_url=True)
 
     def pin(self) -> None:
         self.state.pin()
@@ -107,7 +103,6 @@ class Explorer(pn.viewable.Viewer):
         """Redraw everything from the state in one batched update (last good state)."""
         s = self.state
         with pn.io.hold():
-            self.controls.show(s.design, s.errors)
             self.plots.update(s.spectra, s.overlays(), s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
         if update_url:
@@ -134,7 +129,10 @@ class Explorer(pn.viewable.Viewer):
 
     def _write_url(self, location) -> None:
         self._url_callback = None
-        location.update_query(**{k: query_text(v) for k, v in self.state.query().items()})
+        # The whole query is written (not merged into the old one): a key the design no longer
+        # carries (a cleared C, a grid back at its default) leaves the URL too.
+        query = {k: query_text(v) for k, v in self.state.query().items()}
+        location.search = "?" + urllib.parse.urlencode(query)
 
     # -- downloads -----------------------------------------------------------------------
     def _csv(self):
@@ -145,6 +143,13 @@ class Explorer(pn.viewable.Viewer):
 
     def _checks_json(self):
         return io.StringIO(checks_json(self.state.checks))
+
+    def _plotted_csv(self):
+        table = plotted_table(self.state.spectra)
+        lines = [",".join(h for h, _ in table)]
+        for row in zip(*(values for _, values in table)):
+            lines.append(",".join("" if v != v else f"{v:.9g}" for v in row))
+        return io.StringIO("\n".join(lines) + "\n")
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
@@ -178,7 +183,7 @@ def create_app() -> pn.template.BaseTemplate:
     # and the browser matches it in each on every style pass).
     pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
-    bokeh_fixes.install(pn.state.curdoc)
+    internals.install_stylesheet_fix(pn.state.curdoc)
     memory.install(pn.state)
     explorer = Explorer(query=query)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The

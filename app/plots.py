@@ -1,213 +1,56 @@
-"""The five spectra plots (report Figs 37-40): one ColumnDataSource each, updated in place."""
+"""The five spectra plots (report Figs 37-40), drawn from :data:`app.series.PLOTS`: one
+ColumnDataSource each, updated in place."""
 
 from __future__ import annotations
 
-import numpy as np
-import panel as pn
 import html
 
+import numpy as np
+import panel as pn
 from bokeh.models import ColumnDataSource, HoverTool, Label, Range1d, Span
 from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
 
-from . import series, theme
+from app import series, theme
+from app.series import DESIGN_STYLE, SECONDARY_WIDTH, PlotSpec
 
 OVERLAYS = ("p0", "p1", "p2")
+REFERENCE = "ref"
 
-#: key, title, y label, y axis type, hover format, secondary column (label, colour, dash)
-PLOTS = (
-    ("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "linear",
-     "@y{0.00} dB", ("baseline", "no ring", theme.BLACK, "dotted")),
-    ("compliance", "(b) Dynamic compliance |c| (step 7)", "|c| [µm/N]",
-     "log", "@y{0.000e} µm/N", ("baseline", "no ring", theme.BLACK, "dotted")),
-    ("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "linear", "@y{0.0000}",
-     ("stack", "stack", theme.SKY, "dashed")),
-    ("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean [mW]", "log",
-     "@y{0.000e} mW", None),
-    ("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k [N/µm]", "linear",
-     "@y{0.0} N/µm", ("stack", "stack", theme.SKY, "dashed")),
-)
-PRIMARY_LABEL = {"ft": "ring", "compliance": "ring", "loss": "ring η_vr",
-                 "power": "P_mean", "stiffness": "ring k_vr"}
-
-#: Line styles: (colour, width, dash) of the design, the secondary lines and the
-#: overlays, shared by the plots and the legend.
-DESIGN_STYLE = (theme.BLUE, 2.4, "solid")
+#: Line styles of the overlays (presets) and the pinned reference.
 OVERLAY_STYLES = {name: (colour, 1.7, "solid") for name, colour in
                   zip(OVERLAYS, theme.PRESET_COLOURS)}
-OVERLAY_STYLES["ref"] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
-SECONDARY_WIDTH = 1.6  # the baseline and stack lines
+OVERLAY_STYLES[REFERENCE] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
 SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3"}
 
 
 def swatch(colour: str, width: float, dash: str) -> str:
     """A short line in SVG, drawn like the plotted line."""
     pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
-    return (f'<svg width="22" height="10" style="vertical-align:middle">'
+    return (f'<svg width="22" height="10" style="vertical-align:middle" aria-hidden="true">'
             f'<line x1="1" y1="5" x2="21" y2="5" stroke="{colour}" stroke-width="{width}"'
             f'{pattern}/></svg>')
 
 
 def legend_html(overlays: dict[str, str]) -> str:
     """One legend for all five plots: the design, the secondary lines of the plots that have
-    them, and the overlays shown (``name → label``)."""
+    them, and the overlays shown (``name → label``; labels are escaped)."""
     entries = [(DESIGN_STYLE, "this design (ring)")]
     seconds: dict = {}
-    for letter, (*_, secondary) in zip("abcde", PLOTS):
-        if secondary:
-            _, label, colour, dash = secondary
-            seconds.setdefault((label, colour, dash), []).append(letter)
-    for (label, colour, dash), plots in seconds.items():
-        entries.append(((colour, SECONDARY_WIDTH, dash), f"{label} ({', '.join(plots)})"))
+    for letter, spec in zip("abcde", series.PLOTS):
+        if spec.secondary:
+            seconds.setdefault((spec.secondary.label, spec.secondary.style), []).append(letter)
+    for (label, style), plots in seconds.items():
+        entries.append((style, f"{label} ({', '.join(plots)})"))
     entries += [(OVERLAY_STYLES[name], label) for name, label in overlays.items()]
     items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
                     for style, text in entries)
     return f'<div class="vr-legend">{items}</div>'
 
 
-class SpectraPlots(pn.viewable.Viewer):
-    """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
-
-    def __init__(self, extra=None, **params):
-        super().__init__(**params)
-        self.sources: dict[str, ColumnDataSource] = {}
-        self.figures: dict[str, figure] = {}
-        self._target_spans: list[Span] = []
-        self._overlay_renderers: dict[str, list] = {name: [] for name in (*OVERLAYS, "ref")}
-        # Per figure: the always-drawn renderers, and the overlay ones.
-        self._base: dict[str, list] = {}
-        self._overlays_of: dict[str, dict] = {}
-        # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a legend's
-        # DOM box on every paint, ~14 ms of browser time per slider step for five of them.
-        self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
-                                   margin=(0, 10), stylesheets=[theme.CSS], name="legend")
-        self._log_y: dict[str, bool] = {}
-        self._lines: dict[str, list] = {}  # per plot: (renderer, column) of the lines on its source
-        self._auto_y: dict[str, tuple] = {}  # the y range last set from the data, per plot
-        self._shown_overlays: tuple | None = None
-        self._overlay_drawn: dict = {}  # (plot, overlay) → the spectra last drawn there
-        self.x_range = Range1d(10.0, 10_000.0)
-        for spec in PLOTS:
-            self._build(*spec)
-        eta = dict(line_dash="dashed", line_width=1.2, dimension="width")
-        self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
-        self.eta_vr_span = Span(location=0.0, line_color=theme.BLUE, **eta)
-        self.eta_max_label = Label(x=12.0, y=0.0, text="η^max", text_font_size="11px",
-                                   text_color=theme.SKY, y_offset=-14)
-        self.eta_vr_label = Label(x=12.0, y=0.0, text="(1−α)η^max", text_font_size="11px",
-                                  text_color=theme.BLUE, y_offset=-14)
-        loss = self.figures["loss"]
-        for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
-                     self.eta_vr_label):
-            loss.add_layout(item)
-        cells = [pn.pane.Bokeh(self.figures[key], sizing_mode="stretch_width", min_width=270,
-                               margin=(0, 4)) for key, *_ in PLOTS]
-        if extra is not None:
-            cells.append(extra)
-        self._layout = pn.Column(
-            self.legend,
-            *[pn.Row(*cells[i:i + 2], sizing_mode="stretch_width") for i in range(0, 6, 2)],
-            sizing_mode="stretch_width", min_width=560)
-
-    def _build(self, key, title, ylabel, y_type, hover_fmt, secondary):
-        empty = np.zeros(0)
-        data = {"f": empty, "y": empty, "ref": empty, **{o: empty for o in OVERLAYS}}
-        if secondary:
-            data[secondary[0]] = empty
-        source = ColumnDataSource(data=data, name=f"source_{key}")
-        y_range = Range1d(1e-3, 1.0) if y_type == "log" else Range1d(0.0, 1.0)
-        self._log_y[key] = y_type == "log"
-        fig = figure(title=title, x_axis_type="log", y_axis_type=y_type, x_range=self.x_range,
-                     y_range=y_range,
-                     height=265, min_width=270, sizing_mode="stretch_width",
-                     tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="right",
-                     name=f"plot_{key}", min_border_left=64, min_border_right=12,
-                     min_border_top=8, min_border_bottom=40, output_backend="canvas")
-        fig.xaxis.axis_label = "frequency f [Hz]"
-        fig.yaxis.axis_label = ylabel
-        for axis in (fig.xaxis, fig.yaxis):
-            axis.axis_label_text_font_style = "normal"
-            axis.axis_label_text_font_size = "12px"
-            axis.major_label_text_font_size = "11px"
-        fig.title.text_font_size = "13px"
-        fig.title.text_font_style = "bold"
-        overlays_here = {}
-        self._lines[key] = []
-
-        def line(column, style, visible=True):
-            colour, width, dash = style
-            r = fig.line("f", column, source=source, visible=visible, line_color=colour,
-                         line_width=width, line_dash=dash)
-            self._lines[key].append((r, column))
-            return r
-
-        main = line("y", DESIGN_STYLE)
-        if secondary:
-            col, _, colour, dash = secondary
-            line(col, (colour, SECONDARY_WIDTH, dash))
-        for name, style in OVERLAY_STYLES.items():
-            r = line(name, style, visible=False)
-            self._overlay_renderers[name].append(r)
-            overlays_here[name] = r
-        # Hidden overlays are detached from the figure: a renderer on the plot's source
-        # re-processes every data change even when invisible.
-        base_renderers = [r for r in fig.renderers if r not in overlays_here.values()]
-        fig.renderers = base_renderers
-        self._base[key] = base_renderers
-        self._overlays_of[key] = overlays_here
-        span = Span(location=800.0, dimension="height", line_dash="dashed",
-                    line_color=theme.GREY, line_width=1.2)
-        fig.add_layout(span)
-        self._target_spans.append(span)
-        fig.add_tools(HoverTool(renderers=[main], mode="vline",
-                                tooltips=[("f", "@f{0.0} Hz"), (PRIMARY_LABEL[key], hover_fmt)]))
-        fig.toolbar.logo = None
-        self.sources[key] = source
-        self.figures[key] = fig
-
-    def update(self, spectra: Spectra, overlays: dict[str, tuple[str, Spectra]],
-               reference: Spectra | None) -> None:
-        """Assign every source in place (call under ``pn.io.hold``).
-
-        ``overlays`` maps ``p0..p2`` to ``(label, spectra)`` on the same grid; ``reference`` is
-        the pinned design's spectra, or ``None``.
-        """
-        f = spectra.frequency_hz
-        cols = series.columns(spectra)
-        zeros = np.zeros(f.size, dtype=np.float32)
-        sources = {name: overlays[name][1] if name in overlays else None for name in OVERLAYS}
-        sources["ref"] = reference
-        for key, *_ in PLOTS:
-            data = {"f": f, **cols[key]}
-            primary = series.PRIMARY[key]
-            # Overlay and reference columns are derived again only when their spectra change
-            # (preset, pin, grid), not on every move of the design's own sliders.
-            new_grid = len(self.sources[key].data["f"]) != f.size
-            for name, other in sources.items():
-                if not new_grid and self._overlay_drawn.get((key, name), ...) is other:
-                    continue
-                data[name] = zeros if other is None else primary(other)
-                self._overlay_drawn[(key, name)] = other
-            self._assign(self.sources[key], data)
-        shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
-        if reference is not None:
-            shown += (("ref", "pinned"),)
-        if shown != self._shown_overlays:
-            self._show_overlays(dict(shown))
-            self._shown_overlays = shown
-        for key in self.figures:
-            self._fit_y(key)
-        target = spectra.derived.f_n_target_hz
-        for span in self._target_spans:
-            span.location = target
-        self.eta_max_span.location = self.eta_max_label.y = spectra.derived.eta_max
-        self.eta_vr_span.location = self.eta_vr_label.y = spectra.derived.eta_vr_max
-        self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
-        band = (float(f[0]), float(f[-1]))
-        if (self.x_range.start, self.x_range.end) != band:
-            self.x_range.update(start=band[0], end=band[1], reset_start=band[0],
-                                reset_end=band[1])
+class PlotView:
+    """One plot of :data:`~app.series.PLOTS`: its figure, source, lines and y-range fitting."""
 
     #: A y range is kept while the fitted one lies inside it and spans at least this fraction
     #: of it (in decades on a log axis): small slider steps then leave the axes still (no
@@ -215,30 +58,110 @@ class SpectraPlots(pn.viewable.Viewer):
     #: shrink well inside it.
     KEEP_FRACTION = 0.85
 
-    def _fit_y(self, key: str) -> None:
+    def __init__(self, spec: PlotSpec, x_range: Range1d):
+        self.spec = spec
+        self.log_y = spec.y_axis == "log"
+        empty = np.zeros(0)
+        columns = ["f", *(line.column for line in spec.lines), *OVERLAY_STYLES]
+        self.source = ColumnDataSource(data={c: empty for c in columns},
+                                       name=f"source_{spec.key}")
+        y_range = Range1d(1e-3, 1.0) if self.log_y else Range1d(0.0, 1.0)
+        fig = figure(title=spec.title, x_axis_type="log", y_axis_type=spec.y_axis,
+                     x_range=x_range, y_range=y_range, height=265, min_width=270,
+                     sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save",
+                     toolbar_location="right", name=f"plot_{spec.key}", min_border_left=64,
+                     min_border_right=12, min_border_top=8, min_border_bottom=40,
+                     output_backend="canvas")
+        fig.xaxis.axis_label = "frequency f [Hz]"
+        fig.yaxis.axis_label = spec.y_label
+        for axis in (fig.xaxis, fig.yaxis):
+            axis.axis_label_text_font_style = "normal"
+            axis.axis_label_text_font_size = "12px"
+            axis.major_label_text_font_size = "11px"
+        fig.title.text_font_size = "13px"
+        fig.title.text_font_style = "bold"
+        fig.toolbar.logo = None
+        #: (renderer, column) of every line on the source, the design's first.
+        self.lines: list[tuple] = []
+        for line in spec.lines:
+            self._line(fig, line.column, line.style)
+        self.base_renderers = list(fig.renderers)
+        # Overlays are built once and detached while hidden: a renderer on the plot's source
+        # re-processes every data change even when invisible.
+        self.overlay_renderers = {name: self._line(fig, name, style, visible=False)
+                                  for name, style in OVERLAY_STYLES.items()}
+        fig.renderers = list(self.base_renderers)
+        self.target_span = Span(location=800.0, dimension="height", line_dash="dashed",
+                                line_color=theme.GREY, line_width=1.2)
+        fig.add_layout(self.target_span)
+        fig.add_tools(HoverTool(renderers=[self.base_renderers[0]], mode="vline",
+                                tooltips=[("f", "@f{0.0} Hz"),
+                                          (spec.primary.label, spec.hover_format)]))
+        self.figure = fig
+        self._auto_y: tuple | None = None  # the y range last set from the data
+        self._drawn: dict = {}  # overlay name → the spectra last drawn there
+
+    def _line(self, fig, column: str, style, visible: bool = True):
+        colour, width, dash = style
+        r = fig.line("f", column, source=self.source, visible=visible, line_color=colour,
+                     line_width=width, line_dash=dash)
+        self.lines.append((r, column))
+        return r
+
+    def shown_columns(self) -> list[np.ndarray]:
+        """The data of every visible line."""
+        data = self.source.data
+        return [data[column] for r, column in self.lines if r.visible]
+
+    def update(self, spectra: Spectra, columns: dict, others: dict) -> None:
+        """Assign the design's ``columns`` and, where their spectra changed, the overlays'
+        (``others``: overlay name → spectra or ``None``)."""
+        f = spectra.frequency_hz
+        data = {"f": f, **columns}
+        new_grid = len(self.source.data["f"]) != f.size
+        zeros = None
+        for name, other in others.items():
+            # Overlay columns are derived again only when their spectra change (preset, pin,
+            # grid), not on every move of the design's own sliders.
+            if not new_grid and self._drawn.get(name, ...) is other:
+                continue
+            if other is None:
+                zeros = np.zeros(f.size, dtype=np.float32) if zeros is None else zeros
+                data[name] = zeros
+            else:
+                data[name] = self.spec.primary.values(other)
+            self._drawn[name] = other
+        self._assign(data)
+        self.fit_y()
+
+    def show_overlays(self, names) -> None:
+        """Attach the overlays in ``names`` and detach the others."""
+        for name, r in self.overlay_renderers.items():
+            r.visible = name in names
+        self.figure.renderers = self.base_renderers + [self.overlay_renderers[n] for n in names]
+
+    def fit_y(self) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
         only the reset tool's target moves, and a reset brings the fitting back)."""
-        data = self.sources[key].data
-        shown = [data[column] for r, column in self._lines[key] if r.visible]
-        fitted = series.axis_range(shown, self._log_y[key])
+        fitted = series.axis_range(self.shown_columns(), self.log_y)
         if fitted is None:
             return
-        y = self.figures[key].y_range
+        y = self.figure.y_range
         current = (y.start, y.end)
         # Fitting is on unless the user moved the range: it is still the one last fitted, or
         # the reset tool has just put it back on the reset target.
-        auto = current in (self._auto_y.get(key, current), (y.reset_start, y.reset_end))
+        auto = current in (self._auto_y or current, (y.reset_start, y.reset_end))
         target = current if auto else (y.reset_start, y.reset_end)
-        if self._keeps(fitted, target, self._log_y[key]):
+        if self.keeps(fitted, target, self.log_y):
             return
         if auto:
             y.update(start=fitted[0], end=fitted[1], reset_start=fitted[0], reset_end=fitted[1])
-            self._auto_y[key] = fitted
+            self._auto_y = fitted
         else:
             y.update(reset_start=fitted[0], reset_end=fitted[1])
 
     @classmethod
-    def _keeps(cls, fitted, shown, log: bool) -> bool:
+    def keeps(cls, fitted, shown, log: bool) -> bool:
         """Whether the range ``shown`` still serves data fitted by ``fitted``."""
         if None in shown or not shown[0] < shown[1]:
             return False
@@ -249,30 +172,94 @@ class SpectraPlots(pn.viewable.Viewer):
             lo, hi, s_lo, s_hi = (np.log10(v) for v in (lo, hi, s_lo, s_hi))
         return s_lo <= lo and hi <= s_hi and (hi - lo) >= cls.KEEP_FRACTION * (s_hi - s_lo)
 
-    def _show_overlays(self, labels: dict[str, str]) -> None:
-        """Attach the shown overlays (and list them in the legend) and detach the others."""
-        for name in (*OVERLAYS, "ref"):
-            for r in self._overlay_renderers[name]:
-                r.visible = name in labels
-        for key, fig in self.figures.items():
-            fig.renderers = self._base[key] + [self._overlays_of[key][name] for name in labels]
-        self.legend.object = legend_html(labels)
-
-    @staticmethod
-    def _assign(source: ColumnDataSource, data: dict) -> None:
+    def _assign(self, data: dict) -> None:
         """Send only the columns that changed, as float32 (display precision, half the bytes).
 
         A slider move usually changes the design's own columns; the grid, the overlays and the
         pinned reference stay, and are not sent again.
         """
         data = {k: np.asarray(v, dtype=np.float32) for k, v in data.items()}
-        old = source.data
+        old = self.source.data
         if len(old["f"]) != len(data["f"]):  # a new grid: every column is new
-            source.data = data
+            self.source.data = data
             return
         changed = {k: v for k, v in data.items() if not np.array_equal(old[k], v)}
         if changed:
-            source.data.update(changed)
+            self.source.data.update(changed)
+
+
+class SpectraPlots(pn.viewable.Viewer):
+    """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
+
+    def __init__(self, extra=None, **params):
+        super().__init__(**params)
+        self.x_range = Range1d(10.0, 10_000.0)
+        self.views = {spec.key: PlotView(spec, self.x_range) for spec in series.PLOTS}
+        # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a
+        # legend's DOM box on every paint, ~14 ms of browser time per slider step for five.
+        self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
+                                   margin=(0, 10), stylesheets=[theme.CSS], name="legend")
+        self._shown_overlays: tuple | None = None
+        eta = dict(line_dash="dashed", line_width=1.2, dimension="width")
+        self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
+        self.eta_vr_span = Span(location=0.0, line_color=theme.BLUE, **eta)
+        self.eta_max_label = Label(x=12.0, y=0.0, text="η^max", text_font_size="11px",
+                                   text_color=theme.SKY, y_offset=-14)
+        self.eta_vr_label = Label(x=12.0, y=0.0, text="(1−α)η^max", text_font_size="11px",
+                                  text_color=theme.BLUE, y_offset=-14)
+        loss = self.views["loss"].figure
+        for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
+                     self.eta_vr_label):
+            loss.add_layout(item)
+        cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
+                               margin=(0, 4)) for view in self.views.values()]
+        if extra is not None:
+            cells.append(extra)
+        self._layout = pn.Column(
+            self.legend,
+            *[pn.Row(*cells[i:i + 2], sizing_mode="stretch_width")
+              for i in range(0, len(cells), 2)],
+            sizing_mode="stretch_width", min_width=560)
+
+    @property
+    def figures(self) -> dict:
+        return {key: view.figure for key, view in self.views.items()}
+
+    @property
+    def sources(self) -> dict[str, ColumnDataSource]:
+        return {key: view.source for key, view in self.views.items()}
+
+    def update(self, spectra: Spectra, overlays: dict[str, tuple[str, Spectra]],
+               reference: Spectra | None) -> None:
+        """Assign every source in place (call under ``pn.io.hold``).
+
+        ``overlays`` maps ``p0..p2`` to ``(label, spectra)`` on the same grid; ``reference`` is
+        the pinned design's spectra, or ``None``.
+        """
+        others = {name: overlays[name][1] if name in overlays else None for name in OVERLAYS}
+        others[REFERENCE] = reference
+        shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
+        if reference is not None:
+            shown += ((REFERENCE, "pinned"),)
+        if shown != self._shown_overlays:
+            for view in self.views.values():
+                view.show_overlays([name for name, _ in shown])
+            self.legend.object = legend_html(dict(shown))
+            self._shown_overlays = shown
+        for key, cols in series.columns(spectra).items():
+            self.views[key].update(spectra, cols, others)
+        target = spectra.derived.f_n_target_hz
+        for view in self.views.values():
+            view.target_span.location = target
+        f = spectra.frequency_hz
+        self.eta_max_span.location = self.eta_max_label.y = spectra.derived.eta_max
+        self.eta_vr_span.location = self.eta_vr_label.y = spectra.derived.eta_vr_max
+        self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
+        band = (float(f[0]), float(f[-1]))
+        if (self.x_range.reset_start, self.x_range.reset_end) != band:
+            # A new band: show it (a user's zoom within the old band is not kept).
+            self.x_range.update(start=band[0], end=band[1], reset_start=band[0],
+                                reset_end=band[1])
 
     def __panel__(self):
         return self._layout

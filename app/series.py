@@ -1,20 +1,29 @@
-"""Display transforms: a core result to the columns each plot draws.
+"""What the five plots show, declared once: a :class:`PlotSpec` per plot (report Figs 37-40).
 
-The core is SI; this is where dB, µm and N/µm appear (display layer only).
+The core is SI; this is where dB, µm and N/µm appear (display layer only). The plots, their
+data columns, hover readouts, the shared legend and the plotted-data CSV all derive from
+:data:`PLOTS`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 
 from vibring_core.study import Spectra
+from vibring_core.units import decibels
+
+from app import theme
 
 N_PER_UM = 1e6  # N/m per N/µm
+UM_PER_M = 1e6  # µm per m
+MW_PER_W = 1e3  # mW per W
 
-
-def ft_db(s: Spectra) -> np.ndarray:
-    """Force transmissibility [dB]."""
-    return s.force_transmissibility_db
+#: Line styles: (colour, width, dash).
+DESIGN_STYLE = (theme.BLUE, 2.4, "solid")
+SECONDARY_WIDTH = 1.6
 
 
 def _gap_if_unbounded(values: np.ndarray) -> np.ndarray:
@@ -24,18 +33,40 @@ def _gap_if_unbounded(values: np.ndarray) -> np.ndarray:
                                                                np.nan)
 
 
+def ft_db(s: Spectra) -> np.ndarray:
+    """Force transmissibility [dB]."""
+    return s.force_transmissibility_db
+
+
 def baseline_ft_db(s: Spectra) -> np.ndarray:
-    with np.errstate(over="ignore"):
-        return _gap_if_unbounded(20.0 * np.log10(np.abs(s.baseline_force_transmissibility)))
+    """Baseline (no ring) force transmissibility [dB], a gap where unbounded."""
+    with np.errstate(over="ignore", divide="ignore"):
+        return _gap_if_unbounded(decibels(np.abs(s.baseline_force_transmissibility)))
 
 
 def compliance_um_per_n(s: Spectra) -> np.ndarray:
     """|c| [µm/N]."""
-    return np.abs(s.dynamic_compliance) * 1e6
+    return np.abs(s.dynamic_compliance) * UM_PER_M
 
 
 def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
-    return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance) * 1e6)
+    """Baseline |c| [µm/N], a gap where unbounded."""
+    return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance) * UM_PER_M)
+
+
+def ring_loss_factor(s: Spectra) -> np.ndarray:
+    """η_vr [-]."""
+    return s.ring_loss_factor
+
+
+def stack_loss_factor(s: Spectra) -> np.ndarray:
+    """η [-]."""
+    return s.stack_loss_factor
+
+
+def power_mean_mw(s: Spectra) -> np.ndarray:
+    """Mean electrical power [mW]."""
+    return s.power_mean * MW_PER_W
 
 
 def ring_stiffness_n_per_um(s: Spectra) -> np.ndarray:
@@ -48,9 +79,74 @@ def stack_stiffness_n_per_um(s: Spectra) -> np.ndarray:
     return s.stack_stiffness.real / N_PER_UM
 
 
-def power_mean_mw(s: Spectra) -> np.ndarray:
-    """Mean electrical power [mW]."""
-    return s.power_mean * 1e3
+@dataclass(frozen=True)
+class Line:
+    """One plotted quantity: its data column, legend/hover label, values and line style."""
+
+    column: str
+    label: str
+    values: Callable[[Spectra], np.ndarray]
+    style: tuple[str, float, str] = DESIGN_STYLE
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """One plot: title, y axis, hover format, the design's line and an optional second line
+    of the same design. Overlays (presets, the pinned design) draw ``primary`` of their own
+    spectra."""
+
+    key: str
+    title: str
+    y_label: str
+    unit: str
+    y_axis: str
+    hover_format: str
+    primary: Line
+    secondary: Line | None = None
+
+    @property
+    def lines(self) -> tuple[Line, ...]:
+        return (self.primary,) if self.secondary is None else (self.primary, self.secondary)
+
+
+_NO_RING = (theme.BLACK, SECONDARY_WIDTH, "dotted")
+_STACK = (theme.SKY, SECONDARY_WIDTH, "dashed")
+
+PLOTS: tuple[PlotSpec, ...] = (
+    PlotSpec("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "dB", "linear",
+             "@y{0.00} dB", Line("y", "ring", ft_db),
+             Line("baseline", "no ring", baseline_ft_db,
+                  _NO_RING)),
+    PlotSpec("compliance", "(b) Dynamic compliance |c| (step 7)", "|c| [µm/N]", "µm/N", "log",
+             "@y{0.000e} µm/N", Line("y", "ring", compliance_um_per_n),
+             Line("baseline", "no ring", baseline_compliance_um_per_n,
+                  _NO_RING)),
+    PlotSpec("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "-", "linear",
+             "@y{0.0000}", Line("y", "ring η_vr", ring_loss_factor),
+             Line("stack", "stack", stack_loss_factor, _STACK)),
+    PlotSpec("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean [mW]", "mW", "log",
+             "@y{0.000e} mW", Line("y", "P_mean", power_mean_mw)),
+    PlotSpec("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k [N/µm]", "N/µm", "linear",
+             "@y{0.0} N/µm", Line("y", "ring k_vr", ring_stiffness_n_per_um),
+             Line("stack", "stack", stack_stiffness_n_per_um, _STACK)),
+)
+PLOTS_BY_KEY = {spec.key: spec for spec in PLOTS}
+
+
+def columns(s: Spectra) -> dict[str, dict[str, np.ndarray]]:
+    """The current design's columns of every plot (the overlays are added by the plots)."""
+    return {spec.key: {line.column: line.values(s) for line in spec.lines} for spec in PLOTS}
+
+
+def plotted_table(s: Spectra) -> list[tuple[str, np.ndarray]]:
+    """``(header, values)`` of every plotted line in display units, as the plots show them,
+    headed ``plot key, line label [unit]`` and led by the frequency."""
+    out = [("frequency [Hz]", s.frequency_hz)]
+    for spec in PLOTS:
+        for line in spec.lines:
+            label = "design" if line is spec.primary else line.label
+            out.append((f"{spec.key} {label} [{spec.unit}]", line.values(s)))
+    return out
 
 
 #: Each y axis shows the data with this fraction of its span added at either end (in log10 for
@@ -87,24 +183,3 @@ def axis_range(columns, log: bool = False) -> tuple[float, float] | None:
         span = abs(hi) if hi != 0.0 else 1.0
     lo, hi = lo - RANGE_PADDING * span, hi + RANGE_PADDING * span
     return (float(10.0**lo), float(10.0**hi)) if log else (float(lo), float(hi))
-
-
-#: Per plot: the primary quantity, which presets and the pinned reference overlay.
-PRIMARY = {
-    "ft": ft_db,
-    "compliance": compliance_um_per_n,
-    "loss": lambda s: s.ring_loss_factor,
-    "power": power_mean_mw,
-    "stiffness": ring_stiffness_n_per_um,
-}
-
-
-def columns(s: Spectra) -> dict[str, dict[str, np.ndarray]]:
-    """The current design's columns of every plot (the overlays are added by the plots)."""
-    return {
-        "ft": {"y": ft_db(s), "baseline": baseline_ft_db(s)},
-        "compliance": {"y": compliance_um_per_n(s), "baseline": baseline_compliance_um_per_n(s)},
-        "loss": {"y": s.ring_loss_factor, "stack": s.stack_loss_factor},
-        "power": {"y": power_mean_mw(s)},
-        "stiffness": {"y": ring_stiffness_n_per_um(s), "stack": stack_stiffness_n_per_um(s)},
-    }

@@ -1,4 +1,8 @@
-"""`vibring serve`: the explorer on a Bokeh/Tornado server, with /liveness and clean shutdown."""
+"""`vibring serve`: the explorer on a Bokeh/Tornado server, with /liveness and clean shutdown.
+
+:func:`make_server` is the one server factory: ``vibring serve``, ``vibring snapshot``, the
+benchmarks and the tests all start the explorer through it.
+"""
 
 from __future__ import annotations
 
@@ -8,27 +12,8 @@ import signal
 DEFAULT_PORT = 5006
 
 
-def serve(port: int | None = None, address: str = "127.0.0.1",
-          allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
-          show: bool = False) -> None:
-    """Serve the explorer at ``/`` until Ctrl-C or SIGTERM.
-
-    Parameters
-    ----------
-    port : int, optional
-        Default ``$VIBRING_PORT`` or 5006.
-    address : str
-        Interface to bind, default loopback.
-    allow_websocket_origin : list of str, optional
-        ``HOST[:PORT]`` origins allowed to open the websocket; default ``localhost:PORT`` and
-        ``127.0.0.1:PORT``.
-    num_procs : int
-        Worker processes (Tornado fork), default 1.
-    """
-    import panel as pn
-
-    from .explorer import TITLE, create_app
-
+def resolve_port(port: int | None) -> int:
+    """``port``, else ``$VIBRING_PORT``, else 5006; checked to be in [1, 65535]."""
     if port is None:
         text = os.environ.get("VIBRING_PORT", str(DEFAULT_PORT))
         try:
@@ -38,16 +23,56 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
                              ) from None
     if not 0 < port < 65536:
         raise ValueError(f"port must be in [1, 65535]; got {port}")
+    return port
+
+
+def default_origins(port: int, address: str) -> list[str]:
+    """Websocket origins allowed when none are given: this machine on ``port``."""
+    origins = [f"localhost:{port}", f"127.0.0.1:{port}"]
+    if address not in ("127.0.0.1", "localhost", "0.0.0.0", ""):
+        origins.append(f"{address}:{port}")
+    return origins
+
+
+def make_server(port: int, address: str = "127.0.0.1",
+                allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
+                threaded: bool = False, **options):
+    """The explorer's server at ``/`` (with ``/liveness``), not yet started.
+
+    Parameters
+    ----------
+    port : int
+        TCP port.
+    address : str
+        Interface to bind.
+    allow_websocket_origin : list of str, optional
+        ``HOST[:PORT]`` origins allowed to open the websocket; default
+        :func:`default_origins`.
+    num_procs : int
+        Worker processes (Tornado fork); must be 1 when ``threaded``.
+    threaded : bool
+        Run in a background thread, already started (tests, snapshots); stop it with
+        ``server.stop()``.
+    options
+        Passed to :func:`panel.serve`.
+    """
+    import panel as pn
+
+    from app.explorer import TITLE, create_app
+
     if num_procs < 1:
         raise ValueError(f"num_procs must be in [1, inf); got {num_procs}")
-    origins = list(allow_websocket_origin or [])
-    if not origins:
-        origins = [f"localhost:{port}", f"127.0.0.1:{port}"]
-        if address not in ("127.0.0.1", "localhost", "0.0.0.0", ""):
-            origins.append(f"{address}:{port}")
-    server = pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
-                      num_procs=num_procs, show=show, start=False, title=TITLE,
-                      liveness=True, verbose=False)
+    origins = list(allow_websocket_origin or default_origins(port, address))
+    return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
+                    num_procs=num_procs, show=False, start=threaded, threaded=threaded,
+                    title=TITLE, liveness=True, verbose=False, **options)
+
+
+def serve(port: int | None = None, address: str = "127.0.0.1",
+          allow_websocket_origin: list[str] | None = None, num_procs: int = 1) -> None:
+    """Serve the explorer at ``/`` until Ctrl-C or SIGTERM (see :func:`make_server`)."""
+    port = resolve_port(port)
+    server = make_server(port, address, allow_websocket_origin, num_procs)
 
     def stop(signum, frame):  # SIGTERM like Ctrl-C: stop the loop, exit 0
         server.io_loop.add_callback_from_signal(server.io_loop.stop)
@@ -60,13 +85,3 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
         server.io_loop.start()
     finally:
         server.stop()
-
-
-def main(argv: list[str] | None = None) -> int:
-    from vibring_core.cli import main as cli_main
-
-    return cli_main(["serve", *(argv or [])])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main(__import__("sys").argv[1:]))

@@ -3,19 +3,12 @@
 from __future__ import annotations
 
 import os
-import urllib.parse
 
 from vibring_core import Design, compute_spectra
 from vibring_core.export import spectra_json
 
-from .browser import launch, served_explorer, wait_for_render
-from .state import design_query, query_text
-
-
-def design_url(base: str, design: Design) -> str:
-    """The explorer URL whose query string reproduces ``design``."""
-    query = design_query(design)
-    return f"{base}/?{urllib.parse.urlencode({k: query_text(v) for k, v in query.items()})}"
+from app.headless import launch, served_explorer, wait_for_render
+from app.links import design_url
 
 
 def snapshot(design: Design, output_dir: str, width: int = 1600, height: int = 1000

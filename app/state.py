@@ -1,18 +1,20 @@
-"""Explorer state without any widgets: the design, its results, overlays and the last error.
+"""Explorer state without any widgets: the design, its results, overlays and the last errors.
 
 Every change is validated first; a rejected change leaves the last good design and results
-untouched and reports a message for the parameter that caused it.
+untouched and reports a message for the parameter that caused it. Whatever the model raises,
+the state rolls back to its last good design, so a session is never left half-changed.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 import param
 
 from vibring_core import Design, Spectra, compute_spectra, design_checks
 from vibring_core.checks import Check
-from vibring_core.design import CORE_PARAMETERS
 
-GRID = ("f_min", "f_max", "points")
+from app.links import design_query
 
 #: name → (label, base design changes, overlays as (label, changes))
 PRESETS = {
@@ -26,6 +28,20 @@ PRESETS = {
                ("α = 0.1", dict(alpha=0.1))]),
     "table1": ("Table 1 stack (κ = 0.72)", dict(kappa=0.72), []),
 }
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What :meth:`ExplorerState.apply` did: the inputs it ``changed`` and those it
+    ``rejected`` (name → message; the design keeps its last good value there)."""
+
+    changed: tuple[str, ...] = ()
+    rejected: dict = field(default_factory=dict)
+
+    @property
+    def touched(self) -> tuple[str, ...]:
+        """Every input whose widget must show the state's value now."""
+        return (*self.changed, *self.rejected)
 
 
 class ExplorerState(param.Parameterized):
@@ -47,39 +63,45 @@ class ExplorerState(param.Parameterized):
         self._recompute()
 
     # -- changes -------------------------------------------------------------------------
-    def apply(self, changes: dict) -> bool:
+    def apply(self, changes: dict) -> Outcome:
         """Apply ``changes`` one by one; keep each valid one, report each invalid one.
 
-        Returns whether the design changed. Results are recomputed once, after all changes.
-        A change that makes the design inconsistent (``f_min >= f_max``) or that the model
-        cannot evaluate is rolled back.
+        Results are recomputed once, after all changes. A change that makes the design
+        inconsistent (``f_min >= f_max``) or that the model cannot evaluate is rolled back.
+        The errors shown are those of this call when it changed or rejected anything (an
+        earlier message does not outlive the next accepted edit); a call that did nothing
+        (a widget echoing the state's own value) leaves them as they were.
         """
-        errors = {k: v for k, v in self.errors.items() if k not in changes}
-        changed = False
+        design = self.design
+        errors: dict[str, str] = {}
+        changed: list[str] = []
         for name, value in changes.items():
-            old = getattr(self.design, name)
+            old = getattr(design, name)
             if value == old and type(value) is type(old):
                 continue
             try:
-                setattr(self.design, name, value)
-                self.design.validate()
+                setattr(design, name, value)
+                design.validate()
             except ValueError as exc:
-                with param.discard_events(self.design):
-                    setattr(self.design, name, old)
+                with param.discard_events(design):
+                    setattr(design, name, old)
                 errors[name] = str(exc)
                 continue
-            changed = True
+            changed.append(name)
         if changed:
             try:
                 self._recompute()
-            except ValueError as exc:  # the model refused the combination: roll back all
-                for name in changes:
-                    errors[name] = str(exc)
+            except Exception as exc:  # the model refused the combination: roll back all
+                message = (str(exc) if isinstance(exc, ValueError) else
+                           f"the model cannot evaluate this design ({type(exc).__name__})")
+                for name in changed:
+                    errors[name] = message
                 good = self.spectra.inputs  # the inputs of the last good result
-                self.design.param.update(**{k: good[k] for k in changes})
-                changed = False
-        self.errors = errors
-        return changed
+                design.param.update(**{k: good[k] for k in changed})
+                changed = []
+        if changed or errors:
+            self.errors = errors
+        return Outcome(tuple(changed), errors)
 
     def _recompute(self) -> None:
         spectra = compute_spectra(self.design)
@@ -87,31 +109,34 @@ class ExplorerState(param.Parameterized):
         self.spectra, self.checks = spectra, checks
 
     # -- presets, pinning ------------------------------------------------------------------
-    def load_preset(self, key: str) -> None:
+    def load_preset(self, key: str) -> Outcome:
         """Set the preset's base design (grid kept) and overlay its designs; ``"reset"``
         restores every default and clears overlays and the reference."""
-        self.errors = {}
         if key == "reset":  # every default, the grid included; no overlay, no reference
             self.preset, self.reference = None, None
-            self.apply(Design().inputs())
-            return
-        _, base, _ = PRESETS[key]
-        values = {k: v for k, v in {**Design().inputs(), **base}.items() if k not in GRID}
-        self.preset = key
-        self.apply(values)
+            outcome = self.apply(type(self.design)().inputs())
+        else:
+            _, base, _ = PRESETS[key]
+            grid = type(self.design).grid_parameters()
+            values = {k: v for k, v in {**type(self.design)().inputs(), **base}.items()
+                      if k not in grid}
+            self.preset = key
+            outcome = self.apply(values)
+        self.errors = dict(outcome.rejected)
+        return outcome
 
     def overlays(self) -> dict[str, tuple[str, Spectra]]:
         """The preset's designs on the current grid, ``{"p0": (label, spectra), ...}``."""
         if self.preset is None:
             return {}
         _, base, variants = PRESETS[self.preset]
-        grid = tuple(getattr(self.design, g) for g in GRID)
-        key = (self.preset, grid)
+        grid = {g: getattr(self.design, g) for g in type(self.design).grid_parameters()}
+        key = (self.preset, tuple(grid.values()))
         if key not in self._overlay_cache:
             self._overlay_cache.clear()
             out = {}
             for i, (label, change) in enumerate(variants):
-                d = Design(**{**base, **change, **dict(zip(GRID, grid))})
+                d = type(self.design)(**{**base, **change, **grid})
                 out[f"p{i}"] = (label, compute_spectra(d))
             self._overlay_cache[key] = out
         return self._overlay_cache[key]
@@ -128,7 +153,7 @@ class ExplorerState(param.Parameterized):
     def reference_spectra(self) -> Spectra | None:
         if self.reference is None:
             return None
-        grid = {g: getattr(self.design, g) for g in GRID}
+        grid = {g: getattr(self.design, g) for g in type(self.design).grid_parameters()}
         cached = self._reference_cache
         if cached is None or cached[0] != grid:
             cached = (grid, compute_spectra(self.reference.copy(**grid)))
@@ -136,24 +161,5 @@ class ExplorerState(param.Parameterized):
         return cached[1]
 
     def query(self) -> dict:
-        """The current design as URL query values (see :func:`design_query`)."""
+        """The current design as link values (see :func:`app.links.design_query`)."""
         return design_query(self.design)
-
-
-def design_query(design: Design) -> dict:
-    """A design as URL query values: every core parameter, and the optional ones that differ
-    from their defaults."""
-    out = {name: getattr(design, name) for name in CORE_PARAMETERS}
-    defaults = Design()
-    for name in ("capacitance", "rated_voltage", "deflection_ratio", *GRID):
-        value = getattr(design, name)
-        if value is not None and value != getattr(defaults, name):
-            out[name] = value
-    return out
-
-
-def query_text(value) -> str:
-    """A query value as short text: ``45`` for 45.0, ``0.75``, ``1e-06``."""
-    if isinstance(value, float) and value.is_integer() and 1 <= abs(value) < 1e15:
-        return str(int(value))
-    return repr(value)

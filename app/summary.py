@@ -9,7 +9,8 @@ import panel as pn
 from vibring_core.checks import Check
 from vibring_core.study import Spectra
 
-from . import theme
+from app import theme
+from app.internals import LiveHTML
 
 
 def headline_html(s: Spectra) -> str:
@@ -59,19 +60,6 @@ def derived_html(s: Spectra) -> str:
             '(Table 10 steps 2-5)</div><table class="vr-checks">' + body + "</table>")
 
 
-class LiveHTML(pn.pane.HTML):
-    """An HTML pane for text that changes on every slider move.
-
-    A change of ``object`` makes :class:`panel.pane.HTML` recompute every property of its model
-    (the design's stylesheets included) before sending the one that changed: ~0.8 ms a pane,
-    most of the server-side update. This pane sends only the new text; everything else about
-    it is Panel's HTML pane.
-    """
-
-    def _update(self, ref, model) -> None:
-        model.update(**self._process_param_change({"object": self.object}))
-
-
 def badge(status: str) -> str:
     fg, bg = theme.STATUS_COLOURS[status]
     return (f'<span class="vr-badge vr-{status}" style="color:{fg};background:{bg};'
@@ -80,7 +68,8 @@ def badge(status: str) -> str:
 
 def checks_html(checks: list[Check]) -> str:
     rows = "".join(
-        f'<tr data-check="{c.id}"><td>{badge(c.status)} <span class="vr-id">{c.id}</span>'
+        f'<tr data-check="{html.escape(c.id)}"><td>{badge(c.status)} '
+        f'<span class="vr-id">{html.escape(c.id)}</span>'
         f'<div class="vr-msg">{html.escape(c.message)}</div></td></tr>' for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)

@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vibring_core import Design, compute_spectra, design_checks  # noqa: E402
-from vibring_core.study import _baseline_on_grid, frequency_grid  # noqa: E402
+from vibring_core.study import baseline_on_grid, frequency_grid  # noqa: E402
 
 
 def timeit(fn, repeat: int, warmup: int = 3) -> list[float]:
@@ -107,7 +107,7 @@ def bench_core(repeat: int) -> dict:
         def run():
             i[0] ^= 1
             if cold:  # nothing reused: the baseline is computed again too
-                _baseline_on_grid.cache_clear()
+                baseline_on_grid.cache_clear()
             return compute_spectra(designs[i[0]])
         return run
 
@@ -215,7 +215,7 @@ def _rss_kb(pid: int) -> int:
 
 
 def _start(argv, port):
-    from app.browser import wait_until_live
+    from app.headless import wait_until_live
 
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             cwd=ROOT)
@@ -234,7 +234,7 @@ def _stop(proc):
 def bench_browser(presses: int, loads: int, sessions: int) -> dict:
     from playwright.sync_api import sync_playwright
 
-    from app.browser import free_port, launch, wait_for_render
+    from app.headless import free_port, launch, wait_for_render
 
     port_app, port_floor = free_port(), free_port()
     trace = Path(tempfile.mkdtemp()) / "frames.json"

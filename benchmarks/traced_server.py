@@ -19,7 +19,7 @@ def main() -> int:
     from bokeh.server.views.ws import WSHandler
     from tornado.websocket import WebSocketHandler
 
-    from vibring_core.cli import main as cli_main
+    from app.cli import main as cli_main
 
     port, out = sys.argv[1], Path(sys.argv[2])
     frames = []

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from app.browser import chromium_path
+from app.headless import chromium_path
 
 REQUIRE = os.environ.get("VIBRING_REQUIRE_BROWSER", "") not in ("", "0")
 

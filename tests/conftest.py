@@ -51,7 +51,7 @@ def explorer_url():
     from browser_support import require_chromium
 
     require_chromium()
-    from app.browser import served_explorer
+    from app.headless import served_explorer
 
     with served_explorer() as url:
         yield url
@@ -64,7 +64,7 @@ def chromium():
     require_chromium()
     from playwright.sync_api import sync_playwright
 
-    from app.browser import launch
+    from app.headless import launch
 
     with sync_playwright() as pw:
         browser = launch(pw)

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from app.explorer import Explorer, parse_query
-from app.plots import OVERLAYS, PLOTS
+from app.explorer import Explorer
+from app.links import parse_query
+from app.plots import OVERLAYS
+from app.series import PLOTS
 from app.state import ExplorerState
 from vibring_core import Design, compute_spectra
 
@@ -43,7 +45,7 @@ def test_every_parameter_updates_every_source_and_the_summary(explorer, name, va
     explorer.controls.widgets[name].value = explorer.controls.widgets[name].value  # no-op
     from app.controls import to_display
 
-    explorer.controls.widgets[name].value = to_display(name, value)
+    explorer.controls.widgets[name].value = to_display(Design.param[name], value)
     assert getattr(explorer.state.design, name) == pytest.approx(value)
     after = _snapshot(explorer)
     expected = compute_spectra(Design(**{name: value}))
@@ -115,14 +117,14 @@ def test_report_presets_overlay_three_designs(explorer, key, values, label):
         expected = compute_spectra(Design(eta_b=0.0, **{name: v}))
         np.testing.assert_allclose(explorer.plots.sources["loss"].data[overlay],
                                    expected.ring_loss_factor, rtol=DISPLAY_RTOL)
-        assert all(r.visible for r in explorer.plots._overlay_renderers[overlay])
+        assert all(r.visible for r in [v.overlay_renderers[overlay] for v in explorer.plots.views.values()])
     assert f"{label}</span>" in explorer.plots.legend.object, "the shared legend names p0"
     # Overlays stay while the sliders move.
     explorer.controls.widgets["kappa"].value = 0.8
-    assert all(r.visible for r in explorer.plots._overlay_renderers["p1"])
+    assert all(r.visible for r in [v.overlay_renderers["p1"] for v in explorer.plots.views.values()])
     explorer.load_preset("reset")
     assert explorer.state.design.inputs() == Design().inputs()
-    assert not any(r.visible for r in explorer.plots._overlay_renderers["p0"])
+    assert not any(r.visible for r in [v.overlay_renderers["p0"] for v in explorer.plots.views.values()])
     assert label not in explorer.plots.legend.object
 
 
@@ -136,15 +138,15 @@ def test_pin_reference_then_move(explorer):
     pinned = np.array(explorer.plots.sources["ft"].data["y"])
     explorer.controls.widgets["kappa"].value = 0.9
     np.testing.assert_array_equal(explorer.plots.sources["ft"].data["ref"], pinned)
-    assert all(r.visible for r in explorer.plots._overlay_renderers["ref"])
+    assert all(r.visible for r in [v.overlay_renderers["ref"] for v in explorer.plots.views.values()])
     assert not np.array_equal(explorer.plots.sources["ft"].data["y"], pinned)
     explorer.unpin()
-    assert not any(r.visible for r in explorer.plots._overlay_renderers["ref"])
+    assert not any(r.visible for r in [v.overlay_renderers["ref"] for v in explorer.plots.views.values()])
 
 
 def test_target_frequency_marker_and_eta_levels_follow_the_design(explorer):
     explorer.controls.widgets["beta"].value = 0.6
-    assert all(span.location == pytest.approx(600.0) for span in explorer.plots._target_spans)
+    assert all(span.location == pytest.approx(600.0) for span in [v.target_span for v in explorer.plots.views.values()])
     s = compute_spectra(Design(beta=0.6))
     assert explorer.plots.eta_vr_span.location == pytest.approx(s.derived.eta_vr_max)
 
@@ -153,7 +155,7 @@ def test_query_round_trip_and_invalid_query():
     values, errors = parse_query({"kappa": [b"0.9"], "alpha": [b"x"], "points": [b"301"],
                                   "unknown": [b"1"]})
     assert values == {"kappa": 0.9, "points": 301}
-    assert "alpha='x' is not a number" in errors["alpha"]
+    assert "alpha: must be a number; got 'x'" in errors["alpha"]
     e = Explorer(query={"kappa": [b"0.9"], "beta": [b"2"]})
     assert e.state.design.kappa == 0.9 and e.state.design.beta == 0.8
     assert "beta must be in (0, 1); got 2" in e.controls.errors["beta"].object
@@ -198,7 +200,7 @@ def test_importing_the_app_does_not_call_pn_extension():
     import sys
 
     code = ("import panel as pn; calls = []; pn.extension = lambda *a, **k: calls.append(1); "
-            "import app.explorer, app.plots, app.server; print(len(calls))")
+            "import app.explorer, app.plots, app.server, app.cli; print(len(calls))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr

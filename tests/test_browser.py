@@ -5,7 +5,7 @@ import urllib.parse
 
 import pytest
 
-from app.browser import wait_for_render
+from app.headless import wait_for_render
 from vibring_core import Design, compute_spectra
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 from vibring_core.checks import design_checks
@@ -67,7 +67,7 @@ def test_url_state_reproduces_a_design(page, explorer_url):
 def test_invalid_url_value_shows_message_and_keeps_default(page, explorer_url):
     _open(page, explorer_url, {"kappa": "1.7", "alpha": "abc"})
     assert page.get_by_text("kappa must be in (0, 1); got 1.7").count() == 1
-    assert page.get_by_text("alpha='abc' is not a number").count() == 1
+    assert page.get_by_text("Link value alpha: must be a number; got 'abc'").count() == 1
     expected = compute_spectra(Design()).summary.peak_ft_db
     assert _peak_text(page) == f"Peak FT: {expected:.2f} dB"
     assert "NaN" not in page.locator("body").inner_text()
@@ -113,7 +113,7 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     the y ranges arrive with the data instead of changing during the paint."""
     _open(page, explorer_url)
     assert page.evaluate("(m) => Bokeh.require('core/dom').InlineStyleSheet.prototype[m]",
-                         __import__("app.bokeh_fixes", fromlist=["MARKER"]).MARKER) is True
+                         __import__("app.internals", fromlist=["MARKER"]).MARKER) is True
     page.evaluate("""() => { window.__paints = 0;
       const PV = Bokeh.require("models/plots/plot_canvas").PlotView;
       const paint = PV.prototype.paint;

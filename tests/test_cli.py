@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vibring_core import Design, compute_spectra
-from vibring_core.cli import main
+from app.cli import main
 
 
 def _run(capsys, *argv):
@@ -80,7 +80,7 @@ def test_spectra_csv(capsys, tmp_path):
 def test_check_json_and_text(capsys):
     code, out, _ = _run(capsys, "check", "--kappa", "0.96")
     checks = _strict_json(out)["checks"]
-    assert code == 0
+    assert code == 1, "a failed check gives exit status 1, for scripts to gate on"
     assert {c["id"]: c["status"] for c in checks}["coupling_realism"] == "fail"
     assert all(set(c) >= {"id", "status", "value", "limit", "message"} for c in checks)
     code, out, _ = _run(capsys, "check", "--format", "text", "--link-angle", "30")
@@ -111,7 +111,7 @@ def test_bad_input_exits_2_with_one_line(capsys, command, argv, pattern):
 
 def test_bad_input_in_a_real_process_has_no_traceback():
     for argv in (["spectra", "--kappa", "2"], ["check", "--beta", "x"], ["spectra", "--bogus"]):
-        proc = subprocess.run([sys.executable, "-m", "vibring_core", *argv],
+        proc = subprocess.run([sys.executable, "-m", "app", *argv],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, argv
         assert proc.stdout == ""
@@ -121,7 +121,7 @@ def test_bad_input_in_a_real_process_has_no_traceback():
 
 
 def test_valid_output_never_holds_nan_or_infinity():
-    proc = subprocess.run([sys.executable, "-m", "vibring_core", "spectra", "--eta-b", "0",
+    proc = subprocess.run([sys.executable, "-m", "app", "spectra", "--eta-b", "0",
                            "--kappa", "0.01", "--points", "2001"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0

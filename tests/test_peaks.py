@@ -9,8 +9,9 @@ from hypothesis import strategies as st
 
 from vibring_core import Design, cage, compute_spectra, stack
 from vibring_core.peaks import rational_maximum, refine_maxima
-from vibring_core.study import (_baseline_on_grid, _horner, _peak_quantities,
-                                _response_polynomials, driveline_spectra, frequency_grid)
+from vibring_core.peaks import horner
+from vibring_core.study import (baseline_on_grid, peak_quantities,
+                                response_polynomials, driveline_spectra, frequency_grid)
 
 from test_properties import SETTINGS, designs
 
@@ -39,12 +40,12 @@ def test_response_polynomials_reproduce_the_equation_chain(design, u):
     """|FT| and |P_L|/2 from the polynomials equal eqs 3-4, 15, 20, 42, 53 evaluated in turn."""
     s = compute_spectra(design)
     t = s.tuning
-    d, p, q = _response_polynomials(t)
+    d, p, q = response_polynomials(t)
     f = u / (2.0 * math.pi * float(t.rc))
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        ft, power = _peak_quantities(np.array([f]), t, s.inputs["f_in"])
+        ft, power = peak_quantities(np.array([f]), t, s.inputs["f_in"])
     kb2 = abs(complex(t.k_b_complex)) ** 2
-    c = _horner(d, u)
+    c = horner(d, u)
     den = abs(c) ** 2
     if not (np.isfinite(ft[0]) and np.isfinite(power[0]) and den > 0.0):
         return  # an overflowing corner of the design space: nothing to compare
@@ -52,7 +53,7 @@ def test_response_polynomials_reproduce_the_equation_chain(design, u):
     # rounding is amplified by their ratio to |D|.
     cond = sum(abs(x) * u**n for n, x in enumerate(d)) / abs(c)
     rel = 1e-9 + 1e-14 * cond
-    assert math.sqrt(kb2 * _horner([p * p, 0.0, q * q], u) / den) == pytest.approx(ft[0],
+    assert math.sqrt(kb2 * horner([p * p, 0.0, q * q], u) / den) == pytest.approx(ft[0],
                                                                                    rel=rel)
     factor = (0.5 * float(t.kappa) ** 2 * (s.inputs["f_in"] * float(t.tan_phi)) ** 2 * kb2
               * float(t.g) ** 2 * float(t.k_sc) / float(t.rc))
@@ -67,7 +68,7 @@ def test_exact_peaks_agree_with_the_dense_numerical_search(design):
     band = (s.inputs["f_min"], s.inputs["f_max"])
 
     def evaluate(f, which):
-        rows = _peak_quantities(f, t, s.inputs["f_in"])
+        rows = peak_quantities(f, t, s.inputs["f_in"])
         return np.array([rows[q][r] for r, q in enumerate(which)])
 
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
@@ -75,9 +76,9 @@ def test_exact_peaks_agree_with_the_dense_numerical_search(design):
     if not all(np.isfinite(v_num)):
         return
     # Rounding near the peak is amplified by the ratio of D's terms to |D| (see above).
-    d, _, _ = _response_polynomials(t)
+    d, _, _ = response_polynomials(t)
     u = 2.0 * math.pi * float(t.rc) * m.peak_ft_frequency_hz
-    c = abs(_horner(d, u))
+    c = abs(horner(d, u))
     rel = 1e-9 + 1e-14 * (sum(abs(x) * u**n for n, x in enumerate(d)) / c if c else math.inf)
     # The exact maximum is never below the best the dense search found ...
     assert v_num[0] <= 10 ** (m.peak_ft_db / 20) * (1 + rel)
@@ -149,10 +150,10 @@ def test_reused_baseline_is_the_computed_one_and_read_only():
 
 
 def test_baseline_cache_is_keyed_on_the_driveline_only():
-    _baseline_on_grid.cache_clear()
+    baseline_on_grid.cache_clear()
     compute_spectra(Design(kappa=0.5))
     compute_spectra(Design(kappa=0.9, alpha=0.1, link_angle=30.0))
-    info = _baseline_on_grid.cache_info()
+    info = baseline_on_grid.cache_info()
     assert (info.hits, info.misses) == (1, 1)
     grid = frequency_grid(10.0, 10_000.0, 2001)
-    assert _baseline_on_grid(10.0, 10_000.0, 2001, 1000.0, 1e8, 0.01)[0].shape == grid.shape
+    assert baseline_on_grid(10.0, 10_000.0, 2001, 1000.0, 1e8, 0.01)[0].shape == grid.shape

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from app.browser import free_port, wait_until_live
+from app.headless import free_port, wait_until_live
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCKERFILE = (ROOT / "Dockerfile").read_text()
@@ -72,7 +72,7 @@ def test_dockerfile_cmd_serves_root_and_liveness():
 def test_serve_uses_vibring_port_and_stops_cleanly_on_sigterm():
     port = free_port()
     code, status, _, live, out = _run_until_stopped(
-        [sys.executable, "-m", "vibring_core", "serve"], port, env={"VIBRING_PORT": str(port)})
+        [sys.executable, "-m", "app", "serve"], port, env={"VIBRING_PORT": str(port)})
     assert (status, live, code) == (200, 200, 0)
     assert f"http://127.0.0.1:{port}/" in out
 
@@ -99,14 +99,14 @@ def test_panel_serve_of_the_module_works():
     (["serve", "--num-procs", "0"], r"num_procs must be in \[1, inf\); got 0"),
 ])
 def test_serve_bad_options(argv, pattern):
-    proc = subprocess.run([sys.executable, "-m", "vibring_core", *argv], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "app", *argv], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 2
     assert re.search(pattern, proc.stderr) and "Traceback" not in proc.stderr
 
 
 def test_invalid_vibring_port_environment_is_a_clear_error():
-    proc = subprocess.run([sys.executable, "-m", "vibring_core", "serve"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "app", "serve"], capture_output=True,
                           text=True, timeout=60, env={**os.environ, "VIBRING_PORT": "abc"})
     assert proc.returncode == 2
     assert "VIBRING_PORT must be an integer in [1, 65535]; got 'abc'" in proc.stderr
@@ -126,7 +126,7 @@ def test_snapshot_size_validation(tmp_path, size, pattern):
 
 
 def test_snapshot_rejects_an_invalid_design_before_starting_a_browser(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "vibring_core", "snapshot", "--output",
+    proc = subprocess.run([sys.executable, "-m", "app", "snapshot", "--output",
                            str(tmp_path), "--f-min", "5e4"], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2 and "f_min must be less than f_max" in proc.stderr

@@ -80,7 +80,7 @@ def test_explorer_screenshot_snapshot(tmp_path):
     require_chromium()
     # A process of its own: this is the user's `vibring snapshot`, and Playwright's sync API
     # cannot nest inside the session browser of the other browser tests.
-    proc = subprocess.run([sys.executable, "-m", "vibring_core", "snapshot", "--output",
+    proc = subprocess.run([sys.executable, "-m", "app", "snapshot", "--output",
                            str(tmp_path), "--width", "1280", "--height", "800"],
                           capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr

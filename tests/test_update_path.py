@@ -6,11 +6,10 @@ import numpy as np
 import pytest
 from bokeh.document import Document
 
-from app import bokeh_fixes, memory, series
-from app.controls import DEBOUNCE_MS
+from app import internals, memory, series
 from app.explorer import Explorer
+from app.internals import DEBOUNCE_MS, LiveHTML
 from app.plots import OVERLAYS, legend_html
-from app.summary import LiveHTML
 
 
 @pytest.fixture
@@ -45,8 +44,7 @@ def test_axis_range_gives_a_flat_line_room():
 
 def test_y_ranges_follow_the_shown_lines(explorer):
     for key, fig in explorer.plots.figures.items():
-        data = explorer.plots.sources[key].data
-        shown = [data[c] for r, c in explorer.plots._lines[key] if r.visible]
+        shown = explorer.plots.views[key].shown_columns()
         lo = min(float(np.nanmin(c)) for c in shown)
         hi = max(float(np.nanmax(c)) for c in shown)
         assert fig.y_range.start < lo and hi < fig.y_range.end, key
@@ -107,7 +105,8 @@ def test_overlays_are_detached_when_hidden(explorer):
         assert len(fig.renderers) <= 2
     explorer.load_preset("case2")
     for key, fig in explorer.plots.figures.items():
-        assert all(explorer.plots._overlays_of[key][name] in fig.renderers for name in OVERLAYS)
+        view = explorer.plots.views[key]
+        assert all(view.overlay_renderers[name] in fig.renderers for name in OVERLAYS)
 
 
 # -- summary panes send only their text ----------------------------------------------------------
@@ -126,16 +125,15 @@ def test_live_html_sends_the_same_text_as_panel_html():
 def test_controls_answer_without_panel_debounce(explorer):
     assert DEBOUNCE_MS == 0
     for widget in explorer.controls.widgets.values():
-        for part in widget.select(__import__("panel").widgets.Widget):
-            assert part._debounce == 0
+        assert set(internals.debounce_of(widget)) == {0}
 
 
 def test_bokeh_fix_runs_on_document_ready():
     doc = Document()
-    bokeh_fixes.install(doc)
+    internals.install_stylesheet_fix(doc)
     (callback,) = doc.callbacks.js_event_callbacks["document_ready"]
-    assert bokeh_fixes.MARKER in callback.code and "InlineStyleSheet" in callback.code
-    bokeh_fixes.install(None)  # outside a session: nothing to do, no error
+    assert internals.MARKER in callback.code and "InlineStyleSheet" in callback.code
+    internals.install_stylesheet_fix(None)  # outside a session: nothing to do, no error
 
 
 def test_memory_hooks_only_in_a_session():

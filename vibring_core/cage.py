@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import as_float
+from .validation import as_float
+from .units import TWO_PI
 
 
 def link_geometry(x_unload, w, y_unload, link_angle):
@@ -203,7 +204,7 @@ def ring_loss_factor_peak(k_cage, k_sc, g, kappa, time_constant, f_min, f_max):
     a = 1.0 - kap2
     gk = as_float(g) * k_sc
     big_a, big_b, big_c = gk * kap2, k_cage + gk, a * (a * as_float(k_cage) + gk)
-    scale = 2.0 * np.pi * as_float(time_constant)  # u = scale · f
+    scale = TWO_PI * as_float(time_constant)  # u = scale · f
     u = np.minimum(np.maximum(np.sqrt(big_b / big_c), scale * f_min), scale * f_max)
     return u / scale, big_a * u / (big_b + big_c * u * u)
 

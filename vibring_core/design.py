@@ -1,85 +1,134 @@
-"""The design: every input of the driveline damping study (Table 10 step 1) in one place."""
+"""The design: every input of the driveline damping study (Table 10 step 1), declared once.
+
+Each input is one parameter of :class:`Design`. param's own slots hold its ``label`` (the
+name shown to people), ``doc`` (meaning and report reference), ``bounds`` (what the model
+accepts), ``softbounds`` (the explorer's slider range) and ``step``. What param has no slot
+for sits in one :class:`Spec` beside it: the symbol, the SI unit, the report reference, the
+group, the display unit and factor, the link/CLI name and whether a link always carries it.
+The explorer's controls, the CLI options, the URL keys and their types, the export
+``inputs``, the tooltips and the README's controls table are all derived from here: adding a
+parameter to :class:`Design` (or to a subclass) is one declaration.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from numbers import Integral, Real
 
+import numpy as np
 import param
 
-from ._validation import format_range
+from .validation import format_range
+
+#: Groups of inputs, in the order the explorer and the CLI help show them.
+STACK = "Stack and shunt"
+CAGE = "Compression cage"
+DRIVELINE = "Driveline"
+GRID = "Frequency grid"
 
 
-class _Checked:
-    """Mixin: bound and finiteness errors that name the parameter, range and value."""
+@dataclass(frozen=True)
+class Spec:
+    """What a design input needs beyond param's slots.
 
-    def _validate_bounds(self, val, bounds, inclusive_bounds):
-        if val is None and self.allow_None:
-            return
-        if bounds is None:
-            bounds = (None, None)
-        low, high = bounds
-        ok = math.isfinite(val)
-        if ok and low is not None:
-            ok = val >= low if inclusive_bounds[0] else val > low
-        if ok and high is not None:
-            ok = val <= high if inclusive_bounds[1] else val < high
-        if not ok:
-            raise ValueError(f"{self.name} must be in {format_range(low, high, inclusive_bounds)}"
-                             f"; got {val:g}")
+    Attributes
+    ----------
+    symbol : str
+        Symbol used in the report and on screen (``κ``).
+    unit : str
+        SI unit of the value the core holds (``N/m``; ``-`` for a ratio).
+    reference : str
+        Where the report defines it (``eqs 18-19, 31``).
+    group : str
+        Control group (one of the module's group constants).
+    display_unit : str, optional
+        Unit the explorer shows; default ``unit``.
+    display_factor : float
+        SI value of one display unit (``1e6`` for N/µm shown, N/m held).
+    control : {"slider", "box"}
+        A slider over ``softbounds`` with a typed-value box, or a number box only.
+    key : str, optional
+        Name in links and (with dashes) on the command line; default the parameter name.
+    always_in_link : bool
+        A link always carries it (it defines the design); else only when not the default.
+    """
 
-    def _validate_value(self, value, allow_None):
-        if allow_None and value is None:
-            return
-        if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(
-                value, "__float__"):
-            low, high = self.bounds or (None, None)
-            raise ValueError(f"{self.name} must be a number in "
-                             f"{format_range(low, high, self.inclusive_bounds)}; got {value!r}")
-        super()._validate_value(value, allow_None)
+    symbol: str
+    unit: str
+    reference: str
+    group: str
+    display_unit: str | None = None
+    display_factor: float = 1.0
+    control: str = "slider"
+    key: str | None = None
+    always_in_link: bool = True
+
+    def __post_init__(self):
+        if self.control not in ("slider", "box"):
+            raise ValueError(f"control must be 'slider' or 'box'; got {self.control!r}")
+        if not (math.isfinite(self.display_factor) and self.display_factor > 0.0):
+            raise ValueError(f"display_factor must be in (0, inf); got {self.display_factor!r}")
+        if self.display_unit is None:
+            object.__setattr__(self, "display_unit", self.unit)
 
 
-class Quantity(_Checked, param.Number):
-    """A bounded real design input."""
+class Quantity(param.Number):
+    """A bounded real design input with its :class:`Spec`."""
 
-    __slots__ = []
+    # A new slot as param documents it for Parameter subclasses.
+    __slots__ = ["spec"]
+    _slot_defaults = {**param.Number._slot_defaults, "spec": None}
+
+    def __init__(self, default=0.0, *, spec: Spec, **params):
+        super().__init__(default, **params)
+        self.spec = spec
 
 
-class Count(_Checked, param.Integer):
-    """A bounded integer design input."""
+class Count(param.Integer):
+    """A bounded integer design input with its :class:`Spec`."""
 
-    __slots__ = []
+    __slots__ = ["spec"]
+    _slot_defaults = {**param.Integer._slot_defaults, "spec": None}
 
-    def _validate_value(self, value, allow_None):
-        import numbers
-
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-            low, high = self.bounds
-            raise ValueError(f"{self.name} must be an integer in "
-                             f"{format_range(low, high, self.inclusive_bounds)}; got {value!r}")
+    def __init__(self, default=0, *, spec: Spec, **params):
+        super().__init__(default, **params)
+        self.spec = spec
 
 
 OPEN = (False, False)
 
-#: Display metadata of each design input: symbol, name, SI unit, report reference.
-PARAMETER_INFO = {
-    "kappa": ("κ", "stack coupling factor", "-", "eqs 18-19, 31"),
-    "capacitance": ("C", "stack capacitance", "F", "eq 10, Table 3"),
-    "rated_voltage": ("V_rated", "stack rated voltage", "V", "Table 1 stack"),
-    "alpha": ("α", "cage stiffness ratio", "-", "eq 47"),
-    "link_angle": ("φ", "link angle", "deg", "eqs 32-44"),
-    "deflection_ratio": ("x/a", "deflection ratio", "-", "eq 43, Fig. 25"),
-    "beta": ("β", "frequency ratio", "-", "Table 10 step 3"),
-    "f_nb": ("f_n,b", "baseline natural freq.", "Hz", "Table 10 step 1"),
-    "k_b": ("k_b", "bearing stiffness", "N/m", "eq 1"),
-    "eta_b": ("η_b", "bearing loss factor", "-", "eq 1"),
-    "f_in": ("F_in", "input force", "N", "eq 4"),
-    "f_min": ("f_min", "lowest frequency", "Hz", "grid"),
-    "f_max": ("f_max", "highest frequency", "Hz", "grid"),
-    "points": ("N", "frequency points", "-", "grid"),
-}
 
-#: The inputs of the study that define a design (the grid and optional stack data excluded).
-CORE_PARAMETERS = ("kappa", "alpha", "beta", "link_angle", "f_nb", "k_b", "eta_b", "f_in")
+def check_value(parameter: param.Parameter, value):
+    """Validate ``value`` for a design input; return it unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``"{name} must be in {range}; got {value}"`` (or ``"must be a number"``/``"an
+        integer"`` for a wrong type), for values outside the bounds or not finite.
+    """
+    name = parameter.name
+    low, high = parameter.bounds or (None, None)
+    inclusive = parameter.inclusive_bounds
+    rng = format_range(low, high, inclusive)
+    if value is None:
+        if parameter.allow_None:
+            return value
+        raise ValueError(f"{name} must be a number in {rng}; got None")
+    integer = isinstance(parameter, param.Integer)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Integral if integer else Real):
+        what = "an integer" if integer else "a number"
+        raise ValueError(f"{name} must be {what} in {rng}; got {value!r}")
+    v = float(value)
+    ok = math.isfinite(v)
+    if ok and low is not None:
+        ok = v >= low if inclusive[0] else v > low
+    if ok and high is not None:
+        ok = v <= high if inclusive[1] else v < high
+    if not ok:
+        raise ValueError(f"{name} must be in {rng}; got {v:g}")
+    return value
 
 
 class Design(param.Parameterized):
@@ -90,45 +139,100 @@ class Design(param.Parameterized):
     (``f_min < f_max``) are checked by :meth:`validate`, which :func:`compute_spectra` calls.
     """
 
-    kappa = Quantity(0.7, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.1, 0.95),
-                     step=0.01, doc="Stack electromechanical coupling factor κ [-] (eqs 18-19); "
-                     "0.7 piezoceramic, 0.9 single crystal.")
-    alpha = Quantity(0.2, bounds=(0.0, 1.0), inclusive_bounds=(True, False),
-                     softbounds=(0.0, 0.6), step=0.01,
-                     doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.")
-    beta = Quantity(0.8, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.3, 0.95),
-                    step=0.01, doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).")
-    link_angle = Quantity(45.0, bounds=(0.0, 90.0), inclusive_bounds=OPEN,
-                          softbounds=(10.0, 80.0), step=0.5,
-                          doc="Unloaded link angle φ [deg] (eqs 32-44).")
-    f_nb = Quantity(1000.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True),
-                    softbounds=(100.0, 5000.0), step=10.0,
-                    doc="Natural frequency of the baseline driveline f_n,b [Hz].")
-    k_b = Quantity(1e8, bounds=(0.0, 1e13), inclusive_bounds=(False, True),
-                   softbounds=(1e6, 1e10), doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).")
-    eta_b = Quantity(0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True),
-                     softbounds=(0.0, 0.1), step=0.001,
-                     doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.")
-    f_in = Quantity(10.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True),
-                    softbounds=(1.0, 100.0), step=1.0, doc="Input force amplitude F_in [N].")
-    capacitance = Quantity(None, allow_None=True, bounds=(0.0, 1.0),
-                           inclusive_bounds=(False, True), softbounds=(1e-9, 1e-5),
-                           doc="Free stack capacitance C [F] (eq 10); optional, sets R_L^max "
-                           "and the stack voltage.")
-    rated_voltage = Quantity(200.0, bounds=(0.0, 1e5), inclusive_bounds=(False, True),
-                             softbounds=(10.0, 1000.0), step=10.0,
-                             doc="Rated stack voltage [V]; Noliac plate stacks: 200 V.")
-    deflection_ratio = Quantity(0.002, bounds=(0.0, 0.1), inclusive_bounds=(False, True),
-                                softbounds=(0.0001, 0.01), step=0.0001,
-                                doc="Deflection ratio x/a for the eq 43 linearisation check "
-                                "[-] (Fig. 25).")
-    f_min = Quantity(10.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True),
-                     softbounds=(1.0, 1000.0), doc="Lowest grid frequency [Hz].")
-    f_max = Quantity(10_000.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True),
-                     softbounds=(1000.0, 100_000.0), doc="Highest grid frequency [Hz].")
-    points = Count(2001, bounds=(2, 100_000), inclusive_bounds=(True, True),
-                   softbounds=(101, 10_001), doc="Number of log-spaced grid points, both ends "
-                   "included [-].")
+    kappa = Quantity(
+        0.7, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.05, 0.99), step=0.01,
+        label="stack coupling factor",
+        doc="Stack electromechanical coupling factor κ [-] (eqs 18-19); 0.7 piezoceramic, "
+            "0.9 single crystal.",
+        spec=Spec("κ", "-", "eqs 18-19, 31", STACK))
+    capacitance = Quantity(
+        None, allow_None=True, bounds=(0.0, 1.0), inclusive_bounds=(False, True),
+        softbounds=(1e-9, 1e-5), step=1e-7, label="stack capacitance",
+        doc="Free stack capacitance C [F] (eq 10); optional, sets R_L^max and the stack "
+            "voltage.",
+        spec=Spec("C", "F", "eq 10, Table 3", STACK, display_unit="µF", display_factor=1e-6,
+                  control="box", always_in_link=False))
+    rated_voltage = Quantity(
+        200.0, bounds=(0.0, 1e5), inclusive_bounds=(False, True), softbounds=(10.0, 1000.0),
+        step=10.0, label="stack rated voltage",
+        doc="Rated stack voltage [V]; Noliac plate stacks: 200 V.",
+        spec=Spec("V_rated", "V", "Table 1 stack", STACK, control="box",
+                  always_in_link=False))
+    alpha = Quantity(
+        0.2, bounds=(0.0, 1.0), inclusive_bounds=(True, False), softbounds=(0.0, 0.6),
+        step=0.01, label="cage stiffness ratio",
+        doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.",
+        spec=Spec("α", "-", "eq 47", CAGE))
+    link_angle = Quantity(
+        45.0, bounds=(0.0, 90.0), inclusive_bounds=OPEN, softbounds=(10.0, 80.0), step=0.5,
+        label="link angle", doc="Unloaded link angle φ [deg] (eqs 32-44).",
+        spec=Spec("φ", "deg", "eqs 32-44", CAGE))
+    deflection_ratio = Quantity(
+        0.002, bounds=(0.0, 0.1), inclusive_bounds=(False, True), softbounds=(0.0001, 0.01),
+        step=0.0001, label="deflection ratio",
+        doc="Deflection ratio x/a for the eq 43 linearisation check [-] (Fig. 25).",
+        spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False))
+    beta = Quantity(
+        0.8, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.3, 0.95), step=0.01,
+        label="frequency ratio",
+        doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).",
+        spec=Spec("β", "-", "Table 10 step 3", DRIVELINE))
+    f_nb = Quantity(
+        1000.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True), softbounds=(100.0, 5000.0),
+        step=10.0, label="baseline natural freq.",
+        doc="Natural frequency of the baseline driveline f_n,b [Hz].",
+        spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE))
+    k_b = Quantity(
+        1e8, bounds=(0.0, 1e13), inclusive_bounds=(False, True), softbounds=(1e7, 1e9),
+        step=1e6, label="bearing stiffness",
+        doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
+        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6))
+    eta_b = Quantity(
+        0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True), softbounds=(0.0, 0.1),
+        step=0.001, label="bearing loss factor",
+        doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.",
+        spec=Spec("η_b", "-", "eq 1", DRIVELINE))
+    f_in = Quantity(
+        10.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True), softbounds=(1.0, 100.0),
+        step=1.0, label="input force", doc="Input force amplitude F_in [N].",
+        spec=Spec("F_in", "N", "eq 4", DRIVELINE))
+    f_min = Quantity(
+        10.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True), softbounds=(1.0, 1000.0),
+        step=1.0, label="lowest frequency", doc="Lowest grid frequency [Hz].",
+        spec=Spec("f_min", "Hz", "grid", GRID, control="box", always_in_link=False))
+    f_max = Quantity(
+        10_000.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True),
+        softbounds=(1000.0, 100_000.0), step=100.0, label="highest frequency",
+        doc="Highest grid frequency [Hz].",
+        spec=Spec("f_max", "Hz", "grid", GRID, control="box", always_in_link=False))
+    points = Count(
+        2001, bounds=(2, 100_000), inclusive_bounds=(True, True), softbounds=(101, 10_001),
+        step=100, label="frequency points",
+        doc="Number of log-spaced grid points, both ends included [-].",
+        spec=Spec("N", "-", "grid", GRID, control="box", always_in_link=False))
+
+    @classmethod
+    def input_parameters(cls) -> dict[str, param.Parameter]:
+        """The design inputs (every parameter with a :class:`Spec`), in declaration order."""
+        cached = cls.__dict__.get("_input_parameters")
+        if cached is None:
+            cached = {name: p for name, p in cls.param.objects("existing").items()
+                      if isinstance(getattr(p, "spec", None), Spec)}
+            type.__setattr__(cls, "_input_parameters", cached)
+        return cached
+
+    @classmethod
+    def groups(cls) -> dict[str, list[str]]:
+        """Group name → its inputs, groups in the order of their first input."""
+        out: dict[str, list[str]] = {}
+        for name, p in cls.input_parameters().items():
+            out.setdefault(p.spec.group, []).append(name)
+        return out
+
+    @classmethod
+    def grid_parameters(cls) -> tuple[str, ...]:
+        """The inputs of the frequency grid (kept by presets, shared by overlays)."""
+        return tuple(cls.groups().get(GRID, ()))
 
     def validate(self) -> dict:
         """Check the rules that involve several inputs; return :meth:`inputs`.
@@ -147,26 +251,31 @@ class Design(param.Parameterized):
     _inputs_cache = None
 
     def __setattr__(self, name, value):
-        # Reading param attributes costs microseconds each, so inputs() keeps one dict; every
-        # assignment (also under param.discard_events or via param.update) drops it.
+        # Every assignment of an input (constructor keywords, param.update, plain setattr) is
+        # checked here first, so errors name the parameter, its range and the value.
+        inputs = type(self).input_parameters()
+        if name in inputs:
+            check_value(inputs[name], value)
         super().__setattr__(name, value)
-        if name in PARAMETER_INFO:
+        if name in inputs:
+            # Reading param attributes costs microseconds each, so inputs() keeps one dict.
             object.__setattr__(self, "_inputs_cache", None)
 
     def inputs(self) -> dict:
         """Every resolved input as a plain dict (SI units, link angle in degrees); a copy."""
         if self._inputs_cache is None:
-            self._inputs_cache = {name: getattr(self, name) for name in PARAMETER_INFO}
+            self._inputs_cache = {name: getattr(self, name)
+                                  for name in type(self).input_parameters()}
         return dict(self._inputs_cache)
 
     def copy(self, **changes) -> "Design":
-        """A new design with ``changes`` applied (validated)."""
+        """A new design of the same class with ``changes`` applied (validated)."""
         values = self.inputs()
         values.update(changes)
-        return Design(**values)
+        return type(self)(**values)
 
     def __repr__(self) -> str:  # shorter than param's default and round-trippable
         args = ", ".join(f"{k}={v!r}" for k, v in self.inputs().items())
-        return f"Design({args})"
+        return f"{type(self).__name__}({args})"
 
     __str__ = __repr__

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import as_float
+from .validation import as_float
+from .units import TWO_PI
 
-TWO_PI = 2.0 * np.pi
 
 
 def complex_spring(stiffness, loss_factor):
@@ -75,10 +75,10 @@ def force_transmissibility(frequency_hz, mass, k_eff):
     ``inf`` exactly at an undamped resonance (see :func:`dynamic_compliance`).
     """
     compliance = dynamic_compliance(frequency_hz, mass, k_eff)
-    return _times_unbounded(compliance, k_eff)
+    return times_unbounded(compliance, k_eff)
 
 
-def _times_unbounded(compliance, stiffness):
+def times_unbounded(compliance, stiffness):
     """``c·k`` keeping ``inf`` entries as ``inf + 0j`` (``inf·k`` would make a NaN part)."""
     unbounded = np.isinf(compliance)
     with np.errstate(over="ignore"):  # a (numerically) undamped resonance may overflow to inf

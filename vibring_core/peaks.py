@@ -150,7 +150,7 @@ def _narrowed(full: tuple[float, float], grid: np.ndarray, row: np.ndarray, k: i
     return (max(vertex - half, full[0]), min(vertex + half, full[1]))
 
 
-def _horner(coefficients: Sequence[float], x: float) -> float:
+def horner(coefficients: Sequence[float], x: float) -> float:
     """``Σ c_n x^n`` (ascending coefficients)."""
     out = 0.0
     for c in reversed(coefficients):

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_float, check_scalar
+from .validation import as_float, check_scalar
+from .units import TWO_PI
 
-TWO_PI = 2.0 * np.pi
 
 
 def element_to_stack(n_elements, area, thickness, compliance, permittivity, piezo_constant):
@@ -77,6 +77,21 @@ def open_circuit_stiffness(k_sc, d_eff, capacitance):
 def coupling_from_stiffness(k_sc, k_oc):
     """Coupling factor ``κ = sqrt(1 − k_sc/k_oc)`` (eq 18) [-]."""
     return np.sqrt(1.0 - np.asarray(k_sc, dtype=float) / k_oc)
+
+
+def piezo_constant(kappa, capacitance, k_sc):
+    """Effective piezo constant ``d_eff = κ sqrt(C / k_sc)`` (eq 19 solved for d_eff) [C/N].
+
+    Parameters
+    ----------
+    kappa : array_like
+        Coupling factor [-].
+    capacitance : array_like
+        Free capacitance [F].
+    k_sc : array_like
+        Short-circuit stiffness [N/m].
+    """
+    return as_float(kappa) * np.sqrt(capacitance / as_float(k_sc))
 
 
 def coupling_from_piezo(d_eff, k_sc, capacitance):

@@ -23,11 +23,11 @@ from functools import lru_cache
 import numpy as np
 
 from . import cage, driveline, stack
-from ._validation import as_float, check_array
+from .validation import as_float, check_array
 from .design import Design
-from .peaks import COARSE_POINTS, _horner, coarse_vertex, rational_maximum, refine_maxima
+from .peaks import COARSE_POINTS, coarse_vertex, horner, rational_maximum, refine_maxima
+from .units import TWO_PI, decibels, decibels_scalar
 
-TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -161,12 +161,12 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     if baseline:
         out["baseline_dynamic_compliance"] = driveline.dynamic_compliance(f, t.m_s,
                                                                           t.k_b_complex)
-        out["baseline_force_transmissibility"] = driveline._times_unbounded(
+        out["baseline_force_transmissibility"] = driveline.times_unbounded(
             out["baseline_dynamic_compliance"], t.k_b_complex)
-    if capacitance is not None:
-        u = TWO_PI * f * t.rc
-        out["stack_voltage"] = t.kappa * f_stack / (np.sqrt(capacitance * t.k_sc)
-                                                    * (1.0 - 1j / u))
+    if capacitance is not None:  # eq 14, with F = −F' and d_eff from κ, C and k_sc (eq 19)
+        out["stack_voltage"] = stack.stack_voltage(
+            -f_stack, stack.piezo_constant(t.kappa, capacitance, t.k_sc), capacitance, f,
+            t.rc / capacitance)
     return out
 
 
@@ -204,7 +204,7 @@ class Summary:
     without a capacitance.
     """
 
-    peak_ft_db: float
+    peak_ft_db: float | None
     peak_ft_frequency_hz: float
     baseline_peak_ft_db: float | None
     baseline_peak_ft_frequency_hz: float
@@ -254,7 +254,7 @@ class Spectra:
     @property
     def force_transmissibility_db(self) -> np.ndarray:
         """``20 log10 |FT|`` [dB]."""
-        return 20.0 * np.log10(np.abs(self.force_transmissibility))
+        return decibels(np.abs(self.force_transmissibility))
 
 
 @lru_cache(maxsize=16)
@@ -270,7 +270,7 @@ def frequency_grid(f_min: float, f_max: float, points: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
-def _baseline_on_grid(f_min: float, f_max: float, points: int, f_nb: float, k_b: float,
+def baseline_on_grid(f_min: float, f_max: float, points: int, f_nb: float, k_b: float,
                       eta_b: float) -> tuple[np.ndarray, np.ndarray]:
     """Baseline dynamic compliance and force transmissibility on :func:`frequency_grid`.
 
@@ -282,18 +282,9 @@ def _baseline_on_grid(f_min: float, f_max: float, points: int, f_nb: float, k_b:
     m_s = driveline.shaft_mass(k_b, f_nb)
     k_b_complex = driveline.complex_spring(k_b, eta_b)
     compliance = driveline.dynamic_compliance(f, m_s, k_b_complex)
-    ft = driveline._times_unbounded(compliance, k_b_complex)
+    ft = driveline.times_unbounded(compliance, k_b_complex)
     compliance.flags.writeable = ft.flags.writeable = False
     return compliance, ft
-
-
-def _db(x):
-    return 20.0 * np.log10(x)
-
-
-def _finite_or_none(x) -> float | None:
-    x = float(x)
-    return x if np.isfinite(x) else None
 
 
 def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
@@ -333,11 +324,11 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
     if frequency_hz is None:
         s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False)
         s["baseline_dynamic_compliance"], s["baseline_force_transmissibility"] = (
-            _baseline_on_grid(p["f_min"], p["f_max"], p["points"], p["f_nb"], p["k_b"],
+            baseline_on_grid(p["f_min"], p["f_max"], p["points"], p["f_nb"], p["k_b"],
                               p["eta_b"]))
     else:
         s = driveline_spectra(f, t, p["f_in"], capacitance)
-    summary = _summarise(p, t, band, (f, s) if frequency_hz is None else None)
+    summary = summarise(p, t, band, (f, s) if frequency_hz is None else None)
     r_l = None if capacitance is None else float(t.rc) / capacitance
     derived = Derived(
         m_s_kg=float(t.m_s), f_n_target_hz=float(t.f_n), k_vr_n_n_per_m=float(t.k_vr_n),
@@ -346,7 +337,7 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         k_oc_n_per_m=float(t.k_sc / (1.0 - t.kappa**2)), k_cage_n_per_m=float(t.k_cage),
         r_l_ohm=r_l,
         d_eff_c_per_n=None if capacitance is None else float(
-            t.kappa * np.sqrt(capacitance / t.k_sc)))
+            stack.piezo_constant(t.kappa, capacitance, t.k_sc)))
     return Spectra(
         inputs=p, frequency_hz=f,
         force_transmissibility=s["force_transmissibility"],
@@ -360,17 +351,19 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         stack_voltage=s.get("stack_voltage"), tuning=t)
 
 
-def _peak_rows(s: dict) -> list:
-    """``|FT|`` and ``|P_L|/2`` on the grid: the spectra whose maxima are searched."""
-    return [np.abs(s["force_transmissibility"]), s["power_mean"]]
+def peak_rows(spectra: dict) -> list[np.ndarray]:
+    """``|FT|`` and ``|P_L|/2`` from :func:`driveline_spectra`: the spectra whose maxima the
+    summary reports, in that order."""
+    return [np.abs(spectra["force_transmissibility"]), spectra["power_mean"]]
 
 
-def _peak_quantities(f, t: RingTuning, force_in) -> list:
-    """``|FT|`` and ``|P_L|/2`` at ``f`` (:func:`driveline_spectra` without the baseline)."""
-    return _peak_rows(driveline_spectra(f, t, force_in, baseline=False))
+def peak_quantities(frequency_hz, tuning: RingTuning, force_in) -> list[np.ndarray]:
+    """:func:`peak_rows` at ``frequency_hz`` (:func:`driveline_spectra` without the
+    baseline)."""
+    return peak_rows(driveline_spectra(frequency_hz, tuning, force_in, baseline=False))
 
 
-def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, float]:
+def response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, float]:
     """``D(u)`` (complex coefficients of ``u⁰ … u³``), ``P`` and ``Q``: Table 10 steps 6-8 as
     rational functions of ``u = 2πf·RC``.
 
@@ -389,31 +382,34 @@ def _response_polynomials(t: RingTuning) -> tuple[tuple[complex, ...], float, fl
     return (kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)), p, q
 
 
-def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
-               grid_spectra: tuple[np.ndarray, dict] | None = None) -> Summary:
-    """Peaks over ``band`` for the validated inputs ``p``, and the verdict numbers.
-
-    The maxima of ``|FT|`` and ``|P_L|`` are bracketed on the plot grid (when it has at least
-    :data:`~vibring_core.peaks.COARSE_POINTS` points; else on an internal grid) and then found
-    exactly: each is a ratio of polynomials in ``u = 2πf·RC`` (:func:`_response_polynomials`),
-    whose stationary point Newton's method converges to from the grid's best sample. The rare
-    case Newton's method cannot settle (a maximum on the band's edge) falls back to the dense
-    numerical search of :func:`~vibring_core.peaks.refine_maxima`. ``|V|`` peaks where
-    ``|P_L|`` does; the ring loss factor's maximum is in closed form
-    (:func:`~vibring_core.cage.ring_loss_factor_peak`). None of it depends on the grid size.
-    """
-    capacitance, f_in = p["capacitance"], p["f_in"]
+def bracket_samples(t: RingTuning, force_in: float, band: tuple[float, float],
+                    grid_spectra: tuple[np.ndarray, dict] | None = None
+                    ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Samples that bracket the maxima of :func:`peak_rows` over ``band``: the plot grid's
+    (when it has at least :data:`~vibring_core.peaks.COARSE_POINTS` points), else an internal
+    log grid's. Returns ``(frequency [Hz], rows)``."""
     if grid_spectra is not None and grid_spectra[0].size >= COARSE_POINTS:
-        grid = grid_spectra[0]
-        rows = _peak_rows(grid_spectra[1])
-    else:
-        grid = np.exp(np.linspace(math.log(band[0]), math.log(band[1]), COARSE_POINTS))
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            rows = _peak_quantities(grid, t, f_in)
-    d, big_p, big_q = _response_polynomials(t)
+        return grid_spectra[0], peak_rows(grid_spectra[1])
+    grid = np.exp(np.linspace(math.log(band[0]), math.log(band[1]), COARSE_POINTS))
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        return grid, peak_quantities(grid, t, force_in)
+
+
+def response_peaks(t: RingTuning, force_in: float, band: tuple[float, float],
+                   grid: np.ndarray, rows: list[np.ndarray]
+                   ) -> tuple[list[float], list[float]]:
+    """Exact maxima of ``|FT|`` and ``|P_L|/2`` over ``band``: ``(frequencies [Hz], values)``.
+
+    Each is a ratio of polynomials in ``u = 2πf·RC`` (:func:`response_polynomials`), whose
+    stationary point Newton's method (:func:`~vibring_core.peaks.rational_maximum`) reaches
+    from the vertex of the bracketing samples ``grid, rows`` (:func:`bracket_samples`). Where
+    it cannot settle (a maximum on the band's edge, a numerically undamped peak) the dense
+    numerical search of :func:`~vibring_core.peaks.refine_maxima` decides.
+    """
+    d, big_p, big_q = response_polynomials(t)
     scale = TWO_PI * float(t.rc)  # u = scale · f
     kb2 = abs(complex(t.k_b_complex)) ** 2
-    power_factor = (0.5 * float(t.kappa) ** 2 * (f_in * float(t.tan_phi)) ** 2 * kb2
+    power_factor = (0.5 * float(t.kappa) ** 2 * (force_in * float(t.tan_phi)) ** 2 * kb2
                     * float(t.g) ** 2 * float(t.k_sc) / float(t.rc))
     shapes = (([big_p * big_p, 0.0, big_q * big_q], lambda r: math.sqrt(kb2 * r)),
               ([0.0, 0.0, 1.0], lambda r: power_factor * r))
@@ -430,48 +426,74 @@ def _summarise(p: dict, t: RingTuning, band: tuple[float, float],
         if u is not None:
             f_peak[i] = min(max(u / scale, band[0]), band[1])
             u = scale * f_peak[i]
-            den = abs(_horner(d, u)) ** 2
+            den = abs(horner(d, u)) ** 2
             if den > 0.0:  # else a (numerically) undamped peak: the dense search bounds it
-                v_peak[i] = value(_horner(numerator, u) / den)
+                v_peak[i] = value(horner(numerator, u) / den)
                 if math.isfinite(v_peak[i]):
                     continue
         missed.append(i)
     if missed:
         def evaluate(f, which):
-            quantities = _peak_quantities(f, t, f_in)
+            quantities = peak_quantities(f, t, force_in)
             return np.array([quantities[q][r] for r, q in enumerate(which)])
 
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             found = refine_maxima(evaluate, band[0], band[1], 2, (grid, rows))
         for i in missed:
             f_peak[i], v_peak[i] = found[0][i], found[1][i]
+    return f_peak, v_peak
+
+
+def baseline_peak(f_nb: float, eta_b: float, t: RingTuning, band: tuple[float, float]
+                  ) -> tuple[float, float | None]:
+    """Frequency [Hz] and level [dB] of the baseline's (no ring) largest ``|FT_b|`` over
+    ``band``; the level is ``None`` when unbounded (``η_b = 0`` with ``f_n,b`` in the band).
+
+    ``|FT_b|² = (1+η²)/((1−r²)²+η²)`` peaks at ``f_n,b`` exactly (or at the nearest edge);
+    there its level is ``sqrt(1+η²)/η``, written in dB so that no ``η > 0`` overflows.
+    """
+    f_b = min(max(f_nb, band[0]), band[1])
+    if f_b == f_nb:
+        if eta_b == 0.0:
+            return f_b, None
+        return f_b, 10.0 * math.log10(1.0 + eta_b * eta_b) - decibels_scalar(eta_b)
+    level = float(decibels(np.abs(driveline.force_transmissibility(f_b, t.m_s,
+                                                                    t.k_b_complex))))
+    return f_b, level if math.isfinite(level) else None
+
+
+def summarise(p: dict, t: RingTuning, band: tuple[float, float],
+              grid_spectra: tuple[np.ndarray, dict] | None = None) -> Summary:
+    """The summary numbers for the validated inputs ``p``: exact peaks over ``band`` and the
+    verdict numbers.
+
+    ``|FT|`` and ``|P_L|/2`` peak where :func:`response_peaks` finds them, bracketed on
+    :func:`bracket_samples`; ``|V|`` peaks where ``|P_L|`` does; the ring loss factor's maximum
+    is in closed form (:func:`~vibring_core.cage.ring_loss_factor_peak`); the baseline's from
+    :func:`baseline_peak`. None of it depends on the grid size.
+    """
+    capacitance, f_in = p["capacitance"], p["f_in"]
+    grid, rows = bracket_samples(t, f_in, band, grid_spectra)
+    (f_ft, f_power), (v_ft, v_power) = response_peaks(t, f_in, band, grid, rows)
     f_loss, v_loss = cage.ring_loss_factor_peak(t.k_cage, t.k_sc, t.g, t.kappa, t.rc, *band)
-    # Baseline |FT_b|² = (1+η²)/((1−r²)²+η²) peaks at f_n,b exactly (or at the nearest edge):
-    # there its level is sqrt(1+η²)/η, written in dB so that no η > 0 overflows.
-    f_b = min(max(p["f_nb"], band[0]), band[1])
-    eta_b = p["eta_b"]
-    if f_b == p["f_nb"]:
-        baseline_db = (None if eta_b == 0.0 else
-                       10.0 * math.log10(1.0 + eta_b * eta_b) - 20.0 * math.log10(eta_b))
-    else:
-        baseline = driveline.force_transmissibility(f_b, t.m_s, t.k_b_complex)
-        baseline_db = _finite_or_none(_db(np.abs(baseline)))
-    peak_db = 20.0 * math.log10(v_peak[0]) if 0.0 < v_peak[0] < math.inf else None
+    f_b, baseline_db = baseline_peak(p["f_nb"], p["eta_b"], t, band)
+    peak_db = decibels_scalar(v_ft) if 0.0 < v_ft < math.inf else None
     k_ring_n = complex(cage.ring_complex_stiffness(t.k_cage, t.k_sc * t.h_n, t.g))
+    voltage = None if capacitance is None else math.sqrt(2.0 * float(t.rc) / capacitance
+                                                         * v_power)
     return Summary(
         peak_ft_db=peak_db,
-        peak_ft_frequency_hz=float(f_peak[0]),
+        peak_ft_frequency_hz=float(f_ft),
         baseline_peak_ft_db=baseline_db,
         baseline_peak_ft_frequency_hz=f_b,
         ft_reduction_db=None if baseline_db is None or peak_db is None
         else baseline_db - peak_db,
         peak_ring_loss_factor=float(v_loss),
         peak_ring_loss_factor_frequency_hz=float(f_loss),
-        peak_power_mean_w=float(v_peak[1]),
-        peak_power_mean_frequency_hz=float(f_peak[1]),
-        peak_radial_force_n=float(p["f_in"] * v_peak[0]),
+        peak_power_mean_w=float(v_power),
+        peak_power_mean_frequency_hz=float(f_power),
+        peak_radial_force_n=float(f_in * v_ft),
         force_transfer_ratio_at_fn=abs(1.0 - float(t.k_cage) / k_ring_n),  # eq 53
-        peak_stack_voltage_v=None if capacitance is None else math.sqrt(
-            2.0 * float(t.rc) / capacitance * v_peak[1]),
-        peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_peak[1]),
+        peak_stack_voltage_v=voltage,
+        peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_power),
     )

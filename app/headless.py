@@ -1,4 +1,8 @@
-"""Headless Chromium (Debian's package, never a downloaded browser) and a served explorer."""
+"""Headless Chromium (Debian's package, never a downloaded browser) and a served explorer.
+
+Not part of the explorer's runtime: only ``vibring snapshot``, the benchmarks and the tests
+import this module (Playwright is an optional dependency, the ``test`` extra).
+"""
 
 from __future__ import annotations
 
@@ -52,14 +56,10 @@ def wait_until_live(url: str, timeout: float = 30.0) -> None:
 @contextlib.contextmanager
 def served_explorer(port: int | None = None):
     """Serve the explorer in a background thread; yields its base URL."""
-    import panel as pn
-
-    from .explorer import TITLE, create_app
+    from app.server import make_server
 
     port = port or free_port()
-    server = pn.serve({"/": create_app}, port=port, address="127.0.0.1",
-                      websocket_origin=[f"127.0.0.1:{port}", f"localhost:{port}"],
-                      show=False, threaded=True, title=TITLE, liveness=True, verbose=False)
+    server = make_server(port, threaded=True)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"

@@ -1,0 +1,261 @@
+"""The ``vibring`` command line: spectra and checks without a browser; serve and snapshot.
+
+This is the top layer, the one module that knows both the core and the explorer: ``spectra``
+and ``check`` need numpy and param only, and the explorer (Panel, Bokeh, Playwright) is
+imported only by ``serve`` and ``snapshot``.
+
+Exit codes: 0 success; 1 ``vibring check`` found a failed check; 2 bad input or an output
+that cannot be written (one line on stderr naming the parameter or option, its valid range
+and the value); 3 an unexpected internal error (one line, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+
+from vibring_core.validation import format_range
+from vibring_core.design import Design
+
+from app.links import is_integer_parameter, parse_number, quoted
+
+#: Exit status of ``vibring check`` when any check fails.
+EXIT_CHECK_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit code 2, no usage dump
+        self.exit(EXIT_BAD_INPUT, f"vibring: error: {message}\n")
+
+
+def _number(integer: bool = False, valid_range: str = ""):
+    def parse(text):
+        try:
+            return parse_number(text, integer)
+        except ValueError as exc:
+            where = f" in {valid_range}" if valid_range else ""
+            what, got = str(exc).split(";", 1)
+            raise argparse.ArgumentTypeError(f"{what}{where};{got}") from None
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def option_flag(name: str, parameter) -> str:
+    """``--link-angle`` for ``link_angle`` (or the spec's ``key``, dashed)."""
+    return "--" + (parameter.spec.key or name).replace("_", "-")
+
+
+def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design
+                       ) -> None:
+    """One option per design input, grouped as in the explorer, with its doc, range and
+    default as help."""
+    for group_name, names in design_class.groups().items():
+        group = parser.add_argument_group(f"{group_name.lower()} (SI units)")
+        for name in names:
+            p = design_class.param[name]
+            valid = format_range(*(p.bounds or (None, None)), p.inclusive_bounds)
+            unit = p.spec.unit
+            group.add_argument(
+                option_flag(name, p), dest=name, default=None,
+                type=_number(is_integer_parameter(p), valid),
+                metavar=name.upper(),
+                help=f"{p.doc} Valid: {valid}{'' if unit == '-' else ' ' + unit}. "
+                     f"Default: {p.default}.")
+
+
+def design_from_args(args: argparse.Namespace, design_class: type[Design] = Design) -> Design:
+    """A validated design from the parsed options (unset options keep their defaults)."""
+    values = {name: getattr(args, name) for name in design_class.input_parameters()
+              if getattr(args, name, None) is not None}
+    design = design_class(**values)
+    design.validate()
+    return design
+
+
+class OutputError(ValueError):
+    """An ``--output`` that cannot be written."""
+
+
+def write_output(text: str, output: str | None) -> None:
+    """Write ``text`` to ``output``, or to stdout without one.
+
+    The file is written beside its target and renamed over it, so a failed write (a full
+    disk, a missing folder) leaves an existing file as it was.
+    """
+    if output is None:
+        sys.stdout.write(text)
+        return
+    if output == "" or output.strip() != output:
+        raise OutputError(f"--output must be a file path; got {quoted(output)}")
+    target = os.path.abspath(output)
+    folder = os.path.dirname(target)
+    if os.path.isdir(target):
+        raise OutputError(f"--output {output}: is a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".vibring-", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"--output {output}: cannot write there ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        if os.path.exists(target):
+            os.chmod(tmp, os.stat(target).st_mode & 0o777)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    except OSError as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise OutputError(f"--output {output}: write failed ({exc.strerror}); the file was "
+                          "not changed") from None
+
+
+def _cmd_spectra(args) -> int:
+    from vibring_core.export import spectra_csv, spectra_json
+    from vibring_core.study import compute_spectra
+
+    spectra = compute_spectra(design_from_args(args, args.design_class))
+    text = spectra_csv(spectra) if args.format == "csv" else spectra_json(spectra) + "\n"
+    write_output(text, args.output)
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from vibring_core.checks import design_checks
+    from vibring_core.export import checks_json, checks_text
+
+    checks = design_checks(design_from_args(args, args.design_class))
+    write_output(checks_text(checks) if args.format == "text" else checks_json(checks) + "\n",
+                 args.output)
+    return EXIT_CHECK_FAILED if any(c.status == "fail" for c in checks) else 0
+
+
+def _cmd_serve(args) -> int:
+    from app.server import serve  # Panel is imported only here
+
+    origins = args.allow_websocket_origin
+    if not origins and os.environ.get("VIBRING_ALLOWED_ORIGIN"):
+        origins = [o.strip() for o in os.environ["VIBRING_ALLOWED_ORIGIN"].split(",")
+                   if o.strip()]
+    serve(port=args.port, address=args.address, allow_websocket_origin=origins,
+          num_procs=args.num_procs)
+    return 0
+
+
+def _cmd_snapshot(args) -> int:
+    # Bad input is reported before any browser is needed.
+    design = design_from_args(args, args.design_class)
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        raise MissingDependency(
+            "vibring snapshot needs Playwright and Chromium: pip install 'vibring[test]' "
+            "(or pip install playwright) and apt-get install chromium") from None
+    from app.snapshot import snapshot
+
+    for path in snapshot(design, args.output, width=args.width, height=args.height):
+        print(path)
+    return 0
+
+
+class MissingDependency(RuntimeError):
+    """An optional dependency of one command is not installed."""
+
+
+def _add_output(parser, what: str) -> None:
+    parser.add_argument("--output", metavar="FILE", default=None,
+                        help=f"write {what} here (atomically: written beside it, then "
+                        "renamed) instead of stdout")
+
+
+def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser:
+    parser = _Parser(prog="vibring", description="Vibration-ring design explorer (NASA Seedling "
+                     "Phase 1 report): spectra, design checks, the browser explorer.")
+    parser.set_defaults(design_class=design_class)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sp = sub.add_parser("spectra", help="Table 10 spectra as JSON or CSV")
+    add_design_options(sp, design_class)
+    sp.add_argument("--format", choices=("json", "csv"), default="json")
+    _add_output(sp, "the spectra")
+    sp.set_defaults(func=_cmd_spectra)
+
+    ck = sub.add_parser("check", help="design checks as JSON or a text table; exit status 1 "
+                        "when any check fails")
+    add_design_options(ck, design_class)
+    ck.add_argument("--format", choices=("json", "text"), default="json")
+    _add_output(ck, "the checks")
+    ck.set_defaults(func=_cmd_check)
+
+    sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
+    sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,
+                    help="default $VIBRING_PORT or 5006")
+    sv.add_argument("--address", default="127.0.0.1")
+    sv.add_argument("--allow-websocket-origin", action="append", metavar="HOST[:PORT]",
+                    default=None, help="may be repeated; default $VIBRING_ALLOWED_ORIGIN "
+                    "(comma-separated) or localhost and 127.0.0.1 on the port")
+    sv.add_argument("--num-procs", type=_number(True), default=1)
+    sv.set_defaults(func=_cmd_serve)
+
+    sn = sub.add_parser("snapshot", help="render the dashboard in headless Chromium to "
+                        "DIR/explorer.png, with the spectra JSON beside it")
+    add_design_options(sn, design_class)
+    sn.add_argument("--output", metavar="DIR", required=True)
+    sn.add_argument("--width", type=_number(True), default=1600)
+    sn.add_argument("--height", type=_number(True), default=1000)
+    sn.set_defaults(func=_cmd_snapshot)
+    return parser
+
+
+def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--kappa -inf`` as ``--kappa=-inf``: argparse would read ``-inf`` as an option and say
+    "expected one argument"."""
+    out, i = [], 0
+    while i < len(argv):
+        arg = argv[i]
+        if (arg.startswith("--") and "=" not in arg and i + 1 < len(argv)
+                and argv[i + 1].startswith("-") and not argv[i + 1].startswith("--")
+                and len(argv[i + 1]) > 1):
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
+def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> int:
+    parser = build_parser(design_class)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = parser.parse_args(_join_negative_values(parser, argv))
+    except SystemExit as exc:  # argparse: usage errors (2) and --help (0)
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except ValueError as exc:  # bad input, OutputError included
+        print(f"vibring: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MissingDependency as exc:
+        print(f"vibring: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # never a traceback on a user's terminal
+        print(f"vibring: internal error: {type(exc).__name__}: {exc} (please report it)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

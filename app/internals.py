@@ -1,0 +1,160 @@
+"""Every use of a private Panel or BokehJS internal, quarantined here (nowhere else).
+
+Each workaround buys measured time on the slider's update path (README, Performance) and
+relies on something the libraries do not promise. Each has:
+
+* a **version guard**: it is applied only on the versions it was tested on
+  (:data:`TESTED`, the same ranges as ``pyproject.toml``'s upper bounds and the lock file);
+  elsewhere it is skipped with one logged warning, and the explorer still works, only slower;
+* a **check** (:func:`check_all`) that inspects the internal it relies on and raises
+  :class:`InternalChanged` if it is not as expected; ``tests/test_internals.py`` runs it, so
+  a library upgrade that changes the internal fails the suite loudly instead of silently
+  dropping the speed-up.
+"""
+
+from __future__ import annotations
+
+import inspect
+import logging
+
+import bokeh
+import panel as pn
+from bokeh.document import Document
+from bokeh.models import CustomJS
+from panel.reactive import Syncable
+
+log = logging.getLogger("vibring.internals")
+
+#: Versions each workaround was written and tested for: (lowest, first excluded) of
+#: ``major.minor``.
+TESTED = {"panel": ((1, 9), (1, 10)), "bokeh": ((3, 9), (3, 10))}
+
+
+class InternalChanged(RuntimeError):
+    """A private API a workaround relies on is not what it was tested against."""
+
+
+def _version(text: str) -> tuple[int, int]:
+    major, minor = text.split(".")[:2]
+    return int(major), int("".join(ch for ch in minor if ch.isdigit()) or 0)
+
+
+def tested(package: str) -> bool:
+    """Whether the installed ``package`` (panel or bokeh) is a version the workarounds were
+    tested on."""
+    installed = _version({"panel": pn.__version__, "bokeh": bokeh.__version__}[package])
+    low, high = TESTED[package]
+    return low <= installed < high
+
+
+_warned: set[str] = set()
+
+
+def _enabled(package: str, what: str) -> bool:
+    if tested(package):
+        return True
+    if what not in _warned:
+        _warned.add(what)
+        log.warning("%s skipped: %s %s is outside the tested range %s", what, package,
+                    pn.__version__ if package == "panel" else bokeh.__version__,
+                    TESTED[package])
+    return False
+
+
+# -- 1. Panel: no debounce of browser changes (``Syncable._debounce``) ---------------------------
+#: Panel waits this long after a browser change before running its Python callback
+#: (``Syncable._debounce``, 50 ms by default) so that bursts coalesce. The explorer's whole
+#: server-side update takes ~5 ms, so its controls answer at once; changes that arrive while
+#: one is being handled still coalesce (Panel keeps the latest value of each property).
+DEBOUNCE_MS = 0
+
+
+def check_debounce() -> None:
+    """``Syncable._debounce`` is an integer number of milliseconds (Panel 1.9: 50)."""
+    value = getattr(Syncable, "_debounce", None)
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise InternalChanged(f"panel Syncable._debounce is {value!r}, expected an int [ms]")
+
+
+def respond_immediately(widget) -> None:
+    """Drop Panel's debounce of browser changes for ``widget`` and its parts."""
+    if not _enabled("panel", "respond_immediately"):
+        return
+    for part in widget.select(pn.widgets.Widget):
+        part._debounce = DEBOUNCE_MS
+
+
+def debounce_of(widget) -> list[int]:
+    """The debounce [ms] of ``widget`` and each of its parts (for tests)."""
+    return [part._debounce for part in widget.select(pn.widgets.Widget)]
+
+
+# -- 2. Panel: an HTML pane that sends only its text (``HTML._update``) --------------------------
+def check_html_update() -> None:
+    """``pn.pane.HTML._update(self, ref, model)`` exists, and ``_process_param_change``."""
+    update = getattr(pn.pane.HTML, "_update", None)
+    if update is None or list(inspect.signature(update).parameters) != ["self", "ref", "model"]:
+        raise InternalChanged("panel pane HTML._update(self, ref, model) is gone or changed")
+    if not callable(getattr(pn.pane.HTML, "_process_param_change", None)):
+        raise InternalChanged("panel pane HTML._process_param_change is gone")
+
+
+class LiveHTML(pn.pane.HTML):
+    """An HTML pane for text that changes on every slider move.
+
+    A change of ``object`` makes :class:`panel.pane.HTML` recompute every property of its model
+    (the design's stylesheets included) before sending the one that changed: ~0.8 ms a pane,
+    most of the server-side update. This pane sends only the new text; everything else about
+    it is Panel's HTML pane (and on an untested Panel it is exactly Panel's HTML pane).
+    """
+
+    def _update(self, ref, model) -> None:
+        if not _enabled("panel", "LiveHTML"):
+            return super()._update(ref, model)
+        model.update(**self._process_param_change({"object": self.object}))
+
+
+# -- 3. BokehJS: skip unchanged stylesheet writes (``InlineStyleSheet._update``) -----------------
+#: Marker set on the patched prototype (tests look for it).
+MARKER = "__vibring_skip_unchanged__"
+
+#: Every renderer of a Bokeh plot (glyphs, axes, grids, title) rewrites its ``position``
+#: stylesheet on every paint, with the same text when nothing moved (BokehJS 3.9
+#: ``core/dom.ts``: ``InlineStyleSheet._update`` sets ``textContent`` unconditionally). Each
+#: write makes Chromium re-resolve the styles of that plot's shadow root, and the next visual
+#: property read forces it: ~35 ms of main-thread work per slider step for five plots
+#: (Chrome CPU profile, README). Skipping writes of unchanged text keeps exactly the text the
+#: stylesheet would have had. If the internal is missing, the page says so in the console.
+SKIP_UNCHANGED_STYLESHEET_WRITES = f"""
+const dom = (typeof Bokeh !== "undefined" && Bokeh.require) ? Bokeh.require("core/dom") : null
+const proto = dom != null && dom.InlineStyleSheet != null ? dom.InlineStyleSheet.prototype : null
+if (proto == null || typeof proto._update !== "function") {{
+  console.warn("vibring: BokehJS InlineStyleSheet._update not found; stylesheet fix not applied")
+}} else if (!proto.{MARKER}) {{
+  const update = proto._update
+  proto._update = function (css) {{
+    if (this.el.textContent !== css) {{
+      update.call(this, css)
+    }}
+  }}
+  proto.{MARKER} = true
+}}
+"""
+
+
+def install_stylesheet_fix(doc: Document | None) -> None:
+    """Run the BokehJS fix in the browser once ``doc`` is ready (no-op without a document or
+    on an untested Bokeh)."""
+    if doc is None or not _enabled("bokeh", "stylesheet fix"):
+        return
+    doc.js_on_event("document_ready", CustomJS(code=SKIP_UNCHANGED_STYLESHEET_WRITES))
+
+
+def check_all() -> None:
+    """Raise :class:`InternalChanged` unless every internal used here is as tested (the
+    BokehJS one is checked in the browser by the tests)."""
+    for package in TESTED:
+        if not tested(package):
+            raise InternalChanged(f"{package} is outside the tested range {TESTED[package]}")
+    check_debounce()
+    check_html_update()

@@ -1,0 +1,105 @@
+"""A design as text: link (URL query) keys and values, and the plain-number syntax shared by
+links and the command line. Everything here derives from the parameters of
+:class:`vibring_core.Design` (their :class:`~vibring_core.design.Spec`); nothing imports
+Panel.
+"""
+
+from __future__ import annotations
+
+import re
+import urllib.parse
+
+import param
+
+from vibring_core.design import Design
+
+#: Plain ASCII numbers only (no ``1_000``, no Arabic-Indic digits, no ``0x10``), as links and
+#: the command line accept them; ``nan``/``inf`` are read so that the design can refuse them
+#: with its range message.
+_FLOAT = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)",
+                    re.IGNORECASE | re.ASCII)
+_INTEGER = re.compile(r"[+-]?\d+", re.ASCII)
+
+#: A received text is quoted in a message up to this many characters.
+QUOTE_CHARS = 40
+
+
+def quoted(text: str) -> str:
+    """``repr(text)``, cut to :data:`QUOTE_CHARS` characters (a message never echoes a
+    100 kB value whole)."""
+    if len(text) <= QUOTE_CHARS:
+        return repr(text)
+    return repr(text[:QUOTE_CHARS]) + f"… ({len(text)} characters)"
+
+
+def is_integer_parameter(parameter: param.Parameter) -> bool:
+    return isinstance(parameter, param.Integer)
+
+
+def parse_number(text: str, integer: bool = False) -> int | float:
+    """A plain ASCII number, e.g. ``0.7``, ``-3``, ``1e-6`` (``int`` if ``integer``).
+
+    Raises
+    ------
+    ValueError
+        ``"must be a number; got '0,8'"`` (or ``an integer``), the text quoted and cut.
+    """
+    text = text.strip()
+    if integer:
+        if _INTEGER.fullmatch(text):
+            return int(text)
+        raise ValueError(f"must be an integer; got {quoted(text)}")
+    if _FLOAT.fullmatch(text):
+        return float(text)
+    raise ValueError(f"must be a number; got {quoted(text)}")
+
+
+def link_keys(design_class: type[Design] = Design) -> dict[str, str]:
+    """Link key → parameter name, for every design input."""
+    return {(p.spec.key or name): name for name, p in design_class.input_parameters().items()}
+
+
+def parse_query(args: dict, design_class: type[Design] = Design) -> tuple[dict, dict]:
+    """Design values from URL query arguments (``str`` or ``bytes``, or lists of them, the
+    last one counting); returns ``(values, errors)`` keyed by parameter name."""
+    values, errors = {}, {}
+    parameters = design_class.input_parameters()
+    for key, name in link_keys(design_class).items():
+        if key not in args:
+            continue
+        raw = args[key]
+        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+        text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+        if parameters[name].allow_None and text.strip() == "":
+            values[name] = None
+            continue
+        try:
+            values[name] = parse_number(text, is_integer_parameter(parameters[name]))
+        except ValueError as exc:
+            errors[name] = f"Link value {key}: {exc}; kept the default."
+    return values, errors
+
+
+def design_query(design: Design) -> dict:
+    """A design as link values (link key → value): every input a link always carries, and
+    the others where they differ from their defaults."""
+    out = {}
+    values = design.inputs()
+    for name, p in type(design).input_parameters().items():
+        value = values[name]
+        if p.spec.always_in_link or (value is not None and value != p.default):
+            out[p.spec.key or name] = value
+    return out
+
+
+def query_text(value) -> str:
+    """A link value as short text: ``45`` for 45.0, ``0.75``, ``1e-06``."""
+    if isinstance(value, float) and value.is_integer() and 1 <= abs(value) < 1e15:
+        return str(int(value))
+    return repr(value)
+
+
+def design_url(base: str, design: Design) -> str:
+    """The explorer URL whose query string reproduces ``design``."""
+    query = {k: query_text(v) for k, v in design_query(design).items()}
+    return f"{base}/?{urllib.parse.urlencode(query)}"
