@@ -19,7 +19,7 @@ import tempfile
 from vibring_core.validation import format_range
 from vibring_core.design import Design
 
-from app.links import is_integer_parameter, parse_number, quoted
+from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 #: Exit status of ``vibring check`` when any check fails.
 EXIT_CHECK_FAILED = 1
@@ -42,11 +42,6 @@ def _number(integer: bool = False, valid_range: str = ""):
             raise argparse.ArgumentTypeError(f"{what}{where};{got}") from None
     parse.__name__ = "integer" if integer else "number"
     return parse
-
-
-def option_flag(name: str, parameter) -> str:
-    """``--link-angle`` for ``link_angle`` (or the spec's ``key``, dashed)."""
-    return "--" + (parameter.spec.key or name).replace("_", "-")
 
 
 def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design

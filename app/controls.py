@@ -24,6 +24,7 @@ from vibring_core.validation import format_range
 
 from app import theme
 from app.internals import respond_immediately
+from app.links import option_flag
 
 
 def label(p: param.Parameter) -> str:
@@ -31,14 +32,18 @@ def label(p: param.Parameter) -> str:
     return f"{p.spec.symbol}, {p.label} [{p.spec.display_unit}]"
 
 
-def display_range(p: param.Parameter) -> str:
-    """The valid range in display units, e.g. ``(0, 1e+07] N/µm``."""
+def display_interval(p: param.Parameter) -> str:
+    """The valid range in display units without the unit, e.g. ``(0, 1e+07]``."""
     factor = p.spec.display_factor
     low, high = p.bounds or (None, None)
-    rng = format_range(None if low is None else low / factor,
-                       None if high is None else high / factor, p.inclusive_bounds)
+    return format_range(None if low is None else low / factor,
+                        None if high is None else high / factor, p.inclusive_bounds)
+
+
+def display_range(p: param.Parameter) -> str:
+    """The valid range in display units, e.g. ``(0, 1e+07] N/µm``."""
     unit = p.spec.display_unit
-    return rng if unit == "-" else f"{rng} {unit}"
+    return display_interval(p) if unit == "-" else f"{display_interval(p)} {unit}"
 
 
 def description(p: param.Parameter) -> str:
@@ -168,3 +173,22 @@ class Controls(pn.viewable.Viewer):
 
     def __panel__(self):
         return pn.Column(*self.cards, sizing_mode="stretch_width")
+
+
+def controls_markdown(design_class: type[Design] = Design) -> str:
+    """The README's table of controls, from the declaration (a test keeps the README equal
+    to it)."""
+    rows = ["| group | control | unit | valid | slider | link key, CLI option | report |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for group, names in design_class.groups().items():
+        for name in names:
+            p = design_class.param[name]
+            factor = p.spec.display_factor
+            slider = (f"{p.softbounds[0] / factor:g} – {p.softbounds[1] / factor:g}"
+                      if p.spec.control == "slider" else "number box")
+            optional = " (optional)" if p.allow_None else ""
+            rows.append(f"| {group} | {p.spec.symbol}, {p.label} | {p.spec.display_unit} | "
+                        f"{display_interval(p)}{optional} | {slider} | "
+                        f"`{p.spec.key or name}`, `{option_flag(name, p)}` | "
+                        f"{p.spec.reference} |")
+    return "\n".join(rows)

@@ -34,7 +34,7 @@ class InternalChanged(RuntimeError):
     """A private API a workaround relies on is not what it was tested against."""
 
 
-def _version(text: str) -> tuple[int, int]:
+def parse_version(text: str) -> tuple[int, int]:
     major, minor = text.split(".")[:2]
     return int(major), int("".join(ch for ch in minor if ch.isdigit()) or 0)
 
@@ -42,12 +42,17 @@ def _version(text: str) -> tuple[int, int]:
 def tested(package: str) -> bool:
     """Whether the installed ``package`` (panel or bokeh) is a version the workarounds were
     tested on."""
-    installed = _version({"panel": pn.__version__, "bokeh": bokeh.__version__}[package])
+    installed = parse_version({"panel": pn.__version__, "bokeh": bokeh.__version__}[package])
     low, high = TESTED[package]
     return low <= installed < high
 
 
 _warned: set[str] = set()
+
+
+def reset_warnings() -> None:
+    """Forget which skipped workarounds were already logged (each is logged once)."""
+    _warned.clear()
 
 
 def _enabled(package: str, what: str) -> bool:

@@ -54,6 +54,11 @@ def parse_number(text: str, integer: bool = False) -> int | float:
     raise ValueError(f"must be a number; got {quoted(text)}")
 
 
+def option_flag(name: str, parameter: param.Parameter) -> str:
+    """The command-line option of a design input: its link key, dashed (``--link-angle``)."""
+    return "--" + (parameter.spec.key or name).replace("_", "-")
+
+
 def link_keys(design_class: type[Design] = Design) -> dict[str, str]:
     """Link key → parameter name, for every design input."""
     return {(p.spec.key or name): name for name, p in design_class.input_parameters().items()}

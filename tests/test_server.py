@@ -77,20 +77,36 @@ def test_serve_uses_vibring_port_and_stops_cleanly_on_sigterm():
     assert f"http://127.0.0.1:{port}/" in out
 
 
-def test_panel_serve_of_the_module_works():
+@pytest.mark.browser
+def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tmp_path):
+    """The README's ``panel serve app/explorer.py`` serves the whole explorer (it once served
+    a blank page: a relative import failed when Panel ran the file as a script)."""
+    from app.headless import wait_for_render
+    from vibring_core import Design, compute_spectra
+
     port = free_port()
     argv = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "explorer.py"),
             "--port", str(port), "--liveness", "--allow-websocket-origin",
             f"127.0.0.1:{port}"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            cwd=ROOT)
+                            cwd=tmp_path)  # not the checkout: the installed package serves
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
-        status, body = _get(f"http://127.0.0.1:{port}/explorer")
-        assert status == 200 and "bokeh" in body.lower()
+        context = chromium.new_context(viewport={"width": 1280, "height": 800})
+        page = context.new_page()
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.goto(f"http://127.0.0.1:{port}/explorer?kappa=0.9")
+        wait_for_render(page)
+        expected = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
+        assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"
+        assert errors == []
+        context.close()
     finally:
         proc.send_signal(signal.SIGTERM)
-        proc.communicate(timeout=20)
+        out, _ = proc.communicate(timeout=20)
+    assert "ImportError" not in out and "Traceback" not in out, out
 
 
 @pytest.mark.parametrize("argv,pattern", [

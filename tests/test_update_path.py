@@ -149,3 +149,56 @@ def test_collect_closed_session_collects_and_refreezes():
     assert gc.get_freeze_count() > 0
     gc.unfreeze()
     assert before > 0
+
+
+# -- one-way update path ---------------------------------------------------------------------------
+def _count_widget_writes(explorer):
+    writes = []
+    for name, widget in explorer.controls.widgets.items():
+        widget.param.watch(lambda event, name=name: writes.append(name), "value")
+    return writes
+
+
+def test_a_slider_move_writes_no_widget_back(explorer):
+    writes = _count_widget_writes(explorer)
+    explorer.controls.widgets["kappa"].value = 0.83
+    assert writes == ["kappa"], "only the user's own change, no echo into any widget"
+    assert explorer.state.design.kappa == 0.83
+
+
+def test_a_scaled_typed_value_is_not_echoed(explorer):
+    writes = _count_widget_writes(explorer)
+    explorer.controls.widgets["capacitance"].value = 1.6  # µF: 1.6e-6 F, 1.5999… back
+    assert writes == ["capacitance"]
+    assert explorer.state.design.capacitance == 1.6e-6
+
+
+def test_a_rejected_value_is_written_back_once(explorer):
+    writes = _count_widget_writes(explorer)
+    explorer.controls.widgets["beta"].value = 1.0
+    assert writes == ["beta", "beta"], "the user's value, then the state's last good one"
+    assert explorer.controls.widgets["beta"].value == 0.8
+    assert "beta must be in (0, 1); got 1" in explorer.controls.errors["beta"].object
+
+
+def test_a_preset_writes_only_the_widgets_it_changed(explorer):
+    writes = _count_widget_writes(explorer)
+    explorer.load_preset("case1")  # η_b 0.01 → 0; everything else is already the base
+    assert writes == ["eta_b"]
+    assert explorer.controls.widgets["eta_b"].value == 0.0
+
+
+def test_an_accepted_edit_clears_an_earlier_message(explorer):
+    explorer.controls.widgets["f_min"].value = 20_000.0
+    assert explorer.controls.errors["f_min"].visible
+    explorer.controls.widgets["kappa"].value = 0.8
+    assert not explorer.controls.errors["f_min"].visible, "no stale message"
+
+
+def test_a_zoomed_frequency_axis_survives_a_slider_move_and_a_new_band_resets_it(explorer):
+    x = explorer.plots.x_range
+    x.update(start=212.0, end=3278.0)  # a box zoom in the browser
+    explorer.controls.widgets["kappa"].value = 0.8
+    assert (x.start, x.end) == (212.0, 3278.0)
+    explorer.controls.widgets["f_max"].value = 20_000.0
+    assert (x.start, x.end) == (10.0, 20_000.0)

@@ -1,0 +1,95 @@
+"""The private Panel/BokehJS internals of app/internals.py: as tested, or a loud failure."""
+
+import logging
+
+import panel as pn
+import pytest
+from bokeh.document import Document
+
+from app import internals
+
+
+def test_installed_versions_are_the_tested_ones_and_every_internal_is_as_expected():
+    """Fails loudly when an upgrade changes what a workaround relies on (then re-measure the
+    workaround, adapt it or drop it, and move TESTED with the pyproject bounds)."""
+    internals.check_all()
+
+
+def test_the_pyproject_bounds_match_the_tested_ranges():
+    import tomllib
+    from pathlib import Path
+
+    deps = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml")
+                         .read_text())["project"]["dependencies"]
+    for package, (low, high) in internals.TESTED.items():
+        spec = next(d for d in deps if d.startswith(package))
+        assert f">={low[0]}.{low[1]}" in spec and f"<{high[0]}.{high[1]}" in spec, spec
+
+
+def test_a_changed_debounce_internal_is_caught(monkeypatch):
+    from panel.reactive import Syncable
+
+    monkeypatch.setattr(Syncable, "_debounce", None)
+    with pytest.raises(internals.InternalChanged, match=r"Syncable\._debounce is None"):
+        internals.check_debounce()
+
+
+def test_a_changed_html_update_internal_is_caught(monkeypatch):
+    monkeypatch.setattr(pn.pane.HTML, "_update", lambda self, model: None)
+    with pytest.raises(internals.InternalChanged, match=r"HTML\._update\(self, ref, model\)"):
+        internals.check_html_update()
+
+
+def test_a_missing_process_param_change_is_caught(monkeypatch):
+    monkeypatch.setattr(pn.pane.HTML, "_process_param_change", None)
+    with pytest.raises(internals.InternalChanged, match=r"_process_param_change is gone"):
+        internals.check_html_update()
+
+
+def test_an_untested_version_skips_the_workarounds_with_a_warning(monkeypatch, caplog):
+    monkeypatch.setattr(pn, "__version__", "2.0.0")
+    internals.reset_warnings()
+    assert not internals.tested("panel")
+    widget = pn.widgets.FloatSlider()
+    before = internals.debounce_of(widget)
+    with caplog.at_level(logging.WARNING, logger="vibring.internals"):
+        internals.respond_immediately(widget)
+    assert internals.debounce_of(widget) == before, "left as Panel made it"
+    assert "respond_immediately skipped: panel 2.0.0 is outside the tested range" in caplog.text
+    with pytest.raises(internals.InternalChanged, match=r"panel is outside the tested range"):
+        internals.check_all()
+    # LiveHTML falls back to Panel's own HTML pane: its text still arrives.
+    live = internals.LiveHTML("a")
+    model = live.get_root(Document())
+    live.object = "b & c"
+    assert "b &amp; c" in model.text or "b & c" in model.text
+
+
+def test_an_untested_bokeh_installs_no_browser_fix(monkeypatch):
+    import bokeh
+
+    monkeypatch.setattr(bokeh, "__version__", "3.10.0")
+    internals.reset_warnings()
+    doc = Document()
+    internals.install_stylesheet_fix(doc)
+    assert "document_ready" not in doc.callbacks.js_event_callbacks
+
+
+@pytest.mark.parametrize("text,expected", [("1.9.4", (1, 9)), ("3.10.0rc1", (3, 10)),
+                                           ("1.10.0.dev3", (1, 10))])
+def test_versions_are_read_as_major_minor(text, expected):
+    assert internals.parse_version(text) == expected
+
+
+def test_only_internals_uses_private_library_apis():
+    """grep: the private names it patches appear in no other module of the app."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "app"
+    for path in root.glob("*.py"):
+        if path.name == "internals.py":
+            continue
+        text = path.read_text()
+        for needle in ("_debounce", "_process_param_change", "def _update(",
+                       "InlineStyleSheet"):
+            assert needle not in text, f"{needle} in app/{path.name}"

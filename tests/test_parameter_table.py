@@ -1,0 +1,118 @@
+"""One parameter table: controls, CLI options, link keys, export inputs and tooltips all come
+from the declaration on Design; a new parameter is one declaration."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from app.cli import build_parser, main
+from app.controls import Controls, description, label, number_format
+from app.links import design_query, link_keys, parse_query
+from vibring_core import Design, compute_spectra
+from vibring_core.design import DRIVELINE, Quantity, Spec, check_value
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class ExtendedDesign(Design):
+    """A design with one more input, declared once (e.g. a future link stiffness)."""
+
+    link_stiffness = Quantity(
+        5e7, bounds=(0.0, 1e12), inclusive_bounds=(False, True), softbounds=(1e7, 1e9),
+        step=1e6, label="link blocking stiffness",
+        doc="Blocking stiffness of the links k_bl [N/m] (Table 8).",
+        spec=Spec("k_bl", "N/m", "Table 8", DRIVELINE, display_unit="N/µm",
+                  display_factor=1e6, key="k_bl", always_in_link=False))
+
+
+def test_an_extra_parameter_gets_a_control_a_cli_flag_and_a_link_key():
+    design = ExtendedDesign()
+    controls = Controls(design, on_change=lambda changes: None)
+    widget = controls.widgets["link_stiffness"]
+    assert widget.label == "k_bl, link blocking stiffness [N/µm]"
+    assert (widget.start, widget.end, widget.step, widget.value) == (10.0, 1000.0, 1.0, 50.0)
+    assert any("link_stiffness" in str(card.objects) or widget in card.select(type(widget))
+               for card in controls.cards if card.title == DRIVELINE)
+    # The command line: a flag named after the key, its doc and range in the help.
+    parser = build_parser(ExtendedDesign)
+    spectra_parser = parser._subparsers._group_actions[0].choices["spectra"]
+    help_text = spectra_parser.format_help()
+    assert "--k-bl" in help_text and "Table 8" in help_text
+    args = parser.parse_args(["spectra", "--k-bl", "3e7"])
+    assert args.link_stiffness == 3e7
+    # Links: the key reads and writes, and only when not the default.
+    assert link_keys(ExtendedDesign)["k_bl"] == "link_stiffness"
+    values, errors = parse_query({"k_bl": [b"2e8"]}, ExtendedDesign)
+    assert values == {"link_stiffness": 2e8} and errors == {}
+    assert "k_bl" not in design_query(design)
+    assert design_query(ExtendedDesign(link_stiffness=2e8))["k_bl"] == 2e8
+    # Validation and the export inputs.
+    with pytest.raises(ValueError, match=r"^link_stiffness must be in \(0, 1e\+12\]; got -1$"):
+        ExtendedDesign(link_stiffness=-1.0)
+    assert compute_spectra(design).inputs["link_stiffness"] == 5e7
+    assert Design.input_parameters().keys() < ExtendedDesign.input_parameters().keys()
+
+
+def test_an_extra_parameter_is_an_error_line_on_the_command_line(capsys):
+    assert main(["spectra", "--k-bl", "-5"], design_class=ExtendedDesign) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "vibring: error: link_stiffness must be in (0, 1e+12]; got -5"
+
+
+@pytest.mark.parametrize("name", list(Design.input_parameters()))
+def test_every_control_derives_from_the_declaration(name):
+    p = Design.param[name]
+    controls = Controls(Design(), on_change=lambda changes: None)
+    w = controls.widgets[name]
+    assert w.label == label(p) and p.spec.symbol in w.label and p.label in w.label
+    assert p.spec.reference in description(p) and p.doc in description(p)
+    if p.spec.control == "slider":
+        factor = p.spec.display_factor
+        assert (w.start, w.end) == pytest.approx((p.softbounds[0] / factor,
+                                                  p.softbounds[1] / factor))
+        assert w.step == pytest.approx(p.step / factor)
+        assert w.format == number_format(p.step / factor)
+
+
+@pytest.mark.parametrize("step,fmt", [(1.0, "0"), (10.0, "0"), (0.5, "0.0"), (0.01, "0.00"),
+                                      (0.001, "0.000"), (0.0001, "0.0000")])
+def test_number_format_has_the_decimals_of_the_step(step, fmt):
+    assert number_format(step) == fmt
+
+
+@pytest.mark.parametrize("control", ["knob", ""])
+def test_spec_rejects_an_unknown_control(control):
+    with pytest.raises(ValueError, match=rf"^control must be 'slider' or 'box'; got '{control}'$"):
+        Spec("x", "-", "ref", DRIVELINE, control=control)
+
+
+@pytest.mark.parametrize("factor", [0.0, -1.0, float("nan"), float("inf")])
+def test_spec_rejects_a_bad_display_factor(factor):
+    with pytest.raises(ValueError, match=r"^display_factor must be in \(0, inf\); got "):
+        Spec("x", "-", "ref", DRIVELINE, display_factor=factor)
+
+
+def test_check_value_branches():
+    kappa, points = Design.param["kappa"], Design.param["points"]
+    with pytest.raises(ValueError, match=r"^kappa must be a number in \(0, 1\); got None$"):
+        check_value(kappa, None)
+    with pytest.raises(ValueError, match=r"^points must be an integer in \[2, 100000\]; got "
+                                         r"2\.5$"):
+        check_value(points, 2.5)
+    assert check_value(Design.param["capacitance"], None) is None
+
+
+def controls_table() -> str:
+    """The README's controls table, derived from the declaration."""
+    from app.controls import controls_markdown
+
+    return controls_markdown()
+
+
+def test_readme_controls_table_is_the_derived_one():
+    readme = (ROOT / "README.md").read_text()
+    table = controls_table()
+    assert table in readme, "regenerate with: python -c 'from app.controls import " \
+                            "controls_markdown; print(controls_markdown())'"
+    assert re.search(r"\| κ, stack coupling factor \| - \| \(0, 1\) \| 0.05 – 0.99 \|", table)
