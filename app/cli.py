@@ -78,8 +78,9 @@ class OutputError(ValueError):
 def write_output(text: str, output: str | None) -> None:
     """Write ``text`` to ``output``, or to stdout without one.
 
-    The file is written beside its target and renamed over it, so a failed write (a full
-    disk, a missing folder) leaves an existing file as it was.
+    A file is written beside its target and renamed over it, so a failed write (a full
+    disk, a missing folder) leaves an existing file as it was. A device or pipe is written
+    to directly.
     """
     if output is None:
         sys.stdout.write(text)
@@ -90,6 +91,14 @@ def write_output(text: str, output: str | None) -> None:
     folder = os.path.dirname(target)
     if os.path.isdir(target):
         raise OutputError(f"--output {output}: is a directory")
+    if os.path.exists(target) and not os.path.isfile(target):
+        # A device or pipe (/dev/stdout, /dev/null, a FIFO): written to, never replaced.
+        try:
+            with open(target, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        except OSError as exc:
+            raise OutputError(f"--output {output}: write failed ({exc.strerror})") from None
+        return
     try:
         fd, tmp = tempfile.mkstemp(prefix=".vibring-", suffix=".tmp", dir=folder)
     except OSError as exc:

@@ -111,9 +111,22 @@ def bench_core(repeat: int) -> dict:
             return compute_spectra(designs[i[0]])
         return run
 
-    vec = timeit(alternate(moves), repeat)
-    cold = timeit(alternate(moves, cold=True), repeat)
-    loop = timeit(lambda: scalar_loop(design, f), max(20, repeat // 20))
+    # Interleaved: the three are timed in turn within each round, so that the shared machine's
+    # drifting load falls on all of them alike and the ratios compare like with like.
+    hot_run, cold_run = alternate(moves), alternate(moves, cold=True)
+    vec, cold, loop = [], [], []
+    every = max(1, repeat // max(20, repeat // 20))
+    for _ in range(3):
+        hot_run(), cold_run(), scalar_loop(design, f)  # warm-up
+    for k in range(repeat):
+        for run, out in ((hot_run, vec), (cold_run, cold)):
+            t = time.perf_counter()
+            run()
+            out.append(time.perf_counter() - t)
+        if k % every == 0:
+            t = time.perf_counter()
+            scalar_loop(design, f)
+            loop.append(time.perf_counter() - t)
     checks = timeit(lambda: design_checks(design, spectra), repeat)
     return {"compute_spectra_2001": stats(vec), "compute_spectra_2001_cold": stats(cold),
             "scalar_loop_2001": stats(loop), "design_checks": stats(checks),

@@ -74,16 +74,16 @@ def test_invalid_value_keeps_last_good_state(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
     good = _snapshot(explorer)
     headline = explorer.summary.headline.object
-    explorer.controls.widgets["kappa"].value = 1.0  # open bound: κ < 1
-    assert explorer.state.design.kappa == 0.9
-    assert explorer.controls.widgets["kappa"].value == 0.9, "the control shows the good value"
-    err = explorer.controls.errors["kappa"]
-    assert err.visible and "kappa must be in (0, 1); got 1" in err.object
+    explorer.controls.widgets["rated_voltage"].value = 0.0  # bound: ≥ 1e-3 V
+    assert explorer.state.design.rated_voltage == 200.0
+    assert explorer.controls.widgets["rated_voltage"].value == 200.0, "the good value shows"
+    err = explorer.controls.errors["rated_voltage"]
+    assert err.visible and "rated_voltage must be in [0.001, 100000]; got 0" in err.object
     assert explorer.summary.headline.object == headline
     for k, cols in _snapshot(explorer).items():
         np.testing.assert_array_equal(cols["y"], good[k]["y"])
     explorer.controls.widgets["kappa"].value = 0.8
-    assert not explorer.controls.errors["kappa"].visible
+    assert not explorer.controls.errors["rated_voltage"].visible
 
 
 def test_inconsistent_grid_is_rejected_with_a_message(explorer):
@@ -158,7 +158,7 @@ def test_query_round_trip_and_invalid_query():
     assert "alpha: must be a number; got 'x'" in errors["alpha"]
     e = Explorer(query={"kappa": [b"0.9"], "beta": [b"2"]})
     assert e.state.design.kappa == 0.9 and e.state.design.beta == 0.8
-    assert "beta must be in (0, 1); got 2" in e.controls.errors["beta"].object
+    assert "beta must be in [0.01, 0.999]; got 2" in e.controls.errors["beta"].object
     state = ExplorerState(design=Design(kappa=0.9, capacitance=1e-6))
     assert state.query()["kappa"] == 0.9 and state.query()["capacitance"] == 1e-6
     assert set(state.query()) >= {"kappa", "alpha", "beta", "link_angle", "f_nb", "k_b",
@@ -238,9 +238,9 @@ def test_unbounded_baseline_sample_is_a_gap_not_a_number():
 def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     explorer.controls.widgets["capacitance"].value = 0.0  # µF
     text = explorer.controls.errors["capacitance"].object
-    assert "capacitance must be in (0, 1]; got 0" in text and "this control is in µF" in text
+    assert "capacitance must be in [1e-12, 1]; got 0" in text and "this control is in µF" in text
     assert explorer.state.design.capacitance is None
     explorer.controls.widgets["f_min"].value = None
-    assert "f_min must be a number in (0, 1e+07]; got None" in (
+    assert "f_min must be a number in [0.001, 1e+07]; got None" in (
         explorer.controls.errors["f_min"].object)
     assert explorer.controls.widgets["f_min"].value == 10.0

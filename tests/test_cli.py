@@ -90,16 +90,16 @@ def test_check_json_and_text(capsys):
 
 
 @pytest.mark.parametrize("argv,pattern", [
-    (["--kappa", "1.5"], r"kappa must be in \(0, 1\); got 1.5"),
-    (["--kappa", "nan"], r"kappa must be in \(0, 1\); got nan"),
-    (["--alpha", "inf"], r"alpha must be in \[0, 1\); got inf"),
-    (["--beta", "abc"], r"--beta: must be a number in \(0, 1\); got 'abc'"),
+    (["--kappa", "1.5"], r"kappa must be in \[0\.001, 0\.999\]; got 1.5"),
+    (["--kappa", "nan"], r"kappa must be in \[0\.001, 0\.999\]; got nan"),
+    (["--alpha", "inf"], r"alpha must be in \[0, 0\.99\]; got inf"),
+    (["--beta", "abc"], r"--beta: must be a number in \[0\.01, 0\.999\]; got 'abc'"),
     (["--f-min", "20000"], r"f_min must be less than f_max=10000 Hz"),
     (["--points", "0"], r"points must be in \[2, 100000\]; got 0"),
     (["--points", "200000"], r"points must be in \[2, 100000\]; got 200000"),
     (["--points", "2.5"], r"--points: must be an integer in \[2, 100000\]; got '2.5'"),
-    (["--link-angle", "90"], r"link_angle must be in \(0, 90\); got 90"),
-    (["--capacitance", "-1"], r"capacitance must be in \(0, 1\]; got -1"),
+    (["--link-angle", "90"], r"link_angle must be in \[0\.1, 89\.9\]; got 90"),
+    (["--capacitance", "-1"], r"capacitance must be in \[1e-12, 1\]; got -1"),
 ])
 @pytest.mark.parametrize("command", ["spectra", "check"])
 def test_bad_input_exits_2_with_one_line(capsys, command, argv, pattern):
@@ -127,3 +127,129 @@ def test_valid_output_never_holds_nan_or_infinity():
     assert proc.returncode == 0
     assert "NaN" not in proc.stdout and "Infinity" not in proc.stdout
     _strict_json(proc.stdout)
+
+
+# -- the command line's edges (hostile or odd input) -----------------------------------------------
+@pytest.mark.parametrize("argv,pattern", [
+    (["--kappa", "٠.٧"], r"--kappa: must be a number in \[0\.001, 0\.999\]; got '٠\.٧'"),
+    (["--points", "٣٠٠"], r"--points: must be an integer in \[2, 100000\]; got '٣٠٠'"),
+    (["--points", "1_000"], r"--points: must be an integer in \[2, 100000\]; got '1_000'"),
+    (["--kappa", "0.5_0"], r"--kappa: must be a number in \[0\.001, 0\.999\]; got '0\.5_0'"),
+    (["--kappa", "0x1"], r"--kappa: must be a number in \[0\.001, 0\.999\]; got '0x1'"),
+    (["--kappa", "-nan"], r"kappa must be in \[0\.001, 0\.999\]; got nan"),
+    (["--kappa", "-inf"], r"kappa must be in \[0\.001, 0\.999\]; got -inf"),
+    (["--alpha", "-0.5"], r"alpha must be in \[0, 0\.99\]; got -0\.5"),
+])
+def test_only_plain_ascii_numbers_are_accepted(capsys, argv, pattern):
+    code, out, err = _run(capsys, "spectra", *argv)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and re.search(pattern, err), err
+
+
+def test_a_huge_bad_value_is_not_echoed_whole(capsys):
+    code, _, err = _run(capsys, "spectra", "--kappa", "x" * 100_000)
+    assert code == 2
+    assert len(err) < 200 and "(100000 characters)" in err
+
+
+def test_an_empty_output_path_is_refused(capsys):
+    code, out, err = _run(capsys, "spectra", "--points", "11", "--output", "")
+    assert code == 2 and out == ""
+    assert "--output must be a file path; got ''" in err
+
+
+@pytest.mark.parametrize("where", ["/dev/full", "{tmp}", "{tmp}/missing/out.json"])
+def test_a_failed_write_exits_2_naming_the_option_and_the_path(capsys, tmp_path, where):
+    target = where.format(tmp=tmp_path)
+    code, out, err = _run(capsys, "spectra", "--points", "11", "--output", target)
+    assert code == 2 and out == ""
+    assert err.startswith(f"vibring: error: --output {target}") and len(err.splitlines()) == 1
+
+
+def test_a_failed_write_keeps_the_existing_file(tmp_path, monkeypatch, capsys):
+    """A disk filling mid-write once left truncated JSON where a good file was: the new text
+    goes to a file beside it and is renamed over it only once it is whole."""
+    target = tmp_path / "spectra.json"
+    target.write_text("the good old file\n")
+    import os
+
+    real_open = os.fdopen
+
+    def failing_fdopen(fd, *args, **kwargs):
+        fh = real_open(fd, *args, **kwargs)
+
+        class Wrapper:
+            def __enter__(self):
+                return self
+
+            def __exit__(self, *exc):
+                fh.close()
+                return False
+
+            def write(self, text):
+                fh.write(text[: len(text) // 2])
+                raise OSError(28, "No space left on device")
+
+            def flush(self):
+                fh.flush()
+
+            def fileno(self):
+                return fh.fileno()
+        return Wrapper()
+
+    monkeypatch.setattr(os, "fdopen", failing_fdopen)
+    code, _, err = _run(capsys, "spectra", "--points", "11", "--output", str(target))
+    assert code == 2 and "No space left on device" in err and "not changed" in err
+    assert target.read_text() == "the good old file\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["spectra.json"], "no temporary left"
+
+
+def test_the_output_file_is_replaced_whole(tmp_path, capsys):
+    target = tmp_path / "s.json"
+    target.write_text("x" * 10_000_000)
+    code, _, _ = _run(capsys, "spectra", "--points", "11", "--output", str(target))
+    assert code == 0
+    _strict_json(target.read_text())
+
+
+def test_check_exits_0_when_no_check_fails(capsys):
+    code, out, _ = _run(capsys, "check")
+    assert code == 0
+    assert all(c["status"] != "fail" for c in _strict_json(out)["checks"])
+
+
+def test_snapshot_without_playwright_says_what_to_install(tmp_path):
+    code = ("import sys; sys.modules['playwright'] = None; sys.modules['playwright.sync_api'] = "
+            f"None; from app.cli import main; sys.exit(main(['snapshot', '--output', "
+            f"{str(tmp_path)!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "pip install" in proc.stderr and "chromium" in proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_device_is_written_to_not_replaced(capsys, tmp_path):
+    """The write-beside-and-rename path is for files: /dev/null stays a device."""
+    import os
+    import stat
+
+    code, _, err = _run(capsys, "spectra", "--points", "11", "--output", "/dev/null")
+    assert code == 0, err
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    import threading
+
+    got = []
+
+    def read():
+        with open(fifo, encoding="utf-8") as fh:
+            got.append(fh.read())
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    code, _, _ = _run(capsys, "spectra", "--points", "11", "--output", str(fifo))
+    reader.join(timeout=10)
+    assert code == 0 and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    _strict_json(got[0])

@@ -10,18 +10,22 @@ from vibring_core import Design, compute_spectra
 
 # name, a value just outside each bound, the range text the message must quote
 OUT_OF_RANGE = [
-    ("kappa", 0.0, r"\(0, 1\)"), ("kappa", 1.0, r"\(0, 1\)"),
-    ("alpha", -0.01, r"\[0, 1\)"), ("alpha", 1.0, r"\[0, 1\)"),
-    ("beta", 0.0, r"\(0, 1\)"), ("beta", 1.0, r"\(0, 1\)"),
-    ("link_angle", 0.0, r"\(0, 90\)"), ("link_angle", 90.0, r"\(0, 90\)"),
-    ("f_nb", 0.0, r"\(0, 1e\+06\]"), ("f_nb", 2e6, r"\(0, 1e\+06\]"),
-    ("k_b", 0.0, r"\(0, 1e\+13\]"), ("k_b", -5.0, r"\(0, 1e\+13\]"),
+    ("kappa", 0.0, r"\[0\.001, 0\.999\]"), ("kappa", 1.0, r"\[0\.001, 0\.999\]"),
+    ("kappa", 1e-300, r"\[0\.001, 0\.999\]"),
+    ("alpha", -0.01, r"\[0, 0\.99\]"), ("alpha", 1.0, r"\[0, 0\.99\]"),
+    ("beta", 0.0, r"\[0\.01, 0\.999\]"), ("beta", 1.0, r"\[0\.01, 0\.999\]"),
+    ("beta", 1e-300, r"\[0\.01, 0\.999\]"),
+    ("link_angle", 0.0, r"\[0\.1, 89\.9\]"), ("link_angle", 90.0, r"\[0\.1, 89\.9\]"),
+    ("link_angle", 89.99999999999999, r"\[0\.1, 89\.9\]"),
+    ("f_nb", 0.0, r"\[0\.1, 1e\+06\]"), ("f_nb", 2e6, r"\[0\.1, 1e\+06\]"),
+    ("f_nb", 1e-300, r"\[0\.1, 1e\+06\]"),
+    ("k_b", 0.0, r"\[1, 1e\+13\]"), ("k_b", -5.0, r"\[1, 1e\+13\]"),
     ("eta_b", -0.1, r"\[0, 1\]"), ("eta_b", 1.5, r"\[0, 1\]"),
-    ("f_in", 0.0, r"\(0, 1e\+06\]"),
-    ("capacitance", 0.0, r"\(0, 1\]"), ("capacitance", -1e-6, r"\(0, 1\]"),
-    ("rated_voltage", 0.0, r"\(0, 100000\]"),
-    ("deflection_ratio", 0.0, r"\(0, 0\.1\]"), ("deflection_ratio", 0.2, r"\(0, 0\.1\]"),
-    ("f_min", 0.0, r"\(0, 1e\+07\]"), ("f_max", 1e8, r"\(0, 1e\+07\]"),
+    ("f_in", 0.0, r"\[1e-06, 1e\+06\]"),
+    ("capacitance", 0.0, r"\[1e-12, 1\]"), ("capacitance", 5e-324, r"\[1e-12, 1\]"),
+    ("rated_voltage", 0.0, r"\[0\.001, 100000\]"),
+    ("deflection_ratio", 0.0, r"\[1e-06, 0\.1\]"), ("deflection_ratio", 0.2, r"\[1e-06, 0\.1\]"),
+    ("f_min", 0.0, r"\[0\.001, 1e\+07\]"), ("f_max", 1e8, r"\[0\.001, 1e\+07\]"),
     ("points", 1, r"\[2, 100000\]"), ("points", 100_001, r"\[2, 100000\]"),
 ]
 
@@ -51,7 +55,7 @@ def test_out_of_range_assignment_keeps_the_old_value(name, value, rng):
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_non_finite_is_rejected(bad):
-    with pytest.raises(ValueError, match=r"^kappa must be in \(0, 1\); got (nan|inf|-inf)$"):
+    with pytest.raises(ValueError, match=r"^kappa must be in \[0\.001, 0\.999\]; got (nan|inf|-inf)$"):
         Design(kappa=bad)
     with pytest.raises(ValueError, match=r"^k_b must be in"):
         Design(k_b=bad)
@@ -59,7 +63,7 @@ def test_non_finite_is_rejected(bad):
 
 @pytest.mark.parametrize("bad", ["0.5", None, True, [0.5]])
 def test_not_a_number_is_rejected(bad):
-    with pytest.raises(ValueError, match=r"^beta must be a number in \(0, 1\); got "):
+    with pytest.raises(ValueError, match=r"^beta must be a number in \[0\.01, 0\.999\]; got "):
         Design(beta=bad)
 
 

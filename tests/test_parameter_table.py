@@ -95,7 +95,7 @@ def test_spec_rejects_a_bad_display_factor(factor):
 
 def test_check_value_branches():
     kappa, points = Design.param["kappa"], Design.param["points"]
-    with pytest.raises(ValueError, match=r"^kappa must be a number in \(0, 1\); got None$"):
+    with pytest.raises(ValueError, match=r"^kappa must be a number in \[0\.001, 0\.999\]; got None$"):
         check_value(kappa, None)
     with pytest.raises(ValueError, match=r"^points must be an integer in \[2, 100000\]; got "
                                          r"2\.5$"):
@@ -115,4 +115,4 @@ def test_readme_controls_table_is_the_derived_one():
     table = controls_table()
     assert table in readme, "regenerate with: python -c 'from app.controls import " \
                             "controls_markdown; print(controls_markdown())'"
-    assert re.search(r"\| κ, stack coupling factor \| - \| \(0, 1\) \| 0.05 – 0.99 \|", table)
+    assert re.search(r"\| κ, stack coupling factor \| - \| \[0\.001, 0\.999\] \| 0.05 – 0.99 \|", table)

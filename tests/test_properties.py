@@ -1,7 +1,7 @@
 """Properties over the valid design space (hypothesis): finite, passive, energy-conserving.
 
-The open ends of singular ranges are sampled down to 1e-6 of their bound: closer still, doubles
-over- or underflow (e.g. cot² of a link angle below 1e-150°), which is numerics, not physics.
+Designs are drawn across the declared ranges, which stop short of the singular ends (see
+test_declared_ranges.py for every corner).
 """
 
 import os
@@ -21,10 +21,10 @@ def _open(lo, hi, margin=1e-6):
 
 designs = st.builds(
     Design,
-    kappa=_open(0.0, 1.0),
-    alpha=st.floats(0.0, 1.0 - 1e-6),
-    beta=_open(0.0, 1.0),
-    link_angle=_open(0.0, 90.0),
+    kappa=st.floats(1e-3, 0.999),
+    alpha=st.floats(0.0, 0.99),
+    beta=st.floats(0.01, 0.999),
+    link_angle=st.floats(0.1, 89.9),
     f_nb=st.floats(1.0, 1e5),
     k_b=st.floats(1e3, 1e12),
     eta_b=st.floats(0.0, 1.0),

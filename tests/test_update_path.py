@@ -175,10 +175,10 @@ def test_a_scaled_typed_value_is_not_echoed(explorer):
 
 def test_a_rejected_value_is_written_back_once(explorer):
     writes = _count_widget_writes(explorer)
-    explorer.controls.widgets["beta"].value = 1.0
-    assert writes == ["beta", "beta"], "the user's value, then the state's last good one"
-    assert explorer.controls.widgets["beta"].value == 0.8
-    assert "beta must be in (0, 1); got 1" in explorer.controls.errors["beta"].object
+    explorer.controls.widgets["f_min"].value = 20_000.0
+    assert writes == ["f_min", "f_min"], "the user's value, then the state's last good one"
+    assert explorer.controls.widgets["f_min"].value == 10.0
+    assert "f_min must be less than f_max" in explorer.controls.errors["f_min"].object
 
 
 def test_a_preset_writes_only_the_widgets_it_changed(explorer):

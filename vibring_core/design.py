@@ -96,7 +96,7 @@ class Count(param.Integer):
         self.spec = spec
 
 
-OPEN = (False, False)
+CLOSED = (True, True)
 
 
 def check_value(parameter: param.Parameter, value):
@@ -134,56 +134,60 @@ def check_value(parameter: param.Parameter, value):
 class Design(param.Parameterized):
     """Every input of the driveline damping study (Table 10), with defaults, bounds and units.
 
-    Bounds are open where the physics is singular. Assigning a value outside them raises
+    Bounds are the ranges the model evaluates to finite results everywhere (a property test
+    samples their corners): the physics is singular at κ → 0 or 1, β → 0 or 1, a link angle
+    of 0° or 90°, and a zero stiffness, frequency, force or capacitance, and the bounds stop
+    short of those, far beyond any real design. Assigning a value outside them raises
     ``ValueError`` naming the parameter, its valid range and the value. Cross-parameter rules
     (``f_min < f_max``) are checked by :meth:`validate`, which :func:`compute_spectra` calls.
     """
 
     kappa = Quantity(
-        0.7, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.05, 0.99), step=0.01,
+        0.7, bounds=(1e-3, 0.999), inclusive_bounds=CLOSED, softbounds=(0.05, 0.99),
+        step=0.01,
         label="stack coupling factor",
         doc="Stack electromechanical coupling factor κ [-] (eqs 18-19); 0.7 piezoceramic, "
             "0.9 single crystal.",
         spec=Spec("κ", "-", "eqs 18-19, 31", STACK))
     capacitance = Quantity(
-        None, allow_None=True, bounds=(0.0, 1.0), inclusive_bounds=(False, True),
+        None, allow_None=True, bounds=(1e-12, 1.0), inclusive_bounds=CLOSED,
         softbounds=(1e-9, 1e-5), step=1e-7, label="stack capacitance",
         doc="Free stack capacitance C [F] (eq 10); optional, sets R_L^max and the stack "
             "voltage.",
         spec=Spec("C", "F", "eq 10, Table 3", STACK, display_unit="µF", display_factor=1e-6,
                   control="box", always_in_link=False))
     rated_voltage = Quantity(
-        200.0, bounds=(0.0, 1e5), inclusive_bounds=(False, True), softbounds=(10.0, 1000.0),
+        200.0, bounds=(1e-3, 1e5), inclusive_bounds=CLOSED, softbounds=(10.0, 1000.0),
         step=10.0, label="stack rated voltage",
         doc="Rated stack voltage [V]; Noliac plate stacks: 200 V.",
         spec=Spec("V_rated", "V", "Table 1 stack", STACK, control="box",
                   always_in_link=False))
     alpha = Quantity(
-        0.2, bounds=(0.0, 1.0), inclusive_bounds=(True, False), softbounds=(0.0, 0.6),
+        0.2, bounds=(0.0, 0.99), inclusive_bounds=CLOSED, softbounds=(0.0, 0.6),
         step=0.01, label="cage stiffness ratio",
         doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.",
         spec=Spec("α", "-", "eq 47", CAGE))
     link_angle = Quantity(
-        45.0, bounds=(0.0, 90.0), inclusive_bounds=OPEN, softbounds=(10.0, 80.0), step=0.5,
+        45.0, bounds=(0.1, 89.9), inclusive_bounds=CLOSED, softbounds=(10.0, 80.0), step=0.5,
         label="link angle", doc="Unloaded link angle φ [deg] (eqs 32-44).",
         spec=Spec("φ", "deg", "eqs 32-44", CAGE))
     deflection_ratio = Quantity(
-        0.002, bounds=(0.0, 0.1), inclusive_bounds=(False, True), softbounds=(0.0001, 0.01),
+        0.002, bounds=(1e-6, 0.1), inclusive_bounds=CLOSED, softbounds=(0.0001, 0.01),
         step=0.0001, label="deflection ratio",
         doc="Deflection ratio x/a for the eq 43 linearisation check [-] (Fig. 25).",
         spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False))
     beta = Quantity(
-        0.8, bounds=(0.0, 1.0), inclusive_bounds=OPEN, softbounds=(0.3, 0.95), step=0.01,
+        0.8, bounds=(0.01, 0.999), inclusive_bounds=CLOSED, softbounds=(0.3, 0.95), step=0.01,
         label="frequency ratio",
         doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).",
         spec=Spec("β", "-", "Table 10 step 3", DRIVELINE))
     f_nb = Quantity(
-        1000.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True), softbounds=(100.0, 5000.0),
+        1000.0, bounds=(0.1, 1e6), inclusive_bounds=CLOSED, softbounds=(100.0, 5000.0),
         step=10.0, label="baseline natural freq.",
         doc="Natural frequency of the baseline driveline f_n,b [Hz].",
         spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE))
     k_b = Quantity(
-        1e8, bounds=(0.0, 1e13), inclusive_bounds=(False, True), softbounds=(1e7, 1e9),
+        1e8, bounds=(1.0, 1e13), inclusive_bounds=CLOSED, softbounds=(1e7, 1e9),
         step=1e6, label="bearing stiffness",
         doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
         spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6))
@@ -193,15 +197,15 @@ class Design(param.Parameterized):
         doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.",
         spec=Spec("η_b", "-", "eq 1", DRIVELINE))
     f_in = Quantity(
-        10.0, bounds=(0.0, 1e6), inclusive_bounds=(False, True), softbounds=(1.0, 100.0),
+        10.0, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(1.0, 100.0),
         step=1.0, label="input force", doc="Input force amplitude F_in [N].",
         spec=Spec("F_in", "N", "eq 4", DRIVELINE))
     f_min = Quantity(
-        10.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True), softbounds=(1.0, 1000.0),
+        10.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(1.0, 1000.0),
         step=1.0, label="lowest frequency", doc="Lowest grid frequency [Hz].",
         spec=Spec("f_min", "Hz", "grid", GRID, control="box", always_in_link=False))
     f_max = Quantity(
-        10_000.0, bounds=(0.0, 1e7), inclusive_bounds=(False, True),
+        10_000.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED,
         softbounds=(1000.0, 100_000.0), step=100.0, label="highest frequency",
         doc="Highest grid frequency [Hz].",
         spec=Spec("f_max", "Hz", "grid", GRID, control="box", always_in_link=False))

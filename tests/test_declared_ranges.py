@@ -1,0 +1,81 @@
+"""The declared ranges are the ranges that work: any design inside them (corners included)
+gives finite results, checks and exports, never NaN, inf or another exception."""
+
+import math
+
+import numpy as np
+import param
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from test_properties import SETTINGS
+from vibring_core import Design, compute_spectra, design_checks
+from vibring_core.checks import STATUSES
+from vibring_core.export import checks_json, spectra_csv, spectra_json
+
+GRID = set(Design.grid_parameters())
+
+
+def within(p: param.Parameter):
+    """Values of one input across its whole declared range: log-uniform over wide positive
+    ranges, and its bounds themselves."""
+    lo, hi = p.bounds
+    if isinstance(p, param.Integer):
+        return st.integers(lo, min(hi, 400))  # the grid size: keep examples quick
+    edges = st.sampled_from([lo, hi])
+    if lo > 0 and hi / lo > 100:
+        inner = st.floats(math.log10(lo), math.log10(hi)).map(
+            lambda e: min(max(10.0**e, lo), hi))
+    else:
+        inner = st.floats(lo, hi)
+    values = edges | inner
+    return st.none() | values if p.allow_None else values
+
+
+@st.composite
+def declared_designs(draw):
+    values = {name: draw(within(p)) for name, p in Design.input_parameters().items()}
+    lo, hi = sorted((values["f_min"], values["f_max"]))
+    assume(lo < hi)
+    values["f_min"], values["f_max"] = lo, hi
+    return Design(**values)
+
+
+def _finite_summary(s):
+    for name, value in s.summary.to_dict().items():
+        if value is None:
+            assert name in ("baseline_peak_ft_db", "ft_reduction_db"), name
+        else:
+            assert math.isfinite(value), (name, value)
+    for name, value in s.derived.to_dict().items():
+        assert math.isfinite(value), (name, value)
+
+
+@settings(SETTINGS)
+@given(declared_designs())
+def test_every_design_in_the_declared_ranges_evaluates(design):
+    s = compute_spectra(design)
+    _finite_summary(s)
+    for name in ("force_transmissibility", "dynamic_compliance", "ring_stiffness",
+                 "stack_stiffness", "ring_loss_factor", "power_mean"):
+        assert np.all(np.isfinite(getattr(s, name))), name
+    checks = design_checks(design, s)
+    assert all(c.status in STATUSES for c in checks)
+    assert all(c.value is None or math.isfinite(c.value) for c in checks)
+    spectra_json(s), spectra_csv(s), checks_json(checks)
+
+
+CORNERS = [
+    dict(kappa=1e-3), dict(kappa=0.999), dict(beta=0.01), dict(beta=0.999),
+    dict(link_angle=0.1), dict(link_angle=89.9), dict(f_nb=0.1, f_min=1e-3),
+    dict(f_nb=1e6, f_max=1e7), dict(k_b=1.0), dict(k_b=1e13), dict(alpha=0.99),
+    dict(f_in=1e-6), dict(f_in=1e6), dict(capacitance=1e-12), dict(capacitance=1.0),
+    dict(deflection_ratio=1e-6), dict(eta_b=1.0), dict(kappa=1e-3, eta_b=0.0),
+]
+
+
+def test_the_corners_of_every_range_evaluate():
+    for corner in CORNERS:
+        s = compute_spectra(Design(**corner))
+        _finite_summary(s)
+        spectra_json(s)
