@@ -89,14 +89,13 @@ def make_widget(p: param.Parameter, value):
     shown = to_display(p, value)
     step = p.step / factor if p.step else None
     if p.spec.control == "slider":
-        low, high = p.bounds
         soft_low, soft_high = p.softbounds
         # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
+        # No fixed_start/fixed_end: the browser would silently drop a typed value beyond them;
+        # every value reaches the state, which accepts it or says why not beside the control.
         return pn.widgets.EditableFloatSlider(
             start=soft_low / factor, end=soft_high / factor, step=step, value=shown,
-            format=number_format(step), width=272,
-            fixed_start=None if low is None else low / factor,
-            fixed_end=None if high is None else high / factor, **common)
+            format=number_format(step), width=272, **common)
     common.update(description=description(p), sizing_mode="stretch_width")
     if is_integer(p):
         return pn.widgets.IntInput(value=shown, step=int(p.step or 1), **common)
@@ -119,6 +118,7 @@ class Controls(pn.viewable.Viewer):
         self.errors: dict[str, pn.pane.HTML] = {}
         self._names: dict[int, str] = {}
         self._shown_errors: dict[str, str | None] = {}
+        self._received: dict = {}  # the last value each widget sent, in display units
         values = design.inputs()
         for name, p in self.parameters.items():
             w = make_widget(p, values[name])
@@ -146,6 +146,7 @@ class Controls(pn.viewable.Viewer):
 
     def _changed(self, event):
         name = self._names[id(event.obj)]
+        self._received[name] = event.new
         self._on_change({name: to_si(self.parameters[name], event.new)})
 
     def show_values(self, design: Design, names) -> None:
@@ -165,11 +166,22 @@ class Controls(pn.viewable.Viewer):
             if self._shown_errors.get(name) == message:
                 continue
             self._shown_errors[name] = message
-            p = self.parameters[name]
-            if message and p.spec.display_factor != 1.0:  # the core speaks SI
-                message = f"{message} (SI units; this control is in {p.spec.display_unit})"
+            if message:
+                message = self.in_display_units(name, message)
             pane.object = f"⚠ {html.escape(message)}" if message else ""
             pane.visible = bool(message)
+
+    def in_display_units(self, name: str, message: str) -> str:
+        """The core's message (SI) as this control speaks: a range error of a scaled control
+        (µF, N/µm) is restated in its display unit with the value it received."""
+        p = self.parameters[name]
+        if p.spec.display_factor == 1.0:
+            return message
+        received = self._received.get(name)
+        if message.startswith(f"{name} must be in ") and isinstance(received, (int, float)):
+            return (f"{name} must be in {display_range(p)}; got {received:g} "
+                    f"{p.spec.display_unit}")
+        return f"{message} (SI units; this control is in {p.spec.display_unit})"
 
     def __panel__(self):
         return pn.Column(*self.cards, sizing_mode="stretch_width")

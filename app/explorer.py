@@ -84,8 +84,8 @@ class Explorer(pn.viewable.Viewer):
 
     def _show(self, outcome: Outcome) -> None:
         with pn.io.hold():
+            self.controls.show_errors(self.state.errors)  # with the value as received
             self.controls.show_values(self.state.design, outcome.touched)
-            self.controls.show_errors(self.state.errors)
             if outcome.changed:
                 self.refresh(update_url=True)
 

@@ -14,6 +14,7 @@ relies on something the libraries do not promise. Each has:
 
 from __future__ import annotations
 
+import html
 import inspect
 import logging
 
@@ -155,6 +156,77 @@ def install_stylesheet_fix(doc: Document | None) -> None:
     doc.js_on_event("document_ready", CustomJS(code=SKIP_UNCHANGED_STYLESHEET_WRITES))
 
 
+# -- 4. Panel/Bokeh: over-long links get a clean 414 (``bokeh.server.urls.per_app_patterns``) ---
+#: Longest request URI served [characters]. A real link is under 1 kB; a longer one is
+#: refused with 414 before Panel parses it (Panel's query parsing turns a digit string longer
+#: than Python's 4300-digit limit into an HTTP 500).
+MAX_URI_CHARS = 16_384
+#: Longest single query value served [characters]: no number needs more.
+MAX_VALUE_CHARS = 512
+
+TOO_LONG_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>vibring: link too long</title></head><body style="font-family: sans-serif">
+<h1>This link is too long</h1><p>{reason}. A vibring link holds a few short numbers;
+<a href="/">open the explorer with the default design</a>.</p></body></html>"""
+
+
+def _too_long(request) -> str | None:
+    """Why ``request`` is refused, or ``None``."""
+    if len(request.uri) > MAX_URI_CHARS:
+        return f"It has {len(request.uri)} characters; the limit is {MAX_URI_CHARS}"
+    for key, values in request.query_arguments.items():
+        for value in values:
+            if len(value) > MAX_VALUE_CHARS:
+                return (f"A value of {html.escape(key[:40])} has {len(value)} characters; "
+                        f"the limit is {MAX_VALUE_CHARS}")
+    return None
+
+
+def _doc_route_index(patterns) -> int:
+    for i, (pattern, handler, *_) in enumerate(patterns):
+        if pattern == r"/?":
+            return i
+    raise InternalChanged("bokeh per_app_patterns has no document route r'/?'")
+
+
+def check_doc_route() -> None:
+    """Panel 1.9 puts its document handler at ``r'/?'`` in Bokeh's ``per_app_patterns``."""
+    from bokeh.server.urls import per_app_patterns
+    from panel.io.server import DocHandler
+
+    handler = per_app_patterns[_doc_route_index(per_app_patterns)][1]
+    if not (isinstance(handler, type) and issubclass(handler, DocHandler)):
+        raise InternalChanged(f"the document route is served by {handler!r}, not Panel's")
+
+
+def install_request_limits() -> None:
+    """Serve the document route with a handler that refuses over-long links with 414 (no-op
+    on an untested Panel, or when already installed)."""
+    if not _enabled("panel", "request limits"):
+        return
+    from bokeh.server.urls import per_app_patterns
+
+    i = _doc_route_index(per_app_patterns)
+    handler = per_app_patterns[i][1]
+    if getattr(handler, "vibring_bounded", False):
+        return
+
+    class BoundedDocHandler(handler):
+        vibring_bounded = True
+
+        def prepare(self):
+            reason = _too_long(self.request)
+            if reason is not None:
+                self.set_status(414)
+                self.set_header("Content-Type", "text/html; charset=utf-8")
+                self.finish(TOO_LONG_PAGE.format(reason=reason))
+                return None
+            return super().prepare()
+
+    per_app_patterns[i] = (per_app_patterns[i][0], BoundedDocHandler, *per_app_patterns[i][2:])
+
+
 def check_all() -> None:
     """Raise :class:`InternalChanged` unless every internal used here is as tested (the
     BokehJS one is checked in the browser by the tests)."""
@@ -163,3 +235,4 @@ def check_all() -> None:
             raise InternalChanged(f"{package} is outside the tested range {TESTED[package]}")
     check_debounce()
     check_html_update()
+    check_doc_route()

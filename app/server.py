@@ -10,6 +10,9 @@ import os
 import signal
 
 DEFAULT_PORT = 5006
+#: Largest websocket message a browser may send [bytes] (Bokeh's default: 20 MB). A page's own
+#: messages (a slider value, a range change) are well under 10 kB.
+WEBSOCKET_MAX_MESSAGE_BYTES = 1_000_000
 
 
 def resolve_port(port: int | None) -> int:
@@ -59,10 +62,16 @@ def make_server(port: int, address: str = "127.0.0.1",
     import panel as pn
 
     from app.explorer import TITLE, create_app
+    from app.internals import MAX_URI_CHARS, install_request_limits
 
     if num_procs < 1:
         raise ValueError(f"num_procs must be in [1, inf); got {num_procs}")
     origins = list(allow_websocket_origin or default_origins(port, address))
+    install_request_limits()
+    options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
+    # Tornado closes the connection without an answer when the request head exceeds this;
+    # up to it, an over-long link gets the explorer's clean 414 page.
+    options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

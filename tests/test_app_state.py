@@ -238,8 +238,12 @@ def test_unbounded_baseline_sample_is_a_gap_not_a_number():
 def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     explorer.controls.widgets["capacitance"].value = 0.0  # µF
     text = explorer.controls.errors["capacitance"].object
-    assert "capacitance must be in [1e-12, 1]; got 0" in text and "this control is in µF" in text
+    assert "capacitance must be in [1e-06, 1e+06] µF; got 0 µF" in text
     assert explorer.state.design.capacitance is None
+    explorer.controls.widgets["k_b"].value = -50.0  # N/µm, typed beyond the slider
+    assert "k_b must be in [1e-06, 1e+07] N/µm; got -50 N/µm" in (
+        explorer.controls.errors["k_b"].object)
+    assert explorer.controls.widgets["k_b"].value == 100.0, "the last good value shows"
     explorer.controls.widgets["f_min"].value = None
     assert "f_min must be a number in [0.001, 1e+07]; got None" in (
         explorer.controls.errors["f_min"].object)

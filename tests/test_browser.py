@@ -66,7 +66,7 @@ def test_url_state_reproduces_a_design(page, explorer_url):
 
 def test_invalid_url_value_shows_message_and_keeps_default(page, explorer_url):
     _open(page, explorer_url, {"kappa": "1.7", "alpha": "abc"})
-    assert page.get_by_text("kappa must be in (0, 1); got 1.7").count() == 1
+    assert page.get_by_text("kappa must be in [0.001, 0.999]; got 1.7").count() == 1
     assert page.get_by_text("Link value alpha: must be a number; got 'abc'").count() == 1
     expected = compute_spectra(Design()).summary.peak_ft_db
     assert _peak_text(page) == f"Peak FT: {expected:.2f} dB"

@@ -100,6 +100,12 @@ def test_check_json_and_text(capsys):
     (["--points", "2.5"], r"--points: must be an integer in \[2, 100000\]; got '2.5'"),
     (["--link-angle", "90"], r"link_angle must be in \[0\.1, 89\.9\]; got 90"),
     (["--capacitance", "-1"], r"capacitance must be in \[1e-12, 1\]; got -1"),
+    # Inside the ranges once declared, but not evaluable: now outside, with a clear message.
+    (["--beta", "1e-300"], r"beta must be in \[0\.01, 0\.999\]; got 1e-300"),
+    (["--f-nb", "1e-300"], r"f_nb must be in \[0\.1, 1e\+06\]; got 1e-300"),
+    (["--kappa", "1e-300"], r"kappa must be in \[0\.001, 0\.999\]; got 1e-300"),
+    (["--link-angle", "1e-300"], r"link_angle must be in \[0\.1, 89\.9\]; got 1e-300"),
+    (["--capacitance", "5e-324"], r"capacitance must be in \[1e-12, 1\]; got 4\.94066e-324"),
 ])
 @pytest.mark.parametrize("command", ["spectra", "check"])
 def test_bad_input_exits_2_with_one_line(capsys, command, argv, pattern):

@@ -1,0 +1,193 @@
+"""Hostile input gets nowhere, in a real browser: links that try to run script, values sent
+straight through the websocket, over-long and odd links."""
+
+import urllib.error
+import urllib.parse
+import urllib.request
+
+import pytest
+
+from app.headless import wait_for_render
+from vibring_core import Design, compute_spectra
+
+pytestmark = pytest.mark.browser
+
+#: Every text on the page, shadow roots included (Panel renders into them).
+ALL_TEXT = """() => {
+  const out = [];
+  const walk = (root) => {
+    for (const el of root.querySelectorAll('*')) {
+      if (el.shadowRoot) walk(el.shadowRoot);
+    }
+    out.push(root.textContent || '');
+    for (const el of root.querySelectorAll('input')) out.push(el.value || '');
+  };
+  walk(document);
+  return out.join('\\n');
+}"""
+
+#: Elements a payload would have injected, anywhere (shadow roots included).
+INJECTED = """() => {
+  let found = [];
+  const walk = (root) => {
+    for (const el of root.querySelectorAll('*')) {
+      if (el.shadowRoot) walk(el.shadowRoot);
+      const tag = el.tagName.toLowerCase();
+      if (tag === 'script' && (el.textContent || '').includes('__pwned')) found.push('script');
+      if (tag === 'img' && el.getAttribute('src') === 'x') found.push('img');
+      if (tag === 'svg' && el.hasAttribute('onload')) found.push('svg');
+      for (const a of el.getAttributeNames()) {
+        if (a.startsWith('on') && (el.getAttribute(a) || '').includes('__pwned')) found.push(a);
+      }
+    }
+  };
+  walk(document);
+  return found;
+}"""
+
+PAYLOADS = [
+    "<img src=x onerror=window.__pwned=1>",
+    "<script>window.__pwned=1</script>",
+    '"><svg onload=window.__pwned=1>',
+    "' onmouseover='window.__pwned=1' x='",
+    "</div><img src=x onerror=alert(1)>",
+]
+
+
+def _open(page, url, query: dict | str):
+    text = query if isinstance(query, str) else urllib.parse.urlencode(query)
+    page.goto(f"{url}/?{text}")
+    wait_for_render(page)
+
+
+@pytest.mark.parametrize("key,payload", [("kappa", p) for p in PAYLOADS]
+                         + [("capacitance", PAYLOADS[0]), ("points", PAYLOADS[2])])
+def test_a_crafted_link_runs_no_script_and_shows_the_text_literally(page, explorer_url,
+                                                                    payload, key):
+    dialogs = []
+    page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+    _open(page, explorer_url, {key: payload, "alpha": "0.3"})
+    page.wait_for_timeout(300)
+    assert page.evaluate("() => window.__pwned === undefined"), "the payload ran"
+    assert dialogs == []
+    assert page.evaluate(INJECTED) == []
+    text = page.evaluate(ALL_TEXT)
+    assert f"Link value {key}: must be" in text
+    assert payload[:20] in text, "shown as text, not markup"
+    expected = compute_spectra(Design(alpha=0.3)).summary.peak_ft_db
+    assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"
+
+
+def test_non_finite_and_huge_link_values_never_show_nan_or_infinity(chromium, explorer_url):
+    """nan, inf, 1e308 and a long value: messages beside the controls, the default design,
+    and no 'NaN' or 'Infinity' on screen at any moment of loading (sampled every 20 ms)."""
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    context.add_init_script(
+        "window.__samples = 0; window.__bad = []; setInterval(() => { try { const t = ("
+        + ALL_TEXT + ")(); window.__samples++; const m = t.match(/NaN|Infinity/); "
+        "if (m && window.__bad.length < 5) window.__bad.push(t.slice(Math.max(0, m.index - 80),"
+        " m.index + 20)) } catch (e) {} }, 20)")
+    page = context.new_page()
+    _open(page, explorer_url, "kappa=nan&alpha=inf&beta=1e308&f_nb=-inf&k_b=1e308&"
+                              "capacitance=NaN&points=1e308&f_in=" + "9" * 400)
+    page.wait_for_timeout(300)
+    assert page.evaluate("() => window.__samples") > 10
+    assert page.evaluate("() => window.__bad") == []
+    text = page.evaluate(ALL_TEXT)
+    assert "NaN" not in text and "Infinity" not in text
+    final = page.evaluate(ALL_TEXT)
+    for message in ("kappa must be in [0.001, 0.999]; got nan",
+                    "alpha must be in [0, 0.99]; got inf",
+                    "beta must be in [0.01, 0.999]; got 1e+308",
+                    "Link value points: must be an integer; got '1e308'"):
+        assert message in final, message
+    expected = compute_spectra(Design()).summary.peak_ft_db
+    assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"
+    context.close()
+
+
+@pytest.mark.parametrize("query,status", [
+    ("kappa=" + "1" * 8000, 414),             # Panel's digit parsing once answered 500
+    ("kappa=" + "1" * 60_000, 414),
+    ("x=" + "a" * 100_000, 414),
+    ("kappa=0.5&" * 5000, 400),               # Tornado refuses more than 1000 arguments
+])
+def test_an_over_long_link_gets_a_clean_4xx(explorer_url, query, status):
+    with pytest.raises(urllib.error.HTTPError) as info:
+        urllib.request.urlopen(f"{explorer_url}/?{query}", timeout=30)
+    assert info.value.code == status
+    body = info.value.read().decode()
+    if status == 414:
+        assert "This link is too long" in body and 'href="/"' in body
+    # The server is still fine.
+    with urllib.request.urlopen(f"{explorer_url}/liveness", timeout=10) as r:
+        assert r.status == 200
+
+
+def _set_model(page, name: str, value):
+    """Set the value of the typed-value box of design input ``name`` in the browser's model:
+    the change travels the websocket protocol exactly as a (hostile) client would send it.
+    Each input has one number box (a Spinner model), in the order of its declaration."""
+    index = list(Design.input_parameters()).index(name)
+    return page.evaluate(
+        """([index, value]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
+          boxes[index].value = value;
+          return boxes.length
+        }""", [index, value])
+
+
+@pytest.mark.parametrize("name,value,message", [
+    ("k_b", -50.0, "k_b must be in [1e-06, 1e+07] N/µm; got -50 N/µm"),
+    ("k_b", 2e7, "k_b must be in [1e-06, 1e+07] N/µm; got 2e+07 N/µm"),
+    ("kappa", 1e-300, "kappa must be in [0.001, 0.999]; got 1e-300"),
+    ("points", 1_000_000_000, "points must be in [2, 100000]; got 1e+09"),
+    ("f_min", 20_000.0, "f_min must be less than f_max"),
+])
+def test_values_sent_through_the_websocket_are_validated_on_the_server(page, explorer_url,
+                                                                       name, value, message):
+    _open(page, explorer_url, {})
+    before = page.locator("#peak-ft").inner_text()
+    assert _set_model(page, name, value) == len(Design.input_parameters())
+    page.get_by_text(message).wait_for(timeout=10_000)
+    assert page.locator("#peak-ft").inner_text() == before
+    # The session is not poisoned: a good move still works.
+    handle = page.locator(".noUi-handle").nth(1)  # α
+    handle.focus()
+    page.keyboard.press("ArrowRight")
+    expected = compute_spectra(Design(alpha=0.21)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+    assert page.get_by_text(message).count() == 0, "the old message cleared"
+    assert "Traceback" not in page.evaluate(ALL_TEXT)
+
+
+def test_a_foreign_websocket_origin_is_refused(explorer_url):
+    """A session's websocket, with its valid token: opened from the explorer's own origin it
+    connects; from a foreign origin it is refused (403)."""
+    import asyncio
+    import concurrent.futures
+    import re
+
+    from tornado.httpclient import HTTPRequest
+    from tornado.websocket import websocket_connect
+
+    with urllib.request.urlopen(f"{explorer_url}/", timeout=30) as r:
+        html_page = r.read().decode()
+    token = re.search(r'"token":\s*"([^"]+)"', html_page).group(1)
+    ws_url = explorer_url.replace("http", "ws") + "/ws"
+
+    def connect(origin):
+        async def go():
+            request = HTTPRequest(ws_url, headers={"Origin": origin,
+                                                   "Sec-WebSocket-Protocol": f"bokeh, {token}"})
+            conn = await websocket_connect(request)
+            conn.close()
+            return True
+        return asyncio.run(go())
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:  # Playwright owns this thread's loop
+        assert pool.submit(connect, explorer_url).result(timeout=30) is True
+        future = pool.submit(connect, "http://evil.example")
+        with pytest.raises(Exception) as info:
+            future.result(timeout=30)
+    assert "403" in str(info.value) or "Forbidden" in str(info.value)
