@@ -1,5 +1,8 @@
 # The vibring explorer. Build: docker build -t vibring .   Run: docker run -p 5006:5006 vibring
-FROM python:3.11-slim
+# The base image is a build argument so that a deployment pins it by digest:
+#   docker build --build-arg BASE_IMAGE=python:3.11-slim@sha256:<digest> -t vibring .
+ARG BASE_IMAGE=python:3.11-slim
+FROM ${BASE_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -9,17 +12,20 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 
 WORKDIR /opt/vibring
 COPY pyproject.toml README.md ./
+COPY .ci/constraints.txt ./constraints.txt
 COPY vibring_core ./vibring_core
 COPY app ./app
-RUN pip install . && useradd --create-home --uid 10001 vibring
+# The exact tested set of dependencies (the lock file), not whatever pip resolves today.
+RUN pip install -c constraints.txt . && useradd --create-home --uid 10001 vibring
 
 USER vibring
 EXPOSE 5006
 
+# Probes the port the server listens on: both read $VIBRING_PORT.
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
     CMD ["python", "-c", "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:%s/liveness' % os.environ.get('VIBRING_PORT', '5006'), timeout=4)"]
 
-# Exec form. The allowed websocket origin(s) come from $VIBRING_ALLOWED_ORIGIN (comma-separated
-# HOST[:PORT]), which `vibring serve` reads when --allow-websocket-origin is not given:
-#   docker run -p 8080:5006 -e VIBRING_ALLOWED_ORIGIN=myhost:8080 vibring
-CMD ["vibring", "serve", "--address", "0.0.0.0", "--port", "5006", "--num-procs", "1"]
+# Exec form. The port comes from $VIBRING_PORT and the allowed websocket origin(s) from
+# $VIBRING_ALLOWED_ORIGIN (comma-separated HOST[:PORT]):
+#   docker run -p 8080:8080 -e VIBRING_PORT=8080 -e VIBRING_ALLOWED_ORIGIN=myhost:8080 vibring
+CMD ["vibring", "serve", "--address", "0.0.0.0", "--num-procs", "1"]

@@ -152,8 +152,36 @@ def _cmd_serve(args) -> int:
         origins = [o.strip() for o in os.environ["VIBRING_ALLOWED_ORIGIN"].split(",")
                    if o.strip()]
     serve(port=args.port, address=args.address, allow_websocket_origin=origins,
-          num_procs=args.num_procs)
+          num_procs=args.num_procs, **public_options(args))
     return 0
+
+
+def public_options(args) -> dict:
+    """``vibring serve``'s session-signing and authentication options as server options,
+    checked first: a signed server needs ``$BOKEH_SECRET_KEY``, a login needs a cookie
+    secret."""
+    options: dict = {}
+    if args.session_ids == "signed":
+        key = os.environ.get("BOKEH_SECRET_KEY", "")
+        if len(key) < 32:
+            raise ValueError("--session-ids signed needs BOKEH_SECRET_KEY set to a secret of "
+                             "at least 32 characters (bokeh secret makes one); got "
+                             f"{len(key)} characters")
+        options.update(sign_sessions=True, secret_key=key, generate_session_ids=True)
+    cookie_secret = args.cookie_secret or os.environ.get("BOKEH_COOKIE_SECRET")
+    if args.basic_auth or args.oauth_provider:
+        if not cookie_secret:
+            raise ValueError("--basic-auth and --oauth-provider need --cookie-secret (or "
+                             "BOKEH_COOKIE_SECRET)")
+        options["cookie_secret"] = cookie_secret
+    if args.basic_auth:
+        options["basic_auth"] = args.basic_auth
+    if args.oauth_provider:
+        if not (args.oauth_key and args.oauth_secret):
+            raise ValueError("--oauth-provider needs --oauth-key and --oauth-secret")
+        options.update(oauth_provider=args.oauth_provider, oauth_key=args.oauth_key,
+                       oauth_secret=args.oauth_secret)
+    return options
 
 
 def _cmd_snapshot(args) -> int:
@@ -209,6 +237,20 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                     default=None, help="may be repeated; default $VIBRING_ALLOWED_ORIGIN "
                     "(comma-separated) or localhost and 127.0.0.1 on the port")
     sv.add_argument("--num-procs", type=_number(True), default=1)
+    public = sv.add_argument_group("a public deployment (see README, Serving in public)")
+    public.add_argument("--session-ids", choices=("unsigned", "signed"), default="unsigned",
+                        help="signed: session ids are signed with $BOKEH_SECRET_KEY, so only "
+                        "this server's pages can open sessions")
+    public.add_argument("--basic-auth", metavar="PASSWORD_OR_FILE", default=None,
+                        help="Panel's basic authentication: one password, or a JSON file "
+                        "of user → password (needs --cookie-secret)")
+    public.add_argument("--cookie-secret", default=None,
+                        help="secret for Panel's login cookies; default $BOKEH_COOKIE_SECRET")
+    public.add_argument("--oauth-provider", default=None,
+                        help="Panel's OAuth provider (github, google, azure, generic, ...) "
+                        "with --oauth-key, --oauth-secret and --cookie-secret")
+    public.add_argument("--oauth-key", default=None)
+    public.add_argument("--oauth-secret", default=None)
     sv.set_defaults(func=_cmd_serve)
 
     sn = sub.add_parser("snapshot", help="render the dashboard in headless Chromium to "

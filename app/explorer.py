@@ -6,6 +6,7 @@ Run with ``vibring serve`` or ``panel serve app/explorer.py``.
 from __future__ import annotations
 
 import io
+import logging
 import urllib.parse
 
 import panel as pn
@@ -22,6 +23,7 @@ from app.state import PRESETS, ExplorerState, Outcome
 from app.summary import SummaryPanel
 
 TITLE = "vibring · vibration-ring design explorer"
+log = logging.getLogger("vibring.explorer")
 
 
 class Explorer(pn.viewable.Viewer):
@@ -185,7 +187,15 @@ def create_app() -> pn.template.BaseTemplate:
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     internals.install_stylesheet_fix(pn.state.curdoc)
     memory.install(pn.state)
-    explorer = Explorer(query=query)
+    try:
+        explorer = Explorer(query=query)
+    except Exception:  # never a traceback in the page: the default design, and why
+        log.exception("the link %r could not be applied; serving the default design", query)
+        explorer = Explorer()
+        first = next(iter(explorer.controls.widgets))
+        explorer.state.errors = {first: "The link could not be applied; showing the default "
+                                        "design."}
+        explorer.controls.show_errors(explorer.state.errors)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
     # again, and 22 roots cost ~0.3 s more per session than 7.

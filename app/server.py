@@ -78,10 +78,12 @@ def make_server(port: int, address: str = "127.0.0.1",
 
 
 def serve(port: int | None = None, address: str = "127.0.0.1",
-          allow_websocket_origin: list[str] | None = None, num_procs: int = 1) -> None:
-    """Serve the explorer at ``/`` until Ctrl-C or SIGTERM (see :func:`make_server`)."""
+          allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
+          **options) -> None:
+    """Serve the explorer at ``/`` until Ctrl-C or SIGTERM (see :func:`make_server`;
+    ``options`` go to it, e.g. session signing and authentication)."""
     port = resolve_port(port)
-    server = make_server(port, address, allow_websocket_origin, num_procs)
+    server = make_server(port, address, allow_websocket_origin, num_procs, **options)
 
     def stop(signum, frame):  # SIGTERM like Ctrl-C: stop the loop, exit 0
         server.io_loop.add_callback_from_signal(server.io_loop.stop)

@@ -248,3 +248,28 @@ def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     assert "f_min must be a number in [0.001, 1e+07]; got None" in (
         explorer.controls.errors["f_min"].object)
     assert explorer.controls.widgets["f_min"].value == 10.0
+
+
+def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceback(
+        monkeypatch):
+    """Whatever goes wrong applying a link, the page is the default design with a message."""
+    import app.explorer as explorer_module
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
+    real = explorer_module.Explorer.__init__
+
+    def failing(self, query=None, **params):
+        if query:
+            raise ZeroDivisionError("a bug")
+        real(self, query=query, **params)
+
+    monkeypatch.setattr(explorer_module.Explorer, "__init__", failing)
+    doc = Document()
+    with set_curdoc(doc):
+        monkeypatch.setattr(type(explorer_module.pn.state), "session_args",
+                            property(lambda self: {"kappa": [b"0.9"]}))
+        template = explorer_module.create_app()
+    e = template.explorer
+    assert e.state.design.inputs() == Design().inputs()
+    assert "could not be applied" in e.controls.errors["kappa"].object

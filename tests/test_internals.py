@@ -93,3 +93,17 @@ def test_only_internals_uses_private_library_apis():
         for needle in ("_debounce", "_process_param_change", "def _update(",
                        "InlineStyleSheet"):
             assert needle not in text, f"{needle} in app/{path.name}"
+
+
+def test_the_lowest_versions_ci_runs_are_the_declared_lower_bounds():
+    import re
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    deps = tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"]
+    lowest = dict(line.split("==") for line in (root / ".ci" / "constraints-lowest.txt")
+                  .read_text().splitlines() if line and not line.startswith("#"))
+    for dep in deps:
+        name, low = re.match(r"([a-z]+)>=([\d.]+)", dep).groups()
+        assert lowest[name].startswith(low), (name, low, lowest[name])

@@ -45,7 +45,12 @@ def _run_until_stopped(argv, port, env=None):
 
 
 def test_dockerfile_shape():
-    assert re.search(r"^FROM python:3\.\d+-slim", DOCKERFILE, re.M)
+    assert re.search(r"^ARG BASE_IMAGE=python:3\.\d+-slim$", DOCKERFILE, re.M)
+    assert re.search(r"^FROM \$\{BASE_IMAGE\}$", DOCKERFILE, re.M)
+    assert "COPY .ci/constraints.txt" in DOCKERFILE and "pip install -c constraints.txt" in (
+        DOCKERFILE), "installed from the lock file"
+    ignored = (ROOT / ".dockerignore").read_text().split()
+    assert {".git", "tests", ".venv*"} <= set(ignored)
     assert re.search(r"^USER (?!root)\w+", DOCKERFILE, re.M)
     assert re.search(r"^EXPOSE 5006$", DOCKERFILE, re.M)
     assert re.search(r"^HEALTHCHECK .*", DOCKERFILE, re.M) and "/liveness" in DOCKERFILE
@@ -58,11 +63,12 @@ def test_dockerfile_cmd_serves_root_and_liveness():
     exe = _vibring_executable()
     if exe is None:
         pytest.fail("the `vibring` console script is not installed beside this Python")
+    assert "--port" not in cmd, "the port comes from $VIBRING_PORT, as the HEALTHCHECK reads it"
     port = free_port()
     cmd = [exe, *cmd[1:]]
-    cmd[cmd.index("--port") + 1] = str(port)
     code, status, body, live, out = _run_until_stopped(
-        cmd, port, env={"VIBRING_ALLOWED_ORIGIN": f"localhost:{port},127.0.0.1:{port}"})
+        cmd, port, env={"VIBRING_PORT": str(port),
+                        "VIBRING_ALLOWED_ORIGIN": f"localhost:{port},127.0.0.1:{port}"})
     assert status == 200 and live == 200
     assert "vibring" in body and "bokeh" in body.lower()
     assert code == 0, out
@@ -147,3 +153,86 @@ def test_snapshot_rejects_an_invalid_design_before_starting_a_browser(tmp_path):
                           timeout=60)
     assert proc.returncode == 2 and "f_min must be less than f_max" in proc.stderr
     assert not any(tmp_path.iterdir())
+
+
+def _serve(argv, port, env=None):
+    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port), *argv],
+                            env={**os.environ, **(env or {})}, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+    return proc
+
+
+def _status(url):
+    import urllib.error
+
+    class NoRedirect(urllib.request.HTTPRedirectHandler):
+        def redirect_request(self, *args, **kwargs):
+            return None
+
+    try:
+        with urllib.request.build_opener(NoRedirect).open(url, timeout=30) as r:
+            return r.status, r.headers
+    except urllib.error.HTTPError as e:
+        return e.code, e.headers
+
+
+def test_signed_session_ids_refuse_a_forged_session():
+    port = free_port()
+    proc = _serve(["--session-ids", "signed"], port, {"BOKEH_SECRET_KEY": "s" * 44})
+    try:
+        assert _status(f"http://127.0.0.1:{port}/")[0] == 200
+        assert _status(f"http://127.0.0.1:{port}/?bokeh-session-id=forged")[0] == 403
+        assert _status(f"http://127.0.0.1:{port}/liveness")[0] == 200
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=20)
+
+
+def test_basic_auth_sends_a_visitor_to_the_login_page():
+    port = free_port()
+    proc = _serve(["--basic-auth", "correct horse", "--cookie-secret", "c" * 32], port)
+    try:
+        status, headers = _status(f"http://127.0.0.1:{port}/")
+        assert status == 302 and "login" in headers["Location"]
+        assert _status(f"http://127.0.0.1:{port}/liveness")[0] == 200
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=20)
+
+
+@pytest.mark.parametrize("argv,env,pattern", [
+    (["--session-ids", "signed"], {"BOKEH_SECRET_KEY": ""},
+     r"--session-ids signed needs BOKEH_SECRET_KEY set to a secret of at least 32 characters"),
+    (["--basic-auth", "pw"], {}, r"--basic-auth and --oauth-provider need --cookie-secret"),
+    (["--oauth-provider", "github", "--cookie-secret", "x" * 32], {},
+     r"--oauth-provider needs --oauth-key and --oauth-secret"),
+])
+def test_public_deployment_options_are_checked(argv, env, pattern):
+    environment = {k: v for k, v in os.environ.items() if k != "BOKEH_COOKIE_SECRET"}
+    proc = subprocess.run([sys.executable, "-m", "app", "serve", *argv], capture_output=True,
+                          text=True, timeout=60, env={**environment, **env})
+    assert proc.returncode == 2
+    assert re.search(pattern, proc.stderr) and "Traceback" not in proc.stderr
+
+
+def test_dockerfile_healthcheck_probes_the_port_the_cmd_listens_on():
+    """Run the image's CMD and HEALTHCHECK locally with a non-default $VIBRING_PORT: a working
+    container reports healthy (the CMD once hard-coded 5006 while the check read the
+    variable)."""
+    cmd = json.loads(re.search(r"^CMD (\[.*\])$", DOCKERFILE, re.M).group(1))
+    check = json.loads(re.search(r"^\s+CMD (\[.*\])$", DOCKERFILE, re.M).group(1))
+    exe = _vibring_executable()
+    port = free_port()
+    env = {**os.environ, "VIBRING_PORT": str(port),
+           "VIBRING_ALLOWED_ORIGIN": f"127.0.0.1:{port}"}
+    proc = subprocess.Popen([exe, *cmd[1:]], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+        probe = subprocess.run([sys.executable if check[0] == "python" else check[0],
+                                *check[1:]], env=env, capture_output=True, text=True, timeout=30)
+        assert probe.returncode == 0, probe.stderr
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=20)
