@@ -1,7 +1,7 @@
 # The vibring explorer. Build: docker build -t vibring .   Run: docker run -p 5006:5006 vibring
-# The base image is a build argument so that a deployment pins it by digest:
-#   docker build --build-arg BASE_IMAGE=python:3.11-slim@sha256:<digest> -t vibring .
-ARG BASE_IMAGE=python:3.11-slim
+# The base image is pinned by digest (python:3.11-slim, the image index); to move it, pass
+# another: docker build --build-arg BASE_IMAGE=python:3.11-slim@sha256:<digest> -t vibring .
+ARG BASE_IMAGE=python:3.11-slim@sha256:9c900dea9e8fb7e16277c179b555cc72d29a352dbc33cff48ad5a0412fd5bfc7
 FROM ${BASE_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

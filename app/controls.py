@@ -24,7 +24,7 @@ from vibring_core.validation import format_range
 
 from app import theme
 from app.internals import respond_immediately
-from app.links import option_flag
+from app.links import option_flag, parse_number, quoted
 
 
 def label(p: param.Parameter) -> str:
@@ -76,10 +76,38 @@ def to_si(p: param.Parameter, value):
     return value * p.spec.display_factor
 
 
+#: Optional decimals a slider's box shows beyond its step's (a typed 0.995 shows as 0.995).
+EXTRA_DECIMALS = 4
+
+
 def number_format(step: float) -> str:
-    """A slider's number format with the decimals of its step: ``0.01`` → ``0.00``."""
+    """A slider's number format: the decimals of its step, then up to
+    :data:`EXTRA_DECIMALS` more where the value has them (``0.01`` → ``0.00[0000]``: 0.7
+    shows as 0.70, 0.995 as 0.995)."""
     decimals = max(0, -math.floor(math.log10(step) + 1e-9))
-    return "0" if decimals == 0 else "0." + "0" * decimals
+    fixed = "" if decimals == 0 else "0" * decimals
+    return f"0.{fixed}[{'0' * EXTRA_DECIMALS}]" if fixed else f"0.[{'0' * EXTRA_DECIMALS}]"
+
+
+def box_text(p: param.Parameter, value) -> str:
+    """What a number box shows for ``value`` (SI): the display value with up to 12
+    significant digits, empty for none."""
+    shown = to_display(p, value)
+    if shown is None:
+        return ""
+    return str(shown) if is_integer(p) else f"{shown:.12g}"
+
+
+def box_value(p: param.Parameter, text: str):
+    """A number box's text as a display value: ``None`` if empty, the number if it is a plain
+    number, else the text itself (the state refuses it with the parameter's message)."""
+    text = (text or "").strip()
+    if text == "":
+        return None
+    try:
+        return parse_number(text, is_integer(p))
+    except ValueError:
+        return text
 
 
 def make_widget(p: param.Parameter, value):
@@ -96,10 +124,11 @@ def make_widget(p: param.Parameter, value):
         return pn.widgets.EditableFloatSlider(
             start=soft_low / factor, end=soft_high / factor, step=step, value=shown,
             format=number_format(step), width=272, **common)
+    # A text box, parsed on the server: the browser's number boxes silently turn "2.5" into
+    # 25, "0,8" into 08 and an empty box into NaN; here every text gets an answer.
     common.update(description=description(p), sizing_mode="stretch_width")
-    if is_integer(p):
-        return pn.widgets.IntInput(value=shown, step=int(p.step or 1), **common)
-    return pn.widgets.FloatInput(value=shown, step=step, **common)
+    return pn.widgets.TextInput(value=box_text(p, value), placeholder=(
+        "none" if p.allow_None else ""), **common)
 
 
 def help_icon(p: param.Parameter):
@@ -144,10 +173,25 @@ class Controls(pn.viewable.Viewer):
         return pn.Row(w, help_icon(self.parameters[name]), margin=0,
                       sizing_mode="stretch_width")
 
+    def is_box(self, name: str) -> bool:
+        return self.parameters[name].spec.control == "box"
+
     def _changed(self, event):
         name = self._names[id(event.obj)]
-        self._received[name] = event.new
-        self._on_change({name: to_si(self.parameters[name], event.new)})
+        p = self.parameters[name]
+        received = box_value(p, event.new) if self.is_box(name) else event.new
+        self._received[name] = received
+        if isinstance(received, str):  # not a number: the design refuses it, with its message
+            self._on_change({name: received})
+            return
+        self._on_change({name: to_si(p, received)})
+
+    def shows(self, name: str, value) -> bool:
+        """Whether the widget of ``name`` shows ``value`` (SI)."""
+        p, w = self.parameters[name], self.widgets[name]
+        if self.is_box(name):
+            return w.value == box_text(p, value)
+        return to_si(p, w.value) == value
 
     def show_values(self, design: Design, names) -> None:
         """Write the design's value into those widgets of ``names`` that do not show it (a
@@ -156,8 +200,9 @@ class Controls(pn.viewable.Viewer):
         values = design.inputs()
         for name in names:
             p, w = self.parameters[name], self.widgets[name]
-            if to_si(p, w.value) != values[name]:
-                w.value = to_display(p, values[name])
+            if not self.shows(name, values[name]):
+                w.value = box_text(p, values[name]) if self.is_box(name) else to_display(
+                    p, values[name])
 
     def show_errors(self, errors: dict[str, str]) -> None:
         """Show each message beside its control; hide the others. Only changes are sent."""
@@ -168,16 +213,22 @@ class Controls(pn.viewable.Viewer):
             self._shown_errors[name] = message
             if message:
                 message = self.in_display_units(name, message)
-            pane.object = f"⚠ {html.escape(message)}" if message else ""
+            pane.object = f"⚠ {html.escape(message, quote=False)}" if message else ""
             pane.visible = bool(message)
 
     def in_display_units(self, name: str, message: str) -> str:
         """The core's message (SI) as this control speaks: a range error of a scaled control
         (µF, N/µm) is restated in its display unit with the value it received."""
         p = self.parameters[name]
+        received = self._received.get(name, ...)
+        if message.startswith(f"{name} must be "):
+            if received is None:
+                return f"{name} needs a value in {display_range(p)}"
+            if isinstance(received, str):
+                what = "an integer" if is_integer(p) else "a number"
+                return f"{name} must be {what} in {display_range(p)}; got {quoted(received)}"
         if p.spec.display_factor == 1.0:
             return message
-        received = self._received.get(name)
         if message.startswith(f"{name} must be in ") and isinstance(received, (int, float)):
             return (f"{name} must be in {display_range(p)}; got {received:g} "
                     f"{p.spec.display_unit}")

@@ -81,7 +81,7 @@ class ExplorerState(param.Parameterized):
                 continue
             try:
                 setattr(design, name, value)
-                design.validate()
+                design.validate(changed=name)
             except ValueError as exc:
                 with param.discard_events(design):
                     setattr(design, name, old)

@@ -6,7 +6,7 @@ import html
 
 import panel as pn
 
-from vibring_core.checks import Check
+from vibring_core.checks import Check, verdict
 from vibring_core.study import Spectra
 
 from app import theme
@@ -73,7 +73,12 @@ def checks_html(checks: list[Check]) -> str:
         f'<div class="vr-msg">{html.escape(c.message)}</div></td></tr>' for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
-    return (f'<div style="font-size:12px;color:#555;margin-bottom:4px">{tally}</div>'
+    overall = verdict(checks)
+    status = {"sound": "pass", "sound with warnings": "warn", "not sound": "fail"}[overall]
+    fg, bg = theme.STATUS_COLOURS[status]
+    return (f'<div class="vr-verdict" id="verdict" style="color:{fg};background:{bg};'
+            f'border:1px solid {fg}">Verdict: {overall}</div>'
+            f'<div style="font-size:12px;color:#555;margin-bottom:4px">{tally}</div>'
             f'<table class="vr-checks">{rows}</table>')
 
 

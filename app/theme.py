@@ -35,6 +35,8 @@ CSS = f"""
              border-radius: 9px; font-weight: bold; font-size: 11px; text-transform: uppercase; }}
 .vr-legend {{ display: flex; flex-wrap: wrap; gap: 2px 16px; font-size: 12px; color: #333; }}
 .vr-key {{ white-space: nowrap; }}
+.vr-verdict {{ font-weight: bold; font-size: 14px; padding: 3px 8px; border-radius: 4px;
+               margin: 0 0 4px 0; }}
 table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
 table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
 table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 12px;

@@ -74,9 +74,9 @@ def test_invalid_value_keeps_last_good_state(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
     good = _snapshot(explorer)
     headline = explorer.summary.headline.object
-    explorer.controls.widgets["rated_voltage"].value = 0.0  # bound: ≥ 1e-3 V
+    explorer.controls.widgets["rated_voltage"].value = "0"  # bound: ≥ 1e-3 V
     assert explorer.state.design.rated_voltage == 200.0
-    assert explorer.controls.widgets["rated_voltage"].value == 200.0, "the good value shows"
+    assert explorer.controls.widgets["rated_voltage"].value == "200", "the good value shows"
     err = explorer.controls.errors["rated_voltage"]
     assert err.visible and "rated_voltage must be in [0.001, 100000]; got 0" in err.object
     assert explorer.summary.headline.object == headline
@@ -87,20 +87,20 @@ def test_invalid_value_keeps_last_good_state(explorer):
 
 
 def test_inconsistent_grid_is_rejected_with_a_message(explorer):
-    explorer.controls.widgets["f_min"].value = 20_000.0
+    explorer.controls.widgets["f_min"].value = "20000"
     assert explorer.state.design.f_min == 10.0
     assert "f_min must be less than f_max" in explorer.controls.errors["f_min"].object
-    explorer.controls.widgets["points"].value = 501
+    explorer.controls.widgets["points"].value = "501"
     assert len(explorer.plots.sources["ft"].data["f"]) == 501
 
 
 def test_capacitance_shows_resistance_and_voltage(explorer):
-    explorer.controls.widgets["capacitance"].value = 1.6  # µF
+    explorer.controls.widgets["capacitance"].value = "1.6"  # µF
     assert explorer.state.design.capacitance == pytest.approx(1.6e-6)
     s = compute_spectra(Design(capacitance=1.6e-6))
     assert f"R_L^max: {s.derived.r_l_ohm:.4g} Ω" in explorer.summary.headline.object
     assert "Peak stack voltage" in explorer.summary.headline.object
-    explorer.controls.widgets["capacitance"].value = None
+    explorer.controls.widgets["capacitance"].value = ""
     assert explorer.state.design.capacitance is None
     assert "R_L^max" not in explorer.summary.headline.object
 
@@ -209,13 +209,13 @@ def test_importing_the_app_does_not_call_pn_extension():
 
 def test_grid_changes_keep_every_column_with_overlays_and_without(explorer):
     for points in (501, 2001, 501):
-        explorer.controls.widgets["points"].value = points
+        explorer.controls.widgets["points"].value = str(points)
         for src in explorer.plots.sources.values():
             assert {len(v) for v in src.data.values()} == {points}
             assert {"f", "y", "p0", "p1", "p2", "ref"} <= set(src.data)
     explorer.load_preset("case2")
     explorer.pin()
-    explorer.controls.widgets["points"].value = 301
+    explorer.controls.widgets["points"].value = "301"
     ref = compute_spectra(Design(kappa=0.7, eta_b=0.0, points=301))
     np.testing.assert_allclose(explorer.plots.sources["loss"].data["p1"], ref.ring_loss_factor,
                                rtol=DISPLAY_RTOL)
@@ -236,7 +236,7 @@ def test_unbounded_baseline_sample_is_a_gap_not_a_number():
 
 
 def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
-    explorer.controls.widgets["capacitance"].value = 0.0  # µF
+    explorer.controls.widgets["capacitance"].value = "0"  # µF
     text = explorer.controls.errors["capacitance"].object
     assert "capacitance must be in [1e-06, 1e+06] µF; got 0 µF" in text
     assert explorer.state.design.capacitance is None
@@ -244,10 +244,10 @@ def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     assert "k_b must be in [1e-06, 1e+07] N/µm; got -50 N/µm" in (
         explorer.controls.errors["k_b"].object)
     assert explorer.controls.widgets["k_b"].value == 100.0, "the last good value shows"
-    explorer.controls.widgets["f_min"].value = None
-    assert "f_min must be a number in [0.001, 1e+07]; got None" in (
+    explorer.controls.widgets["f_min"].value = ""
+    assert "f_min needs a value in [0.001, 1e+07] Hz" in (
         explorer.controls.errors["f_min"].object)
-    assert explorer.controls.widgets["f_min"].value == 10.0
+    assert explorer.controls.widgets["f_min"].value == "10"
 
 
 def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceback(
@@ -273,3 +273,38 @@ def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceb
     e = template.explorer
     assert e.state.design.inputs() == Design().inputs()
     assert "could not be applied" in e.controls.errors["kappa"].object
+
+
+@pytest.mark.parametrize("name,text,message", [
+    ("points", "2.5", "points must be an integer in [2, 100000]; got '2.5'"),
+    ("f_max", "0,8", "f_max must be a number in [0.001, 1e+07] Hz; got '0,8'"),
+    ("capacitance", "1,6", "capacitance must be a number in [1e-06, 1e+06] µF; got '1,6'"),
+    ("rated_voltage", "", "rated_voltage needs a value in [0.001, 100000] V"),
+    ("f_min", "<b>10</b>", "f_min must be a number in [0.001, 1e+07] Hz; got '&lt;b&gt;10&lt;/b&gt;'"),
+])
+def test_number_boxes_answer_every_text(explorer, name, text, message):
+    before = explorer.state.design.inputs()
+    explorer.controls.widgets[name].value = text
+    assert explorer.state.design.inputs() == before
+    assert message in explorer.controls.errors[name].object
+    from app.controls import box_text
+
+    assert explorer.controls.widgets[name].value == box_text(Design.param[name], before[name])
+
+
+def test_an_emptied_slider_box_asks_for_a_value(explorer):
+    explorer.controls.widgets["kappa"].value = None
+    assert "kappa needs a value in [0.001, 0.999]" in explorer.controls.errors["kappa"].object
+    assert explorer.controls.widgets["kappa"].value == 0.7
+
+
+def test_a_link_with_a_crossed_band_names_the_value_it_rejected():
+    """f_min=5000&f_max=100: f_min is applied, f_max is refused with a message about f_max
+    (not f_min), and the checks warn that the band misses the resonance."""
+    e = Explorer(query={"f_min": [b"5000"], "f_max": [b"100"]})
+    assert (e.state.design.f_min, e.state.design.f_max) == (5000.0, 10_000.0)
+    text = e.controls.errors["f_max"].object
+    assert "Link value ignored, kept the default: f_max must be greater than f_min=5000 Hz" in text
+    assert not e.controls.errors["f_min"].visible
+    assert 'data-check="frequency_band"' in e.summary.checks.object
+    assert "Verdict: sound with warnings" in e.summary.checks.object

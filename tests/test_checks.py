@@ -2,6 +2,7 @@
 
 import pytest
 
+from vibring_core.checks import verdict
 from vibring_core import Design, compute_spectra, design_checks
 
 
@@ -12,10 +13,11 @@ def _check(design, check_id):
 def test_default_design_passes_everything_but_voltage():
     checks = design_checks(Design())
     assert [c.id for c in checks] == [
-        "frequency_shift", "ring_stiffer_than_bearing", "link_angle_linearization",
-        "force_transfer", "loss_factor_tuning", "radial_load", "coupling_realism",
-        "stack_voltage"]
-    assert [c.status for c in checks[:-1]] == ["pass"] * 7
+        "reduction", "frequency_shift", "frequency_band", "ring_stiffer_than_bearing",
+        "link_angle_linearization", "force_transfer", "loss_factor_tuning", "radial_load",
+        "coupling_realism", "stack_voltage"]
+    assert [c.status for c in checks[:-1]] == ["pass"] * 9
+    assert verdict(checks) == "sound"
     assert checks[-1].status == "info" and checks[-1].value is None
     assert checks[-1].message.startswith("Not evaluated")
 
@@ -79,3 +81,53 @@ def test_stack_voltage(rated, status):
     peak = compute_spectra(d).summary.peak_stack_voltage_v
     assert 3.2 < peak <= 4.0  # so 4 V is the warn band (80-100 %) and 3 V fails
     assert c.status == status and c.value == pytest.approx(peak) and "Ω" in c.message
+
+
+
+# -- the verdict and the checks that judge the reduction and the band (issue: never mislead) --
+def test_a_ring_that_raises_peak_ft_fails_and_the_verdict_says_not_sound():
+    """κ = 0.03: Peak FT 43.70 dB against a 40.00 dB baseline once passed 6 of 7 checks."""
+    design = Design(kappa=0.03)
+    spectra = compute_spectra(design)
+    checks = {c.id: c for c in design_checks(design, spectra)}
+    assert spectra.summary.ft_reduction_db == pytest.approx(-3.70, abs=0.01)
+    assert checks["reduction"].status == "fail"
+    assert "makes the vibration worse" in checks["reduction"].message
+    assert checks["reduction"].value == pytest.approx(spectra.summary.ft_reduction_db)
+    assert checks["coupling_realism"].status == "warn" and "low" in (
+        checks["coupling_realism"].message)
+    assert verdict(list(checks.values())) == "not sound"
+
+
+def test_a_small_reduction_warns():
+    design = Design(kappa=0.1, eta_b=0.5)  # once −3.96 dB with 7 passes: a fail now
+    checks = {c.id: c for c in design_checks(design)}
+    assert checks["reduction"].status == "fail"
+    small = Design(kappa=0.4, eta_b=0.05)  # 1.15 dB
+    check = _check(small, "reduction")
+    assert 0.0 < check.value < 3.0 and check.status == "warn" and "under 3 dB" in check.message
+    assert _check(Design(), "reduction").status == "pass"  # 20.02 dB
+
+
+def test_an_unbounded_baseline_passes_the_reduction_check():
+    checks = {c.id: c for c in design_checks(Design(eta_b=0.0))}
+    assert checks["reduction"].status == "pass" and "unbounded" in checks["reduction"].message
+
+
+def test_a_band_that_misses_the_resonance_warns():
+    """f_min = 5000 Hz: the band 5-10 kHz holds neither the target nor f_n,b."""
+    checks = {c.id: c for c in design_checks(Design(f_min=5000.0))}
+    band = checks["frequency_band"]
+    assert band.status == "warn" and "outside the band 5000-10000 Hz" in band.message
+    assert verdict(list(checks.values())) == "sound with warnings"
+
+
+def test_verdict_ignores_info_and_ranks_fail_over_warn():
+    from vibring_core.checks import Check
+
+    info = Check("x", "info", None, None, "-", "")
+    warn = Check("y", "warn", None, None, "-", "")
+    fail = Check("z", "fail", None, None, "-", "")
+    assert verdict([info]) == "sound"
+    assert verdict([info, warn]) == "sound with warnings"
+    assert verdict([warn, fail]) == "not sound"

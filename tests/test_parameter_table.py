@@ -75,8 +75,9 @@ def test_every_control_derives_from_the_declaration(name):
         assert w.format == number_format(p.step / factor)
 
 
-@pytest.mark.parametrize("step,fmt", [(1.0, "0"), (10.0, "0"), (0.5, "0.0"), (0.01, "0.00"),
-                                      (0.001, "0.000"), (0.0001, "0.0000")])
+@pytest.mark.parametrize("step,fmt", [(1.0, "0.[0000]"), (10.0, "0.[0000]"),
+                                      (0.5, "0.0[0000]"), (0.01, "0.00[0000]"),
+                                      (0.001, "0.000[0000]"), (0.0001, "0.0000[0000]")])
 def test_number_format_has_the_decimals_of_the_step(step, fmt):
     assert number_format(step) == fmt
 

@@ -45,7 +45,8 @@ def _run_until_stopped(argv, port, env=None):
 
 
 def test_dockerfile_shape():
-    assert re.search(r"^ARG BASE_IMAGE=python:3\.\d+-slim$", DOCKERFILE, re.M)
+    assert re.search(r"^ARG BASE_IMAGE=python:3\.\d+-slim@sha256:[0-9a-f]{64}$", DOCKERFILE,
+                     re.M), "the base image is pinned by digest"
     assert re.search(r"^FROM \$\{BASE_IMAGE\}$", DOCKERFILE, re.M)
     assert "COPY .ci/constraints.txt" in DOCKERFILE and "pip install -c constraints.txt" in (
         DOCKERFILE), "installed from the lock file"

@@ -168,16 +168,16 @@ def test_a_slider_move_writes_no_widget_back(explorer):
 
 def test_a_scaled_typed_value_is_not_echoed(explorer):
     writes = _count_widget_writes(explorer)
-    explorer.controls.widgets["capacitance"].value = 1.6  # µF: 1.6e-6 F, 1.5999… back
+    explorer.controls.widgets["capacitance"].value = "1.6"  # µF: 1.6e-6 F, 1.5999… back
     assert writes == ["capacitance"]
     assert explorer.state.design.capacitance == 1.6e-6
 
 
 def test_a_rejected_value_is_written_back_once(explorer):
     writes = _count_widget_writes(explorer)
-    explorer.controls.widgets["f_min"].value = 20_000.0
+    explorer.controls.widgets["f_min"].value = "20000"
     assert writes == ["f_min", "f_min"], "the user's value, then the state's last good one"
-    assert explorer.controls.widgets["f_min"].value == 10.0
+    assert explorer.controls.widgets["f_min"].value == "10"
     assert "f_min must be less than f_max" in explorer.controls.errors["f_min"].object
 
 
@@ -189,7 +189,7 @@ def test_a_preset_writes_only_the_widgets_it_changed(explorer):
 
 
 def test_an_accepted_edit_clears_an_earlier_message(explorer):
-    explorer.controls.widgets["f_min"].value = 20_000.0
+    explorer.controls.widgets["f_min"].value = "20000"
     assert explorer.controls.errors["f_min"].visible
     explorer.controls.widgets["kappa"].value = 0.8
     assert not explorer.controls.errors["f_min"].visible, "no stale message"
@@ -200,5 +200,5 @@ def test_a_zoomed_frequency_axis_survives_a_slider_move_and_a_new_band_resets_it
     x.update(start=212.0, end=3278.0)  # a box zoom in the browser
     explorer.controls.widgets["kappa"].value = 0.8
     assert (x.start, x.end) == (212.0, 3278.0)
-    explorer.controls.widgets["f_max"].value = 20_000.0
+    explorer.controls.widgets["f_max"].value = "20000"
     assert (x.start, x.end) == (10.0, 20_000.0)

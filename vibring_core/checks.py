@@ -25,6 +25,10 @@ LOSS_FACTOR_TOLERANCE = 0.01
 RADIAL_LOAD_NOMINAL_N = 400.0
 RADIAL_LOAD_MAX_N = 845.0
 COUPLING_CERAMIC_MAX = 0.75
+COUPLING_LOW = 0.3
+#: Least peak-FT reduction [dB] that counts as a ring worth building (warn below it; a ring
+#: that raises peak FT fails).
+REDUCTION_MIN_DB = 3.0
 COUPLING_CRYSTAL_MAX = 0.95
 VOLTAGE_PASS_FRACTION = 0.8
 
@@ -112,9 +116,45 @@ def _radial_load(p, s: Spectra) -> Check:
     return Check("radial_load", status, load, RADIAL_LOAD_NOMINAL_N, "N", msg)
 
 
+def _reduction(p, s: Spectra) -> Check:
+    m = s.summary
+    if m.ft_reduction_db is None:
+        return Check("reduction", "pass", None, REDUCTION_MIN_DB, "dB",
+                     f"The baseline peak is unbounded (η_b = 0 with f_n,b in the band); the ring "
+                     f"bounds it at {m.peak_ft_db:.2f} dB.")
+    r = m.ft_reduction_db
+    if r < 0.0:
+        status, tail = "fail", ": the ring makes the vibration worse than no ring (raise κ or " \
+                               "lower α; Sec. 3.4.4)."
+    elif r < REDUCTION_MIN_DB:
+        status, tail = "warn", f", under {REDUCTION_MIN_DB:g} dB: little gained for the ring."
+    else:
+        status, tail = "pass", "."
+    return Check("reduction", status, r, REDUCTION_MIN_DB, "dB",
+                 f"Peak FT {m.peak_ft_db:.2f} dB against {m.baseline_peak_ft_db:.2f} dB without "
+                 f"the ring: a reduction of {r:.2f} dB{tail}")
+
+
+def _band(p, s: Spectra) -> Check:
+    lo, hi = p["f_min"], p["f_max"]
+    target, f_nb = s.derived.f_n_target_hz, p["f_nb"]
+    outside = [f"{label} = {f:.1f} Hz" for label, f in (("the target β·f_n,b", target),
+                                                         ("f_n,b", f_nb)) if not lo <= f <= hi]
+    if outside:
+        return Check("frequency_band", "warn", None, None, "Hz",
+                     f"{' and '.join(outside)} lie outside the band {lo:g}-{hi:g} Hz: the peaks "
+                     "shown are the band's edges, not the resonance (widen f_min-f_max).")
+    return Check("frequency_band", "pass", None, None, "Hz",
+                 f"The band {lo:g}-{hi:g} Hz holds the target β·f_n,b = {target:.1f} Hz and "
+                 f"f_n,b = {f_nb:.1f} Hz.")
+
+
 def _coupling(p, s: Spectra) -> Check:
     k = p["kappa"]
-    if k <= COUPLING_CERAMIC_MAX:
+    if k < COUPLING_LOW:
+        status, tail = "warn", (f"low: below {COUPLING_LOW:g} the shunt damps little "
+                                "(η^max = κ²/(2√(1−κ²)), eq 31); piezoceramic stacks reach 0.72.")
+    elif k <= COUPLING_CERAMIC_MAX:
         status, tail = "pass", "reachable with piezoceramic stacks (Table 1 stack: 0.72)."
     elif k <= COUPLING_CRYSTAL_MAX:
         status, tail = "warn", ("above piezoceramics: a single-crystal stack is needed "
@@ -141,8 +181,19 @@ def _stack_voltage(p, s: Spectra) -> Check:
     return Check("stack_voltage", status, v, VOLTAGE_PASS_FRACTION * rated, "V", msg)
 
 
-_CHECKS = (_frequency_shift, _ring_stiffer, _linearization, _force_transfer,
+_CHECKS = (_reduction, _frequency_shift, _band, _ring_stiffer, _linearization, _force_transfer,
            _loss_factor_tuning, _radial_load, _coupling, _stack_voltage)
+
+#: The overall verdict of a set of checks: any fail, else any warn, else sound.
+VERDICTS = ("sound", "sound with warnings", "not sound")
+
+
+def verdict(checks: list[Check]) -> str:
+    """``"not sound"`` if any check fails, ``"sound with warnings"`` if any warns, else
+    ``"sound"`` (info checks do not count)."""
+    statuses = {c.status for c in checks}
+    return "not sound" if "fail" in statuses else (
+        "sound with warnings" if "warn" in statuses else "sound")
 
 
 def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]:

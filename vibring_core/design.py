@@ -238,8 +238,14 @@ class Design(param.Parameterized):
         """The inputs of the frequency grid (kept by presets, shared by overlays)."""
         return tuple(cls.groups().get(GRID, ()))
 
-    def validate(self) -> dict:
+    def validate(self, changed: str | None = None) -> dict:
         """Check the rules that involve several inputs; return :meth:`inputs`.
+
+        Parameters
+        ----------
+        changed : str, optional
+            The input just changed: the message names it (``f_max`` when ``f_max`` moved
+            below ``f_min``), else ``f_min``.
 
         Raises
         ------
@@ -247,9 +253,15 @@ class Design(param.Parameterized):
             If ``f_min >= f_max``.
         """
         values = self.inputs()
-        if not values["f_min"] < values["f_max"]:
-            raise ValueError(f"f_min must be less than f_max={values['f_max']:g} Hz, in "
-                             f"(0, {values['f_max']:g}); got {values['f_min']:g}")
+        f_min, f_max = values["f_min"], values["f_max"]
+        if not f_min < f_max:
+            if changed == "f_max":
+                high = type(self).param["f_max"].bounds[1]
+                raise ValueError(f"f_max must be greater than f_min={f_min:g} Hz, in "
+                                 f"({f_min:g}, {high:g}]; got {f_max:g}")
+            low = type(self).param["f_min"].bounds[0]
+            raise ValueError(f"f_min must be less than f_max={f_max:g} Hz, in "
+                             f"[{low:g}, {f_max:g}); got {f_min:g}")
         return values
 
     _inputs_cache = None

@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-from .checks import Check
+from .checks import Check, verdict
 from .study import Spectra
 
 #: (key in the output, attribute of Spectra, unit), in output order.
@@ -76,8 +76,8 @@ def spectra_json(spectra: Spectra, indent: int | None = None) -> str:
 
 
 def checks_json(checks: list[Check], indent: int | None = 2) -> str:
-    """``{"checks": [...]}`` as JSON text."""
-    return _dumps({"checks": [c.to_dict() for c in checks]}, indent)
+    """``{"verdict": ..., "checks": [...]}`` as JSON text (see :func:`~vibring_core.checks.verdict`)."""
+    return _dumps({"verdict": verdict(checks), "checks": [c.to_dict() for c in checks]}, indent)
 
 
 def csv_columns(spectra: Spectra) -> list[tuple[str, np.ndarray]]:
@@ -121,7 +121,8 @@ def _csv_attributes(spectra: Spectra) -> list[str]:
 
 def checks_text(checks: list[Check]) -> str:
     """A readable fixed-width table of the checks."""
-    lines = [f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  message"]
+    lines = [f"verdict: {verdict(checks)}",
+             f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  message"]
     for c in checks:
         value = "" if c.value is None else f"{c.value:.4g}"
         limit = "" if c.limit is None else f"{c.limit:.4g}"
