@@ -7,7 +7,7 @@ import html
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, HoverTool, Label, Range1d, Span
+from bokeh.models import ColumnDataSource, HoverTool, Label, Range1d, SaveTool, Span
 from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
@@ -81,6 +81,8 @@ class PlotView:
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
         fig.toolbar.logo = None
+        for tool in fig.select(type=SaveTool):  # a file name, not a browser prompt
+            tool.filename = f"vibring-{spec.key}"
         #: (renderer, column) of every line on the source, the design's first.
         self.lines: list[tuple] = []
         for line in spec.lines:

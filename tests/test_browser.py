@@ -180,3 +180,86 @@ def test_fast_drag_ends_on_the_released_value(page, explorer_url):
     assert kappa < 0.65, "the drag moved κ down"
     assert text == f"Peak FT: {expected:.2f} dB"
     assert page.console_errors == []
+
+
+# -- the explorer never misleads -------------------------------------------------------------------
+def _spinner(page, name: str, value):
+    """Set the value of design input ``name``'s number box in the browser's model: the change
+    travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
+    box is a Spinner model, a number box a TextInput, each in the order of declaration."""
+    params = Design.input_parameters()
+    kind = params[name].spec.control
+    same = [n for n, p in params.items() if p.spec.control == kind]
+    model = "Spinner" if kind == "slider" else "panel.models.widgets.TextInput"
+    value = value if kind == "slider" else str(value)
+    return page.evaluate(
+        """([type, index, value]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === type);
+          boxes[index].value = value;
+          return boxes.length
+        }""", [model, same.index(name), value]) == len(same)
+
+
+def _text_box(page, name, text):
+    """Type ``text`` into the text box of design input ``name`` and press Enter."""
+    label = Design.param[name]
+    from app.controls import label as control_label
+
+    box = page.get_by_label(control_label(label), exact=True)
+    box.fill(text)
+    box.press("Enter")
+
+
+def test_a_zoomed_frequency_axis_stays_while_kappa_moves(page, explorer_url):
+    _open(page, explorer_url)
+    get = "() => { const r = Bokeh.documents[0].get_model_by_name('plot_ft').x_range; " \
+          "return [r.start, r.end] }"
+    page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').x_range"
+                  ".setv({start: 212, end: 3278})")  # what a box zoom does
+    page.wait_for_timeout(300)
+    before = _peak_text(page)
+    page.locator(".noUi-handle").first.focus()
+    for _ in range(3):
+        page.keyboard.press("ArrowRight")
+    page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
+    page.wait_for_timeout(400)
+    assert page.evaluate(get) == [212, 3278], "every x axis keeps the zoom"
+
+
+def test_the_url_always_reproduces_what_is_shown(page, explorer_url):
+    _open(page, explorer_url)
+    _text_box(page, "capacitance", "1.6")
+    page.locator("#peak-ft").wait_for()
+    page.wait_for_function("() => location.search.includes('capacitance=1.6e-06')",
+                           timeout=5_000)
+    assert _spinner(page, "deflection_ratio", 0.005)
+    page.wait_for_function("() => location.search.includes('deflection_ratio=0.005')",
+                           timeout=5_000)
+    _text_box(page, "capacitance", "")
+    page.wait_for_function("() => !location.search.includes('capacitance')", timeout=5_000)
+    _text_box(page, "points", "25")
+    page.wait_for_function("() => location.search.includes('points=25')", timeout=5_000)
+    page.get_by_role("button", name="Reset").click()
+    page.wait_for_function("() => !location.search.includes('points') && "
+                           "!location.search.includes('deflection_ratio')", timeout=5_000)
+    shown = _peak_text(page)
+    url = page.url
+    page.goto(url)
+    wait_for_render(page)
+    assert _peak_text(page) == shown, "opening the URL gives the same headline"
+
+
+def test_a_rejected_value_message_goes_with_the_next_accepted_edit(page, explorer_url):
+    _open(page, explorer_url)
+    _text_box(page, "f_min", "20000")
+    message = page.get_by_text("f_min must be less than f_max=10000 Hz")
+    message.wait_for(timeout=10_000)
+    page.locator(".noUi-handle").first.focus()
+    page.keyboard.press("ArrowRight")
+    message.wait_for(state="detached", timeout=10_000)
+
+
+def test_the_verdict_says_when_a_ring_makes_things_worse(page, explorer_url):
+    _open(page, explorer_url, {"kappa": "0.03"})
+    assert page.locator("#verdict").inner_text() == "Verdict: not sound"
+    assert page.get_by_text("makes the vibration worse than no ring").count() == 1

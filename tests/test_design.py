@@ -74,7 +74,7 @@ def test_points_must_be_an_integer():
 
 
 def test_f_min_must_be_below_f_max():
-    with pytest.raises(ValueError, match=r"^f_min must be less than f_max=100 Hz, in \(0, 100\); "
+    with pytest.raises(ValueError, match=r"^f_min must be less than f_max=100 Hz, in \[0\.001, 100\); "
                                          r"got 100$"):
         compute_spectra(Design(f_min=100.0, f_max=100.0))
 

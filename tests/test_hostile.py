@@ -125,16 +125,20 @@ def test_an_over_long_link_gets_a_clean_4xx(explorer_url, query, status):
 
 
 def _set_model(page, name: str, value):
-    """Set the value of the typed-value box of design input ``name`` in the browser's model:
-    the change travels the websocket protocol exactly as a (hostile) client would send it.
-    Each input has one number box (a Spinner model), in the order of its declaration."""
-    index = list(Design.input_parameters()).index(name)
+    """Set the value of design input ``name``'s number box in the browser's model: the change
+    travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
+    box is a Spinner model, a number box a TextInput, each in the order of declaration."""
+    params = Design.input_parameters()
+    kind = params[name].spec.control
+    same = [n for n, p in params.items() if p.spec.control == kind]
+    model = "Spinner" if kind == "slider" else "panel.models.widgets.TextInput"
+    value = value if kind == "slider" else str(value)
     return page.evaluate(
-        """([index, value]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
+        """([type, index, value]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === type);
           boxes[index].value = value;
           return boxes.length
-        }""", [index, value])
+        }""", [model, same.index(name), value]) == len(same)
 
 
 @pytest.mark.parametrize("name,value,message", [
@@ -142,13 +146,15 @@ def _set_model(page, name: str, value):
     ("k_b", 2e7, "k_b must be in [1e-06, 1e+07] N/µm; got 2e+07 N/µm"),
     ("kappa", 1e-300, "kappa must be in [0.001, 0.999]; got 1e-300"),
     ("points", 1_000_000_000, "points must be in [2, 100000]; got 1e+09"),
+    ("points", "2.5", "points must be an integer in [2, 100000]; got '2.5'"),
+    ("capacitance", "abc", "capacitance must be a number in [1e-06, 1e+06] µF; got 'abc'"),
     ("f_min", 20_000.0, "f_min must be less than f_max"),
 ])
 def test_values_sent_through_the_websocket_are_validated_on_the_server(page, explorer_url,
                                                                        name, value, message):
     _open(page, explorer_url, {})
     before = page.locator("#peak-ft").inner_text()
-    assert _set_model(page, name, value) == len(Design.input_parameters())
+    assert _set_model(page, name, value)
     page.get_by_text(message).wait_for(timeout=10_000)
     assert page.locator("#peak-ft").inner_text() == before
     # The session is not poisoned: a good move still works.

@@ -202,3 +202,11 @@ def test_a_zoomed_frequency_axis_survives_a_slider_move_and_a_new_band_resets_it
     assert (x.start, x.end) == (212.0, 3278.0)
     explorer.controls.widgets["f_max"].value = "20000"
     assert (x.start, x.end) == (10.0, 20_000.0)
+
+
+def test_plot_png_export_has_a_file_name_not_a_prompt(explorer):
+    from bokeh.models import SaveTool
+
+    for key, fig in explorer.plots.figures.items():
+        (tool,) = fig.select(type=SaveTool)
+        assert tool.filename == f"vibring-{key}"
