@@ -308,3 +308,29 @@ def test_a_link_with_a_crossed_band_names_the_value_it_rejected():
     assert not e.controls.errors["f_min"].visible
     assert 'data-check="frequency_band"' in e.summary.checks.object
     assert "Verdict: sound with warnings" in e.summary.checks.object
+
+
+def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explorer,
+                                                                          monkeypatch):
+    """Whatever the model raises (here a ZeroDivisionError, as κ = 1e-300 once did), the state
+    keeps its last good design and results, says why, and the next move works."""
+    import app.state as state_module
+
+    real = state_module.compute_spectra
+
+    def fragile(design, *args, **kwargs):
+        if design.kappa == 0.42:
+            raise ZeroDivisionError("float division by zero")
+        return real(design, *args, **kwargs)
+
+    monkeypatch.setattr(state_module, "compute_spectra", fragile)
+    good = explorer.state.spectra
+    explorer.controls.widgets["kappa"].value = 0.42
+    assert explorer.state.design.kappa == 0.7 and explorer.state.spectra is good
+    assert "the model cannot evaluate this design (ZeroDivisionError)" in (
+        explorer.controls.errors["kappa"].object)
+    assert explorer.controls.widgets["kappa"].value == 0.7
+    explorer.controls.widgets["alpha"].value = 0.3
+    assert explorer.state.design.alpha == 0.3
+    assert explorer.state.spectra.inputs["alpha"] == 0.3
+    assert not explorer.controls.errors["kappa"].visible

@@ -197,3 +197,48 @@ def test_a_foreign_websocket_origin_is_refused(explorer_url):
         with pytest.raises(Exception) as info:
             future.result(timeout=30)
     assert "403" in str(info.value) or "Forbidden" in str(info.value)
+
+
+def test_an_over_large_websocket_message_is_refused(explorer_url):
+    """Bokeh accepts 20 MB by default; the explorer's server closes a connection that sends
+    more than 1 MB (its own messages are a few kB)."""
+    import asyncio
+    import concurrent.futures
+    import re
+
+    from tornado.httpclient import HTTPRequest
+    from tornado.websocket import websocket_connect
+
+    from app.server import WEBSOCKET_MAX_MESSAGE_BYTES
+
+    with urllib.request.urlopen(f"{explorer_url}/", timeout=30) as r:
+        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
+    ws_url = explorer_url.replace("http", "ws") + "/ws"
+
+    def send(size):
+        """Whether the server closed the socket after ``size`` bytes of junk."""
+        from tornado.websocket import WebSocketClosedError
+
+        async def go():
+            request = HTTPRequest(ws_url, headers={"Origin": explorer_url,
+                                                   "Sec-WebSocket-Protocol": f"bokeh, {token}"})
+            conn = await websocket_connect(request)
+            try:
+                await conn.write_message("x" * size)
+                for _ in range(10):  # the ACK's parts, then None once the socket is closed
+                    if await asyncio.wait_for(conn.read_message(), 3) is None:
+                        return True
+            except WebSocketClosedError:
+                return True
+            except asyncio.TimeoutError:
+                return False  # still open, waiting for a proper message
+            finally:
+                conn.close()
+            return False
+        return asyncio.run(go())
+
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        assert pool.submit(send, 1000).result(timeout=60) is False, "small: kept open"
+        assert pool.submit(send, WEBSOCKET_MAX_MESSAGE_BYTES + 1000).result(timeout=60) is True
+    with urllib.request.urlopen(f"{explorer_url}/liveness", timeout=10) as r:
+        assert r.status == 200
