@@ -5,6 +5,7 @@ Run with ``vibring serve`` or ``panel serve app/explorer.py``.
 
 from __future__ import annotations
 
+import html
 import io
 import logging
 import urllib.parse
@@ -16,13 +17,19 @@ from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, theme
 from app.controls import Controls
+from app.internals import LiveHTML
 from app.links import parse_query, query_text
+from app.named import from_json as named_from_json
+from app.named import to_json as named_to_json
 from app.plots import SpectraPlots
-from app.series import plotted_table
+from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
-from app.summary import SummaryPanel
+from app.summary import SummaryPanel, named_table_html
 
 TITLE = "vibring · vibration-ring design explorer"
+#: The source of every equation, table and figure number on the page.
+REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
+                   "Report; eq, Table and Fig. numbers cite it.")
 log = logging.getLogger("vibring.explorer")
 
 
@@ -58,6 +65,7 @@ class Explorer(pn.viewable.Viewer):
                                               disabled=True)
         self.pin_button.on_click(lambda event: self.pin())
         self.unpin_button.on_click(lambda event: self.unpin())
+        self._build_named()
         download = dict(sizing_mode="stretch_width", margin=(2, 8), color="light",
                         embed=False)
         self.downloads = [
@@ -101,12 +109,98 @@ class Explorer(pn.viewable.Viewer):
         self.unpin_button.disabled = True
         self.refresh(update_url=False)
 
+    # -- named designs ---------------------------------------------------------------------
+    def _build_named(self) -> None:
+        row = dict(sizing_mode="stretch_width", margin=(2, 8))
+        self.name_input = pn.widgets.TextInput(label="Name this design",
+                                               placeholder="e.g. ceramic stack", **row)
+        self.save_named_button = pn.widgets.Button(label="Save as named design",
+                                                   color="primary", **row)
+        self.named_select = pn.widgets.Select(label="Named designs", options=[], **row)
+        self.load_named_button = pn.widgets.Button(label="Load", color="light", disabled=True,
+                                                   sizing_mode="stretch_width", margin=(2, 4))
+        self.remove_named_button = pn.widgets.Button(label="Remove", color="light",
+                                                     disabled=True, sizing_mode="stretch_width",
+                                                     margin=(2, 4))
+        self.named_file = pn.widgets.FileInput(accept=".json", multiple=False, **row)
+        self.named_download = pn.widgets.FileDownload(
+            callback=lambda: io.StringIO(named_to_json(self.state.named)),
+            filename="vibring-named-designs.json", label="Named designs JSON", color="light",
+            embed=False, **row)
+        self.named_message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                          stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                          sizing_mode="stretch_width")
+        self.named_table = LiveHTML("", name="named_table", margin=(4, 10),
+                                    sizing_mode="stretch_width", stylesheets=[theme.CSS],
+                                    visible=False)
+        self.save_named_button.on_click(lambda event: self.save_named(self.name_input.value))
+        self.load_named_button.on_click(lambda event: self.load_named(self.named_select.value))
+        self.remove_named_button.on_click(
+            lambda event: self.remove_named(self.named_select.value))
+        self.named_file.param.watch(lambda event: self.read_named(event.new), "value")
+
+    def _named_said(self, message: str | None) -> None:
+        self.named_message.object = "" if not message else (
+            "⚠ " + html.escape(message, quote=False))
+        self.named_message.visible = bool(message)
+
+    def _named_changed(self) -> None:
+        names = list(self.state.named)
+        with pn.io.hold():
+            self.named_select.options = names
+            if names and self.named_select.value not in names:
+                self.named_select.value = names[-1]
+            for button in (self.load_named_button, self.remove_named_button):
+                button.disabled = not names
+            self.refresh(update_url=False)
+
+    def save_named(self, name: str) -> None:
+        """Keep the current design under ``name`` (a trace on every plot, a table row)."""
+        try:
+            name = self.state.save_named(name or f"Design {len(self.state.named) + 1}")
+        except ValueError as exc:
+            self._named_said(str(exc))
+            return
+        self._named_said(None)
+        self.named_select.value = None
+        self._named_changed()
+        self.named_select.value = name
+
+    def load_named(self, name: str | None) -> None:
+        if name in self.state.named:
+            self._show(self.state.load_named(name))
+
+    def remove_named(self, name: str | None) -> None:
+        self.state.remove_named(name)
+        self._named_changed()
+
+    def read_named(self, data: bytes | None) -> None:
+        """Add the designs of an uploaded named-designs file (validated; problems said)."""
+        if not data:
+            return
+        try:
+            designs, problems = named_from_json(data, type(self.state.design))
+        except ValueError as exc:
+            self._named_said(str(exc))
+            return
+        problems += self.state.add_named(designs)
+        self._named_said("; ".join(problems) if problems else None)
+        self._named_changed()
+
     def refresh(self, update_url: bool = True) -> None:
         """Redraw everything from the state in one batched update (last good state)."""
         s = self.state
         with pn.io.hold():
-            self.plots.update(s.spectra, s.overlays(), s.reference_spectra())
+            named = s.named_overlays()
+            self.plots.update(s.spectra, {**s.overlays(), **named}, s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
+            if named or self.named_table.visible:
+                checks = s.named_checks()
+                table = named_table_html(s.spectra, s.checks, {
+                    name: (sp, checks[name]) for name, sp in named.values()})
+                if self.named_table.object != table:
+                    self.named_table.object = table
+                self.named_table.visible = bool(named)
         if update_url:
             self._schedule_url()
 
@@ -147,11 +241,7 @@ class Explorer(pn.viewable.Viewer):
         return io.StringIO(checks_json(self.state.checks))
 
     def _plotted_csv(self):
-        table = plotted_table(self.state.spectra)
-        lines = [",".join(h for h, _ in table)]
-        for row in zip(*(values for _, values in table)):
-            lines.append(",".join("" if v != v else f"{v:.9g}" for v in row))
-        return io.StringIO("\n".join(lines) + "\n")
+        return io.StringIO(plotted_csv(self.state.spectra))
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
@@ -162,17 +252,25 @@ class Explorer(pn.viewable.Viewer):
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),
             self.pin_button, self.unpin_button,
+            self.name_input, self.save_named_button, self.named_select,
+            pn.Row(self.load_named_button, self.remove_named_button, margin=(0, 4),
+                   sizing_mode="stretch_width"),
+            self.named_message,
+            pn.pane.HTML("Read named designs (.json):", margin=(4, 10, 0, 10)),
+            self.named_file, self.named_download,
             pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
             *self.downloads,
         ]
 
     def main(self) -> list:
-        checks = pn.Column(pn.pane.HTML("<b>Design checks</b>", margin=(4, 10, 0, 10)),
+        checks = pn.Column(pn.pane.HTML(f"<b>Design checks</b><div style='font-size:11px;"
+                                        f"color:#555'>{REPORT_CITATION}</div>",
+                                        margin=(4, 10, 0, 10)),
                            self.summary.checks, width=340, margin=(0, 0, 0, 6),
                            styles={"border-left": "1px solid #ddd"})
         return [pn.Column(self.summary.headline,
                           pn.Row(self.plots, checks, sizing_mode="stretch_width"),
-                          sizing_mode="stretch_width")]
+                          self.named_table, sizing_mode="stretch_width")]
 
     def __panel__(self):
         return pn.Row(pn.Column(*self.sidebar(), width=330), *self.main())

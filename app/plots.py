@@ -13,6 +13,7 @@ from bokeh.plotting import figure
 from vibring_core.study import Spectra
 
 from app import series, theme
+from app.named import MAX_NAMED
 from app.series import DESIGN_STYLE, SECONDARY_WIDTH, PlotSpec
 
 OVERLAYS = ("p0", "p1", "p2")
@@ -22,7 +23,12 @@ REFERENCE = "ref"
 OVERLAY_STYLES = {name: (colour, 1.7, "solid") for name, colour in
                   zip(OVERLAYS, theme.PRESET_COLOURS)}
 OVERLAY_STYLES[REFERENCE] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
-SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3"}
+#: Named designs: drawn only once there is one (their renderers are built on demand).
+NAMED = tuple(f"n{i}" for i in range(MAX_NAMED))
+NAMED_STYLES = {name: (colour, 1.8, "dashdot") for name, colour in
+                zip(NAMED, theme.NAMED_COLOURS)}
+SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
+ALL_STYLES = {**OVERLAY_STYLES, **NAMED_STYLES}
 
 
 def swatch(colour: str, width: float, dash: str) -> str:
@@ -43,7 +49,7 @@ def legend_html(overlays: dict[str, str]) -> str:
             seconds.setdefault((spec.secondary.label, spec.secondary.style), []).append(letter)
     for (label, style), plots in seconds.items():
         entries.append((style, f"{label} ({', '.join(plots)})"))
-    entries += [(OVERLAY_STYLES[name], label) for name, label in overlays.items()]
+    entries += [(ALL_STYLES[name], label) for name, label in overlays.items()]
     items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
                     for style, text in entries)
     return f'<div class="vr-legend">{items}</div>'
@@ -110,6 +116,16 @@ class PlotView:
         self.lines.append((r, column))
         return r
 
+    def ensure_overlay(self, name: str) -> None:
+        """Build the renderer (and column) of a named-design overlay on first use."""
+        if name in self.overlay_renderers:
+            return
+        self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
+        self.overlay_renderers[name] = self._line(self.figure, name, NAMED_STYLES[name],
+                                                  visible=False)
+        self.figure.renderers = [r for r in self.figure.renderers
+                                 if r is not self.overlay_renderers[name]]
+
     def shown_columns(self) -> list[np.ndarray]:
         """The data of every visible line."""
         data = self.source.data
@@ -123,6 +139,10 @@ class PlotView:
         new_grid = len(self.source.data["f"]) != f.size
         zeros = None
         for name, other in others.items():
+            if name not in self.overlay_renderers:
+                if other is None:
+                    continue  # a named slot never used: nothing to draw or clear
+                self.ensure_overlay(name)
             # Overlay columns are derived again only when their spectra change (preset, pin,
             # grid), not on every move of the design's own sliders.
             if not new_grid and self._drawn.get(name, ...) is other:
@@ -138,6 +158,8 @@ class PlotView:
 
     def show_overlays(self, names) -> None:
         """Attach the overlays in ``names`` and detach the others."""
+        for name in names:
+            self.ensure_overlay(name)
         for name, r in self.overlay_renderers.items():
             r.visible = name in names
         self.figure.renderers = self.base_renderers + [self.overlay_renderers[n] for n in names]
@@ -238,11 +260,13 @@ class SpectraPlots(pn.viewable.Viewer):
         ``overlays`` maps ``p0..p2`` to ``(label, spectra)`` on the same grid; ``reference`` is
         the pinned design's spectra, or ``None``.
         """
-        others = {name: overlays[name][1] if name in overlays else None for name in OVERLAYS}
+        slots = (*OVERLAYS, *NAMED)
+        others = {name: overlays[name][1] if name in overlays else None for name in slots}
         others[REFERENCE] = reference
         shown = tuple((name, overlays[name][0]) for name in OVERLAYS if name in overlays)
         if reference is not None:
             shown += ((REFERENCE, "pinned"),)
+        shown += tuple((name, overlays[name][0]) for name in NAMED if name in overlays)
         if shown != self._shown_overlays:
             for view in self.views.values():
                 view.show_overlays([name for name, _ in shown])

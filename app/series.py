@@ -149,6 +149,19 @@ def plotted_table(s: Spectra) -> list[tuple[str, np.ndarray]]:
     return out
 
 
+def plotted_csv(s: Spectra) -> str:
+    """The plotted lines as CSV in display units (:func:`plotted_table`), headed by ``#``
+    lines that give every design input (SI), so that the file says which design it shows.
+    A gap in a plotted line (the unbounded baseline sample) is an empty field."""
+    lines = ["# vibring plotted data, display units; design inputs (SI):"]
+    lines += [f"# {name} = {value!r}" for name, value in s.inputs.items()]
+    table = plotted_table(s)
+    lines.append(",".join(h for h, _ in table))
+    for row in zip(*(values for _, values in table)):
+        lines.append(",".join(f"{v:.9g}" if np.isfinite(v) else "" for v in row))
+    return "\n".join(lines) + "\n"
+
+
 #: Each y axis shows the data with this fraction of its span added at either end (in log10 for
 #: a log axis), as Bokeh's auto-ranging does by default.
 RANGE_PADDING = 0.05

@@ -15,6 +15,7 @@ from vibring_core import Design, Spectra, compute_spectra, design_checks
 from vibring_core.checks import Check
 
 from app.links import design_query
+from app.named import MAX_NAMED, clean_name
 
 #: name → (label, base design changes, overlays as (label, changes))
 PRESETS = {
@@ -60,6 +61,9 @@ class ExplorerState(param.Parameterized):
         super().__init__(**params)
         self._overlay_cache: dict = {}
         self._reference_cache = None
+        #: Named designs, in the order they were saved (name → design).
+        self.named: dict[str, Design] = {}
+        self._named_cache: dict = {}
         self._recompute()
 
     # -- changes -------------------------------------------------------------------------
@@ -159,6 +163,68 @@ class ExplorerState(param.Parameterized):
             cached = (grid, compute_spectra(self.reference.copy(**grid)))
             self._reference_cache = cached
         return cached[1]
+
+    # -- named designs ---------------------------------------------------------------------
+    def save_named(self, name: str) -> str:
+        """Keep the current design under ``name`` (the same name is replaced); returns the
+        cleaned name.
+
+        Raises
+        ------
+        ValueError
+            A bad name, or :data:`~app.named.MAX_NAMED` designs already kept.
+        """
+        name = clean_name(name)
+        if name not in self.named and len(self.named) >= MAX_NAMED:
+            raise ValueError(f"at most {MAX_NAMED} named designs; remove one first")
+        self.named[name] = self.design.copy()
+        return name
+
+    def add_named(self, designs: dict[str, Design]) -> list[str]:
+        """Add designs read from a file; returns what could not be added."""
+        problems = []
+        for name, design in designs.items():
+            if name not in self.named and len(self.named) >= MAX_NAMED:
+                problems.append(f"{name!r} skipped: at most {MAX_NAMED} named designs")
+                continue
+            self.named[name] = design
+        return problems
+
+    def remove_named(self, name: str) -> None:
+        self.named.pop(name, None)
+
+    def load_named(self, name: str) -> Outcome:
+        """Make the named design the current one (the grid kept)."""
+        grid = type(self.design).grid_parameters()
+        return self.apply({k: v for k, v in self.named[name].inputs().items() if k not in grid})
+
+    def named_spectra(self) -> dict[str, Spectra]:
+        """Each named design's spectra on the current grid (cached)."""
+        grid = {g: getattr(self.design, g) for g in type(self.design).grid_parameters()}
+        out = {}
+        for name, design in self.named.items():
+            key = (name, tuple(design.inputs().items()), tuple(grid.values()))
+            if key not in self._named_cache:
+                spectra = compute_spectra(design.copy(**grid))
+                self._named_cache[key] = (spectra, design_checks(design, spectra))
+            out[name] = self._named_cache[key][0]
+        live = {(n, tuple(d.inputs().items()), tuple(grid.values()))
+                for n, d in self.named.items()}
+        for key in [k for k in self._named_cache if k not in live]:
+            del self._named_cache[key]
+        return out
+
+    def named_checks(self) -> dict[str, list[Check]]:
+        """Each named design's checks (on the current grid), after :meth:`named_spectra`."""
+        grid = tuple(getattr(self.design, g) for g in type(self.design).grid_parameters())
+        return {name: self._named_cache[(name, tuple(d.inputs().items()), grid)][1]
+                for name, d in self.named.items()
+                if (name, tuple(d.inputs().items()), grid) in self._named_cache}
+
+    def named_overlays(self) -> dict[str, tuple[str, Spectra]]:
+        """The named designs as overlays ``{"n0": (name, spectra), ...}``."""
+        return {f"n{i}": (name, spectra)
+                for i, (name, spectra) in enumerate(self.named_spectra().items())}
 
     def query(self) -> dict:
         """The current design as link values (see :func:`app.links.design_query`)."""

@@ -69,7 +69,7 @@ def badge(status: str) -> str:
 def checks_html(checks: list[Check]) -> str:
     rows = "".join(
         f'<tr data-check="{html.escape(c.id)}"><td>{badge(c.status)} '
-        f'<span class="vr-id">{html.escape(c.id)}</span>'
+        f'<b>{html.escape(c.title)}</b> <span class="vr-id">{html.escape(c.id)}</span>'
         f'<div class="vr-msg">{html.escape(c.message)}</div></td></tr>' for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
@@ -102,3 +102,35 @@ class SummaryPanel(pn.viewable.Viewer):
 
     def __panel__(self):
         return pn.Column(self.headline, self.checks, sizing_mode="stretch_width")
+
+
+def named_table_html(current: Spectra, current_checks: list[Check],
+                     named: dict[str, tuple[Spectra, list[Check]]]) -> str:
+    """The named designs side by side with the current one: headline numbers and their
+    differences to the current design, and each verdict (names escaped)."""
+    def row(label, s, checks, delta):
+        m, c = s.summary, current.summary
+        cells = [html.escape(label), _delta(m.peak_ft_db, c.peak_ft_db, delta, "{:.2f} dB"),
+                 "unbounded" if m.ft_reduction_db is None else _delta(
+                     m.ft_reduction_db, c.ft_reduction_db, delta, "{:.2f} dB"),
+                 _delta(m.peak_ft_frequency_hz, c.peak_ft_frequency_hz, delta, "{:.1f} Hz"),
+                 _delta(m.peak_power_mean_w * 1e3, c.peak_power_mean_w * 1e3, delta,
+                        "{:.4g} mW"),
+                 html.escape(verdict(checks))]
+        return "<tr>" + "".join(f"<td>{cell}</td>" for cell in cells) + "</tr>"
+
+    head = ("<tr><th>design</th><th>Peak FT</th><th>reduction</th><th>f_n</th>"
+            "<th>P_mean</th><th>verdict</th></tr>")
+    rows = [row("this design", current, current_checks, False)]
+    rows += [row(name, s, checks, True) for name, (s, checks) in named.items()]
+    return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Named designs '
+            '(Δ to this design)</div><table class="vr-checks vr-named">' + head
+            + "".join(rows) + "</table>")
+
+
+def _delta(value, reference, show: bool, fmt: str) -> str:
+    text = fmt.format(value)
+    if show and reference is not None and value is not None:
+        d = value - reference
+        text += f" <span style='color:#555'>({'+' if d >= 0 else '−'}{fmt.format(abs(d))})</span>"
+    return text

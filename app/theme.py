@@ -13,6 +13,8 @@ GREY = "#6E6E6E"
 #: Colours of the three preset overlay designs (report Figs 37-40 use blue/green/red-ish).
 PRESET_COLOURS = (VERMILLION, GREEN, PURPLE)
 REFERENCE_COLOUR = ORANGE
+#: Colours of the named designs' traces (dash-dotted).
+NAMED_COLOURS = (GREEN, PURPLE, VERMILLION, SKY, BLACK)
 
 #: One font family everywhere; fonts-dejavu-core is installed by CI, so pixels are stable.
 FONT = "DejaVu Sans, Verdana, sans-serif"
@@ -39,7 +41,7 @@ CSS = f"""
                margin: 0 0 4px 0; }}
 table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
 table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
-table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 12px;
-                         font-weight: bold; }}
+table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 10px;
+                         color: #777; }}
 table.vr-checks .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
 """

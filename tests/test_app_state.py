@@ -334,3 +334,33 @@ def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explor
     assert explorer.state.design.alpha == 0.3
     assert explorer.state.spectra.inputs["alpha"] == 0.3
     assert not explorer.controls.errors["kappa"].visible
+
+
+def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
+    explorer.controls.widgets["kappa"].value = 0.9
+    text = explorer._plotted_csv().getvalue()
+    comments = [line for line in text.splitlines() if line.startswith("#")]
+    for name, value in explorer.state.design.inputs().items():
+        assert f"# {name} = {value!r}" in comments
+    header = next(line for line in text.splitlines() if not line.startswith("#")).split(",")
+    assert header[:3] == ["frequency [Hz]", "ft design [dB]", "ft no ring [dB]"]
+    rows = [line for line in text.splitlines() if not line.startswith("#")][1:]
+    table = np.genfromtxt(rows, delimiter=",")
+    data = explorer.plots.sources
+    np.testing.assert_allclose(table[:, 1], data["ft"].data["y"], rtol=1e-6, atol=1e-5)
+    col = header.index("stiffness design [N/µm]")
+    np.testing.assert_allclose(table[:, col], data["stiffness"].data["y"], rtol=1e-6)
+
+
+def test_the_explorer_renders_in_a_notebook_without_a_server():
+    """`Explorer` is a Panel object: shown in a notebook cell it renders like any Viewer."""
+    import panel as pn
+    from bokeh.document import Document
+
+    e = Explorer(query={"kappa": "0.9"})
+    doc = Document()
+    doc.add_root(pn.panel(e).get_root(doc))
+    for name in ("plot_ft", "plot_stiffness", "source_power"):
+        assert doc.get_model_by_name(name) is not None, name
+    expected = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
+    assert f"Peak FT: {expected:.2f} dB" in e.summary.headline.object

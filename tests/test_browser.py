@@ -186,18 +186,26 @@ def test_fast_drag_ends_on_the_released_value(page, explorer_url):
 def _spinner(page, name: str, value):
     """Set the value of design input ``name``'s number box in the browser's model: the change
     travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
-    box is a Spinner model, a number box a TextInput, each in the order of declaration."""
+    box is a Spinner model (in the order of declaration), a number box a TextInput (found by
+    its label)."""
+    from app.controls import label
+
     params = Design.input_parameters()
-    kind = params[name].spec.control
-    same = [n for n, p in params.items() if p.spec.control == kind]
-    model = "Spinner" if kind == "slider" else "panel.models.widgets.TextInput"
-    value = value if kind == "slider" else str(value)
+    if params[name].spec.control == "box":
+        return page.evaluate(
+            """([title, value]) => {
+              const box = [...Bokeh.documents[0].all_models].find(
+                m => m.type === 'panel.models.widgets.TextInput' && m.title === title);
+              box.value = value;
+              return true
+            }""", [label(params[name]), str(value)])
+    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
     return page.evaluate(
-        """([type, index, value]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === type);
+        """([index, value, count]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
           boxes[index].value = value;
-          return boxes.length
-        }""", [model, same.index(name), value]) == len(same)
+          return boxes.length === count
+        }""", [sliders.index(name), value, len(sliders)])
 
 
 def _text_box(page, name, text):
@@ -263,3 +271,21 @@ def test_the_verdict_says_when_a_ring_makes_things_worse(page, explorer_url):
     _open(page, explorer_url, {"kappa": "0.03"})
     assert page.locator("#verdict").inner_text() == "Verdict: not sound"
     assert page.get_by_text("makes the vibration worse than no ring").count() == 1
+
+
+def test_named_designs_in_the_page(page, explorer_url):
+    _open(page, explorer_url)
+    box = page.get_by_label("Name this design", exact=True)
+    box.fill("ceramic <i>κ</i>")
+    box.press("Enter")
+    page.get_by_role("button", name="Save as named design").click()
+    page.get_by_text("Named designs (Δ to this design)").wait_for(timeout=10_000)
+    page.locator(".noUi-handle").first.focus()
+    page.keyboard.press("ArrowRight")
+    page.locator(".vr-named td", has_text="ceramic <i>κ</i>").wait_for(timeout=10_000)
+    page.locator(".vr-legend", has_text="ceramic <i>κ</i>").wait_for(timeout=10_000)
+    visible = page.evaluate(
+        "() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
+        ".filter(r => r.visible && r.data_source.name === 'source_ft').length")
+    assert visible == 3, "ring, baseline and the named design"
+    assert page.console_errors == []

@@ -127,18 +127,26 @@ def test_an_over_long_link_gets_a_clean_4xx(explorer_url, query, status):
 def _set_model(page, name: str, value):
     """Set the value of design input ``name``'s number box in the browser's model: the change
     travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
-    box is a Spinner model, a number box a TextInput, each in the order of declaration."""
+    box is a Spinner model (in the order of declaration), a number box a TextInput (found by
+    its label)."""
+    from app.controls import label
+
     params = Design.input_parameters()
-    kind = params[name].spec.control
-    same = [n for n, p in params.items() if p.spec.control == kind]
-    model = "Spinner" if kind == "slider" else "panel.models.widgets.TextInput"
-    value = value if kind == "slider" else str(value)
+    if params[name].spec.control == "box":
+        return page.evaluate(
+            """([title, value]) => {
+              const box = [...Bokeh.documents[0].all_models].find(
+                m => m.type === 'panel.models.widgets.TextInput' && m.title === title);
+              box.value = value;
+              return true
+            }""", [label(params[name]), str(value)])
+    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
     return page.evaluate(
-        """([type, index, value]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === type);
+        """([index, value, count]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
           boxes[index].value = value;
-          return boxes.length
-        }""", [model, same.index(name), value]) == len(same)
+          return boxes.length === count
+        }""", [sliders.index(name), value, len(sliders)])
 
 
 @pytest.mark.parametrize("name,value,message", [
@@ -199,7 +207,7 @@ def test_a_foreign_websocket_origin_is_refused(explorer_url):
     assert "403" in str(info.value) or "Forbidden" in str(info.value)
 
 
-def test_an_over_large_websocket_message_is_refused(explorer_url):
+def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
     """Bokeh accepts 20 MB by default; the explorer's server closes a connection that sends
     more than 1 MB (its own messages are a few kB)."""
     import asyncio
@@ -237,8 +245,17 @@ def test_an_over_large_websocket_message_is_refused(explorer_url):
             return False
         return asyncio.run(go())
 
+    def parse_errors():
+        return sum("failed to parse a message" in r.getMessage() for r in caplog.records)
+
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        assert pool.submit(send, 1000).result(timeout=60) is False, "small: kept open"
+        # Junk under the limit reaches Bokeh: it waits for more, or says it cannot parse it.
+        before = parse_errors()
+        closed = pool.submit(send, 1000).result(timeout=60)
+        assert closed is False or parse_errors() > before
+        # Over the limit Tornado drops the connection before Bokeh reads a byte of it.
+        before = parse_errors()
         assert pool.submit(send, WEBSOCKET_MAX_MESSAGE_BYTES + 1000).result(timeout=60) is True
+        assert parse_errors() == before
     with urllib.request.urlopen(f"{explorer_url}/liveness", timeout=10) as r:
         assert r.status == 200

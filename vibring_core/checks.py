@@ -44,8 +44,28 @@ class Check:
     unit: str
     message: str
 
+    @property
+    def title(self) -> str:
+        """The check's name for people (``id`` is for scripts)."""
+        return TITLES.get(self.id, self.id.replace("_", " "))
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {**asdict(self), "title": self.title}
+
+
+#: Check id → its name for people.
+TITLES = {
+    "reduction": "Vibration reduction",
+    "frequency_shift": "Natural frequency on target",
+    "frequency_band": "Band holds the resonance",
+    "ring_stiffer_than_bearing": "Ring stiffer than bearing",
+    "link_angle_linearization": "Linear cage model valid",
+    "force_transfer": "Force reaches the stack",
+    "loss_factor_tuning": "Shunt tuned to f_n",
+    "radial_load": "Radial load within rating",
+    "coupling_realism": "Coupling factor reachable",
+    "stack_voltage": "Stack voltage within rating",
+}
 
 
 def _frequency_shift(p, s: Spectra) -> Check:
