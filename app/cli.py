@@ -144,6 +144,18 @@ def _cmd_check(args) -> int:
     return EXIT_CHECK_FAILED if any(c.status == "fail" for c in checks) else 0
 
 
+def _cmd_report(args) -> int:
+    from vibring_core.checks import design_checks
+    from vibring_core.study import compute_spectra
+
+    from app.report import report_html
+
+    design = design_from_args(args, args.design_class)
+    spectra = compute_spectra(design)
+    write_output(report_html(design, spectra, design_checks(design, spectra)), args.output)
+    return 0
+
+
 def _cmd_serve(args) -> int:
     from app.server import serve  # Panel is imported only here
 
@@ -228,6 +240,12 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     ck.add_argument("--format", choices=("json", "text"), default="json")
     _add_output(ck, "the checks")
     ck.set_defaults(func=_cmd_check)
+
+    rp = sub.add_parser("report", help="a printable one-page HTML report: inputs, headline, "
+                        "verdict and checks, the five plots")
+    add_design_options(rp, design_class)
+    _add_output(rp, "the report")
+    rp.set_defaults(func=_cmd_report)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
     sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,

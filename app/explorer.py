@@ -22,6 +22,7 @@ from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
 from app.named import to_json as named_to_json
 from app.plots import SpectraPlots
+from app.report import report_html
 from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
 from app.summary import SummaryPanel, named_table_html
@@ -78,6 +79,8 @@ class Explorer(pn.viewable.Viewer):
             pn.widgets.FileDownload(callback=self._plotted_csv,
                                     filename="vibring-plotted.csv",
                                     label="Plotted data CSV (display units)", **download),
+            pn.widgets.FileDownload(callback=self._report, filename="vibring-report.html",
+                                    label="Report (HTML, prints on one page)", **download),
         ]
         self.refresh(update_url=False)
 
@@ -239,6 +242,10 @@ class Explorer(pn.viewable.Viewer):
 
     def _checks_json(self):
         return io.StringIO(checks_json(self.state.checks))
+
+    def _report(self):
+        s = self.state
+        return io.StringIO(report_html(s.design, s.spectra, s.checks))
 
     def _plotted_csv(self):
         return io.StringIO(plotted_csv(self.state.spectra))

@@ -1,0 +1,221 @@
+"""A printable one-page report of a design: inputs, headline, verdict and checks, and the five
+plots (inline SVG) with their legend. The page's "Report (HTML)" download and ``vibring
+report`` write the same file. Needs neither Panel nor a browser; every text is escaped.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+
+from vibring_core import Design
+from vibring_core.checks import Check, verdict
+from vibring_core.study import Spectra
+
+from app import series, theme
+
+#: Size of one plot [px]; three plots a row fit A4 landscape.
+PLOT_W, PLOT_H = 345, 180
+MARGIN = dict(left=52, right=20, top=22, bottom=34)
+SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
+
+
+def _fmt(v: float) -> str:
+    """A tick label: plain for 0.001 … 99999, else with an exponent."""
+    if v == 0 or 1e-3 <= abs(v) < 1e5:
+        return f"{v:.6g}"
+    return f"{v:.0e}".replace("e+0", "e").replace("e-0", "e-")
+
+
+def _log_ticks(lo: float, hi: float) -> list[float]:
+    return [10.0**k for k in range(math.ceil(math.log10(lo) - 1e-9),
+                                   math.floor(math.log10(hi) + 1e-9) + 1)]
+
+
+def _linear_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
+    span = hi - lo
+    if not span > 0:
+        return [lo]
+    raw = span / n
+    step = 10.0 ** math.floor(math.log10(raw))
+    for m in (1, 2, 2.5, 5, 10):
+        if raw <= m * step:
+            step *= m
+            break
+    start = math.ceil(lo / step) * step
+    return [start + i * step for i in range(int((hi - start) / step + 1e-9) + 1)]
+
+
+def svg_plot(spec: series.PlotSpec, frequency: np.ndarray,
+             lines: list[tuple[np.ndarray, tuple[str, float, str]]],
+             marker_hz: float | None = None) -> str:
+    """One plot as SVG: log frequency axis, ``spec``'s y axis, each line with its style; a
+    gap (NaN) in a line breaks it."""
+    w, h = PLOT_W, PLOT_H
+    x0, x1 = MARGIN["left"], w - MARGIN["right"]
+    y0, y1 = h - MARGIN["bottom"], MARGIN["top"]
+    log_y = spec.y_axis == "log"
+    f_lo, f_hi = float(frequency[0]), float(frequency[-1])
+    y_lo, y_hi = series.axis_range([v for v, _ in lines], log_y) or (0.0, 1.0)
+
+    def px(f):
+        return x0 + (math.log10(f) - math.log10(f_lo)) / (math.log10(f_hi)
+                                                         - math.log10(f_lo)) * (x1 - x0)
+
+    def py(v):
+        if log_y:
+            t = (math.log10(v) - math.log10(y_lo)) / (math.log10(y_hi) - math.log10(y_lo))
+        else:
+            t = (v - y_lo) / (y_hi - y_lo)
+        return y0 + t * (y1 - y0)
+
+    out = [f'<svg class="vr-plot" width="{w}" height="{h}" viewBox="0 0 {w} {h}" '
+           f'role="img" aria-label="{html.escape(spec.title)}" '
+           f'xmlns="http://www.w3.org/2000/svg" font-family="DejaVu Sans, sans-serif">',
+           f'<text x="{x0}" y="14" font-size="11" font-weight="bold">'
+           f'{html.escape(spec.title)}</text>',
+           f'<rect x="{x0}" y="{y1}" width="{x1 - x0}" height="{y0 - y1}" fill="none" '
+           f'stroke="#999" stroke-width="0.8"/>']
+    for f in _log_ticks(f_lo, f_hi):
+        x = px(f)
+        out.append(f'<line x1="{x:.1f}" y1="{y1}" x2="{x:.1f}" y2="{y0}" stroke="#e5e5e5"/>'
+                   f'<text x="{x:.1f}" y="{y0 + 12}" font-size="9" text-anchor="middle">'
+                   f'{_fmt(f)}</text>')
+    y_ticks = _log_ticks(y_lo, y_hi) if log_y else _linear_ticks(y_lo, y_hi)
+    for v in y_ticks:
+        y = py(v)
+        out.append(f'<line x1="{x0}" y1="{y:.1f}" x2="{x1}" y2="{y:.1f}" stroke="#e5e5e5"/>'
+                   f'<text x="{x0 - 4}" y="{y + 3:.1f}" font-size="9" text-anchor="end">'
+                   f'{_fmt(v)}</text>')
+    out.append(f'<text x="{(x0 + x1) / 2}" y="{h - 4}" font-size="10" text-anchor="middle">'
+               'frequency f [Hz]</text>'
+               f'<text x="11" y="{(y0 + y1) / 2}" font-size="10" text-anchor="middle" '
+               f'transform="rotate(-90 11 {(y0 + y1) / 2})">{html.escape(spec.y_label)}</text>')
+    if marker_hz is not None and f_lo <= marker_hz <= f_hi:
+        x = px(marker_hz)
+        out.append(f'<line x1="{x:.1f}" y1="{y1}" x2="{x:.1f}" y2="{y0}" stroke="{theme.GREY}" '
+                   'stroke-dasharray="4 3"/>')
+    out.append(f'<clipPath id="c-{spec.key}"><rect x="{x0}" y="{y1}" width="{x1 - x0}" '
+               f'height="{y0 - y1}"/></clipPath><g clip-path="url(#c-{spec.key})">')
+    for values, (colour, width, dash) in lines:
+        for segment in _segments(frequency, values, log_y):
+            points = " ".join(f"{px(f):.1f},{py(v):.1f}" for f, v in segment)
+            pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
+            out.append(f'<polyline points="{points}" fill="none" stroke="{colour}" '
+                       f'stroke-width="{width}"{pattern}/>')
+    out.append("</g></svg>")
+    return "".join(out)
+
+
+def _segments(frequency, values, log_y: bool, most: int = 400):
+    """Runs of drawable samples (finite, and positive on a log axis), thinned to ``most``."""
+    step = max(1, len(frequency) // most)
+    f, v = frequency[::step], np.asarray(values, dtype=float)[::step]
+    ok = np.isfinite(v) & ((v > 0) if log_y else True)
+    run: list = []
+    for fi, vi, good in zip(f, v, ok):
+        if good:
+            run.append((float(fi), float(vi)))
+        elif run:
+            yield run
+            run = []
+    if run:
+        yield run
+
+
+def _legend() -> str:
+    entries = [(series.DESIGN_STYLE, "this design")]
+    seen = set()
+    for letter, spec in zip("abcde", series.PLOTS):
+        if spec.secondary and spec.secondary.label not in seen:
+            seen.add(spec.secondary.label)
+            entries.append((spec.secondary.style, spec.secondary.label))
+    items = []
+    for (colour, width, dash), label in entries:
+        pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
+        items.append(f'<span class="key"><svg width="22" height="10"><line x1="1" y1="5" '
+                     f'x2="21" y2="5" stroke="{colour}" stroke-width="{width}"{pattern}/>'
+                     f'</svg> {html.escape(label)}</span>')
+    return "".join(items)
+
+
+CSS = """
+@page { size: A4 landscape; margin: 8mm; }
+body { font-family: DejaVu Sans, Verdana, sans-serif; font-size: 10px; color: #222;
+       margin: 0; }
+h1 { font-size: 15px; margin: 0 0 2px 0; color: #0072B2; }
+.sub { color: #555; margin-bottom: 4px; }
+.top { display: flex; gap: 10px; }
+table { border-collapse: collapse; }
+td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
+         vertical-align: top; line-height: 1.25; }
+.inputs td { font-size: 9px; }
+.headline b { font-size: 13px; color: #0072B2; }
+.verdict { font-weight: bold; padding: 2px 6px; border-radius: 3px; display: inline-block; }
+.plots { display: flex; flex-wrap: wrap; gap: 2px 8px; }
+.key { margin-right: 14px; white-space: nowrap; }
+.checks td { font-size: 9px; }
+.status { font-weight: bold; text-transform: uppercase; }
+"""
+
+
+def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
+    """The one-page report as a standalone HTML document (prints on one A4 landscape page)."""
+    m, d = spectra.summary, spectra.derived
+    parameters = type(design).input_parameters()
+    inputs = "".join(
+        f"<tr><td>{html.escape(p.spec.symbol)}</td><td>{html.escape(p.label)}</td>"
+        f"<td>{html.escape(_input_text(p, spectra.inputs[name]))}</td></tr>"
+        for name, p in parameters.items())
+    overall = verdict(checks)
+    status = {"sound": "pass", "sound with warnings": "warn", "not sound": "fail"}[overall]
+    fg, bg = theme.STATUS_COLOURS[status]
+    reduction = ("unbounded baseline (η_b = 0)" if m.ft_reduction_db is None else
+                 f"{m.ft_reduction_db:.2f} dB (baseline {m.baseline_peak_ft_db:.2f} dB)")
+    headline = (f'<b>Peak FT: {m.peak_ft_db:.2f} dB</b> · reduction {reduction} · f_n '
+                f'{m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz target'
+                f' · peak ring η_vr {m.peak_ring_loss_factor:.4f} · peak P_mean '
+                f'{m.peak_power_mean_w * 1e3:.4g} mW · peak ring force '
+                f'{m.peak_radial_force_n:.1f} N')
+    if d.r_l_ohm is not None:
+        headline += (f" · R_L^max {d.r_l_ohm:.4g} Ω · peak stack voltage "
+                     f"{m.peak_stack_voltage_v:.3g} V")
+    rows = "".join(
+        f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
+        f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
+        f'<td>{html.escape(c.message)}</td></tr>' for c in checks)
+    columns = series.columns(spectra)
+    plots = []
+    for spec in series.PLOTS:
+        lines = [(columns[spec.key][line.column], line.style)
+                 for line in reversed(spec.lines)]  # the design on top
+        plots.append(svg_plot(spec, spectra.frequency_hz, lines, d.f_n_target_hz))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>vibring report: Peak FT {m.peak_ft_db:.2f} dB, {html.escape(overall)}</title>
+<style>{CSS}</style></head><body>
+<h1>Vibration-ring design report</h1>
+<div class="sub">vibring · model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final
+Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
+<div class="headline">{headline}</div>
+<div class="top">
+<table class="inputs"><tr><th colspan="3">Inputs</th></tr>{inputs}</table>
+<div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">
+Verdict: {html.escape(overall)}</div>
+<table class="checks">{rows}</table></div>
+</div>
+<div class="legend">{_legend()}<span class="key">- - target β·f_n,b</span></div>
+<div class="plots">{"".join(plots)}</div>
+</body></html>
+"""
+
+
+def _input_text(p, value) -> str:
+    if value is None:
+        return "none"
+    unit = p.spec.unit
+    text = repr(value) if isinstance(value, int) else f"{value:.6g}"
+    return text if unit == "-" else f"{text} {unit}"

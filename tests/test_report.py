@@ -1,0 +1,71 @@
+"""The printable one-page report: the same file from the page and from `vibring report`."""
+
+import re
+
+import pytest
+
+from app.cli import main
+from app.explorer import Explorer
+from app.report import report_html
+from app.series import PLOTS
+from vibring_core import Design, compute_spectra, design_checks
+from vibring_core.checks import verdict
+
+
+def _report(design):
+    spectra = compute_spectra(design)
+    return report_html(design, spectra, design_checks(design, spectra)), spectra
+
+
+def test_the_report_holds_inputs_headline_verdict_checks_and_five_plots():
+    design = Design(kappa=0.9, capacitance=1.6e-6)
+    text, spectra = _report(design)
+    for name, p in Design.input_parameters().items():
+        assert f"<td>{p.label}</td>" in text, name
+    assert f"Peak FT: {spectra.summary.peak_ft_db:.2f} dB" in text
+    assert f"R_L^max {spectra.derived.r_l_ohm:.4g} Ω" in text
+    checks = design_checks(design, spectra)
+    assert f"Verdict: {verdict(checks)}" in text
+    for c in checks:
+        assert c.title in text
+    assert text.count("<svg class=\"vr-plot\"") == len(PLOTS) == 5
+    for spec in PLOTS:
+        assert spec.title in text
+    assert len(re.findall(r"<polyline ", text)) >= 8, "design and secondary lines drawn"
+    assert "this design" in text and "no ring" in text, "a legend"
+    assert not re.search(r"\b(nan|inf|infinity)\b", text, re.IGNORECASE)
+
+
+def test_an_unbounded_baseline_is_a_gap_in_the_report_not_a_number():
+    from test_properties import EXACT_RESONANCE
+
+    text, _ = _report(Design(**EXACT_RESONANCE))
+    assert "unbounded baseline" in text
+    assert not re.search(r"\b(nan|inf|infinity)\b", text, re.IGNORECASE)
+
+
+def test_the_page_download_is_the_cli_report(tmp_path, capsys):
+    e = Explorer(query={"kappa": [b"0.8"], "capacitance": [b"1e-06"]})
+    from_page = e._report().getvalue()
+    target = tmp_path / "design.html"
+    assert main(["report", "--kappa", "0.8", "--capacitance", "1e-6", "--output",
+                 str(target)]) == 0
+    assert target.read_text(encoding="utf-8") == from_page
+
+
+def test_report_bad_input_is_one_line(capsys):
+    assert main(["report", "--kappa", "2"]) == 2
+    assert capsys.readouterr().err.startswith("vibring: error: kappa must be in")
+
+
+@pytest.mark.browser
+def test_the_report_prints_on_one_a4_page(chromium, tmp_path):
+    text, _ = _report(Design(kappa=0.9, capacitance=1.6e-6))
+    path = tmp_path / "r.html"
+    path.write_text(text, encoding="utf-8")
+    page = chromium.new_page()
+    page.goto(path.as_uri())
+    pdf = page.pdf(landscape=True, format="A4")
+    page.close()
+    pages = len(re.findall(rb"/Type\s*/Page[^s]", pdf))
+    assert pages == 1, f"{pages} pages"
