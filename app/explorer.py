@@ -9,6 +9,7 @@ import html
 import io
 import logging
 import urllib.parse
+import weakref
 
 import panel as pn
 import param
@@ -39,9 +40,13 @@ class Explorer(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=ExplorerState)
 
+    #: Every explorer alive in this process (weakly held): a closed session's must go.
+    live: "weakref.WeakSet[Explorer]" = weakref.WeakSet()
+
     def __init__(self, query: dict | None = None, **params):
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
+        Explorer.live.add(self)
         self._url_callback = None
         if query:  # a shared link: keep every valid value, explain every rejected one
             values, errors = parse_query(query, type(self.state.design))
@@ -291,7 +296,6 @@ def create_app() -> pn.template.BaseTemplate:
     pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     internals.install_stylesheet_fix(pn.state.curdoc)
-    memory.install(pn.state)
     try:
         explorer = Explorer(query=query)
     except Exception:  # never a traceback in the page: the default design, and why
@@ -301,6 +305,8 @@ def create_app() -> pn.template.BaseTemplate:
         explorer.state.errors = {first: "The link could not be applied; showing the default "
                                         "design."}
         explorer.controls.show_errors(explorer.state.errors)
+    widgets = list(explorer.controls.widgets.values())
+    memory.install(pn.state, release=lambda: internals.release_links(widgets))
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
     # again, and 22 roots cost ~0.3 s more per session than 7.

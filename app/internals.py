@@ -227,6 +227,38 @@ def install_request_limits() -> None:
     per_app_patterns[i] = (per_app_patterns[i][0], BoundedDocHandler, *per_app_patterns[i][2:])
 
 
+# -- 5. Panel: a closed session's jslinks are released (``panel.links.Callback.registry``) --------
+def check_link_registry() -> None:
+    """``panel.links.Callback.registry`` is the weak-key dict of jslinks Panel 1.9 keeps."""
+    import weakref
+
+    from panel.links import Callback
+
+    if not isinstance(getattr(Callback, "registry", None), weakref.WeakKeyDictionary):
+        raise InternalChanged("panel.links.Callback.registry is gone or no longer weak-keyed")
+
+
+def release_links(widgets) -> int:
+    """Drop the jslinks of ``widgets`` (and their parts) from Panel's global registry; returns
+    how many entries went.
+
+    Panel's ``EditableFloatSlider`` links its parts in the browser with ``jslink``; the
+    registry holds each link under its source widget *weakly*, but the link holds the source
+    strongly, so the entry never goes, and with it every session's explorer stays alive
+    (4-6 MB a page view, measured). Called when a session closes.
+    """
+    if not _enabled("panel", "release_links"):
+        return 0
+    from panel.links import Callback
+
+    gone = 0
+    for widget in widgets:
+        for part in widget.select(pn.widgets.Widget):
+            if Callback.registry.pop(part, None) is not None:
+                gone += 1
+    return gone
+
+
 def check_all() -> None:
     """Raise :class:`InternalChanged` unless every internal used here is as tested (the
     BokehJS one is checked in the browser by the tests)."""
@@ -236,3 +268,4 @@ def check_all() -> None:
     check_debounce()
     check_html_update()
     check_doc_route()
+    check_link_registry()

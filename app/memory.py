@@ -26,10 +26,20 @@ def collect_closed_session(session_context) -> None:
     gc.freeze()
 
 
-def install(state) -> None:
-    """Register both with Panel for the current session (``pn.state``); no-op outside one."""
+def install(state, release=None) -> None:
+    """Register both with Panel for the current session (``pn.state``); no-op outside one.
+
+    ``release`` is called when the session closes, before the collection: it drops what
+    would keep the session's objects alive (see :func:`app.internals.release_links`).
+    """
     doc = state.curdoc
     if doc is None or doc.session_context is None:
         return
     state.onload(freeze_built_objects)
-    state.on_session_destroyed(collect_closed_session)
+
+    def closed(session_context):
+        if release is not None:
+            release()
+        collect_closed_session(session_context)
+
+    state.on_session_destroyed(closed)

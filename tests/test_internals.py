@@ -107,3 +107,23 @@ def test_the_lowest_versions_ci_runs_are_the_declared_lower_bounds():
     for dep in deps:
         name, low = re.match(r"([a-z]+)>=([\d.]+)", dep).groups()
         assert lowest[name].startswith(low), (name, low, lowest[name])
+
+
+def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
+    import gc
+    import weakref
+
+    from panel.links import Callback
+
+    from app.explorer import Explorer
+
+    explorer = Explorer()
+    widgets = list(explorer.controls.widgets.values())
+    parts = [p for w in widgets for p in w.select(pn.widgets.Widget)]
+    assert any(p in Callback.registry for p in parts), "the editable sliders jslink their parts"
+    assert internals.release_links(widgets) >= 9
+    assert not any(p in Callback.registry for p in parts)
+    ref = weakref.ref(explorer)
+    del explorer, widgets, parts
+    gc.collect()
+    assert ref() is None, "nothing else keeps a closed explorer alive"

@@ -1,0 +1,73 @@
+"""Sessions come and go without leaking: a closed session's explorer is freed."""
+
+import gc
+import time
+import urllib.request
+
+import pytest
+
+from app.explorer import Explorer
+from app.headless import free_port, wait_until_live
+
+pytestmark = pytest.mark.browser
+
+
+def _live() -> int:
+    return len(Explorer.live)
+
+
+@pytest.fixture
+def quick_expiry_server():
+    """The explorer's server with sessions that expire 0.5 s after they go unused."""
+    from app.server import make_server
+
+    port = free_port()
+    server = make_server(port, threaded=True, unused_session_lifetime_milliseconds=500,
+                         check_unused_sessions_milliseconds=200)
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness")
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.stop()
+        server.join(timeout=10)
+
+
+def _wait_for(predicate, timeout=20.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        gc.collect()
+        if predicate():
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def test_page_views_without_a_websocket_leave_no_explorer_behind(quick_expiry_server):
+    """Plain GETs build a session each (the explorer included); once they expire, every
+    one of them is freed (they once stayed forever: ~4-6 MB a page view)."""
+    before = _live()
+    for views in (4, 8):  # the count must not grow with the number of page views
+        most = 0
+        for _ in range(views):
+            with urllib.request.urlopen(quick_expiry_server + "/", timeout=30) as r:
+                assert r.status == 200
+            most = max(most, _live() - before)
+        assert most >= 1, "a page view builds an explorer"
+        # At most the latest session's explorer lingers (the server keeps a reference to its
+        # last request's session until the next one); before the fix all of them stayed.
+        assert _wait_for(lambda: _live() <= before + 1), (
+            f"{_live() - before} explorers left after {views} page views")
+
+
+def test_browser_sessions_closed_are_freed(chromium, quick_expiry_server):
+    from app.headless import wait_for_render
+
+    before = _live()
+    context = chromium.new_context()
+    for _ in range(3):
+        page = context.new_page()
+        page.goto(quick_expiry_server + "/")
+        wait_for_render(page)
+        page.close()
+    context.close()
+    assert _wait_for(lambda: _live() <= before), f"{_live() - before} explorers leaked"
