@@ -10,6 +10,8 @@ update path, so closed sessions do not leak.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import gc
 
 
@@ -18,12 +20,28 @@ def freeze_built_objects() -> None:
     gc.freeze()
 
 
+def _malloc_trim():
+    """glibc's ``malloc_trim``, or ``None`` (another C library)."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return libc.malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+_TRIM = _malloc_trim()
+
+
 def collect_closed_session(session_context) -> None:
     """After a session closes: collect everything once (its objects included), then exempt the
-    survivors again."""
+    survivors again, and hand the freed heap back to the system (glibc ``malloc_trim``: the
+    allocator otherwise keeps it, and the server's memory would not come back after a room
+    has left)."""
     gc.unfreeze()
     gc.collect()
     gc.freeze()
+    if _TRIM is not None:
+        _TRIM(0)
 
 
 def install(state, release=None) -> None:

@@ -281,6 +281,11 @@ class SpectraPlots(pn.viewable.Viewer):
         self.eta_max_span.location = self.eta_max_label.y = spectra.derived.eta_max
         self.eta_vr_span.location = self.eta_vr_label.y = spectra.derived.eta_vr_max
         self.eta_max_label.x = self.eta_vr_label.x = float(f[0]) * 1.15
+        # With α = 0 the two levels coincide: the second label goes above its line.
+        together = spectra.derived.eta_vr_max >= 0.97 * spectra.derived.eta_max
+        offset = 4 if together else -14
+        if self.eta_vr_label.y_offset != offset:
+            self.eta_vr_label.y_offset = offset
         band = (float(f[0]), float(f[-1]))
         if (self.x_range.reset_start, self.x_range.reset_end) != band:
             # A new band: show it (a user's zoom within the old band is not kept).

@@ -54,7 +54,7 @@ def derived_html(s: Spectra) -> str:
     ]
     if d.r_l_ohm is not None:
         rows.append(("R_L^max", "load resistance (eq 30)", f"{d.r_l_ohm:.4g} Ω"))
-    body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right'>{c}</td>"
+    body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right;white-space:nowrap'>{c}</td>"
                    "</tr>" for a, b, c in rows)
     return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Design numbers '
             '(Table 10 steps 2-5)</div><table class="vr-checks">' + body + "</table>")

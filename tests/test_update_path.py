@@ -210,3 +210,13 @@ def test_plot_png_export_has_a_file_name_not_a_prompt(explorer):
     for key, fig in explorer.plots.figures.items():
         (tool,) = fig.select(type=SaveTool)
         assert tool.filename == f"vibring-{key}"
+
+
+def test_the_loss_factor_labels_do_not_overlap_when_alpha_is_zero(explorer):
+    plots = explorer.plots
+    assert plots.eta_vr_label.y_offset == plots.eta_max_label.y_offset == -14
+    explorer.controls.widgets["alpha"].value = 0.0  # (1−α)η^max = η^max
+    assert plots.eta_vr_label.y == plots.eta_max_label.y
+    assert plots.eta_vr_label.y_offset != plots.eta_max_label.y_offset
+    explorer.controls.widgets["alpha"].value = 0.3
+    assert plots.eta_vr_label.y_offset == -14
