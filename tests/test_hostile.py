@@ -60,20 +60,22 @@ def _open(page, url, query: dict | str):
     wait_for_render(page)
 
 
-@pytest.mark.parametrize("key,payload", [("kappa", p) for p in PAYLOADS]
-                         + [("capacitance", PAYLOADS[0]), ("points", PAYLOADS[2])])
-def test_a_crafted_link_runs_no_script_and_shows_the_text_literally(page, explorer_url,
-                                                                    payload, key):
+def test_a_crafted_link_runs_no_script_and_shows_the_text_literally(page, explorer_url):
+    """One link carrying a script, img and attribute payload in each of several keys (slider
+    inputs, an optional number box, the integer box): none runs, each shows as text."""
+    keys = ["kappa", "beta", "link_angle", "f_nb", "capacitance", "points", "f_max"]
+    query = dict(zip(keys, PAYLOADS + PAYLOADS))
     dialogs = []
     page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
-    _open(page, explorer_url, {key: payload, "alpha": "0.3"})
+    _open(page, explorer_url, {**query, "alpha": "0.3"})
     page.wait_for_timeout(300)
-    assert page.evaluate("() => window.__pwned === undefined"), "the payload ran"
+    assert page.evaluate("() => window.__pwned === undefined"), "a payload ran"
     assert dialogs == []
     assert page.evaluate(INJECTED) == []
     text = page.evaluate(ALL_TEXT)
-    assert f"Link value {key}: must be" in text
-    assert payload[:20] in text, "shown as text, not markup"
+    for key, payload in query.items():
+        assert f"Link value {key}: must be" in text, key
+        assert payload[:20] in text, f"{key}: shown as text, not markup"
     expected = compute_spectra(Design(alpha=0.3)).summary.peak_ft_db
     assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"
 
@@ -149,7 +151,7 @@ def _set_model(page, name: str, value):
         }""", [sliders.index(name), value, len(sliders)])
 
 
-@pytest.mark.parametrize("name,value,message", [
+WEBSOCKET_VALUES = [
     ("k_b", -50.0, "k_b must be in [1e-06, 1e+07] N/µm; got -50 N/µm"),
     ("k_b", 2e7, "k_b must be in [1e-06, 1e+07] N/µm; got 2e+07 N/µm"),
     ("kappa", 1e-300, "kappa must be in [0.001, 0.999]; got 1e-300"),
@@ -157,21 +159,29 @@ def _set_model(page, name: str, value):
     ("points", "2.5", "points must be an integer in [2, 100000]; got '2.5'"),
     ("capacitance", "abc", "capacitance must be a number in [1e-06, 1e+06] µF; got 'abc'"),
     ("f_min", 20_000.0, "f_min must be less than f_max"),
-])
-def test_values_sent_through_the_websocket_are_validated_on_the_server(page, explorer_url,
-                                                                       name, value, message):
+]
+
+
+def test_values_sent_through_the_websocket_are_validated_on_the_server(page, explorer_url):
+    """Each value is refused with the message the page gives, the design stays, and the
+    session goes on (one page, the values in turn)."""
     _open(page, explorer_url, {})
     before = page.locator("#peak-ft").inner_text()
-    assert _set_model(page, name, value)
-    page.get_by_text(message).wait_for(timeout=10_000)
-    assert page.locator("#peak-ft").inner_text() == before
-    # The session is not poisoned: a good move still works.
-    handle = page.locator(".noUi-handle").nth(1)  # α
-    handle.focus()
-    page.keyboard.press("ArrowRight")
-    expected = compute_spectra(Design(alpha=0.21)).summary.peak_ft_db
-    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
-    assert page.get_by_text(message).count() == 0, "the old message cleared"
+    alpha = 0.2
+    for name, value, message in WEBSOCKET_VALUES:
+        assert _set_model(page, name, value)
+        page.get_by_text(message).wait_for(timeout=10_000)
+        assert page.locator("#peak-ft").inner_text() == before, name
+        # The session is not poisoned: a good move still works, and the message goes.
+        handle = page.locator(".noUi-handle").nth(1)  # α
+        handle.focus()
+        page.keyboard.press("ArrowRight")
+        alpha = round(alpha + 0.01, 2)
+        expected = compute_spectra(Design(alpha=alpha)).summary.peak_ft_db
+        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+            timeout=10_000)
+        assert page.get_by_text(message).count() == 0, "the old message cleared"
+        before = page.locator("#peak-ft").inner_text()
     assert "Traceback" not in page.evaluate(ALL_TEXT)
 
 

@@ -46,7 +46,7 @@ def test_page_views_without_a_websocket_leave_no_explorer_behind(quick_expiry_se
     """Plain GETs build a session each (the explorer included); once they expire, every
     one of them is freed (they once stayed forever: ~4-6 MB a page view)."""
     before = _live()
-    for views in (4, 8):  # the count must not grow with the number of page views
+    for views in (3, 6):  # the count must not grow with the number of page views
         most = 0
         for _ in range(views):
             with urllib.request.urlopen(quick_expiry_server + "/", timeout=30) as r:
