@@ -307,10 +307,7 @@ def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> 
         return int(exc.code or 0)
     try:
         return args.func(args)
-    except ValueError as exc:  # bad input, OutputError included
-        print(f"vibring: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except MissingDependency as exc:
+    except (ValueError, MissingDependency) as exc:  # bad input, OutputError included
         print(f"vibring: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

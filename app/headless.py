@@ -54,12 +54,13 @@ def wait_until_live(url: str, timeout: float = 30.0) -> None:
 
 
 @contextlib.contextmanager
-def served_explorer(port: int | None = None):
-    """Serve the explorer in a background thread; yields its base URL."""
+def served_explorer(port: int | None = None, **options):
+    """Serve the explorer in a background thread; yields its base URL. ``options`` go to
+    :func:`app.server.make_server`."""
     from app.server import make_server
 
     port = port or free_port()
-    server = make_server(port, threaded=True)
+    server = make_server(port, threaded=True, **options)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"

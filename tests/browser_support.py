@@ -16,3 +16,29 @@ def require_chromium():
     if REQUIRE:
         pytest.fail(f"VIBRING_REQUIRE_BROWSER is set but Chromium is missing at {path}")
     pytest.skip(f"Chromium not found at {path} (set VIBRING_CHROMIUM)")
+
+
+def set_box(page, name: str, value):
+    """Set the value of design input ``name``'s number box in the browser's model: the change
+    travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
+    box is a Spinner model (in the order of declaration), a number box a TextInput (found by
+    its label). Returns whether the box was found."""
+    from app.controls import label
+    from vibring_core import Design
+
+    params = Design.input_parameters()
+    if params[name].spec.control == "box":
+        return page.evaluate(
+            """([title, value]) => {
+              const box = [...Bokeh.documents[0].all_models].find(
+                m => m.type === 'panel.models.widgets.TextInput' && m.title === title);
+              box.value = value;
+              return true
+            }""", [label(params[name]), str(value)])
+    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
+    return page.evaluate(
+        """([index, value, count]) => {
+          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
+          boxes[index].value = value;
+          return boxes.length === count
+        }""", [sliders.index(name), value, len(sliders)])

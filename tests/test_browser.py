@@ -4,6 +4,7 @@ import json
 import urllib.parse
 
 import pytest
+from browser_support import set_box
 
 from app.headless import wait_for_render
 from vibring_core import Design, compute_spectra
@@ -183,29 +184,7 @@ def test_fast_drag_ends_on_the_released_value(page, explorer_url):
 
 
 # -- the explorer never misleads -------------------------------------------------------------------
-def _spinner(page, name: str, value):
-    """Set the value of design input ``name``'s number box in the browser's model: the change
-    travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
-    box is a Spinner model (in the order of declaration), a number box a TextInput (found by
-    its label)."""
-    from app.controls import label
-
-    params = Design.input_parameters()
-    if params[name].spec.control == "box":
-        return page.evaluate(
-            """([title, value]) => {
-              const box = [...Bokeh.documents[0].all_models].find(
-                m => m.type === 'panel.models.widgets.TextInput' && m.title === title);
-              box.value = value;
-              return true
-            }""", [label(params[name]), str(value)])
-    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
-    return page.evaluate(
-        """([index, value, count]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
-          boxes[index].value = value;
-          return boxes.length === count
-        }""", [sliders.index(name), value, len(sliders)])
+_spinner = set_box
 
 
 def _text_box(page, name, text):

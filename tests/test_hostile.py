@@ -6,6 +6,7 @@ import urllib.parse
 import urllib.request
 
 import pytest
+from browser_support import set_box
 
 from app.headless import wait_for_render
 from vibring_core import Design, compute_spectra
@@ -126,29 +127,7 @@ def test_an_over_long_link_gets_a_clean_4xx(explorer_url, query, status):
         assert r.status == 200
 
 
-def _set_model(page, name: str, value):
-    """Set the value of design input ``name``'s number box in the browser's model: the change
-    travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
-    box is a Spinner model (in the order of declaration), a number box a TextInput (found by
-    its label)."""
-    from app.controls import label
-
-    params = Design.input_parameters()
-    if params[name].spec.control == "box":
-        return page.evaluate(
-            """([title, value]) => {
-              const box = [...Bokeh.documents[0].all_models].find(
-                m => m.type === 'panel.models.widgets.TextInput' && m.title === title);
-              box.value = value;
-              return true
-            }""", [label(params[name]), str(value)])
-    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
-    return page.evaluate(
-        """([index, value, count]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
-          boxes[index].value = value;
-          return boxes.length === count
-        }""", [sliders.index(name), value, len(sliders)])
+_set_model = set_box
 
 
 WEBSOCKET_VALUES = [
@@ -217,6 +196,9 @@ def test_a_foreign_websocket_origin_is_refused(explorer_url):
     assert "403" in str(info.value) or "Forbidden" in str(info.value)
 
 
+# Tornado's client leaves its socket to the collector when the server drops it mid-write.
+@pytest.mark.filterwarnings("ignore::ResourceWarning",
+                            "ignore::pytest.PytestUnraisableExceptionWarning")
 def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
     """Bokeh accepts 20 MB by default; the explorer's server closes a connection that sends
     more than 1 MB (its own messages are a few kB)."""
@@ -252,8 +234,16 @@ def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
                 return False  # still open, waiting for a proper message
             finally:
                 conn.close()
+                stream = getattr(conn, "stream", None)
+                if stream is not None:
+                    stream.close()
             return False
-        return asyncio.run(go())
+        try:
+            return asyncio.run(go())
+        finally:
+            import gc
+
+            gc.collect()  # any socket Tornado's client left behind is closed here, not later
 
     def parse_errors():
         return sum("failed to parse a message" in r.getMessage() for r in caplog.records)

@@ -7,7 +7,6 @@ import urllib.request
 import pytest
 
 from app.explorer import Explorer
-from app.headless import free_port, wait_until_live
 
 pytestmark = pytest.mark.browser
 
@@ -18,18 +17,13 @@ def _live() -> int:
 
 @pytest.fixture
 def quick_expiry_server():
-    """The explorer's server with sessions that expire 0.5 s after they go unused."""
-    from app.server import make_server
+    """The explorer's server with sessions that expire 3 s after they go unused (long enough
+    to see each page view's explorer alive, short enough for a quick test)."""
+    from app.headless import served_explorer
 
-    port = free_port()
-    server = make_server(port, threaded=True, unused_session_lifetime_milliseconds=500,
-                         check_unused_sessions_milliseconds=200)
-    try:
-        wait_until_live(f"http://127.0.0.1:{port}/liveness")
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.stop()
-        server.join(timeout=10)
+    with served_explorer(unused_session_lifetime_milliseconds=3000,
+                         check_unused_sessions_milliseconds=250) as url:
+        yield url
 
 
 def _wait_for(predicate, timeout=20.0):
