@@ -14,10 +14,11 @@ import weakref
 import panel as pn
 import param
 
+from vibring_core.design import Design
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, theme
-from app.controls import Controls
+from app.controls import Controls, label
 from app.internals import LiveHTML
 from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
@@ -296,6 +297,8 @@ def create_app() -> pn.template.BaseTemplate:
     pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     internals.install_stylesheet_fix(pn.state.curdoc)
+    internals.label_slider_handles(pn.state.curdoc, [
+        label(p) for p in Design.input_parameters().values() if p.spec.control == "slider"])
     try:
         explorer = Explorer(query=query)
     except Exception:  # never a traceback in the page: the default design, and why

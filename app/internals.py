@@ -259,6 +259,43 @@ def release_links(widgets) -> int:
     return gone
 
 
+# -- 6. BokehJS: names for the slider handles (noUiSlider's ``.noUi-handle``) --------------------
+#: Marker set on each labelled handle (tests look for it).
+LABELLED = "data-vibring-label"
+
+LABEL_SLIDER_HANDLES = """
+const labels = LABELS
+let tries = 0
+const label = () => {
+  const handles = []
+  const walk = (root) => {
+    for (const el of root.querySelectorAll('*')) {
+      if (el.classList.contains('noUi-handle')) handles.push(el)
+      if (el.shadowRoot) walk(el.shadowRoot)
+    }
+  }
+  walk(document)
+  if (handles.length < labels.length && tries++ < 100) { setTimeout(label, 100); return }
+  handles.slice(0, labels.length).forEach((h, i) => {
+    h.setAttribute('aria-label', labels[i])
+    h.setAttribute('MARKER', '1')
+  })
+}
+label()
+""".replace("MARKER", LABELLED)
+
+
+def label_slider_handles(doc: Document | None, labels: list[str]) -> None:
+    """Give each slider handle its control's name for screen readers (Bokeh's sliders render
+    noUiSlider handles with ``role=slider`` and no name), in the order of the sliders."""
+    if doc is None or not _enabled("bokeh", "slider handle labels"):
+        return
+    import json
+
+    code = LABEL_SLIDER_HANDLES.replace("LABELS", json.dumps(labels))
+    doc.js_on_event("document_ready", CustomJS(code=code))
+
+
 def check_all() -> None:
     """Raise :class:`InternalChanged` unless every internal used here is as tested (the
     BokehJS one is checked in the browser by the tests)."""

@@ -268,3 +268,19 @@ def test_named_designs_in_the_page(page, explorer_url):
         ".filter(r => r.visible && r.data_source.name === 'source_ft').length")
     assert visible == 3, "ring, baseline and the named design"
     assert page.console_errors == []
+
+
+def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, explorer_url):
+    """Bokeh's slider handles have role=slider and no name: each gets its control's label, so
+    a screen reader (and Playwright's role query) finds "κ, stack coupling factor [-]"."""
+    from app.controls import label
+
+    _open(page, explorer_url)
+    sliders = [p for p in Design.input_parameters().values() if p.spec.control == "slider"]
+    for p in sliders:
+        page.get_by_role("slider", name=label(p), exact=True).wait_for(timeout=10_000)
+    handle = page.get_by_role("slider", name=label(Design.param["alpha"]), exact=True)
+    handle.focus()
+    page.keyboard.press("ArrowRight")
+    expected = compute_spectra(Design(alpha=0.21)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
