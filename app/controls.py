@@ -24,7 +24,7 @@ from vibring_core.validation import format_range
 
 from app import theme
 from app.internals import respond_immediately
-from app.links import option_flag, parse_number, quoted
+from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
 def label(p: param.Parameter) -> str:
@@ -52,13 +52,9 @@ def description(p: param.Parameter) -> str:
     return f"{p.doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
 
 
-def is_integer(p: param.Parameter) -> bool:
-    return isinstance(p, param.Integer)
-
-
 def to_display(p: param.Parameter, value):
     """SI value → the control's value (display units)."""
-    if value is None or is_integer(p):
+    if value is None or is_integer_parameter(p):
         return value
     return value / p.spec.display_factor
 
@@ -68,7 +64,7 @@ def to_si(p: param.Parameter, value):
     digits (0.75, not 0.7499999999999999), which keeps any typed value's precision."""
     if value is None:
         return None
-    if is_integer(p):
+    if is_integer_parameter(p):
         return int(value)
     value = float(value)
     if math.isfinite(value):
@@ -95,7 +91,7 @@ def box_text(p: param.Parameter, value) -> str:
     shown = to_display(p, value)
     if shown is None:
         return ""
-    return str(shown) if is_integer(p) else f"{shown:.12g}"
+    return str(shown) if is_integer_parameter(p) else f"{shown:.12g}"
 
 
 def box_value(p: param.Parameter, text: str):
@@ -105,7 +101,7 @@ def box_value(p: param.Parameter, text: str):
     if text == "":
         return None
     try:
-        return parse_number(text, is_integer(p))
+        return parse_number(text, is_integer_parameter(p))
     except ValueError:
         return text
 
@@ -225,7 +221,7 @@ class Controls(pn.viewable.Viewer):
             if received is None:
                 return f"{name} needs a value in {display_range(p)}"
             if isinstance(received, str):
-                what = "an integer" if is_integer(p) else "a number"
+                what = "an integer" if is_integer_parameter(p) else "a number"
                 return f"{name} must be {what} in {display_range(p)}; got {quoted(received)}"
         if p.spec.display_factor == 1.0:
             return message

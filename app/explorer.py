@@ -23,7 +23,7 @@ from app.internals import LiveHTML
 from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
 from app.named import to_json as named_to_json
-from app.plots import SpectraPlots
+from app.plots import NAMED, SpectraPlots
 from app.report import report_html
 from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
@@ -200,13 +200,12 @@ class Explorer(pn.viewable.Viewer):
         """Redraw everything from the state in one batched update (last good state)."""
         s = self.state
         with pn.io.hold():
-            named = s.named_overlays()
-            self.plots.update(s.spectra, {**s.overlays(), **named}, s.reference_spectra())
+            named = s.named_results()
+            traces = dict(zip(NAMED, ((name, spectra) for name, (spectra, _) in named.items())))
+            self.plots.update(s.spectra, {**s.overlays(), **traces}, s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
             if named or self.named_table.visible:
-                checks = s.named_checks()
-                table = named_table_html(s.spectra, s.checks, {
-                    name: (sp, checks[name]) for name, sp in named.values()})
+                table = named_table_html(s.spectra, s.checks, named)
                 if self.named_table.object != table:
                     self.named_table.object = table
                 self.named_table.visible = bool(named)

@@ -14,6 +14,7 @@ relies on something the libraries do not promise. Each has:
 
 from __future__ import annotations
 
+import functools
 import html
 import inspect
 import logging
@@ -43,9 +44,14 @@ def parse_version(text: str) -> tuple[int, int]:
 def tested(package: str) -> bool:
     """Whether the installed ``package`` (panel or bokeh) is a version the workarounds were
     tested on."""
-    installed = parse_version({"panel": pn.__version__, "bokeh": bokeh.__version__}[package])
+    return _in_range(package, pn.__version__ if package == "panel" else bokeh.__version__)
+
+
+@functools.lru_cache(maxsize=None)
+def _in_range(package: str, version: str) -> bool:
+    # Cached: LiveHTML asks on every slider move.
     low, high = TESTED[package]
-    return low <= installed < high
+    return low <= parse_version(version) < high
 
 
 _warned: set[str] = set()

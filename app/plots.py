@@ -14,7 +14,7 @@ from vibring_core.study import Spectra
 
 from app import series, theme
 from app.named import MAX_NAMED
-from app.series import DESIGN_STYLE, SECONDARY_WIDTH, PlotSpec
+from app.series import PlotSpec, swatch
 
 OVERLAYS = ("p0", "p1", "p2")
 REFERENCE = "ref"
@@ -27,28 +27,13 @@ OVERLAY_STYLES[REFERENCE] = (theme.REFERENCE_COLOUR, 2.0, "dashed")
 NAMED = tuple(f"n{i}" for i in range(MAX_NAMED))
 NAMED_STYLES = {name: (colour, 1.8, "dashdot") for name, colour in
                 zip(NAMED, theme.NAMED_COLOURS)}
-SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
 ALL_STYLES = {**OVERLAY_STYLES, **NAMED_STYLES}
-
-
-def swatch(colour: str, width: float, dash: str) -> str:
-    """A short line in SVG, drawn like the plotted line."""
-    pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
-    return (f'<svg width="22" height="10" style="vertical-align:middle" aria-hidden="true">'
-            f'<line x1="1" y1="5" x2="21" y2="5" stroke="{colour}" stroke-width="{width}"'
-            f'{pattern}/></svg>')
 
 
 def legend_html(overlays: dict[str, str]) -> str:
     """One legend for all five plots: the design, the secondary lines of the plots that have
     them, and the overlays shown (``name → label``; labels are escaped)."""
-    entries = [(DESIGN_STYLE, "this design (ring)")]
-    seconds: dict = {}
-    for letter, spec in zip("abcde", series.PLOTS):
-        if spec.secondary:
-            seconds.setdefault((spec.secondary.label, spec.secondary.style), []).append(letter)
-    for (label, style), plots in seconds.items():
-        entries.append((style, f"{label} ({', '.join(plots)})"))
+    entries = series.legend_entries()
     entries += [(ALL_STYLES[name], label) for name, label in overlays.items()]
     items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
                     for style, text in entries)

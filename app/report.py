@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from vibring_core import Design
-from vibring_core.checks import Check, verdict
+from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import series, theme
@@ -19,7 +19,6 @@ from app import series, theme
 #: Size of one plot [px]; three plots a row fit A4 landscape.
 PLOT_W, PLOT_H = 345, 180
 MARGIN = dict(left=52, right=20, top=22, bottom=34)
-SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
 
 
 def _fmt(v: float) -> str:
@@ -102,9 +101,8 @@ def svg_plot(spec: series.PlotSpec, frequency: np.ndarray,
     for values, (colour, width, dash) in lines:
         for segment in _segments(frequency, values, log_y):
             points = " ".join(f"{px(f):.1f},{py(v):.1f}" for f, v in segment)
-            pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
             out.append(f'<polyline points="{points}" fill="none" stroke="{colour}" '
-                       f'stroke-width="{width}"{pattern}/>')
+                       f'stroke-width="{width}"{series.dash_attribute(dash)}/>')
     out.append("</g></svg>")
     return "".join(out)
 
@@ -126,19 +124,8 @@ def _segments(frequency, values, log_y: bool, most: int = 400):
 
 
 def _legend() -> str:
-    entries = [(series.DESIGN_STYLE, "this design")]
-    seen = set()
-    for letter, spec in zip("abcde", series.PLOTS):
-        if spec.secondary and spec.secondary.label not in seen:
-            seen.add(spec.secondary.label)
-            entries.append((spec.secondary.style, spec.secondary.label))
-    items = []
-    for (colour, width, dash), label in entries:
-        pattern = f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
-        items.append(f'<span class="key"><svg width="22" height="10"><line x1="1" y1="5" '
-                     f'x2="21" y2="5" stroke="{colour}" stroke-width="{width}"{pattern}/>'
-                     f'</svg> {html.escape(label)}</span>')
-    return "".join(items)
+    return "".join(f'<span class="key">{series.swatch(*style)} {html.escape(text)}</span>'
+                   for style, text in series.legend_entries())
 
 
 CSS = """
@@ -170,7 +157,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
         f"<td>{html.escape(_input_text(p, spectra.inputs[name]))}</td></tr>"
         for name, p in parameters.items())
     overall = verdict(checks)
-    status = {"sound": "pass", "sound with warnings": "warn", "not sound": "fail"}[overall]
+    status = VERDICT_STATUS[overall]
     fg, bg = theme.STATUS_COLOURS[status]
     reduction = ("unbounded baseline (η_b = 0)" if m.ft_reduction_db is None else
                  f"{m.ft_reduction_db:.2f} dB (baseline {m.baseline_peak_ft_db:.2f} dB)")

@@ -79,6 +79,22 @@ def stack_stiffness_n_per_um(s: Spectra) -> np.ndarray:
     return s.stack_stiffness.real / N_PER_UM
 
 
+#: SVG ``stroke-dasharray`` of each Bokeh line dash, for legends and the report's plots.
+SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
+
+
+def dash_attribute(dash: str) -> str:
+    """`` stroke-dasharray="…"`` for an SVG line drawn like Bokeh's ``dash`` (empty if solid)."""
+    return f' stroke-dasharray="{SVG_DASH[dash]}"' if SVG_DASH[dash] else ""
+
+
+def swatch(colour: str, width: float, dash: str) -> str:
+    """A short line in SVG, drawn like the plotted line."""
+    return (f'<svg width="22" height="10" style="vertical-align:middle" aria-hidden="true">'
+            f'<line x1="1" y1="5" x2="21" y2="5" stroke="{colour}" stroke-width="{width}"'
+            f'{dash_attribute(dash)}/></svg>')
+
+
 @dataclass(frozen=True)
 class Line:
     """One plotted quantity: its data column, legend/hover label, values and line style."""
@@ -131,6 +147,19 @@ PLOTS: tuple[PlotSpec, ...] = (
              Line("stack", "stack", stack_stiffness_n_per_um, _STACK)),
 )
 PLOTS_BY_KEY = {spec.key: spec for spec in PLOTS}
+
+
+def legend_entries() -> list[tuple[tuple[str, float, str], str]]:
+    """``(style, text)`` of the lines every plotted design has: the design, and each
+    secondary line once, with the letters of the plots that draw it (``no ring (a, b)``)."""
+    entries = [(DESIGN_STYLE, "this design (ring)")]
+    seconds: dict = {}
+    for letter, spec in zip("abcde", PLOTS):
+        if spec.secondary:
+            seconds.setdefault((spec.secondary.label, spec.secondary.style), []).append(letter)
+    for (label, style), letters in seconds.items():
+        entries.append((style, f"{label} ({', '.join(letters)})"))
+    return entries
 
 
 def columns(s: Spectra) -> dict[str, dict[str, np.ndarray]]:

@@ -198,33 +198,23 @@ class ExplorerState(param.Parameterized):
         grid = type(self.design).grid_parameters()
         return self.apply({k: v for k, v in self.named[name].inputs().items() if k not in grid})
 
-    def named_spectra(self) -> dict[str, Spectra]:
-        """Each named design's spectra on the current grid (cached)."""
+    def named_results(self) -> dict[str, tuple[Spectra, list[Check]]]:
+        """Each named design's spectra and checks on the current grid, computed again only
+        when the design or the grid changed."""
         grid = {g: getattr(self.design, g) for g in type(self.design).grid_parameters()}
-        out = {}
+        results = {}
         for name, design in self.named.items():
-            key = (name, tuple(design.inputs().items()), tuple(grid.values()))
-            if key not in self._named_cache:
-                spectra = compute_spectra(design.copy(**grid))
-                self._named_cache[key] = (spectra, design_checks(design, spectra))
-            out[name] = self._named_cache[key][0]
-        live = {(n, tuple(d.inputs().items()), tuple(grid.values()))
-                for n, d in self.named.items()}
-        for key in [k for k in self._named_cache if k not in live]:
-            del self._named_cache[key]
-        return out
-
-    def named_checks(self) -> dict[str, list[Check]]:
-        """Each named design's checks (on the current grid), after :meth:`named_spectra`."""
-        grid = tuple(getattr(self.design, g) for g in type(self.design).grid_parameters())
-        return {name: self._named_cache[(name, tuple(d.inputs().items()), grid)][1]
-                for name, d in self.named.items()
-                if (name, tuple(d.inputs().items()), grid) in self._named_cache}
-
-    def named_overlays(self) -> dict[str, tuple[str, Spectra]]:
-        """The named designs as overlays ``{"n0": (name, spectra), ...}``."""
-        return {f"n{i}": (name, spectra)
-                for i, (name, spectra) in enumerate(self.named_spectra().items())}
+            key = (tuple(design.inputs().items()), tuple(grid.values()))
+            cached = self._named_cache.get(name)
+            if cached is None or cached[0] != key:
+                on_grid = design.copy(**grid)
+                spectra = compute_spectra(on_grid)
+                cached = (key, spectra, design_checks(on_grid, spectra))
+                self._named_cache[name] = cached
+            results[name] = cached[1:]
+        for name in [n for n in self._named_cache if n not in self.named]:
+            del self._named_cache[name]
+        return results
 
     def query(self) -> dict:
         """The current design as link values (see :func:`app.links.design_query`)."""

@@ -6,7 +6,7 @@ import html
 
 import panel as pn
 
-from vibring_core.checks import Check, verdict
+from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import theme
@@ -74,7 +74,7 @@ def checks_html(checks: list[Check]) -> str:
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
     overall = verdict(checks)
-    status = {"sound": "pass", "sound with warnings": "warn", "not sound": "fail"}[overall]
+    status = VERDICT_STATUS[overall]
     fg, bg = theme.STATUS_COLOURS[status]
     return (f'<div class="vr-verdict" id="verdict" style="color:{fg};background:{bg};'
             f'border:1px solid {fg}">Verdict: {overall}</div>'

@@ -164,26 +164,30 @@ def test_values_sent_through_the_websocket_are_validated_on_the_server(page, exp
     assert "Traceback" not in page.evaluate(ALL_TEXT)
 
 
-def test_a_foreign_websocket_origin_is_refused(explorer_url):
-    """A session's websocket, with its valid token: opened from the explorer's own origin it
-    connects; from a foreign origin it is refused (403)."""
-    import asyncio
-    import concurrent.futures
+async def _session_socket(explorer_url: str, origin: str):
+    """The websocket of a new session of the explorer (its token read from the page), opened
+    as a browser at ``origin`` opens it."""
     import re
 
     from tornado.httpclient import HTTPRequest
     from tornado.websocket import websocket_connect
 
     with urllib.request.urlopen(f"{explorer_url}/", timeout=30) as r:
-        html_page = r.read().decode()
-    token = re.search(r'"token":\s*"([^"]+)"', html_page).group(1)
-    ws_url = explorer_url.replace("http", "ws") + "/ws"
+        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
+    request = HTTPRequest(explorer_url.replace("http", "ws") + "/ws",
+                          headers={"Origin": origin, "Sec-WebSocket-Protocol": f"bokeh, {token}"})
+    return await websocket_connect(request)
+
+
+def test_a_foreign_websocket_origin_is_refused(explorer_url):
+    """A session's websocket, with its valid token: opened from the explorer's own origin it
+    connects; from a foreign origin it is refused (403)."""
+    import asyncio
+    import concurrent.futures
 
     def connect(origin):
         async def go():
-            request = HTTPRequest(ws_url, headers={"Origin": origin,
-                                                   "Sec-WebSocket-Protocol": f"bokeh, {token}"})
-            conn = await websocket_connect(request)
+            conn = await _session_socket(explorer_url, origin)
             conn.close()
             return True
         return asyncio.run(go())
@@ -204,25 +208,15 @@ def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
     more than 1 MB (its own messages are a few kB)."""
     import asyncio
     import concurrent.futures
-    import re
-
-    from tornado.httpclient import HTTPRequest
-    from tornado.websocket import websocket_connect
 
     from app.server import WEBSOCKET_MAX_MESSAGE_BYTES
-
-    with urllib.request.urlopen(f"{explorer_url}/", timeout=30) as r:
-        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
-    ws_url = explorer_url.replace("http", "ws") + "/ws"
 
     def send(size):
         """Whether the server closed the socket after ``size`` bytes of junk."""
         from tornado.websocket import WebSocketClosedError
 
         async def go():
-            request = HTTPRequest(ws_url, headers={"Origin": explorer_url,
-                                                   "Sec-WebSocket-Protocol": f"bokeh, {token}"})
-            conn = await websocket_connect(request)
+            conn = await _session_socket(explorer_url, explorer_url)
             try:
                 await conn.write_message("x" * size)
                 for _ in range(10):  # the ACK's parts, then None once the socket is closed

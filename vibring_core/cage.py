@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validation import as_float
 from .units import TWO_PI
+from .validation import as_float
 
 
 def link_geometry(x_unload, w, y_unload, link_angle):

@@ -206,6 +206,8 @@ _CHECKS = (_reduction, _frequency_shift, _band, _ring_stiffer, _linearization, _
 
 #: The overall verdict of a set of checks: any fail, else any warn, else sound.
 VERDICTS = ("sound", "sound with warnings", "not sound")
+#: The check status each verdict is shown like (its badge colours).
+VERDICT_STATUS = {"sound": "pass", "sound with warnings": "warn", "not sound": "fail"}
 
 
 def verdict(checks: list[Check]) -> str:

@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
+from numbers import Integral
 
-import numpy as np
 import param
 
-from .validation import format_range
+from .validation import check_scalar, format_range
 
 #: Groups of inputs, in the order the explorer and the CLI help show them.
 STACK = "Stack and shunt"
@@ -111,23 +110,16 @@ def check_value(parameter: param.Parameter, value):
     name = parameter.name
     low, high = parameter.bounds or (None, None)
     inclusive = parameter.inclusive_bounds
-    rng = format_range(low, high, inclusive)
     if value is None:
         if parameter.allow_None:
             return value
-        raise ValueError(f"{name} must be a number in {rng}; got None")
-    integer = isinstance(parameter, param.Integer)
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Integral if integer else Real):
-        what = "an integer" if integer else "a number"
-        raise ValueError(f"{name} must be {what} in {rng}; got {value!r}")
-    v = float(value)
-    ok = math.isfinite(v)
-    if ok and low is not None:
-        ok = v >= low if inclusive[0] else v > low
-    if ok and high is not None:
-        ok = v <= high if inclusive[1] else v < high
-    if not ok:
-        raise ValueError(f"{name} must be in {rng}; got {v:g}")
+        raise ValueError(f"{name} must be a number in {format_range(low, high, inclusive)}; "
+                         "got None")
+    if isinstance(parameter, param.Integer) and (isinstance(value, bool)
+                                                 or not isinstance(value, Integral)):
+        raise ValueError(f"{name} must be an integer in {format_range(low, high, inclusive)}"
+                         f"; got {value!r}")
+    check_scalar(name, value, low, high, inclusive)  # a finite number inside the bounds
     return value
 
 

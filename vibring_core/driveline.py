@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validation import as_float
 from .units import TWO_PI
-
+from .validation import as_float
 
 
 def complex_spring(stiffness, loss_factor):

@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import as_float, check_scalar
 from .units import TWO_PI
-
+from .validation import as_float, check_scalar
 
 
 def element_to_stack(n_elements, area, thickness, compliance, permittivity, piezo_constant):

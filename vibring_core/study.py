@@ -23,11 +23,10 @@ from functools import lru_cache
 import numpy as np
 
 from . import cage, driveline, stack
-from .validation import as_float, check_array
 from .design import Design
 from .peaks import COARSE_POINTS, coarse_vertex, horner, rational_maximum, refine_maxima
 from .units import TWO_PI, decibels, decibels_scalar
-
+from .validation import as_float, check_array
 
 
 @dataclass(frozen=True)
