@@ -364,3 +364,10 @@ def test_the_explorer_renders_in_a_notebook_without_a_server():
         assert doc.get_model_by_name(name) is not None, name
     expected = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
     assert f"Peak FT: {expected:.2f} dB" in e.summary.headline.object
+
+
+def test_a_400_digit_number_box_value_gets_a_message(explorer):
+    explorer.controls.widgets["points"].value = "9" * 400
+    assert "points must be in [2, 100000]; got an integer of 400 digits" in (
+        explorer.controls.errors["points"].object)
+    assert explorer.state.design.points == 2001

@@ -89,3 +89,10 @@ def test_copy_and_repr_round_trip():
     d = Design(kappa=0.9, capacitance=1e-6)
     assert d.copy(alpha=0.1).inputs() == {**d.inputs(), "alpha": 0.1}
     assert eval(repr(d), {"Design": Design}).inputs() == d.inputs()
+
+
+@pytest.mark.parametrize("name", ["points", "kappa", "k_b"])
+def test_an_integer_beyond_any_float_is_a_range_error_not_an_overflow(name):
+    """A 400-digit integer (a link's points=999…9 parses to one) once raised OverflowError."""
+    with pytest.raises(ValueError, match=rf"^{name} must be in .*; got an integer of 401 digits$"):
+        Design(**{name: 10**400})

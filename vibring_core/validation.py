@@ -40,7 +40,11 @@ def check_scalar(name: str, value, low=None, high=None, inclusive=(False, False)
     rng = format_range(low, high, inclusive)
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
         raise ValueError(f"{name} must be a number in {rng}; got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond any float: outside every range
+        raise ValueError(f"{name} must be in {rng}; got an integer of "
+                         f"{len(str(abs(int(value))))} digits") from None
     if not math.isfinite(value) or not _in_range(value, low, high, inclusive):
         raise ValueError(f"{name} must be in {rng}; got {value:g}")
     return value
