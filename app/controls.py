@@ -23,7 +23,7 @@ from vibring_core.design import Design
 from vibring_core.validation import format_range
 
 from app import theme
-from app.internals import respond_immediately
+from app.internals import respond_immediately, widen_value_box
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
@@ -117,9 +117,11 @@ def make_widget(p: param.Parameter, value):
         # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
         # No fixed_start/fixed_end: the browser would silently drop a typed value beyond them;
         # every value reaches the state, which accepts it or says why not beside the control.
-        return pn.widgets.EditableFloatSlider(
+        slider = pn.widgets.EditableFloatSlider(
             start=soft_low / factor, end=soft_high / factor, step=step, value=shown,
             format=number_format(step), width=272, **common)
+        widen_value_box(slider)
+        return slider
     # A text box, parsed on the server: the browser's number boxes silently turn "2.5" into
     # 25, "0,8" into 08 and an empty box into NaN; here every text gets an answer.
     common.update(description=description(p), sizing_mode="stretch_width")

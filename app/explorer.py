@@ -18,7 +18,7 @@ from vibring_core.design import Design
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, theme
-from app.controls import Controls, label
+from app.controls import Controls, description, label
 from app.internals import LiveHTML
 from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
@@ -28,11 +28,13 @@ from app.report import report_html
 from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
 from app.summary import SummaryPanel, named_table_html
+from app.viewport import Viewport
 
 TITLE = "vibring · vibration-ring design explorer"
 #: The source of every equation, table and figure number on the page.
 REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
                    "Report; eq, Table and Fig. numbers cite it.")
+NAMED_FILE_LABEL = "Read named designs (.json)"
 log = logging.getLogger("vibring.explorer")
 
 
@@ -88,6 +90,9 @@ class Explorer(pn.viewable.Viewer):
             pn.widgets.FileDownload(callback=self._report, filename="vibring-report.html",
                                     label="Report (HTML, prints on one page)", **download),
         ]
+        self.viewport = Viewport()
+        self.narrow = False
+        self._build_main()
         self.refresh(update_url=False)
 
     # -- actions -------------------------------------------------------------------------
@@ -268,24 +273,48 @@ class Explorer(pn.viewable.Viewer):
             pn.Row(self.load_named_button, self.remove_named_button, margin=(0, 4),
                    sizing_mode="stretch_width"),
             self.named_message,
-            pn.pane.HTML("Read named designs (.json):", margin=(4, 10, 0, 10)),
+            pn.pane.HTML(NAMED_FILE_LABEL + ":", margin=(4, 10, 0, 10)),
             self.named_file, self.named_download,
             pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
             *self.downloads,
         ]
 
     def main(self) -> list:
-        checks = pn.Column(pn.pane.HTML(f"<b>Design checks</b><div style='font-size:11px;"
-                                        f"color:#555'>{REPORT_CITATION}</div>",
-                                        margin=(4, 10, 0, 10)),
-                           self.summary.checks, width=340, margin=(0, 0, 0, 6),
-                           styles={"border-left": "1px solid #ddd"})
-        return [pn.Column(self.summary.headline,
-                          pn.Row(self.plots, checks, sizing_mode="stretch_width"),
-                          self.named_table, sizing_mode="stretch_width")]
+        return [self._main]
+
+    def _build_main(self) -> None:
+        self._checks = pn.Column(
+            pn.pane.HTML(f"<b>Design checks</b><div style='font-size:11px;color:#555'>"
+                         f"{REPORT_CITATION}</div>", margin=(4, 10, 0, 10)),
+            self.summary.checks, width=340, margin=(0, 0, 0, 6),
+            styles={"border-left": "1px solid #ddd"})
+        self._body = pn.Row(self.plots, self._checks, sizing_mode="stretch_width")
+        self._main = pn.Column(self.viewport, self.summary.headline, self._body,
+                               self.named_table, sizing_mode="stretch_width")
+        self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
+
+    def set_narrow(self, narrow: bool) -> None:
+        """One column on a phone (plots stacked, the checks under them), two on a desktop."""
+        if narrow == self.narrow:
+            return
+        self.narrow = narrow
+        with pn.io.hold():
+            self.plots.set_columns(1 if narrow else 2)
+            if narrow:
+                self._checks.param.update(width=None, sizing_mode="stretch_width",
+                                          margin=(8, 0, 0, 0), styles={})
+                self._body.objects = []
+                self._main.objects = [self.viewport, self.summary.headline, self.plots,
+                                      self._checks, self.named_table]
+            else:
+                self._checks.param.update(sizing_mode="fixed", width=340, margin=(0, 0, 0, 6),
+                                          styles={"border-left": "1px solid #ddd"})
+                self._body.objects = [self.plots, self._checks]
+                self._main.objects = [self.viewport, self.summary.headline, self._body,
+                                      self.named_table]
 
     def __panel__(self):
-        return pn.Row(pn.Column(*self.sidebar(), width=330), *self.main())
+        return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)
 
 
 def create_app() -> pn.template.BaseTemplate:
@@ -296,8 +325,10 @@ def create_app() -> pn.template.BaseTemplate:
     pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     internals.install_stylesheet_fix(pn.state.curdoc)
-    internals.label_slider_handles(pn.state.curdoc, [
-        label(p) for p in Design.input_parameters().values() if p.spec.control == "slider"])
+    inputs = Design.input_parameters().values()
+    internals.install_accessibility(
+        pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
+        helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
     try:
         explorer = Explorer(query=query)
     except Exception:  # never a traceback in the page: the default design, and why
@@ -316,6 +347,7 @@ def create_app() -> pn.template.BaseTemplate:
         title=TITLE, sidebar=[pn.Column(*explorer.sidebar(), sizing_mode="stretch_width",
                                         margin=0)],
         main=explorer.main(), sidebar_width=330,
+        meta_viewport="width=device-width, initial-scale=1",
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
     return template

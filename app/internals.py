@@ -101,6 +101,30 @@ def debounce_of(widget) -> list[int]:
     return [part._debounce for part in widget.select(pn.widgets.Widget)]
 
 
+# -- 1b. Panel: the editable slider's value box (``EditableFloatSlider._value_edit``) -------------
+#: Width [px] of the typed-value box beside a slider's label (Panel: a quarter of the widget's
+#: width, 68 px here, where "0.0020" ran under the spinner's arrows), and room kept for them.
+VALUE_BOX_PX = 84
+VALUE_BOX_CSS = (":host(.slider-edit) .bk-input-group .bk-input { padding-right: 16px; }")
+
+
+def check_value_box() -> None:
+    """``EditableFloatSlider`` builds its value box as ``_value_edit`` (a widget with
+    ``width`` and ``stylesheets``)."""
+    w = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5)
+    box = getattr(w, "_value_edit", None)
+    if not isinstance(box, pn.widgets.Widget) or "stylesheets" not in box.param:
+        raise InternalChanged("panel EditableFloatSlider._value_edit is gone or changed")
+
+
+def widen_value_box(widget) -> None:
+    """Give an editable slider's value box room for its digits beside the spinner arrows."""
+    if not _enabled("panel", "widen_value_box"):
+        return
+    box = widget._value_edit
+    box.param.update(width=VALUE_BOX_PX, stylesheets=[*box.stylesheets, VALUE_BOX_CSS])
+
+
 # -- 2. Panel: an HTML pane that sends only its text (``HTML._update``) --------------------------
 def check_html_update() -> None:
     """``pn.pane.HTML._update(self, ref, model)`` exists, and ``_process_param_change``."""
@@ -265,40 +289,108 @@ def release_links(widgets) -> int:
     return gone
 
 
-# -- 6. BokehJS: names for the slider handles (noUiSlider's ``.noUi-handle``) --------------------
+# -- 6. BokehJS: screen readers and keyboard (noUiSlider handles, spinners, "?" icons) --------
 #: Marker set on each labelled handle (tests look for it).
 LABELLED = "data-vibring-label"
 
-LABEL_SLIDER_HANDLES = """
-const labels = LABELS
+ACCESSIBILITY = """
+const labels = LABELS, helps = HELPS
 let tries = 0
-const label = () => {
-  const handles = []
+const sequence = () => {
+  const seq = []
   const walk = (root) => {
     for (const el of root.querySelectorAll('*')) {
-      if (el.classList.contains('noUi-handle')) handles.push(el)
+      seq.push(el)
       if (el.shadowRoot) walk(el.shadowRoot)
     }
   }
   walk(document)
-  if (handles.length < labels.length && tries++ < 100) { setTimeout(label, 100); return }
-  handles.slice(0, labels.length).forEach((h, i) => {
-    h.setAttribute('aria-label', labels[i])
-    h.setAttribute('MARKER', '1')
-  })
+  return seq
 }
-label()
+const has = (el, cls) => el.classList && el.classList.contains(cls)
+// noUiSlider writes aria-valuenow/min/max rounded to one decimal (x/a reads 0.0 / 0.0 / 0.0):
+// rewrite them with the slider's own numbers whenever it writes them.
+const precise = (handle) => {
+  const target = handle.closest('.noUi-target')
+  const api = target && target.noUiSlider
+  if (!api) return
+  const write = () => {
+    const r = api.options.range
+    const values = {'aria-valuenow': api.get(true), 'aria-valuemin': r.min, 'aria-valuemax': r.max}
+    for (const [k, v] of Object.entries(values)) {
+      const text = String(Number(Array.isArray(v) ? v[0] : v))
+      if (handle.getAttribute(k) !== text) handle.setAttribute(k, text)
+    }
+  }
+  new MutationObserver(write).observe(handle, {attributes: true,
+                                               attributeFilter: ['aria-valuenow']})
+  write()
+}
+// The "?" help shows on keyboard focus of its control, not only on mouse hover, and its text
+// is the control's accessible description.
+const helpOnFocus = (icon, targets, help) => {
+  icon.setAttribute('aria-hidden', 'true')
+  for (const t of targets) {
+    if (help) t.setAttribute('aria-description', help)
+    t.addEventListener('focus', () => icon.dispatchEvent(new Event('mouseenter')))
+    t.addEventListener('blur', () => icon.dispatchEvent(new Event('mouseleave')))
+  }
+}
+const fix = () => {
+  const seq = sequence()
+  const handles = seq.filter(el => has(el, 'noUi-handle'))
+  if (handles.length < labels.length && tries++ < 100) { setTimeout(fix, 100); return }
+  let k = 0, input = null, spins = [], slider = null
+  for (const el of seq) {
+    if (el.tagName === 'INPUT' && el.type === 'file') {
+      el.setAttribute('aria-label', FILE_LABEL)
+    } else if (el.tagName === 'INPUT' && has(el, 'bk-input')) {
+      input = el; spins = []
+      const root = el.getRootNode()
+      const title = root.querySelector && root.querySelector('label')
+      const name = title ? title.textContent.trim().replace(/:$/, '') : ''
+      const icon = root.querySelector && root.querySelector('.bk-description')
+      if (name && icon) { helpOnFocus(icon, [el], helps[name]); slider = null }
+    } else if (has(el, 'bk-spin-btn')) {
+      spins.push(el)
+    } else if (has(el, 'noUi-handle') && k < labels.length) {
+      const name = labels[k++]
+      el.setAttribute('aria-label', name)
+      el.setAttribute('MARKER', '1')
+      precise(el)
+      // One tab stop for the value box and one for the handle: the spinner's arrow buttons
+      // repeat what the arrow keys do in the box.
+      for (const b of spins) { b.tabIndex = -1; b.setAttribute('aria-hidden', 'true') }
+      if (input) input.setAttribute('aria-label', name)
+      slider = {name, targets: input ? [input, el] : [el]}
+    } else if (has(el, 'bk-description') && slider) {
+      helpOnFocus(el, slider.targets, helps[slider.name])
+      slider = null
+    }
+  }
+}
+fix()
 """.replace("MARKER", LABELLED)
 
 
-def label_slider_handles(doc: Document | None, labels: list[str]) -> None:
-    """Give each slider handle its control's name for screen readers (Bokeh's sliders render
-    noUiSlider handles with ``role=slider`` and no name), in the order of the sliders."""
-    if doc is None or not _enabled("bokeh", "slider handle labels"):
+def install_accessibility(doc: Document | None, sliders: list[str], helps: dict[str, str],
+                          file_label: str) -> None:
+    """Screen-reader names and keyboard help for Bokeh's widgets, run once the page is drawn:
+
+    - each slider handle (noUiSlider, ``role=slider`` without a name) and its value box get the
+      control's name (``sliders``, in the order of the sliders on the page);
+    - ``aria-valuenow/min/max`` carry the slider's numbers in full, not rounded to 0.1;
+    - the spinners' arrow buttons leave the tab order (the arrow keys step the box);
+    - each "?" help (``helps``: control name → text) becomes the control's accessible
+      description and shows while the control has keyboard focus;
+    - the file chooser gets ``file_label``.
+    """
+    if doc is None or not _enabled("bokeh", "accessibility"):
         return
     import json
 
-    code = LABEL_SLIDER_HANDLES.replace("LABELS", json.dumps(labels))
+    code = (ACCESSIBILITY.replace("LABELS", json.dumps(sliders))
+            .replace("HELPS", json.dumps(helps)).replace("FILE_LABEL", json.dumps(file_label)))
     doc.js_on_event("document_ready", CustomJS(code=code))
 
 
@@ -309,6 +401,7 @@ def check_all() -> None:
         if not tested(package):
             raise InternalChanged(f"{package} is outside the tested range {TESTED[package]}")
     check_debounce()
+    check_value_box()
     check_html_update()
     check_doc_route()
     check_link_registry()

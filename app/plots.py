@@ -7,7 +7,8 @@ import html
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, HoverTool, Label, Range1d, SaveTool, Span
+from bokeh.models import (ColumnDataSource, HoverTool, Label, NoOverlap, Range1d, SaveTool,
+                          Span)
 from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
@@ -66,6 +67,9 @@ class PlotView:
         fig.xaxis.axis_label = "frequency f [Hz]"
         fig.yaxis.axis_label = spec.y_label
         for axis in (fig.xaxis, fig.yaxis):
+            # Zoomed within a decade, a log axis labels 2500, 3000, …: labels that would
+            # touch are left out instead of running together ("25003000").
+            axis.major_label_policy = NoOverlap(min_distance=6)
             axis.axis_label_text_font_style = "normal"
             axis.axis_label_text_font_size = "12px"
             axis.major_label_text_font_size = "11px"
@@ -209,6 +213,12 @@ class SpectraPlots(pn.viewable.Viewer):
         self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
                                    margin=(0, 10), stylesheets=[theme.CSS], name="legend")
         self._shown_overlays: tuple | None = None
+        # The canvases have no text: a visually hidden description of each plot.
+        captions = "".join(f"<p>{html.escape(series.text_alternative(spec))}</p>"
+                           for spec in series.PLOTS)
+        self.captions = pn.pane.HTML(f"{captions}<p>{html.escape(series.NUMBERS_ARE)}</p>",
+                                     height=0, margin=0, name="plot_descriptions",
+                                     stylesheets=[theme.SCREEN_READER_ONLY_CSS])
         eta = dict(line_dash="dashed", line_width=1.2, dimension="width")
         self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
         self.eta_vr_span = Span(location=0.0, line_color=theme.BLUE, **eta)
@@ -220,15 +230,24 @@ class SpectraPlots(pn.viewable.Viewer):
         for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
                      self.eta_vr_label):
             loss.add_layout(item)
-        cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
-                               margin=(0, 4)) for view in self.views.values()]
+        self._cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
+                                     margin=(0, 4)) for view in self.views.values()]
         if extra is not None:
-            cells.append(extra)
-        self._layout = pn.Column(
-            self.legend,
-            *[pn.Row(*cells[i:i + 2], sizing_mode="stretch_width")
-              for i in range(0, len(cells), 2)],
-            sizing_mode="stretch_width", min_width=560)
+            self._cells.append(extra)
+        self._layout = pn.Column(sizing_mode="stretch_width")
+        self.columns = 0
+        self.set_columns(2)
+
+    def set_columns(self, n: int) -> None:
+        """Lay the plots out ``n`` to a row (2 on a desktop, 1 on a phone)."""
+        if n == self.columns:
+            return
+        cells = self._cells
+        rows = [pn.Row(*cells[i:i + n], sizing_mode="stretch_width")
+                for i in range(0, len(cells), n)]
+        self._layout.min_width = 280 * n
+        self._layout.objects = [self.legend, self.captions, *rows]
+        self.columns = n
 
     @property
     def figures(self) -> dict:

@@ -225,3 +225,15 @@ def axis_range(columns, log: bool = False) -> tuple[float, float] | None:
         span = abs(hi) if hi != 0.0 else 1.0
     lo, hi = lo - RANGE_PADDING * span, hi + RANGE_PADDING * span
     return (float(10.0**lo), float(10.0**hi)) if log else (float(lo), float(hi))
+
+
+def text_alternative(spec: PlotSpec) -> str:
+    """What a plot shows, in words, for screen readers (the canvas has no text)."""
+    lines = " and ".join(line.label for line in spec.lines)
+    return (f"Plot {spec.title}: {spec.y_label} ({spec.y_axis} scale) against frequency "
+            f"f [Hz] (log scale); this design's lines: {lines}.")
+
+
+#: Said after the five text alternatives: where the numbers are.
+NUMBERS_ARE = ("The headline above gives this design's numbers; the sidebar's "
+               "'Plotted data CSV' download holds every plotted value.")

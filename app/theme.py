@@ -23,7 +23,18 @@ STATUS_COLOURS = {"pass": ("#0B6E4F", "#E3F4EC"), "warn": ("#8A5A00", "#FFF3D6")
                   "fail": ("#A3190B", "#FDE4E0"), "info": ("#30566F", "#E4EEF5")}
 
 #: Page-wide CSS (document head).
-PAGE_CSS = f":root, body {{ font-family: {FONT}; }}"
+PAGE_CSS = f"""
+:root, body {{ font-family: {FONT}; }}
+@media (max-width: 759px) {{
+  #header .app-header {{ min-width: 0; flex: 1 1 0; }}
+  #header .title {{ font-size: 1.05rem !important; white-space: normal; line-height: 1.2; }}
+  #main {{ padding: 6px 0 12px 0 !important; }}
+}}
+"""
+
+#: Text for screen readers only (kept in the page, drawn nowhere).
+SCREEN_READER_ONLY_CSS = (":host { position: absolute !important; width: 1px; height: 1px; "
+                          "overflow: hidden; clip-path: inset(50%); white-space: nowrap; }")
 
 #: An error line under a control (the class sits on the pane's host element).
 ERROR_CSS = ":host(.vr-error) { color: #A3190B; font-size: 12px; margin: -4px 0 4px 2px; }"

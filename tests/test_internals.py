@@ -34,6 +34,26 @@ def test_a_changed_debounce_internal_is_caught(monkeypatch):
         internals.check_debounce()
 
 
+def test_a_changed_value_box_internal_is_caught(monkeypatch):
+    original = pn.widgets.EditableFloatSlider.__init__
+
+    def without_box(self, **params):
+        original(self, **params)
+        del self._value_edit
+
+    monkeypatch.setattr(pn.widgets.EditableFloatSlider, "__init__", without_box)
+    with pytest.raises(internals.InternalChanged, match=r"EditableFloatSlider\._value_edit"):
+        internals.check_value_box()
+
+
+def test_the_value_box_is_widened_with_room_for_the_arrows():
+    slider = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5, width=272)
+    internals.widen_value_box(slider)
+    box = slider._value_edit
+    assert box.width == internals.VALUE_BOX_PX > 272 // 4
+    assert internals.VALUE_BOX_CSS in box.stylesheets
+
+
 def test_a_changed_html_update_internal_is_caught(monkeypatch):
     monkeypatch.setattr(pn.pane.HTML, "_update", lambda self, model: None)
     with pytest.raises(internals.InternalChanged, match=r"HTML\._update\(self, ref, model\)"):
