@@ -41,7 +41,7 @@ ERROR_CSS = ":host(.vr-error) { color: #A3190B; font-size: 12px; margin: -4px 0 
 
 #: The explorer's classes, given as ``stylesheets`` to the panes that use them.
 CSS = f"""
-.vr-headline {{ display: flex; flex-wrap: wrap; gap: 6px 22px; font-size: 15px; }}
+.vr-headline {{ display: flex; flex-wrap: wrap; gap: 4px 16px; font-size: 14px; }}
 .vr-headline b {{ font-size: 17px; }}
 .vr-headline .vr-big {{ font-size: 19px; color: {BLUE}; }}
 .vr-badge {{ display: inline-block; min-width: 40px; text-align: center; padding: 1px 6px;
