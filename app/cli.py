@@ -17,7 +17,7 @@ import sys
 import tempfile
 
 from vibring_core.validation import format_range
-from vibring_core.design import Design
+from vibring_core.design import Design, is_choice
 
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
@@ -52,6 +52,11 @@ def add_design_options(parser: argparse.ArgumentParser, design_class: type[Desig
         group = parser.add_argument_group(f"{group_name.lower()} (SI units)")
         for name in names:
             p = design_class.param[name]
+            if is_choice(p):
+                group.add_argument(option_flag(name, p), dest=name, default=None,
+                                   choices=list(p.objects), help=f"{p.doc} Default: "
+                                                                 f"{p.default}.")
+                continue
             valid = format_range(*(p.bounds or (None, None)), p.inclusive_bounds)
             unit = p.spec.unit
             group.add_argument(

@@ -19,7 +19,7 @@ import math
 import panel as pn
 import param
 
-from vibring_core.design import Design
+from vibring_core.design import Design, is_choice
 from vibring_core.validation import format_range
 
 from app import theme
@@ -28,7 +28,9 @@ from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
 def label(p: param.Parameter) -> str:
-    """``κ, stack coupling factor [-]``: symbol, name and display unit."""
+    """``κ, stack coupling factor [-]``: symbol, name and display unit (a choice: its name)."""
+    if is_choice(p):
+        return p.label[0].upper() + p.label[1:]
     return f"{p.spec.symbol}, {p.label} [{p.spec.display_unit}]"
 
 
@@ -48,13 +50,15 @@ def display_range(p: param.Parameter) -> str:
 
 def description(p: param.Parameter) -> str:
     """Tooltip: the parameter's doc, the report reference and the valid range."""
+    if is_choice(p):
+        return f"{p.doc} Report: {p.spec.reference}."
     optional = " Leave empty for none." if p.allow_None else ""
     return f"{p.doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
 
 
 def to_display(p: param.Parameter, value):
     """SI value → the control's value (display units)."""
-    if value is None or is_integer_parameter(p):
+    if value is None or is_integer_parameter(p) or is_choice(p):
         return value
     return value / p.spec.display_factor
 
@@ -62,8 +66,8 @@ def to_display(p: param.Parameter, value):
 def to_si(p: param.Parameter, value):
     """Display value → SI; slider steps like 0.7 + 5 × 0.01 are cleaned to 12 significant
     digits (0.75, not 0.7499999999999999), which keeps any typed value's precision."""
-    if value is None:
-        return None
+    if value is None or is_choice(p):
+        return value
     if is_integer_parameter(p):
         return int(value)
     value = float(value)
@@ -110,6 +114,10 @@ def make_widget(p: param.Parameter, value):
     """The widget of one design input, showing ``value`` (SI) in display units."""
     factor = p.spec.display_factor
     common = dict(label=label(p), margin=(2, 4, 2, 8))
+    if p.spec.control == "select":
+        return pn.widgets.Select(options=list(p.objects), value=value,
+                                 description=description(p), sizing_mode="stretch_width",
+                                 **common)
     shown = to_display(p, value)
     step = p.step / factor if p.step else None
     if p.spec.control == "slider":
@@ -219,6 +227,8 @@ class Controls(pn.viewable.Viewer):
         (µF, N/µm) is restated in its display unit with the value it received."""
         p = self.parameters[name]
         received = self._received.get(name, ...)
+        if is_choice(p):
+            return message
         if message.startswith(f"{name} must be "):
             if received is None:
                 return f"{name} needs a value in {display_range(p)}"
@@ -245,6 +255,12 @@ def controls_markdown(design_class: type[Design] = Design) -> str:
         for name in names:
             p = design_class.param[name]
             factor = p.spec.display_factor
+            if is_choice(p):
+                options = ", ".join(f"`{o}`" for o in p.objects)
+                rows.append(f"| {group} | {p.label} | - | {options} | menu | "
+                            f"`{p.spec.key or name}`, `{option_flag(name, p)}` | "
+                            f"{p.spec.reference} |")
+                continue
             slider = (f"{p.softbounds[0] / factor:g} – {p.softbounds[1] / factor:g}"
                       if p.spec.control == "slider" else "number box")
             optional = " (optional)" if p.allow_None else ""

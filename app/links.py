@@ -11,7 +11,7 @@ import urllib.parse
 
 import param
 
-from vibring_core.design import Design
+from vibring_core.design import Design, is_choice
 
 #: Plain ASCII numbers only (no ``1_000``, no Arabic-Indic digits, no ``0x10``), as links and
 #: the command line accept them; ``nan``/``inf`` are read so that the design can refuse them
@@ -78,6 +78,9 @@ def parse_query(args: dict, design_class: type[Design] = Design) -> tuple[dict, 
         if parameters[name].allow_None and text.strip() == "":
             values[name] = None
             continue
+        if is_choice(parameters[name]):  # a name: the design accepts it or says why not
+            values[name] = text.strip()
+            continue
         try:
             values[name] = parse_number(text, is_integer_parameter(parameters[name]))
         except ValueError as exc:
@@ -99,6 +102,8 @@ def design_query(design: Design) -> dict:
 
 def query_text(value) -> str:
     """A link value as short text: ``45`` for 45.0, ``0.75``, ``1e-06``."""
+    if isinstance(value, str):
+        return value
     if isinstance(value, float) and value.is_integer() and 1 <= abs(value) < 1e15:
         return str(int(value))
     return repr(value)

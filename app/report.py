@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from vibring_core import Design
+from vibring_core.design import SHUNT, is_choice
 from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
@@ -155,7 +156,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
     inputs = "".join(
         f"<tr><td>{html.escape(p.spec.symbol)}</td><td>{html.escape(p.label)}</td>"
         f"<td>{html.escape(_input_text(p, spectra.inputs[name]))}</td></tr>"
-        for name, p in parameters.items())
+        for name, p in parameters.items() if _shown(p, spectra.inputs[name]))
     overall = verdict(checks)
     status = VERDICT_STATUS[overall]
     fg, bg = theme.STATUS_COLOURS[status]
@@ -200,9 +201,19 @@ Verdict: {html.escape(overall)}</div>
 """
 
 
+def _shown(p, value) -> bool:
+    """Whether the report lists an input: the circuit's inputs only where they apply (the
+    report's own circuit, a resistor at R_L^max, has none), so the page stays one page."""
+    if p.spec.group != SHUNT:
+        return True
+    return value is not None and not (is_choice(p) and value == p.default)
+
+
 def _input_text(p, value) -> str:
     if value is None:
         return "none"
     unit = p.spec.unit
+    if isinstance(value, str):  # a choice (shunt circuit, tuning)
+        return value
     text = repr(value) if isinstance(value, int) else f"{value:.6g}"
     return text if unit == "-" else f"{text} {unit}"

@@ -1,6 +1,7 @@
 """The declared ranges are the ranges that work: any design inside them (corners included)
 gives finite results, checks and exports, never NaN, inf or another exception."""
 
+import re
 import math
 
 import numpy as np
@@ -19,6 +20,8 @@ GRID = set(Design.grid_parameters())
 def within(p: param.Parameter):
     """Values of one input across its whole declared range: log-uniform over wide positive
     ranges, and its bounds themselves."""
+    if isinstance(p, param.Selector):
+        return st.sampled_from(p.objects)
     lo, hi = p.bounds
     if isinstance(p, param.Integer):
         return st.integers(lo, min(hi, 400))  # the grid size: keep examples quick
@@ -38,6 +41,17 @@ def declared_designs(draw):
     lo, hi = sorted((values["f_min"], values["f_max"]))
     assume(lo < hi)
     values["f_min"], values["f_max"] = lo, hi
+    # Every circuit on the drawn hardware (optimal tuning, ~50 ms a design, has its own tests
+    # in test_shunt.py); a circuit other than the report's needs C and, tuned by hand, its
+    # values: drawn across their ranges too.
+    if values["shunt_tuning"] == "optimal":
+        values["shunt_tuning"] = "rule"
+    if (values["shunt"], values["shunt_tuning"]) != ("resistive", "rule"):
+        for name in ("capacitance", *Design.MANUAL_VALUES[values["shunt"]]):
+            if values[name] is None:
+                values[name] = draw(within(Design.param[name]).filter(lambda v: v is not None))
+    if values["shunt"] == "negative_capacitance" and values["shunt_tuning"] == "manual":
+        assume(values["negative_capacitance"] > values["capacitance"])  # else refused
     return Design(**values)
 
 
@@ -54,6 +68,14 @@ def _finite_summary(s):
 @settings(SETTINGS)
 @given(declared_designs())
 def test_every_design_in_the_declared_ranges_evaluates(design):
+    if (design.shunt, design.shunt_tuning) != ("resistive", "rule"):
+        try:
+            s = compute_spectra(design)
+        except ValueError as exc:  # a circuit tuned by hand may leave the mode undamped
+            assert design.shunt_tuning == "manual"
+            assert re.match(r"^resistance: the .* circuit .* leaves the driveline mode "
+                            r"undamped: peak FT is unbounded", str(exc)), exc
+            return
     s = compute_spectra(design)
     _finite_summary(s)
     for name in ("force_transmissibility", "dynamic_compliance", "ring_stiffness",

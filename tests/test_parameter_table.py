@@ -65,8 +65,11 @@ def test_every_control_derives_from_the_declaration(name):
     p = Design.param[name]
     controls = Controls(Design(), on_change=lambda changes: None)
     w = controls.widgets[name]
-    assert w.label == label(p) and p.spec.symbol in w.label and p.label in w.label
+    assert w.label == label(p) and p.label in w.label.lower()
+    assert p.spec.symbol in w.label or p.spec.control == "select"
     assert p.spec.reference in description(p) and p.doc in description(p)
+    if p.spec.control == "select":
+        assert list(w.options) == list(p.objects) and w.value == p.default
     if p.spec.control == "slider":
         factor = p.spec.display_factor
         assert (w.start, w.end) == pytest.approx((p.softbounds[0] / factor,
@@ -84,7 +87,7 @@ def test_number_format_has_the_decimals_of_the_step(step, fmt):
 
 @pytest.mark.parametrize("control", ["knob", ""])
 def test_spec_rejects_an_unknown_control(control):
-    with pytest.raises(ValueError, match=rf"^control must be 'slider' or 'box'; got '{control}'$"):
+    with pytest.raises(ValueError, match=rf"^control must be 'slider', 'box' or 'select'; got '{control}'$"):
         Spec("x", "-", "ref", DRIVELINE, control=control)
 
 

@@ -31,6 +31,12 @@ COUPLING_LOW = 0.3
 REDUCTION_MIN_DB = 3.0
 COUPLING_CRYSTAL_MAX = 0.95
 VOLTAGE_PASS_FRACTION = 0.8
+#: A negative capacitance closer than this margin ``c − 1`` to its stability limit warns: a 10 %
+#: drift of the stack's capacitance (temperature, ageing) would make it unstable.
+NEGATIVE_CAPACITANCE_WARN_MARGIN = 0.1
+#: Above this inductance [H] a wound inductor is impractical (size, its own resistance): a
+#: synthetic inductor (gyrator, op-amps and a supply) is needed.
+INDUCTOR_PASSIVE_MAX_H = 1.0
 
 
 @dataclass(frozen=True)
@@ -65,6 +71,8 @@ TITLES = {
     "radial_load": "Radial load within rating",
     "coupling_realism": "Coupling factor reachable",
     "stack_voltage": "Stack voltage within rating",
+    "negative_capacitance_stability": "Negative capacitance stable",
+    "inductor_buildability": "Inductor buildable",
 }
 
 
@@ -111,6 +119,10 @@ def _force_transfer(p, s: Spectra) -> Check:
 
 
 def _loss_factor_tuning(p, s: Spectra) -> Check:
+    if s.circuit is not None and s.circuit.shunt != "resistive":
+        return Check("loss_factor_tuning", "info", None, None, "-",
+                     f"Not evaluated for the {s.circuit.shunt.replace('_', '-')} shunt: "
+                     "(1−α)η^max (eqs 31, 50) bounds a resistive shunt only.")
     expected = s.derived.eta_vr_max
     peak = s.summary.peak_ring_loss_factor
     f_peak = s.summary.peak_ring_loss_factor_frequency_hz
@@ -194,12 +206,44 @@ def _stack_voltage(p, s: Spectra) -> Check:
     rated = p["rated_voltage"]
     frac = v / rated
     status = "pass" if frac <= VOLTAGE_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
+    circuit = ("R_L^max = " + f"{s.derived.r_l_ohm:.4g} Ω (eqs 14, 30)" if s.circuit is None
+               else f"the {s.circuit.shunt.replace('_', '-')} shunt, R = "
+                    f"{s.circuit.resistance:.4g} Ω (eq 14)")
     msg = (f"The peak stack voltage is {v:.1f} V, {frac:.0%} of the {rated:g} V rating, with "
-           f"R_L^max = {s.derived.r_l_ohm:.4g} Ω (eqs 14, 30)" +
+           f"{circuit}" +
            {"pass": ".", "warn": "; above 80 % of the rating.",
             "fail": "; above the rating: lower F_in or pick a larger stack."}[status])
     return Check("stack_voltage", status, v, VOLTAGE_PASS_FRACTION * rated, "V", msg)
 
+
+def _negative_capacitance(p, s: Spectra) -> Check:
+    c = s.circuit.negative_capacitance / p["capacitance"]
+    margin = c - 1.0
+    if margin <= 0.0:  # Design refuses such a circuit; spectra built by hand still get this
+        status, tail = "fail", ("at or past the stability limit c = 1: the circuit drives the "
+                                "stack unstable; these spectra are not a response.")
+    elif margin < NEGATIVE_CAPACITANCE_WARN_MARGIN:
+        status, tail = "warn", (f"a {margin:.1%} margin: a {margin:.0%} drop of C (temperature, "
+                                "ageing) makes it unstable.")
+    else:
+        status, tail = "pass", f"a {margin:.0%} margin to the stability limit c = 1."
+    return Check("negative_capacitance_stability", status, c, 1.0, "-",
+                 f"c = C_n/C = {c:.3f} (series −C_n, stable for c > 1; de Marneffe & Preumont "
+                 f"2008): {tail} The circuit is active: it needs a supply.")
+
+
+def _inductor(p, s: Spectra) -> Check:
+    ell = s.circuit.inductance
+    ok = ell <= INDUCTOR_PASSIVE_MAX_H
+    tail = ("a wound inductor can do it." if ok else
+            f"above {INDUCTOR_PASSIVE_MAX_H:g} H a wound inductor is impractical: it needs a "
+            "synthetic inductor (gyrator, op-amps and a supply).")
+    return Check("inductor_buildability", "pass" if ok else "warn", ell,
+                 INDUCTOR_PASSIVE_MAX_H, "H", f"The resonant shunt needs L = {ell:.4g} H: {tail}")
+
+
+#: Checks that apply to one circuit only.
+_CIRCUIT_CHECKS = {"negative_capacitance": (_negative_capacitance,), "resonant": (_inductor,)}
 
 _CHECKS = (_reduction, _frequency_shift, _band, _ring_stiffer, _linearization, _force_transfer,
            _loss_factor_tuning, _radial_load, _coupling, _stack_voltage)
@@ -235,4 +279,5 @@ def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]
     p = design.validate()
     if spectra is None:
         spectra = compute_spectra(design)
-    return [check(p, spectra) for check in _CHECKS]
+    extra = () if spectra.circuit is None else _CIRCUIT_CHECKS.get(spectra.circuit.shunt, ())
+    return [check(p, spectra) for check in (*_CHECKS, *extra)]

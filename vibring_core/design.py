@@ -18,6 +18,7 @@ from numbers import Integral
 
 import param
 
+from .shunt import SHUNTS, TUNINGS
 from .validation import check_scalar, format_range
 
 #: Groups of inputs, in the order the explorer and the CLI help show them.
@@ -25,6 +26,7 @@ STACK = "Stack and shunt"
 CAGE = "Compression cage"
 DRIVELINE = "Driveline"
 GRID = "Frequency grid"
+SHUNT = "Shunt circuit"
 
 
 @dataclass(frozen=True)
@@ -45,8 +47,9 @@ class Spec:
         Unit the explorer shows; default ``unit``.
     display_factor : float
         SI value of one display unit (``1e6`` for N/µm shown, N/m held).
-    control : {"slider", "box"}
-        A slider over ``softbounds`` with a typed-value box, or a number box only.
+    control : {"slider", "box", "select"}
+        A slider over ``softbounds`` with a typed-value box, a number box only, or a choice
+        among named options (:class:`Choice`).
     key : str, optional
         Name in links and (with dashes) on the command line; default the parameter name.
     always_in_link : bool
@@ -64,8 +67,9 @@ class Spec:
     always_in_link: bool = True
 
     def __post_init__(self):
-        if self.control not in ("slider", "box"):
-            raise ValueError(f"control must be 'slider' or 'box'; got {self.control!r}")
+        if self.control not in ("slider", "box", "select"):
+            raise ValueError(f"control must be 'slider', 'box' or 'select'; got "
+                             f"{self.control!r}")
         if not (math.isfinite(self.display_factor) and self.display_factor > 0.0):
             raise ValueError(f"display_factor must be in (0, inf); got {self.display_factor!r}")
         if self.display_unit is None:
@@ -95,6 +99,22 @@ class Count(param.Integer):
         self.spec = spec
 
 
+class Choice(param.Selector):
+    """A design input that is one of a few named options, with its :class:`Spec`."""
+
+    __slots__ = ["spec"]
+    _slot_defaults = {**param.Selector._slot_defaults, "spec": None}
+
+    def __init__(self, default=None, *, objects, spec: Spec, **params):
+        super().__init__(default=default, objects=list(objects), **params)
+        self.spec = spec
+
+
+def is_choice(parameter: param.Parameter) -> bool:
+    """Whether a design input is a :class:`Choice` (its values are names, not numbers)."""
+    return isinstance(parameter, param.Selector)
+
+
 CLOSED = (True, True)
 
 
@@ -108,6 +128,12 @@ def check_value(parameter: param.Parameter, value):
         integer"`` for a wrong type), for values outside the bounds or not finite.
     """
     name = parameter.name
+    if is_choice(parameter):
+        if isinstance(value, str) and value in parameter.objects:
+            return value
+        options = ", ".join(repr(o) for o in parameter.objects)
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise ValueError(f"{name} must be one of {options}; got {shown}")
     low, high = parameter.bounds or (None, None)
     inclusive = parameter.inclusive_bounds
     if value is None:
@@ -206,6 +232,39 @@ class Design(param.Parameterized):
         step=100, label="frequency points",
         doc="Number of log-spaced grid points, both ends included [-].",
         spec=Spec("N", "-", "grid", GRID, control="box", always_in_link=False))
+    shunt = Choice(
+        "resistive", objects=SHUNTS, label="shunt circuit",
+        doc="Shunt circuit on the same stack and cage [-]: resistive (the report's), resonant "
+            "(series R-L) or negative_capacitance (series -C_n with R, active).",
+        spec=Spec("shunt", "-", "eq 20; model-notes", SHUNT, control="select",
+                  always_in_link=False))
+    shunt_tuning = Choice(
+        "rule", objects=TUNINGS, label="shunt tuning",
+        doc="How the circuit values are chosen [-]: rule (resistive: R_L^max of eq 30; "
+            "resonant: equal-peak rule on the driveline mode's modal coupling; negative "
+            "capacitance: C_n = 1.2 C with the eq 30 resistor), optimal (least peak FT over "
+            "the band) or manual (R, L, C_n as given).",
+        spec=Spec("tuning", "-", "eq 30; model-notes", SHUNT, control="select",
+                  key="shunt_tuning", always_in_link=False))
+    resistance = Quantity(
+        None, allow_None=True, bounds=(1e-3, 1e12), inclusive_bounds=CLOSED,
+        softbounds=(1.0, 1e6), step=1.0, label="shunt resistance",
+        doc="Shunt resistance R [Ω] for manual tuning.",
+        spec=Spec("R", "Ω", "eq 20", SHUNT, control="box", always_in_link=False))
+    inductance = Quantity(
+        None, allow_None=True, bounds=(1e-9, 1e6), inclusive_bounds=CLOSED,
+        softbounds=(1e-3, 100.0), step=0.01, label="shunt inductance",
+        doc="Series inductance L [H] of the resonant shunt, manual tuning; above ~1 H it "
+            "needs a synthetic inductor.",
+        spec=Spec("L", "H", "eq 20; model-notes", SHUNT, control="box",
+                  always_in_link=False))
+    negative_capacitance = Quantity(
+        None, allow_None=True, bounds=(1e-12, 1.0), inclusive_bounds=CLOSED,
+        softbounds=(1e-9, 1e-5), step=1e-7, label="negative capacitance",
+        doc="Magnitude C_n [F] of the series negative capacitance, manual tuning; stable "
+            "for C_n > C.",
+        spec=Spec("C_n", "F", "model-notes", SHUNT, display_unit="µF", display_factor=1e-6,
+                  control="box", always_in_link=False))
 
     @classmethod
     def input_parameters(cls) -> dict[str, param.Parameter]:
@@ -245,6 +304,7 @@ class Design(param.Parameterized):
             If ``f_min >= f_max``.
         """
         values = self.inputs()
+        self._validate_shunt(values, changed)
         f_min, f_max = values["f_min"], values["f_max"]
         if not f_min < f_max:
             if changed == "f_max":
@@ -255,6 +315,37 @@ class Design(param.Parameterized):
             raise ValueError(f"f_min must be less than f_max={f_max:g} Hz, in "
                              f"[{low:g}, {f_max:g}); got {f_min:g}")
         return values
+
+    #: What each circuit needs beyond the stack capacitance, when tuned by hand.
+    MANUAL_VALUES = {"resistive": ("resistance",), "resonant": ("resistance", "inductance"),
+                     "negative_capacitance": ("resistance", "negative_capacitance")}
+
+    @staticmethod
+    def _validate_shunt(values: dict, changed: str | None) -> None:
+        shunt, tuning = values.get("shunt", "resistive"), values.get("shunt_tuning", "rule")
+        if shunt == "resistive" and tuning == "rule":
+            return  # the report's design: C is optional
+        if values.get("capacitance") is None:
+            low, high = Design.param["capacitance"].bounds
+            what = (f"the {shunt.replace('_', '-')} shunt" if shunt != "resistive"
+                    else f"{tuning} tuning")
+            raise ValueError(f"capacitance is needed by {what}: give the stack capacitance "
+                             f"C in [{low:g}, {high:g}] F; got None")
+        if tuning == "manual":
+            for name in Design.MANUAL_VALUES[shunt]:
+                if values.get(name) is None:
+                    low, high = Design.param[name].bounds
+                    unit = Design.param[name].spec.unit
+                    raise ValueError(f"{name} is needed by manual tuning of the "
+                                     f"{shunt.replace('_', '-')} shunt: give it in "
+                                     f"[{low:g}, {high:g}] {unit}; got None")
+            cn, c = values.get("negative_capacitance"), values["capacitance"]
+            if shunt == "negative_capacitance" and not cn > c:
+                high = Design.param["negative_capacitance"].bounds[1]
+                raise ValueError(
+                    f"negative_capacitance must be greater than C = {c:g} F, in ({c:g}, "
+                    f"{high:g}] F: c = C_n/C = {cn / c:.4g} is past the stability limit c = 1 "
+                    f"of the series negative capacitance; got {cn:g}")
 
     _inputs_cache = None
 

@@ -217,3 +217,70 @@ def rational_maximum(numerator: Sequence[float], denominator: Sequence[complex],
             return x
         polish = abs(step) <= 1e-10 * abs(x)
     return None
+
+
+def polynomial_product(a: Sequence[complex], b: Sequence[complex]) -> list[complex]:
+    """Coefficients of ``a(x) b(x)`` (ascending)."""
+    out = [0j] * (len(a) + len(b) - 1)
+    for i, ai in enumerate(a):
+        for j, bj in enumerate(b):
+            out[i + j] += ai * bj
+    return out
+
+
+def squared_magnitude(coefficients: Sequence[complex]) -> list[float]:
+    """Coefficients of ``|p(x)|²`` for real ``x`` (ascending, real): ``p(x) p̄(x)``."""
+    return [c.real for c in polynomial_product(coefficients,
+                                               [complex(c).conjugate() for c in coefficients])]
+
+
+def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], scale: float,
+                  f_min: float, f_max: float, points: int = COARSE_POINTS
+                  ) -> tuple[float, float]:
+    """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]`` [Hz].
+
+    The ratio is sampled on a log grid of ``points``; the two largest interior local maxima
+    (a resonant shunt splits the mode in two peaks of near-equal height) and both band edges
+    are candidates; each interior one is settled by :func:`rational_maximum` (Newton on the
+    ratio's derivative), or, where that fails (a numerically undamped peak), by zooming on its
+    bracket. Returns ``(frequency [Hz], value)`` of the largest.
+    """
+    grid = np.exp(np.linspace(math.log(f_min), math.log(f_max), points))
+    grid[0], grid[-1] = f_min, f_max
+    u = scale * grid
+    num = np.polynomial.polynomial.polyval(u, np.asarray(numerator, dtype=float))
+    den = np.polynomial.polynomial.polyval(u, np.asarray(denominator, dtype=complex))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        row = num / (den.real**2 + den.imag**2)
+    row = np.where(np.isnan(row), -np.inf, row)
+    best = (float(grid[0]), float(row[0]))
+    if row[-1] > best[1]:
+        best = (float(grid[-1]), float(row[-1]))
+    inner = row[1:-1]
+    peaks = np.flatnonzero((inner >= row[:-2]) & (inner >= row[2:])) + 1
+    for k in sorted(peaks.tolist(), key=lambda i: row[i], reverse=True)[:2]:
+        vertex = coarse_vertex(grid, row, k) if math.isfinite(row[k]) else None
+        start = grid[k] if vertex is None else math.exp(vertex[0])
+        x = rational_maximum(numerator, denominator, scale * start, scale * grid[k - 1],
+                             scale * grid[k + 1])
+        if x is not None:
+            d = horner(denominator, x)
+            magnitude = d.real * d.real + d.imag * d.imag
+            value = horner(numerator, x) / magnitude if magnitude > 0.0 else math.inf
+            f, v = x / scale, value
+        else:  # zoom on the bracket until the samples resolve the peak
+            low, high = grid[k - 1], grid[k + 1]
+            f, v = float(grid[k]), float(row[k])
+            for _ in range(MAX_STEPS):
+                zoom = np.exp(np.linspace(math.log(low), math.log(high), ZOOM_POINTS))
+                uz = scale * zoom
+                dz = np.polynomial.polynomial.polyval(uz, np.asarray(denominator, complex))
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    rz = (np.polynomial.polynomial.polyval(uz, np.asarray(numerator, float))
+                          / (dz.real**2 + dz.imag**2))
+                j = int(np.nanargmax(rz))
+                f, v = float(zoom[j]), float(rz[j])
+                low, high = zoom[max(j - 1, 0)], zoom[min(j + 1, ZOOM_POINTS - 1)]
+        if v > best[1]:
+            best = (f, v)
+    return best

@@ -23,6 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import cage, driveline, stack
+from .circuit import Circuit, circuit_peaks, circuit_polynomials, rule_circuit
 from .design import Design
 from .peaks import COARSE_POINTS, coarse_vertex, horner, rational_maximum, refine_maxima
 from .units import TWO_PI, decibels, decibels_scalar
@@ -102,7 +103,7 @@ def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
 
 
 def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=None,
-                      baseline: bool = True) -> dict:
+                      baseline: bool = True, load_impedance=None) -> dict:
     """Spectra of the ring in the driveline (Table 10 steps 6-8).
 
     Parameters
@@ -117,6 +118,10 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
         Free stack capacitance [F]; when given the stack voltage is computed (eq 14).
     baseline : bool, default True
         Also compute the baseline (no ring) spectra.
+    load_impedance : array_like, optional
+        Shunt impedance ``z_L`` [Ω] on ``frequency_hz`` (any circuit, eq 20; needs
+        ``capacitance``); default the report's resistor ``R_L = RC/C`` (or, without a
+        capacitance, the resistive shunt in terms of ``RC`` alone).
 
     Returns
     -------
@@ -133,7 +138,10 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     f = as_float(frequency_hz)
     t = tuning
     # Step 6: complex stiffness spectra (running frequency f inside H, not f_n).
-    h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
+    if load_impedance is None:
+        h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
+    else:
+        h = stack.stiffness_factor(t.kappa, f, capacitance, load_impedance)
     k_stack = t.k_sc * h
     k_ring = cage.ring_complex_stiffness(t.k_cage, k_stack, t.g)
     k_eff = driveline.series_stiffness(t.k_b_complex, k_ring)
@@ -143,7 +151,17 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
     # Step 8: forced response (f, not f_n, inside P_L).
     f_ext = force_in * ft
     f_stack = (force_in * t.tan_phi) * ft * cage.force_transfer_ratio(t.k_cage, k_ring)
-    power_peak = stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)
+    voltage = None
+    if load_impedance is None:
+        power_peak = stack.resistive_power(f_stack, t.kappa, t.k_sc, f, t.rc)
+        power_mean = 0.5 * power_peak
+    else:  # eq 15 with the circuit: |P_L| = |V|²/|z_L|, mean |V|² Re(1/z_L)/2
+        voltage = stack.stack_voltage(-f_stack, stack.piezo_constant(t.kappa, capacitance,
+                                                                     t.k_sc),
+                                      capacitance, f, load_impedance)
+        v2 = (voltage * voltage.conjugate()).real
+        power_peak = v2 / np.abs(load_impedance)
+        power_mean = 0.5 * v2 * np.real(1.0 / np.asarray(load_impedance))
     out = {
         "stack_stiffness": k_stack,
         "ring_stiffness": k_ring,
@@ -155,14 +173,16 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
         "stack_loss_factor": h.imag / h.real,
         "ring_loss_factor": k_ring.imag / k_ring.real,
         "power_peak": power_peak,
-        "power_mean": 0.5 * power_peak,
+        "power_mean": power_mean,
     }
     if baseline:
         out["baseline_dynamic_compliance"] = driveline.dynamic_compliance(f, t.m_s,
                                                                           t.k_b_complex)
         out["baseline_force_transmissibility"] = driveline.times_unbounded(
             out["baseline_dynamic_compliance"], t.k_b_complex)
-    if capacitance is not None:  # eq 14, with F = −F' and d_eff from κ, C and k_sc (eq 19)
+    if voltage is not None:
+        out["stack_voltage"] = voltage
+    elif capacitance is not None:  # eq 14, with F = −F' and d_eff from κ, C and k_sc (eq 19)
         out["stack_voltage"] = stack.stack_voltage(
             -f_stack, stack.piezo_constant(t.kappa, capacitance, t.k_sc), capacitance, f,
             t.rc / capacitance)
@@ -216,11 +236,24 @@ class Summary:
     force_transfer_ratio_at_fn: float
     peak_stack_voltage_v: float | None = None
     peak_stack_voltage_frequency_hz: float | None = None
+    #: The circuit's values, given for every circuit but the report's (a resistive shunt at
+    #: R_L^max, whose value is ``Derived.r_l_ohm``).
+    shunt_resistance_ohm: float | None = None
+    shunt_inductance_h: float | None = None
+    shunt_negative_capacitance_f: float | None = None
+    #: The driveline mode's modal coupling K (model-notes), with any circuit but the report's.
+    modal_coupling: float | None = None
+
+    #: Fields left out of :meth:`to_dict` when ``None``.
+    OPTIONAL = ("peak_stack_voltage_v", "peak_stack_voltage_frequency_hz",
+                "shunt_resistance_ohm", "shunt_inductance_h", "shunt_negative_capacitance_f",
+                "modal_coupling")
 
     def to_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
-        if self.peak_stack_voltage_v is None:
-            del out["peak_stack_voltage_v"], out["peak_stack_voltage_frequency_hz"]
+        for name in self.OPTIONAL:
+            if out[name] is None:
+                del out[name]
         return out
 
 
@@ -249,6 +282,8 @@ class Spectra:
     summary: Summary
     stack_voltage: np.ndarray | None = None
     tuning: RingTuning = field(repr=False, default=None)
+    #: The shunt circuit, for any but the report's resistive shunt at R_L^max (else ``None``).
+    circuit: Circuit | None = field(repr=False, default=None)
 
     @property
     def force_transmissibility_db(self) -> np.ndarray:
@@ -320,14 +355,19 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
     t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
                   p["eta_b"])
     capacitance = p["capacitance"]
+    circuit = design_circuit(p, t, band)
+    z = None if circuit is None else circuit.impedance(f)
     if frequency_hz is None:
-        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False)
+        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False, load_impedance=z)
         s["baseline_dynamic_compliance"], s["baseline_force_transmissibility"] = (
             baseline_on_grid(p["f_min"], p["f_max"], p["points"], p["f_nb"], p["k_b"],
                               p["eta_b"]))
     else:
-        s = driveline_spectra(f, t, p["f_in"], capacitance)
-    summary = summarise(p, t, band, (f, s) if frequency_hz is None else None)
+        s = driveline_spectra(f, t, p["f_in"], capacitance, load_impedance=z)
+    if circuit is None:
+        summary = summarise(p, t, band, (f, s) if frequency_hz is None else None)
+    else:
+        summary = summarise_circuit(p, t, band, circuit)
     r_l = None if capacitance is None else float(t.rc) / capacitance
     derived = Derived(
         m_s_kg=float(t.m_s), f_n_target_hz=float(t.f_n), k_vr_n_n_per_m=float(t.k_vr_n),
@@ -347,7 +387,75 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         stack_force=s["stack_force"], stack_loss_factor=s["stack_loss_factor"],
         ring_loss_factor=s["ring_loss_factor"], power_mean=s["power_mean"],
         power_peak=s["power_peak"], derived=derived, summary=summary,
-        stack_voltage=s.get("stack_voltage"), tuning=t)
+        stack_voltage=s.get("stack_voltage"), tuning=t, circuit=circuit)
+
+
+def design_circuit(p: dict, t: RingTuning, band: tuple[float, float]) -> Circuit | None:
+    """The shunt circuit of the validated inputs ``p`` on the ring ``t``; ``None`` for the
+    report's design (a resistor at R_L^max, computed from ``RC`` alone, C optional)."""
+    shunt, how = p.get("shunt", "resistive"), p.get("shunt_tuning", "rule")
+    if shunt == "resistive" and how == "rule":
+        return None
+    capacitance = p["capacitance"]
+    if how == "rule":
+        return rule_circuit(shunt, t, capacitance)
+    if how == "optimal":
+        from .tuning import optimal_circuit
+
+        return optimal_circuit(shunt, t, capacitance, band)[0]
+    k = rule_circuit(shunt, t, capacitance).modal_coupling
+    return Circuit(shunt, "manual", p["resistance"],
+                   p["inductance"] if shunt == "resonant" else None,
+                   p["negative_capacitance"] if shunt == "negative_capacitance" else None, k)
+
+
+def circuit_ring_loss_peak(t: RingTuning, capacitance: float, circuit: Circuit,
+                           band: tuple[float, float]) -> tuple[float, float]:
+    """Largest ring loss factor ``Im/Re k~_vr`` over ``band`` with ``circuit`` [Hz, -]
+    (eqs 20, 42, 50), by the dense search of :func:`~vibring_core.peaks.refine_maxima`."""
+    def evaluate(f, which):
+        h = stack.stiffness_factor(t.kappa, f, capacitance, circuit.impedance(f))
+        k_ring = cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
+        return k_ring.imag / k_ring.real
+
+    found = refine_maxima(evaluate, band[0], band[1], 1)
+    return found[0][0], found[1][0]
+
+
+def summarise_circuit(p: dict, t: RingTuning, band: tuple[float, float], circuit: Circuit
+                      ) -> Summary:
+    """:func:`summarise` for any circuit: exact peaks from the circuit's polynomials
+    (:func:`~vibring_core.circuit.circuit_polynomials`), the ring loss factor's numerically."""
+    capacitance, f_in = p["capacitance"], p["f_in"]
+    peaks = circuit_peaks(circuit_polynomials(t, capacitance, circuit, f_in), band)
+    (f_ft, v_ft), (f_power, v_power), (f_v, v_v) = (peaks["ft"], peaks["power"],
+                                                    peaks["voltage"])
+    if not all(0.0 <= v < math.inf for v in (v_ft, v_power, v_v)):
+        values = ", ".join(f"{name}={p[name]:g}" for name in ("resistance", "inductance",
+                                                               "negative_capacitance")
+                           if p.get(name) is not None and p["shunt_tuning"] == "manual")
+        raise ValueError(
+            f"resistance: the {circuit.shunt.replace('_', '-')} circuit "
+            f"({values or circuit.tuning}) leaves the driveline mode undamped: peak FT is "
+            f"unbounded at {f_ft:.4g} Hz; give a resistance that damps it")
+    f_loss, v_loss = circuit_ring_loss_peak(t, capacitance, circuit, band)
+    f_b, baseline_db = baseline_peak(p["f_nb"], p["eta_b"], t, band)
+    peak_db = decibels_scalar(v_ft) if 0.0 < v_ft < math.inf else None
+    h_n = stack.stiffness_factor(t.kappa, t.f_n, capacitance, circuit.impedance(t.f_n))
+    k_ring_n = complex(cage.ring_complex_stiffness(t.k_cage, t.k_sc * h_n, t.g))
+    return Summary(
+        peak_ft_db=peak_db, peak_ft_frequency_hz=float(f_ft),
+        baseline_peak_ft_db=baseline_db, baseline_peak_ft_frequency_hz=f_b,
+        ft_reduction_db=None if baseline_db is None or peak_db is None
+        else baseline_db - peak_db,
+        peak_ring_loss_factor=float(v_loss), peak_ring_loss_factor_frequency_hz=float(f_loss),
+        peak_power_mean_w=float(v_power), peak_power_mean_frequency_hz=float(f_power),
+        peak_radial_force_n=float(f_in * v_ft),
+        force_transfer_ratio_at_fn=abs(1.0 - float(t.k_cage) / k_ring_n),  # eq 53
+        peak_stack_voltage_v=float(v_v), peak_stack_voltage_frequency_hz=float(f_v),
+        shunt_resistance_ohm=circuit.resistance, shunt_inductance_h=circuit.inductance,
+        shunt_negative_capacitance_f=circuit.negative_capacitance,
+        modal_coupling=circuit.modal_coupling)
 
 
 def peak_rows(spectra: dict) -> list[np.ndarray]:
