@@ -45,11 +45,14 @@ class Explorer(pn.viewable.Viewer):
 
     #: Every explorer alive in this process (weakly held): a closed session's must go.
     live: "weakref.WeakSet[Explorer]" = weakref.WeakSet()
+    #: How many explorers this process has built.
+    built = 0
 
     def __init__(self, query: dict | None = None, **params):
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
         Explorer.live.add(self)
+        Explorer.built += 1
         self._url_callback = None
         if query:  # a shared link: keep every valid value, explain every rejected one
             values, errors = parse_query(query, type(self.state.design))

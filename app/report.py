@@ -167,7 +167,11 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
                 f' · peak ring η_vr {m.peak_ring_loss_factor:.4f} · peak P_mean '
                 f'{m.peak_power_mean_w * 1e3:.4g} mW · peak ring force '
                 f'{m.peak_radial_force_n:.1f} N')
-    if d.r_l_ohm is not None:
+    circuit = series.circuit_text(spectra)
+    if circuit is not None:
+        headline += (f" · shunt {html.escape(circuit)} · peak stack voltage "
+                     f"{m.peak_stack_voltage_v:.3g} V")
+    elif d.r_l_ohm is not None:
         headline += (f" · R_L^max {d.r_l_ohm:.4g} Ω · peak stack voltage "
                      f"{m.peak_stack_voltage_v:.3g} V")
     rows = "".join(

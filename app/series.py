@@ -237,3 +237,20 @@ def text_alternative(spec: PlotSpec) -> str:
 #: Said after the five text alternatives: where the numbers are.
 NUMBERS_ARE = ("The headline above gives this design's numbers; the sidebar's "
                "'Plotted data CSV' download holds every plotted value.")
+
+
+def circuit_text(spectra: Spectra) -> str | None:
+    """The shunt circuit in words, for any circuit but the report's (``None`` for a resistor at
+    R_L^max): ``resonant (optimal): R = 79.64 Ω, L = 27.97 mH, K = 0.457``."""
+    c = spectra.circuit
+    if c is None:
+        return None
+    parts = [f"R = {c.resistance:.4g} Ω"]
+    if c.inductance is not None:
+        parts.append(f"L = {c.inductance * 1e3:.4g} mH")
+    if c.negative_capacitance is not None:
+        ratio = c.negative_capacitance / spectra.inputs["capacitance"]
+        parts.append(f"C_n = {c.negative_capacitance * 1e6:.4g} µF (c = {ratio:.3f})")
+    if c.modal_coupling is not None:
+        parts.append(f"K = {c.modal_coupling:.3f}")
+    return f"{c.shunt.replace('_', ' ')} ({c.tuning}): " + ", ".join(parts)

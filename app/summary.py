@@ -10,6 +10,7 @@ from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import theme
+from app.series import circuit_text
 from app.internals import LiveHTML
 
 
@@ -32,7 +33,11 @@ def headline_html(s: Spectra) -> str:
         f"<span>Peak P_mean: {m.peak_power_mean_w * 1e3:.4g} mW</span>",
         f"<span>Peak ring force: {m.peak_radial_force_n:.1f} N</span>",
     ]
-    if d.r_l_ohm is not None:
+    circuit = circuit_text(s)
+    if circuit is not None:
+        parts.append(f"<span>Shunt: {html.escape(circuit)}</span>")
+        parts.append(f"<span>Peak stack voltage: {m.peak_stack_voltage_v:.3g} V</span>")
+    elif d.r_l_ohm is not None:
         parts.append(f"<span>R_L^max: {d.r_l_ohm:.4g} Ω</span>")
         parts.append(f"<span>Peak stack voltage: {m.peak_stack_voltage_v:.3g} V</span>")
     return '<div class="vr-headline">' + "".join(parts) + "</div>"

@@ -135,7 +135,7 @@ def test_each_slider_costs_two_tab_stops(page, explorer_url):
         page.keyboard.press("Tab")
         stops += 1
         assert stops < 40, page.evaluate(active)
-    boxes = sum(p.spec.control == "box" for p in Design.input_parameters().values())
+    boxes = sum(p.spec.control in ("box", "select") for p in Design.input_parameters().values())
     assert stops == 2 + 2 * len(SLIDERS) + boxes + 1
     # From a slider's box: its handle (no arrow buttons between), then the next box.
     box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)

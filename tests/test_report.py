@@ -8,6 +8,7 @@ from app.cli import main
 from app.explorer import Explorer
 from app.report import report_html
 from app.series import PLOTS
+from vibring_core.design import SHUNT
 from vibring_core import Design, compute_spectra, design_checks
 from vibring_core.checks import verdict
 
@@ -21,8 +22,14 @@ def test_the_report_holds_inputs_headline_verdict_checks_and_five_plots():
     design = Design(kappa=0.9, capacitance=1.6e-6)
     text, spectra = _report(design)
     for name, p in Design.input_parameters().items():
-        assert f"<td>{p.label}</td>" in text, name
+        # The report's own circuit (a resistor at R_L^max) lists no circuit inputs.
+        shown = f"<td>{p.label}</td>" in text
+        assert shown == (p.spec.group != SHUNT), name
     assert f"Peak FT: {spectra.summary.peak_ft_db:.2f} dB" in text
+    resonant = Design(kappa=0.9, capacitance=1.6e-6, shunt="resonant")
+    other, _ = _report(resonant)
+    assert "<td>shunt circuit</td><td>resonant</td>" in other
+    assert "<td>shunt inductance</td>" not in other  # tuned by rule: the summary gives L
     assert f"R_L^max {spectra.derived.r_l_ohm:.4g} Ω" in text
     checks = design_checks(design, spectra)
     assert f"Verdict: {verdict(checks)}" in text

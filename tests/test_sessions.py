@@ -39,14 +39,15 @@ def _wait_for(predicate, timeout=20.0):
 def test_page_views_without_a_websocket_leave_no_explorer_behind(quick_expiry_server):
     """Plain GETs build a session each (the explorer included); once they expire, every
     one of them is freed (they once stayed forever: ~4-6 MB a page view)."""
+    from app.explorer import Explorer
+
     before = _live()
     for views in (3, 6):  # the count must not grow with the number of page views
-        most = 0
+        built = Explorer.built
         for _ in range(views):
             with urllib.request.urlopen(quick_expiry_server + "/", timeout=30) as r:
                 assert r.status == 200
-            most = max(most, _live() - before)
-        assert most >= 1, "a page view builds an explorer"
+        assert Explorer.built - built == views, "each page view builds an explorer"
         # At most the latest session's explorer lingers (the server keeps a reference to its
         # last request's session until the next one); before the fix all of them stayed.
         assert _wait_for(lambda: _live() <= before + 1), (
