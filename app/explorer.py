@@ -268,7 +268,7 @@ class Explorer(pn.viewable.Viewer):
         section = dict(margin=(10, 8, 0, 8))
         return [
             *self.controls.cards,
-            pn.pane.HTML("<b>Presets</b> (report Figs 37-40)", **section),
+            pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),
             self.pin_button, self.unpin_button,

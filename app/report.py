@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from vibring_core import Design
-from vibring_core.design import SHUNT, is_choice
+from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
@@ -139,12 +139,13 @@ h1 { font-size: 15px; margin: 0 0 2px 0; color: #0072B2; }
 table { border-collapse: collapse; }
 td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
          vertical-align: top; line-height: 1.25; }
-.inputs td { font-size: 9px; }
+.inputs td { font-size: 9px; white-space: nowrap; }
 .headline b { font-size: 13px; color: #0072B2; }
 .verdict { font-weight: bold; padding: 2px 6px; border-radius: 3px; display: inline-block; }
 .plots { display: flex; flex-wrap: wrap; gap: 2px 8px; }
 .key { margin-right: 14px; white-space: nowrap; }
 .checks td { font-size: 9px; }
+.checks td:nth-child(2) { white-space: nowrap; }
 .status { font-weight: bold; text-transform: uppercase; }
 """
 
@@ -206,11 +207,13 @@ Verdict: {html.escape(overall)}</div>
 
 
 def _shown(p, value) -> bool:
-    """Whether the report lists an input: the circuit's inputs only where they apply (the
-    report's own circuit, a resistor at R_L^max, has none), so the page stays one page."""
-    if p.spec.group != SHUNT:
-        return True
-    return value is not None and not (is_choice(p) and value == p.default)
+    """Whether the report lists an input: the report's own inputs always; the others (the
+    shunt circuit, link compliance, step 3's method, the ratings the checks use) where they
+    differ from the report's model, so the page stays one page. The checks quote the
+    ratings they judge against."""
+    if p.spec.group in (SHUNT, LIMITS) or is_choice(p) or p.allow_None:
+        return value is not None and value != p.default or p.name == "capacitance"
+    return True
 
 
 def _input_text(p, value) -> str:

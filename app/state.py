@@ -11,13 +11,17 @@ from dataclasses import dataclass, field
 
 import param
 
-from vibring_core import Design, Spectra, compute_spectra, design_checks
+from vibring_core import Design, Spectra, compute_spectra, design_checks, stack
 from vibring_core.checks import Check
 
 from app.links import design_query
 from app.named import MAX_NAMED, clean_name
 
 #: name → (label, base design changes, overlays as (label, changes))
+TABLE1 = stack.TABLE1_STACK
+#: The Table 1 stack's capacitance from its stated layer thickness (0.65 µF).
+TABLE1_C = float(stack.stack_capacitance(TABLE1["height"], TABLE1["layer_thickness"],
+                                         TABLE1["area"], TABLE1["relative_permittivity"]))
 PRESETS = {
     "case1": ("Report case 1 (κ sweep)", dict(kappa=0.7, alpha=0.2, beta=0.8, link_angle=45.0,
                                               eta_b=0.0),
@@ -27,7 +31,12 @@ PRESETS = {
                                               eta_b=0.0),
               [("α = 0.3", dict(alpha=0.3)), ("α = 0.2", dict(alpha=0.2)),
                ("α = 0.1", dict(alpha=0.1))]),
-    "table1": ("Table 1 stack (κ = 0.72)", dict(kappa=0.72), []),
+    "table1": ("Table 1 stack (κ = 0.72)", dict(kappa=TABLE1["kappa"], capacitance=TABLE1_C),
+               []),
+    "table8": ("Table 8 links (Con10b, Con11b)", dict(kappa=TABLE1["kappa"]),
+               [("rigid links", dict(link_stiffness=None)),
+                ("Con10b 49 N/µm", dict(link_stiffness=49e6)),
+                ("Con11b 60 N/µm", dict(link_stiffness=60e6))]),
 }
 
 

@@ -57,6 +57,11 @@ def derived_html(s: Spectra) -> str:
         ("R_L C", "shunt time constant (eq 30)", f"{d.rc_s * 1e3:.4g} ms"),
         ("η^max / η_vr^max", "eqs 31, 50", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
     ]
+    if d.kappa_eff is not None:
+        rows.insert(5, ("κ / κ_eff", "stack / through the links (Table 8)",
+                        f"{d.stack_kappa:.3f} / {d.kappa_eff:.3f}"))
+        rows.insert(6, ("k_sc stack", "before the links", f"{d.stack_k_sc_n_per_m / 1e6:.4g} "
+                                                          "N/µm"))
     if d.r_l_ohm is not None:
         rows.append(("R_L^max", "load resistance (eq 30)", f"{d.r_l_ohm:.4g} Ω"))
     body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right;white-space:nowrap'>{c}</td>"

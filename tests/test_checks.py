@@ -15,11 +15,15 @@ def test_default_design_passes_everything_but_voltage():
     assert [c.id for c in checks] == [
         "reduction", "frequency_shift", "frequency_band", "ring_stiffer_than_bearing",
         "link_angle_linearization", "force_transfer", "loss_factor_tuning", "radial_load",
-        "coupling_realism", "stack_voltage"]
-    assert [c.status for c in checks[:-1]] == ["pass"] * 9
+        "coupling_realism", "stack_voltage", "stack_compression", "depolarising_field",
+        "resistor_power"]
+    info = {"stack_voltage", "depolarising_field"}  # they need the capacitance
+    assert all(c.status == "pass" for c in checks if c.id not in info)
     assert verdict(checks) == "sound"
-    assert checks[-1].status == "info" and checks[-1].value is None
-    assert checks[-1].message.startswith("Not evaluated")
+    for c in checks:
+        if c.id in info:
+            assert c.status == "info" and c.value is None
+            assert c.message.startswith("Not evaluated")
 
 
 def test_checks_reuse_given_spectra():
@@ -46,19 +50,75 @@ def test_link_angle_linearization_follows_fig25(angle, status):
     assert c.status == status and "Fig. 25" in c.message
 
 
-@pytest.mark.parametrize("alpha,status", [(0.2, "pass"), (0.45, "warn")])
-def test_force_transfer(alpha, status):
+@pytest.mark.parametrize("alpha,status", [(0.2, "pass"), (0.5, "pass"), (0.55, "warn")])
+def test_force_transfer_judges_the_static_ratio(alpha, status):
     c = _check(Design(alpha=alpha), "force_transfer")
-    assert c.status == status and "eq 53" in c.message
+    assert c.status == status and c.value == pytest.approx(1 - alpha)
+    assert "Tables 6-7" in c.message and "eq 53" in c.message
+
+
+def _off_tune(factor):
+    r = compute_spectra(Design(capacitance=1.6e-6)).derived.r_l_ohm
+    return Design(capacitance=1.6e-6, shunt_tuning="manual", resistance=factor * r)
 
 
 @pytest.mark.parametrize("design,status", [(Design(), "pass"), (Design(alpha=0.0), "pass"),
-                                           (Design(alpha=0.5, beta=0.5), "warn")])
-def test_loss_factor_tuning(design, status):
+                                           (_off_tune(1.0), "pass"), (_off_tune(10.0), "warn"),
+                                           (_off_tune(0.1), "warn")])
+def test_loss_factor_tuning_judges_the_damping_at_the_ft_peak(design, status):
+    """The ring's loss factor where the FT peak is, against its own maximum: a resistor ten
+    times off R_L^max moves the damping a decade away from the resonance."""
+    from vibring_core.study import ring_loss_factor_at
+
     c = _check(design, "loss_factor_tuning")
-    assert c.status == status and "eq" in c.message
-    if design.alpha == 0.0:
-        assert abs(c.value) < 1e-9, "without a cage the ring is the stack: eq 50 is exact"
+    s = compute_spectra(design)
+    at_peak = ring_loss_factor_at(s, s.summary.peak_ft_frequency_hz)
+    assert c.status == status and "eqs 29, 50" in c.message
+    assert c.value == pytest.approx(at_peak / s.summary.peak_ring_loss_factor, rel=1e-12)
+    assert 0.0 < c.value <= 1.0 + 1e-9
+
+
+def test_ring_stiffer_than_bearing_says_it_is_beta_above_one_over_root_two():
+    assert "exactly β ≥ 1/√2 = 0.707" in _check(Design(), "ring_stiffer_than_bearing").message
+
+
+@pytest.mark.parametrize("nominal,most,status", [(400.0, 845.0, "pass"), (50.0, 845.0, "warn"),
+                                                 (50.0, 60.0, "fail")])
+def test_radial_load_limits_are_inputs(nominal, most, status):
+    c = _check(Design(radial_load_nominal=nominal, radial_load_max=most), "radial_load")
+    assert c.status == status and c.limit == nominal
+    assert f"{most if status == 'fail' else nominal:g} N" in c.message
+    with pytest.raises(ValueError, match=r"^radial_load_max must be at least "
+                                         r"radial_load_nominal=400 N; got 300$"):
+        Design(radial_load_max=300.0).validate()
+
+
+@pytest.mark.parametrize("preload,status", [(375.0, "pass"), (95.0, "warn"), (50.0, "fail")])
+def test_stack_compression_against_the_preload(preload, status):
+    from vibring_core.study import peak_stack_force
+
+    d = Design(stack_preload=preload)
+    c = _check(d, "stack_compression")
+    s = compute_spectra(d.copy(points=100_000))
+    assert c.value == pytest.approx(peak_stack_force(s)[1], rel=1e-12)
+    assert c.value >= abs(s.stack_force).max() * (1 - 1e-9)  # exact, not the grid's
+    assert c.status == status and "eq 53" in c.message
+
+
+@pytest.mark.parametrize("coercive,status", [(1e6, "pass"), (1e5, "warn"), (3e4, "fail")])
+def test_depolarising_field_against_the_coercive_field(coercive, status):
+    d = Design(capacitance=1.6e-6, coercive_field=coercive)
+    c = _check(d, "depolarising_field")
+    v = compute_spectra(d).summary.peak_stack_voltage_v
+    assert c.value == pytest.approx(v / 1e-4) and c.limit == pytest.approx(coercive / 3)
+    assert c.status == status
+
+
+@pytest.mark.parametrize("rating,status", [(0.25, "pass"), (0.04, "warn"), (0.02, "fail")])
+def test_resistor_power_against_its_rating(rating, status):
+    c = _check(Design(resistor_power_rating=rating), "resistor_power")
+    assert c.value == pytest.approx(compute_spectra(Design()).summary.peak_power_mean_w)
+    assert c.status == status and "eq 15" in c.message
 
 
 @pytest.mark.parametrize("f_in,status", [(10.0, "pass"), (60.0, "warn"), (120.0, "fail")])

@@ -41,6 +41,8 @@ def declared_designs(draw):
     lo, hi = sorted((values["f_min"], values["f_max"]))
     assume(lo < hi)
     values["f_min"], values["f_max"] = lo, hi
+    values["radial_load_nominal"], values["radial_load_max"] = sorted(
+        (values["radial_load_nominal"], values["radial_load_max"]))
     # Every circuit on the drawn hardware (optimal tuning, ~50 ms a design, has its own tests
     # in test_shunt.py); a circuit other than the report's needs C and, tuned by hand, its
     # values: drawn across their ranges too.
@@ -68,11 +70,18 @@ def _finite_summary(s):
 @settings(SETTINGS)
 @given(declared_designs())
 def test_every_design_in_the_declared_ranges_evaluates(design):
+    if design.frequency_tuning == "complex":
+        try:
+            compute_spectra(design)
+        except ValueError as exc:  # damping too heavy to place the resonance with it
+            assert str(exc).startswith("frequency_tuning: 'complex' cannot place"), exc
+            return
     if (design.shunt, design.shunt_tuning) != ("resistive", "rule"):
         try:
             s = compute_spectra(design)
-        except ValueError as exc:  # a circuit tuned by hand may leave the mode undamped
-            assert design.shunt_tuning == "manual"
+        except ValueError as exc:  # a circuit may leave the mode undamped: by hand, or a rule
+            # at a vanishing coupling (K → 0 gives the resonant rule R → 0) with η_b = 0
+            assert design.shunt_tuning == "manual" or design.eta_b == 0.0
             assert re.match(r"^resistance: the .* circuit .* leaves the driveline mode "
                             r"undamped: peak FT is unbounded", str(exc)), exc
             return

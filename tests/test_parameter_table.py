@@ -16,48 +16,48 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 class ExtendedDesign(Design):
-    """A design with one more input, declared once (e.g. a future link stiffness)."""
+    """A design with one more input, declared once (e.g. a future housing stiffness)."""
 
-    link_stiffness = Quantity(
+    housing_stiffness = Quantity(
         5e7, bounds=(0.0, 1e12), inclusive_bounds=(False, True), softbounds=(1e7, 1e9),
-        step=1e6, label="link blocking stiffness",
-        doc="Blocking stiffness of the links k_bl [N/m] (Table 8).",
-        spec=Spec("k_bl", "N/m", "Table 8", DRIVELINE, display_unit="N/µm",
-                  display_factor=1e6, key="k_bl", always_in_link=False))
+        step=1e6, label="housing stiffness",
+        doc="Stiffness of the bearing housing k_h [N/m] (Table 8).",
+        spec=Spec("k_h", "N/m", "Table 8", DRIVELINE, display_unit="N/µm",
+                  display_factor=1e6, key="k_h", always_in_link=False))
 
 
 def test_an_extra_parameter_gets_a_control_a_cli_flag_and_a_link_key():
     design = ExtendedDesign()
     controls = Controls(design, on_change=lambda changes: None)
-    widget = controls.widgets["link_stiffness"]
-    assert widget.label == "k_bl, link blocking stiffness [N/µm]"
+    widget = controls.widgets["housing_stiffness"]
+    assert widget.label == "k_h, housing stiffness [N/µm]"
     assert (widget.start, widget.end, widget.step, widget.value) == (10.0, 1000.0, 1.0, 50.0)
-    assert any("link_stiffness" in str(card.objects) or widget in card.select(type(widget))
+    assert any("housing_stiffness" in str(card.objects) or widget in card.select(type(widget))
                for card in controls.cards if card.title == DRIVELINE)
     # The command line: a flag named after the key, its doc and range in the help.
     parser = build_parser(ExtendedDesign)
     spectra_parser = parser._subparsers._group_actions[0].choices["spectra"]
     help_text = spectra_parser.format_help()
-    assert "--k-bl" in help_text and "Table 8" in help_text
-    args = parser.parse_args(["spectra", "--k-bl", "3e7"])
-    assert args.link_stiffness == 3e7
+    assert "--k-h" in help_text and "Table 8" in help_text
+    args = parser.parse_args(["spectra", "--k-h", "3e7"])
+    assert args.housing_stiffness == 3e7
     # Links: the key reads and writes, and only when not the default.
-    assert link_keys(ExtendedDesign)["k_bl"] == "link_stiffness"
-    values, errors = parse_query({"k_bl": [b"2e8"]}, ExtendedDesign)
-    assert values == {"link_stiffness": 2e8} and errors == {}
-    assert "k_bl" not in design_query(design)
-    assert design_query(ExtendedDesign(link_stiffness=2e8))["k_bl"] == 2e8
+    assert link_keys(ExtendedDesign)["k_h"] == "housing_stiffness"
+    values, errors = parse_query({"k_h": [b"2e8"]}, ExtendedDesign)
+    assert values == {"housing_stiffness": 2e8} and errors == {}
+    assert "k_h" not in design_query(design)
+    assert design_query(ExtendedDesign(housing_stiffness=2e8))["k_h"] == 2e8
     # Validation and the export inputs.
-    with pytest.raises(ValueError, match=r"^link_stiffness must be in \(0, 1e\+12\]; got -1$"):
-        ExtendedDesign(link_stiffness=-1.0)
-    assert compute_spectra(design).inputs["link_stiffness"] == 5e7
+    with pytest.raises(ValueError, match=r"^housing_stiffness must be in \(0, 1e\+12\]; got -1$"):
+        ExtendedDesign(housing_stiffness=-1.0)
+    assert compute_spectra(design).inputs["housing_stiffness"] == 5e7
     assert Design.input_parameters().keys() < ExtendedDesign.input_parameters().keys()
 
 
 def test_an_extra_parameter_is_an_error_line_on_the_command_line(capsys):
-    assert main(["spectra", "--k-bl", "-5"], design_class=ExtendedDesign) == 2
+    assert main(["spectra", "--k-h", "-5"], design_class=ExtendedDesign) == 2
     err = capsys.readouterr().err
-    assert err.strip() == "vibring: error: link_stiffness must be in (0, 1e+12]; got -5"
+    assert err.strip() == "vibring: error: housing_stiffness must be in (0, 1e+12]; got -5"
 
 
 @pytest.mark.parametrize("name", list(Design.input_parameters()))

@@ -8,7 +8,7 @@ from app.cli import main
 from app.explorer import Explorer
 from app.report import report_html
 from app.series import PLOTS
-from vibring_core.design import SHUNT
+from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core import Design, compute_spectra, design_checks
 from vibring_core.checks import verdict
 
@@ -22,9 +22,10 @@ def test_the_report_holds_inputs_headline_verdict_checks_and_five_plots():
     design = Design(kappa=0.9, capacitance=1.6e-6)
     text, spectra = _report(design)
     for name, p in Design.input_parameters().items():
-        # The report's own circuit (a resistor at R_L^max) lists no circuit inputs.
+        # The report's own inputs; the others only where they differ from the report's model.
         shown = f"<td>{p.label}</td>" in text
-        assert shown == (p.spec.group != SHUNT), name
+        extra = p.spec.group in (SHUNT, LIMITS) or p.allow_None or is_choice(p)
+        assert shown == (not extra or name == "capacitance"), name
     assert f"Peak FT: {spectra.summary.peak_ft_db:.2f} dB" in text
     resonant = Design(kappa=0.9, capacitance=1.6e-6, shunt="resonant")
     other, _ = _report(resonant)
@@ -66,8 +67,13 @@ def test_report_bad_input_is_one_line(capsys):
 
 
 @pytest.mark.browser
-def test_the_report_prints_on_one_a4_page(chromium, tmp_path):
-    text, _ = _report(Design(kappa=0.9, capacitance=1.6e-6))
+@pytest.mark.parametrize("design", [
+    Design(kappa=0.9, capacitance=1.6e-6),
+    Design(kappa=0.72, capacitance=1.6e-6, shunt="negative_capacitance",
+           shunt_tuning="manual", resistance=50.0, negative_capacitance=2e-6,
+           link_stiffness=49e6, frequency_tuning="complex", stack_preload=300.0)])
+def test_the_report_prints_on_one_a4_page(chromium, tmp_path, design):
+    text, _ = _report(design)
     path = tmp_path / "r.html"
     path.write_text(text, encoding="utf-8")
     page = chromium.new_page()

@@ -108,7 +108,7 @@ def test_table3_any_sufficient_three_reproduce_the_set(given):
 
 def test_table3_measurements_all_five_consistent():
     truth = stack.stack_parameters(kappa=0.72, k_sc=68e6, capacitance=1.6e-6)
-    p = stack.stack_parameters(**vars(truth))
+    p = stack.stack_parameters(**{k: v for k, v in vars(truth).items() if k != "warnings"})
     assert p == truth
 
 
@@ -134,3 +134,34 @@ def test_table3_validation_branches():
         stack.stack_parameters(kappa=0.5, k_sc=1e7, k_oc=1e7 / 0.75)
     with pytest.raises(ValueError, match=r"d_eff² k_sc / C must be in \(0, 1\)"):
         stack.stack_parameters(d_eff=1e-6, k_sc=1e7, capacitance=1e-6)
+
+
+def test_table3_a_real_data_sheet_is_accepted_with_kappa_and_a_warning(nce51_element):
+    """κ given with C and k_sc decides; the data sheet's d33 is set aside with both numbers."""
+    k_sc, cap, d_eff = stack.element_to_stack(**nce51_element)
+    p = stack.stack_parameters(kappa=0.72, k_sc=k_sc, capacitance=cap, d_eff=d_eff,
+                               prefer_kappa=True)
+    assert p.kappa == 0.72 and p.capacitance == cap and p.k_sc == k_sc
+    assert p.d_eff == pytest.approx(stack.piezo_constant(0.72, cap, k_sc), rel=1e-12)
+    via = stack.coupling_from_piezo(d_eff, k_sc, cap)
+    assert via == pytest.approx(0.82, abs=0.01)
+    (warning,) = p.warnings
+    assert f"κ = {via:.3f} (eq 19) against the given κ = 0.720" in warning
+    # A consistent set gives no warning; a disagreeing k_oc gets one too.
+    assert stack.stack_parameters(kappa=0.72, k_sc=k_sc, capacitance=cap, prefer_kappa=True,
+                                  d_eff=p.d_eff).warnings == ()
+    bad = stack.stack_parameters(kappa=0.72, k_sc=k_sc, capacitance=cap, prefer_kappa=True,
+                                 k_oc=1.5 * k_sc)
+    assert "eq 18" in bad.warnings[0] and bad.k_oc == pytest.approx(k_sc / (1 - 0.72**2))
+
+
+def test_stack_capacitance_from_a_stated_layer_thickness(nce51_element):
+    """The Table 1 stack (15.8 mm of 0.1 mm NCE51 layers, 5 × 5 mm): C = n ε A / t, the same
+    as eq 10's element route; k_sc·C = A² ε/(t² s) ties the geometry (t the layer, not the
+    stack height the model-notes write)."""
+    e = nce51_element
+    c = stack.stack_capacitance(15.8e-3, 1e-4, 25e-6, 1850)
+    k_sc, cap, _ = stack.element_to_stack(**e)
+    assert c == pytest.approx(cap, rel=1e-12)
+    assert k_sc * c == pytest.approx(e["area"] ** 2 * e["permittivity"]
+                                     / (1e-4**2 * e["compliance"]), rel=1e-12)

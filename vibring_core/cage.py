@@ -126,6 +126,31 @@ def linearization_error(link_angle, deflection_ratio, alpha=0.0):
     return 1.0 / (alpha + (1.0 - alpha) * ratio) - 1.0
 
 
+def link_compliance(kappa, k_sc, link_stiffness):
+    """The stack seen through compliant links: a blocking stiffness ``k_bl`` in series with the
+    stack along its axis (Sec. 3.3.2, Table 8; model-notes, "Link compliance") [-, N/m].
+
+    ``k_sc,eff = k_sc k_bl/(k_sc + k_bl)`` and ``κ_eff² = κ² k_bl/(k_sc + k_bl)``: the series
+    spring put on both ``k_sc`` and ``k_oc = k_sc/(1−κ²)``, then eq 18.
+
+    Parameters
+    ----------
+    kappa : array_like
+        The stack's own coupling factor [-].
+    k_sc : array_like
+        The stack's own short-circuit stiffness [N/m].
+    link_stiffness : array_like
+        Link blocking stiffness ``k_bl`` [N/m]; ``inf`` for rigid links.
+
+    Returns
+    -------
+    kappa_eff, k_sc_eff : ndarray
+    """
+    kappa, k_sc, k_bl = as_float(kappa), as_float(k_sc), as_float(link_stiffness)
+    share = np.where(np.isinf(k_bl), 1.0, k_bl / (k_sc + np.where(np.isinf(k_bl), 1.0, k_bl)))
+    return kappa * np.sqrt(share), k_sc * share
+
+
 def ring_complex_stiffness(k_cage, stack_stiffness, g):
     """Complex ring stiffness ``k~_vr = k_cage + k~ G`` (eq 42) [N/m].
 

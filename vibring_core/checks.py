@@ -13,17 +13,23 @@ import numpy as np
 
 from . import cage
 from .design import Design
-from .study import Spectra, compute_spectra
+from .study import Spectra, compute_spectra, peak_stack_force, ring_loss_factor_at
 
 STATUSES = ("pass", "warn", "fail", "info")
 
 #: Thresholds (report references in the messages).
 FREQUENCY_SHIFT_TOLERANCE = 0.02
 LINEARIZATION_TOLERANCE = 0.01
-FORCE_TRANSFER_MIN = 0.7
-LOSS_FACTOR_TOLERANCE = 0.01
-RADIAL_LOAD_NOMINAL_N = 400.0
-RADIAL_LOAD_MAX_N = 845.0
+#: The stack must carry at least half the force (static FTR = 1 − α, Tables 6-7): below it more
+#: force bypasses the stack through the cage than passes through it.
+FORCE_TRANSFER_MIN = 0.5
+#: The ring's loss factor at the FT peak must be at least this share of its own maximum.
+LOSS_AT_PEAK_MIN = 0.9
+#: Fractions of a limit that pass (above: warn; above the limit itself: fail).
+STACK_FORCE_PASS_FRACTION = 0.8
+POWER_PASS_FRACTION = 0.8
+#: The bipolar field against the poling should stay below this share of the coercive field.
+COERCIVE_FRACTION = 1.0 / 3.0
 COUPLING_CERAMIC_MAX = 0.75
 COUPLING_LOW = 0.3
 #: Least peak-FT reduction [dB] that counts as a ring worth building (warn below it; a ring
@@ -73,12 +79,20 @@ TITLES = {
     "stack_voltage": "Stack voltage within rating",
     "negative_capacitance_stability": "Negative capacitance stable",
     "inductor_buildability": "Inductor buildable",
+    "stack_compression": "Stack stays in compression",
+    "depolarising_field": "Field below depolarisation",
+    "resistor_power": "Resistor power within rating",
 }
 
 
 def _frequency_shift(p, s: Spectra) -> Check:
     target = s.derived.f_n_target_hz
     achieved = s.summary.peak_ft_frequency_hz
+    if s.circuit is not None and s.circuit.shunt == "resonant":
+        return Check("frequency_shift", "info", achieved / target - 1.0, None, "-",
+                     f"The resonant shunt splits the mode in two; the larger FT peak is at "
+                     f"{achieved:.1f} Hz. The target β·f_n,b = {target:.1f} Hz sizes the "
+                     "hardware (Table 10 step 3), not where the split peaks land.")
     dev = achieved / target - 1.0
     ok = abs(dev) <= FREQUENCY_SHIFT_TOLERANCE
     msg = (f"The FT peak is at {achieved:.1f} Hz, {dev:+.1%} from the target β·f_n,b = "
@@ -93,8 +107,11 @@ def _frequency_shift(p, s: Spectra) -> Check:
 def _ring_stiffer(p, s: Spectra) -> Check:
     ratio = s.derived.k_vr_n_n_per_m / p["k_b"]
     ok = ratio >= 1.0
+    exact = ("; with Table 10 step 3, k_vr,n/k_b = β²/(1−β²), so this is exactly β ≥ 1/√2 = "
+             f"0.707 (β = {p['beta']:.3g})" if p.get("frequency_tuning", "report") == "report"
+             else "")
     msg = (f"The ring is {ratio:.2f}× as stiff as the bearing at f_n; Lesson 1 asks for a ring "
-           "stiffer than the other driveline components" +
+           f"stiffer than the other driveline components{exact}" +
            ("." if ok else ", so the natural frequency shift is large (raise β)."))
     return Check("ring_stiffer_than_bearing", "pass" if ok else "warn", ratio, 1.0, "-", msg)
 
@@ -110,12 +127,15 @@ def _linearization(p, s: Spectra) -> Check:
 
 
 def _force_transfer(p, s: Spectra) -> Check:
-    ftr = s.summary.force_transfer_ratio_at_fn
-    ok = ftr >= FORCE_TRANSFER_MIN
-    msg = (f"|FTR| at f_n is {ftr:.2f} (eq 53)" +
-           ("; the cage passes most of the force to the stack." if ok else
-            ", below 0.7: the cage shunts the force around the stack (lower α, eq 53)."))
-    return Check("force_transfer", "pass" if ok else "warn", ftr, FORCE_TRANSFER_MIN, "-", msg)
+    static = 1.0 - p["alpha"]
+    ok = static >= FORCE_TRANSFER_MIN
+    msg = (f"The static force-transfer ratio 1 − α is {static:.2f} (Tables 6-7; |FTR| at f_n "
+           f"{s.summary.force_transfer_ratio_at_fn:.2f}, eq 53)" +
+           (": the stack carries most of the force." if ok else
+            ": below 0.5 more force bypasses the stack through the cage than reaches it "
+            "(lower α)."))
+    return Check("force_transfer", "pass" if ok else "warn", static, FORCE_TRANSFER_MIN, "-",
+                 msg)
 
 
 def _loss_factor_tuning(p, s: Spectra) -> Check:
@@ -123,29 +143,34 @@ def _loss_factor_tuning(p, s: Spectra) -> Check:
         return Check("loss_factor_tuning", "info", None, None, "-",
                      f"Not evaluated for the {s.circuit.shunt.replace('_', '-')} shunt: "
                      "(1−α)η^max (eqs 31, 50) bounds a resistive shunt only.")
-    expected = s.derived.eta_vr_max
     peak = s.summary.peak_ring_loss_factor
-    f_peak = s.summary.peak_ring_loss_factor_frequency_hz
-    dev = peak / expected - 1.0
-    ok = abs(dev) <= LOSS_FACTOR_TOLERANCE
-    msg = (f"The ring loss factor peaks at {peak:.4f} ({f_peak:.0f} Hz), {dev:+.2%} from "
-           f"(1−α)η^max = {expected:.4f} at f_n = {s.derived.f_n_target_hz:.0f} Hz (eqs 31, 50)")
-    msg += ("." if ok else "; eq 50 holds only at f_n, where α is fixed, so the shunt tuning of "
-            "Table 10 step 4 no longer gives the peak.")
-    return Check("loss_factor_tuning", "pass" if ok else "warn", dev, LOSS_FACTOR_TOLERANCE,
-                 "-", msg)
+    f_ft = s.summary.peak_ft_frequency_hz
+    at_peak = ring_loss_factor_at(s, f_ft)
+    share = at_peak / peak
+    ok = share >= LOSS_AT_PEAK_MIN
+    msg = (f"At the FT peak ({f_ft:.0f} Hz) the ring loss factor is {at_peak:.4f}, {share:.0%} "
+           f"of its maximum {peak:.4f} at {s.summary.peak_ring_loss_factor_frequency_hz:.0f} "
+           "Hz (eqs 29, 50)" +
+           (": the damping is where the resonance is." if ok else
+            ": the damping peaks away from the resonance; the RC of Table 10 step 4 is tuned "
+            "to the target f_n, not to where the peak landed (try frequency_tuning 'complex' "
+            "or optimal tuning)."))
+    return Check("loss_factor_tuning", "pass" if ok else "warn", share, LOSS_AT_PEAK_MIN, "-",
+                 msg)
 
 
 def _radial_load(p, s: Spectra) -> Check:
     load = s.summary.peak_radial_force_n
-    if load <= RADIAL_LOAD_NOMINAL_N:
-        status, tail = "pass", "within the 400 N nominal radial load of Table 1."
-    elif load <= RADIAL_LOAD_MAX_N:
-        status, tail = "warn", "above the 400 N nominal but within the 845 N maximum of Table 1."
+    nominal, most = p["radial_load_nominal"], p["radial_load_max"]
+    if load <= nominal:
+        status, tail = "pass", f"within the {nominal:g} N nominal radial load"
+    elif load <= most:
+        status, tail = "warn", f"above the {nominal:g} N nominal but within the {most:g} N maximum"
     else:
-        status, tail = "fail", "above the 845 N maximum radial load of Table 1."
-    msg = f"The peak ring force F_in·max|FT| is {load:.1f} N, {tail}"
-    return Check("radial_load", status, load, RADIAL_LOAD_NOMINAL_N, "N", msg)
+        status, tail = "fail", f"above the {most:g} N maximum radial load"
+    msg = (f"The peak ring force F_in·max|FT| is {load:.1f} N, {tail} (Table 1's rig: "
+           "400 N / 845 N, static specs).")
+    return Check("radial_load", status, load, nominal, "N", msg)
 
 
 def _reduction(p, s: Spectra) -> Check:
@@ -242,11 +267,55 @@ def _inductor(p, s: Spectra) -> Check:
                  INDUCTOR_PASSIVE_MAX_H, "H", f"The resonant shunt needs L = {ell:.4g} H: {tail}")
 
 
+def _stack_compression(p, s: Spectra) -> Check:
+    f, force = peak_stack_force(s)
+    preload = p["stack_preload"]
+    frac = force / preload
+    status = ("pass" if frac <= STACK_FORCE_PASS_FRACTION else "warn" if frac <= 1.0
+              else "fail")
+    tail = {"pass": ".", "warn": f"; above {STACK_FORCE_PASS_FRACTION:.0%} of it.",
+            "fail": ": the stack would go into tension, which multilayer stacks do not survive "
+                    "(raise the preload or lower F_in)."}[status]
+    return Check("stack_compression", status, force, STACK_FORCE_PASS_FRACTION * preload, "N",
+                 f"The peak dynamic stack force |F'| is {force:.1f} N at {f:.0f} Hz (eq 53), "
+                 f"{frac:.0%} of the {preload:g} N preload{tail}")
+
+
+def _depolarising_field(p, s: Spectra) -> Check:
+    if p["capacitance"] is None:
+        return Check("depolarising_field", "info", None, None, "V/m",
+                     "Not evaluated: give the stack capacitance C to get the shunt voltage "
+                     "(eq 14).")
+    t, coercive = p["layer_thickness"], p["coercive_field"]
+    field_ = s.summary.peak_stack_voltage_v / t
+    limit = COERCIVE_FRACTION * coercive
+    status = "pass" if field_ <= limit else "warn" if field_ <= coercive else "fail"
+    tail = {"pass": ".", "warn": ": above a third of it, the bipolar shunt voltage works "
+                                 "against the poling (depoling risk).",
+            "fail": ": above the coercive field, the stack depoles."}[status]
+    return Check("depolarising_field", status, field_, limit, "V/m",
+                 f"The peak shunt voltage {s.summary.peak_stack_voltage_v:.3g} V over "
+                 f"{t * 1e3:g} mm layers is {field_ / 1e3:.3g} V/mm, {field_ / coercive:.1%} of "
+                 f"the {coercive / 1e6:g} kV/mm coercive field{tail}")
+
+
+def _resistor_power(p, s: Spectra) -> Check:
+    power, rating = s.summary.peak_power_mean_w, p["resistor_power_rating"]
+    frac = power / rating
+    status = "pass" if frac <= POWER_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
+    tail = {"pass": ".", "warn": f"; above {POWER_PASS_FRACTION:.0%} of the rating.",
+            "fail": ": above the rating (a larger resistor, or lower F_in)."}[status]
+    return Check("resistor_power", status, power, POWER_PASS_FRACTION * rating, "W",
+                 f"The shunt resistor dissipates up to {power * 1e3:.4g} mW mean (eq 15), "
+                 f"{frac:.0%} of its {rating:g} W rating{tail}")
+
+
 #: Checks that apply to one circuit only.
 _CIRCUIT_CHECKS = {"negative_capacitance": (_negative_capacitance,), "resonant": (_inductor,)}
 
 _CHECKS = (_reduction, _frequency_shift, _band, _ring_stiffer, _linearization, _force_transfer,
-           _loss_factor_tuning, _radial_load, _coupling, _stack_voltage)
+           _loss_factor_tuning, _radial_load, _coupling, _stack_voltage, _stack_compression,
+           _depolarising_field, _resistor_power)
 
 #: The overall verdict of a set of checks: any fail, else any warn, else sound.
 VERDICTS = ("sound", "sound with warnings", "not sound")

@@ -87,6 +87,8 @@ class Polynomials:
     voltage_num: list
     den: list
     scale: float
+    #: ``|F'|² = force_num/|den|²``: the stack force (eq 53, ``F' = F_in tanφ FT·FTR``).
+    force_num: list = None
 
 
 def circuit_polynomials(t, capacitance: float, circuit: Circuit, force_in: float
@@ -114,7 +116,9 @@ def circuit_polynomials(t, capacitance: float, circuit: Circuit, force_in: float
     den = [(numerator[k] if k < len(numerator) else 0j) - mass[k] for k in range(len(mass))]
     d_eff2 = float(t.kappa) ** 2 * capacitance / float(t.k_sc)
     drive = d_eff2 * (force_in * float(t.tan_phi)) ** 2 * abs(kb) ** 2 * gk * gk
+    drive_force = (force_in * float(t.tan_phi)) ** 2
     return Polynomials(
+        force_num=[drive_force * c for c in squared_magnitude([kb * gk * c for c in n_h])],
         ft_num=squared_magnitude(numerator),
         power_num=[0.0, 0.0, 0.5 * drive * circuit.resistance * omega_n**2],
         voltage_num=[drive * c for c in squared_magnitude(jwz)],

@@ -27,6 +27,7 @@ CAGE = "Compression cage"
 DRIVELINE = "Driveline"
 GRID = "Frequency grid"
 SHUNT = "Shunt circuit"
+LIMITS = "Ratings"
 
 
 @dataclass(frozen=True)
@@ -180,58 +181,6 @@ class Design(param.Parameterized):
         doc="Rated stack voltage [V]; Noliac plate stacks: 200 V.",
         spec=Spec("V_rated", "V", "Table 1 stack", STACK, control="box",
                   always_in_link=False))
-    alpha = Quantity(
-        0.2, bounds=(0.0, 0.99), inclusive_bounds=CLOSED, softbounds=(0.0, 0.6),
-        step=0.01, label="cage stiffness ratio",
-        doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.",
-        spec=Spec("α", "-", "eq 47", CAGE))
-    link_angle = Quantity(
-        45.0, bounds=(0.1, 89.9), inclusive_bounds=CLOSED, softbounds=(10.0, 80.0), step=0.5,
-        label="link angle", doc="Unloaded link angle φ [deg] (eqs 32-44).",
-        spec=Spec("φ", "deg", "eqs 32-44", CAGE))
-    deflection_ratio = Quantity(
-        0.002, bounds=(1e-6, 0.1), inclusive_bounds=CLOSED, softbounds=(0.0001, 0.01),
-        step=0.0001, label="deflection ratio",
-        doc="Deflection ratio x/a for the eq 43 linearisation check [-] (Fig. 25).",
-        spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False))
-    beta = Quantity(
-        0.8, bounds=(0.01, 0.999), inclusive_bounds=CLOSED, softbounds=(0.3, 0.95), step=0.01,
-        label="frequency ratio",
-        doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).",
-        spec=Spec("β", "-", "Table 10 step 3", DRIVELINE))
-    f_nb = Quantity(
-        1000.0, bounds=(0.1, 1e6), inclusive_bounds=CLOSED, softbounds=(100.0, 5000.0),
-        step=10.0, label="baseline natural freq.",
-        doc="Natural frequency of the baseline driveline f_n,b [Hz].",
-        spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE))
-    k_b = Quantity(
-        1e8, bounds=(1.0, 1e13), inclusive_bounds=CLOSED, softbounds=(1e7, 1e9),
-        step=1e6, label="bearing stiffness",
-        doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
-        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6))
-    eta_b = Quantity(
-        0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True), softbounds=(0.0, 0.1),
-        step=0.001, label="bearing loss factor",
-        doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.",
-        spec=Spec("η_b", "-", "eq 1", DRIVELINE))
-    f_in = Quantity(
-        10.0, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(1.0, 100.0),
-        step=1.0, label="input force", doc="Input force amplitude F_in [N].",
-        spec=Spec("F_in", "N", "eq 4", DRIVELINE))
-    f_min = Quantity(
-        10.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(1.0, 1000.0),
-        step=1.0, label="lowest frequency", doc="Lowest grid frequency [Hz].",
-        spec=Spec("f_min", "Hz", "grid", GRID, control="box", always_in_link=False))
-    f_max = Quantity(
-        10_000.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED,
-        softbounds=(1000.0, 100_000.0), step=100.0, label="highest frequency",
-        doc="Highest grid frequency [Hz].",
-        spec=Spec("f_max", "Hz", "grid", GRID, control="box", always_in_link=False))
-    points = Count(
-        2001, bounds=(2, 100_000), inclusive_bounds=(True, True), softbounds=(101, 10_001),
-        step=100, label="frequency points",
-        doc="Number of log-spaced grid points, both ends included [-].",
-        spec=Spec("N", "-", "grid", GRID, control="box", always_in_link=False))
     shunt = Choice(
         "resistive", objects=SHUNTS, label="shunt circuit",
         doc="Shunt circuit on the same stack and cage [-]: resistive (the report's), resonant "
@@ -266,6 +215,110 @@ class Design(param.Parameterized):
         spec=Spec("C_n", "F", "model-notes", SHUNT, display_unit="µF", display_factor=1e-6,
                   control="box", always_in_link=False))
 
+    alpha = Quantity(
+        0.2, bounds=(0.0, 0.99), inclusive_bounds=CLOSED, softbounds=(0.0, 0.6),
+        step=0.01, label="cage stiffness ratio",
+        doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.",
+        spec=Spec("α", "-", "eq 47", CAGE))
+    link_angle = Quantity(
+        45.0, bounds=(0.1, 89.9), inclusive_bounds=CLOSED, softbounds=(10.0, 80.0), step=0.5,
+        label="link angle", doc="Unloaded link angle φ [deg] (eqs 32-44).",
+        spec=Spec("φ", "deg", "eqs 32-44", CAGE))
+    link_stiffness = Quantity(
+        None, allow_None=True, bounds=(1e3, 1e13), inclusive_bounds=CLOSED,
+        softbounds=(1e7, 1e9), step=1e6, label="link blocking stiffness",
+        doc="Blocking stiffness k_bl of the links, in series with the stack [N/m]; optional, "
+            "empty for rigid links (the report's model). Table 8: Con10b 49 N/µm, Con11b "
+            "60 N/µm.",
+        spec=Spec("k_bl", "N/m", "Sec. 3.3.2, Table 8", CAGE, display_unit="N/µm",
+                  display_factor=1e6, control="box", key="k_bl", always_in_link=False))
+    deflection_ratio = Quantity(
+        0.002, bounds=(1e-6, 0.1), inclusive_bounds=CLOSED, softbounds=(0.0001, 0.01),
+        step=0.0001, label="deflection ratio",
+        doc="Deflection ratio x/a for the eq 43 linearisation check [-] (Fig. 25).",
+        spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False))
+    beta = Quantity(
+        0.8, bounds=(0.01, 0.999), inclusive_bounds=CLOSED, softbounds=(0.3, 0.95), step=0.01,
+        label="frequency ratio",
+        doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).",
+        spec=Spec("β", "-", "Table 10 step 3", DRIVELINE))
+    frequency_tuning = Choice(
+        "report", objects=("report", "complex"), label="frequency tuning",
+        doc="Table 10 step 3 [-]: report (the undamped formula, the report's figures) or "
+            "complex (solved with the complex ring and bearing stiffnesses: a heavily damped "
+            "ring lands on β·f_n,b).",
+        spec=Spec("step 3", "-", "Table 10 step 3", DRIVELINE, control="select",
+                  always_in_link=False))
+    f_nb = Quantity(
+        1000.0, bounds=(0.1, 1e6), inclusive_bounds=CLOSED, softbounds=(100.0, 5000.0),
+        step=10.0, label="baseline natural freq.",
+        doc="Natural frequency of the baseline driveline f_n,b [Hz].",
+        spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE))
+    k_b = Quantity(
+        1e8, bounds=(1.0, 1e13), inclusive_bounds=CLOSED, softbounds=(1e7, 1e9),
+        step=1e6, label="bearing stiffness",
+        doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
+        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6))
+    eta_b = Quantity(
+        0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True), softbounds=(0.0, 0.1),
+        step=0.001, label="bearing loss factor",
+        doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.",
+        spec=Spec("η_b", "-", "eq 1", DRIVELINE))
+    f_in = Quantity(
+        10.0, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(1.0, 100.0),
+        step=1.0, label="input force", doc="Input force amplitude F_in [N].",
+        spec=Spec("F_in", "N", "eq 4", DRIVELINE))
+    radial_load_nominal = Quantity(
+        400.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(10.0, 10_000.0),
+        step=10.0, label="nominal radial load",
+        doc="Nominal radial load of the ring [N]; Table 1's rig: 400 N (a static spec).",
+        spec=Spec("F_r,nom", "N", "Table 1", LIMITS, control="box", always_in_link=False))
+    radial_load_max = Quantity(
+        845.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(10.0, 10_000.0),
+        step=10.0, label="maximum radial load",
+        doc="Maximum radial load of the ring [N]; Table 1's rig: 845 N.",
+        spec=Spec("F_r,max", "N", "Table 1", LIMITS, control="box", always_in_link=False))
+    stack_preload = Quantity(
+        375.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(10.0, 10_000.0),
+        step=10.0, label="stack preload",
+        doc="Compressive preload of the stack [N]: the dynamic stack force must stay below it "
+            "or the stack sees tension. Default: 15 MPa on the 5 × 5 mm Table 1 stack, a "
+            "common multilayer-stack recommendation (not from the report).",
+        spec=Spec("F_pre", "N", "Sec. 3.3; Table 1 stack", LIMITS, control="box",
+                  always_in_link=False))
+    layer_thickness = Quantity(
+        1e-4, bounds=(1e-6, 1e-1), inclusive_bounds=CLOSED, softbounds=(2e-5, 1e-3),
+        step=1e-5, label="stack layer thickness",
+        doc="Thickness of one piezo layer [m]; sets the field V/t of the shunt voltage. "
+            "Default 0.1 mm, stated (the report does not give it).",
+        spec=Spec("t", "m", "eq 10", LIMITS, display_unit="mm", display_factor=1e-3,
+                  control="box", always_in_link=False))
+    coercive_field = Quantity(
+        1e6, bounds=(1e3, 1e9), inclusive_bounds=CLOSED, softbounds=(1e5, 1e7), step=1e5,
+        label="coercive field",
+        doc="Coercive field of the piezoceramic [V/m]; soft PZT ~1 kV/mm. The shunt voltage "
+            "is bipolar: its field against the poling should stay below a third of it.",
+        spec=Spec("E_c", "V/m", "model-notes (material facts)", LIMITS, display_unit="kV/mm",
+                  display_factor=1e6, control="box", always_in_link=False))
+    resistor_power_rating = Quantity(
+        0.25, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(0.01, 100.0),
+        step=0.05, label="resistor power rating",
+        doc="Power rating of the shunt resistor [W] (0.25 W: a common through-hole part).",
+        spec=Spec("P_R", "W", "eq 15", LIMITS, control="box", always_in_link=False))
+    f_min = Quantity(
+        10.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(1.0, 1000.0),
+        step=1.0, label="lowest frequency", doc="Lowest grid frequency [Hz].",
+        spec=Spec("f_min", "Hz", "grid", GRID, control="box", always_in_link=False))
+    f_max = Quantity(
+        10_000.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED,
+        softbounds=(1000.0, 100_000.0), step=100.0, label="highest frequency",
+        doc="Highest grid frequency [Hz].",
+        spec=Spec("f_max", "Hz", "grid", GRID, control="box", always_in_link=False))
+    points = Count(
+        2001, bounds=(2, 100_000), inclusive_bounds=(True, True), softbounds=(101, 10_001),
+        step=100, label="frequency points",
+        doc="Number of log-spaced grid points, both ends included [-].",
+        spec=Spec("N", "-", "grid", GRID, control="box", always_in_link=False))
     @classmethod
     def input_parameters(cls) -> dict[str, param.Parameter]:
         """The design inputs (every parameter with a :class:`Spec`), in declaration order."""
@@ -305,6 +358,13 @@ class Design(param.Parameterized):
         """
         values = self.inputs()
         self._validate_shunt(values, changed)
+        nominal, most = values["radial_load_nominal"], values["radial_load_max"]
+        if not most >= nominal:
+            if changed == "radial_load_nominal":
+                raise ValueError(f"radial_load_nominal must be at most radial_load_max="
+                                 f"{most:g} N; got {nominal:g}")
+            raise ValueError(f"radial_load_max must be at least radial_load_nominal="
+                             f"{nominal:g} N; got {most:g}")
         f_min, f_max = values["f_min"], values["f_max"]
         if not f_min < f_max:
             if changed == "f_max":

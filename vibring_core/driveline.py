@@ -95,3 +95,42 @@ def ring_stiffness_for_shift(k_b, beta):
     """
     b2 = as_float(beta) ** 2
     return k_b * b2 / (1.0 - b2)
+
+
+def ring_stiffness_for_shift_complex(k_b, beta, eta_b, ring_loss_factor):
+    """Ring stiffness ``k_vr,n`` that moves the resonance to ``β f_n,b`` with the complex
+    stiffnesses (Table 10 step 3 solved with damping) [N/m].
+
+    The ring at ``f_n`` is ``k~_vr = k_vr,n (1 + jη_vr)`` (eq 50 with the shunt tuned there)
+    and the bearing ``k~_b = k_b (1 + jη_b)``; the real part of their series stiffness (eq 3)
+    must equal ``m_s ω_n² = β² k_b``. With ``p = 1/k_vr,n``, ``a = 1/(1 + jη_vr)`` and
+    ``b = 1/k~_b`` that is ``T|pa + b|² = Re(pa + b)``, ``T = β² k_b``: a quadratic in ``p``;
+    its root nearest the undamped ``1/T − 1/k_b`` is taken. Where no positive root exists (the
+    damping keeps the resonance from the target), the result is NaN.
+
+    Parameters
+    ----------
+    k_b : array_like
+        Bearing stiffness [N/m].
+    beta : array_like
+        Frequency ratio ``f_n/f_n,b`` [-].
+    eta_b : array_like
+        Bearing loss factor [-].
+    ring_loss_factor : array_like
+        Ring loss factor at ``f_n``, ``(1−α)η^max`` for the report's shunt [-].
+    """
+    k_b = as_float(k_b)
+    target = as_float(beta) ** 2 * k_b
+    a = 1.0 / (1.0 + 1j * as_float(ring_loss_factor))
+    b = 1.0 / (k_b * (1.0 + 1j * as_float(eta_b)))
+    qa = target * np.abs(a) ** 2
+    qb = 2.0 * target * np.real(a * np.conj(b)) - a.real
+    qc = target * np.abs(b) ** 2 - b.real
+    disc = qb * qb - 4.0 * qa * qc
+    root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    roots = np.stack([(-qb + root) / (2.0 * qa), (-qb - root) / (2.0 * qa)])
+    undamped = 1.0 / target - 1.0 / k_b
+    pick = np.abs(roots - undamped).argmin(axis=0)
+    p = np.take_along_axis(roots, pick[None, ...], axis=0)[0] if roots.ndim > 1 else \
+        roots[pick]
+    return np.where(p > 0.0, 1.0 / np.where(p > 0.0, p, 1.0), np.nan)

@@ -245,6 +245,11 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
     ratio's derivative), or, where that fails (a numerically undamped peak), by zooming on its
     bracket. Returns ``(frequency [Hz], value)`` of the largest.
     """
+    # N/|D|² is unchanged by D → D/s, N → N/s²: scale both to order one (extreme stiffnesses
+    # would overflow the squares otherwise).
+    s = max(abs(c) for c in denominator) or 1.0
+    denominator = [c / s for c in denominator]
+    numerator = [c / s / s for c in numerator]
     grid = np.exp(np.linspace(math.log(f_min), math.log(f_max), points))
     grid[0], grid[-1] = f_min, f_max
     u = scale * grid
@@ -263,12 +268,14 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
         start = grid[k] if vertex is None else math.exp(vertex[0])
         x = rational_maximum(numerator, denominator, scale * start, scale * grid[k - 1],
                              scale * grid[k + 1])
+        magnitude = 0.0
         if x is not None:
             d = horner(denominator, x)
             magnitude = d.real * d.real + d.imag * d.imag
-            value = horner(numerator, x) / magnitude if magnitude > 0.0 else math.inf
-            f, v = x / scale, value
-        else:  # zoom on the bracket until the samples resolve the peak
+        if magnitude > 0.0:
+            f, v = x / scale, horner(numerator, x) / magnitude
+        else:  # zoom on the bracket until the samples resolve the peak (or, numerically
+            # undamped, bound it: the samples never land on the pole itself)
             low, high = grid[k - 1], grid[k + 1]
             f, v = float(grid[k]), float(row[k])
             for _ in range(MAX_STEPS):
@@ -278,7 +285,8 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
                 with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                     rz = (np.polynomial.polynomial.polyval(uz, np.asarray(numerator, float))
                           / (dz.real**2 + dz.imag**2))
-                j = int(np.nanargmax(rz))
+                rz = np.where(np.isfinite(rz), rz, -np.inf)
+                j = int(np.argmax(rz))
                 f, v = float(zoom[j]), float(rz[j])
                 low, high = zoom[max(j - 1, 0)], zoom[min(j + 1, ZOOM_POINTS - 1)]
         if v > best[1]:

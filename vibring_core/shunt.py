@@ -116,7 +116,8 @@ def modal_coupling(omega_sc, omega_oc):
 
     Not ``κ/sqrt(1−κ²)``: the cage and the bearing dilute the stack's coupling.
     """
-    return np.sqrt((as_float(omega_oc) ** 2 - as_float(omega_sc) ** 2)
+    # ω_oc ≥ ω_sc; at a vanishing coupling rounding may swap them by an ulp.
+    return np.sqrt(np.maximum(as_float(omega_oc) ** 2 - as_float(omega_sc) ** 2, 0.0)
                    / as_float(omega_sc) ** 2)
 
 

@@ -58,6 +58,44 @@ def element_to_stack(n_elements, area, thickness, compliance, permittivity, piez
     return k_sc, capacitance, d_eff
 
 
+#: The Table 1 stack, Noliac NAC2013-H16 in NCE51: 15.8 mm high, 5 × 5 mm face, κ = 0.72,
+#: ε33T/ε0 = 1850 (model-notes). The layer thickness is not in the report: 0.1 mm is stated
+#: here (Noliac's plate stacks use layers of that order), and sets the capacitance.
+TABLE1_STACK = dict(height=15.8e-3, area=25e-6, layer_thickness=1e-4,
+                    relative_permittivity=1850.0, kappa=0.72)
+
+#: Vacuum permittivity ε0 [F/m].
+VACUUM_PERMITTIVITY = 8.8541878128e-12
+
+
+def stack_capacitance(height, layer_thickness, area, relative_permittivity):
+    """Free capacitance of a multilayer stack from its geometry (eq 10 with ``n = h/t``) [F].
+
+    ``C = n ε33T A / t`` with ``n = h/t`` layers of thickness ``t``, all electrically in
+    parallel. With ``k_sc = A/(n t s33E)`` this gives ``k_sc·C = A² ε33T/(t² s33E)``: a given
+    ``k_sc`` and ``C`` are realisable together only with a matching geometry.
+
+    Notes
+    -----
+    The model-notes write ``k_sc·C = A² ε33T/(l² s33E)`` with ``l = n t``, the stack height; the
+    layer count cancels and the length left is the layer thickness ``t`` (the NCE51 stack of
+    Table 1: 53.9 N·F/m² with ``t``, 0.0022 with ``h``).
+
+    Parameters
+    ----------
+    height : array_like
+        Stack height ``h`` [m].
+    layer_thickness : array_like
+        Thickness ``t`` of one layer [m].
+    area : array_like
+        Face area ``A`` [m²].
+    relative_permittivity : array_like
+        ``ε33T/ε0`` [-].
+    """
+    n = as_float(height) / as_float(layer_thickness)
+    return n * as_float(relative_permittivity) * VACUUM_PERMITTIVITY * area / layer_thickness
+
+
 def open_circuit_stiffness(k_sc, d_eff, capacitance):
     """Open-circuit stiffness ``k_oc = 1/(1/k_sc − d_eff²/C)`` (eq 17) [N/m].
 
@@ -114,6 +152,8 @@ class StackParameters:
         Short-circuit stiffness [N/m].
     k_oc : float
         Open-circuit stiffness [N/m].
+    warnings : tuple of str
+        Given values that disagreed with the others and were set aside (``prefer_kappa``).
     """
 
     kappa: float
@@ -121,13 +161,14 @@ class StackParameters:
     capacitance: float
     k_sc: float
     k_oc: float
+    warnings: tuple = ()
 
 
 _STACK_FIELDS = ("kappa", "d_eff", "capacitance", "k_sc", "k_oc")
 
 
 def stack_parameters(*, kappa=None, d_eff=None, capacitance=None, k_sc=None, k_oc=None,
-                     rtol=1e-6) -> StackParameters:
+                     rtol=1e-6, prefer_kappa: bool = False) -> StackParameters:
     """Complete the Table 3 parameter set from any sufficient three of them (eqs 18-19).
 
     Give three (or more) of ``kappa`` [-], ``d_eff`` [C/N], ``capacitance`` [F], ``k_sc`` [N/m]
@@ -135,6 +176,12 @@ def stack_parameters(*, kappa=None, d_eff=None, capacitance=None, k_sc=None, k_o
     measurements (Table 3 row 2). The other two follow from ``κ² = 1 − k_sc/k_oc`` (eq 18) and
     ``κ² = d_eff² k_sc / C`` (eq 19). Values given beyond three are checked against those
     relations to ``rtol``.
+
+    A real data sheet is rarely consistent (Noliac NCE51: k33 = 0.72, while d33, s33E and ε33T
+    give 0.82 through eq 19). With ``prefer_kappa``, a given ``κ`` with ``C`` and ``k_sc``
+    decides: ``d_eff`` and ``k_oc`` follow from them, and a given ``d_eff`` or ``k_oc`` that
+    disagrees is set aside with a message in :attr:`StackParameters.warnings` giving both
+    numbers, instead of an error.
 
     Raises
     ------
@@ -155,6 +202,21 @@ def stack_parameters(*, kappa=None, d_eff=None, capacitance=None, k_sc=None, k_o
             check_scalar("kappa", value, 0.0, 1.0)
         else:
             check_scalar(name, value, 0.0, None)
+    if prefer_kappa and {"kappa", "capacitance", "k_sc"} <= given.keys():
+        decided = stack_parameters(kappa=kappa, capacitance=capacitance, k_sc=k_sc)
+        notes = []
+        if d_eff is not None and not np.isclose(d_eff, decided.d_eff, rtol=rtol, atol=0.0):
+            via = float(coupling_from_piezo(d_eff, k_sc, capacitance))
+            notes.append(f"d_eff = {d_eff:.4g} C/N with C and k_sc gives κ = {via:.3f} "
+                         f"(eq 19) against the given κ = {kappa:.3f}; κ is used and "
+                         f"d_eff = {decided.d_eff:.4g} C/N follows")
+        if k_oc is not None and not np.isclose(k_oc, decided.k_oc, rtol=rtol, atol=0.0):
+            via = float(coupling_from_stiffness(k_sc, k_oc)) if k_oc > k_sc else float("nan")
+            notes.append(f"k_oc = {k_oc:.4g} N/m gives κ = {via:.3f} (eq 18) against the "
+                         f"given κ = {kappa:.3f}; κ is used and k_oc = {decided.k_oc:.4g} "
+                         f"N/m follows")
+        return StackParameters(decided.kappa, decided.d_eff, decided.capacitance,
+                               decided.k_sc, decided.k_oc, tuple(notes))
     p = dict(given)
     # Fill by repeated application of eqs 18 and 19 in each of their solved forms.
     for _ in range(3):
@@ -185,7 +247,7 @@ def stack_parameters(*, kappa=None, d_eff=None, capacitance=None, k_sc=None, k_o
     if missing:
         raise ValueError(f"stack_parameters cannot determine {', '.join(missing)} from "
                          f"{', '.join(given)}; give a mechanical and an electrical quantity")
-    result = StackParameters(**{k: float(p[k]) for k in _STACK_FIELDS})
+    result = StackParameters(**{k: float(p[k]) for k in _STACK_FIELDS})  # type: ignore
     # Consistency of everything that was given (eqs 18 and 19 both hold by construction).
     k18 = float(coupling_from_stiffness(result.k_sc, result.k_oc))
     k19 = float(coupling_from_piezo(result.d_eff, result.k_sc, result.capacitance))

@@ -25,7 +25,8 @@ import numpy as np
 from . import cage, driveline, stack
 from .circuit import Circuit, circuit_peaks, circuit_polynomials, rule_circuit
 from .design import Design
-from .peaks import COARSE_POINTS, coarse_vertex, horner, rational_maximum, refine_maxima
+from .peaks import (COARSE_POINTS, coarse_vertex, horner, rational_maximum, rational_peak,
+                    refine_maxima)
 from .units import TWO_PI, decibels, decibels_scalar
 from .validation import as_float, check_array
 
@@ -55,9 +56,14 @@ class RingTuning:
     tan_phi: np.ndarray
     kappa: np.ndarray
     alpha: np.ndarray
+    #: The stack's own κ and k_sc when compliant links soften it (``kappa``/``k_sc`` above are
+    #: then the effective values, :func:`~vibring_core.cage.link_compliance`); else ``None``.
+    stack_kappa: np.ndarray | None = None
+    stack_k_sc: np.ndarray | None = None
 
 
-def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
+def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b, link_stiffness=None,
+              frequency_tuning: str = "report") -> RingTuning:
     """Size the ring and its shunt for a frequency shift (Table 10 steps 2-5).
 
     Parameters
@@ -76,6 +82,13 @@ def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
         Bearing stiffness [N/m].
     eta_b : array_like
         Bearing loss factor [-].
+    link_stiffness : array_like, optional
+        Blocking stiffness ``k_bl`` of the links [N/m] (Table 8); ``None`` for rigid links
+        (the report's model).
+    frequency_tuning : {"report", "complex"}
+        Step 3 as the report does it (the undamped formula) or with the complex ring and
+        bearing stiffnesses (:func:`~vibring_core.driveline.ring_stiffness_for_shift_complex`),
+        which puts heavily damped rings on target (κ = 0.9: +0.5 % instead of +6 %).
 
     Returns
     -------
@@ -83,23 +96,42 @@ def tune_ring(kappa, alpha, beta, link_angle, f_nb, k_b, eta_b) -> RingTuning:
         ``m_s = k_b/(2πf_n,b)²``; ``f_n = βf_n,b``; ``k_vr,n = k_b k_eff,n/(k_b − k_eff,n)``;
         ``RC = 1/(2πf_n sqrt(1−κ²))`` (eq 30); ``η^max`` (eq 31); ``η_vr^max = (1−α)η^max``;
         ``G`` (eq 44); ``k_n = (1−α)k_vr,n/G``; ``k_sc = k_n/Re(H_n)``; ``k_cage = αk_vr,n``.
+
+    Notes
+    -----
+    With compliant links the stack is sized as for rigid links (the design), then built with
+    links of stiffness ``k_bl`` in series: the ring's ``κ`` and ``k_sc`` become ``κ_eff`` and
+    ``k_sc,eff`` (:func:`~vibring_core.cage.link_compliance`), and the resistor is tuned for the
+    stack as built (``RC`` of eq 30 with ``κ_eff``); the natural frequency then falls short of
+    the target, which is the point of the Table 8 comparison.
     """
     kappa, alpha, beta = as_float(kappa), as_float(alpha), as_float(beta)
     phi = np.radians(link_angle)
     m_s = driveline.shaft_mass(k_b, f_nb)
     f_n = beta * f_nb
-    k_vr_n = driveline.ring_stiffness_for_shift(k_b, beta)
     rc = 1.0 / (TWO_PI * f_n * np.sqrt(1.0 - kappa**2))
     eta_max = stack.max_loss_factor(kappa)
+    if frequency_tuning == "complex":
+        k_vr_n = driveline.ring_stiffness_for_shift_complex(
+            k_b, beta, eta_b, cage.ring_loss_factor(eta_max, alpha))
+    else:
+        k_vr_n = driveline.ring_stiffness_for_shift(k_b, beta)
     g = cage.g_linear(phi)
     k_n = (1.0 - alpha) * k_vr_n / g
     h_n = stack.resistive_stiffness_factor(kappa, f_n, rc)
     k_sc = k_n / h_n.real
+    own = {}
+    if link_stiffness is not None:
+        own = {"stack_kappa": kappa, "stack_k_sc": k_sc}
+        kappa, k_sc = cage.link_compliance(kappa, k_sc, link_stiffness)
+        rc = 1.0 / (TWO_PI * f_n * np.sqrt(1.0 - kappa**2))
+        eta_max = stack.max_loss_factor(kappa)
+        h_n = stack.resistive_stiffness_factor(kappa, f_n, rc)
     return RingTuning(
         m_s=m_s, f_n=f_n, k_vr_n=k_vr_n, rc=rc, eta_max=eta_max,
         eta_vr_max=cage.ring_loss_factor(eta_max, alpha), g=g, k_n=k_n, h_n=h_n, k_sc=k_sc,
         k_cage=alpha * k_vr_n, k_b_complex=driveline.complex_spring(k_b, eta_b),
-        tan_phi=np.tan(phi), kappa=kappa, alpha=alpha)
+        tan_phi=np.tan(phi), kappa=kappa, alpha=alpha, **own)
 
 
 def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=None,
@@ -206,11 +238,19 @@ class Derived:
     k_cage_n_per_m: float
     r_l_ohm: float | None = None
     d_eff_c_per_n: float | None = None
+    #: With compliant links: the stack's own κ and k_sc (``k_sc_n_per_m``, ``k_oc_n_per_m``
+    #: and ``eta_max`` above are then the stack's as seen through the links, κ_eff's).
+    stack_kappa: float | None = None
+    kappa_eff: float | None = None
+    stack_k_sc_n_per_m: float | None = None
 
     def to_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         if self.r_l_ohm is None:
             del out["r_l_ohm"], out["d_eff_c_per_n"]
+        for name in ("stack_kappa", "kappa_eff", "stack_k_sc_n_per_m"):
+            if out[name] is None:
+                del out[name]
         return out
 
 
@@ -353,7 +393,12 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
             raise ValueError("frequency_hz must hold at least one frequency in (0, inf); got []")
         band = (float(f.min()), float(f.max()))
     t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
-                  p["eta_b"])
+                  p["eta_b"], p.get("link_stiffness"), p.get("frequency_tuning", "report"))
+    if not np.isfinite(t.k_vr_n):
+        raise ValueError(
+            f"frequency_tuning: 'complex' cannot place the resonance at β·f_n,b = "
+            f"{float(t.f_n):.4g} Hz for this damping (κ = {p['kappa']:g}, η_b = "
+            f"{p['eta_b']:g}); use 'report'")
     capacitance = p["capacitance"]
     circuit = design_circuit(p, t, band)
     z = None if circuit is None else circuit.impedance(f)
@@ -376,7 +421,10 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         k_oc_n_per_m=float(t.k_sc / (1.0 - t.kappa**2)), k_cage_n_per_m=float(t.k_cage),
         r_l_ohm=r_l,
         d_eff_c_per_n=None if capacitance is None else float(
-            stack.piezo_constant(t.kappa, capacitance, t.k_sc)))
+            stack.piezo_constant(t.kappa, capacitance, t.k_sc)),
+        **({} if t.stack_kappa is None else dict(
+            stack_kappa=float(t.stack_kappa), kappa_eff=float(t.kappa),
+            stack_k_sc_n_per_m=float(t.stack_k_sc))))
     return Spectra(
         inputs=p, frequency_hz=f,
         force_transmissibility=s["force_transmissibility"],
@@ -604,3 +652,31 @@ def summarise(p: dict, t: RingTuning, band: tuple[float, float],
         peak_stack_voltage_v=voltage,
         peak_stack_voltage_frequency_hz=None if capacitance is None else float(f_power),
     )
+
+
+def peak_stack_force(spectra: Spectra) -> tuple[float, float]:
+    """Exact largest stack force amplitude ``|F'|`` over the design's band [Hz, N] (eq 53:
+    ``F' = F_in tanφ FT·FTR``, a ratio of polynomials as FT is)."""
+    t, p = spectra.tuning, spectra.inputs
+    band = (float(spectra.frequency_hz.min()), float(spectra.frequency_hz.max()))
+    if spectra.circuit is None:
+        d, _, _ = response_polynomials(t)
+        c = (p["f_in"] * float(t.tan_phi) * abs(complex(t.k_b_complex)) * float(t.g)
+             * float(t.k_sc)) ** 2
+        f, v = rational_peak([c, 0.0, c], d, TWO_PI * float(t.rc), *band)
+    else:
+        polys = circuit_polynomials(t, p["capacitance"], spectra.circuit, p["f_in"])
+        f, v = rational_peak(polys.force_num, polys.den, polys.scale, *band)
+    return f, math.sqrt(max(v, 0.0))
+
+
+def ring_loss_factor_at(spectra: Spectra, frequency_hz: float) -> float:
+    """The ring loss factor ``Im/Re k~_vr`` (eqs 20, 42, 50) at one frequency [-]."""
+    t, f = spectra.tuning, float(frequency_hz)
+    if spectra.circuit is None:
+        h = stack.resistive_stiffness_factor(t.kappa, f, t.rc)
+    else:
+        h = stack.stiffness_factor(t.kappa, f, spectra.inputs["capacitance"],
+                                   spectra.circuit.impedance(f))
+    k_ring = complex(cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g))
+    return k_ring.imag / k_ring.real
