@@ -19,7 +19,7 @@ import math
 import panel as pn
 import param
 
-from vibring_core.design import Design, is_choice
+from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
 
 from app import theme
@@ -142,6 +142,10 @@ def help_icon(p: param.Parameter):
     return pn.widgets.TooltipIcon(value=description(p), margin=(24, 6, 0, 0), width=18)
 
 
+#: Groups whose card starts collapsed (the ratings the checks use: rarely changed).
+COLLAPSED = {LIMITS}
+
+
 class Controls(pn.viewable.Viewer):
     """A widget and an error line for every input of the design's class, in its groups."""
 
@@ -165,12 +169,27 @@ class Controls(pn.viewable.Viewer):
                                              stylesheets=[theme.ERROR_CSS],
                                              margin=(0, 10), name=f"error_{name}",
                                              sizing_mode="stretch_width")
+        #: Each input's row (its widget, help and error line), shown or hidden as a whole.
+        self.rows = {n: pn.Column(self._with_help(n), self.errors[n], margin=0)
+                     for n in self.parameters}
         self.cards = [
-            pn.Card(*[pn.Column(self._with_help(n), self.errors[n], margin=0) for n in names],
-                    title=title, collapsible=False, sizing_mode="stretch_width",
-                    margin=(4, 2))
+            pn.Card(*[self.rows[n] for n in names], title=title,
+                    collapsible=title in COLLAPSED, collapsed=title in COLLAPSED,
+                    sizing_mode="stretch_width", margin=(4, 2))
             for title, names in type(design).groups().items()
         ]
+        self.show_applicable(design)
+
+    def show_applicable(self, design: Design) -> None:
+        """Show the circuit-value boxes (R, L, C_n) only where they apply: tuned by hand, and
+        the ones the chosen circuit has (the headline gives the values of a tuned circuit)."""
+        manual = getattr(design, "shunt_tuning", None) == "manual"
+        wanted = set(Design.MANUAL_VALUES.get(getattr(design, "shunt", None), ()))
+        for name in {n for values in Design.MANUAL_VALUES.values() for n in values}:
+            if name in self.rows:
+                visible = manual and name in wanted
+                if self.rows[name].visible != visible:
+                    self.rows[name].visible = visible
 
     def _with_help(self, name):
         w = self.widgets[name]

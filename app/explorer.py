@@ -77,6 +77,16 @@ class Explorer(pn.viewable.Viewer):
                                               disabled=True)
         self.pin_button.on_click(lambda event: self.pin())
         self.unpin_button.on_click(lambda event: self.unpin())
+        self.compare_toggle = pn.widgets.Toggle(
+            label="Compare shunts (resistive, resonant, −C_n)", color="light",
+            sizing_mode="stretch_width", margin=(2, 8))
+        self.compare_toggle.param.watch(lambda event: self.compare(event.new), "value")
+        self.compare_message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                            stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                            sizing_mode="stretch_width")
+        self.compare_table = LiveHTML("", name="compare_table", margin=(4, 10),
+                                      sizing_mode="stretch_width", stylesheets=[theme.CSS],
+                                      visible=False)
         self._build_named()
         download = dict(sizing_mode="stretch_width", margin=(2, 8), color="light",
                         embed=False)
@@ -113,8 +123,22 @@ class Explorer(pn.viewable.Viewer):
         with pn.io.hold():
             self.controls.show_errors(self.state.errors)  # with the value as received
             self.controls.show_values(self.state.design, outcome.touched)
+            self.controls.show_applicable(self.state.design)
             if outcome.changed:
                 self.refresh(update_url=True)
+
+    def compare(self, on: bool) -> None:
+        """Overlay the three shunt circuits on the current hardware, with their numbers side
+        by side (or stop); without a capacitance, say why beside the button."""
+        try:
+            self.state.compare(on)
+        except ValueError as exc:
+            self.compare_message.object = "⚠ " + html.escape(str(exc), quote=False)
+            self.compare_message.visible = True
+            self.compare_toggle.value = False
+            return
+        self.compare_message.visible = False
+        self.refresh(update_url=False)
 
     def pin(self) -> None:
         self.state.pin()
@@ -217,6 +241,15 @@ class Explorer(pn.viewable.Viewer):
                 if self.named_table.object != table:
                     self.named_table.object = table
                 self.named_table.visible = bool(named)
+            if self.compare_toggle.value != s.compare_shunts:
+                self.compare_toggle.value = s.compare_shunts  # a preset or a cleared C
+            if s.compare_shunts or self.compare_table.visible:
+                if s.compare_shunts:
+                    table = named_table_html(s.spectra, s.checks, s.shunt_comparison(),
+                                             title="Shunt circuits on this hardware")
+                    if self.compare_table.object != table:
+                        self.compare_table.object = table
+                self.compare_table.visible = s.compare_shunts
         if update_url:
             self._schedule_url()
 
@@ -271,7 +304,7 @@ class Explorer(pn.viewable.Viewer):
             pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),
-            self.pin_button, self.unpin_button,
+            self.pin_button, self.unpin_button, self.compare_toggle, self.compare_message,
             self.name_input, self.save_named_button, self.named_select,
             pn.Row(self.load_named_button, self.remove_named_button, margin=(0, 4),
                    sizing_mode="stretch_width"),
@@ -293,7 +326,8 @@ class Explorer(pn.viewable.Viewer):
             styles={"border-left": "1px solid #ddd"})
         self._body = pn.Row(self.plots, self._checks, sizing_mode="stretch_width")
         self._main = pn.Column(self.viewport, self.summary.headline, self._body,
-                               self.named_table, sizing_mode="stretch_width")
+                               self.compare_table, self.named_table,
+                               sizing_mode="stretch_width")
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
     def set_narrow(self, narrow: bool) -> None:
@@ -308,13 +342,13 @@ class Explorer(pn.viewable.Viewer):
                                           margin=(8, 0, 0, 0), styles={})
                 self._body.objects = []
                 self._main.objects = [self.viewport, self.summary.headline, self.plots,
-                                      self._checks, self.named_table]
+                                      self._checks, self.compare_table, self.named_table]
             else:
                 self._checks.param.update(sizing_mode="fixed", width=340, margin=(0, 0, 0, 6),
                                           styles={"border-left": "1px solid #ddd"})
                 self._body.objects = [self.plots, self._checks]
                 self._main.objects = [self.viewport, self.summary.headline, self._body,
-                                      self.named_table]
+                                      self.compare_table, self.named_table]
 
     def __panel__(self):
         return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)

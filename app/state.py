@@ -13,6 +13,8 @@ import param
 
 from vibring_core import Design, Spectra, compute_spectra, design_checks, stack
 from vibring_core.checks import Check
+from vibring_core.circuit import rule_circuit
+from vibring_core.shunt import SHUNTS
 
 from app.links import design_query
 from app.named import MAX_NAMED, clean_name
@@ -64,6 +66,8 @@ class ExplorerState(param.Parameterized):
     reference = param.ClassSelector(class_=Design, allow_None=True, instantiate=False,
                                     doc="Pinned design drawn as a reference trace.")
     errors = param.Dict(default={}, doc="Parameter name → message of the last rejected value.")
+    compare_shunts = param.Boolean(default=False, doc="Overlay the three shunt circuits on "
+                                                      "the current hardware.")
 
     def __init__(self, **params):
         params.setdefault("design", Design())
@@ -88,19 +92,28 @@ class ExplorerState(param.Parameterized):
         design = self.design
         errors: dict[str, str] = {}
         changed: list[str] = []
-        for name, value in changes.items():
-            old = getattr(design, name)
-            if value == old and type(value) is type(old):
-                continue
-            try:
-                setattr(design, name, value)
-                design.validate(changed=name)
-            except ValueError as exc:
-                with param.discard_events(design):
-                    setattr(design, name, old)
-                errors[name] = str(exc)
-                continue
-            changed.append(name)
+        changes = {**self._manual_start(changes), **changes}
+        pending = dict(changes)
+        # Several passes: a value that needs another of the same call (manual tuning needs its
+        # R, which a link may list after it) is taken once that one is in.
+        while pending:
+            errors = {}
+            for name, value in pending.items():
+                old = getattr(design, name)
+                if value == old and type(value) is type(old):
+                    continue
+                try:
+                    setattr(design, name, value)
+                    design.validate(changed=name)
+                except ValueError as exc:
+                    with param.discard_events(design):
+                        setattr(design, name, old)
+                    errors[name] = str(exc)
+                    continue
+                changed.append(name)
+            if len(errors) == len(pending) or not errors:
+                break
+            pending = {name: pending[name] for name in errors}
         if changed:
             try:
                 self._recompute()
@@ -114,7 +127,28 @@ class ExplorerState(param.Parameterized):
                 changed = []
         if changed or errors:
             self.errors = errors
+        if self.compare_shunts and design.capacitance is None:
+            self.compare_shunts = False  # nothing to compare without C
         return Outcome(tuple(changed), errors)
+
+    def _manual_start(self, changes: dict) -> dict:
+        """Circuit values to start manual tuning from: switching to ``manual`` (or to another
+        circuit while manual) fills the empty R, L, C_n with the values the circuit was tuned
+        to (or its rule's), so a user tweaks the optimum rather than starting from nothing."""
+        d = self.design
+        shunt = changes.get("shunt", d.shunt)
+        if changes.get("shunt_tuning", d.shunt_tuning) != "manual" or d.capacitance is None:
+            return {}
+        needed = [n for n in Design.MANUAL_VALUES.get(shunt, ())
+                  if changes.get(n, getattr(d, n)) is None]
+        if not needed:
+            return {}
+        circuit = self.spectra.circuit if self.spectra is not None else None
+        if circuit is None or circuit.shunt != shunt:
+            circuit = rule_circuit(shunt, self.spectra.tuning, d.capacitance)
+        values = dict(resistance=circuit.resistance, inductance=circuit.inductance,
+                      negative_capacitance=circuit.negative_capacitance)
+        return {n: float(f"{values[n]:.6g}") for n in needed if values[n] is not None}
 
     def _recompute(self) -> None:
         spectra = compute_spectra(self.design)
@@ -125,6 +159,7 @@ class ExplorerState(param.Parameterized):
     def load_preset(self, key: str) -> Outcome:
         """Set the preset's base design (grid kept) and overlay its designs; ``"reset"``
         restores every default and clears overlays and the reference."""
+        self.compare_shunts = False  # a preset's overlays take the slots
         if key == "reset":  # every default, the grid included; no overlay, no reference
             self.preset, self.reference = None, None
             outcome = self.apply(type(self.design)().inputs())
@@ -138,8 +173,50 @@ class ExplorerState(param.Parameterized):
         self.errors = dict(outcome.rejected)
         return outcome
 
+    def compare(self, on: bool) -> None:
+        """Overlay the three shunt circuits on the current hardware (it follows every move), or
+        stop. Needs the stack capacitance; the preset's overlays give way.
+
+        Raises
+        ------
+        ValueError
+            Without a capacitance.
+        """
+        if on and self.design.capacitance is None:
+            low, high = Design.param["capacitance"].bounds
+            raise ValueError(f"capacitance is needed to compare shunts: give the stack "
+                             f"capacitance C in [{low:g}, {high:g}] F; got None")
+        self.compare_shunts = on
+        if on:
+            self.preset = None
+
+    def shunt_comparison(self) -> dict[str, tuple[Spectra, list[Check]]]:
+        """The three circuits on the current hardware, each tuned as the current one is (by
+        rule, or optimally; a hand-tuned design compares the optimal circuits): label →
+        (spectra, checks). Cached on the design."""
+        d = self.design
+        tuning = "optimal" if d.shunt_tuning == "manual" else d.shunt_tuning
+        key = ("compare", tuple(d.inputs().items()))
+        if key not in self._overlay_cache:
+            self._overlay_cache.clear()
+            out = {}
+            for kind in SHUNTS:
+                other = d.copy(shunt=kind, shunt_tuning=tuning)
+                try:
+                    spectra = compute_spectra(other)
+                except ValueError:  # e.g. a circuit that leaves the mode undamped: left out
+                    continue
+                out[f"{kind.replace('_', ' ')} · {tuning}"] = (spectra,
+                                                               design_checks(other, spectra))
+            self._overlay_cache[key] = out
+        return self._overlay_cache[key]
+
     def overlays(self) -> dict[str, tuple[str, Spectra]]:
-        """The preset's designs on the current grid, ``{"p0": (label, spectra), ...}``."""
+        """The preset's designs on the current grid, ``{"p0": (label, spectra), ...}``, or the
+        three shunt circuits when comparing them."""
+        if self.compare_shunts:
+            return {f"p{i}": (label, spectra) for i, (label, (spectra, _)) in
+                    enumerate(self.shunt_comparison().items())}
         if self.preset is None:
             return {}
         _, base, variants = PRESETS[self.preset]

@@ -115,7 +115,8 @@ class SummaryPanel(pn.viewable.Viewer):
 
 
 def named_table_html(current: Spectra, current_checks: list[Check],
-                     named: dict[str, tuple[Spectra, list[Check]]]) -> str:
+                     named: dict[str, tuple[Spectra, list[Check]]],
+                     title: str = "Named designs") -> str:
     """The named designs side by side with the current one: headline numbers and their
     differences to the current design, and each verdict (names escaped)."""
     def row(label, s, checks, delta):
@@ -133,8 +134,9 @@ def named_table_html(current: Spectra, current_checks: list[Check],
             "<th>P_mean</th><th>verdict</th></tr>")
     rows = [row("this design", current, current_checks, False)]
     rows += [row(name, s, checks, True) for name, (s, checks) in named.items()]
-    return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Named designs '
-            '(Δ to this design)</div><table class="vr-checks vr-named">' + head
+    return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">'
+            f'{html.escape(title)} (Δ to this design)</div>'
+            '<table class="vr-checks vr-named">' + head
             + "".join(rows) + "</table>")
 
 

@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from app.controls import description, label
+from app.controls import COLLAPSED, description, label
 from app.headless import wait_for_render
 from app.series import PLOTS, text_alternative
 from app.viewport import NARROW_PX
@@ -13,6 +13,11 @@ from vibring_core import Design, compute_spectra
 pytestmark = pytest.mark.browser
 
 SLIDERS = [n for n, p in Design.input_parameters().items() if p.spec.control == "slider"]
+#: Boxes and menus a default page shows: not the hand-tuned circuit's values (hidden until
+#: manual tuning) nor the ratings (their card starts collapsed).
+HIDDEN = {n for values in Design.MANUAL_VALUES.values() for n in values}
+SHOWN = [n for n, p in Design.input_parameters().items() if p.spec.control != "slider"
+         and n not in HIDDEN and p.spec.group not in COLLAPSED]
 
 
 @pytest.fixture
@@ -94,9 +99,10 @@ def test_screen_readers_get_names_values_help_and_plot_descriptions(page, explor
         text = label(Design.param[name])
         assert f'slider "{text}"' in tree, text
         assert f'textbox "{text}"' in tree, text  # the typed-value box is named too
-    for name, p in Design.input_parameters().items():
-        if p.spec.control == "box":
-            assert f'textbox "{label(p)}"' in tree
+    for name in SHOWN:
+        p = Design.param[name]
+        role = "combobox" if p.spec.control == "select" else "textbox"
+        assert f'{role} "{label(p)}"' in tree, name
     assert "button \"Read named designs (.json)\"" in tree
     # No unnamed control is left (the spinners' arrow buttons are hidden from the tree).
     assert not re.search(r"^\s*- (button|textbox|slider)\s*(:|$)", tree, re.M), tree
@@ -135,8 +141,8 @@ def test_each_slider_costs_two_tab_stops(page, explorer_url):
         page.keyboard.press("Tab")
         stops += 1
         assert stops < 40, page.evaluate(active)
-    boxes = sum(p.spec.control in ("box", "select") for p in Design.input_parameters().values())
-    assert stops == 2 + 2 * len(SLIDERS) + boxes + 1
+    # the header (toggle, title), two a slider, one a box or menu, one a collapsed card.
+    assert stops == 2 + 2 * len(SLIDERS) + len(SHOWN) + len(COLLAPSED) + 1
     # From a slider's box: its handle (no arrow buttons between), then the next box.
     box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)
     box.focus()
