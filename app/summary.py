@@ -33,6 +33,9 @@ def headline_html(s: Spectra) -> str:
         f"<span>Peak P_mean: {m.peak_power_mean_w * 1e3:.4g} mW</span>",
         f"<span>Peak ring force: {m.peak_radial_force_n:.1f} N</span>",
     ]
+    if d.kappa_eff is not None:
+        parts.append(f"<span>κ_eff through the links: {d.kappa_eff:.3f} (κ {d.stack_kappa:.3f})"
+                     "</span>")
     circuit = circuit_text(s)
     if circuit is not None:
         parts.append(f"<span>Shunt: {html.escape(circuit)}</span>")

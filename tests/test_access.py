@@ -93,7 +93,7 @@ def test_a_desktop_keeps_two_plots_a_row(page, explorer_url):
 def test_screen_readers_get_names_values_help_and_plot_descriptions(page, explorer_url):
     page.goto(explorer_url + "/?deflection_ratio=0.002")
     wait_for_render(page)
-    page.locator(f"[data-vibring-label]").nth(len(SLIDERS) - 1).wait_for(state="attached")
+    page.locator("[data-vibring-label]").nth(len(SLIDERS) - 1).wait_for(state="attached")
     tree = page.locator("body").aria_snapshot()
     for name in SLIDERS:
         text = label(Design.param[name])

@@ -70,12 +70,6 @@ def _finite_summary(s):
 @settings(SETTINGS)
 @given(declared_designs())
 def test_every_design_in_the_declared_ranges_evaluates(design):
-    if design.frequency_tuning == "complex":
-        try:
-            compute_spectra(design)
-        except ValueError as exc:  # damping too heavy to place the resonance with it
-            assert str(exc).startswith("frequency_tuning: 'complex' cannot place"), exc
-            return
     if (design.shunt, design.shunt_tuning) != ("resistive", "rule"):
         try:
             s = compute_spectra(design)

@@ -14,7 +14,7 @@ from vibring_core.checks import design_checks, verdict
 from vibring_core.circuit import (Circuit, circuit_polynomials, mode_coupling, peak_ft_db,
                                   rule_circuit)
 from vibring_core.study import driveline_spectra, tune_ring
-from vibring_core.tuning import nelder_mead, optimal_circuit
+from vibring_core.tuning import nelder_mead
 
 
 @pytest.fixture(scope="module")

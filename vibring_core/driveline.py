@@ -105,8 +105,9 @@ def ring_stiffness_for_shift_complex(k_b, beta, eta_b, ring_loss_factor):
     and the bearing ``k~_b = k_b (1 + jη_b)``; the real part of their series stiffness (eq 3)
     must equal ``m_s ω_n² = β² k_b``. With ``p = 1/k_vr,n``, ``a = 1/(1 + jη_vr)`` and
     ``b = 1/k~_b`` that is ``T|pa + b|² = Re(pa + b)``, ``T = β² k_b``: a quadratic in ``p``;
-    its root nearest the undamped ``1/T − 1/k_b`` is taken. Where no positive root exists (the
-    damping keeps the resonance from the target), the result is NaN.
+    its root nearest the undamped ``1/T − 1/k_b`` is taken. A positive root always exists:
+    the real part of the series stiffness runs from 0 (``k_vr,n → 0``) to ``k_b > β² k_b``
+    (``k_vr,n → ∞``).
 
     Parameters
     ----------
@@ -126,11 +127,10 @@ def ring_stiffness_for_shift_complex(k_b, beta, eta_b, ring_loss_factor):
     qa = target * np.abs(a) ** 2
     qb = 2.0 * target * np.real(a * np.conj(b)) - a.real
     qc = target * np.abs(b) ** 2 - b.real
-    disc = qb * qb - 4.0 * qa * qc
-    root = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    root = np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))  # ≥ 0 but for rounding
     roots = np.stack([(-qb + root) / (2.0 * qa), (-qb - root) / (2.0 * qa)])
+    positive = np.where(roots > 0.0, roots, np.inf)
     undamped = 1.0 / target - 1.0 / k_b
-    pick = np.abs(roots - undamped).argmin(axis=0)
-    p = np.take_along_axis(roots, pick[None, ...], axis=0)[0] if roots.ndim > 1 else \
-        roots[pick]
-    return np.where(p > 0.0, 1.0 / np.where(p > 0.0, p, 1.0), np.nan)
+    pick = np.abs(positive - undamped).argmin(axis=0)
+    p = np.take_along_axis(positive, np.asarray(pick)[None, ...], axis=0)[0]
+    return 1.0 / p

@@ -394,11 +394,6 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         band = (float(f.min()), float(f.max()))
     t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
                   p["eta_b"], p.get("link_stiffness"), p.get("frequency_tuning", "report"))
-    if not np.isfinite(t.k_vr_n):
-        raise ValueError(
-            f"frequency_tuning: 'complex' cannot place the resonance at β·f_n,b = "
-            f"{float(t.f_n):.4g} Hz for this damping (κ = {p['kappa']:g}, η_b = "
-            f"{p['eta_b']:g}); use 'report'")
     capacitance = p["capacitance"]
     circuit = design_circuit(p, t, band)
     z = None if circuit is None else circuit.impedance(f)
