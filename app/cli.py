@@ -44,10 +44,11 @@ def _number(integer: bool = False, valid_range: str = ""):
     return parse
 
 
-def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design
-                       ) -> None:
+def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design,
+                       axes: bool = False) -> None:
     """One option per design input, grouped as in the explorer, with its doc, range and
-    default as help."""
+    default as help; with ``axes``, a numeric option also takes a sweep axis
+    (:func:`axis_values`)."""
     for group_name, names in design_class.groups().items():
         group = parser.add_argument_group(f"{group_name.lower()} (SI units)")
         for name in names:
@@ -59,12 +60,47 @@ def add_design_options(parser: argparse.ArgumentParser, design_class: type[Desig
                 continue
             valid = format_range(*(p.bounds or (None, None)), p.inclusive_bounds)
             unit = p.spec.unit
+            kind = _axis_or_number if axes else _number
             group.add_argument(
                 option_flag(name, p), dest=name, default=None,
-                type=_number(is_integer_parameter(p), valid),
-                metavar=name.upper(),
+                type=kind(is_integer_parameter(p), valid),
+                metavar="START:STOP:N|A,B,..|VALUE" if axes else name.upper(),
                 help=f"{p.doc} Valid: {valid}{'' if unit == '-' else ' ' + unit}. "
                      f"Default: {p.default}.")
+
+
+def axis_values(text: str, integer: bool = False):
+    """A sweep axis: ``START:STOP:N`` (N values, linear, both ends included) or a comma list
+    (``0.5,0.7,0.9``); a plain number is a fixed value."""
+    text = text.strip()
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"must be START:STOP:N or a comma list; got {quoted(text)}")
+        start, stop = parse_number(parts[0]), parse_number(parts[1])
+        count = parse_number(parts[2], True)
+        if count < 1:
+            raise ValueError(f"must have N ≥ 1 in START:STOP:N; got {quoted(text)}")
+        import numpy as np
+
+        return np.linspace(start, stop, count)
+    if "," in text:
+        import numpy as np
+
+        return np.array([parse_number(v, integer) for v in text.split(",")], dtype=float)
+    return parse_number(text, integer)
+
+
+def _axis_or_number(integer: bool, valid_range: str):
+    def parse(text):
+        try:
+            return axis_values(text, integer)
+        except ValueError as exc:
+            where = f" in {valid_range}" if valid_range else ""
+            what, got = str(exc).split(";", 1)
+            raise argparse.ArgumentTypeError(f"{what}{where};{got}") from None
+    parse.__name__ = "axis"
+    return parse
 
 
 def design_from_args(args: argparse.Namespace, design_class: type[Design] = Design) -> Design:
@@ -80,16 +116,34 @@ class OutputError(ValueError):
     """An ``--output`` that cannot be written."""
 
 
-def write_output(text: str, output: str | None) -> None:
-    """Write ``text`` to ``output``, or to stdout without one.
+def write_output(text, output: str | None) -> None:
+    """Write ``text`` to ``output``, or to stdout without one. ``text`` may also be a function
+    that writes to an open text file (``write(fh)``), for output too large to hold as one
+    string.
 
     A file is written beside its target and renamed over it, so a failed write (a full
     disk, a missing folder) leaves an existing file as it was. A device or pipe is written
     to directly.
     """
+    write = text if callable(text) else (lambda fh: fh.write(text))
     if output is None:
-        sys.stdout.write(text)
+        write(sys.stdout)
         return
+    _atomic(output, lambda path: _write_text(path, write))
+
+
+def _write_text(path: str, write) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+    with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+        write(fh)
+        fh.flush()
+        if os.path.isfile(path):
+            os.fsync(fh.fileno())
+
+
+def _atomic(output: str, write_path) -> None:
+    """Call ``write_path(path)`` on a file beside ``output`` and rename it over ``output``
+    (a device or pipe is written directly); errors are :class:`OutputError`."""
     if output == "" or output.strip() != output:
         raise OutputError(f"--output must be a file path; got {quoted(output)}")
     target = os.path.abspath(output)
@@ -99,8 +153,7 @@ def write_output(text: str, output: str | None) -> None:
     if os.path.exists(target) and not os.path.isfile(target):
         # A device or pipe (/dev/stdout, /dev/null, a FIFO): written to, never replaced.
         try:
-            with open(target, "w", encoding="utf-8") as fh:
-                fh.write(text)
+            write_path(target)
         except OSError as exc:
             raise OutputError(f"--output {output}: write failed ({exc.strerror})") from None
         return
@@ -108,11 +161,9 @@ def write_output(text: str, output: str | None) -> None:
         fd, tmp = tempfile.mkstemp(prefix=".vibring-", suffix=".tmp", dir=folder)
     except OSError as exc:
         raise OutputError(f"--output {output}: cannot write there ({exc.strerror})") from None
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
+        write_path(tmp)
         if os.path.exists(target):
             os.chmod(tmp, os.stat(target).st_mode & 0o777)
         else:
@@ -120,11 +171,13 @@ def write_output(text: str, output: str | None) -> None:
             os.umask(umask)
             os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
-    except OSError as exc:
+    except BaseException as exc:  # nothing half-written is left behind, whatever failed
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if not isinstance(exc, OSError):
+            raise
         raise OutputError(f"--output {output}: write failed ({exc.strerror}); the file was "
                           "not changed") from None
 
@@ -159,6 +212,51 @@ def _cmd_report(args) -> int:
     spectra = compute_spectra(design)
     write_output(report_html(design, spectra, design_checks(design, spectra)), args.output)
     return 0
+
+
+def _cmd_sweep(args) -> int:
+    import numpy as np
+
+    from vibring_core.sweep import sweep
+
+    cls = args.design_class
+    names = cls.input_parameters()
+    axes = {n: getattr(args, n) for n in names if isinstance(getattr(args, n, None), np.ndarray)}
+    fixed = {n: getattr(args, n) for n in names
+             if getattr(args, n, None) is not None and n not in axes}
+    if not axes:
+        raise ValueError("sweep needs at least one axis, e.g. --kappa 0.3:0.95:66")
+    design = cls(**fixed)
+    design.validate()
+    total = int(np.prod([a.size for a in axes.values()]))
+    show = sys.stderr.isatty() and total > 20_000
+
+    def progress(done, of):
+        if show:
+            print(f"\rvibring sweep: {done / of:4.0%} ({done}/{of} designs)", end="",
+                  file=sys.stderr, flush=True)
+
+    result = sweep(design, progress=progress, **axes)
+    if show:
+        print(file=sys.stderr)
+    output = args.output
+    if output is not None and output.endswith(".nc"):
+        try:
+            dataset = result.to_xarray()
+        except ImportError as exc:
+            raise MissingDependency(str(exc)) from None
+        _atomic(output, lambda path: _netcdf(dataset, path))
+        return 0
+    write_output(result.to_csv, output)
+    return 0
+
+
+def _netcdf(dataset, path: str) -> None:
+    try:
+        dataset.to_netcdf(path)
+    except (ImportError, ValueError) as exc:  # no netCDF engine (netCDF4, h5netcdf, scipy)
+        raise MissingDependency(f"writing .nc needs a netCDF engine: pip install netCDF4 "
+                                f"or scipy ({exc})") from None
 
 
 def _cmd_serve(args) -> int:
@@ -251,6 +349,12 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     add_design_options(rp, design_class)
     _add_output(rp, "the report")
     rp.set_defaults(func=_cmd_report)
+
+    sw = sub.add_parser("sweep", help="metrics of every combination of the axes (CSV, or "
+                        "netCDF for .nc with xarray); an axis is START:STOP:N or A,B,…")
+    add_design_options(sw, design_class, axes=True)
+    _add_output(sw, "the table (CSV; .nc: netCDF)")
+    sw.set_defaults(func=_cmd_sweep)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
     sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,

@@ -350,3 +350,80 @@ def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]
         spectra = compute_spectra(design)
     extra = () if spectra.circuit is None else _CIRCUIT_CHECKS.get(spectra.circuit.shunt, ())
     return [check(p, spectra) for check in (*_CHECKS, *extra)]
+
+
+#: Check statuses as small integers (batched results, :class:`vibring_core.sweep.Sweep`).
+STATUS_CODES = {"pass": 0, "warn": 1, "fail": 2, "info": 3}
+#: Verdicts as small integers: 0 sound, 1 sound with warnings, 2 not sound.
+VERDICT_CODES = {v: i for i, v in enumerate(VERDICTS)}
+
+
+def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
+    """The status (:data:`STATUS_CODES`) of every check of :func:`design_checks` for many
+    report designs at once, from :func:`vibring_core.batch.batch_summary`'s metrics ``m`` and
+    the inputs (arrays of one shape, or scalars; ``capacitance`` ``None`` for all or none).
+
+    The same thresholds as the one-design checks; a property test holds the two equal.
+    """
+    n = m["peak_ft_db"].shape
+    code = STATUS_CODES
+    full = lambda value: np.full(n, value, dtype=np.int8)  # noqa: E731
+    pick = lambda conditions, values, default: np.select(  # noqa: E731
+        conditions, [np.int8(v) for v in values], np.int8(default)).astype(np.int8)
+    p = {k: v for k, v in inputs.items()}
+    out = {}
+    r = m["ft_reduction_db"]
+    out["reduction"] = pick([np.isnan(r), r < 0.0, r < REDUCTION_MIN_DB],
+                            [code["pass"], code["fail"], code["warn"]], code["pass"])
+    shift = m["peak_ft_frequency_hz"] / m["f_n_target_hz"] - 1.0
+    out["frequency_shift"] = np.where(np.abs(shift) <= FREQUENCY_SHIFT_TOLERANCE,
+                                      code["pass"], code["warn"]).astype(np.int8)
+    lo, hi = p["f_min"], p["f_max"]
+    inside = ((lo <= m["f_n_target_hz"]) & (m["f_n_target_hz"] <= hi) & (lo <= p["f_nb"])
+              & (p["f_nb"] <= hi))
+    out["frequency_band"] = np.where(inside, code["pass"], code["warn"]).astype(np.int8)
+    out["ring_stiffer_than_bearing"] = np.where(m["k_vr_n_n_per_m"] / p["k_b"] >= 1.0,
+                                                code["pass"], code["warn"]).astype(np.int8)
+    err = cage.linearization_error(np.radians(p["link_angle"]), p["deflection_ratio"])
+    out["link_angle_linearization"] = np.where(
+        np.broadcast_to(err, n) < LINEARIZATION_TOLERANCE, code["pass"], code["warn"]
+    ).astype(np.int8)
+    out["force_transfer"] = np.where(np.broadcast_to(1.0 - np.asarray(p["alpha"]), n)
+                                     >= FORCE_TRANSFER_MIN, code["pass"], code["warn"]
+                                     ).astype(np.int8)
+    share = m["ring_loss_factor_at_peak_ft"] / m["peak_ring_loss_factor"]
+    out["loss_factor_tuning"] = np.where(share >= LOSS_AT_PEAK_MIN, code["pass"], code["warn"]
+                                         ).astype(np.int8)
+    load = m["peak_radial_force_n"]
+    out["radial_load"] = pick([load <= p["radial_load_nominal"], load <= p["radial_load_max"]],
+                              [code["pass"], code["warn"]], code["fail"])
+    k = np.broadcast_to(p["kappa"], n)
+    out["coupling_realism"] = pick([k < COUPLING_LOW, k <= COUPLING_CERAMIC_MAX,
+                                    k <= COUPLING_CRYSTAL_MAX],
+                                   [code["warn"], code["pass"], code["warn"]], code["fail"])
+    if p.get("capacitance") is None:
+        out["stack_voltage"] = full(code["info"])
+        out["depolarising_field"] = full(code["info"])
+    else:
+        frac = m["peak_stack_voltage_v"] / p["rated_voltage"]
+        out["stack_voltage"] = pick([frac <= VOLTAGE_PASS_FRACTION, frac <= 1.0],
+                                    [code["pass"], code["warn"]], code["fail"])
+        field_ = m["peak_stack_voltage_v"] / p["layer_thickness"]
+        out["depolarising_field"] = pick(
+            [field_ <= COERCIVE_FRACTION * p["coercive_field"], field_ <= p["coercive_field"]],
+            [code["pass"], code["warn"]], code["fail"])
+    frac = m["peak_stack_force_n"] / p["stack_preload"]
+    out["stack_compression"] = pick([frac <= STACK_FORCE_PASS_FRACTION, frac <= 1.0],
+                                    [code["pass"], code["warn"]], code["fail"])
+    frac = m["peak_power_mean_w"] / p["resistor_power_rating"]
+    out["resistor_power"] = pick([frac <= POWER_PASS_FRACTION, frac <= 1.0],
+                                 [code["pass"], code["warn"]], code["fail"])
+    return out
+
+
+def batch_verdict(statuses: dict[str, np.ndarray]) -> np.ndarray:
+    """:func:`verdict` of batched statuses, as :data:`VERDICT_CODES`."""
+    stacked = np.stack(list(statuses.values()))
+    fail = (stacked == STATUS_CODES["fail"]).any(axis=0)
+    warn = (stacked == STATUS_CODES["warn"]).any(axis=0)
+    return np.where(fail, 2, np.where(warn, 1, 0)).astype(np.int8)

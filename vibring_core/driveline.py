@@ -59,13 +59,18 @@ def dynamic_compliance(frequency_hz, mass, k_eff):
 
 
 def _reciprocal(z):
-    """``1/z`` with ``inf + 0j`` where ``z == 0`` (numpy would give ``inf + nan j`` and warn)."""
+    """``1/z`` with ``inf + 0j`` where ``z == 0`` or ``1/z`` overflows (a denormal ``z``;
+    numpy would give ``inf + nan j`` and warn)."""
     z = np.asarray(z)
-    if z.all():  # no exact zero (the usual case): one pass, no mask
-        return 1.0 / z
-    zero = z == 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(zero, complex(np.inf, 0.0), 1.0 / np.where(zero, 1.0, z))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        if z.all():  # no exact zero (the usual case): one pass, no mask
+            out = 1.0 / z
+            if np.isfinite(out).all():
+                return out
+            return np.where(np.isfinite(out), out, complex(np.inf, 0.0))
+        zero = z == 0
+        out = 1.0 / np.where(zero, 1.0, z)
+        return np.where(zero | ~np.isfinite(out), complex(np.inf, 0.0), out)
 
 
 def force_transmissibility(frequency_hz, mass, k_eff):

@@ -263,11 +263,21 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
         best = (float(grid[-1]), float(row[-1]))
     inner = row[1:-1]
     peaks = np.flatnonzero((inner >= row[:-2]) & (inner >= row[2:])) + 1
-    for k in sorted(peaks.tolist(), key=lambda i: row[i], reverse=True)[:2]:
-        vertex = coarse_vertex(grid, row, k) if math.isfinite(row[k]) else None
-        start = grid[k] if vertex is None else math.exp(vertex[0])
-        x = rational_maximum(numerator, denominator, scale * start, scale * grid[k - 1],
-                             scale * grid[k + 1])
+    last = points - 1
+    # Each candidate bracket: the two largest interior maxima's cells, and an edge cell whose
+    # edge sample is a local maximum (a peak just inside the band hides there).
+    cells = [(k, grid[k - 1], grid[k + 1]) for k in
+             sorted(peaks.tolist(), key=lambda i: row[i], reverse=True)[:2]]
+    if row[0] >= row[1]:
+        cells.append((0, grid[0], grid[1]))
+    if row[last] >= row[last - 1]:
+        cells.append((last, grid[last - 1], grid[last]))
+    for k, low, high in cells:
+        vertex = (coarse_vertex(grid, row, k) if 0 < k < last and math.isfinite(row[k])
+                  else None)
+        start = (math.sqrt(low * high) if k in (0, last) else
+                 grid[k] if vertex is None else math.exp(vertex[0]))
+        x = rational_maximum(numerator, denominator, scale * start, scale * low, scale * high)
         magnitude = 0.0
         if x is not None:
             d = horner(denominator, x)
@@ -276,7 +286,6 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
             f, v = x / scale, horner(numerator, x) / magnitude
         else:  # zoom on the bracket until the samples resolve the peak (or, numerically
             # undamped, bound it: the samples never land on the pole itself)
-            low, high = grid[k - 1], grid[k + 1]
             f, v = float(grid[k]), float(row[k])
             for _ in range(MAX_STEPS):
                 zoom = np.exp(np.linspace(math.log(low), math.log(high), ZOOM_POINTS))
@@ -287,7 +296,8 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
                           / (dz.real**2 + dz.imag**2))
                 rz = np.where(np.isfinite(rz), rz, -np.inf)
                 j = int(np.argmax(rz))
-                f, v = float(zoom[j]), float(rz[j])
+                if rz[j] > v:
+                    f, v = float(zoom[j]), float(rz[j])
                 low, high = zoom[max(j - 1, 0)], zoom[min(j + 1, ZOOM_POINTS - 1)]
         if v > best[1]:
             best = (f, v)

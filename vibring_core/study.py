@@ -591,6 +591,18 @@ def response_peaks(t: RingTuning, force_in: float, band: tuple[float, float],
             found = refine_maxima(evaluate, band[0], band[1], 2, (grid, rows))
         for i in missed:
             f_peak[i], v_peak[i] = found[0][i], found[1][i]
+            # Polish the dense search's vertex with Newton on the exact ratio, from a bracket
+            # the width of its last step (a numerically undamped peak, or a peak just inside
+            # a band edge): exact where Newton settles inside the band, else left as found.
+            numerator, value = shapes[i]
+            f0 = found[0][i]
+            lo, hi = max(f0 * (1.0 - 1e-3), band[0]), min(f0 * (1.0 + 1e-3), band[1])
+            u = rational_maximum(numerator, d, scale * f0, scale * lo, scale * hi)
+            if u is not None and band[0] < u / scale < band[1]:
+                den = abs(horner(d, u)) ** 2
+                polished = value(horner(numerator, u) / den) if den > 0.0 else math.inf
+                if math.isfinite(polished) and polished >= v_peak[i]:
+                    f_peak[i], v_peak[i] = u / scale, polished
     return f_peak, v_peak
 
 

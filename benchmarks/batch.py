@@ -1,0 +1,82 @@
+"""vibring benchmarks: the batched core (sweep) against a Python loop, and a million designs
+through ``vibring sweep``.
+
+    python benchmarks/batch.py [--output benchmarks/batch.json]
+
+Side by side in one run: the 100×100 κ × α map of the issue by ``sweep`` (best of three,
+interleaved with the loop's runs) and by a loop of ``compute_spectra(Design(...))`` and
+``design_checks`` over the same designs (the loop timed on every 10th design, scaled; it is
+linear in the count); then ``vibring sweep`` over 1000 × 1000 designs to a CSV file in a child
+process, with its peak memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from vibring_core import Design, compute_spectra, design_checks, sweep  # noqa: E402
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", default=str(ROOT / "benchmarks" / "batch.json"))
+    parser.add_argument("--million", type=int, default=1000, help="side of the big sweep")
+    args = parser.parse_args(argv)
+    base = Design(eta_b=0.01)
+    kappa, alpha = np.linspace(0.3, 0.95, 100), np.linspace(0.0, 0.6, 100)
+    sweep(base, kappa=kappa[:5], alpha=alpha[:5])  # warm up
+    batch_s, loop_s = [], []
+    pairs = [(k, a) for k in kappa for a in alpha][::10]
+    for _ in range(3):
+        t = time.perf_counter()
+        sweep(base, kappa=kappa, alpha=alpha)
+        batch_s.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        for k, a in pairs:
+            d = base.copy(kappa=float(k), alpha=float(a))
+            design_checks(d, compute_spectra(d))
+        loop_s.append((time.perf_counter() - t) * 10)
+    n = kappa.size * alpha.size
+    batch, loop = min(batch_s), min(loop_s)
+    results = {
+        "designs": n,
+        "sweep_s": batch, "sweep_us_per_design": batch / n * 1e6,
+        "loop_s": loop, "loop_us_per_design": loop / n * 1e6,
+        "speedup": loop / batch,
+    }
+    side = args.million
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "map.csv")
+        cmd = [sys.executable, "-m", "app", "sweep", "--kappa", f"0.3:0.95:{side}", "--alpha",
+               f"0:0.6:{side}", "--eta-b", "0.01", "--output", out]
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=ROOT)
+        wall = time.perf_counter() - t
+        size = os.path.getsize(out)
+    results.update({
+        "cli_designs": side * side, "cli_wall_s": wall,
+        "cli_peak_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "cli_csv_mb": size / 1e6,
+    })
+    for key, value in results.items():
+        print(f"{key:<24} {value:,.3f}" if isinstance(value, float) else f"{key:<24} {value}")
+    Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

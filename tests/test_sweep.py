@@ -1,0 +1,220 @@
+"""The batched core: sweep and sample equal compute_spectra and design_checks design by design."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, note, settings
+from hypothesis import strategies as st
+
+from test_declared_ranges import within
+from test_properties import SETTINGS
+from vibring_core import Design, compute_spectra, design_checks, sample, sweep
+from vibring_core.batch import METRICS
+from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
+
+#: Inputs the batched path varies in the property (the report's circuit; every number).
+NUMERIC = [n for n, p in Design.input_parameters().items()
+           if n not in ("shunt", "shunt_tuning", "frequency_tuning", "resistance",
+                        "inductance", "negative_capacitance")]
+
+
+def _expected(design):
+    s = compute_spectra(design)
+    return s.summary.to_dict(), design_checks(design, s)
+
+
+def _assert_design(sw, index, design, rtol=1e-9):
+    summary, checks = _expected(design)
+    # Near an undamped pole (|FT| ~ 1e9 at 180 dB) |D|² cancels: both paths evaluate the
+    # ratio to ~1e-16·|FT| relative only (an exact rational evaluation at their common peak
+    # frequency lies between them), so the tolerance grows with |FT| there.
+    peak = summary["peak_ft_db"]
+    rtol = max(rtol, 1e-14 * 10 ** (peak / 20)) if peak is not None else rtol
+    for name in METRICS:
+        got, ref = sw.metrics[name][index], summary.get(name)
+        if ref is None:
+            assert math.isnan(got), name
+        else:
+            # dB near 0: 1e-9 relative on the magnitude is 8.7e-9 dB, whatever the level; FTR
+            # = |1 − k_cage/k~_vr| in [0, 1] cancels as α → 1: rounding-level absolute there
+            absolute = (8.7 * rtol if name.endswith("_db") else
+                        1e-14 if name == "force_transfer_ratio_at_fn" else 0.0)
+            assert got == pytest.approx(ref, rel=rtol, abs=absolute), name
+    for c in checks:
+        assert sw.metrics[f"status_{c.id}"][index] == STATUS_CODES[c.status], c.id
+    assert sw.metrics["verdict"][index] == VERDICT_CODES[verdict(checks)]
+
+
+@pytest.fixture(scope="module")
+def kappa_alpha_map():
+    """The issue's map: κ 0.3-0.95 × α 0-0.6 at η_b = 0.01."""
+    return sweep(Design(eta_b=0.01), kappa=np.linspace(0.3, 0.95, 30),
+                 alpha=np.linspace(0.0, 0.6, 20))
+
+
+def test_sweep_is_the_outer_product_with_every_metric(kappa_alpha_map):
+    sw = kappa_alpha_map
+    assert list(sw.axes) == ["kappa", "alpha"] and sw.shape == (30, 20)
+    assert sw.dims == ("kappa", "alpha")
+    assert set(METRICS) <= set(sw.metrics) and "verdict" in sw.metrics
+    assert sw.evaluated_in_batch == 600
+    for i, j in [(0, 0), (29, 19), (7, 13), (22, 4)]:
+        d = Design(eta_b=0.01, kappa=sw.axes["kappa"][i], alpha=sw.axes["alpha"][j])
+        _assert_design(sw, (i, j), d)
+
+
+@settings(SETTINGS, deadline=None)
+@given(st.data())
+def test_batched_metrics_equal_the_one_design_path(data):
+    """Random designs over the whole valid space (band-edge and undamped peaks included):
+    every metric to 1e-9, every status and the verdict equal."""
+    names = data.draw(st.lists(st.sampled_from(NUMERIC), min_size=1, max_size=4, unique=True))
+    n = data.draw(st.integers(1, 4))
+    base = {}
+    for name in NUMERIC:
+        if name not in names:
+            base[name] = data.draw(within(Design.param[name]))
+    columns = {name: [data.draw(within(Design.param[name]).filter(lambda v: v is not None))
+                      for _ in range(n)] for name in names}
+    for lo, hi in (("f_min", "f_max"), ("radial_load_nominal", "radial_load_max")):
+        pairs = [sorted((columns.get(lo, [base.get(lo)] * n)[i],
+                         columns.get(hi, [base.get(hi)] * n)[i])) for i in range(n)]
+        if any(a == b for a, b in pairs):
+            return
+        if lo in columns:
+            columns[lo] = [a for a, _ in pairs]
+        elif any(a != base[lo] for a, _ in pairs):
+            return
+        if hi in columns:
+            columns[hi] = [b for _, b in pairs]
+        elif any(b != base[hi] for _, b in pairs):
+            return
+    design = Design(**base)
+    note(f"design={design!r} columns={columns!r}")
+    sw = sample(design, **columns)
+    for i in range(n):
+        d = design.copy(**{k: (int(v[i]) if k == "points" else v[i])
+                           for k, v in columns.items()})
+        _assert_design(sw, i, d)
+
+
+def test_band_edge_and_undamped_peaks():
+    """A band that stops below the resonance (the maximum on its edge) and the undamped
+    baseline (η_b = 0): both as the one-design path gives them."""
+    sw = sweep(Design(eta_b=0.0), f_max=[300.0, 2000.0], kappa=[0.5, 0.9])
+    for i, f_max in enumerate((300.0, 2000.0)):
+        for j, kappa in enumerate((0.5, 0.9)):
+            _assert_design(sw, (i, j), Design(eta_b=0.0, f_max=f_max, kappa=kappa))
+    assert sw.metrics["peak_ft_frequency_hz"][0, 0] == pytest.approx(300.0, rel=1e-12)
+    assert np.isnan(sw.metrics["baseline_peak_ft_db"][1, 0])
+
+
+def test_other_circuits_go_through_the_same_api():
+    design = Design(capacitance=1.6e-6, shunt="resonant")
+    sw = sample(design, kappa=[0.5, 0.9])
+    assert sw.evaluated_in_batch == 0
+    for i, k in enumerate((0.5, 0.9)):
+        _assert_design(sw, i, design.copy(kappa=k))
+        assert sw.metrics["shunt_inductance_h"][i] == pytest.approx(
+            compute_spectra(design.copy(kappa=k)).summary.shunt_inductance_h)
+
+
+def test_csv_and_xarray_hold_one_row_per_design(kappa_alpha_map, tmp_path):
+    sw = kappa_alpha_map
+    path = tmp_path / "map.csv"
+    sw.to_csv(path)
+    lines = path.read_text().splitlines()
+    header = [line for line in lines if not line.startswith("#")]
+    assert "# eta_b = 0.01" in lines
+    assert len(header) == 1 + 600
+    names = header[0].split(",")
+    assert names[:2] == ["kappa", "alpha"] and "peak_ft_db" in names
+    row = dict(zip(names, header[1 + 7 * 20 + 13].split(",")))
+    assert float(row["peak_ft_db"]) == sw.metrics["peak_ft_db"][7, 13]
+    assert float(row["kappa"]) == sw.axes["kappa"][7]
+    xr = pytest.importorskip("xarray")
+    ds = sw.to_xarray()
+    assert isinstance(ds, xr.Dataset) and ds["peak_ft_db"].dims == ("kappa", "alpha")
+    np.testing.assert_array_equal(ds["verdict"].values, sw.metrics["verdict"])
+    assert ds.attrs["eta_b"] == 0.01 and ds.attrs["capacitance"] == "none"
+
+
+def test_validation_names_the_parameter():
+    d = Design()
+    with pytest.raises(ValueError, match=r"^kappa must be in \[0\.001, 0\.999\]; got 1\.2$"):
+        sweep(d, kappa=[0.5, 1.2])
+    with pytest.raises(ValueError, match=r"^speed is not a design input"):
+        sweep(d, speed=[1.0])
+    with pytest.raises(ValueError, match=r"^shunt is a choice, not a number"):
+        sweep(d, shunt=[1.0])
+    with pytest.raises(ValueError, match=r"^kappa must be a 1-D array of at least one value"):
+        sweep(d, kappa=[])
+    with pytest.raises(ValueError, match=r"^sweep needs at least one axis"):
+        sweep(d)
+    with pytest.raises(ValueError, match=r"^sample columns must have equal lengths; got "
+                                         r"kappa: 2, alpha: 3$"):
+        sample(d, kappa=[0.5, 0.6], alpha=[0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match=r"^f_min must be less than f_max in every design"):
+        sweep(d, f_min=[10.0, 20_000.0])
+    with pytest.raises(ValueError, match=r"^points must be integers; got 2\.5$"):
+        sweep(d, points=[2.5])
+    with pytest.raises(ValueError, match=r"^radial_load_max must be at least "
+                                         r"radial_load_nominal in every design"):
+        sweep(d, radial_load_max=[300.0])
+
+
+def test_vibring_sweep_writes_the_table(tmp_path, capsys):
+    from app.cli import main
+
+    out = tmp_path / "map.csv"
+    assert main(["sweep", "--kappa", "0.3:0.95:4", "--alpha", "0,0.3", "--eta-b", "0.01",
+                 "--output", str(out)]) == 0
+    lines = [line for line in out.read_text().splitlines() if not line.startswith("#")]
+    names = lines[0].split(",")
+    rows = [dict(zip(names, line.split(","))) for line in lines[1:]]
+    assert len(rows) == 8
+    expected = sweep(Design(eta_b=0.01), kappa=np.linspace(0.3, 0.95, 4), alpha=[0.0, 0.3])
+    assert [float(r["peak_ft_db"]) for r in rows] == expected.metrics["peak_ft_db"].ravel(
+        ).tolist()
+    assert [int(r["verdict"]) for r in rows] == expected.metrics["verdict"].ravel().tolist()
+    # stdout without --output, the same table
+    assert main(["sweep", "--kappa", "0.5,0.7"]) == 0
+    printed = capsys.readouterr().out
+    # a '#' line per other input, the header, two rows
+    assert printed.count("\n") == 3 + sum(1 for n in Design.input_parameters() if n != "kappa")
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--kappa", "0.3:1.2:3"], "kappa must be in [0.001, 0.999]; got 1.2"),
+    (["--kappa", "0.3:0.9"], "argument --kappa: must be START:STOP:N or a comma list in "
+                             "[0.001, 0.999]; got '0.3:0.9'"),
+    (["--kappa", "0.3:0.9:0"], "argument --kappa: must have N ≥ 1 in START:STOP:N in "
+                               "[0.001, 0.999]; got '0.3:0.9:0'"),
+    (["--kappa", "0.5,x"], "argument --kappa: must be a number in [0.001, 0.999]; got 'x'"),
+    ([], "sweep needs at least one axis, e.g. --kappa 0.3:0.95:66"),
+    (["--kappa", "0.5,0.6", "--output", ""], "--output must be a file path; got ''"),
+])
+def test_vibring_sweep_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    from app.cli import main
+
+    assert main(["sweep", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err == f"vibring: error: {message}\n"
+
+
+def test_vibring_sweep_to_netcdf_or_a_clear_message(tmp_path, capsys):
+    pytest.importorskip("xarray")
+    from app.cli import main
+
+    out = tmp_path / "map.nc"
+    code = main(["sweep", "--kappa", "0.5,0.7", "--output", str(out)])
+    err = capsys.readouterr().err
+    if code == 0:
+        import xarray as xr
+
+        assert xr.open_dataset(out)["peak_ft_db"].dims == ("kappa",)
+    else:
+        assert code == 2 and err.startswith("vibring: error: writing .nc needs a netCDF "
+                                            "engine")
+        assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -1,0 +1,279 @@
+"""The summary numbers of many designs at once (Table 10 steps 2-8, vectorised across designs).
+
+:func:`batch_summary` is :func:`~vibring_core.study.summarise` for arrays of designs: the ring
+tuning of steps 2-5 broadcasts already; the exact peaks of ``|FT|``, ``|P_L|/2`` and the stack
+force are the stationary points of their rational forms in ``u = 2πf·RC``
+(:func:`~vibring_core.study.response_polynomials`), found by one Newton iteration run on all
+designs together from the vertex of a coarse sampling; the ring loss factor's and the
+baseline's maxima are closed forms. Designs where Newton cannot settle (a maximum exactly at a
+band edge is taken from the edge; a numerically undamped peak) are handed to the one-design
+path, so every number equals :func:`~vibring_core.study.compute_spectra`'s.
+
+Only the report's circuit (a resistor at R_L^max) is batched; other circuits (resonant,
+negative capacitance, optimal or manual tuning) run design by design through the same API.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import cage, driveline, stack
+from .peaks import COARSE_POINTS
+from .study import tune_ring
+from .units import TWO_PI
+
+#: Coarse samples per design that bracket each peak (the peaks are single resonances).
+BATCH_COARSE_POINTS = 48
+NEWTON_STEPS = 40
+
+#: The metrics of :func:`batch_summary`, named as the fields of :class:`~vibring_core.study.
+#: Summary` (NaN where the one-design summary says ``None``).
+METRICS = ("peak_ft_db", "peak_ft_frequency_hz", "baseline_peak_ft_db",
+           "baseline_peak_ft_frequency_hz", "ft_reduction_db", "peak_ring_loss_factor",
+           "peak_ring_loss_factor_frequency_hz", "peak_power_mean_w",
+           "peak_power_mean_frequency_hz", "peak_radial_force_n", "force_transfer_ratio_at_fn",
+           "peak_stack_voltage_v", "peak_stack_voltage_frequency_hz")
+
+
+def _horner3(coefficients, x):
+    """``p, p', p''`` of polynomials with coefficient arrays ``coefficients[k]`` (ascending) at
+    ``x`` (arrays of one shape)."""
+    p = dp = ddp = 0.0
+    for c in reversed(coefficients):
+        ddp = ddp * x + 2.0 * dp
+        dp = dp * x + p
+        p = p * x + c
+    return p, dp, ddp
+
+
+def _value(numerator, denominator, x):
+    n = 0.0
+    for c in reversed(numerator):
+        n = n * x + c
+    d = 0.0
+    for c in reversed(denominator):
+        d = d * x + c
+    return n / (d.real * d.real + d.imag * d.imag)
+
+
+def coarse_samples(denominator, scale, f_min, f_max, points: int = BATCH_COARSE_POINTS):
+    """The log grid of every design over its band, ``u`` on it and ``|D(u)|²`` there (shared by
+    the ratios with the same denominator)."""
+    t = np.linspace(0.0, 1.0, points)
+    log_lo, log_hi = np.log(f_min), np.log(f_max)
+    grid = np.exp(log_lo[:, None] + (log_hi - log_lo)[:, None] * t)
+    grid[:, 0], grid[:, -1] = f_min, f_max
+    u = scale[:, None] * grid
+    d = 0.0
+    for c in reversed(denominator):
+        d = d * u + c[:, None]
+    return grid, u, d.real * d.real + d.imag * d.imag
+
+
+def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
+    """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]``, for every
+    design at once.
+
+    Parameters
+    ----------
+    numerator, denominator : sequence of ndarray
+        Coefficient arrays (ascending powers), each of shape ``(n,)``: ``N`` real, ``D``
+        complex.
+    scale, f_min, f_max : ndarray
+        Shape ``(n,)``.
+    coarse : tuple, optional
+        :func:`coarse_samples` of ``denominator`` (computed when not given).
+
+    Returns
+    -------
+    frequency, value, settled : ndarray
+        Where and how large the maximum is, and whether Newton settled it (or it lies at a
+        band edge); unsettled designs need the one-design path.
+    """
+    n = scale.shape[0]
+    grid, u, dmag2 = coarse if coarse is not None else coarse_samples(denominator, scale,
+                                                                       f_min, f_max)
+    points = grid.shape[1]
+    log_lo, log_hi = np.log(f_min), np.log(f_max)
+    num_u = 0.0
+    for c in reversed(numerator):
+        num_u = num_u * u + np.asarray(c)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rows = num_u / dmag2
+    rows = np.where(np.isfinite(rows), rows, np.inf)  # an exact pole wins the argmax
+    k = rows.argmax(axis=1)
+    idx = np.arange(n)
+    edge = (k == 0) | (k == points - 1)
+    inner = np.clip(k, 1, points - 2)
+    y0, y1, y2 = rows[idx, inner - 1], rows[idx, inner], rows[idx, inner + 1]
+    h = (log_hi - log_lo) / (points - 1)
+    curvature = y0 - 2.0 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(curvature < 0.0, 0.5 * (y0 - y2) / curvature, 0.0)
+    start = np.exp(np.log(grid[idx, inner]) + np.clip(shift, -0.5, 0.5) * h)
+    low, high = scale * grid[idx, inner - 1], scale * grid[idx, inner + 1]
+    # A largest sample on a band edge: the maximum may still be inside the edge cell (a peak
+    # just inside the band); Newton looks there first.
+    first = k == 0
+    cell_lo = np.where(first, grid[:, 0], grid[:, -2])
+    cell_hi = np.where(first, grid[:, 1], grid[:, -1])
+    start = np.where(edge, np.sqrt(cell_lo * cell_hi), start)
+    low = np.where(edge, scale * cell_lo, low)
+    high = np.where(edge, scale * cell_hi, high)
+    x = scale * start
+    active = np.isfinite(np.where(edge, rows[idx, k], y1))
+    done = np.zeros(n, dtype=bool)
+    polish = np.zeros(n, dtype=bool)
+    num = [np.asarray(c, dtype=float) for c in numerator]
+    den = [np.asarray(c, dtype=complex) for c in denominator]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(NEWTON_STEPS):
+            if not active.any():
+                break
+            nn, dn, ddn = _horner3(num, x)
+            c, dc, ddc = _horner3(den, x)
+            d = c.real * c.real + c.imag * c.imag
+            dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
+            ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real
+                         + c.imag * ddc.imag)
+            slope = ddn * d - nn * ddd
+            step = (dn * d - nn * dd) / slope
+            bad = ~(slope < 0.0)
+            x_new = x - step
+            bad |= ~((low <= x_new) & (x_new <= high))
+            active &= ~bad  # these go to the one-design path (or to the edge, below)
+            finished = active & polish
+            x = np.where(active, x_new, x)
+            done |= finished
+            active &= ~finished
+            polish = active & (np.abs(step) <= 1e-10 * np.abs(x))
+        f_edge = grid[idx, k]
+        v_edge = _value(num, den, scale * f_edge)
+        v_x = _value(num, den, x)
+    # An edge design: the stationary point if Newton found one above the edge's value. Where
+    # it found none, the maximum may be the edge itself or a peak too sharp for the samples:
+    # the one-design path's zoom decides (left unsettled).
+    inside = edge & done & (v_x > v_edge)
+    at_edge = edge & ~inside
+    ok_edge = np.zeros(n, dtype=bool)
+    done = np.where(edge, inside, done)
+    x = np.where(at_edge, scale * f_edge, x)
+    edge = ok_edge
+    settled = done | edge
+    f = np.where(at_edge, f_edge, x / scale)
+    f = np.minimum(np.maximum(f, f_min), f_max)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        value = _value(num, den, scale * f)
+    settled &= np.isfinite(value) & (value > 0.0)
+    return f, value, settled
+
+
+def _maxima(numerator, denominator, scale, f_min, f_max, coarse):
+    """:func:`rational_maxima`, with the designs it could not settle tried again on the
+    one-design path's finer bracket (sharp peaks); what is still unsettled is flagged."""
+    f, v, ok = rational_maxima(numerator, denominator, scale, f_min, f_max, coarse)
+    again = np.flatnonzero(~ok)
+    if again.size:
+        sub = lambda c: np.asarray(c)[again]  # noqa: E731
+        den = [sub(c) for c in denominator]
+        fine = coarse_samples(den, sub(scale), sub(f_min), sub(f_max), COARSE_POINTS)
+        f2, v2, ok2 = rational_maxima([sub(c) for c in numerator], den, sub(scale),
+                                      sub(f_min), sub(f_max), fine)
+        f[again], v[again], ok[again] = f2, v2, ok2
+    return f, v, ok
+
+
+def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
+    """Summary numbers of many report designs (a resistor at R_L^max), vectorised.
+
+    Parameters
+    ----------
+    values : dict
+        Every design input as an array of shape ``(n,)`` (or a scalar), SI units, validated;
+        ``capacitance`` and ``link_stiffness`` may be ``None`` for every design.
+
+    Returns
+    -------
+    metrics, settled : dict of ndarray, ndarray of bool
+        :data:`METRICS` plus the inputs the checks need; ``settled`` is False where the
+        one-design path must decide.
+    """
+    v = values
+    n = max(np.size(x) for x in v.values() if x is not None and not isinstance(x, str))
+    arr = {k: (None if x is None or isinstance(x, str) else np.broadcast_to(
+        np.asarray(x, dtype=float), (n,))) for k, x in v.items()}
+    t = tune_ring(arr["kappa"], arr["alpha"], arr["beta"], arr["link_angle"], arr["f_nb"],
+                  arr["k_b"], arr["eta_b"], arr.get("link_stiffness"),
+                  v.get("frequency_tuning", "report"))
+    kappa = np.broadcast_to(t.kappa, (n,))
+    rc = np.broadcast_to(t.rc, (n,))
+    a = 1.0 - kappa**2
+    gk = np.broadcast_to(t.g * t.k_sc, (n,))
+    kc = np.broadcast_to(t.k_cage, (n,))
+    kb = np.broadcast_to(t.k_b_complex, (n,))
+    m = np.broadcast_to(t.m_s / rc**2, (n,))
+    p, q = kc + gk, a * kc + gk
+    den = [kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)]
+    scale = TWO_PI * rc
+    f_min, f_max = arr["f_min"], arr["f_max"]
+    f_in = arr["f_in"]
+    tan_phi = np.broadcast_to(t.tan_phi, (n,))
+    kb2 = np.abs(kb) ** 2
+    zeros = np.zeros(n)
+    coarse = coarse_samples(den, scale, f_min, f_max)
+    f_ft, v_ft2, ok_ft = _maxima([p * p, zeros, q * q], den, scale, f_min, f_max, coarse)
+    v_ft = np.sqrt(kb2 * v_ft2)
+    g, k_sc = np.broadcast_to(t.g, (n,)), np.broadcast_to(t.k_sc, (n,))
+    power_factor = 0.5 * kappa**2 * (f_in * tan_phi) ** 2 * kb2 * g * g * k_sc / rc
+    f_pw, v_pw, ok_pw = _maxima([zeros, zeros, np.ones(n)], den, scale, f_min, f_max, coarse)
+    v_pw = power_factor * v_pw
+    force = (f_in * tan_phi * np.sqrt(kb2) * gk) ** 2
+    f_force, v_force, ok_force = _maxima([force, zeros, force], den, scale, f_min, f_max,
+                                         coarse)
+    f_loss, v_loss = cage.ring_loss_factor_peak(kc, np.broadcast_to(t.k_sc, (n,)),
+                                                np.broadcast_to(t.g, (n,)), kappa, rc,
+                                                f_min, f_max)
+    # The baseline (no ring): its peak at f_n,b or the nearest band edge (closed form).
+    f_nb, eta_b = arr["f_nb"], arr["eta_b"]
+    f_b = np.minimum(np.maximum(f_nb, f_min), f_max)
+    at_fnb = f_b == f_nb
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # at f_n,b: unused
+        level_fnb = 10.0 * np.log10(1.0 + eta_b**2) - 20.0 * np.log10(eta_b)
+        level_edge = 20.0 * np.log10(np.abs(driveline.force_transmissibility(
+            f_b, np.broadcast_to(t.m_s, (n,)), kb)))
+    baseline = np.where(at_fnb, np.where(eta_b == 0.0, np.nan, level_fnb),
+                        np.where(np.isfinite(level_edge), level_edge, np.nan))
+    with np.errstate(divide="ignore"):
+        peak_db = 20.0 * np.log10(v_ft)
+    h_n = stack.resistive_stiffness_factor(kappa, np.broadcast_to(t.f_n, (n,)), rc)
+    k_ring_n = cage.ring_complex_stiffness(kc, np.broadcast_to(t.k_sc, (n,)) * h_n,
+                                           np.broadcast_to(t.g, (n,)))
+    capacitance = arr.get("capacitance")
+    if capacitance is None:
+        voltage = np.full(n, np.nan)
+        f_voltage = np.full(n, np.nan)
+    else:
+        voltage = np.sqrt(2.0 * rc / capacitance * v_pw)
+        f_voltage = f_pw
+    # What the checks need beyond the summary (the ring loss factor at the FT peak).
+    h_peak = stack.resistive_stiffness_factor(kappa, f_ft, rc)
+    k_ring_peak = cage.ring_complex_stiffness(kc, np.broadcast_to(t.k_sc, (n,)) * h_peak,
+                                              np.broadcast_to(t.g, (n,)))
+    metrics = {
+        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
+        "baseline_peak_ft_db": baseline, "baseline_peak_ft_frequency_hz": f_b,
+        "ft_reduction_db": baseline - peak_db,
+        "peak_ring_loss_factor": v_loss, "peak_ring_loss_factor_frequency_hz": f_loss,
+        "peak_power_mean_w": v_pw, "peak_power_mean_frequency_hz": f_pw,
+        "peak_radial_force_n": f_in * v_ft,
+        "force_transfer_ratio_at_fn": np.abs(1.0 - kc / k_ring_n),
+        "peak_stack_voltage_v": voltage, "peak_stack_voltage_frequency_hz": f_voltage,
+        # for the checks
+        "f_n_target_hz": np.broadcast_to(t.f_n, (n,)),
+        "k_vr_n_n_per_m": np.broadcast_to(t.k_vr_n, (n,)),
+        "peak_stack_force_n": np.sqrt(v_force),
+        "ring_loss_factor_at_peak_ft": k_ring_peak.imag / k_ring_peak.real,
+    }
+    settled = ok_ft & ok_pw & ok_force
+    return metrics, settled
+

@@ -1,0 +1,267 @@
+"""The design space in one call: :func:`sweep` (an outer product of axes) and :func:`sample`
+(paired columns), both returning a :class:`Sweep` of metric arrays.
+
+Every metric equals ``compute_spectra(Design(...)).summary`` of the same design (exact peaks,
+to rounding), and every status equals ``design_checks``'s: the report's circuit runs on the
+batched path of :mod:`vibring_core.batch` (a few µs a design); other circuits run design by
+design through the same API. Work is done in chunks, so memory stays bounded for any size.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .batch import METRICS, batch_summary
+from .checks import STATUS_CODES, VERDICT_CODES, batch_statuses, batch_verdict, design_checks
+from .design import Design, is_choice
+from .study import compute_spectra, peak_stack_force, ring_loss_factor_at
+from .validation import format_range
+
+#: Designs evaluated together (bounds the memory: ~1 kB a design on the batched path).
+CHUNK = 16_384
+#: ``Sweep.metrics`` holds each check's status as ``status_<check id>`` (:data:`~vibring_core.
+#: checks.STATUS_CODES`: 0 pass, 1 warn, 2 fail, 3 info) and ``verdict`` (0 sound, 1 sound
+#: with warnings, 2 not sound).
+STATUS_PREFIX = "status_"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Metrics of many designs.
+
+    Attributes
+    ----------
+    axes : dict of ndarray
+        Name → 1-D values [SI], in order. For :func:`sweep` the metrics have one dimension per
+        axis; for :func:`sample` every axis is a column of the one dimension ``sample``.
+    metrics : dict of ndarray
+        Every numeric field of :class:`~vibring_core.study.Summary` under its name (NaN where
+        the one-design summary gives ``None``: an unbounded baseline, no capacitance),
+        ``verdict`` and ``status_<check id>`` as small integers (:data:`STATUS_PREFIX`).
+    base : dict
+        Every other input, from the design given.
+    paired : bool
+        True for :func:`sample`.
+    """
+
+    axes: dict
+    metrics: dict
+    base: dict
+    paired: bool = False
+    evaluated_in_batch: int = field(default=0, compare=False)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return next(iter(self.metrics.values())).shape
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        return ("sample",) if self.paired else tuple(self.axes)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """One row per design: the axes' values and every metric, flattened alike."""
+        if self.paired:
+            cols = {name: np.asarray(v) for name, v in self.axes.items()}
+        else:
+            grids = np.meshgrid(*self.axes.values(), indexing="ij")
+            cols = {name: g.ravel() for name, g in zip(self.axes, grids)}
+        cols.update({name: np.asarray(v).ravel() for name, v in self.metrics.items()})
+        return cols
+
+    def to_csv(self, path) -> None:
+        """Write one row per design (axes, then metrics; an empty cell where a metric is
+        NaN), headed by ``#`` lines with the other inputs. ``path``: a file name or an open
+        text file."""
+        if hasattr(path, "write"):
+            self._write_csv(path)
+            return
+        with open(path, "w", newline="", encoding="utf-8") as fh:
+            self._write_csv(fh)
+
+    def _write_csv(self, fh) -> None:
+        cols = self.columns()
+        for name, value in self.base.items():
+            if name not in self.axes:
+                fh.write(f"# {name} = {value}\n")
+        try:  # pandas (Panel's dependency) writes a million rows in seconds
+            import pandas as pd
+        except ImportError:
+            pd = None
+        if pd is not None:
+            pd.DataFrame(cols).to_csv(fh, index=False, na_rep="", lineterminator="\n")
+            return
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(cols)
+        for row in zip(*cols.values()):
+            writer.writerow("" if isinstance(v, float) and math.isnan(v) else repr(v)
+                            if isinstance(v, float) else v for v in (x.item() for x in row))
+
+    def to_xarray(self):
+        """An ``xarray.Dataset``: dims named after the axes (or ``sample``), one variable per
+        metric, the other inputs as attributes. Needs xarray (``pip install vibring[batch]``)."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Sweep.to_xarray needs xarray: pip install 'vibring[batch]'"
+                              ) from None
+        if self.paired:
+            coords = {name: ("sample", v) for name, v in self.axes.items()}
+        else:
+            coords = dict(self.axes)
+        data = {name: (self.dims, v) for name, v in self.metrics.items()}
+        attrs = {k: ("none" if v is None else v) for k, v in self.base.items()
+                 if k not in self.axes}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _axis(design_class, name: str, values) -> np.ndarray:
+    params = design_class.input_parameters()
+    if name not in params:
+        raise ValueError(f"{name} is not a design input; give one of {', '.join(params)}")
+    p = params[name]
+    if is_choice(p):
+        raise ValueError(f"{name} is a choice, not a number; sweep numeric inputs only")
+    arr = np.atleast_1d(np.asarray(values, dtype=float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must be a 1-D array of at least one value; got shape "
+                         f"{arr.shape}")
+    low, high = p.bounds
+    ok = np.isfinite(arr) & (arr >= low) & (arr <= high)
+    if not ok.all():
+        bad = arr[~ok][0]
+        raise ValueError(f"{name} must be in {format_range(low, high, p.inclusive_bounds)}; "
+                         f"got {bad:g}")
+    if isinstance(p.default, int) and not isinstance(p.default, bool):
+        if not np.all(arr == np.round(arr)):
+            raise ValueError(f"{name} must be integers; got {arr[arr != np.round(arr)][0]:g}")
+    return arr
+
+
+def sweep(design: Design, progress=None, **axes) -> Sweep:
+    """Every combination of the axes (an outer product), the other inputs from ``design``.
+
+    ``sweep(Design(eta_b=0.01), kappa=np.linspace(0.3, 0.95, 100), alpha=np.linspace(0, 0.6,
+    100))`` gives metrics of shape ``(100, 100)``. ``progress(done, total)`` is called after each
+    chunk of :data:`CHUNK` designs.
+
+    Raises
+    ------
+    ValueError
+        An unknown or non-numeric input, a value out of its range (named, with the range and
+        the value), or a combination the design refuses (``f_min >= f_max``, ...).
+    """
+    cls = type(design)
+    arrays = {name: _axis(cls, name, values) for name, values in axes.items()}
+    if not arrays:
+        raise ValueError("sweep needs at least one axis, e.g. kappa=np.linspace(0.3, 0.95, 66)")
+    shape = tuple(a.size for a in arrays.values())
+    grids = np.meshgrid(*arrays.values(), indexing="ij") if arrays else []
+    columns = {name: g.ravel() for name, g in zip(arrays, grids)}
+    metrics, batched = _evaluate(design, columns, progress)
+    return Sweep(arrays, {k: v.reshape(shape) for k, v in metrics.items()},
+                 design.inputs(), False, batched)
+
+
+def sample(design: Design, progress=None, **columns) -> Sweep:
+    """Designs given as paired columns of equal length (Monte Carlo rows, an optimiser's
+    population), the other inputs from ``design``."""
+    cls = type(design)
+    arrays = {name: _axis(cls, name, values) for name, values in columns.items()}
+    if not arrays:
+        raise ValueError("sample needs at least one column, e.g. kappa=[0.5, 0.7]")
+    sizes = {name: a.size for name, a in arrays.items()}
+    if len(set(sizes.values())) != 1:
+        raise ValueError(f"sample columns must have equal lengths; got "
+                         f"{', '.join(f'{k}: {v}' for k, v in sizes.items())}")
+    metrics, batched = _evaluate(design, arrays, progress)
+    return Sweep(arrays, metrics, design.inputs(), True, batched)
+
+
+def _check_combinations(base: dict, columns: dict, n: int) -> None:
+    def col(name):
+        return np.broadcast_to(columns.get(name, base[name]), (n,))
+
+    bad = ~(col("f_min") < col("f_max"))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"f_min must be less than f_max in every design; got f_min="
+                         f"{col('f_min')[i]:g} Hz, f_max={col('f_max')[i]:g} Hz")
+    bad = ~(col("radial_load_max") >= col("radial_load_nominal"))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"radial_load_max must be at least radial_load_nominal in every "
+                         f"design; got {col('radial_load_max')[i]:g} N against "
+                         f"{col('radial_load_nominal')[i]:g} N")
+
+
+def _evaluate(design: Design, columns: dict, progress=None) -> tuple[dict, int]:
+    base = design.inputs()
+    n = next(iter(columns.values())).size
+    _check_combinations(base, columns, n)
+    report_circuit = base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"
+    if not report_circuit:
+        out = _one_by_one(design, columns, n)
+        if progress is not None:
+            progress(n, n)
+        return out, 0
+    out: dict[str, list] = {}
+    for start in range(0, n, CHUNK):
+        part = {k: v[start:start + CHUNK] for k, v in columns.items()}
+        values = {**base, **part}
+        m, settled = batch_summary(values)
+        if not settled.all():
+            _settle(design, part, m, np.flatnonzero(~settled))
+        statuses = batch_statuses(values, m)
+        chunk = {name: m[name] for name in METRICS}
+        chunk.update({STATUS_PREFIX + k: v for k, v in statuses.items()})
+        chunk["verdict"] = batch_verdict(statuses)
+        for k, v in chunk.items():
+            out.setdefault(k, []).append(np.asarray(v))
+        if progress is not None:
+            progress(min(start + CHUNK, n), n)
+    return {k: np.concatenate(v) for k, v in out.items()}, n
+
+
+def _settle(design: Design, part: dict, m: dict, where: np.ndarray) -> None:
+    """The designs the batched Newton left to the one-design path."""
+    for i in where:
+        d = design.copy(**{k: _native(design, k, v[i]) for k, v in part.items()})
+        s = compute_spectra(d)
+        for name, value in s.summary.to_dict().items():
+            if name in m:
+                m[name][i] = np.nan if value is None else value
+        m["peak_stack_force_n"][i] = peak_stack_force(s)[1]
+        m["ring_loss_factor_at_peak_ft"][i] = ring_loss_factor_at(
+            s, s.summary.peak_ft_frequency_hz)
+
+
+def _one_by_one(design: Design, columns: dict, n: int) -> dict:
+    out: dict[str, np.ndarray] = {}
+    for i in range(n):
+        d = design.copy(**{k: _native(design, k, v[i]) for k, v in columns.items()})
+        s = compute_spectra(d)
+        checks = design_checks(d, s)
+        row = {name: (np.nan if value is None else value)
+               for name, value in s.summary.to_dict().items()}
+        row = {name: row.get(name, np.nan) for name in METRICS} | {
+            k: v for k, v in row.items() if k not in METRICS}
+        row.update({STATUS_PREFIX + c.id: STATUS_CODES[c.status] for c in checks})
+        statuses = {c.status for c in checks}
+        row["verdict"] = VERDICT_CODES["not sound" if "fail" in statuses else
+                                       "sound with warnings" if "warn" in statuses else "sound"]
+        for k, v in row.items():
+            if k not in out:
+                out[k] = np.full(n, np.nan if isinstance(v, float) else 0,
+                                 dtype=float if isinstance(v, float) else np.int8)
+            out[k][i] = v
+    return out
+
+
+def _native(design: Design, name: str, value):
+    p = type(design).param[name]
+    return int(value) if isinstance(p.default, int) and not isinstance(p.default, bool) \
+        else float(value)
