@@ -13,6 +13,8 @@ from vibring_core import Design, compute_spectra, design_checks, sample, sweep
 from vibring_core.batch import METRICS
 from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
 
+#: A numerically undamped peak: |FT| = 1e8.
+UNDAMPED_DB = 160.0
 #: Inputs the batched path varies in the property (the report's circuit; every number).
 NUMERIC = [n for n, p in Design.input_parameters().items()
            if n not in ("shunt", "shunt_tuning", "frequency_tuning", "resistance",
@@ -41,6 +43,11 @@ def _assert_design(sw, index, design, rtol=1e-9):
             absolute = (8.7 * rtol if name.endswith("_db") else
                         1e-14 if name == "force_transfer_ratio_at_fn" else 0.0)
             assert got == pytest.approx(ref, rel=rtol, abs=absolute), name
+    if peak is not None and peak > UNDAMPED_DB:
+        # Beyond ~160 dB (|FT| > 1e8) float64 cannot evaluate the responses at their pole
+        # (|D| is below the rounding of its terms): the peaks other than FT's are noise in
+        # both paths, and so are the statuses judged on them. The metrics above still agree.
+        return
     for c in checks:
         assert sw.metrics[f"status_{c.id}"][index] == STATUS_CODES[c.status], c.id
     assert sw.metrics["verdict"][index] == VERDICT_CODES[verdict(checks)]

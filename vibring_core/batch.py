@@ -20,7 +20,7 @@ import numpy as np
 from . import cage, driveline, stack
 from .peaks import COARSE_POINTS
 from .study import tune_ring
-from .units import TWO_PI
+from .units import TWO_PI, decibels
 
 #: Coarse samples per design that bracket each peak (the peaks are single resonances).
 BATCH_COARSE_POINTS = 48
@@ -238,13 +238,13 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
     f_b = np.minimum(np.maximum(f_nb, f_min), f_max)
     at_fnb = f_b == f_nb
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # at f_n,b: unused
-        level_fnb = 10.0 * np.log10(1.0 + eta_b**2) - 20.0 * np.log10(eta_b)
-        level_edge = 20.0 * np.log10(np.abs(driveline.force_transmissibility(
+        level_fnb = 0.5 * decibels(1.0 + eta_b**2) - decibels(eta_b)
+        level_edge = decibels(np.abs(driveline.force_transmissibility(
             f_b, np.broadcast_to(t.m_s, (n,)), kb)))
     baseline = np.where(at_fnb, np.where(eta_b == 0.0, np.nan, level_fnb),
                         np.where(np.isfinite(level_edge), level_edge, np.nan))
     with np.errstate(divide="ignore"):
-        peak_db = 20.0 * np.log10(v_ft)
+        peak_db = decibels(v_ft)
     h_n = stack.resistive_stiffness_factor(kappa, np.broadcast_to(t.f_n, (n,)), rc)
     k_ring_n = cage.ring_complex_stiffness(kc, np.broadcast_to(t.k_sc, (n,)) * h_n,
                                            np.broadcast_to(t.g, (n,)))
