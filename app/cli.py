@@ -259,6 +259,109 @@ def _netcdf(dataset, path: str) -> None:
                                 f"or scipy ({exc})") from None
 
 
+def _spread(text: str):
+    """``NAME=KIND:WIDTH`` or ``NAME=KIND:WIDTH:absolute`` → (name, spread)."""
+    name, _, rest = text.partition("=")
+    parts = rest.split(":")
+    if not name or len(parts) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"must be NAME=KIND:WIDTH[:absolute]; got "
+                                         f"{quoted(text)}")
+    try:
+        width = parse_number(parts[1])
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"width {exc}") from None
+    return name.strip(), (parts[0], width, *parts[2:])
+
+
+def _bound(text: str):
+    """``NAME=LOW:HIGH`` → (name, (low, high))."""
+    name, _, rest = text.partition("=")
+    parts = rest.split(":")
+    if not name or len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"must be NAME=LOW:HIGH; got {quoted(text)}")
+    try:
+        return name.strip(), (parse_number(parts[0]), parse_number(parts[1]))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"bound {exc}") from None
+
+
+def _target(text: str):
+    """``METRIC<=VALUE`` or ``METRIC>=VALUE`` → (metric, (kind, value))."""
+    for op, kind in (("<=", "max"), (">=", "min")):
+        if op in text:
+            name, _, value = text.partition(op)
+            try:
+                return name.strip(), (kind, parse_number(value))
+            except ValueError as exc:
+                raise argparse.ArgumentTypeError(f"target {exc}") from None
+    raise argparse.ArgumentTypeError(f"must be METRIC<=VALUE or METRIC>=VALUE; got "
+                                     f"{quoted(text)}")
+
+
+def _json(data) -> str:
+    import json
+
+    import numpy as np
+
+    def clean(x):
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return clean(x.tolist())
+        if isinstance(x, (np.floating, float)):
+            return None if not np.isfinite(x) else float(x)
+        if isinstance(x, np.integer):
+            return int(x)
+        return x
+    return json.dumps(clean(data), indent=1, allow_nan=False) + "\n"
+
+
+def _cmd_tolerance(args) -> int:
+    from vibring_core.tolerance import tolerance
+
+    design = design_from_args(args, args.design_class)
+    spreads = dict(args.spread or [])
+    if not spreads:
+        raise ValueError("tolerance needs at least one --spread, e.g. --spread "
+                         "capacitance=normal:0.05")
+    r = tolerance(design, spreads, n=args.n, seed=args.seed,
+                  target_peak_ft_db=args.target_peak_ft_db)
+    write_output(_json({
+        "inputs": design.inputs(), "spreads": {k: list(v) for k, v in spreads.items()},
+        "n": r.n, "seed": r.seed, "target_peak_ft_db": args.target_peak_ft_db,
+        "yield_checks": r.yield_checks, "yield_sound": r.yield_sound,
+        "yield_target": r.yield_target,
+        "percentiles": {k: dict(zip(("p5", "p50", "p95"), v)) for k, v in
+                        r.percentiles.items()},
+        "frequency_hz": r.frequency_hz,
+        "ft_db_bands": dict(zip(("p5", "p50", "p95"), r.ft_db_bands)),
+        "power_mean_w_bands": dict(zip(("p5", "p50", "p95"), r.power_mean_bands)),
+    }), args.output)
+    return 0
+
+
+def _cmd_optimise(args) -> int:
+    from vibring_core.optimise import optimise
+
+    design = design_from_args(args, args.design_class)
+    free = tuple(n.strip() for n in args.free.split(",") if n.strip())
+    r = optimise(design, free=free, objective=args.objective,
+                 constraints=None if args.unconstrained else "checks",
+                 bounds=dict(args.bound or []) or None, seed=args.seed,
+                 targets=dict(args.target or []) or None)
+    write_output(_json({
+        "inputs": design.inputs(), "free": list(free), "objective": r.objective,
+        "value": r.value, "feasible": r.feasible, "evaluations": r.evaluations,
+        "at_bounds": r.at_bounds, "binding": list(r.binding),
+        "bounds": {k: list(v) for k, v in r.record["bounds"].items()},
+        "targets": {k: list(v) for k, v in (r.record["targets"] or {}).items()},
+        "seed": r.record["seed"], "design": r.design.inputs(),
+    }), args.output)
+    return 0 if r.feasible else EXIT_CHECK_FAILED
+
+
 def _cmd_serve(args) -> int:
     from app.server import serve  # Panel is imported only here
 
@@ -355,6 +458,30 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     add_design_options(sw, design_class, axes=True)
     _add_output(sw, "the table (CSV; .nc: netCDF)")
     sw.set_defaults(func=_cmd_sweep)
+
+    tl = sub.add_parser("tolerance", help="Monte Carlo of the built design under spreads: "
+                        "5/50/95 %% bands, metric percentiles and the yield, as JSON")
+    add_design_options(tl, design_class)
+    tl.add_argument("--spread", action="append", type=_spread, metavar="NAME=KIND:WIDTH",
+                    help="e.g. capacitance=normal:0.05 (relative; add :absolute for "
+                         "absolute); repeat")
+    tl.add_argument("--n", type=_number(True, "[1, 1000000]"), default=1000)
+    tl.add_argument("--seed", type=_number(True), default=0)
+    tl.add_argument("--target-peak-ft-db", type=_number(), default=None)
+    _add_output(tl, "the JSON")
+    tl.set_defaults(func=_cmd_tolerance)
+
+    op = sub.add_parser("optimise", help="the best design over free inputs with every check "
+                        "passing, as JSON; exit 1 if nothing feasible was found")
+    add_design_options(op, design_class)
+    op.add_argument("--free", default="kappa,alpha,beta", help="comma list of inputs")
+    op.add_argument("--objective", default="peak_ft_db")
+    op.add_argument("--bound", action="append", type=_bound, metavar="NAME=LOW:HIGH")
+    op.add_argument("--target", action="append", type=_target, metavar="METRIC<=VALUE")
+    op.add_argument("--seed", type=_number(True), default=0)
+    op.add_argument("--unconstrained", action="store_true", help="ignore the checks")
+    _add_output(op, "the JSON")
+    op.set_defaults(func=_cmd_optimise)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
     sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,

@@ -1,5 +1,5 @@
 """vibring benchmarks: the batched core (sweep) against a Python loop, and a million designs
-through ``vibring sweep``.
+through ``vibring sweep``; ``tolerance`` (n = 1000) and ``optimise`` (three free inputs).
 
     python benchmarks/batch.py [--output benchmarks/batch.json]
 
@@ -57,6 +57,25 @@ def main(argv=None) -> int:
         "loop_s": loop, "loop_us_per_design": loop / n * 1e6,
         "speedup": loop / batch,
     }
+    # Tolerance (n = 1000 on 2001 points) and the optimiser (three free inputs), best of three.
+    from vibring_core.optimise import optimise
+    from vibring_core.tolerance import tolerance
+
+    spreads = {"capacitance": ("normal", 0.05), "kappa": ("uniform", 0.02),
+               "k_b": ("normal", 0.1)}
+    with_c = Design(capacitance=1.6e-6, eta_b=0.01)
+    tolerance(with_c, spreads, n=50)
+    tol, opt = [], []
+    for _ in range(3):
+        t = time.perf_counter()
+        tolerance(with_c, spreads, n=1000, seed=0)
+        tol.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        result = optimise(base, free=("kappa", "alpha", "beta"))
+        opt.append(time.perf_counter() - t)
+    results.update({"tolerance_n1000_s": min(tol), "optimise_3_free_s": min(opt),
+                    "optimise_evaluations": result.evaluations,
+                    "optimise_peak_ft_db": result.value})
     side = args.million
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "map.csv")

@@ -1,0 +1,273 @@
+"""Tolerances: Monte Carlo over manufacturing and environment spreads of a built design.
+
+The design is built once, to its nominal values (Table 10 steps 2-5 size the stack, the cage
+and the circuit); each sample then perturbs what scatters in the parts and the environment,
+and the built hardware answers. So a spread of the bearing stiffness does not re-tune the ring,
+and a drifting capacitance meets the resistor (or R-L) chosen for the nominal one: the
+robustness of the resistive shunt and the sensitivity of the resonant one show.
+
+What each spread perturbs (relative unless given as absolute):
+
+* ``kappa`` — the stack's coupling factor (its short-circuit stiffness stays as built);
+* ``capacitance`` — the stack's capacitance, against the fixed circuit (R, L, C_n);
+* ``k_b`` — the bearing stiffness (the shaft mass stays); ``f_nb`` — the baseline natural
+  frequency through the shaft mass (``m_s = k_b/(2π f_n,b)²``, the bearing as built);
+* ``eta_b`` — the bearing loss factor; ``alpha`` — the cage stiffness (``k_cage`` scales
+  with it);
+* ``resistance``, ``inductance``, ``negative_capacitance`` — the circuit's parts.
+
+A spread is ``(kind, width)`` or ``(kind, width, "absolute")`` with kind ``"normal"`` (width
+= standard deviation) or ``"uniform"`` (width = half the range): a sample is
+``x (1 + width·z)`` (relative) or ``x + width·z``, with ``z`` standard normal or uniform on
+[−1, 1], clipped to the input's declared bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import STATUS_CODES, batch_statuses
+from .circuit import Circuit
+from .design import Design
+from .study import compute_spectra, driveline_spectra
+from .units import TWO_PI, decibels
+
+#: The inputs a spread may perturb (see the module's doc).
+SPREAD_PARAMETERS = ("kappa", "capacitance", "k_b", "f_nb", "eta_b", "alpha", "resistance",
+                     "inductance", "negative_capacitance")
+KINDS = ("normal", "uniform")
+PERCENTILES = (5.0, 50.0, 95.0)
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Result of :func:`tolerance`.
+
+    Attributes
+    ----------
+    frequency_hz : ndarray
+        The grid [Hz], shape ``(F,)``.
+    ft_db_bands, power_mean_bands : ndarray
+        5/50/95 % of ``|FT|`` [dB] and of the mean shunt power [W] at each frequency, shape
+        ``(3, F)``.
+    metrics : dict of ndarray
+        Per sample (shape ``(n,)``): ``peak_ft_db``, ``peak_ft_frequency_hz``,
+        ``peak_power_mean_w``, ``peak_ring_loss_factor``, ``peak_radial_force_n``,
+        ``peak_stack_force_n``, ``peak_stack_voltage_v`` (NaN without C), ``ft_reduction_db``
+        and ``verdict`` (0 sound, 1 with warnings, 2 not sound). Peaks are the grid's,
+        refined by a parabola in log f.
+    percentiles : dict
+        Metric → its 5/50/95 % values.
+    yield_checks : float
+        Share of samples no check fails (warnings allowed).
+    yield_sound : float
+        Share of samples with no failed check and no warning.
+    yield_target : float or None
+        Share with ``peak_ft_db`` at most the target (when one is given), and no failed check.
+    samples : dict of ndarray
+        The sampled values of each spread input [SI].
+    spreads, n, seed :
+        As given.
+    """
+
+    frequency_hz: np.ndarray
+    ft_db_bands: np.ndarray
+    power_mean_bands: np.ndarray
+    metrics: dict
+    percentiles: dict
+    yield_checks: float
+    yield_sound: float
+    yield_target: float | None
+    samples: dict
+    spreads: dict
+    n: int
+    seed: int
+
+
+def _draw(rng, name, value, spread, n, bounds):
+    if not isinstance(spread, (tuple, list)) or len(spread) not in (2, 3):
+        raise ValueError(f"spreads[{name!r}] must be (kind, width) or (kind, width, "
+                         f"'absolute'); got {spread!r}")
+    kind, width = spread[0], spread[1]
+    absolute = len(spread) == 3
+    if absolute and spread[2] != "absolute":
+        raise ValueError(f"spreads[{name!r}] third item must be 'absolute'; got {spread[2]!r}")
+    if kind not in KINDS:
+        raise ValueError(f"spreads[{name!r}] kind must be one of {', '.join(KINDS)}; got "
+                         f"{kind!r}")
+    if not (isinstance(width, (int, float)) and math.isfinite(width) and width >= 0.0):
+        raise ValueError(f"spreads[{name!r}] width must be a number in [0, inf); got "
+                         f"{width!r}")
+    z = rng.standard_normal(n) if kind == "normal" else rng.uniform(-1.0, 1.0, n)
+    drawn = value + width * z if absolute else value * (1.0 + width * z)
+    low, high = bounds
+    return np.clip(drawn, low, high)
+
+
+def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
+              frequency_hz=None, target_peak_ft_db: float | None = None) -> Tolerance:
+    """Monte Carlo of the built ``design`` under ``spreads`` (see the module's doc).
+
+    Parameters
+    ----------
+    design : Design
+        The nominal design.
+    spreads : dict
+        Input name (one of :data:`SPREAD_PARAMETERS`) → ``(kind, width[, "absolute"])``.
+    n : int
+        Samples, in [1, 1e6].
+    seed : int
+        Seed of numpy's default generator: the same seed, the same samples.
+    frequency_hz : array_like, optional
+        Grid [Hz]; default the design's.
+    target_peak_ft_db : float, optional
+        A peak-FT target [dB] for :attr:`Tolerance.yield_target`.
+
+    Raises
+    ------
+    ValueError
+        An unknown input, a malformed spread, ``n`` out of range, or a capacitance or circuit
+        value spread on a design without it.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 1_000_000:
+        raise ValueError(f"n must be an integer in [1, 1000000]; got {n!r}")
+    if not isinstance(spreads, dict):
+        raise ValueError(f"spreads must be a dict of name → (kind, width); got {spreads!r}")
+    p = design.validate()
+    nominal = compute_spectra(design, frequency_hz)
+    t0, f = nominal.tuning, nominal.frequency_hz
+    circuit = nominal.circuit
+    capacitance = p["capacitance"]
+    if circuit is None and capacitance is not None:  # the report's resistor, as a part
+        circuit = Circuit("resistive", "rule", float(nominal.derived.r_l_ohm))
+    rng = np.random.default_rng(seed)
+    samples = {}
+    for name, spread in spreads.items():
+        if name not in SPREAD_PARAMETERS:
+            raise ValueError(f"spreads: {name} cannot spread; give one of "
+                             f"{', '.join(SPREAD_PARAMETERS)}")
+        if name in ("resistance", "inductance", "negative_capacitance", "capacitance"):
+            value = (capacitance if name == "capacitance" else
+                     None if circuit is None else getattr(circuit, name))
+            if value is None:
+                raise ValueError(f"spreads: {name} needs a design that has it (give the "
+                                 f"capacitance, and the circuit that uses {name})")
+        else:
+            value = p[name]
+        samples[name] = _draw(rng, name, float(value), spread, n,
+                              Design.param[name].bounds)
+    one = np.ones((n, 1))
+
+    def column(name, nominal_value):
+        return (samples[name][:, None] if name in samples else nominal_value * one)
+
+    kappa = column("kappa", float(t0.kappa))
+    k_b = column("k_b", p["k_b"])
+    eta_b = column("eta_b", p["eta_b"])
+    m_s = (p["k_b"] / (TWO_PI * column("f_nb", p["f_nb"])) ** 2 if "f_nb" in samples
+           else float(t0.m_s) * one)
+    k_cage = float(t0.k_cage) * one
+    if "alpha" in samples:
+        k_cage = samples["alpha"][:, None] * float(t0.k_vr_n)
+    built = dataclasses.replace(t0, kappa=kappa, k_b_complex=k_b * (1.0 + 1j * eta_b),
+                                m_s=m_s, k_cage=k_cage)
+    c = column("capacitance", capacitance) if capacitance is not None else None
+    z = ell = cn = None
+    if circuit is not None:  # the circuit's parts as built (or as they scatter), shape (n, F)
+        r = column("resistance", circuit.resistance)
+        ell = column("inductance", circuit.inductance) if circuit.inductance else None
+        cn = (column("negative_capacitance", circuit.negative_capacitance)
+              if circuit.negative_capacitance else None)
+        omega = TWO_PI * f
+        z = (r + 1j * omega * ell if ell is not None else
+             r + 1j / (omega * cn) if cn is not None else r + 0j * omega)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        s = driveline_spectra(f, built, p["f_in"], c, baseline=True, load_impedance=z)
+    ft = np.abs(s["force_transmissibility"])
+    ft_db = decibels(ft)
+    power = s["power_mean"]
+    bands = np.percentile(ft_db, PERCENTILES, axis=0)
+    power_bands = np.percentile(power, PERCENTILES, axis=0)
+    peaks = {name: _grid_peak(f, rows) for name, rows in (
+        ("ft", ft), ("power", power), ("loss", s["ring_loss_factor"]),
+        ("force", np.abs(s["stack_force"])))}
+    f_ft, v_ft = peaks["ft"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        baseline_db = decibels(np.abs(s["baseline_force_transmissibility"])).max(axis=1)
+    baseline_db = np.where(np.isfinite(baseline_db), baseline_db, np.nan)
+    peak_db = decibels(v_ft)
+    voltage = (np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s
+               else np.full(n, np.nan))
+    # The ring loss factor where the FT peak is, by interpolation in log f on the grid.
+    loss_at_peak = np.array([np.interp(math.log(fi), np.log(f), row) for fi, row in
+                             zip(f_ft, s["ring_loss_factor"])])
+    # The ring as built at the grid point nearest f_n (the "ring stiffer" check).
+    near = int(np.argmin(np.abs(np.log(f / float(t0.f_n)))))
+    ring_n = s["ring_stiffness"][:, near].real
+    metrics = {
+        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
+        "ft_reduction_db": baseline_db - peak_db,
+        "peak_power_mean_w": peaks["power"][1], "peak_power_mean_frequency_hz": peaks["power"][0],
+        "peak_ring_loss_factor": peaks["loss"][1],
+        "peak_radial_force_n": p["f_in"] * v_ft,
+        "peak_stack_force_n": peaks["force"][1],
+        "peak_stack_voltage_v": voltage,
+        "ring_loss_factor_at_peak_ft": loss_at_peak,
+        "f_n_target_hz": np.full(n, float(t0.f_n)),
+        "k_vr_n_n_per_m": ring_n,
+    }
+    inputs = {**p, "kappa": kappa.ravel(), "k_b": k_b.ravel(), "alpha":
+              (samples["alpha"] if "alpha" in samples else p["alpha"])}
+    if capacitance is not None:
+        inputs["capacitance"] = c.ravel()
+    statuses = batch_statuses(inputs, metrics)
+    if circuit is not None and circuit.shunt == "resonant":
+        statuses.pop("frequency_shift")  # information only for the split peaks
+        statuses.pop("loss_factor_tuning")
+        ell_s = ell.ravel()
+        statuses["inductor_buildability"] = np.where(ell_s <= 1.0, 0, 1).astype(np.int8)
+    if circuit is not None and circuit.shunt == "negative_capacitance":
+        statuses.pop("loss_factor_tuning")
+        ratio = (cn / c).ravel()
+        statuses["negative_capacitance_stability"] = np.select(
+            [ratio <= 1.0, ratio < 1.1], [2, 1], 0).astype(np.int8)
+    stacked = np.stack(list(statuses.values()))
+    failed = (stacked == STATUS_CODES["fail"]).any(axis=0)
+    warned = (stacked == STATUS_CODES["warn"]).any(axis=0)
+    metrics["verdict"] = np.where(failed, 2, np.where(warned, 1, 0)).astype(np.int8)
+    shown = {k: v for k, v in metrics.items() if k not in (
+        "f_n_target_hz", "k_vr_n_n_per_m", "ring_loss_factor_at_peak_ft")}
+    percentiles = {k: tuple(float(x) for x in np.nanpercentile(v, PERCENTILES))
+                   for k, v in shown.items() if k != "verdict" and np.isfinite(v).any()}
+    target = None
+    if target_peak_ft_db is not None:
+        target = float(np.mean(~failed & (peak_db <= target_peak_ft_db)))
+    return Tolerance(
+        frequency_hz=f, ft_db_bands=bands, power_mean_bands=power_bands, metrics=shown,
+        percentiles=percentiles, yield_checks=float(np.mean(~failed)),
+        yield_sound=float(np.mean(~failed & ~warned)), yield_target=target,
+        samples=samples, spreads=dict(spreads), n=n, seed=seed)
+
+
+def _grid_peak(f: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest value of each row and where, refined by a parabola in log f through the best
+    sample and its neighbours (the sample itself on an edge)."""
+    rows = np.where(np.isfinite(rows), rows, -np.inf)
+    k = rows.argmax(axis=1)
+    idx = np.arange(rows.shape[0])
+    inner = np.clip(k, 1, f.size - 2)
+    y0, y1, y2 = rows[idx, inner - 1], rows[idx, inner], rows[idx, inner + 1]
+    x = np.log(f)
+    h = x[inner] - x[inner - 1]
+    curvature = y0 - 2.0 * y1 + y2
+    ok = (k == inner) & (curvature < 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(ok, 0.5 * (y0 - y2) / curvature, 0.0)
+        value = np.where(ok, y1 - 0.125 * (y0 - y2) ** 2 / curvature, rows[idx, k])
+    freq = np.where(ok, np.exp(x[inner] + shift * h), f[k])
+    return freq, value
+
