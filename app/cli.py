@@ -217,7 +217,7 @@ def _cmd_report(args) -> int:
 def _cmd_sweep(args) -> int:
     import numpy as np
 
-    from vibring_core.sweep import sweep
+    from vibring_core.design_space import sweep
 
     cls = args.design_class
     names = cls.input_parameters()
@@ -236,7 +236,10 @@ def _cmd_sweep(args) -> int:
             print(f"\rvibring sweep: {done / of:4.0%} ({done}/{of} designs)", end="",
                   file=sys.stderr, flush=True)
 
-    result = sweep(design, progress=progress, **axes)
+    try:
+        result = sweep(design, progress=progress, scheduler=args.scheduler, **axes)
+    except ImportError as exc:
+        raise MissingDependency(str(exc)) from None
     if show:
         print(file=sys.stderr)
     output = args.output
@@ -457,6 +460,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                         "netCDF for .nc with xarray); an axis is START:STOP:N or A,B,…")
     add_design_options(sw, design_class, axes=True)
     _add_output(sw, "the table (CSV; .nc: netCDF)")
+    sw.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="run the chunks on this dask.distributed scheduler "
+                         "(tcp://host:8786); the result is the same")
     sw.set_defaults(func=_cmd_sweep)
 
     tl = sub.add_parser("tolerance", help="Monte Carlo of the built design under spreads: "

@@ -1,5 +1,6 @@
 """vibring benchmarks: the batched core (sweep) against a Python loop, and a million designs
-through ``vibring sweep``; ``tolerance`` (n = 1000) and ``optimise`` (three free inputs).
+through ``vibring sweep``, here and on a two-worker ``dask.distributed`` cluster;
+``tolerance`` (n = 1000) and ``optimise`` (three free inputs).
 
     python benchmarks/batch.py [--output benchmarks/batch.json]
 
@@ -28,6 +29,41 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vibring_core import Design, compute_spectra, design_checks, sweep  # noqa: E402
+
+
+def _cluster_run(cmd: list, tmp: str) -> dict:
+    """The same ``vibring sweep`` on a two-worker ``dask.distributed`` cluster started from
+    the command line (``dask scheduler`` and ``dask worker --nworkers 2``)."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        return {"cluster_wall_s": None}
+    dask = str(Path(sys.executable).parent / "dask")
+    file = os.path.join(tmp, "scheduler.json")
+    quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    scheduler = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                  "--no-dashboard", "--scheduler-file", file], **quiet)
+    worker = None
+    try:
+        while not os.path.exists(file):
+            time.sleep(0.1)
+        time.sleep(0.3)
+        address = json.loads(Path(file).read_text())["address"]
+        worker = subprocess.Popen([dask, "worker", "--scheduler-file", file, "--nworkers", "2",
+                                   "--nthreads", "1", "--no-dashboard"], **quiet)
+        from dask.distributed import Client
+
+        with Client(address) as client:
+            client.wait_for_workers(2, timeout=60)
+        t = time.perf_counter()
+        subprocess.run([*cmd[:-1], os.path.join(tmp, "cluster.csv"), "--scheduler", address],
+                       check=True, cwd=ROOT)
+        return {"cluster_wall_s": time.perf_counter() - t, "cluster_workers": 2}
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=30)
 
 
 def main(argv=None) -> int:
@@ -85,10 +121,11 @@ def main(argv=None) -> int:
         subprocess.run(cmd, check=True, cwd=ROOT)
         wall = time.perf_counter() - t
         size = os.path.getsize(out)
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        cluster = _cluster_run(cmd, tmp)
     results.update({
-        "cli_designs": side * side, "cli_wall_s": wall,
-        "cli_peak_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
-        "cli_csv_mb": size / 1e6,
+        "cli_designs": side * side, "cli_wall_s": wall, "cli_peak_rss_mb": peak,
+        "cli_csv_mb": size / 1e6, **cluster,
     })
     for key, value in results.items():
         print(f"{key:<24} {value:,.3f}" if isinstance(value, float) else f"{key:<24} {value}")

@@ -225,3 +225,83 @@ def test_vibring_sweep_to_netcdf_or_a_clear_message(tmp_path, capsys):
         assert code == 2 and err.startswith("vibring: error: writing .nc needs a netCDF "
                                             "engine")
         assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """A real dask.distributed cluster, started as a user would: `dask scheduler` and a
+    `dask worker` process with two workers."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    pytest.importorskip("dask.distributed")
+    folder = tmp_path_factory.mktemp("dask")
+    file = folder / "scheduler.json"
+    dask = str(Path(sys.executable).parent / "dask")
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    scheduler = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                  "--no-dashboard", "--scheduler-file", str(file)],
+                                 cwd=folder, env=env, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        import json
+
+        time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+        worker = subprocess.Popen([dask, "worker", "--scheduler-file", str(file),
+                                   "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+                                  cwd=folder, env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        from dask.distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+
+
+def test_the_scheduler_path_equals_the_local_one(dask_cluster, monkeypatch):
+    import vibring_core.design_space as sweep_module
+
+    monkeypatch.setattr(sweep_module, "CHUNK", 500)  # several chunks, on both workers
+    design = Design(eta_b=0.01)
+    axes = dict(kappa=np.linspace(0.3, 0.95, 40), alpha=np.linspace(0.0, 0.6, 30))
+    local = sweep(design, **axes)
+    seen = []
+    remote = sweep(design, scheduler=dask_cluster, progress=lambda d, n: seen.append(d), **axes)
+    assert remote.metrics.keys() == local.metrics.keys()
+    for name in local.metrics:
+        np.testing.assert_array_equal(remote.metrics[name], local.metrics[name], err_msg=name)
+    assert seen[-1] == 1200 and len(seen) == 3
+    # another circuit, design by design on the workers
+    resonant = Design(capacitance=1.6e-6, shunt="resonant")
+    np.testing.assert_array_equal(
+        sample(resonant, scheduler=dask_cluster, kappa=[0.5, 0.7]).metrics["peak_ft_db"],
+        sample(resonant, kappa=[0.5, 0.7]).metrics["peak_ft_db"])
+
+
+def test_vibring_sweep_on_a_scheduler(dask_cluster, tmp_path, capsys):
+    from app.cli import main
+
+    here, there = tmp_path / "here.csv", tmp_path / "there.csv"
+    argv = ["sweep", "--kappa", "0.3:0.95:30", "--alpha", "0,0.3,0.6"]
+    assert main([*argv, "--output", str(here)]) == 0
+    assert main([*argv, "--scheduler", dask_cluster, "--output", str(there)]) == 0
+    assert here.read_text() == there.read_text()
+    assert main([*argv, "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert capsys.readouterr().err.startswith("vibring: error: scheduler 'tcp://127.0.0.1:9' "
+                                              "cannot be reached")

@@ -8,7 +8,7 @@ Modules follow the physics: :mod:`~vibring_core.stack` (eqs 5-31, Table 3),
 from .checks import Check, design_checks
 from .design import Design
 from .study import Spectra, compute_spectra
-from .sweep import Sweep, sample, sweep
+from .design_space import Sweep, sample, sweep
 
 __all__ = ["Check", "Design", "Spectra", "Sweep", "compute_spectra", "design_checks",
            "sample", "sweep"]

@@ -352,7 +352,7 @@ def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]
     return [check(p, spectra) for check in (*_CHECKS, *extra)]
 
 
-#: Check statuses as small integers (batched results, :class:`vibring_core.sweep.Sweep`).
+#: Check statuses as small integers (batched results, :class:`vibring_core.design_space.Sweep`).
 STATUS_CODES = {"pass": 0, "warn": 1, "fail": 2, "info": 3}
 #: Verdicts as small integers: 0 sound, 1 sound with warnings, 2 not sound.
 VERDICT_CODES = {v: i for i, v in enumerate(VERDICTS)}

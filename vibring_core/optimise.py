@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .design import Design, is_choice
-from .sweep import STATUS_PREFIX, sample
+from .design_space import STATUS_PREFIX, sample
 from .tuning import nelder_mead
 
 #: Objective name → +1 to minimise, −1 to maximise.

@@ -141,12 +141,13 @@ def _axis(design_class, name: str, values) -> np.ndarray:
     return arr
 
 
-def sweep(design: Design, progress=None, **axes) -> Sweep:
+def sweep(design: Design, progress=None, scheduler: str | None = None, **axes) -> Sweep:
     """Every combination of the axes (an outer product), the other inputs from ``design``.
 
     ``sweep(Design(eta_b=0.01), kappa=np.linspace(0.3, 0.95, 100), alpha=np.linspace(0, 0.6,
     100))`` gives metrics of shape ``(100, 100)``. ``progress(done, total)`` is called after each
-    chunk of :data:`CHUNK` designs.
+    chunk of :data:`CHUNK` designs. ``scheduler`` (an address, ``tcp://host:8786``) runs the
+    chunks on an existing ``dask.distributed`` cluster; the result is identical.
 
     Raises
     ------
@@ -161,12 +162,12 @@ def sweep(design: Design, progress=None, **axes) -> Sweep:
     shape = tuple(a.size for a in arrays.values())
     grids = np.meshgrid(*arrays.values(), indexing="ij") if arrays else []
     columns = {name: g.ravel() for name, g in zip(arrays, grids)}
-    metrics, batched = _evaluate(design, columns, progress)
+    metrics, batched = _evaluate(design, columns, progress, scheduler)
     return Sweep(arrays, {k: v.reshape(shape) for k, v in metrics.items()},
                  design.inputs(), False, batched)
 
 
-def sample(design: Design, progress=None, **columns) -> Sweep:
+def sample(design: Design, progress=None, scheduler: str | None = None, **columns) -> Sweep:
     """Designs given as paired columns of equal length (Monte Carlo rows, an optimiser's
     population), the other inputs from ``design``."""
     cls = type(design)
@@ -177,7 +178,7 @@ def sample(design: Design, progress=None, **columns) -> Sweep:
     if len(set(sizes.values())) != 1:
         raise ValueError(f"sample columns must have equal lengths; got "
                          f"{', '.join(f'{k}: {v}' for k, v in sizes.items())}")
-    metrics, batched = _evaluate(design, arrays, progress)
+    metrics, batched = _evaluate(design, arrays, progress, scheduler)
     return Sweep(arrays, metrics, design.inputs(), True, batched)
 
 
@@ -198,32 +199,69 @@ def _check_combinations(base: dict, columns: dict, n: int) -> None:
                          f"{col('radial_load_nominal')[i]:g} N")
 
 
-def _evaluate(design: Design, columns: dict, progress=None) -> tuple[dict, int]:
+def _evaluate(design: Design, columns: dict, progress=None, scheduler=None
+              ) -> tuple[dict, int]:
     base = design.inputs()
     n = next(iter(columns.values())).size
     _check_combinations(base, columns, n)
-    report_circuit = base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"
-    if not report_circuit:
-        out = _one_by_one(design, columns, n)
-        if progress is not None:
-            progress(n, n)
-        return out, 0
-    out: dict[str, list] = {}
-    for start in range(0, n, CHUNK):
-        part = {k: v[start:start + CHUNK] for k, v in columns.items()}
-        values = {**base, **part}
-        m, settled = batch_summary(values)
-        if not settled.all():
-            _settle(design, part, m, np.flatnonzero(~settled))
-        statuses = batch_statuses(values, m)
-        chunk = {name: m[name] for name in METRICS}
-        chunk.update({STATUS_PREFIX + k: v for k, v in statuses.items()})
-        chunk["verdict"] = batch_verdict(statuses)
-        for k, v in chunk.items():
-            out.setdefault(k, []).append(np.asarray(v))
-        if progress is not None:
-            progress(min(start + CHUNK, n), n)
-    return {k: np.concatenate(v) for k, v in out.items()}, n
+    cls = type(design)
+    parts = [{k: v[start:start + CHUNK] for k, v in columns.items()}
+             for start in range(0, n, CHUNK)]
+    sizes = [next(iter(part.values())).size for part in parts]
+    if scheduler is None:
+        results = []
+        for i, part in enumerate(parts):
+            results.append(evaluate_chunk(cls, base, part))
+            if progress is not None:
+                progress(sum(sizes[:i + 1]), n)
+    else:
+        results = _on_cluster(scheduler, cls, base, parts, sizes, n, progress)
+    out = {k: np.concatenate([r[0][k] for r in results]) for k in results[0][0]}
+    return out, sum(r[1] for r in results)
+
+
+def _on_cluster(scheduler: str, cls, base: dict, parts: list, sizes: list, n: int, progress):
+    """The chunks on an existing ``dask.distributed`` cluster (the same chunks as in this
+    process, so the result is identical)."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise ImportError("a scheduler needs dask.distributed: pip install 'vibring[batch]'"
+                          ) from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"scheduler {scheduler!r} cannot be reached: {exc}") from None
+    try:
+        futures = client.map(evaluate_chunk, [cls] * len(parts), [base] * len(parts), parts,
+                             pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        done = 0
+        for future in as_completed(futures):
+            done += sizes[index[future.key]]
+            if progress is not None:
+                progress(done, n)
+        return client.gather(futures)
+    finally:
+        client.close()
+
+
+def evaluate_chunk(design_class, base: dict, part: dict) -> tuple[dict, int]:
+    """Metrics of one chunk of designs (``part``: input → values) on ``base``; returns the
+    metrics and how many went through the batched path. Runs here or on a dask worker."""
+    design = design_class(**base)
+    n = next(iter(part.values())).size
+    if not (base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"):
+        return _one_by_one(design, part, n), 0
+    values = {**base, **part}
+    m, settled = batch_summary(values)
+    if not settled.all():
+        _settle(design, part, m, np.flatnonzero(~settled))
+    statuses = batch_statuses(values, m)
+    chunk = {name: np.asarray(m[name]) for name in METRICS}
+    chunk.update({STATUS_PREFIX + k: v for k, v in statuses.items()})
+    chunk["verdict"] = batch_verdict(statuses)
+    return chunk, n
 
 
 def _settle(design: Design, part: dict, m: dict, where: np.ndarray) -> None:
