@@ -33,6 +33,7 @@ import numpy as np
 from .checks import STATUS_CODES, batch_statuses
 from .circuit import Circuit
 from .design import Design
+from . import driveline
 from .study import compute_spectra, driveline_spectra
 from .units import TWO_PI, decibels
 
@@ -186,7 +187,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         z = (r + 1j * omega * ell if ell is not None else
              r + 1j / (omega * cn) if cn is not None else r + 0j * omega)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        s = driveline_spectra(f, built, p["f_in"], c, baseline=True, load_impedance=z)
+        s = driveline_spectra(f, built, p["f_in"], c, baseline=False, load_impedance=z)
     ft = np.abs(s["force_transmissibility"])
     ft_db = decibels(ft)
     power = s["power_mean"]
@@ -196,8 +197,16 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         ("ft", ft), ("power", power), ("loss", s["ring_loss_factor"]),
         ("force", np.abs(s["stack_force"])))}
     f_ft, v_ft = peaks["ft"]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        baseline_db = decibels(np.abs(s["baseline_force_transmissibility"])).max(axis=1)
+    # The baseline (no ring) of each sample's bearing and shaft: its peak at its own natural
+    # frequency, or the nearest edge of the grid (closed form, as the one-design summary).
+    k_b_s, eta_s, m_s_s = k_b.ravel(), eta_b.ravel(), m_s.ravel()
+    f_own = np.sqrt(k_b_s / m_s_s) / TWO_PI
+    f_b = np.minimum(np.maximum(f_own, f[0]), f[-1])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        at_own = 0.5 * decibels(1.0 + eta_s**2) - decibels(eta_s)
+        at_edge = decibels(np.abs(driveline.force_transmissibility(
+            f_b, m_s_s, k_b_s * (1.0 + 1j * eta_s))))
+    baseline_db = np.where(f_b == f_own, np.where(eta_s == 0.0, np.nan, at_own), at_edge)
     baseline_db = np.where(np.isfinite(baseline_db), baseline_db, np.nan)
     peak_db = decibels(v_ft)
     voltage = (np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s
