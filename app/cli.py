@@ -32,16 +32,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"vibring: error: {message}\n")
 
 
-def _number(integer: bool = False, valid_range: str = ""):
+def _argument(read, integer: bool, valid_range: str, name: str):
+    """An argparse type from ``read(text, integer)``: its message gets the valid range."""
     def parse(text):
         try:
-            return parse_number(text, integer)
+            return read(text, integer)
         except ValueError as exc:
             where = f" in {valid_range}" if valid_range else ""
             what, got = str(exc).split(";", 1)
             raise argparse.ArgumentTypeError(f"{what}{where};{got}") from None
-    parse.__name__ = "integer" if integer else "number"
+    parse.__name__ = name
     return parse
+
+
+def _number(integer: bool = False, valid_range: str = ""):
+    return _argument(parse_number, integer, valid_range, "integer" if integer else "number")
 
 
 def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design,
@@ -92,15 +97,7 @@ def axis_values(text: str, integer: bool = False):
 
 
 def _axis_or_number(integer: bool, valid_range: str):
-    def parse(text):
-        try:
-            return axis_values(text, integer)
-        except ValueError as exc:
-            where = f" in {valid_range}" if valid_range else ""
-            what, got = str(exc).split(";", 1)
-            raise argparse.ArgumentTypeError(f"{what}{where};{got}") from None
-    parse.__name__ = "axis"
-    return parse
+    return _argument(axis_values, integer, valid_range, "axis")
 
 
 def design_from_args(args: argparse.Namespace, design_class: type[Design] = Design) -> Design:

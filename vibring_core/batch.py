@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import cage, driveline, stack
-from .peaks import COARSE_POINTS
+from .peaks import COARSE_POINTS, ratio_newton_step, with_derivatives
 from .study import tune_ring
 from .units import TWO_PI, decibels
 
@@ -33,17 +33,6 @@ METRICS = ("peak_ft_db", "peak_ft_frequency_hz", "baseline_peak_ft_db",
            "peak_ring_loss_factor_frequency_hz", "peak_power_mean_w",
            "peak_power_mean_frequency_hz", "peak_radial_force_n", "force_transfer_ratio_at_fn",
            "peak_stack_voltage_v", "peak_stack_voltage_frequency_hz")
-
-
-def _horner3(coefficients, x):
-    """``p, p', p''`` of polynomials with coefficient arrays ``coefficients[k]`` (ascending) at
-    ``x`` (arrays of one shape)."""
-    p = dp = ddp = 0.0
-    for c in reversed(coefficients):
-        ddp = ddp * x + 2.0 * dp
-        dp = dp * x + p
-        p = p * x + c
-    return p, dp, ddp
 
 
 def _value(numerator, denominator, x):
@@ -130,14 +119,8 @@ def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
         for _ in range(NEWTON_STEPS):
             if not active.any():
                 break
-            nn, dn, ddn = _horner3(num, x)
-            c, dc, ddc = _horner3(den, x)
-            d = c.real * c.real + c.imag * c.imag
-            dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
-            ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real
-                         + c.imag * ddc.imag)
-            slope = ddn * d - nn * ddd
-            step = (dn * d - nn * dd) / slope
+            slope, step = ratio_newton_step(with_derivatives(num, x),
+                                            with_derivatives(den, x))
             bad = ~(slope < 0.0)
             x_new = x - step
             bad |= ~((low <= x_new) & (x_new <= high))

@@ -158,15 +158,32 @@ def horner(coefficients: Sequence[float], x: float) -> float:
     return out
 
 
-def _with_derivatives(coefficients, x: float):
+def with_derivatives(coefficients, x):
     """``p(x), p'(x), p''(x)`` of a polynomial (ascending coefficients, real or complex), by
-    Horner's scheme."""
+    Horner's scheme; ``x`` and the coefficients may be arrays of one shape (many
+    polynomials at once)."""
     p = dp = ddp = 0.0
     for c in reversed(coefficients):
         ddp = ddp * x + 2.0 * dp
         dp = dp * x + p
         p = p * x + c
     return p, dp, ddp
+
+
+def ratio_newton_step(numerator_derivatives, denominator_derivatives):
+    """One Newton step towards a stationary point of ``N/|C|²``: ``(slope, step)`` from
+    ``N, N', N''`` and ``C, C', C''`` (scalars or arrays); a maximum needs ``slope < 0``.
+
+    ``|C|²' = 2 Re(C̄C')`` and ``|C|²'' = 2 (|C'|² + Re(C̄C''))``; ``(N/D)' = (N'D − ND')/D²``
+    and at its zero ``(N/D)''`` has the sign of ``N''D − ND''``.
+    """
+    n, dn, ddn = numerator_derivatives
+    c, dc, ddc = denominator_derivatives
+    d = c.real * c.real + c.imag * c.imag
+    dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
+    ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real + c.imag * ddc.imag)
+    slope = ddn * d - n * ddd
+    return slope, (dn * d - n * dd) / slope
 
 
 def rational_maximum(numerator: Sequence[float], denominator: Sequence[complex], start: float,
@@ -199,17 +216,10 @@ def rational_maximum(numerator: Sequence[float], denominator: Sequence[complex],
     """
     x, polish = start, False
     for _ in range(max_steps):
-        n, dn, ddn = _with_derivatives(numerator, x)
-        c, dc, ddc = _with_derivatives(denominator, x)
-        d = c.real * c.real + c.imag * c.imag
-        dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
-        ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real
-                     + c.imag * ddc.imag)
-        # (N/D)' = (N'D − ND')/D², and at its zero (N/D)'' has the sign of N''D − ND''.
-        slope = ddn * d - n * ddd
+        slope, step = ratio_newton_step(with_derivatives(numerator, x),
+                                        with_derivatives(denominator, x))
         if not slope < 0.0:
             return None
-        step = (dn * d - n * dd) / slope
         x -= step
         if not low <= x <= high:
             return None
