@@ -73,7 +73,7 @@ TITLES = {
     "ring_stiffer_than_bearing": "Ring stiffer than bearing",
     "link_angle_linearization": "Linear cage model valid",
     "force_transfer": "Force reaches the stack",
-    "loss_factor_tuning": "Shunt tuned to f_n",
+    "loss_factor_tuning": "Damping at the FT peak",
     "radial_load": "Radial load within rating",
     "coupling_realism": "Coupling factor reachable",
     "stack_voltage": "Stack voltage within rating",
