@@ -70,9 +70,18 @@ def served_explorer(port: int | None = None, **options):
 
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:
-    """Wait until the headline and all five plots are drawn."""
+    """Wait until the headline and all five plots are drawn, the page has reported its width
+    (the layout that follows from it is done) and the accessibility pass has run."""
     page.wait_for_selector("#peak-ft", timeout=timeout_ms)
     page.wait_for_function(
         "() => window.Bokeh && Bokeh.documents.length > 0 && "
         "Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null", timeout=timeout_ms)
+    page.wait_for_function(
+        "() => document.documentElement.hasAttribute('data-vibring-width')",
+        timeout=timeout_ms)
+    page.wait_for_function(
+        "() => { let n = 0; const walk = (r) => { for (const e of r.querySelectorAll('*')) {"
+        " if (e.hasAttribute && e.hasAttribute('data-vibring-label')) n++;"
+        " if (e.shadowRoot) walk(e.shadowRoot) } }; walk(document); return n > 0 }",
+        timeout=timeout_ms)
     page.wait_for_timeout(400)  # one paint after the last layout

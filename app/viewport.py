@@ -17,7 +17,11 @@ NARROW_PX = 760
 _ESM = """
 export function render({ model }) {
   const narrow = () => window.innerWidth < NARROW
-  const report = () => { model.width = window.innerWidth }
+  const report = () => {
+    model.width = window.innerWidth
+    // For tests and snapshots: the page has measured itself (its layout may follow).
+    document.documentElement.setAttribute('data-vibring-width', String(window.innerWidth))
+  }
   // The template's sidebar starts open; on a phone it would cover the plots.
   const sidebar = document.getElementById('sidebar')
   const toggle = document.getElementById('sidebar-toggle')
