@@ -104,3 +104,17 @@ def test_the_corners_of_every_range_evaluate():
         s = compute_spectra(Design(**corner))
         _finite_summary(s)
         spectra_json(s)
+
+
+def test_the_corner_a_ci_run_found_evaluates():
+    """A resonant shunt at the corner of every range: its power numerator vanished and the
+    Newton step once divided 0 by 0 (RuntimeWarning → error)."""
+    design = Design(kappa=0.001, capacitance=1e-12, rated_voltage=0.001, shunt="resonant",
+                    alpha=0.0, link_angle=89.9, link_stiffness=1000.0, deflection_ratio=1e-06,
+                    beta=0.999, f_nb=0.1, k_b=1e6, eta_b=0.0, f_in=1e-06,
+                    radial_load_nominal=0.001, radial_load_max=0.001, stack_preload=0.001,
+                    layer_thickness=1e-06, coercive_field=1000.0, resistor_power_rating=1e-06,
+                    f_min=0.001, f_max=1.0, points=2)
+    s = compute_spectra(design)
+    _finite_summary(s)
+    assert all(c.value is None or math.isfinite(c.value) for c in design_checks(design, s))

@@ -85,8 +85,12 @@ def test_exact_peaks_agree_with_the_dense_numerical_search(design):
     assert v_num[1] <= m.peak_power_mean_w * (1 + 2 * rel)
     if m.peak_ring_loss_factor < 1e-4 and s.inputs["eta_b"] < 1e-4:
         return  # ... which cannot resolve a nearly undamped peak (width ~ the loss factor)
-    assert v_num[0] == pytest.approx(10 ** (m.peak_ft_db / 20), rel=rel)
-    assert v_num[1] == pytest.approx(m.peak_power_mean_w, rel=2 * rel)
+    # The dense search stops at a spacing of RESOLUTION × the peak's width: its vertex value
+    # is good to a few 1e-9 (below the exact maximum: a broad κ 0.75 peak was 1.5e-9 under
+    # it, the exact value confirmed by sampling at 1e-11 spacing).
+    numeric = 5e-9
+    assert v_num[0] == pytest.approx(10 ** (m.peak_ft_db / 20), rel=rel + numeric)
+    assert v_num[1] == pytest.approx(m.peak_power_mean_w, rel=2 * rel + numeric)
     # Positions are flat to first order at a maximum: agreement is looser, and looser still
     # when the spectrum is almost flat (a heavily damped, very broad peak).
     assert f_num[0] == pytest.approx(m.peak_ft_frequency_hz, rel=1e-4)
@@ -157,3 +161,21 @@ def test_baseline_cache_is_keyed_on_the_driveline_only():
     assert (info.hits, info.misses) == (1, 1)
     grid = frequency_grid(10.0, 10_000.0, 2001)
     assert baseline_on_grid(10.0, 10_000.0, 2001, 1000.0, 1e8, 0.01)[0].shape == grid.shape
+
+
+def test_a_newton_step_where_there_is_no_maximum_is_not_taken():
+    """A zero numerator (no response at all) has slope 0: no step, no 0/0 (a CI run found it
+    at the corner of the declared ranges)."""
+    import math
+
+    import numpy as np
+
+    from vibring_core.peaks import ratio_newton_step
+
+    slope, step = ratio_newton_step((np.float64(0.0), 0.0, 0.0), (1e-8 + 0j, 4e-6 + 0j, 1e-3 + 0j))
+    assert slope == 0.0 and math.isnan(step)
+    slopes, steps = ratio_newton_step((np.zeros(2), np.zeros(2), np.zeros(2)),
+                                      (np.ones(2) + 0j, np.ones(2) + 0j, np.ones(2) + 0j))
+    assert np.all(slopes == 0.0) and np.all(np.isnan(steps))
+    assert rational_maximum([0.0, 0.0, 0.0], [1e-8 + 0j, 4e-6 + 0j, 1e-3 + 0j], 1.0, 0.5,
+                            2.0) is None

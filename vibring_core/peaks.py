@@ -183,7 +183,10 @@ def ratio_newton_step(numerator_derivatives, denominator_derivatives):
     dd = 2.0 * (c.real * dc.real + c.imag * dc.imag)
     ddd = 2.0 * (dc.real * dc.real + dc.imag * dc.imag + c.real * ddc.real + c.imag * ddc.imag)
     slope = ddn * d - n * ddd
-    return slope, (dn * d - n * dd) / slope
+    if np.ndim(slope) == 0:  # one polynomial: no step where there is no maximum
+        return slope, ((dn * d - n * dd) / slope if slope < 0.0 else math.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the caller drops slope ≥ 0
+        return slope, (dn * d - n * dd) / slope
 
 
 def rational_maximum(numerator: Sequence[float], denominator: Sequence[complex], start: float,
