@@ -371,3 +371,14 @@ def test_a_400_digit_number_box_value_gets_a_message(explorer):
     assert "points must be in [2, 100000]; got an integer of 400 digits" in (
         explorer.controls.errors["points"].object)
     assert explorer.state.design.points == 2001
+
+
+def test_tick_labels_that_would_touch_are_left_out(explorer):
+    """Zoomed inside a decade a log axis labels 2500, 3000, …: they ran together
+    ("25003000"); every axis now drops labels that would touch."""
+    from bokeh.models import NoOverlap
+
+    for fig in explorer.plots.figures.values():
+        for axis in (*fig.xaxis, *fig.yaxis):
+            assert isinstance(axis.major_label_policy, NoOverlap)
+            assert axis.major_label_policy.min_distance >= 4
