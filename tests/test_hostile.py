@@ -179,6 +179,10 @@ async def _session_socket(explorer_url: str, origin: str):
     return await websocket_connect(request)
 
 
+# Tornado's websocket client leaves a refused (403) connection's socket to the collector,
+# which may run during this test or a later one (seen once in CI at the lowest versions).
+@pytest.mark.filterwarnings("ignore::ResourceWarning",
+                            "ignore::pytest.PytestUnraisableExceptionWarning")
 def test_a_foreign_websocket_origin_is_refused(explorer_url):
     """A session's websocket, with its valid token: opened from the explorer's own origin it
     connects; from a foreign origin it is refused (403)."""
