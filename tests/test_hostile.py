@@ -202,6 +202,10 @@ def test_a_foreign_websocket_origin_is_refused(explorer_url):
         with pytest.raises(Exception) as info:
             future.result(timeout=30)
     assert "403" in str(info.value) or "Forbidden" in str(info.value)
+    del info, future
+    import gc
+
+    gc.collect()  # the refused socket is collected here, under this test's filters
 
 
 # Tornado's client leaves its socket to the collector when the server drops it mid-write.
