@@ -83,18 +83,15 @@ def test_exact_peaks_agree_with_the_dense_numerical_search(design):
     # The exact maximum is never below the best the dense search found ...
     assert v_num[0] <= 10 ** (m.peak_ft_db / 20) * (1 + rel)
     assert v_num[1] <= m.peak_power_mean_w * (1 + 2 * rel)
-    if m.peak_ring_loss_factor < 1e-4 and s.inputs["eta_b"] < 1e-4:
-        return  # ... which cannot resolve a nearly undamped peak (width ~ the loss factor)
-    # The dense search stops at a spacing of RESOLUTION × the peak's width: its vertex value
-    # is good to a few 1e-9 (below the exact maximum: a broad κ 0.75 peak was 1.5e-9 under
-    # it, the exact value confirmed by sampling at 1e-11 spacing).
-    numeric = 5e-9
-    assert v_num[0] == pytest.approx(10 ** (m.peak_ft_db / 20), rel=rel + numeric)
-    assert v_num[1] == pytest.approx(m.peak_power_mean_w, rel=2 * rel + numeric)
-    # Positions are flat to first order at a maximum: agreement is looser, and looser still
-    # when the spectrum is almost flat (a heavily damped, very broad peak).
-    assert f_num[0] == pytest.approx(m.peak_ft_frequency_hz, rel=1e-4)
-    assert f_num[1] == pytest.approx(m.peak_power_mean_frequency_hz, rel=1e-4)
+    # ... and it is attained: the spectra evaluated at the reported frequencies give the
+    # reported values. (The dense search itself is only a lower bound: it stops at a spacing
+    # of RESOLUTION × the peak's width, and it takes a band edge for a peak just inside it,
+    # where the exact path now finds the stationary point.)
+    at = peak_quantities(np.array([m.peak_ft_frequency_hz]), t, s.inputs["f_in"])[0][0]
+    assert at == pytest.approx(10 ** (m.peak_ft_db / 20), rel=rel)
+    at = peak_quantities(np.array([m.peak_power_mean_frequency_hz]), t, s.inputs["f_in"])[1][0]
+    assert at == pytest.approx(m.peak_power_mean_w, rel=2 * rel)
+    assert band[0] <= m.peak_ft_frequency_hz <= band[1]
 
 
 def test_band_edge_maximum_uses_the_numerical_fallback():

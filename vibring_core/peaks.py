@@ -74,7 +74,6 @@ def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f
     f_best = [0.0] * count
     v_best = [0.0] * count
     pending = everything
-    lo_edge, hi_edge = math.log(f_min), math.log(f_max)
     for step in range(MAX_STEPS):
         ends = np.array([brackets[i] for i in pending])
         values = evaluate(np.exp(ends[:, :1] + (ends[:, 1:] - ends[:, :1]) * _ZOOM), pending)
@@ -98,10 +97,11 @@ def refine_maxima(evaluate: Callable[[np.ndarray, Sequence[int]], np.ndarray], f
             else:
                 curvature = 0.0
             if not curvature < 0.0:  # an edge maximum, or flat to rounding: take the sample
-                f_best[i], v_best[i] = math.exp(x_j), ys[j]
+                f_best[i], v_best[i] = min(max(math.exp(x_j), f_min), f_max), ys[j]
                 continue
             shift = 0.5 * (y0 - y2) / curvature  # vertex offset in units of h, |shift| <= 1/2
-            f_best[i] = math.exp(min(max(x_j + shift * h, lo_edge), hi_edge))
+            # exp(log f) may land an ulp outside the band: clamp in f itself
+            f_best[i] = min(max(math.exp(x_j + shift * h), f_min), f_max)
             v_best[i] = max(y1 - 0.125 * (y0 - y2) ** 2 / curvature, y1)
             # Width of the peak in log f from y'' = -y/w² (a resonance), against the spacing.
             width = math.sqrt(abs(y1 / curvature)) * h
