@@ -217,15 +217,9 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
                                                 np.broadcast_to(t.g, (n,)), kappa, rc,
                                                 f_min, f_max)
     # The baseline (no ring): its peak at f_n,b or the nearest band edge (closed form).
-    f_nb, eta_b = arr["f_nb"], arr["eta_b"]
-    f_b = np.minimum(np.maximum(f_nb, f_min), f_max)
-    at_fnb = f_b == f_nb
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # at f_n,b: unused
-        level_fnb = 0.5 * decibels(1.0 + eta_b**2) - decibels(eta_b)
-        level_edge = decibels(np.abs(driveline.force_transmissibility(
-            f_b, np.broadcast_to(t.m_s, (n,)), kb)))
-    baseline = np.where(at_fnb, np.where(eta_b == 0.0, np.nan, level_fnb),
-                        np.where(np.isfinite(level_edge), level_edge, np.nan))
+    baseline, f_b = driveline.baseline_peaks(arr["f_nb"], arr["eta_b"],
+                                             np.broadcast_to(t.m_s, (n,)), arr["k_b"],
+                                             f_min, f_max)
     with np.errstate(divide="ignore"):
         peak_db = decibels(v_ft)
     h_n = stack.resistive_stiffness_factor(kappa, np.broadcast_to(t.f_n, (n,)), rc)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .units import TWO_PI
+from .units import TWO_PI, decibels
 from .validation import as_float
 
 
@@ -139,3 +139,21 @@ def ring_stiffness_for_shift_complex(k_b, beta, eta_b, ring_loss_factor):
     pick = np.abs(positive - undamped).argmin(axis=0)
     p = np.take_along_axis(positive, np.asarray(pick)[None, ...], axis=0)[0]
     return 1.0 / p
+
+
+def baseline_peaks(natural_frequency_hz, eta_b, mass, k_b, f_min, f_max):
+    """Largest baseline (no ring) ``|FT_b|`` [dB] over ``[f_min, f_max]`` and where [Hz], for
+    arrays of drivelines (closed form, as :func:`vibring_core.study.baseline_peak` for one).
+
+    ``|FT_b|`` peaks at the natural frequency ``sqrt(k_b/m_s)/2π`` with level
+    ``sqrt(1+η²)/η``, or at the nearest band edge; NaN where unbounded (``η_b = 0`` with the
+    resonance in the band).
+    """
+    f_b = np.minimum(np.maximum(natural_frequency_hz, f_min), f_max)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # one branch is used
+        at_resonance = 0.5 * decibels(1.0 + eta_b**2) - decibels(eta_b)
+        at_edge = decibels(np.abs(force_transmissibility(f_b, mass,
+                                                         complex_spring(k_b, eta_b))))
+    level = np.where(f_b == natural_frequency_hz, np.where(eta_b == 0.0, np.nan, at_resonance),
+                     at_edge)
+    return np.where(np.isfinite(level), level, np.nan), f_b

@@ -200,14 +200,8 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     # The baseline (no ring) of each sample's bearing and shaft: its peak at its own natural
     # frequency, or the nearest edge of the grid (closed form, as the one-design summary).
     k_b_s, eta_s, m_s_s = k_b.ravel(), eta_b.ravel(), m_s.ravel()
-    f_own = np.sqrt(k_b_s / m_s_s) / TWO_PI
-    f_b = np.minimum(np.maximum(f_own, f[0]), f[-1])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        at_own = 0.5 * decibels(1.0 + eta_s**2) - decibels(eta_s)
-        at_edge = decibels(np.abs(driveline.force_transmissibility(
-            f_b, m_s_s, k_b_s * (1.0 + 1j * eta_s))))
-    baseline_db = np.where(f_b == f_own, np.where(eta_s == 0.0, np.nan, at_own), at_edge)
-    baseline_db = np.where(np.isfinite(baseline_db), baseline_db, np.nan)
+    baseline_db, _ = driveline.baseline_peaks(np.sqrt(k_b_s / m_s_s) / TWO_PI, eta_s, m_s_s,
+                                              k_b_s, f[0], f[-1])
     peak_db = decibels(v_ft)
     voltage = (np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s
                else np.full(n, np.nan))
