@@ -19,6 +19,7 @@ from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, theme
 from app.controls import Controls, description, label
+from app.design_map import DesignMap
 from app.internals import LiveHTML
 from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
@@ -59,8 +60,12 @@ class Explorer(pn.viewable.Viewer):
             self.state.apply(values)
             self.state.errors = {**{k: f"Link value ignored, kept the default: {msg}"
                                     for k, msg in self.state.errors.items()}, **errors}
+        self.design_map = DesignMap(on_pick=self.pick)
+        map_errors = self.design_map.settings.from_query(query) if query else {}
+        self.design_map.show_settings(map_errors)
+        self.design_map.on_settings = self._schedule_url
         self.summary = SummaryPanel()
-        self.plots = SpectraPlots(extra=self.summary.derived)
+        self.plots = SpectraPlots(extra=self.summary.derived, beside=self.design_map)
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
@@ -126,6 +131,17 @@ class Explorer(pn.viewable.Viewer):
             self.controls.show_applicable(self.state.design)
             if outcome.changed:
                 self.refresh(update_url=True)
+
+    def pick(self, x: float, y: float) -> None:
+        """A click on the map: the design moves to ``(x, y)`` [SI] of its two axes (4
+        significant digits, inside the map's ranges)."""
+        s = self.design_map.settings
+        values = {}
+        for name, value, (low, high) in ((s.x, x, s.x_range), (s.y, y, s.y_range)):
+            value = float(f"{min(max(value, low), high):.4g}")
+            p = type(self.state.design).param[name]
+            values[name] = int(round(value)) if isinstance(p.default, int) else value
+        self._apply(values)
 
     def compare(self, on: bool) -> None:
         """Overlay the three shunt circuits on the current hardware, with their numbers side
@@ -250,8 +266,15 @@ class Explorer(pn.viewable.Viewer):
                     if self.compare_table.object != table:
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
+            self.design_map.follow(s.design, self.marked_designs())
         if update_url:
             self._schedule_url()
+
+    def marked_designs(self) -> dict[str, Design]:
+        """The pinned and named designs (label → design), as the map marks them."""
+        out = {"pinned": self.state.reference} if self.state.reference is not None else {}
+        out.update(self.state.named)
+        return out
 
     #: The URL follows the design once a drag pauses, not on every step (history stays clean
     #: and the update path stays short).
@@ -277,6 +300,7 @@ class Explorer(pn.viewable.Viewer):
         # The whole query is written (not merged into the old one): a key the design no longer
         # carries (a cleared C, a grid back at its default) leaves the URL too.
         query = {k: query_text(v) for k, v in self.state.query().items()}
+        query.update(self.design_map.settings.query())
         location.search = "?" + urllib.parse.urlencode(query)
 
     # -- downloads -----------------------------------------------------------------------
@@ -301,6 +325,7 @@ class Explorer(pn.viewable.Viewer):
         section = dict(margin=(10, 8, 0, 8))
         return [
             *self.controls.cards,
+            self.design_map.card,
             pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),

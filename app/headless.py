@@ -70,7 +70,7 @@ def served_explorer(port: int | None = None, **options):
 
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:
-    """Wait until the headline and all five plots are drawn, the page has reported its width
+    """Wait until the headline, all five plots and the design map are drawn, the page has reported its width
     (the layout that follows from it is done) and the accessibility pass has run."""
     page.wait_for_selector("#peak-ft", timeout=timeout_ms)
     page.wait_for_function(
@@ -84,4 +84,8 @@ def wait_for_render(page, timeout_ms: int = 30_000) -> None:
         " if (e.hasAttribute && e.hasAttribute('data-vibring-label')) n++;"
         " if (e.shadowRoot) walk(e.shadowRoot) } }; walk(document); return n > 0 }",
         timeout=timeout_ms)
+    # The design map is computed after the first paint (a next-tick job): wait for its image.
+    page.wait_for_function(
+        "() => { const m = Bokeh.documents[0].get_model_by_name('source_map');"
+        " return m === null || m.data.dw[0] !== 1 }", timeout=timeout_ms)
     page.wait_for_timeout(400)  # one paint after the last layout

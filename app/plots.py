@@ -204,7 +204,7 @@ class PlotView:
 class SpectraPlots(pn.viewable.Viewer):
     """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
 
-    def __init__(self, extra=None, **params):
+    def __init__(self, extra=None, beside=None, **params):
         super().__init__(**params)
         self.x_range = Range1d(10.0, 10_000.0)
         self.views = {spec.key: PlotView(spec, self.x_range) for spec in series.PLOTS}
@@ -232,8 +232,11 @@ class SpectraPlots(pn.viewable.Viewer):
             loss.add_layout(item)
         self._cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
                                      margin=(0, 4)) for view in self.views.values()]
-        if extra is not None:
-            self._cells.append(extra)
+        if beside is not None:  # the cell beside the first plot (the design map)
+            self._cells.insert(1, beside)
+        for cell in (extra if isinstance(extra, (list, tuple)) else [extra]):
+            if cell is not None:
+                self._cells.append(cell)
         self._layout = pn.Column(sizing_mode="stretch_width")
         self.columns = 0
         self.set_columns(2)

@@ -12,6 +12,7 @@ from test_properties import SETTINGS
 from vibring_core import Design, compute_spectra, design_checks, sample, sweep
 from vibring_core.batch import METRICS
 from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
+from vibring_core.design_space import FREQUENCY_ERROR
 
 #: A numerically undamped peak: |FT| = 1e8.
 UNDAMPED_DB = 160.0
@@ -305,3 +306,20 @@ def test_vibring_sweep_on_a_scheduler(dask_cluster, tmp_path, capsys):
     assert main([*argv, "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert capsys.readouterr().err.startswith("vibring: error: scheduler 'tcp://127.0.0.1:9' "
                                               "cannot be reached")
+
+
+def test_peak_frequency_error_is_the_shift_check_quantity(kappa_alpha_map):
+    """``peak_ft_frequency_error`` equals the frequency_shift check's value (f_peak/f_n − 1),
+    batched and design by design."""
+    sw = kappa_alpha_map
+    for i, j in [(0, 0), (29, 19), (7, 13)]:
+        d = Design(eta_b=0.01, kappa=sw.axes["kappa"][i], alpha=sw.axes["alpha"][j])
+        shift = next(c for c in design_checks(d, compute_spectra(d)) if c.id ==
+                     "frequency_shift")
+        assert sw.metrics[FREQUENCY_ERROR][i, j] == pytest.approx(shift.value, rel=1e-9,
+                                                                  abs=1e-12)
+    resonant = Design(eta_b=0.01, capacitance=1.6e-6, shunt="resonant")
+    one = sample(resonant, kappa=[0.6])
+    s = compute_spectra(resonant.copy(kappa=0.6))
+    assert one.metrics[FREQUENCY_ERROR][0] == pytest.approx(
+        s.summary.peak_ft_frequency_hz / s.derived.f_n_target_hz - 1.0, rel=1e-12)

@@ -27,6 +27,9 @@ CHUNK = 16_384
 #: checks.STATUS_CODES`: 0 pass, 1 warn, 2 fail, 3 info) and ``verdict`` (0 sound, 1 sound
 #: with warnings, 2 not sound).
 STATUS_PREFIX = "status_"
+#: The peak's distance from the frequency the ring is tuned to, ``f_peak/f_n − 1`` [-] (the
+#: quantity the ``frequency_shift`` check judges), a metric beside the summary's.
+FREQUENCY_ERROR = "peak_ft_frequency_error"
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,8 @@ class Sweep:
     metrics : dict of ndarray
         Every numeric field of :class:`~vibring_core.study.Summary` under its name (NaN where
         the one-design summary gives ``None``: an unbounded baseline, no capacitance),
-        ``verdict`` and ``status_<check id>`` as small integers (:data:`STATUS_PREFIX`).
+        :data:`FREQUENCY_ERROR`, ``verdict`` and ``status_<check id>`` as small integers
+        (:data:`STATUS_PREFIX`).
     base : dict
         Every other input, from the design given.
     paired : bool
@@ -259,6 +263,7 @@ def evaluate_chunk(design_class, base: dict, part: dict) -> tuple[dict, int]:
         _settle(design, part, m, np.flatnonzero(~settled))
     statuses = batch_statuses(values, m)
     chunk = {name: np.asarray(m[name]) for name in METRICS}
+    chunk[FREQUENCY_ERROR] = m["peak_ft_frequency_hz"] / m["f_n_target_hz"] - 1.0
     chunk.update({STATUS_PREFIX + k: v for k, v in statuses.items()})
     chunk["verdict"] = batch_verdict(statuses)
     return chunk, n
@@ -287,6 +292,8 @@ def _one_by_one(design: Design, columns: dict, n: int) -> dict:
                for name, value in s.summary.to_dict().items()}
         row = {name: row.get(name, np.nan) for name in METRICS} | {
             k: v for k, v in row.items() if k not in METRICS}
+        row[FREQUENCY_ERROR] = (s.summary.peak_ft_frequency_hz / s.derived.f_n_target_hz
+                                - 1.0)
         row.update({STATUS_PREFIX + c.id: STATUS_CODES[c.status] for c in checks})
         statuses = {c.status for c in checks}
         row["verdict"] = VERDICT_CODES["not sound" if "fail" in statuses else

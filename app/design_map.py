@@ -1,0 +1,364 @@
+"""The design map: a heat map of one metric over two design inputs around the current design,
+with the failing region shaded, the warning region outlined, this design and the pinned and
+named designs marked; a click moves the design there.
+
+One figure, built once; its sources are updated in place when the map or a marker changes.
+"""
+
+from __future__ import annotations
+
+import html
+
+import numpy as np
+import panel as pn
+from bokeh.events import Tap
+from bokeh.models import (BasicTicker, ColorBar, ColumnDataSource, FixedTicker, HoverTool,
+                          LinearColorMapper, Range1d, SaveTool)
+from bokeh.palettes import Viridis256
+from bokeh.plotting import figure
+
+from vibring_core.design import Design
+
+from app import theme
+from app.map_settings import (VERDICT_LABELS, MapData, MapSettings, axis_label,
+                              metric_label)
+
+#: Verdict colours on the map: sound, with warnings, not sound.
+VERDICT_PALETTE = ("#9BD3B5", "#F5C96B", "#E8897C")
+#: A light veil over cells where a check warns (RGBA), their edge, and the hatching of cells
+#: where a check fails.
+WARN_VEIL = (255, 255, 255, 90)
+WARN_COLOUR = theme.ORANGE
+FAIL_HATCH = theme.BLACK
+
+
+def _rgba(mask: np.ndarray, colour) -> np.ndarray:
+    r, g, b, a = colour
+    packed = np.uint32(r | (g << 8) | (b << 16) | (a << 24))  # little-endian RGBA
+    return np.where(mask, packed, np.uint32(0)).astype(np.uint32)
+
+
+def runs(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, list]:
+    """The cells where ``mask`` holds (rows along ``ys``) as rectangles, one per run of cells
+    in a row: ``left/right/bottom/top`` for ``quad`` (a few dozen, not one per cell)."""
+    ny, nx = mask.shape
+    dx = (xs[-1] - xs[0]) / (nx - 1) if nx > 1 else 1.0
+    dy = (ys[-1] - ys[0]) / (ny - 1) if ny > 1 else 1.0
+    out = {"left": [], "right": [], "bottom": [], "top": []}
+    padded = np.pad(mask, ((0, 0), (1, 1)), constant_values=False).astype(np.int8)
+    step = np.diff(padded, axis=1)  # +1 where a run starts, -1 after it ends
+    for j in range(ny):
+        starts, ends = np.flatnonzero(step[j] == 1), np.flatnonzero(step[j] == -1)
+        for a, b in zip(starts, ends):
+            out["left"].append(float(xs[a] - dx / 2))
+            out["right"].append(float(xs[b - 1] + dx / 2))
+            out["bottom"].append(float(ys[j] - dy / 2))
+            out["top"].append(float(ys[j] + dy / 2))
+    return out
+
+
+def outline(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[list, list]:
+    """The boundary of the cells where ``mask`` holds (rows along ``ys``), as line segments on
+    the cell edges: ``(xs_list, ys_list)`` for ``multi_line``."""
+    ny, nx = mask.shape
+    dx = (xs[-1] - xs[0]) / max(nx - 1, 1) if nx > 1 else 1.0
+    dy = (ys[-1] - ys[0]) / max(ny - 1, 1) if ny > 1 else 1.0
+    x_edges = np.concatenate([[xs[0] - dx / 2], xs + dx / 2])
+    y_edges = np.concatenate([[ys[0] - dy / 2], ys + dy / 2])
+    padded = np.pad(mask, 1, constant_values=False)
+    seg_x, seg_y = [], []
+    # Vertical edges: between horizontally adjacent cells that differ.
+    vert = padded[1:-1, 1:] != padded[1:-1, :-1]  # (ny, nx + 1)
+    for j, i in zip(*np.nonzero(vert)):
+        seg_x.append([x_edges[i], x_edges[i]])
+        seg_y.append([y_edges[j], y_edges[j + 1]])
+    horiz = padded[1:, 1:-1] != padded[:-1, 1:-1]  # (ny + 1, nx)
+    for j, i in zip(*np.nonzero(horiz)):
+        seg_x.append([x_edges[i], x_edges[i + 1]])
+        seg_y.append([y_edges[j], y_edges[j]])
+    return seg_x, seg_y
+
+
+class DesignMapView(pn.viewable.Viewer):
+    """The map's figure and caption. ``on_pick(x, y)`` [SI] is called on a click."""
+
+    def __init__(self, settings: MapSettings, on_pick, **params):
+        super().__init__(**params)
+        self.settings = settings
+        self._on_pick = on_pick
+        self.image_source = ColumnDataSource(
+            data={"image": [np.zeros((1, 1), dtype=np.float32)], "x": [0.0], "y": [0.0],
+                  "dw": [1.0], "dh": [1.0]}, name="source_map")
+        self.shade_source = ColumnDataSource(
+            data={"image": [np.zeros((1, 1), dtype=np.uint32)], "x": [0.0], "y": [0.0],
+                  "dw": [1.0], "dh": [1.0]}, name="source_map_fail")
+        self.outline_source = ColumnDataSource(data={"xs": [], "ys": []},
+                                               name="source_map_warn")
+        self.fail_source = ColumnDataSource(data={k: [] for k in ("left", "right", "bottom",
+                                                                  "top")},
+                                            name="source_map_fail_cells")
+        self.design_source = ColumnDataSource(data={"x": [], "y": []}, name="source_map_design")
+        self.others_source = ColumnDataSource(data={"x": [], "y": [], "label": []},
+                                              name="source_map_others")
+        self.mapper = LinearColorMapper(palette=Viridis256, low=0.0, high=1.0,
+                                        nan_color=(0, 0, 0, 0))
+        fig = figure(height=250, min_width=270, sizing_mode="stretch_width",
+                     x_range=Range1d(0, 1), y_range=Range1d(0, 1),
+                     tools="reset,save", toolbar_location="right", name="plot_map",
+                     min_border_left=64, min_border_right=8, min_border_top=8,
+                     min_border_bottom=40, output_backend="canvas",
+                     title="Design map")
+        fig.title.text_font_size = "13px"
+        fig.title.text_font_style = "bold"
+        fig.toolbar.logo = None
+        for tool in fig.select(type=SaveTool):
+            tool.filename = "vibring-map"
+        for axis in (fig.xaxis, fig.yaxis):
+            axis.axis_label_text_font_style = "normal"
+            axis.axis_label_text_font_size = "12px"
+            axis.major_label_text_font_size = "11px"
+        fig.grid.visible = False
+        self.image = fig.image(image="image", x="x", y="y", dw="dw", dh="dh",
+                               source=self.image_source, color_mapper=self.mapper)
+        fig.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.shade_source)
+        fig.quad(left="left", right="right", bottom="bottom", top="top",
+                 source=self.fail_source, fill_color="white", fill_alpha=0.35, line_alpha=0.0,
+                 hatch_pattern="/", hatch_color=FAIL_HATCH, hatch_alpha=0.55, hatch_scale=8,
+                 hatch_weight=1.0)
+        fig.multi_line(xs="xs", ys="ys", source=self.outline_source, line_color=WARN_COLOUR,
+                       line_width=2.0)
+        fig.scatter("x", "y", source=self.others_source, size=8, marker="diamond",
+                    fill_color="white", line_color=theme.BLACK, line_width=1.2)
+        fig.text("x", "y", text="label", source=self.others_source, text_font_size="10px",
+                 x_offset=6, y_offset=-4, text_color=theme.BLACK)
+        fig.scatter("x", "y", source=self.design_source, size=13, marker="circle_cross",
+                    fill_color="white", line_color=theme.BLACK, line_width=2.0,
+                    name="map_design")
+        self.hover = HoverTool(renderers=[self.image], tooltips=[("x", "$x"), ("y", "$y"),
+                                                                  ("value", "@image")])
+        fig.add_tools(self.hover)
+        self.colour_bar = ColorBar(color_mapper=self.mapper, width=10, title="",
+                                   title_text_font_size="11px", title_text_font_style="normal",
+                                   major_label_text_font_size="10px", padding=4)
+        fig.add_layout(self.colour_bar, "right")
+        fig.on_event(Tap, self._tapped)
+        self.figure = fig
+        self.caption = pn.pane.HTML("", name="map_caption", margin=(0, 10),
+                                    sizing_mode="stretch_width",
+                                    styles={"font-size": "12px", "color": "#444"})
+        self.busy = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
+                                           sizing_mode="stretch_width", margin=(0, 10),
+                                           css_classes=["vr-map-busy"])
+        self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width",
+                                               min_width=270, margin=(0, 4)),
+                                 self.busy, self.caption, sizing_mode="stretch_width",
+                                 margin=0, name="design_map")
+        self._axes_shown = None
+        self._metric_shown = None
+        self.data: MapData | None = None
+
+    # -- drawing ----------------------------------------------------------------------
+    def _factor(self, name: str) -> float:
+        return Design.param[name].spec.display_factor
+
+    def draw(self, data: MapData) -> None:
+        """Show a computed map (call under ``pn.io.hold``)."""
+        s = self.settings
+        fx, fy = self._factor(s.x), self._factor(s.y)
+        xs, ys = data.x / fx, data.y / fy
+        nx, ny = xs.size, ys.size
+        dx = (xs[-1] - xs[0]) / (nx - 1)
+        dy = (ys[-1] - ys[0]) / (ny - 1)
+        frame = dict(x=[xs[0] - dx / 2], y=[ys[0] - dy / 2], dw=[dx * nx], dh=[dy * ny])
+        self.image_source.data = {"image": [data.values.astype(np.float32)], **frame}
+        self.shade_source.data = {"image": [_rgba(data.verdict == 1, WARN_VEIL)], **frame}
+        self.fail_source.data = runs(data.verdict == 2, xs, ys)
+        seg_x, seg_y = outline(data.verdict >= 1, xs, ys)
+        self.outline_source.data = {"xs": seg_x, "ys": seg_y}
+        axes = (s.x, s.y, tuple(s.x_range), tuple(s.y_range))
+        if axes != self._axes_shown:
+            self.figure.x_range.update(start=xs[0] - dx / 2, end=xs[-1] + dx / 2)
+            self.figure.y_range.update(start=ys[0] - dy / 2, end=ys[-1] + dy / 2)
+            self.figure.xaxis.axis_label = axis_label(s.x)
+            self.figure.yaxis.axis_label = axis_label(s.y)
+            self._axes_shown = axes
+        self._colour(data)
+        self.data = data
+        self.caption.object = (
+            f"<b>{np.mean(data.verdict == 0):.0%}</b> sound (clear) · "
+            f"<b>{np.mean(data.verdict == 1):.0%}</b> with warnings (veiled, "
+            f"<span style='color:{WARN_COLOUR}'>■</span> edge) · "
+            f"<b>{np.mean(data.verdict == 2):.0%}</b> not sound (hatched) · "
+            f"{html.escape(data.note)} · click to move the design")
+
+    def _colour(self, data: MapData) -> None:
+        if data.metric == "verdict":
+            if self._metric_shown != "verdict":
+                self.mapper.update(palette=list(VERDICT_PALETTE), low=-0.5, high=2.5)
+                self.colour_bar.update(ticker=FixedTicker(ticks=[0, 1, 2]),
+                                       major_label_overrides={
+                                           i: t for i, t in enumerate(VERDICT_LABELS)})
+        else:
+            if self._metric_shown in (None, "verdict"):
+                self.mapper.palette = list(Viridis256)
+                self.colour_bar.update(ticker=BasicTicker(), major_label_overrides={})
+            finite = data.values[np.isfinite(data.values)]
+            low, high = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
+            if not high > low:
+                low, high = low - 0.5, high + 0.5
+            self.mapper.update(low=low, high=high)
+        if self._metric_shown != data.metric:
+            self.colour_bar.title = metric_label(data.metric)
+            self.hover.tooltips = [(axis_label(self.settings.x), "$x{0.000[00]}"),
+                                   (axis_label(self.settings.y), "$y{0.000[00]}"),
+                                   (metric_label(data.metric), "@image{0.00[00]}")]
+            self._metric_shown = data.metric
+
+    def mark(self, design: Design, others: dict[str, Design]) -> None:
+        """Move the markers: this design, and the pinned and named ones (``label → design``)."""
+        s = self.settings
+        fx, fy = self._factor(s.x), self._factor(s.y)
+
+        def inside(d):
+            x, y = getattr(d, s.x), getattr(d, s.y)
+            if x is None or y is None:
+                return None
+            if s.x_range[0] <= x <= s.x_range[1] and s.y_range[0] <= y <= s.y_range[1]:
+                return x / fx, y / fy
+            return None
+
+        here = inside(design)
+        data = {"x": [here[0]], "y": [here[1]]} if here else {"x": [], "y": []}
+        if dict(self.design_source.data) != data:
+            self.design_source.data = data
+        points = [(label, inside(d)) for label, d in others.items()]
+        points = [(label, p) for label, p in points if p is not None]
+        data = {"x": [p[0] for _, p in points], "y": [p[1] for _, p in points],
+                "label": [label for label, _ in points]}
+        if dict(self.others_source.data) != data:
+            self.others_source.data = data
+
+    def set_busy(self, busy: bool) -> None:
+        if self.busy.visible != busy:
+            self.busy.visible = busy
+
+    def _tapped(self, event) -> None:
+        s = self.settings
+        if event.x is None or event.y is None:
+            return
+        self._on_pick(event.x * self._factor(s.x), event.y * self._factor(s.y))
+
+    def __panel__(self):
+        return self.layout
+
+
+class DesignMap(pn.viewable.Viewer):
+    """The map component: its settings card for the sidebar, the view, and the work that
+    keeps it following the design (:class:`~app.jobs.Job`: the batched map at the next tick,
+    a design-by-design map on a worker thread with a progress bar)."""
+
+    def __init__(self, on_pick, settings: MapSettings | None = None, **params):
+        super().__init__(**params)
+        from app.jobs import Job
+        from app.map_settings import AXES, METRICS, range_text
+
+        self.settings = settings or MapSettings()
+        self.view = DesignMapView(self.settings, on_pick)
+        self.job = Job(self._computed, self._failed, self.view.set_busy)
+        s = self.settings
+        row = dict(sizing_mode="stretch_width", margin=(2, 8))
+        axes = {axis_label(n).split(" [")[0] + f" ({n})": n for n in AXES}
+        self.widgets = {
+            "shown": pn.widgets.Checkbox(label="Show the design map", value=s.shown, **row),
+            "x": pn.widgets.Select(label="Map x axis", options=axes, value=s.x, **row),
+            "y": pn.widgets.Select(label="Map y axis", options=axes, value=s.y, **row),
+            "metric": pn.widgets.Select(label="Map metric", options={
+                metric_label(k): k for k in METRICS}, value=s.metric, **row),
+            "x_range": pn.widgets.TextInput(label="Map x range (LOW:HIGH, display units)",
+                                            value=range_text(s.x, s.x_range), **row),
+            "y_range": pn.widgets.TextInput(label="Map y range (LOW:HIGH, display units)",
+                                            value=range_text(s.y, s.y_range), **row),
+        }
+        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                    sizing_mode="stretch_width", name="map_message")
+        for name, w in self.widgets.items():
+            w.param.watch(lambda event, name=name: self._widget(name, event.new), "value")
+        self.card = pn.Card(*self.widgets.values(), self.message, title="Design map",
+                            collapsible=True, collapsed=True, sizing_mode="stretch_width",
+                            margin=(4, 2))
+        self._design = None
+        self._others: dict = {}
+        self.on_settings = None  # the explorer's hook: the URL follows the settings
+
+    # -- settings ---------------------------------------------------------------------
+    def _widget(self, name: str, value) -> None:
+        if name == "shown":
+            self.settings.shown = bool(value)
+            self.view.layout.visible = bool(value)
+            self._refresh()
+            return
+        errors = self.settings.change(**{name: value})
+        self.show_settings(errors)
+        if not errors:
+            self._refresh()
+
+    def show_settings(self, errors: dict | None = None) -> None:
+        """Write the settings into the widgets (a new axis brings its range) and say what was
+        refused."""
+        from app.map_settings import range_text
+
+        s = self.settings
+        with pn.io.hold():
+            for name, value in (("x", s.x), ("y", s.y), ("metric", s.metric),
+                                ("x_range", range_text(s.x, s.x_range)),
+                                ("y_range", range_text(s.y, s.y_range)),
+                                ("shown", s.shown)):
+                if name in (errors or {}):
+                    continue
+                if self.widgets[name].value != value:
+                    self.widgets[name].value = value
+            text = " ".join(f"⚠ {html.escape(m, quote=False)}" for m in (errors or {}).values())
+            self.message.object = text
+            self.message.visible = bool(text)
+        self.view.layout.visible = s.shown
+
+    def _refresh(self) -> None:
+        if self._design is not None:
+            self.follow(self._design, self._others)
+        if self.on_settings is not None:
+            self.on_settings()
+
+    # -- following the design ---------------------------------------------------------
+    def follow(self, design: Design, others: dict[str, Design]) -> None:
+        """Move the markers now; recompute the map when anything but its two axes changed."""
+        from app.map_settings import compute_map, resolution
+
+        self._design, self._others = design, others
+        if not self.settings.shown:
+            return
+        self.view.mark(design, others)
+        s = self.settings
+        inputs = {k: v for k, v in design.inputs().items() if k not in (s.x, s.y)}
+        key = (s.key(), tuple(inputs.items()))
+        if key == self.job.wanted:  # shown, or being computed
+            return
+        frozen = design.copy()
+        settings = MapSettings(**{k: getattr(s, k) for k in ("x", "y", "metric", "x_range",
+                                                               "y_range")})
+        slow = resolution(frozen) < 64
+        self.job.request(key, lambda: compute_map(frozen, settings), slow=slow,
+                         doc=pn.state.curdoc)
+
+    def _computed(self, key, data: MapData) -> None:
+        with pn.io.hold():
+            self.view.draw(data)
+            if self._design is not None:
+                self.view.mark(self._design, self._others)
+
+    def _failed(self, key, exc: ValueError) -> None:
+        self.view.caption.object = "⚠ The map cannot be computed here: " + html.escape(
+            str(exc), quote=False)
+
+    def __panel__(self):
+        return self.view

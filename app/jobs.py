@@ -1,0 +1,150 @@
+"""Work that follows the design without holding up a slider: the map, the sensitivities, the
+tolerance bands and the optimiser.
+
+A :class:`Job` computes the newest request only ("latest wins"): requests that arrive while one
+runs replace each other, and the one left runs next. Fast work (the batched path, a few tens of
+ms) runs on the session's own thread at the next tick, after the plots' update is sent; slow
+work (design by design, Monte Carlo, the optimiser) runs on a small shared thread pool and its
+result is drawn back on the session's thread. Without a served session (tests, the snapshot)
+everything runs at once, in order.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+log = logging.getLogger("vibring.jobs")
+
+#: Threads shared by every session of the process for slow work (2 cores on the reference
+#: machine; numpy releases the GIL in the array work).
+WORKERS = 2
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def pool() -> ThreadPoolExecutor:
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(WORKERS, thread_name_prefix="vibring-work")
+        return _pool
+
+
+class Job:
+    """One kind of background work of one session.
+
+    Parameters
+    ----------
+    apply : callable
+        ``apply(key, result)`` on the session's thread (under ``pn.io.hold`` by the caller's
+        choice); the result of the newest request.
+    fail : callable
+        ``fail(key, exc)`` with a ``ValueError`` the work raised (shown beside its control).
+    busy : callable, optional
+        ``busy(True/False)`` when slow work starts and when the last request is done.
+    """
+
+    def __init__(self, apply, fail, busy=None):
+        self._apply, self._fail, self._busy = apply, fail, busy
+        self._pending = None  # (key, fn, slow)
+        self._running = False
+        self.done_key = None
+        self.wanted = None  # the newest key asked for: only its result is drawn
+        #: Seconds the last piece of work took.
+        self.seconds = 0.0
+
+    def request(self, key, fn, slow: bool = False, doc=None) -> None:
+        """Compute ``fn()`` for ``key`` unless it is the key already shown or being computed."""
+        self.wanted = key
+        if key == self.done_key:  # shown already (a result still running will be dropped)
+            self._pending = None
+            return
+        self._pending = (key, fn, slow)
+        if self._running:
+            return
+        if doc is None or doc.session_context is None:
+            self._run_now()
+            return
+        self._running = True
+        if slow:
+            self._start_slow(doc)
+        else:
+            doc.add_next_tick_callback(lambda: self._tick(doc))
+
+    def _run_now(self) -> None:
+        while self._pending is not None:
+            key, fn, _ = self._pending
+            self._pending = None
+            self._finish(key, *self._call(fn))
+
+    @staticmethod
+    def _call(fn):
+        start = time.perf_counter()
+        try:
+            return fn(), None, time.perf_counter() - start
+        except ValueError as exc:
+            return None, exc, time.perf_counter() - start
+
+    def _finish(self, key, result, exc, seconds) -> None:
+        self.seconds = seconds
+        if key != self.wanted:  # asked for something else meanwhile
+            return
+        if exc is not None:
+            self.done_key = None
+            self._fail(key, exc)
+            return
+        self.done_key = key
+        self._apply(key, result)
+
+    def _tick(self, doc) -> None:
+        if self._pending is None:
+            self._idle()
+            return
+        key, fn, slow = self._pending
+        if slow:  # a slow request replaced a fast one while it waited
+            self._start_slow(doc)
+            return
+        self._pending = None
+        self._finish(key, *self._call(fn))
+        self._next(doc)
+
+    def _start_slow(self, doc) -> None:
+        key, fn, _ = self._pending
+        self._pending = None
+        if self._busy is not None:
+            self._busy(True)
+        future = pool().submit(self._call, fn)
+
+        def back(done):
+            try:
+                doc.add_next_tick_callback(lambda: self._slow_done(doc, key, done.result()))
+            except Exception:  # the session has gone meanwhile: nothing to draw
+                log.debug("session closed before its work finished", exc_info=True)
+
+        future.add_done_callback(back)
+
+    def _slow_done(self, doc, key, outcome) -> None:
+        self._finish(key, *outcome)  # dropped when a newer request came meanwhile
+        self._next(doc)
+
+    def _next(self, doc) -> None:
+        if self._pending is None:
+            self._idle()
+            return
+        _, _, slow = self._pending
+        if slow:
+            self._start_slow(doc)
+        else:
+            doc.add_next_tick_callback(lambda: self._tick(doc))
+
+    def _idle(self) -> None:
+        self._running = False
+        if self._busy is not None:
+            self._busy(False)
+
+    @property
+    def running(self) -> bool:
+        return self._running

@@ -1,0 +1,241 @@
+"""What the design map shows (its two axes, their ranges and the metric) and its numbers, with
+no widgets: validation, link keys and the grid computed on the batched core.
+
+The map is :func:`vibring_core.sweep` over two design inputs, every other input from the
+current design. Values here are SI, as in the core; the display factors of the inputs' specs
+turn them into the units on screen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import param
+
+from vibring_core.design import Design, is_choice
+from vibring_core.design_space import FREQUENCY_ERROR, sweep
+
+from app.links import parse_number, quoted
+
+#: Inputs a map axis can be: the sliders and the stack capacitance.
+AXES = tuple(n for n, p in Design.input_parameters().items()
+             if not is_choice(p) and (p.spec.control == "slider" or n == "capacitance"))
+#: Metric → (label, display unit, display factor: shown = SI × factor).
+METRICS = {
+    "peak_ft_db": ("Peak FT", "dB", 1.0),
+    "ft_reduction_db": ("FT reduction", "dB", 1.0),
+    FREQUENCY_ERROR: ("Peak-frequency error f_peak/f_n − 1", "%", 100.0),
+    "peak_ring_loss_factor": ("Peak ring loss factor η_vr", "-", 1.0),
+    "peak_power_mean_w": ("Peak mean power P_mean", "mW", 1e3),
+    "peak_stack_voltage_v": ("Peak stack voltage", "V", 1.0),
+    "verdict": ("Verdict", "", 1.0),
+}
+#: What a verdict code means on the map (:data:`vibring_core.checks.VERDICT_CODES`).
+VERDICT_LABELS = ("sound", "sound with warnings", "not sound")
+#: Cells a side: on the batched path (the report's circuit, a few µs a design), and design by
+#: design (other circuits: ~2 ms a design by rule, ~30 ms optimally tuned).
+RESOLUTION = 64
+RESOLUTION_ONE_BY_ONE = {"rule": 16, "manual": 16, "optimal": 8}
+#: Link keys of the map's settings.
+KEYS = {"x": "map_x", "y": "map_y", "metric": "map_metric", "x_range": "map_xr",
+        "y_range": "map_yr"}
+
+
+def axis_label(name: str) -> str:
+    """``κ [-]``, ``k_b [N/µm]``: the input's symbol and display unit."""
+    spec = Design.param[name].spec
+    return f"{spec.symbol} [{spec.display_unit}]"
+
+
+def metric_label(metric: str) -> str:
+    label, unit, _ = METRICS[metric]
+    return f"{label} [{unit}]" if unit else label
+
+
+def default_range(name: str) -> tuple[float, float]:
+    """An axis' default range: its slider's (the capacitance: 0.1-5 µF)."""
+    if name == "capacitance":
+        return (1e-7, 5e-6)
+    low, high = Design.param[name].softbounds
+    return (float(low), float(high))
+
+
+def range_text(name: str, values: tuple[float, float]) -> str:
+    """A range in display units, ``0.05:0.99`` (as the CLI's ``START:STOP``)."""
+    factor = Design.param[name].spec.display_factor
+    return ":".join(f"{v / factor:.6g}" for v in values)
+
+
+def parse_range(name: str, text: str) -> tuple[float, float]:
+    """``"0.3:0.95"`` (display units) → SI ``(low, high)`` inside the input's bounds.
+
+    Raises
+    ------
+    ValueError
+        Not two plain numbers ``LOW:HIGH`` with ``LOW < HIGH`` inside the input's range.
+    """
+    p = Design.param[name]
+    parts = str(text).split(":")
+    if len(parts) != 2:
+        raise ValueError(f"map range of {name} must be LOW:HIGH (e.g. "
+                         f"{range_text(name, default_range(name))}); got {quoted(str(text))}")
+    try:
+        low, high = (parse_number(part) * p.spec.display_factor for part in parts)
+    except ValueError as exc:
+        raise ValueError(f"map range of {name}: {exc}") from None
+    bound_lo, bound_hi = p.bounds
+    factor = p.spec.display_factor
+    if not (math.isfinite(low) and math.isfinite(high) and bound_lo <= low < high <= bound_hi):
+        raise ValueError(f"map range of {name} must lie in [{bound_lo / factor:g}, "
+                         f"{bound_hi / factor:g}] {p.spec.display_unit} with LOW < HIGH; got "
+                         f"{quoted(str(text))}")
+    return (low, high)
+
+
+class MapSettings(param.Parameterized):
+    """The map's axes, ranges [SI] and metric."""
+
+    x = param.Selector(default="kappa", objects=list(AXES))
+    y = param.Selector(default="alpha", objects=list(AXES))
+    metric = param.Selector(default="peak_ft_db", objects=list(METRICS))
+    x_range = param.NumericTuple(default=default_range("kappa"), length=2)
+    y_range = param.NumericTuple(default=default_range("alpha"), length=2)
+    shown = param.Boolean(default=True)
+
+    def key(self) -> tuple:
+        return (self.x, self.y, self.metric, tuple(self.x_range), tuple(self.y_range))
+
+    def change(self, **values) -> dict[str, str]:
+        """Apply the valid ones of ``x``, ``y`` (names), ``metric``, ``x_range``, ``y_range``
+        (``LOW:HIGH`` text in display units, or SI tuples); returns name → message for the
+        others. A new axis gets its default range unless one is given with it."""
+        errors: dict[str, str] = {}
+        update: dict = {}
+        for axis in ("x", "y"):
+            if axis in values:
+                name = str(values[axis])
+                if name not in AXES:
+                    errors[axis] = (f"map {axis} axis must be one of {', '.join(AXES)}; got "
+                                    f"{quoted(name)}")
+                elif name != getattr(self, axis):
+                    update[axis] = name
+                    update[f"{axis}_range"] = default_range(name)
+        x, y = update.get("x", self.x), update.get("y", self.y)
+        if x == y:
+            errors["y" if "y" in update else "x"] = (
+                f"the map's x and y axes must differ; got {x} for both")
+            update = {k: v for k, v in update.items() if k not in ("x", "y", "x_range",
+                                                                   "y_range")}
+            x, y = self.x, self.y
+        if "metric" in values:
+            metric = str(values["metric"])
+            if metric in METRICS:
+                update["metric"] = metric
+            else:
+                errors["metric"] = (f"map metric must be one of {', '.join(METRICS)}; got "
+                                    f"{quoted(metric)}")
+        for axis, name in (("x", x), ("y", y)):
+            text = values.get(f"{axis}_range")
+            if text is None:
+                continue
+            try:
+                update[f"{axis}_range"] = (parse_range(name, text) if isinstance(text, str)
+                                           else _si_range(name, text))
+            except ValueError as exc:
+                errors[f"{axis}_range"] = str(exc)
+        if update:
+            self.param.update(**update)
+        return errors
+
+    def query(self) -> dict[str, str]:
+        """Link values of the settings that differ from the defaults."""
+        out = {}
+        for name in ("x", "y", "metric"):
+            if getattr(self, name) != self.param[name].default:
+                out[KEYS[name]] = getattr(self, name)
+        for axis in ("x", "y"):
+            name = getattr(self, axis)
+            if tuple(getattr(self, f"{axis}_range")) != default_range(name):
+                out[KEYS[f"{axis}_range"]] = range_text(name, getattr(self, f"{axis}_range"))
+        return out
+
+    def from_query(self, args: dict) -> dict[str, str]:
+        """Apply a link's map keys (``str``/``bytes`` or lists, the last counting); returns
+        the messages of the values refused (the defaults kept)."""
+        values = {}
+        for name, key in KEYS.items():
+            if key in args:
+                raw = args[key]
+                raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+                values[name] = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else (
+                    str(raw))
+        errors = self.change(**values)
+        return {k: f"Link value {KEYS[k]}: {msg}; kept the default." for k, msg in
+                errors.items()}
+
+
+def _si_range(name: str, values) -> tuple[float, float]:
+    low, high = (float(v) for v in values)
+    bound_lo, bound_hi = Design.param[name].bounds
+    if not (math.isfinite(low) and math.isfinite(high) and bound_lo <= low < high <= bound_hi):
+        raise ValueError(f"map range of {name} must lie in [{bound_lo:g}, {bound_hi:g}] "
+                         f"{Design.param[name].spec.unit} with low < high; got {values!r}")
+    return (low, high)
+
+
+@dataclass(frozen=True)
+class MapData:
+    """One map: cell centres [SI] along each axis, the metric in display units (NaN where it
+    is not defined), the verdict and whether any check fails or warns, per cell
+    (shape ``(len(y), len(x))``, rows along y as an image), and a note for the caption."""
+
+    x: np.ndarray
+    y: np.ndarray
+    values: np.ndarray
+    verdict: np.ndarray
+    metric: str
+    note: str
+    batched: bool
+
+
+def resolution(design: Design) -> int:
+    """Cells a side for ``design``: :data:`RESOLUTION` on the batched path, fewer design by
+    design."""
+    if design.shunt == "resistive" and design.shunt_tuning == "rule":
+        return RESOLUTION
+    return RESOLUTION_ONE_BY_ONE[design.shunt_tuning]
+
+
+def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> MapData:
+    """The map of ``settings.metric`` over the two axes around ``design``.
+
+    Raises
+    ------
+    ValueError
+        A combination the design refuses over the map (e.g. ``f_min >= f_max``).
+    """
+    n = n or resolution(design)
+    xs = np.linspace(*settings.x_range, n)
+    ys = np.linspace(*settings.y_range, n)
+    sw = sweep(design, **{settings.x: xs, settings.y: ys})
+    _, unit, factor = METRICS[settings.metric]
+    values = np.asarray(sw.metrics[settings.metric], dtype=float).T * factor
+    verdict = np.asarray(sw.metrics["verdict"]).T
+    notes = []
+    if not np.isfinite(values).all():
+        if settings.metric == "peak_stack_voltage_v":
+            notes.append("needs the stack capacitance C")
+        elif settings.metric == "ft_reduction_db":
+            notes.append("blank: unbounded baseline (η_b = 0 with f_n,b in the band)")
+        else:
+            notes.append("blank: not defined there")
+    if sw.evaluated_in_batch < xs.size * ys.size:
+        notes.append(f"{n}×{n} designs, each tuned on its own ({design.shunt.replace('_', ' ')}"
+                     f", {design.shunt_tuning})")
+    else:
+        notes.append(f"{n}×{n} designs")
+    values = np.where(np.isfinite(values), values, np.nan)
+    return MapData(xs, ys, values, verdict, settings.metric, "; ".join(notes),
+                   sw.evaluated_in_batch == xs.size * ys.size)
