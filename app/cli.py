@@ -319,7 +319,7 @@ def _json(data) -> str:
 
 
 def _cmd_tolerance(args) -> int:
-    from vibring_core.tolerance import tolerance
+    from vibring_core.tolerancing import tolerance
 
     design = design_from_args(args, args.design_class)
     spreads = dict(args.spread or [])
@@ -343,7 +343,7 @@ def _cmd_tolerance(args) -> int:
 
 
 def _cmd_optimise(args) -> int:
-    from vibring_core.optimise import optimise
+    from vibring_core.optimisation import optimise
 
     design = design_from_args(args, args.design_class)
     free = tuple(n.strip() for n in args.free.split(",") if n.strip())

@@ -26,8 +26,12 @@ from app.named import from_json as named_from_json
 from app.named import to_json as named_to_json
 from app.plots import NAMED, SpectraPlots
 from app.report import report_html
+from app.sensitivity import SensitivityPanel
 from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
+from app.tolerances import Tolerances
+from app.find_best import NAME as OPTIMUM
+from app.find_best import FindBest
 from app.summary import SummaryPanel, named_table_html
 from app.viewport import Viewport
 
@@ -65,7 +69,11 @@ class Explorer(pn.viewable.Viewer):
         self.design_map.show_settings(map_errors)
         self.design_map.on_settings = self._schedule_url
         self.summary = SummaryPanel()
-        self.plots = SpectraPlots(extra=self.summary.derived, beside=self.design_map)
+        self.sensitivity = SensitivityPanel()
+        self.tolerances = Tolerances(on_result=self._tolerance_result)
+        self.find_best = FindBest(on_found=self.load_optimum)
+        self.plots = SpectraPlots(extra=[self.summary.derived, self.sensitivity],
+                                  beside=self.design_map)
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
@@ -267,8 +275,29 @@ class Explorer(pn.viewable.Viewer):
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
             self.design_map.follow(s.design, self.marked_designs())
+            self.sensitivity.follow(s.design)
+            self.tolerances.follow(s.design)
+            self.find_best.follow(s.design)
         if update_url:
             self._schedule_url()
+
+    def load_optimum(self, result) -> None:
+        """The optimiser's result: load its free inputs and keep it as the named design
+        "optimum" (replacing an earlier one): a trace, a table row and a map marker."""
+        free = result.record.get("free", ())
+        self._apply({n: getattr(result.design, n) for n in free})
+        self.state.named.pop(OPTIMUM, None)
+        self.save_named(OPTIMUM)
+
+    def _tolerance_result(self, result) -> None:
+        """The Monte Carlo of the design on screen finished (or was switched off): shade the
+        bands on plots (a) and (d), and let the sensitivities use the spreads."""
+        self.plots.set_bands(result)
+        widths = {} if result is None else {k: (w, "relative") for k, (_, w) in
+                                            self.tolerances.request.spreads}
+        if widths != self.sensitivity.tolerances:
+            self.sensitivity.tolerances = widths
+            self.sensitivity.follow(self.state.design)
 
     def marked_designs(self) -> dict[str, Design]:
         """The pinned and named designs (label → design), as the map marks them."""
@@ -326,6 +355,8 @@ class Explorer(pn.viewable.Viewer):
         return [
             *self.controls.cards,
             self.design_map.card,
+            self.tolerances.card,
+            self.find_best.card,
             pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),
@@ -350,9 +381,10 @@ class Explorer(pn.viewable.Viewer):
             self.summary.checks, width=340, margin=(0, 0, 0, 6),
             styles={"border-left": "1px solid #ddd"})
         self._body = pn.Row(self.plots, self._checks, sizing_mode="stretch_width")
-        self._main = pn.Column(self.viewport, self.summary.headline, self._body,
-                               self.compare_table, self.named_table,
-                               sizing_mode="stretch_width")
+        self._main = pn.Column(self.viewport, self.summary.headline,
+                               self.tolerances.yield_line, self._body,
+                               self.tolerances.comparison, self.compare_table,
+                               self.named_table, sizing_mode="stretch_width")
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
     def set_narrow(self, narrow: bool) -> None:
@@ -366,14 +398,18 @@ class Explorer(pn.viewable.Viewer):
                 self._checks.param.update(width=None, sizing_mode="stretch_width",
                                           margin=(8, 0, 0, 0), styles={})
                 self._body.objects = []
-                self._main.objects = [self.viewport, self.summary.headline, self.plots,
-                                      self._checks, self.compare_table, self.named_table]
+                self._main.objects = [self.viewport, self.summary.headline,
+                                      self.tolerances.yield_line, self.plots, self._checks,
+                                      self.tolerances.comparison, self.compare_table,
+                                      self.named_table]
             else:
                 self._checks.param.update(sizing_mode="fixed", width=340, margin=(0, 0, 0, 6),
                                           styles={"border-left": "1px solid #ddd"})
                 self._body.objects = [self.plots, self._checks]
-                self._main.objects = [self.viewport, self.summary.headline, self._body,
-                                      self.compare_table, self.named_table]
+                self._main.objects = [self.viewport, self.summary.headline,
+                                      self.tolerances.yield_line, self._body,
+                                      self.tolerances.comparison, self.compare_table,
+                                      self.named_table]
 
     def __panel__(self):
         return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)

@@ -51,6 +51,7 @@ class Job:
         self._apply, self._fail, self._busy = apply, fail, busy
         self._pending = None  # (key, fn, slow)
         self._running = False
+        self._busy_on = False
         self.done_key = None
         self.wanted = None  # the newest key asked for: only its result is drawn
         #: Seconds the last piece of work took.
@@ -114,7 +115,8 @@ class Job:
     def _start_slow(self, doc) -> None:
         key, fn, _ = self._pending
         self._pending = None
-        if self._busy is not None:
+        if self._busy is not None and not self._busy_on:
+            self._busy_on = True
             self._busy(True)
         future = pool().submit(self._call, fn)
 
@@ -142,7 +144,8 @@ class Job:
 
     def _idle(self) -> None:
         self._running = False
-        if self._busy is not None:
+        if self._busy_on:
+            self._busy_on = False
             self._busy(False)
 
     @property

@@ -95,6 +95,8 @@ class PlotView:
                                 tooltips=[("f", "@f{0.0} Hz"),
                                           (spec.primary.label, spec.hover_format)]))
         self.figure = fig
+        #: The tolerance band (5-95 %), built on first use and detached while hidden.
+        self.band_renderer = None
         self._auto_y: tuple | None = None  # the y range last set from the data
         self._drawn: dict = {}  # overlay name → the spectra last drawn there
 
@@ -142,8 +144,35 @@ class PlotView:
             else:
                 data[name] = self.spec.primary.values(other)
             self._drawn[name] = other
+        if new_grid and self.band_renderer is not None:  # a band of the old grid goes
+            data["band_lo"] = data["band_hi"] = np.zeros(f.size, dtype=np.float32)
+            self.set_band(None)
         self._assign(data)
         self.fit_y()
+
+    def set_band(self, band) -> None:
+        """Shade ``(low, high)`` (display units, on the source's grid) or, with ``None`` or a
+        band of another grid, take the shading away."""
+        size = len(self.source.data["f"])
+        if band is not None and (len(band[0]) != size or size == 0):
+            band = None
+        if band is None:
+            if self.band_renderer is not None and self.band_renderer in self.figure.renderers:
+                self.figure.renderers = [r for r in self.figure.renderers
+                                         if r is not self.band_renderer]
+            return
+        low, high = (np.asarray(b, dtype=np.float32) for b in band)
+        if self.band_renderer is None:
+            self.source.data.update(band_lo=low, band_hi=high)
+            self.band_renderer = self.figure.varea(
+                x="f", y1="band_lo", y2="band_hi", source=self.source, fill_color=theme.BLUE,
+                fill_alpha=0.18, name=f"band_{self.spec.key}")
+            self.figure.renderers = [self.band_renderer] + [
+                r for r in self.figure.renderers if r is not self.band_renderer]
+            return
+        self._assign({"f": self.source.data["f"], "band_lo": low, "band_hi": high})
+        if self.band_renderer not in self.figure.renderers:
+            self.figure.renderers = [self.band_renderer] + list(self.figure.renderers)
 
     def show_overlays(self, names) -> None:
         """Attach the overlays in ``names`` and detach the others."""
@@ -151,7 +180,10 @@ class PlotView:
             self.ensure_overlay(name)
         for name, r in self.overlay_renderers.items():
             r.visible = name in names
-        self.figure.renderers = self.base_renderers + [self.overlay_renderers[n] for n in names]
+        shown = [self.overlay_renderers[n] for n in names]
+        band = ([self.band_renderer] if self.band_renderer is not None
+                and self.band_renderer in self.figure.renderers else [])
+        self.figure.renderers = band + self.base_renderers + shown
 
     def fit_y(self) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
@@ -251,6 +283,17 @@ class SpectraPlots(pn.viewable.Viewer):
         self._layout.min_width = 280 * n
         self._layout.objects = [self.legend, self.captions, *rows]
         self.columns = n
+
+    def set_bands(self, result) -> None:
+        """Shade the tolerance bands (5-95 %) of a :class:`~vibring_core.tolerancing.Tolerance`
+        on plots (a) and (d), or take them away (``None``)."""
+        if result is None:
+            for key in ("ft", "power"):
+                self.views[key].set_band(None)
+            return
+        self.views["ft"].set_band((result.ft_db_bands[0], result.ft_db_bands[-1]))
+        self.views["power"].set_band((result.power_mean_bands[0] * series.MW_PER_W,
+                                      result.power_mean_bands[-1] * series.MW_PER_W))
 
     @property
     def figures(self) -> dict:

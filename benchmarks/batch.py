@@ -94,8 +94,8 @@ def main(argv=None) -> int:
         "speedup": loop / batch,
     }
     # Tolerance (n = 1000 on 2001 points) and the optimiser (three free inputs), best of three.
-    from vibring_core.optimise import optimise
-    from vibring_core.tolerance import tolerance
+    from vibring_core.optimisation import optimise
+    from vibring_core.tolerancing import tolerance
 
     spreads = {"capacitance": ("normal", 0.05), "kappa": ("uniform", 0.02),
                "k_b": ("normal", 0.1)}

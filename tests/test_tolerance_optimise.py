@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vibring_core import Design, compute_spectra, design_checks, sweep
-from vibring_core.optimise import OBJECTIVES, optimise
-from vibring_core.tolerance import SPREAD_PARAMETERS, tolerance
+from vibring_core.optimisation import OBJECTIVES, optimise
+from vibring_core.tolerancing import SPREAD_PARAMETERS, tolerance
 
 C = 1.6e-6
 

@@ -9,7 +9,9 @@ from .checks import Check, design_checks
 from .design import Design
 from .study import Spectra, compute_spectra
 from .design_space import Sweep, sample, sweep
+from .optimisation import OptimiseResult, optimise
+from .tolerancing import Tolerance, tolerance
 
-__all__ = ["Check", "Design", "Spectra", "Sweep", "compute_spectra", "design_checks",
-           "sample", "sweep"]
+__all__ = ["Check", "Design", "OptimiseResult", "Spectra", "Sweep", "Tolerance",
+           "compute_spectra", "design_checks", "optimise", "sample", "sweep", "tolerance"]
 __version__ = "0.1.0"

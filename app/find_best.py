@@ -1,0 +1,159 @@
+""""Find the best design": the free inputs, an objective and an optional peak-FT limit, run
+on a worker thread (:func:`vibring_core.optimise`, every check passing); the result is loaded,
+kept as the named design "optimum" (a trace, a table row, a marker on the map) and what bound
+it is said.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import panel as pn
+
+from vibring_core import Design, optimise
+from vibring_core.checks import TITLES as CHECK_TITLES
+
+from app import theme
+from app.jobs import Job
+from app.links import parse_number
+from app.map_settings import AXES, axis_label
+
+#: Objective label → (metric, needs the peak-FT limit as a constraint).
+OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
+              "largest FT reduction": ("ft_reduction_db", False),
+              "most power at a peak-FT limit": ("peak_power_mean_w", True)}
+DEFAULT_FREE = ("kappa", "alpha", "beta")
+NAME = "optimum"
+
+
+def describe(result) -> str:
+    """What was found and what stops it, as one paragraph of text."""
+    from app.map_settings import METRICS
+
+    label, unit, factor = METRICS.get(result.objective, (result.objective, "", 1.0))
+    free = result.record.get("free", ())
+    values = ", ".join(f"{Design.param[n].spec.symbol} = "
+                       f"{getattr(result.design, n) / Design.param[n].spec.display_factor:.4g}"
+                       for n in free)
+    text = (f"{'Optimum' if result.feasible else 'No design passes every check; closest'}: "
+            f"{label} {result.value * factor:.4g} {unit} at {values} "
+            f"({result.evaluations} designs evaluated).")
+    bounds = [f"{Design.param[n].spec.symbol} at its {side} bound" for n, side
+              in result.at_bounds.items()]
+    binding = [CHECK_TITLES.get(c, c) for c in result.binding]
+    if bounds or binding:
+        text += " Bound by: " + "; ".join(bounds + binding) + "."
+    else:
+        text += " Nothing binds: an interior optimum."
+    return text
+
+
+class FindBest(pn.viewable.Viewer):
+    """The sidebar card. ``on_found(result)`` loads the optimum (the explorer's)."""
+
+    def __init__(self, on_found, **params):
+        super().__init__(**params)
+        self._on_found = on_found
+        row = dict(sizing_mode="stretch_width", margin=(2, 8))
+        self.free = pn.widgets.MultiChoice(
+            label="Free inputs", value=list(DEFAULT_FREE),
+            options={axis_label(n).split(" [")[0] + f" ({n})": n for n in AXES}, **row)
+        self.objective = pn.widgets.Select(label="Objective", options=list(OBJECTIVES),
+                                           value="least peak FT", **row)
+        self.limit = pn.widgets.TextInput(label="Peak-FT limit [dB] (optional)",
+                                          placeholder="e.g. 20", **row)
+        self.run_button = pn.widgets.Button(label="Find the best design", color="primary",
+                                            **row)
+        self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
+                                               sizing_mode="stretch_width", margin=(2, 10))
+        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                    sizing_mode="stretch_width", name="best_message")
+        self.result_text = pn.pane.HTML("", visible=False, margin=(2, 10),
+                                        sizing_mode="stretch_width", name="best_result",
+                                        styles={"font-size": "12px"})
+        self.card = pn.Card(
+            pn.pane.HTML("Every check must pass (no failure, no warning); ranges are the "
+                         "sliders'.", margin=(0, 10), styles={"font-size": "12px",
+                                                              "color": "#444"}),
+            self.free, self.objective, self.limit, self.run_button, self.progress,
+            self.message, self.result_text, title="Find the best design", collapsible=True,
+            collapsed=True, sizing_mode="stretch_width", margin=(4, 2))
+        self.job = Job(self._found, self._failed, self._busy)
+        self.run_button.on_click(lambda event: self.run(self._design))
+        self._design: Design | None = None
+        self.result = None
+
+    def follow(self, design: Design) -> None:
+        self._design = design
+
+    def read(self) -> tuple[tuple, str, dict]:
+        """``(free, objective, targets)`` from the widgets.
+
+        Raises
+        ------
+        ValueError
+            No free input, an unknown one, or a limit that is not a number in [-200, 200] dB
+            (and none where the objective needs it).
+        """
+        free = tuple(self.free.value or ())
+        if not free:
+            raise ValueError("free inputs: choose at least one (e.g. κ, α, β)")
+        unknown = [n for n in free if n not in AXES]
+        if unknown:
+            raise ValueError(f"free inputs must be among {', '.join(AXES)}; got {unknown[0]!r}")
+        if self.objective.value not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}; got "
+                             f"{self.objective.value!r}")
+        metric, needs_limit = OBJECTIVES[self.objective.value]
+        text = (self.limit.value or "").strip()
+        targets = {}
+        if text:
+            try:
+                limit = parse_number(text)
+            except ValueError as exc:
+                raise ValueError(f"peak-FT limit {exc}") from None
+            if not math.isfinite(limit) or not -200.0 <= limit <= 200.0:
+                raise ValueError(f"peak-FT limit must be in [-200, 200] dB; got {text[:40]!r}")
+            targets["peak_ft_db"] = ("max", limit)
+        elif needs_limit:
+            raise ValueError("peak-FT limit: give one in dB for 'most power at a peak-FT "
+                             "limit' (e.g. 20)")
+        return free, metric, targets
+
+    def run(self, design: Design | None) -> None:
+        if design is None:
+            return
+        try:
+            free, metric, targets = self.read()
+        except ValueError as exc:
+            self._say(str(exc))
+            return
+        self._say(None)
+        frozen = design.copy()
+        self.job.done_key = None
+        self.job.request((tuple(design.inputs().items()), free, metric, tuple(targets.items())),
+                         lambda: optimise(frozen, free=free, objective=metric,
+                                          targets=targets),
+                         slow=True, doc=pn.state.curdoc)
+
+    def _say(self, message: str | None) -> None:
+        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
+        self.message.visible = bool(message)
+
+    def _busy(self, busy: bool) -> None:
+        self.progress.visible = busy
+        self.run_button.disabled = busy
+
+    def _found(self, key, result) -> None:
+        self.result = result
+        self.result_text.object = html.escape(describe(result), quote=False)
+        self.result_text.visible = True
+        self._on_found(result)
+
+    def _failed(self, key, exc) -> None:
+        self._say(str(exc))
+
+    def __panel__(self):
+        return self.card

@@ -1,0 +1,293 @@
+"""Tolerances in the explorer: a spread per part, the Monte Carlo of the built design
+(:func:`vibring_core.tolerance`), its 5-95 % band on plots (a) and (d), the yield in the
+headline, and the circuits compared under the same spreads in one click.
+
+The Monte Carlo runs on a worker thread (~0.5 s for 1000 builds of the report's circuit) and
+follows the design: a move while it runs is computed next, and only the newest is drawn.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import panel as pn
+
+from vibring_core import Design, tolerance
+from vibring_core.shunt import SHUNTS
+
+from app import theme
+from app.internals import LiveHTML
+from app.jobs import Job
+
+#: The parts and environment a spread can be set for, in the order shown.
+INPUTS = ("kappa", "capacitance", "resistance", "inductance", "k_b", "f_nb", "eta_b", "alpha")
+SYMBOLS = {"kappa": "κ", "capacitance": "C", "resistance": "R", "inductance": "L",
+           "k_b": "k_b", "f_nb": "f_n,b", "eta_b": "η_b", "alpha": "α (k_cage)"}
+#: Largest spread [%] and the range of the number of builds.
+MAX_WIDTH_PERCENT = 100.0
+SAMPLES = (10, 100_000)
+DEFAULT_SAMPLES = 1000
+
+
+@dataclass(frozen=True)
+class Request:
+    """What to run: spreads (name → (kind, relative width)), builds, seed, peak-FT target."""
+
+    spreads: tuple
+    n: int
+    seed: int
+    target_db: float | None
+
+    def as_dict(self) -> dict:
+        return dict(self.spreads)
+
+
+def tolerance_key(design: Design, request: Request) -> tuple:
+    return (tuple(design.inputs().items()), request)
+
+
+def run(design: Design, request: Request):
+    """The Monte Carlo of ``design`` (raises ``ValueError`` as :func:`vibring_core.tolerance`)."""
+    return tolerance(design, request.as_dict(), n=request.n, seed=request.seed,
+                     target_peak_ft_db=request.target_db)
+
+
+def compare_circuits(design: Design, request: Request) -> dict:
+    """The three circuits on this hardware, each tuned as the current one is (a hand-tuned
+    design compares the optimal circuits), under the same spreads: label → Tolerance.
+    Spreads of circuit parts a circuit lacks (L on a resistor) are left out for it."""
+    if design.capacitance is None:
+        low, high = Design.param["capacitance"].bounds
+        raise ValueError(f"capacitance is needed to compare circuits: give the stack "
+                         f"capacitance C in [{low:g}, {high:g}] F; got None")
+    tuning = "optimal" if design.shunt_tuning == "manual" else design.shunt_tuning
+    out = {}
+    for kind in SHUNTS:
+        other = design.copy(shunt=kind, shunt_tuning=tuning, resistance=None, inductance=None,
+                            negative_capacitance=None)
+        has = {"resistance": True, "inductance": kind == "resonant",
+               "negative_capacitance": kind == "negative_capacitance"}
+        spreads = {k: v for k, v in request.spreads if has.get(k, True)}
+        out[f"{kind.replace('_', ' ')} · {tuning}"] = tolerance(
+            other, spreads, n=request.n, seed=request.seed,
+            target_peak_ft_db=request.target_db)
+    return out
+
+
+def yield_html(result, request: Request) -> str:
+    """The headline's yield line."""
+    p = result.percentiles["peak_ft_db"]
+    parts = [f'<b id="yield">Yield: {result.yield_checks:.1%}</b> of {result.n} builds pass '
+             f"every check ({result.yield_sound:.1%} without a warning)"]
+    if result.yield_target is not None:
+        parts.append(f"{result.yield_target:.1%} also meet peak FT ≤ {request.target_db:g} dB")
+    parts.append(f"peak FT 5/50/95 %: {p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f} dB")
+    spreads = ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
+                        in request.spreads)
+    parts.append(f"spreads: {html.escape(spreads)}; seed {request.seed}")
+    return ('<div class="vr-headline" style="font-size:13px">'
+            + "".join(f"<span>{x}</span>" for x in parts) + "</div>")
+
+
+def comparison_html(results: dict, request: Request) -> str:
+    head = ("<tr><th>circuit</th><th>yield (checks)</th><th>yield (target)</th>"
+            "<th>peak FT 5 %</th><th>50 %</th><th>95 %</th><th>95−5 %</th></tr>")
+    rows = []
+    for label, r in results.items():
+        p = r.percentiles["peak_ft_db"]
+        target = "—" if r.yield_target is None else f"{r.yield_target:.1%}"
+        rows.append(f"<tr><td>{html.escape(label)}</td><td>{r.yield_checks:.1%}</td>"
+                    f"<td>{target}</td><td>{p[0]:.2f} dB</td><td>{p[1]:.2f} dB</td>"
+                    f"<td>{p[2]:.2f} dB</td><td>{p[2] - p[0]:.2f} dB</td></tr>")
+    spreads = ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
+                        in request.spreads)
+    return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Circuits under the '
+            f'same spreads ({html.escape(spreads)}; {request.n} builds, seed {request.seed})'
+            '</div><table class="vr-checks vr-named" id="tolerance-comparison">' + head
+            + "".join(rows) + "</table>")
+
+
+class Tolerances(pn.viewable.Viewer):
+    """The Tolerances card (sidebar), the yield line and the comparison table (main).
+
+    ``on_result(result or None)`` draws or clears the bands (the explorer's plots).
+    """
+
+    def __init__(self, on_result, **params):
+        super().__init__(**params)
+        self._on_result = on_result
+        small = dict(margin=(2, 4), sizing_mode="stretch_width")
+        self.kinds, self.widths, rows = {}, {}, []
+        for name in INPUTS:
+            self.kinds[name] = pn.widgets.Select(label=f"{SYMBOLS[name]} spread",
+                                                 options=["normal", "uniform"], value="normal",
+                                                 width=120, margin=(2, 4, 2, 8))
+            self.widths[name] = pn.widgets.FloatInput(
+                label=f"{SYMBOLS[name]} width [%]", value=0.0, start=0.0,
+                end=MAX_WIDTH_PERCENT, step=1.0, width=130, margin=(2, 4))
+            rows.append(pn.Row(self.kinds[name], self.widths[name], margin=0))
+        self.samples = pn.widgets.IntInput(label="Builds (samples)", value=DEFAULT_SAMPLES,
+                                           start=SAMPLES[0], end=SAMPLES[1], **small)
+        self.seed = pn.widgets.IntInput(label="Seed", value=0, start=0, end=2**31 - 1, **small)
+        self.target = pn.widgets.TextInput(label="Peak-FT target [dB] (optional)",
+                                           placeholder="e.g. 20", **small)
+        self.show = pn.widgets.Toggle(label="Show band and yield", color="primary", **small)
+        self.compare_button = pn.widgets.Button(
+            label="Compare circuits under these spreads", color="light", **small)
+        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                    sizing_mode="stretch_width", name="tolerance_message")
+        self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
+                                               sizing_mode="stretch_width", margin=(2, 10))
+        self.card = pn.Card(
+            pn.pane.HTML("Spread per part, relative: σ for normal, half-range for uniform "
+                         "[%]. The design is built once; each build scatters.",
+                         margin=(0, 10), styles={"font-size": "12px", "color": "#444"}),
+            *rows, self.samples, self.seed, self.target, self.show, self.compare_button,
+            self.progress, self.message, title="Tolerances", collapsible=True,
+            collapsed=True, sizing_mode="stretch_width", margin=(4, 2))
+        own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
+        self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), visible=False, **own)
+        self.comparison = LiveHTML("", name="tolerance_comparison", margin=(4, 10),
+                                   visible=False, **own)
+        self.job = Job(self._computed, self._failed, self._busy)
+        self.compare_job = Job(self._compared, self._failed, self._busy)
+        self._busy_count = 0
+        self._design: Design | None = None
+        self.request: Request | None = None
+        self.result = None
+        for w in (*self.kinds.values(), *self.widths.values(), self.samples, self.seed,
+                  self.target, self.show):
+            w.param.watch(lambda event: self._changed(), "value")
+        self.compare_button.on_click(lambda event: self.compare())
+
+    # -- inputs -----------------------------------------------------------------------
+    def read(self) -> Request:
+        """The request from the widgets.
+
+        Raises
+        ------
+        ValueError
+            A spread outside [0, 100] %, builds or seed out of range, a target that is not a
+            finite number (each named, with the range and the value).
+        """
+        spreads = []
+        for name in INPUTS:
+            width = self.widths[name].value
+            if width is None:
+                continue
+            width = float(width)
+            if not (math.isfinite(width) and 0.0 <= width <= MAX_WIDTH_PERCENT):
+                raise ValueError(f"spread of {name} must be in [0, {MAX_WIDTH_PERCENT:g}] %; "
+                                 f"got {width:g}")
+            if width > 0.0:
+                kind = self.kinds[name].value
+                if kind not in ("normal", "uniform"):
+                    raise ValueError(f"spread kind of {name} must be normal or uniform; got "
+                                     f"{kind!r}")
+                spreads.append((name, (kind, width / 100.0)))
+        n = self.samples.value
+        if n is None or not SAMPLES[0] <= int(n) <= SAMPLES[1]:
+            raise ValueError(f"builds must be an integer in [{SAMPLES[0]}, {SAMPLES[1]}]; got "
+                             f"{n}")
+        seed = self.seed.value
+        if seed is None or not 0 <= int(seed) < 2**31:
+            raise ValueError(f"seed must be an integer in [0, 2147483647]; got {seed}")
+        text = (self.target.value or "").strip()
+        target = None
+        if text:
+            from app.links import parse_number
+
+            try:
+                target = parse_number(text)
+            except ValueError as exc:
+                raise ValueError(f"peak-FT target {exc}") from None
+            if not math.isfinite(target) or not -200.0 <= target <= 200.0:
+                raise ValueError(f"peak-FT target must be in [-200, 200] dB; got {text[:40]!r}")
+        if not spreads:
+            raise ValueError("set at least one spread above 0 % (e.g. C 5 %) to run the "
+                             "tolerance analysis")
+        return Request(tuple(spreads), int(n), int(seed), target)
+
+    def _say(self, message: str | None) -> None:
+        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
+        self.message.visible = bool(message)
+
+    def _changed(self) -> None:
+        if self._design is not None:
+            self.follow(self._design)
+
+    # -- following the design ---------------------------------------------------------
+    def follow(self, design: Design) -> None:
+        """Run (or re-run) the Monte Carlo of ``design`` when the band is shown."""
+        self._design = design
+        if not self.show.value:
+            if self.result is not None or self.yield_line.visible:
+                self.result = None
+                self.job.wanted = None
+                self.yield_line.visible = False
+                self._on_result(None)
+            return
+        try:
+            request = self.read()
+        except ValueError as exc:
+            self._say(str(exc))
+            return
+        self._say(None)
+        key = tolerance_key(design, request)
+        if key == self.job.wanted:
+            return
+        frozen = design.copy()
+        self.job.request(key, lambda: (request, run(frozen, request)), slow=True,
+                         doc=pn.state.curdoc)
+
+    def compare(self) -> None:
+        """Run the three circuits under the same spreads and show them side by side."""
+        if self._design is None:
+            return
+        try:
+            request = self.read()
+        except ValueError as exc:
+            self._say(str(exc))
+            return
+        self._say(None)
+        frozen = self._design.copy()
+        self.compare_job.done_key = None
+        self.compare_job.request(("compare", tolerance_key(frozen, request)),
+                                 lambda: (request, compare_circuits(frozen, request)),
+                                 slow=True, doc=pn.state.curdoc)
+
+    def _busy(self, busy: bool) -> None:
+        self._busy_count = max(self._busy_count + (1 if busy else -1), 0)
+        visible = self._busy_count > 0
+        if self.progress.visible != visible:
+            self.progress.visible = visible
+
+    def _computed(self, key, outcome) -> None:
+        request, result = outcome
+        self.request, self.result = request, result
+        with pn.io.hold():
+            self.yield_line.object = yield_html(result, request)
+            self.yield_line.visible = True
+            self._on_result(result)
+
+    def _compared(self, key, outcome) -> None:
+        request, results = outcome
+        self.comparison.object = comparison_html(results, request)
+        self.comparison.visible = True
+
+    def _failed(self, key, exc) -> None:
+        self._say(str(exc))
+
+    def band(self, plot: str):
+        """``(low, high)`` of the 5-95 % band of ``"ft"`` [dB] or ``"power"`` [W], or None."""
+        if self.result is None:
+            return None
+        bands = self.result.ft_db_bands if plot == "ft" else self.result.power_mean_bands
+        return np.asarray(bands[0]), np.asarray(bands[-1])
+
+    def __panel__(self):
+        return self.card
