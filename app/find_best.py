@@ -63,7 +63,7 @@ class FindBest(pn.viewable.Viewer):
                                            value="least peak FT", **row)
         self.limit = pn.widgets.TextInput(label="Peak-FT limit [dB] (optional)",
                                           placeholder="e.g. 20", **row)
-        self.run_button = pn.widgets.Button(label="Find the best design", color="primary",
+        self.run_button = pn.widgets.Button(label="Run the optimiser", color="primary",
                                             **row)
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))

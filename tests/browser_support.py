@@ -38,7 +38,8 @@ def set_box(page, name: str, value):
     sliders = [n for n, p in params.items() if p.spec.control == "slider"]
     return page.evaluate(
         """([index, value, count]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(m => m.type === 'Spinner');
+          const boxes = [...Bokeh.documents[0].all_models].filter(
+            m => m.type === 'Spinner' && !m.title);  // a slider's box; labelled ones are others
           boxes[index].value = value;
           return boxes.length === count
         }""", [sliders.index(name), value, len(sliders)])

@@ -1,0 +1,168 @@
+"""The design-space parts of the explorer in real headless Chromium: the map, a click on it,
+the map following the other inputs, the tolerance band and yield, and "find the best design"."""
+
+import urllib.parse
+
+import numpy as np
+import pytest
+from browser_support import set_box
+
+from app.headless import wait_for_render
+from app.map_settings import MapSettings, compute_map
+from vibring_core import Design, compute_spectra, design_checks, tolerance
+
+pytestmark = pytest.mark.browser
+
+
+def _open(page, url, query=None):
+    page.goto(url + "/" + ("?" + urllib.parse.urlencode(query) if query else ""))
+    wait_for_render(page)
+
+
+def _map_image(page) -> np.ndarray:
+    data = page.evaluate("""() => {
+      const im = Bokeh.documents[0].get_model_by_name('source_map').data.image[0];
+      return {shape: im.shape, values: Array.from(im, v => Number.isNaN(v) ? null : v)}
+    }""")
+    values = np.array([np.nan if v is None else v for v in data["values"]], dtype=float)
+    return values.reshape(data["shape"])
+
+
+def _click_map(page, x: float, y: float) -> None:
+    """A real mouse click on the map at data coordinates ``(x, y)``."""
+    px, py = page.evaluate("""([x, y]) => {
+      const fig = Bokeh.documents[0].get_model_by_name('plot_map');
+      const v = Bokeh.index.find_one(fig);
+      const r = v.canvas_view.el.getBoundingClientRect();
+      return [r.left + v.frame.x_scale.compute(x), r.top + v.frame.y_scale.compute(y)]
+    }""", [x, y])
+    page.mouse.click(px, py)
+
+
+def test_the_map_renders_with_colour_bar_marker_and_regions(page, explorer_url):
+    _open(page, explorer_url)
+    image = _map_image(page)
+    expected = compute_map(Design(), MapSettings())
+    assert image.shape == (64, 64)
+    # float32 on the wire: the cells equal the batched sweep to display precision
+    np.testing.assert_allclose(image, expected.values, rtol=1e-6)
+    bar = page.evaluate("""() => [...Bokeh.documents[0].all_models]
+        .filter(m => m.type === 'ColorBar').map(m => m.title)""")
+    assert bar == ["Peak FT [dB]"]
+    marker = page.evaluate("() => { const d = Bokeh.documents[0].get_model_by_name("
+                           "'source_map_design').data; return [d.x[0], d.y[0]] }")
+    assert marker == [pytest.approx(0.7), pytest.approx(0.2)]
+    fails = page.evaluate("() => Bokeh.documents[0].get_model_by_name("
+                          "'source_map_fail_cells').data.left.length")
+    assert fails > 0  # κ below 0.35 fails the reduction check at α up to 0.6
+    caption = page.locator("text=click to move the design").first.inner_text()
+    assert "not sound (hatched)" in caption and "64×64" in caption
+    assert page.console_errors == []
+
+
+def test_a_click_on_the_map_moves_kappa_and_alpha(page, explorer_url):
+    _open(page, explorer_url)
+    before = page.locator("#peak-ft").inner_text()
+    _click_map(page, 0.5, 0.3)
+    page.wait_for_function("() => location.search.includes('alpha=0.3')", timeout=10_000)
+    query = urllib.parse.parse_qs(page.evaluate("() => location.search")[1:])
+    kappa, alpha = float(query["kappa"][0]), float(query["alpha"][0])
+    # a click lands within a pixel of where it was aimed: 0.94/302 in κ, 0.6/181 in α
+    assert kappa == pytest.approx(0.5, abs=0.01) and alpha == pytest.approx(0.3, abs=0.01)
+    expected = compute_spectra(Design(kappa=kappa, alpha=alpha)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+    assert page.locator("#peak-ft").inner_text() != before
+    marker = page.evaluate("() => { const d = Bokeh.documents[0].get_model_by_name("
+                           "'source_map_design').data; return [d.x[0], d.y[0]] }")
+    assert marker == [pytest.approx(kappa), pytest.approx(alpha)]
+    assert page.console_errors == []
+
+
+def test_moving_beta_recomputes_the_map(page, explorer_url):
+    _open(page, explorer_url)
+    before = _map_image(page)
+    assert set_box(page, "beta", 0.9)
+    page.wait_for_function("() => location.search.includes('beta=0.9')", timeout=10_000)
+    page.wait_for_function("""(first) => {
+      const im = Bokeh.documents[0].get_model_by_name('source_map').data.image[0];
+      return im[0] !== first }""", arg=float(before[0, 0]), timeout=10_000)
+    after = _map_image(page)
+    expected = compute_map(Design(beta=0.9), MapSettings())
+    np.testing.assert_allclose(after, expected.values, rtol=1e-6)
+    assert not np.allclose(after, before)
+
+
+def test_map_settings_in_the_link_and_a_hostile_axis(page, explorer_url):
+    _open(page, explorer_url, {"map_x": "beta", "map_y": "eta_b", "map_metric": "verdict",
+                               "map_xr": "0.5:0.95"})
+    bar = page.evaluate("""() => [...Bokeh.documents[0].all_models]
+        .filter(m => m.type === 'ColorBar').map(m => m.title)""")
+    assert bar == ["Verdict"]
+    image = _map_image(page)
+    assert set(np.unique(image)) <= {0.0, 1.0, 2.0}
+    label = page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_map')"
+                          ".below.find(m => m.axis_label !== undefined).axis_label")
+    assert label == "β [-]"
+    dialogs = []
+    page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+    _open(page, explorer_url, {"map_x": "<img src=x onerror=alert(1)>", "map_yr": "1:0"})
+    page.get_by_text("Design map", exact=True).first.click()
+    message = page.locator("text=map x axis must be one of").first
+    message.wait_for(timeout=5_000)
+    assert "<img src=x onerror=alert(1)>" in message.inner_text()
+    assert page.get_by_text("map range of alpha must lie in").count() == 1
+    assert dialogs == []
+    assert page.evaluate("() => document.querySelectorAll('img[src=x]').length") == 0
+
+
+def test_the_tolerance_band_and_yield(page, explorer_url):
+    _open(page, explorer_url, {"capacitance": "1.6e-06"})
+    page.get_by_text("Tolerances", exact=True).click()
+    box = page.get_by_role("textbox", name="C width [%]")
+    box.fill("5")
+    box.press("Enter")
+    kappa = page.get_by_role("textbox", name="κ width [%]")
+    kappa.fill("2")
+    kappa.press("Enter")
+    page.get_by_role("button", name="Show band and yield").click()
+    page.wait_for_selector("#yield", timeout=20_000)
+    # the spreads in the Tolerances group's order (κ first): the draws follow it
+    expected = tolerance(Design(capacitance=1.6e-6),
+                         {"kappa": ("normal", 0.02), "capacitance": ("normal", 0.05)})
+    assert page.locator("#yield").inner_text() == f"Yield: {expected.yield_checks:.1%}"
+    band = page.evaluate("""() => {
+      const d = Bokeh.documents[0].get_model_by_name('source_ft').data;
+      return [Array.from(d.band_lo), Array.from(d.band_hi), d.f.length]}""")
+    low, high, size = np.array(band[0]), np.array(band[1]), band[2]
+    assert low.size == size == 2001
+    np.testing.assert_allclose(low, expected.ft_db_bands[0], rtol=1e-5, atol=1e-5)
+    assert np.all(high >= low) and np.max(high - low) > 0.1
+    shown = page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
+                          ".some(r => r.name === 'band_ft')")
+    assert shown
+    page.get_by_role("button", name="Compare circuits under these spreads").click()
+    table = page.locator("#tolerance-comparison")
+    table.wait_for(timeout=60_000)
+    text = table.inner_text()
+    assert "resistive · rule" in text and "resonant · rule" in text
+    assert page.console_errors == []
+
+
+def test_find_the_best_design_loads_a_design_passing_every_check(page, explorer_url):
+    _open(page, explorer_url)
+    page.get_by_text("Find the best design", exact=True).first.click()
+    page.get_by_role("button", name="Run the optimiser").click()
+    page.locator("text=designs evaluated").first.wait_for(timeout=60_000)
+    page.wait_for_function("() => !location.search.includes('beta=0.8')", timeout=10_000)
+    query = urllib.parse.parse_qs(page.evaluate("() => location.search")[1:])
+    values = {k: float(query[k][0]) for k in ("kappa", "alpha", "beta") if k in query}
+    design = Design(**values)
+    checks = design_checks(design, compute_spectra(design))
+    assert all(c.status in ("pass", "info") for c in checks), [(c.id, c.status) for c in checks]
+    verdict = page.locator("#verdict").inner_text()
+    assert verdict == "Verdict: sound"
+    assert page.locator("table.vr-named").first.inner_text().count("optimum") == 1
+    marked = page.evaluate("() => Bokeh.documents[0].get_model_by_name('source_map_others')"
+                           ".data.label")
+    assert "optimum" in marked
+    assert page.console_errors == []
