@@ -41,6 +41,8 @@ RESOLUTION_ONE_BY_ONE = {"rule": 16, "manual": 16, "optimal": 8}
 #: Link keys of the map's settings.
 KEYS = {"x": "map_x", "y": "map_y", "metric": "map_metric", "x_range": "map_xr",
         "y_range": "map_yr"}
+#: ``map=off`` in a link hides the map (a demo without it, the benchmark's comparison).
+SHOWN_KEY = "map"
 
 
 def axis_label(name: str) -> str:
@@ -159,6 +161,8 @@ class MapSettings(param.Parameterized):
             name = getattr(self, axis)
             if tuple(getattr(self, f"{axis}_range")) != default_range(name):
                 out[KEYS[f"{axis}_range"]] = range_text(name, getattr(self, f"{axis}_range"))
+        if not self.shown:
+            out[SHOWN_KEY] = "off"
         return out
 
     def from_query(self, args: dict) -> dict[str, str]:
@@ -172,8 +176,18 @@ class MapSettings(param.Parameterized):
                 values[name] = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else (
                     str(raw))
         errors = self.change(**values)
-        return {k: f"Link value {KEYS[k]}: {msg}; kept the default." for k, msg in
-                errors.items()}
+        out = {k: f"Link value {KEYS[k]}: {msg}; kept the default." for k, msg in
+               errors.items()}
+        if SHOWN_KEY in args:
+            raw = args[SHOWN_KEY]
+            raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+            text = (raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw))
+            if text in ("on", "off"):
+                self.shown = text == "on"
+            else:
+                out["shown"] = (f"Link value {SHOWN_KEY} must be on or off; got "
+                                f"{quoted(text)}; kept the default.")
+        return out
 
 
 def _si_range(name: str, values) -> tuple[float, float]:

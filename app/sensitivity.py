@@ -86,24 +86,19 @@ class SensitivityView(pn.viewable.Viewer):
                      y_range=FactorRange(factors=[]), tools="save", toolbar_location="right",
                      name="plot_sensitivity", min_border_left=64, min_border_right=12,
                      min_border_top=8, min_border_bottom=40, output_backend="canvas",
-                     title="Sensitivity of peak FT (each input ± its tolerance)")
+                     title="Sensitivity: peak FT, each input ± tolerance")
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
         fig.toolbar.logo = None
-        fig.xaxis.axis_label = "Δ peak FT [dB]"
+        fig.xaxis.axis_label = "Δ peak FT [dB]  (blue: input − tol, red: input + tol)"
         fig.xaxis.axis_label_text_font_style = "normal"
         fig.xaxis.axis_label_text_font_size = "12px"
         fig.yaxis.major_label_text_font_size = "11px"
         low = fig.hbar(y=dodge("label", -0.2, range=fig.y_range), left="zero", right="low",
-                       height=0.38, source=self.source, fill_color=theme.BLUE, line_color=None,
-                       legend_label="input − tol")
+                       height=0.38, source=self.source, fill_color=theme.BLUE, line_color=None)
         high = fig.hbar(y=dodge("label", 0.2, range=fig.y_range), left="zero", right="high",
                         height=0.38, source=self.source,
-                        fill_color=theme.VERMILLION, line_color=None, fill_alpha=0.75,
-                        legend_label="input + tol")
-        fig.legend.location = "bottom_right"
-        fig.legend.label_text_font_size = "10px"
-        fig.legend.background_fill_alpha = 0.7
+                        fill_color=theme.VERMILLION, line_color=None, fill_alpha=0.75)
         fig.add_layout(Span(location=0.0, dimension="height", line_color=theme.GREY,
                             line_width=1.0))
         fig.add_tools(HoverTool(renderers=[low, high], tooltips=[

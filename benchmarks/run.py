@@ -220,6 +220,79 @@ E2E_JS = """
 """
 
 
+#: Like :data:`E2E_JS`, and also until the design map's image has changed (when there is one).
+MAP_JS = """
+([withMap]) => { window.__done = new Promise(resolve => {
+  const doc = Bokeh.documents[0];
+  const source = doc.get_model_by_name("source_ft");
+  const text = doc.get_model_by_name("headline") ||
+    [...doc.all_models].find(m => typeof m.text === "string" && m.text.includes("peak-ft"));
+  const map = doc.get_model_by_name("source_map");
+  let t0 = null, dataAt = null, textAt = null, mapAt = withMap ? null : 0, done = false;
+  const out = {};
+  const finish = () => {
+    if (done || dataAt === null || textAt === null) return;
+    if (out.plots === undefined) {
+      out.plots = -1;
+      requestAnimationFrame(() => requestAnimationFrame(() => {
+        out.plots = performance.now() - t0; if (mapAt !== null) resolve(out); }));
+    }
+    if (mapAt === null) return;
+    done = true;
+    requestAnimationFrame(() => requestAnimationFrame(() => {
+      out.all = performance.now() - t0; if (out.plots >= 0) resolve(out);
+      else setTimeout(() => resolve(out), 50); }));
+  };
+  window.addEventListener("keydown", () => { t0 = performance.now(); }, {capture: true, once: true});
+  source.properties.data.change.connect(() => { if (t0 !== null && dataAt === null) { dataAt = performance.now(); finish(); } });
+  text.properties.text.change.connect(() => { if (t0 !== null && textAt === null) { textAt = performance.now(); finish(); } });
+  if (withMap) map.properties.data.change.connect(() => { if (t0 !== null && mapAt === null) { mapAt = performance.now(); finish(); } });
+}); }
+"""
+
+
+def bench_map(presses: int) -> dict:
+    """β key → painted, with the design map hidden (``?map=off``) and shown (it is recomputed
+    on every β step: β is not one of its axes), in one server, one browser, side by side."""
+    from playwright.sync_api import sync_playwright
+
+    from app.controls import label
+    from app.headless import free_port, launch, wait_for_render
+
+    port = free_port()
+    server = _start([sys.executable, "-m", "app", "serve", "--port", str(port)], port)
+    out = {}
+    try:
+        with sync_playwright() as pw:
+            browser = launch(pw)
+            for name, query in (("without_map", "?map=off"), ("with_map", "")):
+                ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+                page = ctx.new_page()
+                page.goto(f"http://127.0.0.1:{port}/{query}")
+                wait_for_render(page)
+                page.wait_for_timeout(500)
+                handle = page.get_by_role("slider", name=label(Design.param["beta"]),
+                                          exact=True)
+                handle.focus()
+                plots, everything = [], []
+                for n in range(presses + 5):
+                    page.evaluate(MAP_JS, [name == "with_map"])
+                    page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
+                    value = page.evaluate("() => window.__done")
+                    page.wait_for_timeout(60)
+                    if n >= 5:
+                        plots.append(value["plots"] / 1e3)
+                        everything.append(value.get("all", value["plots"]) / 1e3)
+                out[name] = {"plots_and_headline": stats(plots), "everything": stats(everything)}
+                ctx.close()
+            browser.close()
+    finally:
+        _stop(server)
+    out["ratio_p50_everything"] = (out["with_map"]["everything"]["p50_ms"]
+                                   / out["without_map"]["everything"]["p50_ms"])
+    return out
+
+
 def _rss_kb(pid: int) -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -349,7 +422,12 @@ def main(argv=None) -> int:
     parser.add_argument("--sessions", type=int, default=5)
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "results.json"))
     parser.add_argument("--no-browser", action="store_true")
+    parser.add_argument("--map-only", action="store_true",
+                        help="only the design-map comparison (printed, not written)")
     args = parser.parse_args(argv)
+    if args.map_only:
+        print(json.dumps(bench_map(args.presses), indent=1))
+        return 0
 
     results = {"machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
                            "platform": platform.platform(),
@@ -359,6 +437,7 @@ def main(argv=None) -> int:
     results["matplotlib_redraw"] = bench_matplotlib(args.repeat)
     if not args.no_browser:
         results["browser"] = bench_browser(args.presses, args.loads, args.sessions)
+        results["design_map"] = bench_map(args.presses)
 
     core, mpl = results["core"], results["matplotlib_redraw"]
     rows = [
@@ -382,6 +461,11 @@ def main(argv=None) -> int:
         ratios["server_update_share_of_e2e"] = (results["server_update"]["p50_ms"]
                                                 / b["explorer"]["p50_ms"])
         ratios["server_live_share_of_e2e"] = b["server_live"]["p50_ms"] / b["explorer"]["p50_ms"]
+        m = results["design_map"]
+        rows += [("β key → painted, no map", m["without_map"]["everything"]),
+                 ("β key → plots painted, map shown", m["with_map"]["plots_and_headline"]),
+                 ("β key → map painted too", m["with_map"]["everything"])]
+        ratios["map_shown_over_hidden_p50"] = m["ratio_p50_everything"]
     results["ratios"] = ratios
     print(f"{'measurement':<50} {'p50 [ms]':>10} {'p95 [ms]':>10} {'n':>6}")
     for label, st in rows:

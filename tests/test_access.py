@@ -85,8 +85,10 @@ def test_a_desktop_keeps_two_plots_a_row(page, explorer_url):
     page.goto(explorer_url + "/")
     wait_for_render(page)
     page.wait_for_timeout(300)
-    ft, compliance = _plot_box(page, "plot_ft"), _plot_box(page, "plot_compliance")
-    assert abs(compliance["y"] - ft["y"]) < 2 and compliance["x"] > ft["x"] + ft["width"] - 2
+    # the design map beside plot (a), then (b) beside (c)
+    for left, right in (("plot_ft", "plot_map"), ("plot_compliance", "plot_loss")):
+        a, b = _plot_box(page, left), _plot_box(page, right)
+        assert abs(b["y"] - a["y"]) < 2 and b["x"] > a["x"] + a["width"] - 2, (left, right)
     assert "show" in page.locator("#sidebar").get_attribute("class").split()
 
 
@@ -141,8 +143,9 @@ def test_each_slider_costs_two_tab_stops(page, explorer_url):
         page.keyboard.press("Tab")
         stops += 1
         assert stops < 40, page.evaluate(active)
-    # the header (toggle, title), two a slider, one a box or menu, one a collapsed card.
-    assert stops == 2 + 2 * len(SLIDERS) + len(SHOWN) + len(COLLAPSED) + 1
+    # the header (toggle, title), two a slider, one a box or menu, one a collapsed card (the
+    # ratings; the design map, tolerances and find-the-best cards).
+    assert stops == 2 + 2 * len(SLIDERS) + len(SHOWN) + len(COLLAPSED) + 3 + 1
     # From a slider's box: its handle (no arrow buttons between), then the next box.
     box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)
     box.focus()

@@ -1,0 +1,291 @@
+"""The explorer's design-space parts without a browser: map settings, the map's numbers and
+regions, the latest-wins jobs, sensitivities, tolerance and optimiser inputs."""
+
+import numpy as np
+import pytest
+
+from app.design_map import outline, runs
+from app.explorer import Explorer
+from app.find_best import FindBest, describe
+from app.jobs import Job
+from app.map_settings import (AXES, METRICS, MapSettings, compute_map, parse_range,
+                              resolution)
+from app.sensitivity import DEFAULT_TOLERANCES, sensitivity
+from app.tolerances import Tolerances
+from vibring_core import Design, optimise, sample, sweep
+from vibring_core.design_space import FREQUENCY_ERROR
+
+
+# -- map settings ------------------------------------------------------------------------------
+def test_map_defaults_are_kappa_by_alpha_on_peak_ft():
+    s = MapSettings()
+    assert (s.x, s.y, s.metric) == ("kappa", "alpha", "peak_ft_db")
+    assert s.x_range == Design.param["kappa"].softbounds and s.query() == {}
+    assert set(METRICS) >= {"peak_ft_db", "ft_reduction_db", FREQUENCY_ERROR,
+                            "peak_ring_loss_factor", "peak_power_mean_w",
+                            "peak_stack_voltage_v", "verdict"}
+    assert {"kappa", "alpha", "beta", "link_angle", "f_nb", "k_b", "eta_b",
+            "capacitance"} <= set(AXES)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("0.3", r"map range of kappa must be LOW:HIGH \(e.g. 0.05:0.99\); got '0.3'"),
+    ("a:0.9", r"map range of kappa: must be a number; got 'a'"),
+    ("0.9:0.3", r"map range of kappa must lie in \[0.001, 0.999\] - with LOW < HIGH; got "
+                r"'0.9:0.3'"),
+    ("0.3:1.5", r"must lie in \[0.001, 0.999\]"),
+    ("nan:0.5", r"must lie in"),
+])
+def test_a_bad_map_range_is_refused_with_its_range(text, message):
+    with pytest.raises(ValueError, match=message):
+        parse_range("kappa", text)
+
+
+def test_map_ranges_are_in_display_units():
+    assert parse_range("k_b", "50:200") == (50e6, 200e6)
+    s = MapSettings()
+    assert s.change(x="k_b", x_range="50:200") == {}
+    assert s.x_range == (50e6, 200e6) and s.query()["map_xr"] == "50:200"
+
+
+def test_map_settings_refuse_bad_values_and_keep_the_rest():
+    s = MapSettings()
+    errors = s.change(x="points", metric="<b>x</b>", y_range="0:0.5")
+    assert set(errors) == {"x", "metric"}
+    assert "map x axis must be one of" in errors["x"] and "got 'points'" in errors["x"]
+    assert "map metric must be one of" in errors["metric"]
+    assert (s.x, s.metric, s.y_range) == ("kappa", "peak_ft_db", (0.0, 0.5))
+    errors = s.change(y="kappa")
+    assert errors == {"y": "the map's x and y axes must differ; got kappa for both"}
+    assert s.y == "alpha"
+
+
+def test_map_settings_round_trip_through_the_link():
+    s = MapSettings()
+    s.change(x="beta", y="eta_b", metric="verdict", x_range="0.5:0.9")
+    query = s.query()
+    assert query == {"map_x": "beta", "map_y": "eta_b", "map_metric": "verdict",
+                     "map_xr": "0.5:0.9"}
+    t = MapSettings()
+    assert t.from_query({k: [v.encode()] for k, v in query.items()}) == {}
+    assert t.key() == s.key()
+    bad = MapSettings().from_query({"map_x": "kappa", "map_y": "kappa"})
+    assert bad == {"y": "Link value map_y: the map's x and y axes must differ; got kappa for "
+                        "both; kept the default."}
+
+
+# -- the map's numbers ----------------------------------------------------------------------
+def test_the_map_is_the_batched_sweep_transposed_as_an_image():
+    design = Design(eta_b=0.02)
+    data = compute_map(design, MapSettings(), n=12)
+    sw = sweep(design, kappa=np.linspace(0.05, 0.99, 12), alpha=np.linspace(0.0, 0.6, 12))
+    np.testing.assert_array_equal(data.values, sw.metrics["peak_ft_db"].T)
+    np.testing.assert_array_equal(data.verdict, sw.metrics["verdict"].T)
+    assert data.batched and data.note == "12×12 designs"
+
+
+def test_map_metrics_in_display_units_and_blank_where_undefined():
+    s = MapSettings()
+    s.change(metric="peak_power_mean_w")
+    power = compute_map(Design(), s, n=4)
+    ref = sweep(Design(), kappa=np.linspace(0.05, 0.99, 4), alpha=np.linspace(0, 0.6, 4))
+    np.testing.assert_allclose(power.values, ref.metrics["peak_power_mean_w"].T * 1e3)
+    s.change(metric="peak_stack_voltage_v")
+    voltage = compute_map(Design(), s, n=4)
+    assert np.isnan(voltage.values).all() and "needs the stack capacitance C" in voltage.note
+
+
+def test_other_circuits_map_coarser_and_say_so():
+    resonant = Design(capacitance=1.6e-6, shunt="resonant")
+    assert resolution(Design()) == 64 and resolution(resonant) == 16
+    assert resolution(resonant.copy(shunt_tuning="optimal")) == 8
+    data = compute_map(resonant, MapSettings(), n=3)
+    assert not data.batched and "each tuned on its own (resonant, rule)" in data.note
+    one = sample(resonant, kappa=[data.x[1]], alpha=[data.y[2]])
+    assert data.values[2, 1] == pytest.approx(one.metrics["peak_ft_db"][0], rel=1e-12)
+
+
+def test_region_rectangles_and_outline_follow_the_cells():
+    mask = np.array([[True, True, False], [False, True, True]])
+    xs, ys = np.array([0.0, 1.0, 2.0]), np.array([0.0, 10.0])
+    rects = runs(mask, xs, ys)
+    assert rects == {"left": [-0.5, 0.5], "right": [1.5, 2.5], "bottom": [-5.0, 5.0],
+                     "top": [5.0, 15.0]}
+    seg_x, seg_y = outline(mask, xs, ys)
+    # 4 cells: the boundary of the staircase has 10 unit edges
+    assert len(seg_x) == len(seg_y) == 10
+    assert outline(np.zeros((2, 3), dtype=bool), xs, ys) == ([], [])
+
+
+# -- jobs ----------------------------------------------------------------------------------
+class _Session:
+    """A document stand-in whose next-tick callbacks the test runs by hand."""
+
+    session_context = object()
+
+    def __init__(self):
+        self.callbacks = []
+
+    def add_next_tick_callback(self, fn):
+        self.callbacks.append(fn)
+
+    def run(self):
+        while self.callbacks:
+            self.callbacks.pop(0)()
+
+
+def test_a_fast_job_draws_only_the_newest_request():
+    drawn, doc = [], _Session()
+    job = Job(lambda key, result: drawn.append(result), lambda key, exc: None)
+    job.request("a", lambda: "A", doc=doc)
+    job.request("b", lambda: "B", doc=doc)  # before the tick: replaces a
+    doc.run()
+    assert drawn == ["B"] and job.done_key == "b" and not job.running
+    job.request("b", lambda: "again", doc=doc)  # shown already: nothing to do
+    doc.run()
+    assert drawn == ["B"]
+
+
+def test_a_slow_job_runs_on_a_worker_and_drops_a_stale_result():
+    import threading
+
+    drawn, doc, gate = [], _Session(), threading.Event()
+    busy = []
+    job = Job(lambda key, result: drawn.append(result), lambda key, exc: None, busy.append)
+    job.request("a", lambda: (gate.wait(5), "A")[1], slow=True, doc=doc)
+    job.request("b", lambda: "B", slow=True, doc=doc)  # waits for a
+    gate.set()
+    for _ in range(200):
+        doc.run()
+        if not job.running:
+            break
+        threading.Event().wait(0.01)
+    assert drawn == ["B"] and busy == [True, False]
+
+
+def test_a_job_reports_a_value_error_and_forgets_the_key():
+    failed = []
+    job = Job(lambda key, result: None, lambda key, exc: failed.append(str(exc)))
+
+    def bad():
+        raise ValueError("f_min must be less than f_max")
+
+    job.request("k", bad)
+    assert failed == ["f_min must be less than f_max"] and job.done_key is None
+
+
+# -- sensitivity ----------------------------------------------------------------------------
+def test_sensitivity_is_each_input_moved_alone_largest_first():
+    design = Design()
+    result = sensitivity(design)
+    magnitudes = np.maximum(np.abs(result.low), np.abs(result.high))
+    assert list(magnitudes) == sorted(magnitudes, reverse=True)
+    i = result.names.index("beta")
+    moved = sample(design, beta=[0.8 * 0.98, 0.8 * 1.02]).metrics["peak_ft_db"]
+    assert result.low[i] == pytest.approx(moved[0] - result.nominal, abs=1e-9)
+    assert result.high[i] == pytest.approx(moved[1] - result.nominal, abs=1e-9)
+    assert result.labels[i] == "β ±2 %"
+    assert "capacitance" not in result.names  # none given
+    assert set(result.names) == set(DEFAULT_TOLERANCES) - {"capacitance"}
+    wider = sensitivity(design, {"beta": (0.05, "relative")})
+    j = wider.names.index("beta")
+    assert abs(wider.high[j]) > abs(result.high[i]) and wider.labels[j] == "β ±5 %"
+
+
+# -- tolerance and optimiser inputs -------------------------------------------------------------
+@pytest.fixture
+def tolerances():
+    t = Tolerances(on_result=lambda result: None)
+    t.widths["capacitance"].value = 5.0
+    return t
+
+
+@pytest.mark.parametrize("widget, value, message", [
+    ("width", 150.0, r"spread of capacitance must be in \[0, 100\] %; got 150"),
+    ("samples", 5, r"builds must be an integer in \[10, 100000\]; got 5"),
+    ("seed", -1, r"seed must be an integer in \[0, 2147483647\]; got -1"),
+    ("target", "abc", r"peak-FT target must be a number; got 'abc'"),
+    ("target", "inf", r"peak-FT target must be in \[-200, 200\] dB; got 'inf'"),
+    ("none", None, r"set at least one spread above 0 %"),
+])
+def test_tolerance_inputs_are_validated(tolerances, widget, value, message):
+    if widget == "width":
+        tolerances.widths["capacitance"].param.update(end=None)
+        tolerances.widths["capacitance"].value = value
+    elif widget == "none":
+        tolerances.widths["capacitance"].value = 0.0
+    elif widget == "target":
+        tolerances.target.value = value
+    else:
+        w = tolerances.samples if widget == "samples" else tolerances.seed
+        w.param.update(start=None)
+        w.value = value
+    with pytest.raises(ValueError, match=message):
+        tolerances.read()
+
+
+def test_tolerance_request_is_the_widgets(tolerances):
+    tolerances.kinds["kappa"].value = "uniform"
+    tolerances.widths["kappa"].value = 2.0
+    tolerances.target.value = " 21.5 "
+    r = tolerances.read()
+    assert r.spreads == (("kappa", ("uniform", 0.02)), ("capacitance", ("normal", 0.05)))
+    assert (r.n, r.seed, r.target_db) == (1000, 0, 21.5)
+
+
+@pytest.mark.parametrize("free, objective, limit, message", [
+    ([], "least peak FT", "", r"free inputs: choose at least one"),
+    (["kappa"], "most power at a peak-FT limit", "", r"peak-FT limit: give one in dB"),
+    (["kappa"], "least peak FT", "x", r"peak-FT limit must be a number; got 'x'"),
+    (["kappa"], "least peak FT", "1e9", r"peak-FT limit must be in \[-200, 200\] dB"),
+])
+def test_optimiser_inputs_are_validated(free, objective, limit, message):
+    best = FindBest(on_found=lambda result: None)
+    best.free.value, best.objective.value, best.limit.value = free, objective, limit
+    with pytest.raises(ValueError, match=message):
+        best.read()
+
+
+def test_the_optimum_is_loaded_named_and_described():
+    explorer = Explorer()
+    explorer.find_best.free.value = ["kappa", "beta"]
+    explorer.find_best.run(explorer.state.design)
+    result = explorer.find_best.result
+    assert result.feasible and list(explorer.state.named) == ["optimum"]
+    assert explorer.state.design.kappa == pytest.approx(result.design.kappa, rel=1e-9)
+    assert all(c.status in ("pass", "info") for c in explorer.state.checks)
+    text = describe(result)
+    assert text.startswith("Optimum: Peak FT ") and "designs evaluated" in text
+    direct = optimise(Design(), free=("kappa", "beta"))
+    assert result.value == pytest.approx(direct.value, abs=1e-9)
+    explorer.find_best.run(explorer.state.design)  # again: still one "optimum"
+    assert list(explorer.state.named) == ["optimum"]
+    assert "optimum" in explorer.design_map.view.others_source.data["label"]
+
+
+# -- the explorer ---------------------------------------------------------------------------------
+def test_a_click_on_the_map_moves_the_design_rounded_and_inside_the_map():
+    explorer = Explorer()
+    explorer.pick(0.512345678, -0.01)
+    assert (explorer.state.design.kappa, explorer.state.design.alpha) == (0.5123, 0.0)
+    assert explorer.design_map.view.design_source.data == {"x": [0.5123], "y": [0.0]}
+
+
+def test_the_map_recomputes_for_other_inputs_not_for_its_own_axes():
+    explorer = Explorer()
+    first = explorer.design_map.view.data
+    explorer._apply({"kappa": 0.6})
+    assert explorer.design_map.view.data is first  # only the marker moved
+    explorer._apply({"beta": 0.9})
+    again = explorer.design_map.view.data
+    assert again is not first and not np.array_equal(again.values, first.values)
+
+
+def test_a_link_can_hide_the_map():
+    s = MapSettings()
+    assert s.from_query({"map": "off"}) == {} and not s.shown and s.query() == {"map": "off"}
+    assert MapSettings().from_query({"map": "<b>"}) == {
+        "shown": "Link value map must be on or off; got '<b>'; kept the default."}
+    explorer = Explorer(query={"map": "off"})
+    assert not explorer.design_map.view.layout.visible
+    assert explorer.design_map.view.data is None  # nothing computed while hidden
