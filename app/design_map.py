@@ -8,6 +8,7 @@ One figure, built once; its sources are updated in place when the map or a marke
 from __future__ import annotations
 
 import html
+from types import SimpleNamespace
 
 import numpy as np
 import panel as pn
@@ -20,6 +21,7 @@ from bokeh.plotting import figure
 from vibring_core.design import Design
 
 from app import theme
+from app.internals import LiveHTML
 from app.map_settings import (VERDICT_LABELS, MapData, MapSettings, axis_label,
                               metric_label)
 
@@ -30,6 +32,12 @@ VERDICT_PALETTE = ("#9BD3B5", "#F5C96B", "#E8897C")
 WARN_VEIL = (255, 255, 255, 90)
 WARN_COLOUR = theme.ORANGE
 FAIL_HATCH = theme.BLACK
+#: Cells a side of the map shown while the design moves, and how long it must rest [ms]
+#: before the full map (:data:`~app.map_settings.RESOLUTION`) replaces it.
+PREVIEW_RESOLUTION = 32
+REFINE_MS = 250
+#: The colour scale is kept while the map's values span at least this share of it.
+KEEP_FRACTION = 0.9
 
 
 def _rgba(mask: np.ndarray, colour) -> np.ndarray:
@@ -57,26 +65,23 @@ def runs(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, list]:
     return out
 
 
-def outline(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[list, list]:
-    """The boundary of the cells where ``mask`` holds (rows along ``ys``), as line segments on
-    the cell edges: ``(xs_list, ys_list)`` for ``multi_line``."""
+def outline(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, np.ndarray]:
+    """The boundary of the cells where ``mask`` holds (rows along ``ys``): the cell edges
+    between a cell inside and one outside, as ``x0, y0, x1, y1`` arrays for ``segment``."""
     ny, nx = mask.shape
-    dx = (xs[-1] - xs[0]) / max(nx - 1, 1) if nx > 1 else 1.0
-    dy = (ys[-1] - ys[0]) / max(ny - 1, 1) if ny > 1 else 1.0
+    dx = (xs[-1] - xs[0]) / (nx - 1) if nx > 1 else 1.0
+    dy = (ys[-1] - ys[0]) / (ny - 1) if ny > 1 else 1.0
     x_edges = np.concatenate([[xs[0] - dx / 2], xs + dx / 2])
     y_edges = np.concatenate([[ys[0] - dy / 2], ys + dy / 2])
     padded = np.pad(mask, 1, constant_values=False)
-    seg_x, seg_y = [], []
-    # Vertical edges: between horizontally adjacent cells that differ.
-    vert = padded[1:-1, 1:] != padded[1:-1, :-1]  # (ny, nx + 1)
-    for j, i in zip(*np.nonzero(vert)):
-        seg_x.append([x_edges[i], x_edges[i]])
-        seg_y.append([y_edges[j], y_edges[j + 1]])
-    horiz = padded[1:, 1:-1] != padded[:-1, 1:-1]  # (ny + 1, nx)
-    for j, i in zip(*np.nonzero(horiz)):
-        seg_x.append([x_edges[i], x_edges[i + 1]])
-        seg_y.append([y_edges[j], y_edges[j]])
-    return seg_x, seg_y
+    # vertical edges between horizontally adjacent cells that differ: (ny, nx + 1)
+    j, i = np.nonzero(padded[1:-1, 1:] != padded[1:-1, :-1])
+    # horizontal edges between vertically adjacent cells that differ: (ny + 1, nx)
+    k, m = np.nonzero(padded[1:, 1:-1] != padded[:-1, 1:-1])
+    return {"x0": np.concatenate([x_edges[i], x_edges[m]]),
+            "y0": np.concatenate([y_edges[j], y_edges[k]]),
+            "x1": np.concatenate([x_edges[i], x_edges[m + 1]]),
+            "y1": np.concatenate([y_edges[j + 1], y_edges[k]])}
 
 
 class DesignMapView(pn.viewable.Viewer):
@@ -92,7 +97,8 @@ class DesignMapView(pn.viewable.Viewer):
         self.shade_source = ColumnDataSource(
             data={"image": [np.zeros((1, 1), dtype=np.uint32)], "x": [0.0], "y": [0.0],
                   "dw": [1.0], "dh": [1.0]}, name="source_map_fail")
-        self.outline_source = ColumnDataSource(data={"xs": [], "ys": []},
+        self.outline_source = ColumnDataSource(data={k: np.zeros(0) for k in
+                                                     ("x0", "y0", "x1", "y1")},
                                                name="source_map_warn")
         self.fail_source = ColumnDataSource(data={k: [] for k in ("left", "right", "bottom",
                                                                   "top")},
@@ -125,8 +131,8 @@ class DesignMapView(pn.viewable.Viewer):
                  source=self.fail_source, fill_color="white", fill_alpha=0.35, line_alpha=0.0,
                  hatch_pattern="/", hatch_color=FAIL_HATCH, hatch_alpha=0.55, hatch_scale=8,
                  hatch_weight=1.0)
-        fig.multi_line(xs="xs", ys="ys", source=self.outline_source, line_color=WARN_COLOUR,
-                       line_width=2.0)
+        fig.segment(x0="x0", y0="y0", x1="x1", y1="y1", source=self.outline_source,
+                    line_color=WARN_COLOUR, line_width=2.0)
         fig.scatter("x", "y", source=self.others_source, size=8, marker="diamond",
                     fill_color="white", line_color=theme.BLACK, line_width=1.2)
         fig.text("x", "y", text="label", source=self.others_source, text_font_size="10px",
@@ -143,9 +149,10 @@ class DesignMapView(pn.viewable.Viewer):
         fig.add_layout(self.colour_bar, "right")
         fig.on_event(Tap, self._tapped)
         self.figure = fig
-        self.caption = pn.pane.HTML("", name="map_caption", margin=(0, 10),
-                                    sizing_mode="stretch_width",
-                                    styles={"font-size": "12px", "color": "#444"})
+        # A fixed height: a new caption never moves the page's layout.
+        self.caption = LiveHTML("", name="map_caption", margin=(0, 10), height=48,
+                                sizing_mode="stretch_width",
+                                styles={"font-size": "12px", "color": "#444"})
         self.busy = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                            sizing_mode="stretch_width", margin=(0, 10),
                                            css_classes=["vr-map-busy"])
@@ -155,6 +162,7 @@ class DesignMapView(pn.viewable.Viewer):
                                  margin=0, name="design_map")
         self._axes_shown = None
         self._metric_shown = None
+        self.full_resolution = 0  # the resolution of the design's full map (set by DesignMap)
         self.data: MapData | None = None
 
     # -- drawing ----------------------------------------------------------------------
@@ -170,11 +178,23 @@ class DesignMapView(pn.viewable.Viewer):
         dx = (xs[-1] - xs[0]) / (nx - 1)
         dy = (ys[-1] - ys[0]) / (ny - 1)
         frame = dict(x=[xs[0] - dx / 2], y=[ys[0] - dy / 2], dw=[dx * nx], dh=[dy * ny])
-        self.image_source.data = {"image": [data.values.astype(np.float32)], **frame}
-        self.shade_source.data = {"image": [_rgba(data.verdict == 1, WARN_VEIL)], **frame}
-        self.fail_source.data = runs(data.verdict == 2, xs, ys)
-        seg_x, seg_y = outline(data.verdict >= 1, xs, ys)
-        self.outline_source.data = {"xs": seg_x, "ys": seg_y}
+        image = [data.values.astype(np.float32)]
+        # "final" once the map is the full one (tests and snapshots wait for it)
+        tags = ["preview"] if data.values.shape[0] < self.full_resolution else ["final"]
+        if self.image_source.tags != tags:
+            self.image_source.tags = tags
+        if {k: list(self.image_source.data[k]) for k in frame} == frame:
+            self.image_source.data.update(image=image)  # the same cells: only the values go
+        else:
+            self.image_source.data = {"image": image, **frame}
+        old = self.data
+        # The regions are sent again only when they changed (a small step of β usually moves
+        # the metric's colours, not where the checks pass).
+        if (old is None or not np.array_equal(old.verdict, data.verdict)
+                or not (np.array_equal(old.x, data.x) and np.array_equal(old.y, data.y))):
+            self.shade_source.data = {"image": [_rgba(data.verdict == 1, WARN_VEIL)], **frame}
+            self.fail_source.data = runs(data.verdict == 2, xs, ys)
+            self.outline_source.data = outline(data.verdict >= 1, xs, ys)
         axes = (s.x, s.y, tuple(s.x_range), tuple(s.y_range))
         if axes != self._axes_shown:
             self.figure.x_range.update(start=xs[0] - dx / 2, end=xs[-1] + dx / 2)
@@ -184,12 +204,14 @@ class DesignMapView(pn.viewable.Viewer):
             self._axes_shown = axes
         self._colour(data)
         self.data = data
-        self.caption.object = (
-            f"<b>{np.mean(data.verdict == 0):.0%}</b> sound (clear) · "
-            f"<b>{np.mean(data.verdict == 1):.0%}</b> with warnings (veiled, "
+        caption = (
+            f"<b>{np.mean(data.verdict == 0):.0%}</b> sound · "
+            f"<b>{np.mean(data.verdict == 1):.0%}</b> warnings (veiled, "
             f"<span style='color:{WARN_COLOUR}'>■</span> edge) · "
             f"<b>{np.mean(data.verdict == 2):.0%}</b> not sound (hatched) · "
-            f"{html.escape(data.note)} · click to move the design")
+            f"{html.escape(data.note)} · click: move the design there")
+        if self.caption.object != caption:
+            self.caption.object = caption
 
     def _colour(self, data: MapData) -> None:
         if data.metric == "verdict":
@@ -206,7 +228,13 @@ class DesignMapView(pn.viewable.Viewer):
             low, high = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
             if not high > low:
                 low, high = low - 0.5, high + 0.5
-            self.mapper.update(low=low, high=high)
+            # The colour scale stays while the values fill most of it (a small step leaves
+            # the colour bar still: nothing to send, nothing to lay out again).
+            old_low, old_high = self.mapper.low, self.mapper.high
+            keep = (self._metric_shown == data.metric and old_low <= low and high <= old_high
+                    and (high - low) >= KEEP_FRACTION * (old_high - old_low))
+            if not keep:
+                self.mapper.update(low=low, high=high)
         if self._metric_shown != data.metric:
             self.colour_bar.title = metric_label(data.metric)
             self.hover.tooltips = [(axis_label(self.settings.x), "$x{0.000[00]}"),
@@ -289,6 +317,8 @@ class DesignMap(pn.viewable.Viewer):
                             margin=(4, 2))
         self._design = None
         self._others: dict = {}
+        self._refine_timer = None
+        self._refining = None  # the key whose full map waits for the design to rest
         self.on_settings = None  # the explorer's hook: the URL follows the settings
 
     # -- settings ---------------------------------------------------------------------
@@ -332,7 +362,7 @@ class DesignMap(pn.viewable.Viewer):
     # -- following the design ---------------------------------------------------------
     def follow(self, design: Design, others: dict[str, Design]) -> None:
         """Move the markers now; recompute the map when anything but its two axes changed."""
-        from app.map_settings import compute_map, resolution
+        from app.map_settings import RESOLUTION, compute_map, resolution
 
         self._design, self._others = design, others
         if not self.settings.shown:
@@ -341,14 +371,47 @@ class DesignMap(pn.viewable.Viewer):
         s = self.settings
         inputs = {k: v for k, v in design.inputs().items() if k not in (s.x, s.y)}
         key = (s.key(), tuple(inputs.items()))
-        if key == self.job.wanted:  # shown, or being computed
+        if key in (self.job.wanted, self.job.done_key, self._refining):
+            return  # shown, being computed, or its refinement is on its way
+        # Plain values to the worker (it builds its own Design): the session's thread only
+        # reads the inputs.
+        values = design.inputs()
+        settings = SimpleNamespace(x=s.x, y=s.y, metric=s.metric, x_range=tuple(s.x_range),
+                                   y_range=tuple(s.y_range))
+        cls = type(design)
+        doc = pn.state.curdoc
+        live = doc is not None and doc.session_context is not None
+        batched = resolution(design) == RESOLUTION
+        self.view.full_resolution = resolution(design)
+        if not (live and batched) or (batched and self.view.data is None):
+            # Design by design (a worker thread, with progress), or no session: at once; the
+            # first batched map of a session goes with the page.
+            self.job.request(key, lambda: compute_map(cls(**values), settings),
+                             slow=not batched, inline=batched, doc=doc)
             return
-        frozen = design.copy()
-        settings = MapSettings(**{k: getattr(s, k) for k in ("x", "y", "metric", "x_range",
-                                                               "y_range")})
-        slow = resolution(frozen) < 64
-        self.job.request(key, lambda: compute_map(frozen, settings), slow=slow,
-                         doc=pn.state.curdoc)
+        # While the design moves: a 32×32 preview on the batched path (~6 ms), sent with the
+        # plots' update in the same patch and paint; once it rests for REFINE_MS, the 64×64
+        # map from a worker thread.
+        self.job.request(("preview", key),
+                         lambda: compute_map(cls(**values), settings, n=PREVIEW_RESOLUTION),
+                         inline=True, doc=doc)
+        self._refine_later(doc, key, lambda: compute_map(cls(**values), settings))
+
+    def _refine_later(self, doc, key, fn) -> None:
+        if self._refine_timer is not None:
+            try:
+                doc.remove_timeout_callback(self._refine_timer)
+            except ValueError:  # it ran already
+                pass
+        self._refining = key
+
+        def refine():
+            self._refine_timer = None
+            if self._refining == key:
+                self._refining = None
+                self.job.request(key, fn, slow=True, doc=doc)
+
+        self._refine_timer = doc.add_timeout_callback(refine, REFINE_MS)
 
     def _computed(self, key, data: MapData) -> None:
         with pn.io.hold():

@@ -86,6 +86,8 @@ def wait_for_render(page, timeout_ms: int = 30_000) -> None:
         timeout=timeout_ms)
     # The design map is computed after the first paint (a next-tick job): wait for its image.
     page.wait_for_function(
-        "() => { const m = Bokeh.documents[0].get_model_by_name('source_map');"
-        " return m === null || m.data.dw[0] !== 1 }", timeout=timeout_ms)
+        "() => { const d = Bokeh.documents[0], m = d.get_model_by_name('source_map'),"
+        " box = d.get_model_by_name('design_map');"
+        " return m === null || m.tags.includes('final') || (box !== null && !box.visible) }",
+        timeout=timeout_ms)
     page.wait_for_timeout(400)  # one paint after the last layout

@@ -33,6 +33,10 @@ def pool() -> ThreadPoolExecutor:
         return _pool
 
 
+#: Slow work shows progress once it has run this long [ms].
+BUSY_AFTER_MS = 300
+
+
 class Job:
     """One kind of background work of one session.
 
@@ -44,7 +48,9 @@ class Job:
     fail : callable
         ``fail(key, exc)`` with a ``ValueError`` the work raised (shown beside its control).
     busy : callable, optional
-        ``busy(True/False)`` when slow work starts and when the last request is done.
+        ``busy(True)`` once slow work has run for :data:`BUSY_AFTER_MS` (a progress bar for
+        work a user waits for, no flicker for a 30 ms map), ``busy(False)`` when the last
+        request is done.
     """
 
     def __init__(self, apply, fail, busy=None):
@@ -52,13 +58,16 @@ class Job:
         self._pending = None  # (key, fn, slow)
         self._running = False
         self._busy_on = False
+        self._busy_token = None
         self.done_key = None
         self.wanted = None  # the newest key asked for: only its result is drawn
         #: Seconds the last piece of work took.
         self.seconds = 0.0
 
-    def request(self, key, fn, slow: bool = False, doc=None) -> None:
-        """Compute ``fn()`` for ``key`` unless it is the key already shown or being computed."""
+    def request(self, key, fn, slow: bool = False, doc=None, inline: bool = False) -> None:
+        """Compute ``fn()`` for ``key`` unless it is the key already shown or being computed:
+        ``inline`` at once (its result goes out with the caller's update), ``slow`` on a
+        worker thread, else at the session's next tick."""
         self.wanted = key
         if key == self.done_key:  # shown already (a result still running will be dropped)
             self._pending = None
@@ -66,7 +75,7 @@ class Job:
         self._pending = (key, fn, slow)
         if self._running:
             return
-        if doc is None or doc.session_context is None:
+        if inline or doc is None or doc.session_context is None:
             self._run_now()
             return
         self._running = True
@@ -115,9 +124,18 @@ class Job:
     def _start_slow(self, doc) -> None:
         key, fn, _ = self._pending
         self._pending = None
-        if self._busy is not None and not self._busy_on:
+        if self._busy is not None and not self._busy_on and self._running:
             self._busy_on = True
-            self._busy(True)
+            token = self._busy_token = object()
+
+            def show():
+                if self._busy_on and self._busy_token is token:
+                    self._busy(True)
+
+            try:
+                doc.add_timeout_callback(show, BUSY_AFTER_MS)
+            except Exception:  # a document without timeouts (a test's stand-in): at once
+                show()
         future = pool().submit(self._call, fn)
 
         def back(done):
@@ -146,6 +164,7 @@ class Job:
         self._running = False
         if self._busy_on:
             self._busy_on = False
+            self._busy_token = None
             self._busy(False)
 
     @property

@@ -251,9 +251,23 @@ MAP_JS = """
 """
 
 
+#: β key → the full (64×64) map painted: it follows once the design has rested 250 ms.
+FINAL_MAP_JS = """
+() => { window.__final = new Promise(resolve => {
+  const map = Bokeh.documents[0].get_model_by_name("source_map");
+  let t0 = null;
+  window.addEventListener("keydown", () => { t0 = performance.now(); }, {capture: true, once: true});
+  const seen = () => { if (t0 !== null && map.tags.includes("final") && map.data.image[0].shape[0] === 64)
+    requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0))); };
+  map.properties.data.change.connect(seen);
+}); }
+"""
+
+
 def bench_map(presses: int) -> dict:
     """β key → painted, with the design map hidden (``?map=off``) and shown (it is recomputed
-    on every β step: β is not one of its axes), in one server, one browser, side by side."""
+    on every β step: β is not one of its axes), in one server, one browser, side by side; and
+    β key → the full 64×64 map painted once the design rests."""
     from playwright.sync_api import sync_playwright
 
     from app.controls import label
@@ -284,6 +298,14 @@ def bench_map(presses: int) -> dict:
                         plots.append(value["plots"] / 1e3)
                         everything.append(value.get("all", value["plots"]) / 1e3)
                 out[name] = {"plots_and_headline": stats(plots), "everything": stats(everything)}
+                if name == "with_map":
+                    final = []
+                    for n in range(10):
+                        page.evaluate(FINAL_MAP_JS)
+                        page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
+                        final.append(page.evaluate("() => window.__final") / 1e3)
+                        page.wait_for_timeout(100)
+                    out[name]["full_map_after_rest"] = stats(final)
                 ctx.close()
             browser.close()
     finally:
@@ -464,7 +486,9 @@ def main(argv=None) -> int:
         m = results["design_map"]
         rows += [("β key → painted, no map", m["without_map"]["everything"]),
                  ("β key → plots painted, map shown", m["with_map"]["plots_and_headline"]),
-                 ("β key → map painted too", m["with_map"]["everything"])]
+                 ("β key → map (32×32 preview) painted too", m["with_map"]["everything"]),
+                 ("β key → 64×64 map painted (after 250 ms rest)",
+                  m["with_map"]["full_map_after_rest"])]
         ratios["map_shown_over_hidden_p50"] = m["ratio_p50_everything"]
     results["ratios"] = ratios
     print(f"{'measurement':<50} {'p50 [ms]':>10} {'p95 [ms]':>10} {'n':>6}")

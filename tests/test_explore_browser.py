@@ -55,7 +55,7 @@ def test_the_map_renders_with_colour_bar_marker_and_regions(page, explorer_url):
     fails = page.evaluate("() => Bokeh.documents[0].get_model_by_name("
                           "'source_map_fail_cells').data.left.length")
     assert fails > 0  # κ below 0.35 fails the reduction check at α up to 0.6
-    caption = page.locator("text=click to move the design").first.inner_text()
+    caption = page.locator("text=click: move the design there").first.inner_text()
     assert "not sound (hatched)" in caption and "64×64" in caption
     assert page.console_errors == []
 
@@ -83,9 +83,12 @@ def test_moving_beta_recomputes_the_map(page, explorer_url):
     before = _map_image(page)
     assert set_box(page, "beta", 0.9)
     page.wait_for_function("() => location.search.includes('beta=0.9')", timeout=10_000)
+    # a 32×32 preview while it moves, then the full map once the design rests
     page.wait_for_function("""(first) => {
-      const im = Bokeh.documents[0].get_model_by_name('source_map').data.image[0];
-      return im[0] !== first }""", arg=float(before[0, 0]), timeout=10_000)
+      const m = Bokeh.documents[0].get_model_by_name('source_map');
+      const im = m.data.image[0];
+      return m.tags.includes('final') && im.shape[0] === 64 && im[0] !== first }""",
+                           arg=float(before[0, 0]), timeout=10_000)
     after = _map_image(page)
     expected = compute_map(Design(beta=0.9), MapSettings())
     np.testing.assert_allclose(after, expected.values, rtol=1e-6)

@@ -111,10 +111,15 @@ def test_region_rectangles_and_outline_follow_the_cells():
     rects = runs(mask, xs, ys)
     assert rects == {"left": [-0.5, 0.5], "right": [1.5, 2.5], "bottom": [-5.0, 5.0],
                      "top": [5.0, 15.0]}
-    seg_x, seg_y = outline(mask, xs, ys)
-    # 4 cells: the boundary of the staircase has 10 unit edges
-    assert len(seg_x) == len(seg_y) == 10
-    assert outline(np.zeros((2, 3), dtype=bool), xs, ys) == ([], [])
+    edges = outline(mask, xs, ys)
+    # 4 cells: the boundary of the staircase has 10 cell edges, each one cell long
+    assert all(v.size == 10 for v in edges.values())
+    lengths = np.hypot(edges["x1"] - edges["x0"], (edges["y1"] - edges["y0"]) / 10.0)
+    np.testing.assert_allclose(lengths, 1.0)
+    # the left edge of the first cell, and the top edge of the last
+    segments = set(zip(edges["x0"], edges["y0"], edges["x1"], edges["y1"]))
+    assert (-0.5, -5.0, -0.5, 5.0) in segments and (1.5, 15.0, 2.5, 15.0) in segments
+    assert all(v.size == 0 for v in outline(np.zeros((2, 3), dtype=bool), xs, ys).values())
 
 
 # -- jobs ----------------------------------------------------------------------------------

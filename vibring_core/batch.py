@@ -49,14 +49,25 @@ def coarse_samples(denominator, scale, f_min, f_max, points: int = BATCH_COARSE_
     """The log grid of every design over its band, ``u`` on it and ``|D(u)|²`` there (shared by
     the ratios with the same denominator)."""
     t = np.linspace(0.0, 1.0, points)
-    log_lo, log_hi = np.log(f_min), np.log(f_max)
-    grid = np.exp(log_lo[:, None] + (log_hi - log_lo)[:, None] * t)
-    grid[:, 0], grid[:, -1] = f_min, f_max
+    n = scale.shape[0]
+    if n > 1 and np.all(f_min == f_min[0]) and np.all(f_max == f_max[0]):
+        # One band for every design (a map, a sweep of anything but the band): one grid.
+        row = np.exp(np.log(f_min[0]) + (np.log(f_max[0]) - np.log(f_min[0])) * t)
+        row[0], row[-1] = f_min[0], f_max[0]
+        grid = np.broadcast_to(row, (n, points))
+    else:
+        log_lo, log_hi = np.log(f_min), np.log(f_max)
+        grid = np.exp(log_lo[:, None] + (log_hi - log_lo)[:, None] * t)
+        grid[:, 0], grid[:, -1] = f_min, f_max
     u = scale[:, None] * grid
-    d = 0.0
+    # |D(u)|² with the real and imaginary parts of the coefficients apart (u is real): two
+    # real Horner schemes instead of a complex one.
+    re = im = 0.0
     for c in reversed(denominator):
-        d = d * u + c[:, None]
-    return grid, u, d.real * d.real + d.imag * d.imag
+        c = np.asarray(c)
+        re = re * u + c.real[:, None]
+        im = im * u + c.imag[:, None]
+    return grid, u, re * re + im * im
 
 
 def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
