@@ -21,6 +21,7 @@ from bokeh.plotting import figure
 from vibring_core.design import Design
 
 from app import theme
+from app.cards import lazy_card
 from app.internals import LiveHTML
 from app.map_settings import (VERDICT_LABELS, MapData, MapSettings, axis_label,
                               metric_label)
@@ -312,12 +313,12 @@ class DesignMap(pn.viewable.Viewer):
                                     sizing_mode="stretch_width", name="map_message")
         for name, w in self.widgets.items():
             w.param.watch(lambda event, name=name: self._widget(name, event.new), "value")
-        self.card = pn.Card(*self.widgets.values(), self.message, title="Design map",
-                            collapsible=True, collapsed=True, sizing_mode="stretch_width",
-                            margin=(4, 2))
+        self.card = lazy_card("Design map", [*self.widgets.values(), self.message])
         self._design = None
         self._others: dict = {}
-        self._refine_timer = None
+        from app.jobs import AfterRest
+
+        self._rest = AfterRest(REFINE_MS)
         self._refining = None  # the key whose full map waits for the design to rest
         self.on_settings = None  # the explorer's hook: the URL follows the settings
 
@@ -398,20 +399,14 @@ class DesignMap(pn.viewable.Viewer):
         self._refine_later(doc, key, lambda: compute_map(cls(**values), settings))
 
     def _refine_later(self, doc, key, fn) -> None:
-        if self._refine_timer is not None:
-            try:
-                doc.remove_timeout_callback(self._refine_timer)
-            except ValueError:  # it ran already
-                pass
         self._refining = key
 
         def refine():
-            self._refine_timer = None
             if self._refining == key:
                 self._refining = None
                 self.job.request(key, fn, slow=True, doc=doc)
 
-        self._refine_timer = doc.add_timeout_callback(refine, REFINE_MS)
+        self._rest.call(doc, refine)
 
     def _computed(self, key, data: MapData) -> None:
         with pn.io.hold():

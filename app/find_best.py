@@ -15,6 +15,7 @@ from vibring_core import Design, optimise
 from vibring_core.checks import TITLES as CHECK_TITLES
 
 from app import theme
+from app.cards import lazy_card
 from app.jobs import Job
 from app.links import parse_number
 from app.map_settings import AXES, axis_label
@@ -73,13 +74,12 @@ class FindBest(pn.viewable.Viewer):
         self.result_text = pn.pane.HTML("", visible=False, margin=(2, 10),
                                         sizing_mode="stretch_width", name="best_result",
                                         styles={"font-size": "12px"})
-        self.card = pn.Card(
+        self.card = lazy_card("Find the best design", [
             pn.pane.HTML("Every check must pass (no failure, no warning); ranges are the "
                          "sliders'.", margin=(0, 10), styles={"font-size": "12px",
                                                               "color": "#444"}),
             self.free, self.objective, self.limit, self.run_button, self.progress,
-            self.message, self.result_text, title="Find the best design", collapsible=True,
-            collapsed=True, sizing_mode="stretch_width", margin=(4, 2))
+            self.message, self.result_text])
         self.job = Job(self._found, self._failed, self._busy)
         self.run_button.on_click(lambda event: self.run(self._design))
         self._design: Design | None = None

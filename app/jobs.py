@@ -170,3 +170,36 @@ class Job:
     @property
     def running(self) -> bool:
         return self._running
+
+
+#: How long the design must rest before work that need not follow every step runs [ms].
+REST_MS = 250
+
+
+class AfterRest:
+    """Run something once the design has rested :data:`REST_MS` (each new call restarts the
+    wait): work a drag need not pay for on every step. Without a session: at once."""
+
+    def __init__(self, ms: int = REST_MS):
+        self.ms = ms
+        self._handle = None
+
+    def call(self, doc, fn) -> None:
+        if doc is None or doc.session_context is None:
+            fn()
+            return
+        self.cancel(doc)
+
+        def run():
+            self._handle = None
+            fn()
+
+        self._handle = doc.add_timeout_callback(run, self.ms)
+
+    def cancel(self, doc) -> None:
+        if self._handle is not None:
+            try:
+                doc.remove_timeout_callback(self._handle)
+            except ValueError:  # it ran already
+                pass
+            self._handle = None

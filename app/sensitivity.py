@@ -123,25 +123,35 @@ class SensitivityView(pn.viewable.Viewer):
 
 
 class SensitivityPanel(pn.viewable.Viewer):
-    """The tornado chart, following the design (:class:`~app.jobs.Job`: at the next tick on
-    the batched path, on a worker thread design by design)."""
+    """The tornado chart, following the design once it rests (:class:`~app.jobs.AfterRest`:
+    an analysis view a drag need not pay for on every step), then at once on the batched path
+    or on a worker thread design by design."""
 
     def __init__(self, **params):
         super().__init__(**params)
-        from app.jobs import Job
+        from app.jobs import AfterRest, Job
 
         self.view = SensitivityView()
         self.job = Job(lambda key, result: self.view.draw(result), self._failed)
+        self.rest = AfterRest()
         self.tolerances: dict = {}
+        self._pending = None
 
     def follow(self, design: Design) -> None:
         key = (tuple(design.inputs().items()), tuple(sorted(self.tolerances.items())))
-        if key == self.job.wanted:
+        if key in (self.job.wanted, self._pending):
             return
-        frozen, tolerances = design.copy(), dict(self.tolerances)
+        self._pending = key
+        values, tolerances, cls = design.inputs(), dict(self.tolerances), type(design)
         slow = not (design.shunt == "resistive" and design.shunt_tuning == "rule")
-        self.job.request(key, lambda: sensitivity(frozen, tolerances), slow=slow,
-                         doc=pn.state.curdoc)
+        doc = pn.state.curdoc
+
+        def run():
+            self._pending = None
+            self.job.request(key, lambda: sensitivity(cls(**values), tolerances), slow=slow,
+                             inline=not slow, doc=doc)
+
+        self.rest.call(doc, run)
 
     def _failed(self, key, exc) -> None:
         self.view.figure.title.text = f"Sensitivity: not available here ({exc})"[:120]

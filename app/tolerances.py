@@ -19,6 +19,7 @@ from vibring_core import Design, tolerance
 from vibring_core.shunt import SHUNTS
 
 from app import theme
+from app.cards import lazy_card
 from app.internals import LiveHTML
 from app.jobs import Job
 
@@ -142,13 +143,12 @@ class Tolerances(pn.viewable.Viewer):
                                     sizing_mode="stretch_width", name="tolerance_message")
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
-        self.card = pn.Card(
+        self.card = lazy_card("Tolerances", [
             pn.pane.HTML("Spread per part, relative: σ for normal, half-range for uniform "
                          "[%]. The design is built once; each build scatters.",
                          margin=(0, 10), styles={"font-size": "12px", "color": "#444"}),
             *rows, self.samples, self.seed, self.target, self.show, self.compare_button,
-            self.progress, self.message, title="Tolerances", collapsible=True,
-            collapsed=True, sizing_mode="stretch_width", margin=(4, 2))
+            self.progress, self.message])
         own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
         self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), visible=False, **own)
         self.comparison = LiveHTML("", name="tolerance_comparison", margin=(4, 10),

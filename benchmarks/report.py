@@ -35,6 +35,18 @@ def tables(r: dict) -> str:
     load = b["first_load"]
     out.append(f"| first page load (navigation → all five plots drawn) | "
                f"{load['p50_ms'] / 1000:.1f} s | {load['p95_ms'] / 1000:.1f} s |")
+    if "design_map" in r:
+        dm = r["design_map"]
+        for label, st in (
+                ("β arrow key → plots and headline painted, design map hidden (`?map=off`)",
+                 dm["without_map"]["everything"]),
+                ("β arrow key → plots painted, design map shown", dm["with_map"]
+                 ["plots_and_headline"]),
+                ("β arrow key → plots and the recomputed map (32×32 while moving) painted",
+                 dm["with_map"]["everything"]),
+                ("β arrow key → the 64×64 map painted (the design rests 250 ms first)",
+                 dm["with_map"]["full_map_after_rest"])):
+            out.append(f"| {label} | {st['p50_ms']:.0f} ms | {st['p95_ms']:.0f} ms |")
     out += ["", "| ratio | measured | target |", "| --- | ---: | ---: |"]
 
     def verdict(ok):
@@ -54,6 +66,17 @@ def tables(r: dict) -> str:
         f"≤ 150 ms — {verdict(b['explorer']['p95_ms'] <= 150)} |",
         f"| server-side update / end-to-end p50 | {q['server_update_share_of_e2e']:.2f} in "
         f"process, {q['server_live_share_of_e2e']:.2f} live | a small fraction |",
+    ]
+    if "design_map" in r:
+        dm = r["design_map"]["with_map"]["everything"]
+        out += [
+            f"| map shown / hidden, β key → painted, p50 | "
+            f"{q['map_shown_over_hidden_p50']:.2f} | ≤ 1.3 — "
+            f"{verdict(q['map_shown_over_hidden_p50'] <= 1.3)} |",
+            f"| map shown, β key → painted, p95 | {dm['p95_ms']:.0f} ms | ≤ 200 ms — "
+            f"{verdict(dm['p95_ms'] <= 200)} |",
+        ]
+    out += [
         "",
         f"Websocket bytes per κ step: {b['explorer']['bytes_per_update_p50'] / 1000:.0f} kB "
         f"(floor {b['floor']['bytes_per_update_p50'] / 1000:.0f} kB). Server memory: "
