@@ -370,7 +370,8 @@ def _cmd_serve(args) -> int:
         origins = [o.strip() for o in os.environ["VIBRING_ALLOWED_ORIGIN"].split(",")
                    if o.strip()]
     serve(port=args.port, address=args.address, allow_websocket_origin=origins,
-          num_procs=args.num_procs, **public_options(args))
+          num_procs=args.num_procs, max_sessions=args.max_sessions,
+          max_builds_per_client=args.max_builds_per_client, **public_options(args))
     return 0
 
 
@@ -494,6 +495,12 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                     default=None, help="may be repeated; default $VIBRING_ALLOWED_ORIGIN "
                     "(comma-separated) or localhost and 127.0.0.1 on the port")
     sv.add_argument("--num-procs", type=_number(True), default=1)
+    room = sv.add_argument_group("a room of users (see README, A room full of users)")
+    room.add_argument("--max-sessions", type=_number(True), default=None,
+                      help="open sessions at most; beyond, a 'server busy' page that retries "
+                      "(default 100)")
+    room.add_argument("--max-builds-per-client", type=_number(True), default=None,
+                      help="pages one client address may open per 10 s (default 8)")
     public = sv.add_argument_group("a public deployment (see README, Serving in public)")
     public.add_argument("--session-ids", choices=("unsigned", "signed"), default="unsigned",
                         help="signed: session ids are signed with $BOKEH_SECRET_KEY, so only "

@@ -60,6 +60,8 @@ def served_explorer(port: int | None = None, **options):
     from app.server import make_server
 
     port = port or free_port()
+    # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
+    options.setdefault("max_builds_per_client", 10_000)
     server = make_server(port, threaded=True, **options)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
@@ -86,8 +88,9 @@ def wait_for_render(page, timeout_ms: int = 30_000) -> None:
         timeout=timeout_ms)
     # The design map is computed after the first paint (a next-tick job): wait for its image.
     page.wait_for_function(
-        "() => { const d = Bokeh.documents[0], m = d.get_model_by_name('source_map'),"
-        " box = d.get_model_by_name('design_map');"
-        " return m === null || m.tags.includes('final') || (box !== null && !box.visible) }",
+        "() => { const d = Bokeh.documents[0], m = d.get_model_by_name('source_map');"
+        " const boxes = [...d.all_models].filter(b => b.name === 'design_map');"
+        " return m === null || m.tags.includes('final') ||"
+        " (boxes.length > 0 && boxes.every(b => !b.visible)) }",
         timeout=timeout_ms)
     page.wait_for_timeout(400)  # one paint after the last layout

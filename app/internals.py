@@ -230,9 +230,16 @@ def check_doc_route() -> None:
         raise InternalChanged(f"the document route is served by {handler!r}, not Panel's")
 
 
-def install_request_limits() -> None:
-    """Serve the document route with a handler that refuses over-long links with 414 (no-op
-    on an untested Panel, or when already installed)."""
+#: ``admit(request) -> None | (status, html)``: who may have a page built (set by
+#: :func:`install_request_limits`; :func:`app.sessions.admit`).
+_admission = {"admit": None}
+
+
+def install_request_limits(admit=None) -> None:
+    """Serve the document route with a handler that refuses over-long links with 414 and,
+    when ``admit`` refuses a request, answers its status and page instead of building a
+    session (no-op on an untested Panel; installed once, ``admit`` replaced)."""
+    _admission["admit"] = admit
     if not _enabled("panel", "request limits"):
         return
     from bokeh.server.urls import per_app_patterns
@@ -251,6 +258,15 @@ def install_request_limits() -> None:
                 self.set_status(414)
                 self.set_header("Content-Type", "text/html; charset=utf-8")
                 self.finish(TOO_LONG_PAGE.format(reason=reason))
+                return None
+            admit = _admission["admit"]
+            refused = admit(self.request) if admit is not None else None
+            if refused is not None:
+                status, page = refused
+                self.set_status(status)
+                self.set_header("Retry-After", "5")
+                self.set_header("Content-Type", "text/html; charset=utf-8")
+                self.finish(page)
                 return None
             return super().prepare()
 

@@ -6,6 +6,7 @@ benchmarks and the tests all start the explorer through it.
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 
@@ -13,6 +14,15 @@ DEFAULT_PORT = 5006
 #: Largest websocket message a browser may send [bytes] (Bokeh's default: 20 MB). A page's own
 #: messages (a slider value, a range change) are well under 10 kB.
 WEBSOCKET_MAX_MESSAGE_BYTES = 1_000_000
+#: The server pings every open websocket this often [s] and closes one that has not answered
+#: within the timeout [s]: a frozen tab (socket open, not reading) loses its session instead
+#: of keeping it forever.
+PING_INTERVAL_S = 10
+PING_TIMEOUT_S = 30
+#: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and
+#: sessions are checked this often [ms].
+UNUSED_SESSION_LIFETIME_MS = 15_000
+CHECK_UNUSED_SESSIONS_MS = 5_000
 
 
 def resolve_port(port: int | None) -> int:
@@ -39,7 +49,8 @@ def default_origins(port: int, address: str) -> list[str]:
 
 def make_server(port: int, address: str = "127.0.0.1",
                 allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
-                threaded: bool = False, **options):
+                threaded: bool = False, max_sessions: int | None = None,
+                max_builds_per_client: int | None = None, **options):
     """The explorer's server at ``/`` (with ``/liveness``), not yet started.
 
     Parameters
@@ -56,6 +67,9 @@ def make_server(port: int, address: str = "127.0.0.1",
     threaded : bool
         Run in a background thread, already started (tests, snapshots); stop it with
         ``server.stop()``.
+    max_sessions, max_builds_per_client : int, optional
+        Admission limits (:mod:`app.sessions`; defaults there): beyond them a page view gets
+        a 503 "server busy" page that retries by itself.
     options
         Passed to :func:`panel.serve`.
     """
@@ -67,8 +81,22 @@ def make_server(port: int, address: str = "127.0.0.1",
     if num_procs < 1:
         raise ValueError(f"num_procs must be in [1, inf); got {num_procs}")
     origins = list(allow_websocket_origin or default_origins(port, address))
-    install_request_limits()
+    from app import sessions
+
+    for name, value in (("max_sessions", max_sessions),
+                        ("max_builds_per_client", max_builds_per_client)):
+        if value is not None and not int(value) >= 1:
+            raise ValueError(f"{name} must be in [1, inf); got {value}")
+    if max_sessions is not None:
+        sessions.MAX_SESSIONS = int(max_sessions)
+    if max_builds_per_client is not None:
+        sessions.MAX_BUILDS_PER_CLIENT = int(max_builds_per_client)
+    install_request_limits(admit=sessions.admit)
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
+    options.setdefault("websocket_ping_interval", PING_INTERVAL_S)
+    options.setdefault("websocket_ping_timeout", PING_TIMEOUT_S)
+    options.setdefault("unused_session_lifetime_milliseconds", UNUSED_SESSION_LIFETIME_MS)
+    options.setdefault("check_unused_sessions_milliseconds", CHECK_UNUSED_SESSIONS_MS)
     # Tornado closes the connection without an answer when the request head exceeds this;
     # up to it, an over-long link gets the explorer's clean 414 page.
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
@@ -90,6 +118,12 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
+    # Sessions opened and closed, with their count, and refused pages: an operator sees a room.
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+    for name in ("vibring.sessions", "vibring.explorer"):
+        logging.getLogger(name).addHandler(handler)
+        logging.getLogger(name).setLevel(logging.INFO)
     print(f"vibring explorer on http://{address}:{port}/  (liveness: /liveness)", flush=True)
     server.start()
     try:

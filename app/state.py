@@ -56,6 +56,12 @@ class Outcome:
         return (*self.changed, *self.rejected)
 
 
+#: Frequency points the explorer draws at most: every slider step sends each plot's columns,
+#: ~34 bytes a point (10 001 points: ~0.3 MB a step; the model's 100 000 would be 2.8 MB a
+#: step and 13.6 MB at load). The command line and the core take up to the model's limit.
+MAX_POINTS = 10_001
+
+
 class ExplorerState(param.Parameterized):
     """The design on screen and what has been computed for it."""
 
@@ -101,6 +107,12 @@ class ExplorerState(param.Parameterized):
             for name, value in pending.items():
                 old = getattr(design, name)
                 if value == old and type(value) is type(old):
+                    continue
+                if (name == "points" and isinstance(value, (int, float))
+                        and MAX_POINTS < value <= type(design).param["points"].bounds[1]):
+                    errors[name] = (f"points must be in [2, {MAX_POINTS}] in the explorer (the "
+                                    f"command line computes up to "
+                                    f"{type(design).param['points'].bounds[1]}); got {value}")
                     continue
                 try:
                     setattr(design, name, value)

@@ -142,6 +142,36 @@ def test_memory_hooks_only_in_a_session():
     memory.install(State())  # no document: no hooks, no error
 
 
+def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
+    """A room leaving: three sessions close within the delay; one collection follows, on the
+    server's loop, not inside any of the closes."""
+    import asyncio
+
+    import concurrent.futures
+    import threading
+
+    monkeypatch.setattr(memory, "COLLECT_DELAY_S", 0.05)
+    runs = []
+    collect = memory.collect_now
+    monkeypatch.setattr(memory, "collect_now", lambda: (
+        runs.append(threading.get_ident()), collect()))
+
+    async def room_leaves():
+        here = threading.get_ident()
+        for _ in range(3):
+            memory.collect_closed_session(None)
+            assert runs.count(here) == 0  # deferred, not at the close
+            await asyncio.sleep(0.01)
+        await asyncio.sleep(0.2)
+        return here
+
+    # a loop of its own (Playwright may own this thread's)
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        here = pool.submit(asyncio.run, room_leaves()).result(timeout=10)
+    assert runs.count(here) == 1
+    gc.unfreeze()
+
+
 def test_collect_closed_session_collects_and_refreezes():
     gc.freeze()
     before = gc.get_freeze_count()

@@ -1,0 +1,92 @@
+"""Who is on the server: the count of open sessions (logged as they open and close), and the
+admission of a new page: a cap on open sessions and on page builds per client, answered with
+a short "server busy" page instead of a hang.
+
+A page view builds a whole session (~1.3 s of the server's one thread on this machine), so
+one client looping ``GET /`` would stall every open session's updates; the cap per client
+bounds that, the cap on sessions bounds memory. Both answer 503 with ``Retry-After`` and a
+page that retries by itself.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import threading
+import time
+
+log = logging.getLogger("vibring.sessions")
+
+#: Open sessions at most (each holds ~5 MB and its share of the one thread); more wait.
+MAX_SESSIONS = 100
+#: Page builds one client address may start per :data:`BUILD_WINDOW_S` (a tab reloading a few
+#: times is fine; a script looping ``GET /`` is not).
+MAX_BUILDS_PER_CLIENT = 8
+BUILD_WINDOW_S = 10.0
+RETRY_AFTER_S = 5
+
+BUSY_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<meta http-equiv="refresh" content="{retry}">
+<title>vibring: server busy</title></head><body style="font-family: sans-serif">
+<h1>The explorer is busy</h1><p>{reason}. This page tries again in {retry} s.</p>
+</body></html>"""
+
+_lock = threading.Lock()
+_open = {"count": 0, "opened": 0, "closed": 0}
+_builds: dict[str, list[float]] = {}
+
+
+def open_sessions() -> int:
+    return _open["count"]
+
+
+def opened() -> None:
+    with _lock:
+        _open["count"] += 1
+        _open["opened"] += 1
+        count = _open["count"]
+    log.info("session opened (%d open)", count)
+
+
+def closed() -> None:
+    with _lock:
+        _open["count"] = max(_open["count"] - 1, 0)
+        _open["closed"] += 1
+        count = _open["count"]
+    log.info("session closed (%d open)", count)
+
+
+def admit(request, now: float | None = None) -> tuple[int, str] | None:
+    """``None`` to build the page, else ``(status, html)`` to answer instead."""
+    now = time.monotonic() if now is None else now
+    if _open["count"] >= MAX_SESSIONS:
+        log.warning("page refused: %d sessions open (the limit)", _open["count"])
+        return 503, BUSY_PAGE.format(retry=RETRY_AFTER_S * 6, reason=(
+            f"{MAX_SESSIONS} sessions are open, the most this server holds"))
+    client = request.remote_ip or "?"
+    with _lock:
+        recent = [t for t in _builds.get(client, []) if now - t < BUILD_WINDOW_S]
+        if len(recent) >= MAX_BUILDS_PER_CLIENT:
+            _builds[client] = recent
+            refused = True
+        else:
+            recent.append(now)
+            _builds[client] = recent
+            refused = False
+        if len(_builds) > 10_000:  # forget quiet clients
+            for key in [k for k, v in _builds.items() if not v or now - v[-1] > BUILD_WINDOW_S]:
+                del _builds[key]
+    if refused:
+        log.warning("page refused: %s opened %d pages in %g s", client, len(recent),
+                    BUILD_WINDOW_S)
+        return 503, BUSY_PAGE.format(retry=RETRY_AFTER_S, reason=(
+            f"{html.escape(client)} opened {len(recent)} pages in the last "
+            f"{BUILD_WINDOW_S:g} s, the most one client may"))
+    return None
+
+
+def reset() -> None:
+    """Forget the build history (tests)."""
+    with _lock:
+        _builds.clear()

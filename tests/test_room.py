@@ -1,0 +1,153 @@
+"""A room full of users: admission limits with a clear "server busy" page, sessions logged,
+frozen clients dropped by the ping timeout, and a points cap that keeps a step's bytes sane."""
+
+import base64
+import logging
+import os
+import re
+import socket
+import time
+import urllib.error
+import urllib.request
+
+import pytest
+
+from app import sessions
+from app.explorer import Explorer
+from app.headless import served_explorer
+from app.state import MAX_POINTS
+
+
+def _status(url):
+    try:
+        with urllib.request.urlopen(url, timeout=30) as r:
+            return r.status, r.read().decode(), dict(r.headers)
+    except urllib.error.HTTPError as e:
+        return e.code, e.read().decode(), dict(e.headers)
+
+
+@pytest.fixture
+def fresh_admission():
+    sessions.reset()
+    yield
+    sessions.reset()
+
+
+def test_one_client_looping_page_views_gets_a_busy_page(fresh_admission, monkeypatch):
+    """A script looping ``GET /`` builds at most the cap of sessions per window; the rest get
+    503 with Retry-After and a page that retries by itself; the server stays live."""
+    with served_explorer(max_builds_per_client=3) as url:
+        answers = [_status(url + "/") for _ in range(5)]
+        assert [a[0] for a in answers] == [200, 200, 200, 503, 503]
+        status, page, headers = answers[-1]
+        assert headers["Retry-After"] == "5"
+        assert "The explorer is busy" in page and 'http-equiv="refresh"' in page
+        assert "127.0.0.1 opened 3 pages in the last 10 s" in page
+        assert _status(url + "/liveness")[0] == 200
+        monkeypatch.setattr(sessions, "BUILD_WINDOW_S", 0.5)
+        time.sleep(0.6)  # the window moves on: the client may open a page again
+        assert _status(url + "/")[0] == 200
+
+
+def test_the_session_cap_answers_busy_beyond_it(fresh_admission, monkeypatch):
+    """At the cap a page view is refused (the open count is the process's: patched here, as
+    other tests' servers open and close sessions meanwhile)."""
+
+    class Request:
+        remote_ip = "192.0.2.7"
+
+    monkeypatch.setattr(sessions, "MAX_SESSIONS", 5)
+    monkeypatch.setitem(sessions._open, "count", 4)
+    assert sessions.admit(Request()) is None
+    monkeypatch.setitem(sessions._open, "count", 5)
+    status, page = sessions.admit(Request())
+    assert status == 503 and "5 sessions are open, the most this server holds" in page
+    assert 'content="30"' in page  # a full server: retry in 30 s
+
+
+def test_the_busy_page_escapes_the_client_address(fresh_admission, monkeypatch):
+    class Request:
+        remote_ip = "<script>alert(1)</script>"
+
+    monkeypatch.setattr(sessions, "MAX_BUILDS_PER_CLIENT", 1)
+    assert sessions.admit(Request(), now=0.0) is None
+    status, page = sessions.admit(Request(), now=1.0)
+    assert status == 503 and "<script>" not in page and "&lt;script&gt;" in page
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"max_sessions": 0}, r"max_sessions must be in \[1, inf\); got 0"),
+    ({"max_builds_per_client": -1}, r"max_builds_per_client must be in \[1, inf\); got -1"),
+])
+def test_bad_admission_limits_are_refused(options, message):
+    from app.server import make_server
+
+    with pytest.raises(ValueError, match=message):
+        make_server(5999, **options)
+
+
+def test_sessions_are_logged_with_their_count(fresh_admission, caplog):
+    caplog.set_level(logging.INFO, logger="vibring.sessions")
+    with served_explorer(unused_session_lifetime_milliseconds=500,
+                         check_unused_sessions_milliseconds=200) as url:
+        assert _status(url + "/")[0] == 200
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and not any(
+                "session closed" in r.getMessage() for r in caplog.records):
+            time.sleep(0.2)
+    messages = [r.getMessage() for r in caplog.records if r.name == "vibring.sessions"]
+    assert any(re.fullmatch(r"session opened \(\d+ open\)", m) for m in messages), messages
+    assert any(re.fullmatch(r"session closed \(\d+ open\)", m) for m in messages), messages
+
+
+def _frozen_socket(url: str) -> socket.socket:
+    """A websocket handshake done by hand, then never read again: a frozen tab (no pongs)."""
+    with urllib.request.urlopen(url + "/", timeout=30) as r:
+        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
+    host, port = url.removeprefix("http://").split(":")
+    sock = socket.create_connection((host, int(port)), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                  f"Sec-WebSocket-Version: 13\r\nOrigin: {url}\r\n"
+                  f"Sec-WebSocket-Protocol: bokeh, {token}\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += sock.recv(1)
+    assert head.startswith(b"HTTP/1.1 101"), head[:80]
+    return sock
+
+
+def test_a_frozen_client_is_dropped_by_the_ping_timeout(fresh_admission):
+    """The server pings; a client that never answers is disconnected after the timeout
+    (before, a frozen tab kept its session forever)."""
+    with served_explorer(websocket_ping_interval=0.5, websocket_ping_timeout=1.5) as url:
+        sock = _frozen_socket(url)
+        try:
+            time.sleep(3.0)  # frozen: nothing read, no pong sent
+            sock.settimeout(5)
+            received, closed = b"", False
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:
+                chunk = sock.recv(65536)
+                if not chunk:
+                    closed = True
+                    break
+                received += chunk
+            assert closed, "the server kept the frozen connection open"
+            assert b"\x89" in received  # it was pinged (opcode 9) before it was dropped
+        finally:
+            sock.close()
+
+
+def test_the_explorer_caps_points_with_a_clear_message():
+    explorer = Explorer()
+    outcome = explorer.state.apply({"points": 100_000})
+    assert outcome.rejected == {"points": f"points must be in [2, {MAX_POINTS}] in the explorer "
+                                          "(the command line computes up to 100000); got "
+                                          "100000"}
+    assert explorer.state.design.points == 2001
+    assert explorer.state.apply({"points": MAX_POINTS}).changed == ("points",)
+    linked = Explorer(query={"points": "50000"})
+    assert linked.state.design.points == 2001
+    assert "points must be in [2, 10001] in the explorer" in linked.state.errors["points"]
