@@ -1,0 +1,265 @@
+"""A room full of users against one ``vibring serve`` (defaults): one real Chromium page
+measured, a crowd of Bokeh protocol clients moving κ, and a user joining and leaving every
+4 s; the server's memory before, with everyone, and 45 s after all have left.
+
+    python benchmarks/room.py [--crowd 7] [--seconds 30] [--output benchmarks/room.json]
+
+The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
+websocket protocol as a browser, without drawing): each moves κ 4 times a second and waits
+for the new headline. The measured user is a real headless Chromium page: κ arrow key → the
+Peak FT text changed and painted. Every figure comes from this one run, alone and under load
+side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import app.explorer  # noqa: E402,F401  (the page's own component types, for the clients)
+
+MOVE_PERIOD_S = 0.25
+STALL_S = 2.0
+JOIN_PERIOD_S = 4.0
+STAY_S = 2.0
+
+KEY_JS = """
+() => { window.__done = new Promise(resolve => {
+  const doc = Bokeh.documents[0];
+  const text = [...doc.all_models].find(m => typeof m.text === "string" && m.text.includes("peak-ft"));
+  let t0 = null, done = false;
+  window.addEventListener("keydown", () => { t0 = performance.now(); }, {capture: true, once: true});
+  text.properties.text.change.connect(() => {
+    if (t0 === null || done) return;
+    done = true;
+    requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - t0)));
+  });
+}); }
+"""
+
+
+def stats(values: list[float]) -> dict:
+    if not values:
+        return {"n": 0}
+    v = sorted(values)
+    return {"n": len(v), "p50_ms": 1e3 * statistics.median(v),
+            "p95_ms": 1e3 * v[min(len(v) - 1, int(0.95 * len(v)))], "max_ms": 1e3 * v[-1]}
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _client_loop():
+    from tornado.ioloop import IOLoop
+
+    asyncio.set_event_loop(asyncio.new_event_loop())
+    return IOLoop.current()
+
+
+def join(url: str):
+    """A new session over the protocol: ``(session, seconds it took)``."""
+    from bokeh.client import pull_session
+
+    loop = _client_loop()
+    start = time.perf_counter()
+    session = pull_session(url=url, io_loop=loop)
+    return session, time.perf_counter() - start, loop
+
+
+def _kappa_slider(doc):
+    return next(m for m in doc.models if type(m).__name__ == "Slider"
+                and m.start == 0.05 and m.end == 0.99)
+
+
+def _headline(doc):
+    return next(m for m in doc.models if type(m).__name__ == "HTML"
+                and "peak-ft" in str(getattr(m, "text", "")))
+
+
+class CrowdUser(threading.Thread):
+    """Moves κ every :data:`MOVE_PERIOD_S` and waits for the new headline."""
+
+    def __init__(self, url: str, index: int, stop: threading.Event, out: dict):
+        super().__init__(daemon=True)
+        self.url, self.index, self.stop_event, self.out = url, index, stop, out
+
+    def run(self):
+        session, seconds, loop = join(self.url)
+        self.out["joins"].append(seconds)
+        doc = session.document
+        slider, head = _kappa_slider(doc), _headline(doc)
+        state = {"sent": None, "n": 0}
+        values = (0.60 + 0.01 * self.index, 0.61 + 0.01 * self.index)
+
+        def answered(attr, old, new):
+            if state["sent"] is not None:
+                self.out["updates"].append(time.perf_counter() - state["sent"])
+                state["sent"] = None
+
+        head.on_change("text", answered)
+
+        def move():
+            if self.stop_event.is_set():
+                session.close()
+                return
+            now = time.perf_counter()
+            if state["sent"] is not None:
+                if now - state["sent"] < STALL_S:  # still waiting for the last one
+                    loop.call_later(0.02, move)
+                    return
+                self.out["stalled"] += 1
+                state["sent"] = None
+            state["n"] += 1
+            state["sent"] = now
+            slider.value = values[state["n"] % 2]
+            loop.call_later(MOVE_PERIOD_S, move)
+
+        loop.call_later(0.1, move)
+        session._connection.loop_until_closed()  # bokeh.client's own message loop
+
+
+class Joiner(threading.Thread):
+    """Joins, stays :data:`STAY_S`, leaves; again every :data:`JOIN_PERIOD_S`."""
+
+    def __init__(self, url: str, stop: threading.Event, out: dict):
+        super().__init__(daemon=True)
+        self.url, self.stop_event, self.out = url, stop, out
+
+    def run(self):
+        while not self.stop_event.is_set():
+            started = time.perf_counter()
+            session, seconds, loop = join(self.url)
+            self.out["joins_periodic"].append(seconds)
+            loop.call_later(STAY_S, session.close)
+            session._connection.loop_until_closed()
+            rest = JOIN_PERIOD_S - (time.perf_counter() - started)
+            if rest > 0:
+                self.stop_event.wait(rest)
+
+
+def measure_page(page, presses: int) -> list[float]:
+    from app.controls import label
+    from vibring_core import Design
+
+    handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+    handle.focus()
+    out = []
+    for n in range(presses):
+        page.evaluate(KEY_JS)
+        page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
+        out.append(page.evaluate(
+            "() => Promise.race([window.__done, new Promise(r => setTimeout(() => r(1e9), 15000))])"
+        ) / 1e3)
+        page.wait_for_timeout(150)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--crowd", type=int, default=7)
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--presses", type=int, default=30)
+    parser.add_argument("--after", type=float, default=45.0)
+    parser.add_argument("--serve-args", default="", help="extra `vibring serve` options")
+    parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
+    args = parser.parse_args(argv)
+
+    from playwright.sync_api import sync_playwright
+
+    from app.headless import free_port, launch, wait_for_render, wait_until_live
+
+    port = free_port()
+    server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
+                               "--max-builds-per-client", "1000", *args.serve_args.split()],
+                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+    url = f"http://127.0.0.1:{port}/"
+    result: dict = {"crowd": args.crowd, "seconds": args.seconds}
+    try:
+        wait_until_live(url + "liveness")
+        with sync_playwright() as pw:
+            browser = launch(pw)
+            ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+            page = ctx.new_page()
+            start = time.perf_counter()
+            page.goto(url)
+            wait_for_render(page)
+            result["page_load_alone_s"] = time.perf_counter() - start
+            time.sleep(2.0)
+            result["rss_before_mb"] = rss_mb(server.pid)
+            result["page_alone"] = stats(measure_page(page, args.presses))
+
+            out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0}
+            stop = threading.Event()
+            crowd = [CrowdUser(url, i, stop, out) for i in range(args.crowd)]
+            for user in crowd:
+                user.start()
+            deadline = time.monotonic() + 120
+            while len(out["joins"]) < args.crowd and time.monotonic() < deadline:
+                time.sleep(0.2)
+            joiner = Joiner(url, stop, out)
+            joiner.start()
+            loaded = []
+            t_end = time.monotonic() + args.seconds
+            while time.monotonic() < t_end:
+                loaded += measure_page(page, 5)
+            result["rss_with_everyone_mb"] = rss_mb(server.pid)
+            stop.set()
+            for user in crowd:
+                user.join(timeout=10)
+            joiner.join(timeout=15)
+            result["page_under_load"] = stats(loaded)
+            result["crowd_updates"] = stats(out["updates"])
+            result["crowd_stalled_over_2s"] = out["stalled"]
+            result["crowd_joins"] = stats(out["joins"])
+            result["periodic_joins"] = stats(out["joins_periodic"])
+            ctx.close()
+            browser.close()
+        time.sleep(args.after)
+        result["rss_after_mb"] = rss_mb(server.pid)
+        result["after_s"] = args.after
+    finally:
+        server.terminate()
+        try:
+            _, err = server.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            _, err = server.communicate()
+    opened = err.count("session opened")
+    result["sessions_logged_opened"] = opened
+    result["sessions_logged_closed"] = err.count("session closed")
+    Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
+    a, b = result["page_alone"], result["page_under_load"]
+    c, j, pj = result["crowd_updates"], result["crowd_joins"], result["periodic_joins"]
+    print(f"{'':44} {'alone':>12} {'under load':>16}")
+    print(f"{'browser page κ key → Peak FT, p50 / p95':44} {a['p50_ms']:5.0f} / {a['p95_ms']:4.0f} ms"
+          f" {b['p50_ms']:7.0f} / {b['p95_ms']:4.0f} ms")
+    print(f"{'crowd updates p50 / p95 / max':44} {'':>12} {c['p50_ms']:5.0f} / {c['p95_ms']:4.0f}"
+          f" / {c['max_ms']:.0f} ms, {result['crowd_stalled_over_2s']} stalled > 2 s")
+    print(f"{'joins: crowd median / max':44} {'':>12} {j['p50_ms'] / 1e3:5.1f} / "
+          f"{j['max_ms'] / 1e3:.1f} s")
+    print(f"{'joins: every 4 s, median / max':44} {result['page_load_alone_s']:9.1f} s "
+          f"{pj['p50_ms'] / 1e3:5.1f} / {pj['max_ms'] / 1e3:.1f} s")
+    print(f"{'server RSS before → everyone → after':44} {result['rss_before_mb']:.0f} MB → "
+          f"{result['rss_with_everyone_mb']:.0f} MB → {result['rss_after_mb']:.0f} MB "
+          f"({args.after:.0f} s after)")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
