@@ -169,3 +169,26 @@ def test_find_the_best_design_loads_a_design_passing_every_check(page, explorer_
                            ".data.label")
     assert "optimum" in marked
     assert page.console_errors == []
+
+
+def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_url):
+    """The optimiser on the resonant circuit (design by design: several seconds) shows its
+    progress bar, and a κ key meanwhile is answered at once; the result arrives after."""
+    _open(page, explorer_url, {"capacitance": "1.6e-06", "shunt": "resonant"})
+    page.get_by_text("Find the best design", exact=True).first.click()
+    page.get_by_role("button", name="Run the optimiser").click()
+    page.locator(".bk-btn-primary[disabled]").first.wait_for(timeout=5_000)  # running
+    page.locator("progress").first.wait_for(state="visible", timeout=5_000)
+    from app.controls import label
+
+    handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+    handle.focus()
+    start = page.evaluate("() => performance.now()")
+    page.keyboard.press("ArrowRight")
+    expected = compute_spectra(Design(capacitance=1.6e-6, shunt="resonant", kappa=0.71))
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected.summary.peak_ft_db:.2f} dB").wait_for(
+        timeout=5_000)
+    answered = page.evaluate("() => performance.now()") - start
+    assert page.locator("text=designs evaluated").count() == 0  # still optimising
+    assert answered < 3_000, f"κ answered after {answered:.0f} ms while the optimiser ran"
+    page.locator("text=designs evaluated").first.wait_for(timeout=120_000)
