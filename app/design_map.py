@@ -35,7 +35,7 @@ WARN_COLOUR = theme.ORANGE
 FAIL_HATCH = theme.BLACK
 #: Cells a side of the map shown while the design moves, and how long it must rest [ms]
 #: before the full map (:data:`~app.map_settings.RESOLUTION`) replaces it.
-PREVIEW_RESOLUTION = 32
+PREVIEW_RESOLUTION = 24
 REFINE_MS = 250
 #: The colour scale is kept while the map's values span at least this share of it.
 KEEP_FRACTION = 0.9
@@ -211,7 +211,8 @@ class DesignMapView(pn.viewable.Viewer):
             f"<span style='color:{WARN_COLOUR}'>■</span> edge) · "
             f"<b>{np.mean(data.verdict == 2):.0%}</b> not sound (hatched) · "
             f"{html.escape(data.note)} · click: move the design there")
-        if self.caption.object != caption:
+        # The caption follows the full map only (a preview's would flicker at every step).
+        if tags == ["final"] and self.caption.object != caption:
             self.caption.object = caption
 
     def _colour(self, data: MapData) -> None:
@@ -390,7 +391,7 @@ class DesignMap(pn.viewable.Viewer):
             self.job.request(key, lambda: compute_map(cls(**values), settings),
                              slow=not batched, inline=batched, doc=doc)
             return
-        # While the design moves: a 32×32 preview on the batched path (~6 ms), sent with the
+        # While the design moves: a 24×24 preview on the batched path (~4 ms), sent with the
         # plots' update in the same patch and paint; once it rests for REFINE_MS, the 64×64
         # map from a worker thread.
         self.job.request(("preview", key),

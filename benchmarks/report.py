@@ -42,7 +42,7 @@ def tables(r: dict) -> str:
                  dm["without_map"]["everything"]),
                 ("β arrow key → plots painted, design map shown", dm["with_map"]
                  ["plots_and_headline"]),
-                ("β arrow key → plots and the recomputed map (32×32 while moving) painted",
+                ("β arrow key → plots and the recomputed map (24×24 while moving) painted",
                  dm["with_map"]["everything"]),
                 ("β arrow key → the 64×64 map painted (the design rests 250 ms first)",
                  dm["with_map"]["full_map_after_rest"])):

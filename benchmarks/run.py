@@ -486,7 +486,7 @@ def main(argv=None) -> int:
         m = results["design_map"]
         rows += [("β key → painted, no map", m["without_map"]["everything"]),
                  ("β key → plots painted, map shown", m["with_map"]["plots_and_headline"]),
-                 ("β key → map (32×32 preview) painted too", m["with_map"]["everything"]),
+                 ("β key → map (24×24 preview) painted too", m["with_map"]["everything"]),
                  ("β key → 64×64 map painted (after 250 ms rest)",
                   m["with_map"]["full_map_after_rest"])]
         ratios["map_shown_over_hidden_p50"] = m["ratio_p50_everything"]

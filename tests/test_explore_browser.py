@@ -83,7 +83,7 @@ def test_moving_beta_recomputes_the_map(page, explorer_url):
     before = _map_image(page)
     assert set_box(page, "beta", 0.9)
     page.wait_for_function("() => location.search.includes('beta=0.9')", timeout=10_000)
-    # a 32×32 preview while it moves, then the full map once the design rests
+    # a 24×24 preview while it moves, then the full map once the design rests
     page.wait_for_function("""(first) => {
       const m = Bokeh.documents[0].get_model_by_name('source_map');
       const im = m.data.image[0];
