@@ -459,6 +459,9 @@ def main(argv=None) -> int:
     results["matplotlib_redraw"] = bench_matplotlib(args.repeat)
     if not args.no_browser:
         results["browser"] = bench_browser(args.presses, args.loads, args.sessions)
+        # The sessions of the memory measurement close as it ends: let their cleanup (their
+        # unused lifetime, then one collection) pass before the map's comparison starts.
+        time.sleep(25.0)
         results["design_map"] = bench_map(args.presses)
 
     core, mpl = results["core"], results["matplotlib_redraw"]
