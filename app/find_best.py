@@ -7,7 +7,6 @@ it is said.
 from __future__ import annotations
 
 import html
-import math
 
 import panel as pn
 
@@ -17,7 +16,7 @@ from vibring_core.checks import TITLES as CHECK_TITLES
 from app import theme
 from app.cards import lazy_card
 from app.jobs import Job
-from app.links import parse_number
+from app.links import parse_peak_ft
 from app.map_settings import AXES, axis_label
 
 #: Objective label → (metric, needs the peak-FT limit as a constraint).
@@ -107,15 +106,9 @@ class FindBest(pn.viewable.Viewer):
             raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}; got "
                              f"{self.objective.value!r}")
         metric, needs_limit = OBJECTIVES[self.objective.value]
-        text = (self.limit.value or "").strip()
+        limit = parse_peak_ft(self.limit.value, "peak-FT limit")
         targets = {}
-        if text:
-            try:
-                limit = parse_number(text)
-            except ValueError as exc:
-                raise ValueError(f"peak-FT limit {exc}") from None
-            if not math.isfinite(limit) or not -200.0 <= limit <= 200.0:
-                raise ValueError(f"peak-FT limit must be in [-200, 200] dB; got {text[:40]!r}")
+        if limit is not None:
             targets["peak_ft_db"] = ("max", limit)
         elif needs_limit:
             raise ValueError("peak-FT limit: give one in dB for 'most power at a peak-FT "

@@ -113,3 +113,26 @@ def design_url(base: str, design: Design) -> str:
     """The explorer URL whose query string reproduces ``design``."""
     query = {k: query_text(v) for k, v in design_query(design).items()}
     return f"{base}/?{urllib.parse.urlencode(query)}"
+
+
+def parse_peak_ft(text: str | None, name: str) -> float | None:
+    """An optional peak-FT level [dB] typed by a user (``name``: "peak-FT target", ...):
+    ``None`` when empty.
+
+    Raises
+    ------
+    ValueError
+        Not a plain number, or outside [-200, 200] dB (named, with the text received).
+    """
+    import math
+
+    text = (text or "").strip()
+    if not text:
+        return None
+    try:
+        value = parse_number(text)
+    except ValueError as exc:
+        raise ValueError(f"{name} {exc}") from None
+    if not math.isfinite(value) or not -200.0 <= value <= 200.0:
+        raise ValueError(f"{name} must be in [-200, 200] dB; got {quoted(text)}")
+    return value

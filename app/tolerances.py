@@ -22,6 +22,7 @@ from app import theme
 from app.cards import lazy_card
 from app.internals import LiveHTML
 from app.jobs import Job
+from app.links import parse_peak_ft
 
 #: The parts and environment a spread can be set for, in the order shown.
 INPUTS = ("kappa", "capacitance", "resistance", "inductance", "k_b", "f_nb", "eta_b", "alpha")
@@ -196,21 +197,21 @@ class Tolerances(pn.viewable.Viewer):
         seed = self.seed.value
         if seed is None or not 0 <= int(seed) < 2**31:
             raise ValueError(f"seed must be an integer in [0, 2147483647]; got {seed}")
-        text = (self.target.value or "").strip()
-        target = None
-        if text:
-            from app.links import parse_number
-
-            try:
-                target = parse_number(text)
-            except ValueError as exc:
-                raise ValueError(f"peak-FT target {exc}") from None
-            if not math.isfinite(target) or not -200.0 <= target <= 200.0:
-                raise ValueError(f"peak-FT target must be in [-200, 200] dB; got {text[:40]!r}")
+        target = parse_peak_ft(self.target.value, "peak-FT target")
         if not spreads:
             raise ValueError("set at least one spread above 0 % (e.g. C 5 %) to run the "
                              "tolerance analysis")
         return Request(tuple(spreads), int(n), int(seed), target)
+
+    def _request(self) -> Request | None:
+        """The widgets' request, or ``None`` with the reason shown beside them."""
+        try:
+            request = self.read()
+        except ValueError as exc:
+            self._say(str(exc))
+            return None
+        self._say(None)
+        return request
 
     def _say(self, message: str | None) -> None:
         self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
@@ -231,12 +232,9 @@ class Tolerances(pn.viewable.Viewer):
                 self.yield_line.visible = False
                 self._on_result(None)
             return
-        try:
-            request = self.read()
-        except ValueError as exc:
-            self._say(str(exc))
+        request = self._request()
+        if request is None:
             return
-        self._say(None)
         key = tolerance_key(design, request)
         if key == self.job.wanted:
             return
@@ -248,12 +246,9 @@ class Tolerances(pn.viewable.Viewer):
         """Run the three circuits under the same spreads and show them side by side."""
         if self._design is None:
             return
-        try:
-            request = self.read()
-        except ValueError as exc:
-            self._say(str(exc))
+        request = self._request()
+        if request is None:
             return
-        self._say(None)
         frozen = self._design.copy()
         self.compare_job.done_key = None
         self.compare_job.request(("compare", tolerance_key(frozen, request)),

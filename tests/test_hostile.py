@@ -119,7 +119,8 @@ def test_an_over_long_link_gets_a_clean_4xx(explorer_url, query, status):
     with pytest.raises(urllib.error.HTTPError) as info:
         urllib.request.urlopen(f"{explorer_url}/?{query}", timeout=30)
     assert info.value.code == status
-    body = info.value.read().decode()
+    with info.value:  # its socket closed here, not left to the collector
+        body = info.value.read().decode()
     if status == 414:
         assert "This link is too long" in body and 'href="/"' in body
     # The server is still fine.

@@ -23,7 +23,8 @@ def _status(url):
         with urllib.request.urlopen(url, timeout=30) as r:
             return r.status, r.read().decode(), dict(r.headers)
     except urllib.error.HTTPError as e:
-        return e.code, e.read().decode(), dict(e.headers)
+        with e:  # its socket closed here, not left to the collector
+            return e.code, e.read().decode(), dict(e.headers)
 
 
 @pytest.fixture

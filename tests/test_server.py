@@ -175,7 +175,8 @@ def _status(url):
         with urllib.request.build_opener(NoRedirect).open(url, timeout=30) as r:
             return r.status, r.headers
     except urllib.error.HTTPError as e:
-        return e.code, e.headers
+        with e:  # its socket closed here, not left to the collector
+            return e.code, e.headers
 
 
 def test_signed_session_ids_refuse_a_forged_session():
