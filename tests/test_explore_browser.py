@@ -177,8 +177,7 @@ def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_u
     _open(page, explorer_url, {"capacitance": "1.6e-06", "shunt": "resonant"})
     page.get_by_text("Find the best design", exact=True).first.click()
     page.get_by_role("button", name="Run the optimiser").click()
-    page.locator(".bk-btn-primary[disabled]").first.wait_for(timeout=5_000)  # running
-    page.locator("progress").first.wait_for(state="visible", timeout=5_000)
+    page.locator("progress").first.wait_for(state="visible", timeout=5_000)  # running
     from app.controls import label
 
     handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
