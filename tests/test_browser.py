@@ -125,10 +125,11 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
     page.wait_for_timeout(500)
     paints = page.evaluate("() => window.__paints")
-    # One per plot that changed: the five spectra, the map (its marker moved) and the
-    # sensitivities; a layout shift (a headline wrapping differently) may add one or two. With
-    # ranges that change during the paint, every plot paints twice: 14.
-    assert 7 <= paints <= 9, f"{paints} paints for 7 plots"
+    # One per plot that changed: the five spectra and the map (its marker moved); the
+    # sensitivities follow 250 ms after the step and may paint inside the window too; a
+    # layout shift (a headline wrapping differently) may add one or two. With ranges that
+    # change during the paint, every plot paints twice: 12 or more.
+    assert 6 <= paints <= 9, f"{paints} paints for 6-7 plots"
 
 
 def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_url):
