@@ -385,11 +385,15 @@ class DesignMap(pn.viewable.Viewer):
         live = doc is not None and doc.session_context is not None
         batched = resolution(design) == RESOLUTION
         self.view.full_resolution = resolution(design)
-        if not (live and batched) or (batched and self.view.data is None):
-            # Design by design (a worker thread, with progress), or no session: at once; the
-            # first batched map of a session goes with the page.
-            self.job.request(key, lambda: compute_map(cls(**values), settings),
-                             slow=not batched, inline=batched, doc=doc)
+        if not live or self.view.data is None:
+            # No session, or the page's first map: at once, with the page (no worker thread
+            # racing the session's start).
+            self.job.request(key, lambda: compute_map(cls(**values), settings), inline=True,
+                             doc=doc)
+            return
+        if not batched:  # design by design: a worker thread, with progress
+            self.job.request(key, lambda: compute_map(cls(**values), settings), slow=True,
+                             doc=doc)
             return
         # While the design moves: a 24×24 preview on the batched path (~4 ms), sent with the
         # plots' update in the same patch and paint; once it rests for REFINE_MS, the 64×64
