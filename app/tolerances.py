@@ -79,6 +79,12 @@ def compare_circuits(design: Design, request: Request) -> dict:
     return out
 
 
+def spreads_text(request: Request) -> str:
+    """``κ normal ±2 %, C normal ±5 %``: the spreads as shown."""
+    return ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
+                     in request.spreads)
+
+
 def yield_html(result, request: Request) -> str:
     """The headline's yield line."""
     p = result.percentiles["peak_ft_db"]
@@ -87,9 +93,7 @@ def yield_html(result, request: Request) -> str:
     if result.yield_target is not None:
         parts.append(f"{result.yield_target:.1%} also meet peak FT ≤ {request.target_db:g} dB")
     parts.append(f"peak FT 5/50/95 %: {p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f} dB")
-    spreads = ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
-                        in request.spreads)
-    parts.append(f"spreads: {html.escape(spreads)}; seed {request.seed}")
+    parts.append(f"spreads: {html.escape(spreads_text(request))}; seed {request.seed}")
     return ('<div class="vr-headline" style="font-size:13px">'
             + "".join(f"<span>{x}</span>" for x in parts) + "</div>")
 
@@ -104,10 +108,8 @@ def comparison_html(results: dict, request: Request) -> str:
         rows.append(f"<tr><td>{html.escape(label)}</td><td>{r.yield_checks:.1%}</td>"
                     f"<td>{target}</td><td>{p[0]:.2f} dB</td><td>{p[1]:.2f} dB</td>"
                     f"<td>{p[2]:.2f} dB</td><td>{p[2] - p[0]:.2f} dB</td></tr>")
-    spreads = ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
-                        in request.spreads)
     return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Circuits under the '
-            f'same spreads ({html.escape(spreads)}; {request.n} builds, seed {request.seed})'
+            f'same spreads ({html.escape(spreads_text(request))}; {request.n} builds, seed {request.seed})'
             '</div><table class="vr-checks vr-named" id="tolerance-comparison">' + head
             + "".join(rows) + "</table>")
 
