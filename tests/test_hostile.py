@@ -10,6 +10,7 @@ from browser_support import set_box
 
 from app.headless import wait_for_render
 from vibring_core import Design, compute_spectra
+from websocket_support import closed_by_server, open_websocket, text_frame
 
 pytestmark = pytest.mark.browser
 
@@ -165,100 +166,42 @@ def test_values_sent_through_the_websocket_are_validated_on_the_server(page, exp
     assert "Traceback" not in page.evaluate(ALL_TEXT)
 
 
-async def _session_socket(explorer_url: str, origin: str):
-    """The websocket of a new session of the explorer (its token read from the page), opened
-    as a browser at ``origin`` opens it."""
-    import re
-
-    from tornado.httpclient import HTTPRequest
-    from tornado.websocket import websocket_connect
-
-    with urllib.request.urlopen(f"{explorer_url}/", timeout=30) as r:
-        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
-    request = HTTPRequest(explorer_url.replace("http", "ws") + "/ws",
-                          headers={"Origin": origin, "Sec-WebSocket-Protocol": f"bokeh, {token}"})
-    return await websocket_connect(request)
-
-
-# Tornado's websocket client leaves a refused (403) connection's socket to the collector,
-# which may run during this test or a later one (seen once in CI at the lowest versions).
-@pytest.mark.filterwarnings("ignore::ResourceWarning",
-                            "ignore::pytest.PytestUnraisableExceptionWarning")
 def test_a_foreign_websocket_origin_is_refused(explorer_url):
     """A session's websocket, with its valid token: opened from the explorer's own origin it
     connects; from a foreign origin it is refused (403)."""
-    import asyncio
-    import concurrent.futures
-
-    def connect(origin):
-        async def go():
-            conn = await _session_socket(explorer_url, origin)
-            conn.close()
-            return True
-        return asyncio.run(go())
-
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:  # Playwright owns this thread's loop
-        assert pool.submit(connect, explorer_url).result(timeout=30) is True
-        future = pool.submit(connect, "http://evil.example")
-        with pytest.raises(Exception) as info:
-            future.result(timeout=30)
-    assert "403" in str(info.value) or "Forbidden" in str(info.value)
-    del info, future
-    import gc
-
-    gc.collect()  # the refused socket is collected here, under this test's filters
+    status, sock = open_websocket(explorer_url)
+    with sock:
+        assert status.startswith(b"HTTP/1.1 101"), status
+    status, sock = open_websocket(explorer_url, origin="http://evil.example")
+    with sock:
+        assert status.startswith(b"HTTP/1.1 403"), status
 
 
-# Tornado's client leaves its socket to the collector when the server drops it mid-write.
-@pytest.mark.filterwarnings("ignore::ResourceWarning",
-                            "ignore::pytest.PytestUnraisableExceptionWarning")
 def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
     """Bokeh accepts 20 MB by default; the explorer's server closes a connection that sends
     more than 1 MB (its own messages are a few kB)."""
-    import asyncio
-    import concurrent.futures
-
     from app.server import WEBSOCKET_MAX_MESSAGE_BYTES
 
     def send(size):
-        """Whether the server closed the socket after ``size`` bytes of junk."""
-        from tornado.websocket import WebSocketClosedError
-
-        async def go():
-            conn = await _session_socket(explorer_url, explorer_url)
+        """Whether the server closed the socket after a frame of ``size`` bytes of junk."""
+        status, sock = open_websocket(explorer_url)
+        with sock:
+            assert status.startswith(b"HTTP/1.1 101"), status
             try:
-                await conn.write_message("x" * size)
-                for _ in range(10):  # the ACK's parts, then None once the socket is closed
-                    if await asyncio.wait_for(conn.read_message(), 3) is None:
-                        return True
-            except WebSocketClosedError:
-                return True
-            except asyncio.TimeoutError:
-                return False  # still open, waiting for a proper message
-            finally:
-                conn.close()
-                stream = getattr(conn, "stream", None)
-                if stream is not None:
-                    stream.close()
-            return False
-        try:
-            return asyncio.run(go())
-        finally:
-            import gc
-
-            gc.collect()  # any socket Tornado's client left behind is closed here, not later
+                sock.sendall(text_frame(b"x" * size))
+            except (ConnectionResetError, BrokenPipeError):
+                return True  # dropped while the frame was still going out
+            return closed_by_server(sock, 3.0)[0]
 
     def parse_errors():
         return sum("failed to parse a message" in r.getMessage() for r in caplog.records)
 
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        # Junk under the limit reaches Bokeh: it waits for more, or says it cannot parse it.
-        before = parse_errors()
-        closed = pool.submit(send, 1000).result(timeout=60)
-        assert closed is False or parse_errors() > before
-        # Over the limit Tornado drops the connection before Bokeh reads a byte of it.
-        before = parse_errors()
-        assert pool.submit(send, WEBSOCKET_MAX_MESSAGE_BYTES + 1000).result(timeout=60) is True
-        assert parse_errors() == before
+    # Junk under the limit reaches Bokeh: it waits for more, or says it cannot parse it.
+    before = parse_errors()
+    assert send(1000) is False or parse_errors() > before
+    # Over the limit Tornado drops the connection before Bokeh reads a byte of it.
+    before = parse_errors()
+    assert send(WEBSOCKET_MAX_MESSAGE_BYTES + 1000) is True
+    assert parse_errors() == before
     with urllib.request.urlopen(f"{explorer_url}/liveness", timeout=10) as r:
         assert r.status == 200

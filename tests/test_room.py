@@ -1,9 +1,7 @@
 """A room full of users: admission limits with a clear "server busy" page, sessions logged,
 frozen clients dropped by the ping timeout, and a points cap that keeps a step's bytes sane."""
 
-import base64
 import logging
-import os
 import re
 import socket
 import time
@@ -16,6 +14,7 @@ from app import sessions
 from app.explorer import Explorer
 from app.headless import served_explorer
 from app.state import MAX_POINTS
+from websocket_support import closed_by_server, open_websocket
 
 
 def _status(url):
@@ -103,19 +102,10 @@ def test_sessions_are_logged_with_their_count(fresh_admission, caplog):
 
 def _frozen_socket(url: str) -> socket.socket:
     """A websocket handshake done by hand, then never read again: a frozen tab (no pongs)."""
-    with urllib.request.urlopen(url + "/", timeout=30) as r:
-        token = re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
-    host, port = url.removeprefix("http://").split(":")
-    sock = socket.create_connection((host, int(port)), timeout=10)
-    key = base64.b64encode(os.urandom(16)).decode()
-    sock.sendall((f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
-                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-                  f"Sec-WebSocket-Version: 13\r\nOrigin: {url}\r\n"
-                  f"Sec-WebSocket-Protocol: bokeh, {token}\r\n\r\n").encode())
-    head = b""
-    while b"\r\n\r\n" not in head:
-        head += sock.recv(1)
-    assert head.startswith(b"HTTP/1.1 101"), head[:80]
+    status, sock = open_websocket(url)
+    if not status.startswith(b"HTTP/1.1 101"):
+        sock.close()
+        raise AssertionError(status)
     return sock
 
 
@@ -126,15 +116,7 @@ def test_a_frozen_client_is_dropped_by_the_ping_timeout(fresh_admission):
         sock = _frozen_socket(url)
         try:
             time.sleep(3.0)  # frozen: nothing read, no pong sent
-            sock.settimeout(5)
-            received, closed = b"", False
-            deadline = time.monotonic() + 10
-            while time.monotonic() < deadline:
-                chunk = sock.recv(65536)
-                if not chunk:
-                    closed = True
-                    break
-                received += chunk
+            closed, received = closed_by_server(sock, 10.0)
             assert closed, "the server kept the frozen connection open"
             assert b"\x89" in received  # it was pinged (opcode 9) before it was dropped
         finally:

@@ -1,0 +1,70 @@
+"""A websocket client done by hand on a plain socket, for the tests that need a misbehaving
+client (a foreign origin, an over-large message, a frozen tab). Each socket is the caller's to
+close, in a ``with`` block: Tornado's own client left refused or dropped connections' sockets to
+the collector, whose ResourceWarning then surfaced in whichever later test it ran."""
+
+import base64
+import os
+import re
+import socket
+import struct
+import time
+import urllib.request
+
+
+def session_token(url: str) -> str:
+    """The token of a new session of the explorer at ``url``, read from its page."""
+    with urllib.request.urlopen(url + "/", timeout=30) as r:
+        return re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
+
+
+def open_websocket(url: str, origin: str | None = None) -> tuple[bytes, socket.socket]:
+    """A new session's websocket handshake, as a browser at ``origin`` (default: the explorer's
+    own) sends it. Returns the server's status line and the connected socket."""
+    token = session_token(url)
+    host, port = url.removeprefix("http://").split(":")
+    sock = socket.create_connection((host, int(port)), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                  f"Sec-WebSocket-Version: 13\r\nOrigin: {origin or url}\r\n"
+                  f"Sec-WebSocket-Protocol: bokeh, {token}\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        chunk = sock.recv(1)
+        if not chunk:
+            break
+        head += chunk
+    return head.split(b"\r\n", 1)[0], sock
+
+
+def text_frame(payload: bytes) -> bytes:
+    """One masked text frame (RFC 6455 §5.2) carrying ``payload``; the mask is zero, so the
+    payload goes as is."""
+    n = len(payload)
+    if n < 126:
+        length = bytes([0x80 | n])
+    elif n < 1 << 16:
+        length = bytes([0x80 | 126]) + struct.pack(">H", n)
+    else:
+        length = bytes([0x80 | 127]) + struct.pack(">Q", n)
+    return b"\x81" + length + b"\0\0\0\0" + payload
+
+
+def closed_by_server(sock: socket.socket, seconds: float) -> tuple[bool, bytes]:
+    """Read until the server closes the connection or ``seconds`` pass: whether it closed, and
+    everything received."""
+    deadline = time.monotonic() + seconds
+    received = b""
+    try:
+        while (left := deadline - time.monotonic()) > 0:
+            sock.settimeout(left)
+            chunk = sock.recv(65536)
+            if not chunk:
+                return True, received
+            received += chunk
+    except (ConnectionResetError, BrokenPipeError):
+        return True, received
+    except TimeoutError:
+        pass
+    return False, received
