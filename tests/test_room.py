@@ -36,13 +36,16 @@ def fresh_admission():
 def test_one_client_looping_page_views_gets_a_busy_page(fresh_admission, monkeypatch):
     """A script looping ``GET /`` builds at most the cap of sessions per window; the rest get
     503 with Retry-After and a page that retries by itself; the server stays live."""
+    # A window far longer than three builds take on a loaded CI machine (10 s by default:
+    # three builds once took longer than that there, and the first left the window).
+    monkeypatch.setattr(sessions, "BUILD_WINDOW_S", 120.0)
     with served_explorer(max_builds_per_client=3) as url:
         answers = [_status(url + "/") for _ in range(5)]
         assert [a[0] for a in answers] == [200, 200, 200, 503, 503]
         status, page, headers = answers[-1]
         assert headers["Retry-After"] == "5"
         assert "The explorer is busy" in page and 'http-equiv="refresh"' in page
-        assert "127.0.0.1 opened 3 pages in the last 10 s" in page
+        assert "127.0.0.1 opened 3 pages in the last 120 s" in page
         assert _status(url + "/liveness")[0] == 200
         monkeypatch.setattr(sessions, "BUILD_WINDOW_S", 0.5)
         time.sleep(0.6)  # the window moves on: the client may open a page again

@@ -1,18 +1,20 @@
 """The batched core: sweep and sample equal compute_spectra and design_checks design by design."""
 
 import math
+import re
 
 import numpy as np
 import pytest
-from hypothesis import given, note, settings
+from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 
 from test_declared_ranges import within
 from test_properties import SETTINGS
 from vibring_core import Design, compute_spectra, design_checks, sample, sweep
 from vibring_core.batch import METRICS
+from vibring_core.circuit import circuit_polynomials
 from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
-from vibring_core.design_space import FREQUENCY_ERROR
+from vibring_core.design_space import CIRCUIT_METRICS, FREQUENCY_ERROR
 
 #: A numerically undamped peak: |FT| = 1e8.
 UNDAMPED_DB = 160.0
@@ -27,8 +29,60 @@ def _expected(design):
     return s.summary.to_dict(), design_checks(design, s)
 
 
-def _assert_design(sw, index, design, rtol=1e-9):
+#: The relative nudge of :func:`_sensitivity`: a few ulps of each input.
+NUDGE = 1e-15
+
+
+def _sensitivity(design) -> dict:
+    """How far each summary number of the one-design path moves, relative, when any one input
+    moves by :data:`NUDGE` (a few ulps): the problem's own conditioning. Two correct ways of
+    computing a number (numpy's fused multiply-adds on arrays against Python's complex
+    arithmetic on one design) cannot agree closer than rounding errors of that size allow:
+    at κ = 0.001 with a 1e13 N/m bearing the responses' polynomials cancel to 1e-9."""
+    ref = compute_spectra(design).summary.to_dict()
+    out = dict.fromkeys(ref, 0.0)
+    for name, p in type(design).input_parameters().items():
+        value = getattr(design, name)
+        if isinstance(value, bool) or not isinstance(value, float) or value == 0.0:
+            continue
+        nudged = value * (1.0 + NUDGE)
+        if nudged > p.bounds[1]:
+            nudged = value * (1.0 - NUDGE)
+        try:
+            moved = compute_spectra(design.copy(**{name: nudged})).summary.to_dict()
+        except ValueError:
+            continue
+        for key, a in ref.items():
+            b = moved.get(key)
+            if a is not None and b is not None and a != 0.0:
+                out[key] = max(out[key], abs(b - a) / abs(a))
+    return out
+
+
+#: The circuit's ratios (:class:`~vibring_core.circuit.Polynomials`) whose maxima are peaks.
+PEAK_RATIOS = {"peak_ft_frequency_hz": "ft_num", "peak_power_mean_frequency_hz": "power_num",
+               "peak_stack_voltage_frequency_hz": "voltage_num"}
+
+
+def _ratio_at(design, name, frequency_hz) -> float:
+    """The circuit's ratio of frequency metric ``name`` at ``frequency_hz``."""
+    s = compute_spectra(design)
+    p = design.validate()
+    polys = circuit_polynomials(s.tuning, p["capacitance"], s.circuit, p["f_in"])
+    u = polys.scale * frequency_hz
+    d = sum(c * u**k for k, c in enumerate(polys.den))
+    return sum(c * u**k for k, c in enumerate(getattr(polys, PEAK_RATIOS[name]))) / abs(d)**2
+
+
+def _assert_design(sw, index, design, rtol=1e-9, conditioned=False):
+    """Every metric of design ``index`` of ``sw`` against the one-design path, every status and
+    the verdict. ``conditioned``: a peak's tolerance widens with the conditioning of its
+    evaluation (:func:`_sensitivity`: an undamped circuit, Q ~ 1e9, holds its peak to ~1e-7)."""
     summary, checks = _expected(design)
+    widened = {}
+    if conditioned:  # 1e-9, unless a few ulps of the inputs move the number more than 1e-12
+        widened = {name: max(rtol, 1e3 * moved)
+                   for name, moved in _sensitivity(design).items()}
     # Near an undamped pole (|FT| ~ 1e9 at 180 dB) |D|² cancels: both paths evaluate the
     # ratio to ~1e-16·|FT| relative only (an exact rational evaluation at their common peak
     # frequency lies between them), so the tolerance grows with |FT| there.
@@ -39,15 +93,23 @@ def _assert_design(sw, index, design, rtol=1e-9):
         if ref is None:
             assert math.isnan(got), name
         else:
+            tol = max(widened.get(name, 0.0), rtol)
             # dB near 0: 1e-9 relative on the magnitude is 8.7e-9 dB, whatever the level; FTR
             # = |1 − k_cage/k~_vr| in [0, 1] cancels as α → 1: rounding-level absolute there
-            absolute = (8.7 * rtol if name.endswith("_db") else
+            absolute = (8.7 * tol if name.endswith("_db") else
                         1e-14 if name == "force_transfer_ratio_at_fn" else 0.0)
-            assert got == pytest.approx(ref, rel=rtol, abs=absolute), name
-    if peak is not None and peak > UNDAMPED_DB:
+            if conditioned and name in PEAK_RATIOS and got != pytest.approx(ref, rel=tol):
+                # A peak flat to rounding (a nearly uncoupled stack; a maximum at a band edge
+                # zoomed on) has no frequency to 1e-9: the batch's must attain the peak there.
+                at, peak_value = (_ratio_at(design, name, f) for f in (got, ref))
+                assert at == pytest.approx(peak_value, rel=max(tol, 1e-12)), name
+                continue
+            assert got == pytest.approx(ref, rel=tol, abs=absolute), name
+    if (peak is not None and peak > UNDAMPED_DB) or max(widened.values(), default=0) > 1e-9:
         # Beyond ~160 dB (|FT| > 1e8) float64 cannot evaluate the responses at their pole
         # (|D| is below the rounding of its terms): the peaks other than FT's are noise in
         # both paths, and so are the statuses judged on them. The metrics above still agree.
+        # So with a peak whose evaluation is that ill-conditioned.
         return
     for c in checks:
         assert sw.metrics[f"status_{c.id}"][index] == STATUS_CODES[c.status], c.id
@@ -72,39 +134,102 @@ def test_sweep_is_the_outer_product_with_every_metric(kappa_alpha_map):
         _assert_design(sw, (i, j), d)
 
 
-@settings(SETTINGS, deadline=None)
-@given(st.data())
-def test_batched_metrics_equal_the_one_design_path(data):
-    """Random designs over the whole valid space (band-edge and undamped peaks included):
-    every metric to 1e-9, every status and the verdict equal."""
-    names = data.draw(st.lists(st.sampled_from(NUMERIC), min_size=1, max_size=4, unique=True))
+def _draw_case(data, numeric, fixed=None, required=()):
+    """A base design and paired columns drawn over the whole valid space of ``numeric``
+    (``fixed`` inputs as given, ``required`` never None); ``None`` for a pair of bounds the
+    draw leaves unordered or equal."""
+    names = data.draw(st.lists(st.sampled_from(numeric), min_size=1, max_size=4, unique=True))
     n = data.draw(st.integers(1, 4))
-    base = {}
-    for name in NUMERIC:
+    base = dict(fixed or {})
+    value = lambda name: within(Design.param[name]).filter(  # noqa: E731
+        lambda v: v is not None or name not in required)
+    for name in numeric:
         if name not in names:
-            base[name] = data.draw(within(Design.param[name]))
+            base[name] = data.draw(value(name))
     columns = {name: [data.draw(within(Design.param[name]).filter(lambda v: v is not None))
                       for _ in range(n)] for name in names}
     for lo, hi in (("f_min", "f_max"), ("radial_load_nominal", "radial_load_max")):
         pairs = [sorted((columns.get(lo, [base.get(lo)] * n)[i],
                          columns.get(hi, [base.get(hi)] * n)[i])) for i in range(n)]
         if any(a == b for a, b in pairs):
-            return
+            return None
         if lo in columns:
             columns[lo] = [a for a, _ in pairs]
         elif any(a != base[lo] for a, _ in pairs):
-            return
+            return None
         if hi in columns:
             columns[hi] = [b for _, b in pairs]
         elif any(b != base[hi] for _, b in pairs):
-            return
+            return None
+    return base, columns, n
+
+
+@settings(SETTINGS, deadline=None)
+@given(st.data())
+def test_batched_metrics_equal_the_one_design_path(data):
+    """Random designs over the whole valid space (band-edge and undamped peaks included):
+    every metric to 1e-9, every status and the verdict equal."""
+    case = _draw_case(data, NUMERIC)
+    if case is None:
+        return
+    base, columns, n = case
     design = Design(**base)
     note(f"design={design!r} columns={columns!r}")
     sw = sample(design, **columns)
+    assert sw.evaluated_in_batch == n
     for i in range(n):
         d = design.copy(**{k: (int(v[i]) if k == "points" else v[i])
                            for k, v in columns.items()})
         _assert_design(sw, i, d)
+
+
+#: The circuits of the batched circuit path (all but the report's, without optimal tuning).
+BATCHED_CIRCUITS = [(s, t) for s in ("resistive", "resonant", "negative_capacitance")
+                    for t in ("rule", "manual") if (s, t) != ("resistive", "rule")]
+
+
+@settings(SETTINGS, deadline=None)
+@given(st.data())
+def test_batched_circuits_equal_the_one_design_path(data):
+    """Every other circuit with rule or manual tuning, random designs and random manual values
+    over their whole ranges (split modes, undamped and band-edge peaks): every metric and the
+    circuit's values to 1e-9, every status equal; a design the one-design path refuses (an
+    undamped mode) is refused by the batch with the same message."""
+    shunt, tuning = data.draw(st.sampled_from(BATCHED_CIRCUITS))
+    manual = list(Design.MANUAL_VALUES[shunt]) if tuning == "manual" else []
+    case = _draw_case(data, NUMERIC + manual, {"shunt": shunt, "shunt_tuning": tuning},
+                      required=("capacitance", *manual))
+    if case is None:
+        return
+    base, columns, n = case
+    if shunt == "negative_capacitance" and tuning == "manual":
+        c = np.broadcast_to(columns.get("capacitance", base.get("capacitance")), (n,))
+        cn = np.broadcast_to(columns.get("negative_capacitance",
+                                         base.get("negative_capacitance")), (n,))
+        assume(bool(np.all(cn > c)))
+    design = Design(**base)
+    note(f"design={design!r} columns={columns!r}")
+    designs = [design.copy(**{k: (int(v[i]) if k == "points" else v[i])
+                              for k, v in columns.items()}) for i in range(n)]
+    refused = []
+    for d in designs:
+        try:
+            compute_spectra(d)
+        except ValueError as exc:
+            refused.append(str(exc))
+    if refused:
+        with pytest.raises(ValueError, match="^" + re.escape(refused[0]) + "$"):
+            sample(design, **columns)
+        return
+    sw = sample(design, **columns)
+    assert sw.evaluated_in_batch == n
+    for i, d in enumerate(designs):
+        _assert_design(sw, i, d, conditioned=True)
+        summary = compute_spectra(d).summary.to_dict()
+        for name in CIRCUIT_METRICS:
+            assert (name in sw.metrics) == (name in summary), name
+            if name in summary:
+                assert sw.metrics[name][i] == pytest.approx(summary[name], rel=1e-12), name
 
 
 def test_band_edge_and_undamped_peaks():
@@ -118,14 +243,40 @@ def test_band_edge_and_undamped_peaks():
     assert np.isnan(sw.metrics["baseline_peak_ft_db"][1, 0])
 
 
-def test_other_circuits_go_through_the_same_api():
-    design = Design(capacitance=1.6e-6, shunt="resonant")
+@pytest.mark.parametrize("tuning,batched", [("rule", 2), ("optimal", 0)])
+def test_other_circuits_go_through_the_same_api(tuning, batched):
+    """Rule (and manual) tuning on the batched path; optimal tuning, a search per design,
+    design by design: the same metrics either way."""
+    design = Design(capacitance=1.6e-6, shunt="resonant", shunt_tuning=tuning)
     sw = sample(design, kappa=[0.5, 0.9])
-    assert sw.evaluated_in_batch == 0
+    assert sw.evaluated_in_batch == batched
     for i, k in enumerate((0.5, 0.9)):
         _assert_design(sw, i, design.copy(kappa=k))
         assert sw.metrics["shunt_inductance_h"][i] == pytest.approx(
-            compute_spectra(design.copy(kappa=k)).summary.shunt_inductance_h)
+            compute_spectra(design.copy(kappa=k)).summary.shunt_inductance_h, rel=1e-12)
+
+
+def test_a_resonant_map_splits_the_mode_and_matches_design_by_design():
+    """A κ × α map of the resonant rule (the explorer's map for that circuit): the split mode's
+    larger peak, the frequency-shift check said as info, the inductor check judged."""
+    design = Design(eta_b=0.01, capacitance=1.6e-6, shunt="resonant")
+    sw = sweep(design, kappa=np.linspace(0.3, 0.95, 12), alpha=np.linspace(0.0, 0.6, 7))
+    assert sw.evaluated_in_batch == 84
+    assert np.all(sw.metrics["status_frequency_shift"] == STATUS_CODES["info"])
+    assert np.all(sw.metrics["status_loss_factor_tuning"] == STATUS_CODES["info"])
+    assert "status_inductor_buildability" in sw.metrics
+    for i in range(0, 12, 3):
+        for j in range(0, 7, 2):
+            _assert_design(sw, (i, j), design.copy(kappa=sw.axes["kappa"][i],
+                                                   alpha=sw.axes["alpha"][j]))
+
+
+def test_a_manual_negative_capacitance_past_the_limit_is_refused():
+    design = Design(capacitance=1.6e-6, shunt="negative_capacitance", shunt_tuning="manual",
+                    resistance=100.0, negative_capacitance=2e-6)
+    with pytest.raises(ValueError, match=r"^negative_capacitance must be greater than C = "
+                                         r"2\.2e-06 F.*got 2e-06$"):
+        sample(design, capacitance=[1.6e-6, 2.2e-6])
 
 
 def test_csv_and_xarray_hold_one_row_per_design(kappa_alpha_map, tmp_path):

@@ -360,8 +360,10 @@ VERDICT_CODES = {v: i for i, v in enumerate(VERDICTS)}
 
 def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     """The status (:data:`STATUS_CODES`) of every check of :func:`design_checks` for many
-    report designs at once, from :func:`vibring_core.batch.batch_summary`'s metrics ``m`` and
-    the inputs (arrays of one shape, or scalars; ``capacitance`` ``None`` for all or none).
+    designs at once, from the metrics ``m`` of :func:`vibring_core.batch.batch_summary` (the
+    report's circuit) or :func:`vibring_core.batch_circuits.batch_circuit_summary` (any other)
+    and the inputs (arrays of one shape, or scalars; ``capacitance`` ``None`` for all or none;
+    ``shunt`` one circuit for all).
 
     The same thresholds as the one-design checks; a property test holds the two equal.
     """
@@ -375,9 +377,11 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     r = m["ft_reduction_db"]
     out["reduction"] = pick([np.isnan(r), r < 0.0, r < REDUCTION_MIN_DB],
                             [code["pass"], code["fail"], code["warn"]], code["pass"])
+    shunt = p.get("shunt", "resistive")
     shift = m["peak_ft_frequency_hz"] / m["f_n_target_hz"] - 1.0
-    out["frequency_shift"] = np.where(np.abs(shift) <= FREQUENCY_SHIFT_TOLERANCE,
-                                      code["pass"], code["warn"]).astype(np.int8)
+    out["frequency_shift"] = (full(code["info"]) if shunt == "resonant" else np.where(
+        np.abs(shift) <= FREQUENCY_SHIFT_TOLERANCE, code["pass"], code["warn"]
+    ).astype(np.int8))
     lo, hi = p["f_min"], p["f_max"]
     inside = ((lo <= m["f_n_target_hz"]) & (m["f_n_target_hz"] <= hi) & (lo <= p["f_nb"])
               & (p["f_nb"] <= hi))
@@ -391,9 +395,10 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     out["force_transfer"] = np.where(np.broadcast_to(1.0 - np.asarray(p["alpha"]), n)
                                      >= FORCE_TRANSFER_MIN, code["pass"], code["warn"]
                                      ).astype(np.int8)
-    share = m["ring_loss_factor_at_peak_ft"] / m["peak_ring_loss_factor"]
-    out["loss_factor_tuning"] = np.where(share >= LOSS_AT_PEAK_MIN, code["pass"], code["warn"]
-                                         ).astype(np.int8)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a ring without loss: 0/0
+        share = m["ring_loss_factor_at_peak_ft"] / m["peak_ring_loss_factor"]
+    out["loss_factor_tuning"] = (full(code["info"]) if shunt != "resistive" else np.where(
+        share >= LOSS_AT_PEAK_MIN, code["pass"], code["warn"]).astype(np.int8))
     load = m["peak_radial_force_n"]
     out["radial_load"] = pick([load <= p["radial_load_nominal"], load <= p["radial_load_max"]],
                               [code["pass"], code["warn"]], code["fail"])
@@ -418,6 +423,15 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     frac = m["peak_power_mean_w"] / p["resistor_power_rating"]
     out["resistor_power"] = pick([frac <= POWER_PASS_FRACTION, frac <= 1.0],
                                  [code["pass"], code["warn"]], code["fail"])
+    if shunt == "resonant":
+        out["inductor_buildability"] = np.where(
+            m["shunt_inductance_h"] <= INDUCTOR_PASSIVE_MAX_H, code["pass"], code["warn"]
+        ).astype(np.int8)
+    elif shunt == "negative_capacitance":
+        margin = m["shunt_negative_capacitance_f"] / p["capacitance"] - 1.0
+        out["negative_capacitance_stability"] = pick(
+            [margin <= 0.0, margin < NEGATIVE_CAPACITANCE_WARN_MARGIN],
+            [code["fail"], code["warn"]], code["pass"])
     return out
 
 

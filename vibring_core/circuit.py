@@ -55,26 +55,34 @@ class Circuit:
         return (self.resistance,)
 
 
-def mode_coupling(t) -> tuple[float, float, float]:
+def mode_coupling(t) -> tuple:
     """``(ω_sc, ω_oc, K)`` of the driveline mode for a :class:`~vibring_core.study.RingTuning`
-    (the bearing's real stiffness)."""
-    w_sc, w_oc = circuits.modal_frequencies(complex(t.k_b_complex).real, t.m_s, t.k_cage,
+    (the bearing's real stiffness) [rad/s, rad/s, -]: numbers for one design, arrays for many."""
+    w_sc, w_oc = circuits.modal_frequencies(np.real(t.k_b_complex), t.m_s, t.k_cage,
                                             t.k_sc, t.g, t.kappa)
-    return float(w_sc), float(w_oc), float(circuits.modal_coupling(w_sc, w_oc))
+    return _value(w_sc), _value(w_oc), _value(circuits.modal_coupling(w_sc, w_oc))
+
+
+def rule_values(shunt: str, t, capacitance) -> tuple:
+    """``(R, L, C_n, K)`` of the tuning rules (:mod:`vibring_core.shunt`) [Ω, H, F, -]: the
+    resistor of eq 30 at ``f_n`` (the report's ``R_L^max``), the resonant equal-peak rule on the
+    driveline mode, or ``C_n = 1.2 C`` with the eq 30 resistor of the raised coupling; ``None``
+    for a value the circuit does not have. Broadcasts over designs."""
+    w_sc, w_oc, k = mode_coupling(t)
+    if shunt == "resistive":
+        return _value(t.rc) / capacitance, None, None, k
+    if shunt == "resonant":
+        r, ell = circuits.resonant_rule(capacitance, w_sc, w_oc)
+        return _value(r), _value(ell), None, k
+    r, cn = circuits.negative_capacitance_rule(t.kappa, capacitance, t.f_n)
+    return _value(r), None, _value(cn), k
 
 
 def rule_circuit(shunt: str, t, capacitance: float) -> Circuit:
-    """The circuit values of the tuning rules (:mod:`vibring_core.shunt`): the resistor of eq 30
-    at ``f_n`` (the report's ``R_L^max``), the resonant equal-peak rule on the driveline mode, or
-    ``C_n = 1.2 C`` with the eq 30 resistor of the raised coupling."""
-    w_sc, w_oc, k = mode_coupling(t)
-    if shunt == "resistive":
-        return Circuit(shunt, "rule", float(t.rc) / capacitance, modal_coupling=k)
-    if shunt == "resonant":
-        r, ell = circuits.resonant_rule(capacitance, w_sc, w_oc)
-        return Circuit(shunt, "rule", float(r), inductance=float(ell), modal_coupling=k)
-    r, cn = circuits.negative_capacitance_rule(t.kappa, capacitance, t.f_n)
-    return Circuit(shunt, "rule", float(r), negative_capacitance=float(cn), modal_coupling=k)
+    """The circuit of :func:`rule_values` for one design."""
+    r, ell, cn, k = rule_values(shunt, t, capacitance)
+    return Circuit(shunt, "rule", float(r), None if ell is None else float(ell),
+                   None if cn is None else float(cn), modal_coupling=float(k))
 
 
 @dataclass(frozen=True)
@@ -99,30 +107,40 @@ def circuit_polynomials(t, capacitance: float, circuit: Circuit, force_in: float
     ``den = k~_b (k_cage D_H + G k_sc N_H) − m_s ω² ((k~_b + k_cage) D_H + G k_sc N_H)``;
     ``V = d_eff F_in tanφ k~_b G k_sc jω z_L / den`` (eqs 14, 53) and, for these series
     circuits, ``|P_L|/2 = |V|² Re(1/z_L)/2 = ½ (d_eff F_in tanφ |k~_b| G k_sc)² R ω²/|den|²``.
+
+    Broadcasts: with ``t``, ``capacitance`` and the circuit's values arrays of shape ``(n,)``
+    (many designs, :mod:`vibring_core.batch_circuits`) each coefficient is such an array.
     """
-    omega_n = TWO_PI * float(t.f_n)
+    omega_n = TWO_PI * _value(t.f_n)
     x, jwz = circuits.impedance_polynomial(circuit.shunt, capacitance, circuit.resistance,
                                            circuit.inductance, circuit.negative_capacitance)
     x = [c * omega_n**k for k, c in enumerate(x)]
     jwz = [c * omega_n**k for k, c in enumerate(jwz)]
-    a = 1.0 - float(t.kappa) ** 2
-    gk, kc, kb = float(t.g) * float(t.k_sc), float(t.k_cage), complex(t.k_b_complex)
+    a = 1.0 - _value(t.kappa) ** 2
+    gk, kc = _value(t.g) * _value(t.k_sc), _value(t.k_cage)
+    kb = _value(t.k_b_complex, complex)
     n_h = [1.0 + x[0], *x[1:]]
     d_h = [1.0 + a * x[0], *(a * c for c in x[1:])]
     ring = [kc * dh + gk * nh for dh, nh in zip(d_h, n_h)]
     numerator = [kb * c for c in ring]
     load = [(kb + kc) * dh + gk * nh for dh, nh in zip(d_h, n_h)]
-    mass = polynomial_product([0j, 0j, float(t.m_s) * omega_n**2], load)
+    mass = polynomial_product([0j, 0j, _value(t.m_s) * omega_n**2], load)
     den = [(numerator[k] if k < len(numerator) else 0j) - mass[k] for k in range(len(mass))]
-    d_eff2 = float(t.kappa) ** 2 * capacitance / float(t.k_sc)
-    drive = d_eff2 * (force_in * float(t.tan_phi)) ** 2 * abs(kb) ** 2 * gk * gk
-    drive_force = (force_in * float(t.tan_phi)) ** 2
+    d_eff2 = _value(t.kappa) ** 2 * capacitance / _value(t.k_sc)
+    drive = d_eff2 * (force_in * _value(t.tan_phi)) ** 2 * abs(kb) ** 2 * gk * gk
+    drive_force = (force_in * _value(t.tan_phi)) ** 2
+    zero = 0.0 * drive
     return Polynomials(
         force_num=[drive_force * c for c in squared_magnitude([kb * gk * c for c in n_h])],
         ft_num=squared_magnitude(numerator),
-        power_num=[0.0, 0.0, 0.5 * drive * circuit.resistance * omega_n**2],
+        power_num=[zero, zero, 0.5 * drive * circuit.resistance * omega_n**2],
         voltage_num=[drive * c for c in squared_magnitude(jwz)],
         den=den, scale=TWO_PI / omega_n)
+
+
+def _value(x, kind=float):
+    """A tuning constant as a Python number (one design) or as it is (an array of designs)."""
+    return kind(x) if np.ndim(x) == 0 else np.asarray(x)
 
 
 def circuit_peaks(polys: Polynomials, band: tuple[float, float]) -> dict:

@@ -3,8 +3,10 @@
 
 Every metric equals ``compute_spectra(Design(...)).summary`` of the same design (exact peaks,
 to rounding), and every status equals ``design_checks``'s: the report's circuit runs on the
-batched path of :mod:`vibring_core.batch` (a few µs a design); other circuits run design by
-design through the same API. Work is done in chunks, so memory stays bounded for any size.
+batched path of :mod:`vibring_core.batch` (a few µs a design), the other circuits with rule or
+manual tuning on that of :mod:`vibring_core.batch_circuits` (tens of µs); optimal tuning (a
+search per design) runs design by design through the same API. Work is done in chunks, so
+memory stays bounded for any size.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .batch import METRICS, batch_summary
+from .batch_circuits import BATCHED_TUNINGS, SUB_CHUNK, batch_circuit_summary
 from .checks import STATUS_CODES, VERDICT_CODES, batch_statuses, batch_verdict, design_checks
 from .design import Design, is_choice
 from .study import compute_spectra, peak_stack_force, ring_loss_factor_at
@@ -30,6 +33,10 @@ STATUS_PREFIX = "status_"
 #: The peak's distance from the frequency the ring is tuned to, ``f_peak/f_n − 1`` [-] (the
 #: quantity the ``frequency_shift`` check judges), a metric beside the summary's.
 FREQUENCY_ERROR = "peak_ft_frequency_error"
+#: Summary fields beside :data:`~vibring_core.batch.METRICS` of circuits other than the
+#: report's (each where the circuit has it).
+CIRCUIT_METRICS = ("shunt_resistance_ohm", "shunt_inductance_h",
+                   "shunt_negative_capacitance_f", "modal_coupling")
 
 
 @dataclass(frozen=True)
@@ -195,6 +202,13 @@ def _check_combinations(base: dict, columns: dict, n: int) -> None:
         i = int(np.argmax(bad))
         raise ValueError(f"f_min must be less than f_max in every design; got f_min="
                          f"{col('f_min')[i]:g} Hz, f_max={col('f_max')[i]:g} Hz")
+    if base["shunt"] == "negative_capacitance" and base["shunt_tuning"] == "manual":
+        bad = ~(col("negative_capacitance") > col("capacitance"))
+        if bad.any():  # the design's own message, for the first such design
+            i = int(np.argmax(bad))
+            Design._validate_shunt({**base, "capacitance": float(col("capacitance")[i]),
+                                    "negative_capacitance":
+                                        float(col("negative_capacitance")[i])}, None)
     bad = ~(col("radial_load_max") >= col("radial_load_nominal"))
     if bad.any():
         i = int(np.argmax(bad))
@@ -255,18 +269,30 @@ def evaluate_chunk(design_class, base: dict, part: dict) -> tuple[dict, int]:
     metrics and how many went through the batched path. Runs here or on a dask worker."""
     design = design_class(**base)
     n = next(iter(part.values())).size
-    if not (base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"):
+    report = base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"
+    if not report and base["shunt_tuning"] not in BATCHED_TUNINGS:
         return _one_by_one(design, part, n), 0
+    if report:
+        chunk = _batched(design, base, part, batch_summary)
+    else:  # a few 512-point rows per design: in sub-chunks
+        pieces = [_batched(design, base, {k: v[i:i + SUB_CHUNK] for k, v in part.items()},
+                           batch_circuit_summary) for i in range(0, n, SUB_CHUNK)]
+        chunk = {k: np.concatenate([piece[k] for piece in pieces]) for k in pieces[0]}
+    return chunk, n
+
+
+def _batched(design: Design, base: dict, part: dict, summary) -> dict:
     values = {**base, **part}
-    m, settled = batch_summary(values)
+    m, settled = summary(values)
     if not settled.all():
         _settle(design, part, m, np.flatnonzero(~settled))
     statuses = batch_statuses(values, m)
-    chunk = {name: np.asarray(m[name]) for name in METRICS}
+    extra = [k for k in CIRCUIT_METRICS if k in m]
+    chunk = {name: np.asarray(m[name]) for name in (*METRICS, *extra)}
     chunk[FREQUENCY_ERROR] = m["peak_ft_frequency_hz"] / m["f_n_target_hz"] - 1.0
     chunk.update({STATUS_PREFIX + k: v for k, v in statuses.items()})
     chunk["verdict"] = batch_verdict(statuses)
-    return chunk, n
+    return chunk
 
 
 def _settle(design: Design, part: dict, m: dict, where: np.ndarray) -> None:

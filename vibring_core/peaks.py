@@ -242,9 +242,10 @@ def polynomial_product(a: Sequence[complex], b: Sequence[complex]) -> list[compl
 
 
 def squared_magnitude(coefficients: Sequence[complex]) -> list[float]:
-    """Coefficients of ``|p(x)|²`` for real ``x`` (ascending, real): ``p(x) p̄(x)``."""
+    """Coefficients of ``|p(x)|²`` for real ``x`` (ascending, real): ``p(x) p̄(x)``; each
+    coefficient a scalar or an array (many polynomials at once)."""
     return [c.real for c in polynomial_product(coefficients,
-                                               [complex(c).conjugate() for c in coefficients])]
+                                               [np.conj(c) for c in coefficients])]
 
 
 def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], scale: float,

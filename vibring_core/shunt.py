@@ -64,16 +64,17 @@ def impedance_polynomial(shunt, capacitance, resistance, inductance=None,
     """``jωC z_L`` and ``jω z_L`` as polynomials in ``ω`` (ascending coefficients).
 
     Resistive ``(0, jRC)`` and ``(0, jR)``; resonant ``(0, jRC, −LC)`` and ``(0, jR, −L)``;
-    negative capacitance ``(−1/c, jRC)`` and ``(−1/C_n, jR)`` with ``c = C_n/C``.
+    negative capacitance ``(−1/c, jRC)`` and ``(−1/C_n, jR)`` with ``c = C_n/C``. The values
+    may be arrays of one shape (many circuits at once); so are the coefficients then.
     """
-    c, r = float(capacitance), float(resistance)
+    c, r = as_float(capacitance), as_float(resistance)
     if shunt == "resistive":
         return (0j, 1j * r * c), (0j, 1j * r)
     if shunt == "resonant":
-        ell = float(inductance)
+        ell = as_float(inductance)
         return (0j, 1j * r * c, -ell * c + 0j), (0j, 1j * r, -ell + 0j)
     if shunt == "negative_capacitance":
-        cn = float(negative_capacitance)
+        cn = as_float(negative_capacitance)
         return (-c / cn + 0j, 1j * r * c), (-1.0 / cn + 0j, 1j * r)
     raise ValueError(f"shunt must be one of {', '.join(SHUNTS)}; got {shunt!r}")
 

@@ -1,0 +1,359 @@
+"""The summary numbers of many designs with any shunt circuit at once (rule or manual tuning).
+
+:func:`batch_circuit_summary` is :func:`~vibring_core.study.summarise_circuit` for arrays of
+designs. The ring of Table 10 steps 2-5 broadcasts already (:func:`~vibring_core.study.
+tune_ring`); the circuit values of the rules broadcast (:func:`~vibring_core.circuit.
+rule_values`); ``FT``, ``|P_L|/2``, ``|V|`` and the stack force are ratios of polynomials in
+``ω`` whose coefficients broadcast too (:func:`~vibring_core.circuit.circuit_polynomials`).
+:func:`rational_peaks` is :func:`~vibring_core.peaks.rational_peak` run on all designs together:
+the same 512-point bracket, the same two largest interior maxima and band-edge candidates (a
+resonant shunt splits the mode in two peaks of near-equal height), the same Newton iteration.
+The ring loss factor's peak is :func:`~vibring_core.peaks.refine_maxima` with one row per
+design. Where Newton does not settle a candidate, the one-design path's zoom runs on those
+brackets together, so every number equals :func:`~vibring_core.study.compute_spectra`'s; an
+undamped mode (a manual circuit without damping) is left to the one-design path, whose error
+says so.
+
+Optimal tuning (a Nelder-Mead search per design, :mod:`vibring_core.tuning`) is not batched.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import cage, driveline, stack
+from .circuit import Circuit, circuit_polynomials, rule_values
+from .peaks import (COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, ratio_newton_step, refine_maxima,
+                    with_derivatives)
+from .study import tune_ring
+from .units import decibels
+
+#: Designs evaluated together inside one chunk (each holds a few 512-point rows).
+SUB_CHUNK = 1024
+NEWTON_STEPS = 40
+#: Tuning modes this path evaluates (optimal tuning runs design by design).
+BATCHED_TUNINGS = ("rule", "manual")
+
+
+def _horner(coefficients, u):
+    out = 0.0
+    for c in reversed(coefficients):
+        out = out * u + c
+    return out
+
+
+def _grid(f_min, f_max, points):
+    """The log grid of :func:`~vibring_core.peaks.rational_peak` for every design, shape
+    ``(n, points)`` (one row broadcast when every design shares the band)."""
+    n = f_min.shape[0]
+    if np.all(f_min == f_min[0]) and np.all(f_max == f_max[0]):
+        row = np.exp(np.linspace(math.log(f_min[0]), math.log(f_max[0]), points))
+        row[0], row[-1] = f_min[0], f_max[0]
+        return np.broadcast_to(row, (n, points))
+    grid = np.exp(np.linspace(np.log(f_min), np.log(f_max), points, axis=1))
+    grid[:, 0], grid[:, -1] = f_min, f_max
+    return grid
+
+
+def _divided(c, s):
+    """``c/s`` for complex ``c`` and real ``s`` part by part, as Python divides one complex
+    number by a float (numpy multiplies by ``1/s``, an ulp away: near an undamped peak the
+    ratio magnifies that)."""
+    out = np.empty(c.shape, dtype=complex)
+    out.real = c.real / s
+    out.imag = c.imag / s
+    return out
+
+
+@dataclass(frozen=True)
+class Coarse:
+    """The bracketing samples shared by the ratios of one denominator: the denominator scaled
+    to order one (``D/s``; a numerator goes with ``N/s²``), the grid [Hz], ``u`` on it and
+    ``|D/s|²`` there."""
+
+    denominator: list
+    s: np.ndarray
+    scale: np.ndarray
+    grid: np.ndarray
+    u: np.ndarray
+    dmag2: np.ndarray
+
+
+def coarse_samples(denominator, scale, f_min, f_max, points: int = COARSE_POINTS) -> Coarse:
+    """:class:`Coarse` for many designs (coefficients and ``scale`` of shape ``(n,)``)."""
+    n = scale.shape[0]
+    den = [np.broadcast_to(np.asarray(c, dtype=complex), (n,)) for c in denominator]
+    # As the one-design path: N/|D|² is unchanged by D → D/s, N → N/s² (order one).
+    s = np.max(np.abs(np.stack(den)), axis=0)
+    s = np.where(s > 0.0, s, 1.0)
+    den = [_divided(c, s) for c in den]
+    grid = _grid(f_min, f_max, points)
+    u = scale[:, None] * grid
+    re = im = 0.0  # |D(u)|² by two real Horner schemes (u is real)
+    for c in reversed(den):
+        re = re * u + c.real[:, None]
+        im = im * u + c.imag[:, None]
+    return Coarse(den, s, scale, grid, u, re * re + im * im)
+
+
+def _newton(numerator, denominator, start, low, high):
+    """:func:`~vibring_core.peaks.rational_maximum` on arrays: ``x`` and whether it settled."""
+    x = start.copy()
+    active = np.isfinite(x)
+    done = np.zeros(x.shape, dtype=bool)
+    polish = np.zeros(x.shape, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(NEWTON_STEPS):
+            if not active.any():
+                break
+            slope, step = ratio_newton_step(with_derivatives(numerator, x),
+                                            with_derivatives(denominator, x))
+            x_new = x - step
+            active &= (slope < 0.0) & (low <= x_new) & (x_new <= high)
+            x = np.where(active, x_new, x)
+            finished = active & polish
+            done |= finished
+            active &= ~finished
+            polish = active & (np.abs(step) <= 1e-10 * np.abs(x))
+    return x, done
+
+
+def _zoom(numerator, denominator, scale, low, high, f, v):
+    """The one-design path's zoom (:func:`~vibring_core.peaks.rational_peak`) on the brackets
+    where Newton did not settle, all at once: :data:`~vibring_core.peaks.MAX_STEPS` samplings
+    of :data:`~vibring_core.peaks.ZOOM_POINTS` points, each around the best sample so far."""
+    idx = np.arange(f.size)
+    num = [c[:, None] for c in numerator]
+    den = [c[:, None] for c in denominator]
+    for _ in range(MAX_STEPS):
+        # math.log, as the one-design path (np.log may differ by an ulp): few brackets get here
+        log_lo = np.array([math.log(x) for x in low])
+        log_hi = np.array([math.log(x) for x in high])
+        zoom = np.exp(np.linspace(log_lo, log_hi, ZOOM_POINTS, axis=1))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            d = _horner(den, scale[:, None] * zoom)
+            rz = _horner(num, scale[:, None] * zoom) / (d.real * d.real + d.imag * d.imag)
+        rz = np.where(np.isfinite(rz), rz, -np.inf)
+        j = rz.argmax(axis=1)
+        better = rz[idx, j] > v
+        f = np.where(better, zoom[idx, j], f)
+        v = np.where(better, rz[idx, j], v)
+        low = zoom[idx, np.maximum(j - 1, 0)]
+        high = zoom[idx, np.minimum(j + 1, ZOOM_POINTS - 1)]
+    return f, v
+
+
+def rational_peaks(numerator, coarse: Coarse):
+    """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]`` [Hz], for many
+    designs: :func:`~vibring_core.peaks.rational_peak` vectorised (the same candidates, Newton
+    and, where Newton does not settle, zoom).
+
+    Parameters
+    ----------
+    numerator : sequence of ndarray
+        Coefficients of ``N`` (ascending powers, real), each of shape ``(n,)``.
+    coarse : Coarse
+        :func:`coarse_samples` of the denominator.
+
+    Returns
+    -------
+    frequency, value : ndarray
+        Where the maximum is [Hz] and its value.
+    """
+    c = coarse
+    n = c.scale.shape[0]
+    num = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) / c.s / c.s for x in numerator]
+    grid, den, scale = c.grid, c.denominator, c.scale
+    numerator_u = 0.0
+    for x in reversed(num):
+        numerator_u = numerator_u * c.u + x[:, None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rows = numerator_u / c.dmag2
+    rows = np.where(np.isnan(rows), -np.inf, rows)
+    idx = np.arange(n)
+    last = grid.shape[1] - 1
+    best_f = grid[:, 0].copy()
+    best_v = rows[:, 0].copy()
+    take = rows[:, -1] > best_v
+    best_f = np.where(take, grid[:, -1], best_f)
+    best_v = np.where(take, rows[:, -1], best_v)
+    # Candidate cells: the two largest interior local maxima, then the edge cells whose edge
+    # sample is a local maximum, in the one-design path's order.
+    inner = rows[:, 1:-1]
+    peak = (inner >= rows[:, :-2]) & (inner >= rows[:, 2:])
+    ranked = np.where(peak, inner, -np.inf)
+    k1 = ranked.argmax(axis=1)
+    has1 = peak[idx, k1]
+    ranked[idx, k1] = -np.inf
+    k2 = ranked.argmax(axis=1)
+    has2 = has1 & peak[idx, k2] & (k2 != k1)
+    candidates = [(k1 + 1, has1), (k2 + 1, has2),
+                  (np.zeros(n, dtype=int), rows[:, 0] >= rows[:, 1]),
+                  (np.full(n, last), rows[:, last] >= rows[:, last - 1])]
+    for k, present in candidates:
+        if not present.any():
+            continue
+        lo_i, hi_i = np.maximum(k - 1, 0), np.minimum(k + 1, last)
+        low, high = grid[idx, lo_i], grid[idx, hi_i]
+        edge = (k == 0) | (k == last)
+        y0, y1, y2 = rows[idx, lo_i], rows[idx, k], rows[idx, hi_i]
+        x0, x1, x2 = np.log(low), np.log(grid[idx, k]), np.log(high)
+        h = x1 - x0
+        curvature = y0 - 2.0 * y1 + y2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vertex = x1 + 0.5 * (y0 - y2) / curvature * h
+            has_vertex = ((curvature < 0.0) & (y1 > 0.0) & (np.abs((x2 - x1) - h) <= 1e-9 * h)
+                          & np.isfinite(y1))
+        start = np.where(edge, np.sqrt(low * high),
+                         np.where(has_vertex, np.exp(np.where(has_vertex, vertex, 0.0)),
+                                  grid[idx, k]))
+        x, done = _newton(num, den, np.where(present, scale * start, np.nan), scale * low,
+                          scale * high)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            d = _horner(den, x)
+            magnitude = d.real * d.real + d.imag * d.imag
+            value = _horner(num, x) / magnitude
+            f = x / scale
+        ok = done & (magnitude > 0.0)
+        again = np.flatnonzero(present & ~ok)
+        if again.size:
+            sub = lambda a: a[again]  # noqa: E731
+            f[again], value[again] = _zoom([sub(a) for a in num], [sub(a) for a in den],
+                                           sub(scale), sub(low), sub(high),
+                                           sub(grid[idx, k]), sub(y1))
+        better = present & (value > best_v)
+        best_f = np.where(better, f, best_f)
+        best_v = np.where(better, value, best_v)
+    return best_f, best_v
+
+
+def batch_circuit(values: dict, t, n: int) -> Circuit:
+    """The circuit of every design (its values arrays of shape ``(n,)``): the rules' values on
+    each design's ring, or the manual values given."""
+    shunt, tuning = values["shunt"], values["shunt_tuning"]
+    capacitance = np.broadcast_to(np.asarray(values["capacitance"], dtype=float), (n,))
+    r, ell, cn, k = rule_values(shunt, t, capacitance)
+    if tuning == "manual":
+        given = lambda name: np.broadcast_to(  # noqa: E731
+            np.asarray(values[name], dtype=float), (n,))
+        r = given("resistance")
+        ell = given("inductance") if shunt == "resonant" else None
+        cn = given("negative_capacitance") if shunt == "negative_capacitance" else None
+    full = lambda x: None if x is None else np.broadcast_to(x, (n,))  # noqa: E731
+    return Circuit(shunt, tuning, full(r), full(ell), full(cn), full(k))
+
+
+def _ring_loss_peaks(t, capacitance, circuit: Circuit, f_min, f_max, n):
+    """:func:`~vibring_core.study.circuit_ring_loss_peak` of every design: one row of
+    :func:`~vibring_core.peaks.refine_maxima` per design (per band, when bands differ)."""
+    f_loss, v_loss = np.empty(n), np.empty(n)
+    col = lambda x: np.broadcast_to(x, (n,))  # noqa: E731
+    kappa, k_cage, k_sc, g = col(t.kappa), col(t.k_cage), col(t.k_sc), col(t.g)
+    r = circuit.resistance
+    ell = circuit.inductance if circuit.inductance is not None else np.full(n, np.nan)
+    cn = (circuit.negative_capacitance if circuit.negative_capacitance is not None
+          else np.full(n, np.nan))
+    bands = np.stack([f_min, f_max], axis=1)
+    for band in np.unique(bands, axis=0):
+        members = np.flatnonzero((bands == band).all(axis=1))
+
+        def evaluate(f, which, members=members):
+            i = members[np.asarray(which)][:, None]
+            z = circuit_impedance(circuit.shunt, f, r[i], ell[i], cn[i])
+            h = stack.stiffness_factor(kappa[i], f, capacitance[i], z)
+            k_ring = cage.ring_complex_stiffness(k_cage[i], k_sc[i] * h, g[i])
+            return k_ring.imag / k_ring.real
+
+        found = refine_maxima(evaluate, float(band[0]), float(band[1]), members.size)
+        f_loss[members], v_loss[members] = found
+    return f_loss, v_loss
+
+
+def circuit_impedance(shunt, frequency_hz, resistance, inductance, negative_capacitance):
+    """``z_L`` of :class:`~vibring_core.circuit.Circuit` with array values."""
+    from .shunt import shunt_impedance
+
+    return shunt_impedance(shunt, frequency_hz, resistance,
+                           inductance if shunt == "resonant" else None,
+                           negative_capacitance if shunt == "negative_capacitance" else None)
+
+
+def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
+    """Summary numbers of many designs with the circuit ``values["shunt"]`` tuned by
+    ``values["shunt_tuning"]`` (rule or manual), vectorised.
+
+    Parameters
+    ----------
+    values : dict
+        Every design input as an array of shape ``(n,)`` (or a scalar), SI units, validated.
+
+    Returns
+    -------
+    metrics, settled : dict of ndarray, ndarray of bool
+        The fields of :class:`~vibring_core.study.Summary` the circuit has (NaN where the
+        one-design summary says ``None``), plus the inputs the checks need; ``settled`` is
+        False where the one-design path must decide (an undamped mode: it says so).
+    """
+    v = values
+    n = max(np.size(x) for x in v.values() if x is not None and not isinstance(x, str))
+    arr = {k: (None if x is None or isinstance(x, str) else np.broadcast_to(
+        np.asarray(x, dtype=float), (n,))) for k, x in v.items()}
+    t = tune_ring(arr["kappa"], arr["alpha"], arr["beta"], arr["link_angle"], arr["f_nb"],
+                  arr["k_b"], arr["eta_b"], arr.get("link_stiffness"),
+                  v.get("frequency_tuning", "report"))
+    col = lambda x: np.broadcast_to(x, (n,))  # noqa: E731
+    capacitance, f_in = arr["capacitance"], arr["f_in"]
+    f_min, f_max = arr["f_min"], arr["f_max"]
+    circuit = batch_circuit(v, t, n)
+    polys = circuit_polynomials(t, capacitance, circuit, f_in)
+    coarse = coarse_samples(polys.den, col(polys.scale), f_min, f_max)
+    (f_ft, v_ft2), (f_pw, v_pw), (f_v, v_v2), (f_fo, v_fo2) = (
+        rational_peaks(num, coarse) for num in (polys.ft_num, polys.power_num,
+                                                polys.voltage_num, polys.force_num))
+    finite = ((0.0 <= v_ft2) & (v_ft2 < np.inf) & (0.0 <= v_pw) & (v_pw < np.inf)
+              & (0.0 <= v_v2) & (v_v2 < np.inf))
+    v_ft = np.sqrt(np.maximum(v_ft2, 0.0))
+    with np.errstate(divide="ignore"):
+        peak_db = np.where((v_ft > 0.0) & np.isfinite(v_ft), decibels(v_ft), np.nan)
+    f_loss, v_loss = _ring_loss_peaks(t, capacitance, circuit, f_min, f_max, n)
+    baseline, f_b = driveline.baseline_peaks(arr["f_nb"], arr["eta_b"], col(t.m_s), arr["k_b"],
+                                             f_min, f_max)
+    f_n = col(t.f_n)
+
+    def ring_at(f):
+        z = circuit_impedance(circuit.shunt, f, circuit.resistance, circuit.inductance,
+                              circuit.negative_capacitance)
+        h = stack.stiffness_factor(col(t.kappa), f, capacitance, z)
+        return cage.ring_complex_stiffness(col(t.k_cage), col(t.k_sc) * h, col(t.g))
+
+    k_ring_n = ring_at(f_n)
+    with np.errstate(divide="ignore", invalid="ignore"):  # judged for a resistor only
+        k_ring_peak = ring_at(f_ft)
+        loss_at_peak = k_ring_peak.imag / k_ring_peak.real
+    metrics = {
+        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
+        "baseline_peak_ft_db": baseline, "baseline_peak_ft_frequency_hz": f_b,
+        "ft_reduction_db": baseline - peak_db,
+        "peak_ring_loss_factor": v_loss, "peak_ring_loss_factor_frequency_hz": f_loss,
+        "peak_power_mean_w": v_pw, "peak_power_mean_frequency_hz": f_pw,
+        "peak_radial_force_n": f_in * v_ft,
+        "force_transfer_ratio_at_fn": np.abs(1.0 - col(t.k_cage) / k_ring_n),
+        "peak_stack_voltage_v": np.sqrt(np.maximum(v_v2, 0.0)),
+        "peak_stack_voltage_frequency_hz": f_v,
+        "shunt_resistance_ohm": np.array(circuit.resistance, dtype=float),
+        **({"shunt_inductance_h": np.array(circuit.inductance, dtype=float)}
+           if circuit.inductance is not None else {}),
+        **({"shunt_negative_capacitance_f": np.array(circuit.negative_capacitance,
+                                                     dtype=float)}
+           if circuit.negative_capacitance is not None else {}),
+        "modal_coupling": np.array(circuit.modal_coupling, dtype=float),
+        # for the checks
+        "f_n_target_hz": f_n,
+        "k_vr_n_n_per_m": col(t.k_vr_n),
+        "peak_stack_force_n": np.sqrt(np.maximum(v_fo2, 0.0)),
+        "ring_loss_factor_at_peak_ft": loss_at_peak,
+    }
+    return metrics, finite
