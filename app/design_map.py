@@ -364,7 +364,7 @@ class DesignMap(pn.viewable.Viewer):
     # -- following the design ---------------------------------------------------------
     def follow(self, design: Design, others: dict[str, Design]) -> None:
         """Move the markers now; recompute the map when anything but its two axes changed."""
-        from app.map_settings import RESOLUTION, compute_map, resolution
+        from app.map_settings import compute_map, is_report_circuit, resolution
 
         self._design, self._others = design, others
         if not self.settings.shown:
@@ -383,7 +383,7 @@ class DesignMap(pn.viewable.Viewer):
         cls = type(design)
         doc = pn.state.curdoc
         live = doc is not None and doc.session_context is not None
-        batched = resolution(design) == RESOLUTION
+        previewed = is_report_circuit(design)
         self.view.full_resolution = resolution(design)
         if not live or self.view.data is None:
             # No session, or the page's first map: at once, with the page (no worker thread
@@ -391,7 +391,7 @@ class DesignMap(pn.viewable.Viewer):
             self.job.request(key, lambda: compute_map(cls(**values), settings), inline=True,
                              doc=doc)
             return
-        if not batched:  # design by design: a worker thread, with progress
+        if not previewed:  # other circuits (~0.3 s): a worker thread, with progress
             self.job.request(key, lambda: compute_map(cls(**values), settings), slow=True,
                              doc=doc)
             return

@@ -34,10 +34,11 @@ METRICS = {
 }
 #: What a verdict code means on the map (:data:`vibring_core.checks.VERDICT_CODES`).
 VERDICT_LABELS = ("sound", "sound with warnings", "not sound")
-#: Cells a side: on the batched path (the report's circuit, a few µs a design), and design by
-#: design (other circuits: ~2 ms a design by rule, ~30 ms optimally tuned).
+#: Cells a side: the report's circuit (a few µs a design on the batched path); other circuits
+#: by rule or by hand (batched too, ~0.1 ms a design: 48×48 in ~0.3 s on a worker thread);
+#: optimally tuned, design by design (a search each, ~30 ms).
 RESOLUTION = 64
-RESOLUTION_ONE_BY_ONE = {"rule": 16, "manual": 16, "optimal": 8}
+RESOLUTION_CIRCUITS = {"rule": 48, "manual": 48, "optimal": 8}
 #: Link keys of the map's settings.
 KEYS = {"x": "map_x", "y": "map_y", "metric": "map_metric", "x_range": "map_xr",
         "y_range": "map_yr"}
@@ -215,11 +216,16 @@ class MapData:
 
 
 def resolution(design: Design) -> int:
-    """Cells a side for ``design``: :data:`RESOLUTION` on the batched path, fewer design by
-    design."""
-    if design.shunt == "resistive" and design.shunt_tuning == "rule":
+    """Cells a side for ``design``: :data:`RESOLUTION` for the report's circuit, fewer for the
+    others (:data:`RESOLUTION_CIRCUITS`)."""
+    if is_report_circuit(design):
         return RESOLUTION
-    return RESOLUTION_ONE_BY_ONE[design.shunt_tuning]
+    return RESOLUTION_CIRCUITS[design.shunt_tuning]
+
+
+def is_report_circuit(design: Design) -> bool:
+    """A resistor at R_L^max: the map's fast path (previewed inline while the design moves)."""
+    return design.shunt == "resistive" and design.shunt_tuning == "rule"
 
 
 def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> MapData:
@@ -245,9 +251,11 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
             notes.append("blank: unbounded baseline (η_b = 0 with f_n,b in the band)")
         else:
             notes.append("blank: not defined there")
+    circuit = f"{design.shunt.replace('_', ' ')}, {design.shunt_tuning}"
     if sw.evaluated_in_batch < xs.size * ys.size:
-        notes.append(f"{n}×{n} designs, each tuned on its own ({design.shunt.replace('_', ' ')}"
-                     f", {design.shunt_tuning})")
+        notes.append(f"{n}×{n} designs, each tuned on its own ({circuit})")
+    elif not is_report_circuit(design):
+        notes.append(f"{n}×{n} designs ({circuit})")
     else:
         notes.append(f"{n}×{n} designs")
     values = np.where(np.isfinite(values), values, np.nan)

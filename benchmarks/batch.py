@@ -93,6 +93,29 @@ def main(argv=None) -> int:
         "loop_s": loop, "loop_us_per_design": loop / n * 1e6,
         "speedup": loop / batch,
     }
+    # The other circuits by rule, batched (vibring_core.batch_circuits) against the loop: a
+    # 64×64 map each, the loop over every 16th design, best of three.
+    ck, ca = np.linspace(0.3, 0.95, 64), np.linspace(0.0, 0.6, 64)
+    every = [(k, a) for k in ck for a in ca][::16]
+    for shunt in ("resonant", "negative_capacitance"):
+        circuit = Design(eta_b=0.01, capacitance=1.6e-6, shunt=shunt)
+        sweep(circuit, kappa=ck[:4], alpha=ca[:4])
+        b_s, l_s = [], []
+        for _ in range(3):
+            t = time.perf_counter()
+            sw = sweep(circuit, kappa=ck, alpha=ca)
+            b_s.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            for k, a in every:
+                d = circuit.copy(kappa=float(k), alpha=float(a))
+                design_checks(d, compute_spectra(d))
+            l_s.append((time.perf_counter() - t) * 16)
+        assert sw.evaluated_in_batch == ck.size * ca.size
+        m = ck.size * ca.size
+        results.update({f"{shunt}_map_s": min(b_s),
+                        f"{shunt}_us_per_design": min(b_s) / m * 1e6,
+                        f"{shunt}_loop_us_per_design": min(l_s) / m * 1e6,
+                        f"{shunt}_speedup": min(l_s) / min(b_s)})
     # Tolerance (n = 1000 on 2001 points) and the optimiser (three free inputs), best of three.
     from vibring_core.optimisation import optimise
     from vibring_core.tolerancing import tolerance

@@ -172,7 +172,7 @@ def test_find_the_best_design_loads_a_design_passing_every_check(page, explorer_
 
 
 def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_url):
-    """The optimiser on the resonant circuit (design by design: several seconds) shows its
+    """The optimiser on the resonant circuit (a few seconds on the batched path) shows its
     progress bar, and a κ key meanwhile is answered at once; the result arrives after."""
     _open(page, explorer_url, {"capacitance": "1.6e-06", "shunt": "resonant"})
     page.get_by_text("Find the best design", exact=True).first.click()

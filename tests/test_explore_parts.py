@@ -96,13 +96,18 @@ def test_map_metrics_in_display_units_and_blank_where_undefined():
 
 
 def test_other_circuits_map_coarser_and_say_so():
+    """Rule and manual circuits on the batched path at 48×48; optimal tuning (a search per
+    design) at 8×8, design by design; the caption names the circuit."""
     resonant = Design(capacitance=1.6e-6, shunt="resonant")
-    assert resolution(Design()) == 64 and resolution(resonant) == 16
+    assert resolution(Design()) == 64 and resolution(resonant) == 48
     assert resolution(resonant.copy(shunt_tuning="optimal")) == 8
     data = compute_map(resonant, MapSettings(), n=3)
-    assert not data.batched and "each tuned on its own (resonant, rule)" in data.note
+    assert data.batched and data.note == "3×3 designs (resonant, rule)"
     one = sample(resonant, kappa=[data.x[1]], alpha=[data.y[2]])
     assert data.values[2, 1] == pytest.approx(one.metrics["peak_ft_db"][0], rel=1e-12)
+    optimal = compute_map(resonant.copy(shunt_tuning="optimal"), MapSettings(), n=2)
+    assert not optimal.batched
+    assert optimal.note == "2×2 designs, each tuned on its own (resonant, optimal)"
 
 
 def test_region_rectangles_and_outline_follow_the_cells():

@@ -227,23 +227,18 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
               (samples["alpha"] if "alpha" in samples else p["alpha"])}
     if capacitance is not None:
         inputs["capacitance"] = c.ravel()
+    if ell is not None:  # the circuit checks judge the parts as built
+        metrics["shunt_inductance_h"] = ell.ravel()
+    if cn is not None:
+        metrics["shunt_negative_capacitance_f"] = cn.ravel()
     statuses = batch_statuses(inputs, metrics)
-    if circuit is not None and circuit.shunt == "resonant":
-        statuses.pop("frequency_shift")  # information only for the split peaks
-        statuses.pop("loss_factor_tuning")
-        ell_s = ell.ravel()
-        statuses["inductor_buildability"] = np.where(ell_s <= 1.0, 0, 1).astype(np.int8)
-    if circuit is not None and circuit.shunt == "negative_capacitance":
-        statuses.pop("loss_factor_tuning")
-        ratio = (cn / c).ravel()
-        statuses["negative_capacitance_stability"] = np.select(
-            [ratio <= 1.0, ratio < 1.1], [2, 1], 0).astype(np.int8)
     stacked = np.stack(list(statuses.values()))
     failed = (stacked == STATUS_CODES["fail"]).any(axis=0)
     warned = (stacked == STATUS_CODES["warn"]).any(axis=0)
     metrics["verdict"] = np.where(failed, 2, np.where(warned, 1, 0)).astype(np.int8)
     shown = {k: v for k, v in metrics.items() if k not in (
-        "f_n_target_hz", "k_vr_n_n_per_m", "ring_loss_factor_at_peak_ft")}
+        "f_n_target_hz", "k_vr_n_n_per_m", "ring_loss_factor_at_peak_ft",
+        "shunt_inductance_h", "shunt_negative_capacitance_f")}
     percentiles = {k: tuple(float(x) for x in np.nanpercentile(v, PERCENTILES))
                    for k, v in shown.items() if k != "verdict" and np.isfinite(v).any()}
     target = None
