@@ -371,7 +371,8 @@ def _cmd_serve(args) -> int:
                    if o.strip()]
     serve(port=args.port, address=args.address, allow_websocket_origin=origins,
           num_procs=args.num_procs, max_sessions=args.max_sessions,
-          max_builds_per_client=args.max_builds_per_client, **public_options(args))
+          max_builds_per_client=args.max_builds_per_client,
+          **({"use_xheaders": True} if args.use_xheaders else {}), **public_options(args))
     return 0
 
 
@@ -501,6 +502,10 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                       "(default 100)")
     room.add_argument("--max-builds-per-client", type=_number(True), default=None,
                       help="pages one client address may open per 10 s (default 8)")
+    room.add_argument("--use-xheaders", action="store_true",
+                      help="behind a proxy (docs/deploy/nginx.conf): the client's address "
+                      "from its X-Real-Ip header, so the per-client limit counts clients, "
+                      "not the proxy; bind to 127.0.0.1 so only the proxy reaches it")
     public = sv.add_argument_group("a public deployment (see README, Serving in public)")
     public.add_argument("--session-ids", choices=("unsigned", "signed"), default="unsigned",
                         help="signed: session ids are signed with $BOKEH_SECRET_KEY, so only "

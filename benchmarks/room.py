@@ -1,8 +1,10 @@
 """A room full of users against one ``vibring serve`` (defaults): one real Chromium page
 measured, a crowd of Bokeh protocol clients moving κ, and a user joining and leaving every
-4 s; the server's memory before, with everyone, and 45 s after all have left.
+4 s; the server's memory before, with everyone, and 45 s after all have left. With
+``--balanced``, the same again against two processes behind nginx (``docs/deploy/nginx.conf``,
+one process per core), side by side in the one run.
 
-    python benchmarks/room.py [--crowd 7] [--seconds 30] [--output benchmarks/room.json]
+    python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced] [--output ...room.json]
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
 websocket protocol as a browser, without drawing): each moves κ 4 times a second and waits
@@ -15,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -175,74 +179,115 @@ def main(argv=None) -> int:
     parser.add_argument("--presses", type=int, default=30)
     parser.add_argument("--after", type=float, default=45.0)
     parser.add_argument("--serve-args", default="", help="extra `vibring serve` options")
+    parser.add_argument("--balanced", action="store_true",
+                        help="two `vibring serve` processes behind nginx with the shipped "
+                        "recipe (docs/deploy/nginx.conf): one per core")
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
     args = parser.parse_args(argv)
 
+    serve_args = ("--max-builds-per-client", "1000", *args.serve_args.split())
+    results = {"one_process": measure(args, serve_args, balanced=False)}
+    if args.balanced:
+        results["two_processes_nginx"] = measure(args, serve_args, balanced=True)
+    Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
+    for name, result in results.items():
+        print(f"\n{name}")
+        report(args, result)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def measure(args, serve_args: tuple, balanced: bool) -> dict:
+    """One measurement: one server, or two behind nginx (the shipped recipe)."""
+    from app.headless import free_port
+
+    with contextlib.ExitStack() as stack:
+        if balanced:
+            from app.deploy import balanced_explorer
+
+            running = stack.enter_context(balanced_explorer(serve_args))
+            url, pids = running.url + "/", [p.pid for p in running.backends]
+            logs = running.backend_logs
+        else:
+            port = free_port()
+            log = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "server.log"
+            out = stack.enter_context(log.open("w"))
+            server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port",
+                                       str(port), *serve_args], cwd=ROOT, stdout=out,
+                                      stderr=subprocess.STDOUT)
+            stack.callback(_stop, server)
+            url, pids, logs = f"http://127.0.0.1:{port}/", [server.pid], [log]
+        result = run(args, url, pids)
+        text = "".join(log.read_text() for log in logs)
+    result["processes"] = len(pids)
+    result["sessions_logged_opened"] = text.count("session opened")
+    result["sessions_logged_closed"] = text.count("session closed")
+    return result
+
+
+def _stop(server) -> None:
+    server.terminate()
+    try:
+        server.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        server.kill()
+        server.wait()
+
+
+def run(args, url: str, pids: list[int]) -> dict:
+    """The measurement against the explorer at ``url`` (served by the processes ``pids``)."""
     from playwright.sync_api import sync_playwright
 
-    from app.headless import free_port, launch, wait_for_render, wait_until_live
+    from app.headless import launch, wait_for_render, wait_until_live
 
-    port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
-                               "--max-builds-per-client", "1000", *args.serve_args.split()],
-                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True)
-    url = f"http://127.0.0.1:{port}/"
+    rss = lambda: sum(rss_mb(pid) for pid in pids)  # noqa: E731
     result: dict = {"crowd": args.crowd, "seconds": args.seconds}
-    try:
-        wait_until_live(url + "liveness")
-        with sync_playwright() as pw:
-            browser = launch(pw)
-            ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
-            page = ctx.new_page()
-            start = time.perf_counter()
-            page.goto(url)
-            wait_for_render(page)
-            result["page_load_alone_s"] = time.perf_counter() - start
-            time.sleep(2.0)
-            result["rss_before_mb"] = rss_mb(server.pid)
-            result["page_alone"] = stats(measure_page(page, args.presses))
+    wait_until_live(url + "liveness")
+    with sync_playwright() as pw:
+        browser = launch(pw)
+        ctx = browser.new_context(viewport={"width": 1600, "height": 1000})
+        page = ctx.new_page()
+        start = time.perf_counter()
+        page.goto(url)
+        wait_for_render(page)
+        result["page_load_alone_s"] = time.perf_counter() - start
+        time.sleep(2.0)
+        result["rss_before_mb"] = rss()
+        result["page_alone"] = stats(measure_page(page, args.presses))
 
-            out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0}
-            stop = threading.Event()
-            crowd = [CrowdUser(url, i, stop, out) for i in range(args.crowd)]
-            for user in crowd:
-                user.start()
-            deadline = time.monotonic() + 120
-            while len(out["joins"]) < args.crowd and time.monotonic() < deadline:
-                time.sleep(0.2)
-            joiner = Joiner(url, stop, out)
-            joiner.start()
-            loaded = []
-            t_end = time.monotonic() + args.seconds
-            while time.monotonic() < t_end:
-                loaded += measure_page(page, 5)
-            result["rss_with_everyone_mb"] = rss_mb(server.pid)
-            stop.set()
-            for user in crowd:
-                user.join(timeout=10)
-            joiner.join(timeout=15)
-            result["page_under_load"] = stats(loaded)
-            result["crowd_updates"] = stats(out["updates"])
-            result["crowd_stalled_over_2s"] = out["stalled"]
-            result["crowd_joins"] = stats(out["joins"])
-            result["periodic_joins"] = stats(out["joins_periodic"])
-            ctx.close()
-            browser.close()
-        time.sleep(args.after)
-        result["rss_after_mb"] = rss_mb(server.pid)
-        result["after_s"] = args.after
-    finally:
-        server.terminate()
-        try:
-            _, err = server.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            _, err = server.communicate()
-    opened = err.count("session opened")
-    result["sessions_logged_opened"] = opened
-    result["sessions_logged_closed"] = err.count("session closed")
-    Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
+        out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0}
+        stop = threading.Event()
+        crowd = [CrowdUser(url, i, stop, out) for i in range(args.crowd)]
+        for user in crowd:
+            user.start()
+        deadline = time.monotonic() + 120
+        while len(out["joins"]) < args.crowd and time.monotonic() < deadline:
+            time.sleep(0.2)
+        joiner = Joiner(url, stop, out)
+        joiner.start()
+        loaded = []
+        t_end = time.monotonic() + args.seconds
+        while time.monotonic() < t_end:
+            loaded += measure_page(page, 5)
+        result["rss_with_everyone_mb"] = rss()
+        stop.set()
+        for user in crowd:
+            user.join(timeout=10)
+        joiner.join(timeout=15)
+        result["page_under_load"] = stats(loaded)
+        result["crowd_updates"] = stats(out["updates"])
+        result["crowd_stalled_over_2s"] = out["stalled"]
+        result["crowd_joins"] = stats(out["joins"])
+        result["periodic_joins"] = stats(out["joins_periodic"])
+        ctx.close()
+        browser.close()
+    time.sleep(args.after)
+    result["rss_after_mb"] = rss()
+    result["after_s"] = args.after
+    return result
+
+
+def report(args, result: dict) -> None:
     a, b = result["page_alone"], result["page_under_load"]
     c, j, pj = result["crowd_updates"], result["crowd_joins"], result["periodic_joins"]
     print(f"{'':44} {'alone':>12} {'under load':>16}")
@@ -257,8 +302,6 @@ def main(argv=None) -> int:
     print(f"{'server RSS before → everyone → after':44} {result['rss_before_mb']:.0f} MB → "
           f"{result['rss_with_everyone_mb']:.0f} MB → {result['rss_after_mb']:.0f} MB "
           f"({args.after:.0f} s after)")
-    print(f"wrote {args.output}")
-    return 0
 
 
 if __name__ == "__main__":

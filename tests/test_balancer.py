@@ -1,0 +1,107 @@
+"""The explorer on every core: nginx with the shipped recipe (docs/deploy/nginx.conf) in front
+of two `vibring serve` processes, all started for real, and Chromium through it.
+
+A page is two requests, the page (which builds its session) and its websocket; the recipe
+sends both to the same backend (a cookie naming the backend), spreads new visitors with
+least_conn, and ignores a crafted cookie."""
+
+import os
+import re
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+from browser_support import REQUIRE
+
+from app.deploy import balanced_explorer, nginx_path, render_recipe
+from app.headless import wait_for_render
+from vibring_core import Design, compute_spectra
+
+def _require_nginx():
+    if os.path.exists(nginx_path()):
+        return
+    if REQUIRE:  # CI installs it (.ci/run): missing there is a failure, not a skip
+        pytest.fail(f"VIBRING_REQUIRE_BROWSER is set but nginx is missing at {nginx_path()}")
+    pytest.skip("nginx is not installed (apt-get install nginx-light)")
+
+
+@pytest.fixture(scope="module")
+def balanced(tmp_path_factory):
+    _require_nginx()
+    with balanced_explorer(workdir=str(tmp_path_factory.mktemp("balanced"))) as running:
+        yield running
+
+
+def test_the_recipe_is_rendered_for_other_ports_or_refused(tmp_path):
+    text = render_recipe(9000, [9001, 9002], tmp_path)
+    assert "listen 127.0.0.1:9000;" in text and "127.0.0.1:500" not in text
+    assert text.count("127.0.0.1:9001") == 3 and text.count("127.0.0.1:9002") == 3
+    with pytest.raises(ValueError, match=r"^backends: the recipe lists 2; got 3$"):
+        render_recipe(9000, [1, 2, 3], tmp_path)
+
+
+def _routed(access_log: Path, uri: str) -> list[tuple[str, str, str]]:
+    """``(status, upstream, cookie)`` of each request for ``uri`` in the access log."""
+    out = []
+    for line in access_log.read_text().splitlines():
+        m = re.fullmatch(r"GET (\S+) (\d+) up=(\S*) cookie=(\S*)", line)
+        if m and m.group(1) == uri:
+            out.append(m.group(2, 3, 4))
+    return out
+
+
+def test_two_users_through_nginx_each_stay_on_their_backend(chromium, balanced):
+    """Two visitors (two browsers' cookies): the pages land on the two backends (least_conn:
+    the first one's websocket keeps its backend busy), each page's websocket goes where its
+    page was built (one session per page, none built twice), and the explorer works through
+    the proxy (a κ key press answers)."""
+    from app.controls import label
+
+    url, backends, access_log, logs = (balanced.url, balanced.ports, balanced.access_log,
+                                       balanced.backend_logs)
+    contexts = []
+    for _ in range(2):
+        context = chromium.new_context(viewport={"width": 1600, "height": 1000})
+        page = context.new_page()
+        page.goto(url + "/")
+        wait_for_render(page)
+        handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+        handle.focus()
+        page.keyboard.press("ArrowRight")
+        expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
+        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+            timeout=15_000)
+        cookie = {c["name"]: c["value"] for c in context.cookies()}["vibring_backend"]
+        contexts.append((context, cookie))
+    pages = _routed(access_log, "/")
+    assert [status for status, _, _ in pages] == ["200", "200"], pages
+    assert sorted(up for _, up, _ in pages) == sorted(f"127.0.0.1:{p}" for p in backends)
+    assert [cookie for _, cookie in contexts] == [up for _, up, _ in pages]
+    for context, _ in contexts:
+        context.close()  # the websockets' log lines are written when they close
+    deadline = time.monotonic() + 15
+    while len(_routed(access_log, "/ws")) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    sockets = _routed(access_log, "/ws")
+    assert len(sockets) == 2, sockets
+    for status, upstream, cookie in sockets:
+        assert status == "101" and upstream == cookie, sockets  # sticky
+    assert sorted(up for _, up, _ in sockets) == sorted(up for _, up, _ in pages)
+    for log in logs:  # one session built on each backend, not one more for a stray socket
+        opened = re.findall(r"session opened \(\d+ open\)", log.read_text())
+        assert len(opened) == 1, (log.name, opened)
+
+
+def test_a_crafted_backend_cookie_cannot_send_nginx_elsewhere(balanced):
+    """Only the listed backends are routed to by cookie: anything else goes to the pool."""
+    url, backends, access_log = balanced.url, balanced.ports, balanced.access_log
+    for value in ("10.0.0.1:80", "127.0.0.1:22", "vibring_pool"):
+        request = urllib.request.Request(url + "/liveness",
+                                         headers={"Cookie": f"vibring_backend={value}"})
+        with urllib.request.urlopen(request, timeout=10) as r:
+            assert r.status == 200
+            assert re.fullmatch(r"vibring_backend=127\.0\.0\.1:(\d+); Path=/; Max-Age=300; "
+                                r"HttpOnly; SameSite=Lax", r.headers["Set-Cookie"])
+    routed = _routed(access_log, "/liveness")[-3:]
+    assert [up in {f"127.0.0.1:{p}" for p in backends} for _, up, _ in routed] == [True] * 3
