@@ -448,7 +448,21 @@ def create_app() -> pn.template.BaseTemplate:
         meta_viewport="width=device-width, initial-scale=1",
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
+    _build_frozen(template)
     return template
+
+
+def _build_frozen(template) -> None:
+    """Attach the page to the session's document with Bokeh's model graph frozen: each of the
+    page's jslinks (the editable sliders' boxes) otherwise makes Bokeh walk all ~600 models
+    again as it is added (16 walks; 1.4 → 0.8 s of the session's build here)."""
+    modify = template._modify_doc
+
+    def _modify_doc(server_id, title, doc, location):
+        with doc.models.freeze():
+            return modify(server_id, title, doc, location)
+
+    template._modify_doc = _modify_doc
 
 
 if pn.state.served:
