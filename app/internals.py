@@ -421,3 +421,75 @@ def check_all() -> None:
     check_html_update()
     check_doc_route()
     check_link_registry()
+    check_session_build()
+
+
+# -- Bokeh: a session's document built off the server's thread -------------------------------
+#: Bokeh builds a new session's document (the explorer's ~600 models, ~1 s) on the server's
+#: one thread, in ``ApplicationContext.create_session_if_needed``, so every open session's
+#: updates wait behind each join. That coroutine awaits ``on_session_created`` just before
+#: the synchronous ``initialize_document``: the build is moved into that await, on a worker
+#: thread (``BUILD_THREADS``), and ``initialize_document`` then finds the document built.
+#: The build still takes the GIL, but Python hands it back every few ms, so the server's
+#: thread keeps answering the other sessions while a page is built.
+BUILD_THREADS = 1
+_build_pool: dict = {}
+
+
+def install_session_build_thread() -> bool:
+    """Build each new session's document on a worker thread (Panel's ``Application``, so
+    threaded and forked servers alike); ``False`` where skipped (an untested version)."""
+    if not (_enabled("bokeh", "session build thread")
+            and _enabled("panel", "session build thread")):
+        return False
+    import asyncio
+    import threading
+    import weakref
+    from concurrent.futures import ThreadPoolExecutor
+
+    from panel.io.application import Application
+    from panel.io.state import state
+
+    if getattr(Application, "vibring_threaded_build", False):
+        return True
+    pool = ThreadPoolExecutor(BUILD_THREADS, thread_name_prefix="vibring-build")
+    initialize, created = Application.initialize_document, Application.on_session_created
+    built = weakref.WeakSet()
+
+    async def on_session_created(self, session_context):
+        await created(self, session_context)
+        doc = session_context._document
+        await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
+        built.add(doc)
+        if doc in state._thread_id_:  # Panel claimed it for the builder: the server's now
+            state._thread_id_[doc] = threading.get_ident()
+
+    def initialize_document(self, doc):
+        if doc in built:
+            built.discard(doc)
+            return
+        initialize(self, doc)
+
+    Application.on_session_created = on_session_created
+    Application.initialize_document = initialize_document
+    Application.vibring_threaded_build = True
+    return True
+
+
+def check_session_build() -> None:
+    """``create_session_if_needed`` still awaits ``on_session_created`` before it calls
+    ``initialize_document`` on the same document, and the session context keeps it."""
+    from bokeh.server.contexts import ApplicationContext, BokehSessionContext
+
+    source = inspect.getsource(ApplicationContext.create_session_if_needed)
+    hook = source.find("await self._application.on_session_created(session_context)")
+    build = source.find("self._application.initialize_document(doc)")
+    if not 0 <= hook < build:
+        raise InternalChanged("ApplicationContext.create_session_if_needed no longer awaits "
+                              "on_session_created before initialize_document")
+    if "self._document = document" not in inspect.getsource(BokehSessionContext.__init__):
+        raise InternalChanged("BokehSessionContext no longer keeps its document as _document")
+    from panel.io.state import state
+
+    if not hasattr(state, "_thread_id_"):
+        raise InternalChanged("panel.state no longer keeps each document's thread")

@@ -100,6 +100,9 @@ def make_server(port: int, address: str = "127.0.0.1",
     # Tornado closes the connection without an answer when the request head exceeds this;
     # up to it, an over-long link gets the explorer's clean 414 page.
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
+    from app.internals import install_session_build_thread
+
+    install_session_build_thread()  # a join does not hold the thread the updates wait on
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

@@ -19,6 +19,7 @@ import argparse
 import asyncio
 import contextlib
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -31,6 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import app.explorer  # noqa: E402,F401  (the page's own component types, for the clients)
+
+#: bokeh.client's message loop recurses once per message received (``_handle_messages`` →
+#: ``_next`` → ``run`` → ``_handle_messages``): a protocol client answered quickly for 30 s
+#: passes Python's default depth of 1000 and dies. Deep limits, and stacks to hold them.
+sys.setrecursionlimit(200_000)
+CLIENT_STACK_BYTES = 1024 * 1024 * 1024
 
 MOVE_PERIOD_S = 0.25
 STALL_S = 2.0
@@ -65,6 +72,12 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return float("nan")
+
+
+def cpu_s(pid: int) -> float:
+    """CPU time (user + system) process ``pid`` has used [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _client_loop():
@@ -257,6 +270,7 @@ def run(args, url: str, pids: list[int]) -> dict:
 
         out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0}
         stop = threading.Event()
+        threading.stack_size(CLIENT_STACK_BYTES)  # the client threads' (see above)
         crowd = [CrowdUser(url, i, stop, out) for i in range(args.crowd)]
         for user in crowd:
             user.start()
@@ -266,9 +280,24 @@ def run(args, url: str, pids: list[int]) -> dict:
         joiner = Joiner(url, stop, out)
         joiner.start()
         loaded = []
-        t_end = time.monotonic() + args.seconds
+        # CPU of the servers and of this process (the crowd's protocol clients and the page's
+        # driver) over the loaded window: what one update costs a server, and what the
+        # harness itself takes of the machine's two cores.
+        updates_before = len(out["updates"])
+        cpu_before = [cpu_s(pid) for pid in pids] + [cpu_s(os.getpid())]
+        t_start = time.monotonic()
+        t_end = t_start + args.seconds
         while time.monotonic() < t_end:
             loaded += measure_page(page, 5)
+        window = time.monotonic() - t_start
+        cpu_used = [cpu_s(pid) for pid in pids] + [cpu_s(os.getpid())]
+        served = len(out["updates"]) - updates_before + len(loaded)
+        servers_cpu = sum(b - a for a, b in zip(cpu_before[:-1], cpu_used[:-1]))
+        result["window_s"] = window
+        result["servers_cpu_share"] = servers_cpu / window  # cores busy
+        result["harness_cpu_share"] = (cpu_used[-1] - cpu_before[-1]) / window
+        result["updates_answered"] = served
+        result["server_cpu_ms_per_update"] = servers_cpu / max(served, 1) * 1e3
         result["rss_with_everyone_mb"] = rss()
         stop.set()
         for user in crowd:
@@ -299,6 +328,10 @@ def report(args, result: dict) -> None:
           f"{j['max_ms'] / 1e3:.1f} s")
     print(f"{'joins: every 4 s, median / max':44} {result['page_load_alone_s']:9.1f} s "
           f"{pj['p50_ms'] / 1e3:5.1f} / {pj['max_ms'] / 1e3:.1f} s")
+    print(f"{'server CPU under load':44} {result['servers_cpu_share']:.2f} cores, "
+          f"{result['server_cpu_ms_per_update']:.0f} ms an update "
+          f"({result['updates_answered']} in {result['window_s']:.0f} s); the clients "
+          f"{result['harness_cpu_share']:.2f} cores")
     print(f"{'server RSS before → everyone → after':44} {result['rss_before_mb']:.0f} MB → "
           f"{result['rss_with_everyone_mb']:.0f} MB → {result['rss_after_mb']:.0f} MB "
           f"({args.after:.0f} s after)")

@@ -66,3 +66,37 @@ def test_browser_sessions_closed_are_freed(chromium, quick_expiry_server):
         page.close()
     context.close()
     assert _wait_for(lambda: _live() <= before), f"{_live() - before} explorers leaked"
+
+
+def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
+    """Building a session's document: Bokeh walks its ~600 models once, not once per jslink
+    added (16 walks before, ~45 % of a page build)."""
+    import logging
+
+    from bokeh.document import Document
+    from bokeh.document.models import DocumentModelManager
+    from panel.io.state import set_curdoc
+
+    from app.explorer import create_app
+
+    walks = []
+    recompute = DocumentModelManager.recompute
+    monkeypatch.setattr(DocumentModelManager, "recompute",
+                        lambda self: (walks.append(1), recompute(self))[1])
+    logging.getLogger("panel").disabled = True
+    try:
+        for frozen in (True, False):
+            doc = Document()
+            with set_curdoc(doc):
+                template = create_app()
+                if not frozen:  # the page as Panel attaches it by itself
+                    del template._modify_doc
+                walks.clear()
+                template._modify_doc(None, "vibring", doc, False)
+            assert len(doc.models) > 500
+            if frozen:
+                assert len(walks) == 1, walks
+            else:
+                assert len(walks) > 10, walks
+    finally:
+        logging.getLogger("panel").disabled = False
