@@ -424,7 +424,7 @@ def check_all() -> None:
     check_session_build()
 
 
-# -- Bokeh: a session's document built off the server's thread -------------------------------
+# -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
 #: Bokeh builds a new session's document (the explorer's ~600 models, ~1 s) on the server's
 #: one thread, in ``ApplicationContext.create_session_if_needed``, so every open session's
 #: updates wait behind each join. That coroutine awaits ``on_session_created`` just before
