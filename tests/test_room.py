@@ -137,3 +137,22 @@ def test_the_explorer_caps_points_with_a_clear_message():
     linked = Explorer(query={"points": "50000"})
     assert linked.state.design.points == 2001
     assert "points must be in [2, 10001] in the explorer" in linked.state.errors["points"]
+
+
+def test_a_page_is_built_off_the_servers_thread(monkeypatch):
+    """A join builds its document on the build thread, not on the thread every open
+    session's updates are answered on; the page still works (its session is served)."""
+    import threading
+
+    built_on = []
+    init = Explorer.__init__
+
+    def recording(self, *args, **kwargs):
+        built_on.append(threading.current_thread().name)
+        init(self, *args, **kwargs)
+
+    monkeypatch.setattr(Explorer, "__init__", recording)
+    with served_explorer() as url:
+        status, page, _ = _status(url + "/")
+    assert status == 200 and "<title>vibring" in page
+    assert built_on and all(name.startswith("vibring-build") for name in built_on), built_on
