@@ -448,7 +448,7 @@ def install_session_build_thread() -> bool:
     from concurrent.futures import ThreadPoolExecutor
 
     from panel.io.application import Application
-    from panel.io.state import state
+    from panel.io.state import state as panel_state
 
     if getattr(Application, "vibring_threaded_build", False):
         return True
@@ -461,8 +461,8 @@ def install_session_build_thread() -> bool:
         doc = session_context._document
         await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
         built.add(doc)
-        if doc in state._thread_id_:  # Panel claimed it for the builder: the server's now
-            state._thread_id_[doc] = threading.get_ident()
+        if doc in panel_state._thread_id_:  # Panel claimed it for the builder: now the
+            panel_state._thread_id_[doc] = threading.get_ident()  # server thread's
 
     def initialize_document(self, doc):
         if doc in built:
@@ -489,7 +489,7 @@ def check_session_build() -> None:
                               "on_session_created before initialize_document")
     if "self._document = document" not in inspect.getsource(BokehSessionContext.__init__):
         raise InternalChanged("BokehSessionContext no longer keeps its document as _document")
-    from panel.io.state import state
+    from panel.io.state import state as panel_state
 
-    if not hasattr(state, "_thread_id_"):
+    if not hasattr(panel_state, "_thread_id_"):
         raise InternalChanged("panel.state no longer keeps each document's thread")
