@@ -1,6 +1,7 @@
 """The private Panel/BokehJS internals of app/internals.py: as tested, or a loud failure."""
 
 import logging
+import time
 
 import panel as pn
 import pytest
@@ -145,5 +146,11 @@ def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
     assert not any(p in Callback.registry for p in parts)
     ref = weakref.ref(explorer)
     del explorer, widgets, parts
+    # A permanent reference fails this; a transient one (a worker thread of an earlier test
+    # still finishing, seen once in CI at the lowest versions) is waited out for 2 s.
+    deadline = time.monotonic() + 2.0
     gc.collect()
+    while ref() is not None and time.monotonic() < deadline:
+        time.sleep(0.1)
+        gc.collect()
     assert ref() is None, "nothing else keeps a closed explorer alive"
