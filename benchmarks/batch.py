@@ -66,6 +66,25 @@ def _cluster_run(cmd: list, tmp: str) -> dict:
                 proc.wait(timeout=30)
 
 
+def batched_vs_loop(design, kappa, alpha, every: int):
+    """Best of three: ``sweep`` over κ × α, and the Python loop of ``compute_spectra`` +
+    ``design_checks`` over every ``every``-th of the same designs, scaled to all of them
+    [s, s]; and the sweep."""
+    sweep(design, kappa=kappa[:4], alpha=alpha[:4])  # warm up
+    pairs = [(k, a) for k in kappa for a in alpha][::every]
+    batch_s, loop_s = [], []
+    for _ in range(3):
+        t = time.perf_counter()
+        sw = sweep(design, kappa=kappa, alpha=alpha)
+        batch_s.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        for k, a in pairs:
+            d = design.copy(kappa=float(k), alpha=float(a))
+            design_checks(d, compute_spectra(d))
+        loop_s.append((time.perf_counter() - t) * every)
+    return min(batch_s), min(loop_s), sw
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "batch.json"))
@@ -73,20 +92,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     base = Design(eta_b=0.01)
     kappa, alpha = np.linspace(0.3, 0.95, 100), np.linspace(0.0, 0.6, 100)
-    sweep(base, kappa=kappa[:5], alpha=alpha[:5])  # warm up
-    batch_s, loop_s = [], []
-    pairs = [(k, a) for k in kappa for a in alpha][::10]
-    for _ in range(3):
-        t = time.perf_counter()
-        sweep(base, kappa=kappa, alpha=alpha)
-        batch_s.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        for k, a in pairs:
-            d = base.copy(kappa=float(k), alpha=float(a))
-            design_checks(d, compute_spectra(d))
-        loop_s.append((time.perf_counter() - t) * 10)
+    batch, loop, _ = batched_vs_loop(base, kappa, alpha, every=10)
     n = kappa.size * alpha.size
-    batch, loop = min(batch_s), min(loop_s)
     results = {
         "designs": n,
         "sweep_s": batch, "sweep_us_per_design": batch / n * 1e6,
@@ -96,26 +103,14 @@ def main(argv=None) -> int:
     # The other circuits by rule, batched (vibring_core.batch_circuits) against the loop: a
     # 64×64 map each, the loop over every 16th design, best of three.
     ck, ca = np.linspace(0.3, 0.95, 64), np.linspace(0.0, 0.6, 64)
-    every = [(k, a) for k in ck for a in ca][::16]
     for shunt in ("resonant", "negative_capacitance"):
         circuit = Design(eta_b=0.01, capacitance=1.6e-6, shunt=shunt)
-        sweep(circuit, kappa=ck[:4], alpha=ca[:4])
-        b_s, l_s = [], []
-        for _ in range(3):
-            t = time.perf_counter()
-            sw = sweep(circuit, kappa=ck, alpha=ca)
-            b_s.append(time.perf_counter() - t)
-            t = time.perf_counter()
-            for k, a in every:
-                d = circuit.copy(kappa=float(k), alpha=float(a))
-                design_checks(d, compute_spectra(d))
-            l_s.append((time.perf_counter() - t) * 16)
+        b, lp, sw = batched_vs_loop(circuit, ck, ca, every=16)
         assert sw.evaluated_in_batch == ck.size * ca.size
         m = ck.size * ca.size
-        results.update({f"{shunt}_map_s": min(b_s),
-                        f"{shunt}_us_per_design": min(b_s) / m * 1e6,
-                        f"{shunt}_loop_us_per_design": min(l_s) / m * 1e6,
-                        f"{shunt}_speedup": min(l_s) / min(b_s)})
+        results.update({f"{shunt}_map_s": b, f"{shunt}_us_per_design": b / m * 1e6,
+                        f"{shunt}_loop_us_per_design": lp / m * 1e6,
+                        f"{shunt}_speedup": lp / b})
     # Tolerance (n = 1000 on 2001 points) and the optimiser (three free inputs), best of three.
     from vibring_core.optimisation import optimise
     from vibring_core.tolerancing import tolerance

@@ -177,6 +177,33 @@ def _maxima(numerator, denominator, scale, f_min, f_max, coarse):
     return f, v, ok
 
 
+def summary_metrics(ft, baseline, loss, power, voltage, radial_force, force_transfer) -> dict:
+    """:data:`METRICS` by name from the batched peaks: ``(value, frequency)`` pairs of peak FT
+    [dB, Hz], the baseline [dB, Hz], the ring loss factor, the mean power [W, Hz] and the
+    stack voltage [V, Hz]; the peak ring force [N] and the force transfer ratio at f_n."""
+    return {
+        "peak_ft_db": ft[0], "peak_ft_frequency_hz": ft[1],
+        "baseline_peak_ft_db": baseline[0], "baseline_peak_ft_frequency_hz": baseline[1],
+        "ft_reduction_db": baseline[0] - ft[0],
+        "peak_ring_loss_factor": loss[0], "peak_ring_loss_factor_frequency_hz": loss[1],
+        "peak_power_mean_w": power[0], "peak_power_mean_frequency_hz": power[1],
+        "peak_radial_force_n": radial_force, "force_transfer_ratio_at_fn": force_transfer,
+        "peak_stack_voltage_v": voltage[0], "peak_stack_voltage_frequency_hz": voltage[1],
+    }
+
+
+def batch_ring(values: dict):
+    """``(n, arrays, ring)``: the number of designs, every numeric input as an array of shape
+    ``(n,)`` (``None`` kept, choices left out) and the ring of Table 10 steps 2-5 for each."""
+    n = max(np.size(x) for x in values.values() if x is not None and not isinstance(x, str))
+    arr = {k: (None if x is None or isinstance(x, str) else np.broadcast_to(
+        np.asarray(x, dtype=float), (n,))) for k, x in values.items()}
+    t = tune_ring(arr["kappa"], arr["alpha"], arr["beta"], arr["link_angle"], arr["f_nb"],
+                  arr["k_b"], arr["eta_b"], arr.get("link_stiffness"),
+                  values.get("frequency_tuning", "report"))
+    return n, arr, t
+
+
 def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
     """Summary numbers of many report designs (a resistor at R_L^max), vectorised.
 
@@ -192,13 +219,7 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
         :data:`METRICS` plus the inputs the checks need; ``settled`` is False where the
         one-design path must decide.
     """
-    v = values
-    n = max(np.size(x) for x in v.values() if x is not None and not isinstance(x, str))
-    arr = {k: (None if x is None or isinstance(x, str) else np.broadcast_to(
-        np.asarray(x, dtype=float), (n,))) for k, x in v.items()}
-    t = tune_ring(arr["kappa"], arr["alpha"], arr["beta"], arr["link_angle"], arr["f_nb"],
-                  arr["k_b"], arr["eta_b"], arr.get("link_stiffness"),
-                  v.get("frequency_tuning", "report"))
+    n, arr, t = batch_ring(values)
     kappa = np.broadcast_to(t.kappa, (n,))
     rc = np.broadcast_to(t.rc, (n,))
     a = 1.0 - kappa**2
@@ -248,14 +269,8 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
     k_ring_peak = cage.ring_complex_stiffness(kc, np.broadcast_to(t.k_sc, (n,)) * h_peak,
                                               np.broadcast_to(t.g, (n,)))
     metrics = {
-        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
-        "baseline_peak_ft_db": baseline, "baseline_peak_ft_frequency_hz": f_b,
-        "ft_reduction_db": baseline - peak_db,
-        "peak_ring_loss_factor": v_loss, "peak_ring_loss_factor_frequency_hz": f_loss,
-        "peak_power_mean_w": v_pw, "peak_power_mean_frequency_hz": f_pw,
-        "peak_radial_force_n": f_in * v_ft,
-        "force_transfer_ratio_at_fn": np.abs(1.0 - kc / k_ring_n),
-        "peak_stack_voltage_v": voltage, "peak_stack_voltage_frequency_hz": f_voltage,
+        **summary_metrics((peak_db, f_ft), (baseline, f_b), (v_loss, f_loss), (v_pw, f_pw),
+                          (voltage, f_voltage), f_in * v_ft, np.abs(1.0 - kc / k_ring_n)),
         # for the checks
         "f_n_target_hz": np.broadcast_to(t.f_n, (n,)),
         "k_vr_n_n_per_m": np.broadcast_to(t.k_vr_n, (n,)),

@@ -28,7 +28,7 @@ from . import cage, driveline, stack
 from .circuit import Circuit, circuit_polynomials, rule_values
 from .peaks import (COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, ratio_newton_step, refine_maxima,
                     with_derivatives)
-from .study import tune_ring
+from .batch import batch_ring, summary_metrics
 from .units import decibels
 
 #: Designs evaluated together inside one chunk (each holds a few 512-point rows).
@@ -298,12 +298,7 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
         False where the one-design path must decide (an undamped mode: it says so).
     """
     v = values
-    n = max(np.size(x) for x in v.values() if x is not None and not isinstance(x, str))
-    arr = {k: (None if x is None or isinstance(x, str) else np.broadcast_to(
-        np.asarray(x, dtype=float), (n,))) for k, x in v.items()}
-    t = tune_ring(arr["kappa"], arr["alpha"], arr["beta"], arr["link_angle"], arr["f_nb"],
-                  arr["k_b"], arr["eta_b"], arr.get("link_stiffness"),
-                  v.get("frequency_tuning", "report"))
+    n, arr, t = batch_ring(values)
     col = lambda x: np.broadcast_to(x, (n,))  # noqa: E731
     capacitance, f_in = arr["capacitance"], arr["f_in"]
     f_min, f_max = arr["f_min"], arr["f_max"]
@@ -334,15 +329,9 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
         k_ring_peak = ring_at(f_ft)
         loss_at_peak = k_ring_peak.imag / k_ring_peak.real
     metrics = {
-        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
-        "baseline_peak_ft_db": baseline, "baseline_peak_ft_frequency_hz": f_b,
-        "ft_reduction_db": baseline - peak_db,
-        "peak_ring_loss_factor": v_loss, "peak_ring_loss_factor_frequency_hz": f_loss,
-        "peak_power_mean_w": v_pw, "peak_power_mean_frequency_hz": f_pw,
-        "peak_radial_force_n": f_in * v_ft,
-        "force_transfer_ratio_at_fn": np.abs(1.0 - col(t.k_cage) / k_ring_n),
-        "peak_stack_voltage_v": np.sqrt(np.maximum(v_v2, 0.0)),
-        "peak_stack_voltage_frequency_hz": f_v,
+        **summary_metrics((peak_db, f_ft), (baseline, f_b), (v_loss, f_loss), (v_pw, f_pw),
+                          (np.sqrt(np.maximum(v_v2, 0.0)), f_v), f_in * v_ft,
+                          np.abs(1.0 - col(t.k_cage) / k_ring_n)),
         "shunt_resistance_ohm": np.array(circuit.resistance, dtype=float),
         **({"shunt_inductance_h": np.array(circuit.inductance, dtype=float)}
            if circuit.inductance is not None else {}),
