@@ -9,9 +9,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
-import urllib.error
-import urllib.request
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,18 +45,6 @@ def render_recipe(proxy: int, backends: list[int], workdir: Path) -> str:
                                     f"    access_log {workdir}/access.log routed;\n{local}", 1)
 
 
-def wait_live(url: str, seconds: float = 60.0) -> None:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        try:
-            with urllib.request.urlopen(url + "/liveness", timeout=2) as r:
-                if r.status == 200:
-                    return
-        except (OSError, urllib.error.URLError):
-            time.sleep(0.2)
-    raise RuntimeError(f"{url} did not come up in {seconds:g} s")
-
-
 @dataclass
 class Balanced:
     """A running balanced explorer: the proxy's ``url``, the backends' ``ports`` and
@@ -76,7 +61,7 @@ class Balanced:
 def balanced_explorer(serve_args: tuple = (), workdir: str | None = None):
     """Two ``vibring serve --use-xheaders`` processes behind nginx with the shipped recipe,
     until the block ends. Needs nginx (``apt-get install nginx-light``)."""
-    from app.headless import free_port
+    from app.headless import free_port, wait_until_live
 
     nginx = nginx_path()
     if not os.path.exists(nginx):
@@ -94,7 +79,7 @@ def balanced_explorer(serve_args: tuple = (), workdir: str | None = None):
                      "--use-xheaders", "--allow-websocket-origin", f"127.0.0.1:{proxy}",
                      *serve_args], cwd=ROOT, stdout=files[-1], stderr=subprocess.STDOUT))
             for port in ports:
-                wait_live(f"http://127.0.0.1:{port}")
+                wait_until_live(f"http://127.0.0.1:{port}/liveness", 60.0)
             conf = work / "nginx.conf"
             conf.write_text(render_recipe(proxy, ports, work))
             files.append((work / "nginx.out").open("w"))
@@ -102,7 +87,7 @@ def balanced_explorer(serve_args: tuple = (), workdir: str | None = None):
                 [nginx, "-c", str(conf), "-p", f"{work}/", "-e", str(work / "nginx.log"),
                  "-g", f"daemon off; pid {work}/nginx.pid;"],
                 stdout=files[-1], stderr=subprocess.STDOUT))
-            wait_live(f"http://127.0.0.1:{proxy}", 20.0)
+            wait_until_live(f"http://127.0.0.1:{proxy}/liveness", 20.0)
             yield Balanced(f"http://127.0.0.1:{proxy}", ports, procs[:len(ports)],
                            work / "access.log", logs)
         finally:

@@ -433,7 +433,6 @@ def check_all() -> None:
 #: The build still takes the GIL, but Python hands it back every few ms, so the server's
 #: thread keeps answering the other sessions while a page is built.
 BUILD_THREADS = 1
-_build_pool: dict = {}
 
 
 def install_session_build_thread() -> bool:

@@ -15,8 +15,8 @@ DEFAULT_PORT = 5006
 #: messages (a slider value, a range change) are well under 10 kB.
 WEBSOCKET_MAX_MESSAGE_BYTES = 1_000_000
 #: The server pings every open websocket this often [s] and closes one that has not answered
-#: within the timeout [s] (Tornado: at most the interval): a frozen tab (socket open, not reading) loses its session instead
-#: of keeping it forever.
+#: within the timeout [s] (Tornado: at most the interval): a frozen tab (socket open, not
+#: reading) loses its session instead of keeping it forever.
 PING_INTERVAL_S = 10
 PING_TIMEOUT_S = 10
 #: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and

@@ -70,6 +70,31 @@ def coarse_samples(denominator, scale, f_min, f_max, points: int = BATCH_COARSE_
     return grid, u, re * re + im * im
 
 
+def newton_maxima(numerator, denominator, start, low, high, active=None):
+    """:func:`~vibring_core.peaks.rational_maximum` on arrays: Newton on the derivative of
+    ``N/|D|²`` from ``start``, kept inside ``[low, high]``, for every design at once (only
+    the ``active`` ones; default: a finite start). Returns ``x`` and whether it settled (one
+    polishing step after the step fell below 1e-10 of ``x``)."""
+    x = start
+    active = np.isfinite(x) if active is None else active
+    done = np.zeros(x.shape, dtype=bool)
+    polish = np.zeros(x.shape, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(NEWTON_STEPS):
+            if not active.any():
+                break
+            slope, step = ratio_newton_step(with_derivatives(numerator, x),
+                                            with_derivatives(denominator, x))
+            x_new = x - step
+            active &= (slope < 0.0) & (low <= x_new) & (x_new <= high)
+            finished = active & polish
+            x = np.where(active, x_new, x)
+            done |= finished
+            active &= ~finished
+            polish = active & (np.abs(step) <= 1e-10 * np.abs(x))
+    return x, done
+
+
 def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
     """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]``, for every
     design at once.
@@ -120,27 +145,12 @@ def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
     start = np.where(edge, np.sqrt(cell_lo * cell_hi), start)
     low = np.where(edge, scale * cell_lo, low)
     high = np.where(edge, scale * cell_hi, high)
-    x = scale * start
-    active = np.isfinite(np.where(edge, rows[idx, k], y1))
-    done = np.zeros(n, dtype=bool)
-    polish = np.zeros(n, dtype=bool)
     num = [np.asarray(c, dtype=float) for c in numerator]
     den = [np.asarray(c, dtype=complex) for c in denominator]
+    # Designs Newton leaves go to the one-design path (or to the edge, below).
+    x, done = newton_maxima(num, den, scale * start, low, high,
+                            active=np.isfinite(np.where(edge, rows[idx, k], y1)))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for _ in range(NEWTON_STEPS):
-            if not active.any():
-                break
-            slope, step = ratio_newton_step(with_derivatives(num, x),
-                                            with_derivatives(den, x))
-            bad = ~(slope < 0.0)
-            x_new = x - step
-            bad |= ~((low <= x_new) & (x_new <= high))
-            active &= ~bad  # these go to the one-design path (or to the edge, below)
-            finished = active & polish
-            x = np.where(active, x_new, x)
-            done |= finished
-            active &= ~finished
-            polish = active & (np.abs(step) <= 1e-10 * np.abs(x))
         f_edge = grid[idx, k]
         v_edge = _value(num, den, scale * f_edge)
         v_x = _value(num, den, x)
@@ -149,11 +159,7 @@ def rational_maxima(numerator, denominator, scale, f_min, f_max, coarse=None):
     # the one-design path's zoom decides (left unsettled).
     inside = edge & done & (v_x > v_edge)
     at_edge = edge & ~inside
-    ok_edge = np.zeros(n, dtype=bool)
-    done = np.where(edge, inside, done)
-    x = np.where(at_edge, scale * f_edge, x)
-    edge = ok_edge
-    settled = done | edge
+    settled = np.where(edge, inside, done)
     f = np.where(at_edge, f_edge, x / scale)
     f = np.minimum(np.maximum(f, f_min), f_max)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):

@@ -26,23 +26,15 @@ import numpy as np
 
 from . import cage, driveline, stack
 from .circuit import Circuit, circuit_polynomials, rule_values
-from .peaks import (COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, ratio_newton_step, refine_maxima,
-                    with_derivatives)
-from .batch import batch_ring, summary_metrics
+from .shunt import shunt_impedance
+from .batch import batch_ring, newton_maxima, summary_metrics
+from .peaks import COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, horner, refine_maxima
 from .units import decibels
 
 #: Designs evaluated together inside one chunk (each holds a few 512-point rows).
 SUB_CHUNK = 1024
-NEWTON_STEPS = 40
 #: Tuning modes this path evaluates (optimal tuning runs design by design).
 BATCHED_TUNINGS = ("rule", "manual")
-
-
-def _horner(coefficients, u):
-    out = 0.0
-    for c in reversed(coefficients):
-        out = out * u + c
-    return out
 
 
 def _grid(f_min, f_max, points):
@@ -99,28 +91,6 @@ def coarse_samples(denominator, scale, f_min, f_max, points: int = COARSE_POINTS
     return Coarse(den, s, scale, grid, u, re * re + im * im)
 
 
-def _newton(numerator, denominator, start, low, high):
-    """:func:`~vibring_core.peaks.rational_maximum` on arrays: ``x`` and whether it settled."""
-    x = start.copy()
-    active = np.isfinite(x)
-    done = np.zeros(x.shape, dtype=bool)
-    polish = np.zeros(x.shape, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for _ in range(NEWTON_STEPS):
-            if not active.any():
-                break
-            slope, step = ratio_newton_step(with_derivatives(numerator, x),
-                                            with_derivatives(denominator, x))
-            x_new = x - step
-            active &= (slope < 0.0) & (low <= x_new) & (x_new <= high)
-            x = np.where(active, x_new, x)
-            finished = active & polish
-            done |= finished
-            active &= ~finished
-            polish = active & (np.abs(step) <= 1e-10 * np.abs(x))
-    return x, done
-
-
 def _zoom(numerator, denominator, scale, low, high, f, v):
     """The one-design path's zoom (:func:`~vibring_core.peaks.rational_peak`) on the brackets
     where Newton did not settle, all at once: :data:`~vibring_core.peaks.MAX_STEPS` samplings
@@ -134,8 +104,8 @@ def _zoom(numerator, denominator, scale, low, high, f, v):
         log_hi = np.array([math.log(x) for x in high])
         zoom = np.exp(np.linspace(log_lo, log_hi, ZOOM_POINTS, axis=1))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            d = _horner(den, scale[:, None] * zoom)
-            rz = _horner(num, scale[:, None] * zoom) / (d.real * d.real + d.imag * d.imag)
+            d = horner(den, scale[:, None] * zoom)
+            rz = horner(num, scale[:, None] * zoom) / (d.real * d.real + d.imag * d.imag)
         rz = np.where(np.isfinite(rz), rz, -np.inf)
         j = rz.argmax(axis=1)
         better = rz[idx, j] > v
@@ -210,12 +180,12 @@ def rational_peaks(numerator, coarse: Coarse):
         start = np.where(edge, np.sqrt(low * high),
                          np.where(has_vertex, np.exp(np.where(has_vertex, vertex, 0.0)),
                                   grid[idx, k]))
-        x, done = _newton(num, den, np.where(present, scale * start, np.nan), scale * low,
-                          scale * high)
+        x, done = newton_maxima(num, den, np.where(present, scale * start, np.nan),
+                                scale * low, scale * high)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            d = _horner(den, x)
+            d = horner(den, x)
             magnitude = d.real * d.real + d.imag * d.imag
-            value = _horner(num, x) / magnitude
+            value = horner(num, x) / magnitude
             f = x / scale
         ok = done & (magnitude > 0.0)
         again = np.flatnonzero(present & ~ok)
@@ -252,17 +222,16 @@ def _ring_loss_peaks(t, capacitance, circuit: Circuit, f_min, f_max, n):
     f_loss, v_loss = np.empty(n), np.empty(n)
     col = lambda x: np.broadcast_to(x, (n,))  # noqa: E731
     kappa, k_cage, k_sc, g = col(t.kappa), col(t.k_cage), col(t.k_sc), col(t.g)
-    r = circuit.resistance
-    ell = circuit.inductance if circuit.inductance is not None else np.full(n, np.nan)
-    cn = (circuit.negative_capacitance if circuit.negative_capacitance is not None
-          else np.full(n, np.nan))
+    part = lambda x, i: None if x is None else x[i]  # noqa: E731
     bands = np.stack([f_min, f_max], axis=1)
     for band in np.unique(bands, axis=0):
         members = np.flatnonzero((bands == band).all(axis=1))
 
         def evaluate(f, which, members=members):
             i = members[np.asarray(which)][:, None]
-            z = circuit_impedance(circuit.shunt, f, r[i], ell[i], cn[i])
+            z = shunt_impedance(circuit.shunt, f, circuit.resistance[i],
+                                part(circuit.inductance, i),
+                                part(circuit.negative_capacitance, i))
             h = stack.stiffness_factor(kappa[i], f, capacitance[i], z)
             k_ring = cage.ring_complex_stiffness(k_cage[i], k_sc[i] * h, g[i])
             return k_ring.imag / k_ring.real
@@ -270,15 +239,6 @@ def _ring_loss_peaks(t, capacitance, circuit: Circuit, f_min, f_max, n):
         found = refine_maxima(evaluate, float(band[0]), float(band[1]), members.size)
         f_loss[members], v_loss[members] = found
     return f_loss, v_loss
-
-
-def circuit_impedance(shunt, frequency_hz, resistance, inductance, negative_capacitance):
-    """``z_L`` of :class:`~vibring_core.circuit.Circuit` with array values."""
-    from .shunt import shunt_impedance
-
-    return shunt_impedance(shunt, frequency_hz, resistance,
-                           inductance if shunt == "resonant" else None,
-                           negative_capacitance if shunt == "negative_capacitance" else None)
 
 
 def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
@@ -319,9 +279,7 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
     f_n = col(t.f_n)
 
     def ring_at(f):
-        z = circuit_impedance(circuit.shunt, f, circuit.resistance, circuit.inductance,
-                              circuit.negative_capacitance)
-        h = stack.stiffness_factor(col(t.kappa), f, capacitance, z)
+        h = stack.stiffness_factor(col(t.kappa), f, capacitance, circuit.impedance(f))
         return cage.ring_complex_stiffness(col(t.k_cage), col(t.k_sc) * h, col(t.g))
 
     k_ring_n = ring_at(f_n)

@@ -193,7 +193,7 @@ def sample(design: Design, progress=None, scheduler: str | None = None, **column
     return Sweep(arrays, metrics, design.inputs(), True, batched)
 
 
-def _check_combinations(base: dict, columns: dict, n: int) -> None:
+def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> None:
     def col(name):
         return np.broadcast_to(columns.get(name, base[name]), (n,))
 
@@ -206,9 +206,8 @@ def _check_combinations(base: dict, columns: dict, n: int) -> None:
         bad = ~(col("negative_capacitance") > col("capacitance"))
         if bad.any():  # the design's own message, for the first such design
             i = int(np.argmax(bad))
-            Design._validate_shunt({**base, "capacitance": float(col("capacitance")[i]),
-                                    "negative_capacitance":
-                                        float(col("negative_capacitance")[i])}, None)
+            design.copy(capacitance=float(col("capacitance")[i]),
+                        negative_capacitance=float(col("negative_capacitance")[i])).validate()
     bad = ~(col("radial_load_max") >= col("radial_load_nominal"))
     if bad.any():
         i = int(np.argmax(bad))
@@ -221,7 +220,7 @@ def _evaluate(design: Design, columns: dict, progress=None, scheduler=None
               ) -> tuple[dict, int]:
     base = design.inputs()
     n = next(iter(columns.values())).size
-    _check_combinations(base, columns, n)
+    _check_combinations(design, base, columns, n)
     cls = type(design)
     parts = [{k: v[start:start + CHUNK] for k, v in columns.items()}
              for start in range(0, n, CHUNK)]
