@@ -549,13 +549,34 @@ def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> l
     return out
 
 
+#: ``vibring serve`` runs on the C library's allocator: with Python's own (pymalloc) a closed
+#: session's memory stays in partly used arenas, and 30 sessions opened and closed left the
+#: server at 176 MB from 106 MB 45 s later; on ``malloc`` (handed back by the collection's
+#: ``malloc_trim``) it was 96 MB. Set ``PYTHONMALLOC`` yourself to choose another.
+SERVER_ALLOCATOR = "malloc"
+
+
+def _serve_on_system_allocator() -> None:
+    """Run this same command again (the same process) with ``PYTHONMALLOC`` set to
+    :data:`SERVER_ALLOCATOR`, unless it is set: it is read only when Python starts."""
+    if os.environ.get("PYTHONMALLOC"):
+        return
+    env = {**os.environ, "PYTHONMALLOC": SERVER_ALLOCATOR}
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], env)
+
+
 def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> int:
     parser = build_parser(design_class)
+    command_line = argv is None  # the program itself, not a call from Python
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(_join_negative_values(parser, argv))
     except SystemExit as exc:  # argparse: usage errors (2) and --help (0)
         return int(exc.code or 0)
+    if command_line and args.func is _cmd_serve:
+        _serve_on_system_allocator()
     try:
         return args.func(args)
     except (ValueError, MissingDependency) as exc:  # bad input, OutputError included

@@ -7,8 +7,8 @@ one process per core), side by side in the one run.
     python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced] [--output ...room.json]
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
-websocket protocol as a browser, without drawing): each moves κ 4 times a second and waits
-for the new headline. The measured user is a real headless Chromium page: κ arrow key → the
+websocket protocol as a browser, without drawing), each in a process of its own: each moves
+κ 4 times a second and waits for the new headline. The measured user is a real headless Chromium page: κ arrow key → the
 Peak FT text changed and painted. Every figure comes from this one run, alone and under load
 side by side.
 """
@@ -90,10 +90,14 @@ def _client_loop():
 def join(url: str):
     """A new session over the protocol: ``(session, seconds it took)``."""
     from bokeh.client import pull_session
+    from bokeh.events import DocumentReady
 
     loop = _client_loop()
     start = time.perf_counter()
     session = pull_session(url=url, io_loop=loop)
+    # What BokehJS sends once the page is drawn: Panel runs its on-load work and from then
+    # on batches each update into one message, as for a browser.
+    session.document.callbacks.send_event(DocumentReady())
     return session, time.perf_counter() - start, loop
 
 
@@ -108,15 +112,17 @@ def _headline(doc):
 
 
 class CrowdUser(threading.Thread):
-    """Moves κ every :data:`MOVE_PERIOD_S` and waits for the new headline."""
+    """Moves κ every :data:`MOVE_PERIOD_S` and waits for the new headline; what it sees goes
+    on ``report`` as ``("joined", seconds)``, ``("update", time answered, seconds)`` and
+    ``("stalled",)``."""
 
-    def __init__(self, url: str, index: int, stop: threading.Event, out: dict):
+    def __init__(self, url: str, index: int, stop, report):
         super().__init__(daemon=True)
-        self.url, self.index, self.stop_event, self.out = url, index, stop, out
+        self.url, self.index, self.stop_event, self.report = url, index, stop, report
 
     def run(self):
         session, seconds, loop = join(self.url)
-        self.out["joins"].append(seconds)
+        self.report.put(("joined", seconds))
         doc = session.document
         slider, head = _kappa_slider(doc), _headline(doc)
         state = {"sent": None, "n": 0}
@@ -124,7 +130,8 @@ class CrowdUser(threading.Thread):
 
         def answered(attr, old, new):
             if state["sent"] is not None:
-                self.out["updates"].append(time.perf_counter() - state["sent"])
+                now = time.perf_counter()
+                self.report.put(("update", time.monotonic(), now - state["sent"]))
                 state["sent"] = None
 
         head.on_change("text", answered)
@@ -138,7 +145,7 @@ class CrowdUser(threading.Thread):
                 if now - state["sent"] < STALL_S:  # still waiting for the last one
                     loop.call_later(0.02, move)
                     return
-                self.out["stalled"] += 1
+                self.report.put(("stalled",))
                 state["sent"] = None
             state["n"] += 1
             state["sent"] = now
@@ -150,22 +157,47 @@ class CrowdUser(threading.Thread):
 
 
 class Joiner(threading.Thread):
-    """Joins, stays :data:`STAY_S`, leaves; again every :data:`JOIN_PERIOD_S`."""
+    """Joins, stays :data:`STAY_S`, leaves; again every :data:`JOIN_PERIOD_S`. Reports
+    ``("joined_periodic", seconds)`` on ``report``."""
 
-    def __init__(self, url: str, stop: threading.Event, out: dict):
+    def __init__(self, url: str, stop, report):
         super().__init__(daemon=True)
-        self.url, self.stop_event, self.out = url, stop, out
+        self.url, self.stop_event, self.report = url, stop, report
 
     def run(self):
         while not self.stop_event.is_set():
             started = time.perf_counter()
             session, seconds, loop = join(self.url)
-            self.out["joins_periodic"].append(seconds)
+            self.report.put(("joined_periodic", seconds))
             loop.call_later(STAY_S, session.close)
             session._connection.loop_until_closed()
             rest = JOIN_PERIOD_S - (time.perf_counter() - started)
             if rest > 0:
                 self.stop_event.wait(rest)
+
+
+def _user_process(kind: str, url: str, index: int, stop, report) -> None:
+    """One simulated user in a process of its own, as each real user has a machine of their
+    own (in one process the users' clients share one interpreter lock, and the harness's
+    own queueing would be measured as the server's)."""
+    threading.stack_size(CLIENT_STACK_BYTES)  # the client thread's (see above)
+    user = CrowdUser(url, index, stop, report) if kind == "crowd" else Joiner(url, stop, report)
+    user.start()
+    user.join()
+    report.put(("done", kind))
+
+
+def start_users(url: str, crowd: int, stop, report, joiner: bool = False) -> list:
+    """``crowd`` crowd users (or the one joiner), each its own process."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # not fork: this process runs browser threads
+    kinds = ["joiner"] if joiner else ["crowd"] * crowd
+    procs = [ctx.Process(target=_user_process, args=(kind, url, i, stop, report), daemon=True)
+             for i, kind in enumerate(kinds)]
+    for proc in procs:
+        proc.start()
+    return procs
 
 
 def measure_page(page, presses: int) -> list[float]:
@@ -268,43 +300,74 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["rss_before_mb"] = rss()
         result["page_alone"] = stats(measure_page(page, args.presses))
 
-        out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0}
-        stop = threading.Event()
-        threading.stack_size(CLIENT_STACK_BYTES)  # the client threads' (see above)
-        crowd = [CrowdUser(url, i, stop, out) for i in range(args.crowd)]
-        for user in crowd:
-            user.start()
-        deadline = time.monotonic() + 120
+        import multiprocessing
+
+        mp = multiprocessing.get_context("spawn")
+        stop, report = mp.Event(), mp.Queue()
+        out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0, "done": 0}
+
+        def drain(until=None):
+            """Take what the users reported (until ``until()`` holds or 0.2 s pass)."""
+            import queue
+
+            while True:
+                try:
+                    item = report.get(timeout=0.2)
+                except queue.Empty:
+                    return
+                kind = item[0]
+                if kind == "joined":
+                    out["joins"].append(item[1])
+                elif kind == "joined_periodic":
+                    out["joins_periodic"].append(item[1])
+                elif kind == "update":
+                    out["updates"].append(item[1:])
+                elif kind == "stalled":
+                    out["stalled"] += 1
+                else:
+                    out["done"] += 1
+                if until is not None and until():
+                    return
+
+        crowd = start_users(url, args.crowd, stop, report)
+        deadline = time.monotonic() + 180
         while len(out["joins"]) < args.crowd and time.monotonic() < deadline:
-            time.sleep(0.2)
-        joiner = Joiner(url, stop, out)
-        joiner.start()
+            drain(lambda: len(out["joins"]) >= args.crowd)
+        joiner = start_users(url, 0, stop, report, joiner=True)
+        users = crowd + joiner
         loaded = []
-        # CPU of the servers and of this process (the crowd's protocol clients and the page's
+        # CPU of the servers and of the harness (the users' processes, this one's page
         # driver) over the loaded window: what one update costs a server, and what the
         # harness itself takes of the machine's two cores.
-        updates_before = len(out["updates"])
-        cpu_before = [cpu_s(pid) for pid in pids] + [cpu_s(os.getpid())]
+        harness = lambda: cpu_s(os.getpid()) + sum(cpu_s(u.pid) for u in users)  # noqa: E731
+        cpu_before = [cpu_s(pid) for pid in pids] + [harness()]
         t_start = time.monotonic()
         t_end = t_start + args.seconds
         while time.monotonic() < t_end:
             loaded += measure_page(page, 5)
-        window = time.monotonic() - t_start
-        cpu_used = [cpu_s(pid) for pid in pids] + [cpu_s(os.getpid())]
-        served = len(out["updates"]) - updates_before + len(loaded)
+            drain()
+        t_stop = time.monotonic()
+        window = t_stop - t_start
+        cpu_used = [cpu_s(pid) for pid in pids] + [harness()]
+        result["rss_with_everyone_mb"] = rss()
+        stop.set()
+        deadline = time.monotonic() + 20
+        while out["done"] < len(users) and time.monotonic() < deadline:
+            drain(lambda: out["done"] >= len(users))
+        for user in users:
+            user.join(timeout=5)
+            if user.is_alive():
+                user.kill()
+        in_window = [seconds for at, seconds in out["updates"] if t_start <= at <= t_stop]
+        served = len(in_window) + len(loaded)
         servers_cpu = sum(b - a for a, b in zip(cpu_before[:-1], cpu_used[:-1]))
         result["window_s"] = window
         result["servers_cpu_share"] = servers_cpu / window  # cores busy
         result["harness_cpu_share"] = (cpu_used[-1] - cpu_before[-1]) / window
         result["updates_answered"] = served
         result["server_cpu_ms_per_update"] = servers_cpu / max(served, 1) * 1e3
-        result["rss_with_everyone_mb"] = rss()
-        stop.set()
-        for user in crowd:
-            user.join(timeout=10)
-        joiner.join(timeout=15)
         result["page_under_load"] = stats(loaded)
-        result["crowd_updates"] = stats(out["updates"])
+        result["crowd_updates"] = stats([seconds for _, seconds in out["updates"]])
         result["crowd_stalled_over_2s"] = out["stalled"]
         result["crowd_joins"] = stats(out["joins"])
         result["periodic_joins"] = stats(out["joins_periodic"])

@@ -84,6 +84,29 @@ def test_serve_uses_vibring_port_and_stops_cleanly_on_sigterm():
     assert f"http://127.0.0.1:{port}/" in out
 
 
+@pytest.mark.parametrize("given, runs_on", [(None, "malloc"), ("pymalloc", "pymalloc")])
+def test_serve_runs_on_the_c_allocator_unless_told_otherwise(given, runs_on):
+    """`vibring serve` runs again as itself (the same process) on ``PYTHONMALLOC=malloc``,
+    whose freed memory goes back to the system; an operator's own choice is kept."""
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONMALLOC"}
+    env["VIBRING_PORT"] = str(port)
+    if given:
+        env["PYTHONMALLOC"] = given
+    proc = subprocess.Popen([sys.executable, "-m", "app", "serve"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+        environ = Path(f"/proc/{proc.pid}/environ").read_bytes().split(b"\0")
+        assert f"PYTHONMALLOC={runs_on}".encode() in environ
+        assert _get(f"http://127.0.0.1:{port}/liveness")[0] == 200
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0, out
+    assert out.count("vibring explorer on") == 1, "one server, started once"
+
+
 @pytest.mark.browser
 def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tmp_path):
     """The README's ``panel serve app/explorer.py`` serves the whole explorer (it once served
