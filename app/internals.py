@@ -422,6 +422,7 @@ def check_all() -> None:
     check_doc_route()
     check_link_registry()
     check_session_build()
+    check_pull_reply()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -492,3 +493,54 @@ def check_session_build() -> None:
 
     if not hasattr(panel_state, "_thread_id_"):
         raise InternalChanged("panel.state no longer keeps each document's thread")
+
+
+# -- 8. Bokeh: a new page's document serialized off the server's thread (``_handle_pull``) -------
+#: A page's websocket first pulls its whole document (``PULL-DOC-REPLY``): Bokeh serializes the
+#: explorer's ~600 models on the server's one thread, ~0.2 s during which no other session's
+#: update is answered (a room's joins were its updates' slowest tail). The serialization runs
+#: on a worker thread instead, still under that session's document lock (nothing of its own
+#: runs meanwhile); the other sessions keep being answered while it runs.
+PULL_THREADS = 1
+
+
+def install_pull_off_thread() -> bool:
+    """Serialize each session's document for its page on a worker thread; ``False`` where
+    skipped (an untested version)."""
+    if not _enabled("bokeh", "pull reply thread"):
+        return False
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from bokeh.server import session as bokeh_session
+
+    ServerSession = bokeh_session.ServerSession
+    if getattr(ServerSession._handle_pull, "vibring_threaded_pull", False):
+        return True
+    pool = ThreadPoolExecutor(PULL_THREADS, thread_name_prefix="vibring-pull")
+    reply = ServerSession._handle_pull.__wrapped__  # the body, without the lock
+
+    def handle_pull(self, message, connection):
+        # An awaitable: the lock wrapper awaits it inside the session's critical section.
+        return asyncio.get_running_loop().run_in_executor(pool, reply, self, message,
+                                                          connection)
+
+    locked = bokeh_session._needs_document_lock(handle_pull)
+    locked.vibring_threaded_pull = True
+    locked.vibring_original = reply
+    ServerSession._handle_pull = locked
+    return True
+
+
+def check_pull_reply() -> None:
+    """``ServerSession._handle_pull`` is still the document-locked body that builds the reply,
+    and the lock wrapper still awaits an awaitable result inside its critical section."""
+    from bokeh.server import session as bokeh_session
+
+    handle = bokeh_session.ServerSession._handle_pull
+    body = getattr(handle, "vibring_original", None) or getattr(handle, "__wrapped__", None)
+    if body is None or "PULL-DOC-REPLY" not in inspect.getsource(body):
+        raise InternalChanged("ServerSession._handle_pull no longer wraps the PULL-DOC-REPLY body")
+    wrapper = inspect.getsource(bokeh_session._needs_document_lock)
+    if "inspect.isawaitable(result)" not in wrapper or "await result" not in wrapper:
+        raise InternalChanged("bokeh's _needs_document_lock no longer awaits an awaitable result")

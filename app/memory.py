@@ -90,6 +90,7 @@ def install(state, release=None) -> None:
         return
     state.onload(freeze_built_objects)
     sessions.opened()
+    sessions.expire_when_left(doc)
 
     def closed(session_context):
         sessions.closed()

@@ -20,9 +20,10 @@ WEBSOCKET_MAX_MESSAGE_BYTES = 1_000_000
 PING_INTERVAL_S = 10
 PING_TIMEOUT_S = 10
 #: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and
-#: sessions are checked this often [ms].
+#: sessions are checked this often [ms]: one whose page has gone (its websocket closed) is
+#: dropped at the next check (:func:`app.sessions.expire_when_left`).
 UNUSED_SESSION_LIFETIME_MS = 15_000
-CHECK_UNUSED_SESSIONS_MS = 5_000
+CHECK_UNUSED_SESSIONS_MS = 1_000
 
 
 def resolve_port(port: int | None) -> int:
@@ -100,9 +101,10 @@ def make_server(port: int, address: str = "127.0.0.1",
     # Tornado closes the connection without an answer when the request head exceeds this;
     # up to it, an over-long link gets the explorer's clean 414 page.
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
-    from app.internals import install_session_build_thread
+    from app.internals import install_pull_off_thread, install_session_build_thread
 
     install_session_build_thread()  # a join does not hold the thread the updates wait on
+    install_pull_off_thread()  # nor does the page's first pull of its document
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

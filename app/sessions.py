@@ -41,6 +41,11 @@ def open_sessions() -> int:
     return _open["count"]
 
 
+def closed_sessions() -> int:
+    """Sessions closed since the process started (or :func:`reset`)."""
+    return _open["closed"]
+
+
 def opened() -> None:
     with _lock:
         _open["count"] += 1
@@ -55,6 +60,22 @@ def closed() -> None:
         _open["closed"] += 1
         count = _open["count"]
     log.info("session closed (%d open)", count)
+
+
+def expire_when_left(doc) -> None:
+    """Free ``doc``'s session as soon as its page has gone (its websocket closed: a tab
+    closed, reloaded or killed), at the server's next check for unused sessions, instead of
+    after the unused-session lifetime that a page still loading needs. A closed session does
+    not come back (the page does not reconnect; a reload is a new session)."""
+    context = doc.session_context
+
+    def lost(event) -> None:
+        session = getattr(context, "session", None)
+        if session is not None:
+            session.request_expiration()
+
+    if context is not None:
+        doc.on_event("connection_lost", lost)
 
 
 def admit(request, now: float | None = None) -> tuple[int, str] | None:

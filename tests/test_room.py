@@ -126,6 +126,26 @@ def test_a_frozen_client_is_dropped_by_the_ping_timeout(fresh_admission):
             sock.close()
 
 
+def test_a_page_gone_frees_its_session_at_the_next_check(fresh_admission):
+    """A tab killed (its socket dropped, no close frame) frees its session within about a
+    second of the server's check, not after the 15 s a page still loading is given."""
+    from app.server import CHECK_UNUSED_SESSIONS_MS, UNUSED_SESSION_LIFETIME_MS
+
+    with served_explorer() as url:
+        closed_before = sessions.closed_sessions()
+        status, sock = open_websocket(url)
+        assert status.startswith(b"HTTP/1.1 101"), status
+        time.sleep(0.5)
+        assert sessions.closed_sessions() == closed_before
+        sock.close()  # killed: the kernel drops the connection
+        gone = time.monotonic()
+        while sessions.closed_sessions() == closed_before and time.monotonic() - gone < 15:
+            time.sleep(0.05)
+        freed_after = time.monotonic() - gone
+    assert sessions.closed_sessions() == closed_before + 1, "the killed page's session stayed"
+    assert freed_after < CHECK_UNUSED_SESSIONS_MS / 1e3 + 1.5 < UNUSED_SESSION_LIFETIME_MS / 1e3
+
+
 def test_the_explorer_caps_points_with_a_clear_message():
     explorer = Explorer()
     outcome = explorer.state.apply({"points": 100_000})
@@ -156,3 +176,30 @@ def test_a_page_is_built_off_the_servers_thread(monkeypatch):
         status, page, _ = _status(url + "/")
     assert status == 200 and "<title>vibring" in page
     assert built_on and all(name.startswith("vibring-build") for name in built_on), built_on
+
+
+def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
+    """The page's pull of its whole document is serialized on the pull thread, not on the
+    thread every open session's updates are answered on; the page gets its document."""
+    import threading
+
+    from bokeh.client import pull_session
+    from bokeh.document import Document
+
+    serialized_on = []
+    to_json = Document.to_json
+
+    def recording(self, *args, **kwargs):
+        serialized_on.append(threading.current_thread().name)
+        return to_json(self, *args, **kwargs)
+
+    monkeypatch.setattr(Document, "to_json", recording)
+    with served_explorer() as url:
+        session = pull_session(url=url + "/")
+        try:
+            names = {m.name for m in session.document.models}
+        finally:
+            session.close()
+    assert {"plot_stiffness", "source_stiffness"} <= names
+    assert serialized_on and all(n.startswith("vibring-pull") for n in serialized_on), (
+        serialized_on)
