@@ -23,7 +23,7 @@ from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
 
 from app import theme
-from app.internals import respond_immediately, widen_value_box
+from app.internals import answer_in_one_message, respond_immediately, widen_value_box
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
@@ -162,6 +162,7 @@ class Controls(pn.viewable.Viewer):
         for name, p in self.parameters.items():
             w = make_widget(p, values[name])
             respond_immediately(w)
+            answer_in_one_message(w)
             w.param.watch(self._changed, "value")
             self.widgets[name] = w
             self._names[id(w)] = name

@@ -101,6 +101,38 @@ def debounce_of(widget) -> list[int]:
     return [part._debounce for part in widget.select(pn.widgets.Widget)]
 
 
+# -- 1c. Panel: a browser change answered in one message (``Syncable._change_event``) ----------
+#: Panel runs a browser change's Python callbacks (``_change_event``) without holding the
+#: document: the explorer's update goes out as one message, then the editable slider's own
+#: echo (its value box) as another. Each message costs Bokeh a pass over all of the
+#: document's ~600 models (its references), so a control's whole answer is held and sent
+#: as one.
+def check_change_event() -> None:
+    """``_change_coroutine`` still calls ``self._change_event(doc)`` (looked up on the
+    instance, so a widget's own wins)."""
+    source = inspect.getsource(Syncable._change_coroutine)
+    if "self._change_event(doc)" not in source:
+        raise InternalChanged("panel Syncable._change_coroutine no longer calls "
+                              "self._change_event(doc)")
+
+
+def answer_in_one_message(widget) -> None:
+    """Hold the document while ``widget`` (and each of its parts) handles a browser change,
+    so that everything it changes goes out in one message."""
+    if not _enabled("panel", "answer_in_one_message"):
+        return
+    from panel.io.document import hold
+
+    for part in widget.select(pn.widgets.Widget):
+        change_event = part._change_event
+
+        def held(doc, change_event=change_event):
+            with hold(doc):
+                change_event(doc)
+
+        part._change_event = held
+
+
 # -- 1b. Panel: the editable slider's value box (``EditableFloatSlider._value_edit``) -------------
 #: Width [px] of the typed-value box beside a slider's label (Panel: a quarter of the widget's
 #: width, 68 px here, where "0.0020" ran under the spinner's arrows), and room kept for them.
@@ -417,6 +449,7 @@ def check_all() -> None:
         if not tested(package):
             raise InternalChanged(f"{package} is outside the tested range {TESTED[package]}")
     check_debounce()
+    check_change_event()
     check_value_box()
     check_html_update()
     check_doc_route()

@@ -102,12 +102,15 @@ class Job:
         self.seconds = seconds
         if key != self.wanted:  # asked for something else meanwhile
             return
-        if exc is not None:
-            self.done_key = None
-            self._fail(key, exc)
-            return
-        self.done_key = key
-        self._apply(key, result)
+        import panel as pn
+
+        with pn.io.hold():  # what it draws goes out as one message
+            if exc is not None:
+                self.done_key = None
+                self._fail(key, exc)
+                return
+            self.done_key = key
+            self._apply(key, result)
 
     def _tick(self, doc) -> None:
         if self._pending is None:

@@ -4,7 +4,7 @@ A session holds ~600 Bokeh/Panel models and their Python objects for as long as 
 full (generation 2) collection walks all of them, every session's: 15-85 ms on this machine,
 measured with ``gc.callbacks`` during slider steps, and each one that lands during an update
 is a visible stall. Once a page is built its objects are moved out of the collector's view
-(:func:`gc.freeze`); when sessions close they are handed back and collected once, a few seconds
+(:func:`gc.freeze`); when sessions close they are handed back and collected once, 10-30 s
 later and off the update path (a room leaving is one collection), so closed sessions do not
 leak.
 """
@@ -14,6 +14,10 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import gc
+import logging
+import time
+
+log = logging.getLogger("vibring.sessions")
 
 
 def freeze_built_objects() -> None:
@@ -35,9 +39,11 @@ _TRIM = _malloc_trim()
 
 #: A closing session's collection waits this long for others to close [s] (a room leaving
 #: is one collection, not one per tab), and never longer than the second figure after the
-#: first close it serves.
-COLLECT_DELAY_S = 3.0
-COLLECT_MAX_WAIT_S = 20.0
+#: first close it serves. The collection walks every open session's objects (~20 ms each on
+#: this machine) and nothing else runs meanwhile: with visitors coming and going every few
+#: seconds, a short delay made it one such pause every few seconds for everyone.
+COLLECT_DELAY_S = 10.0
+COLLECT_MAX_WAIT_S = 30.0
 _collect = {"handle": None, "loop": None, "first": None, "runs": 0}
 
 
@@ -47,11 +53,14 @@ def collect_now() -> None:
     otherwise keeps it, and the server's memory would not come back after a room has left)."""
     _collect["handle"] = _collect["loop"] = _collect["first"] = None
     _collect["runs"] += 1
+    start = time.perf_counter()
     gc.unfreeze()
-    gc.collect()
+    freed = gc.collect()
     gc.freeze()
     if _TRIM is not None:
         _TRIM(0)
+    log.info("closed sessions collected: %d objects freed in %.0f ms",
+             freed, 1e3 * (time.perf_counter() - start))
 
 
 def collect_closed_session(session_context) -> None:

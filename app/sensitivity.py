@@ -124,8 +124,7 @@ class SensitivityView(pn.viewable.Viewer):
 
 class SensitivityPanel(pn.viewable.Viewer):
     """The tornado chart, following the design once it rests (:class:`~app.jobs.AfterRest`:
-    an analysis view a drag need not pay for on every step), then at once on the batched path
-    or on a worker thread design by design."""
+    an analysis view a drag need not pay for on every step), computed on a worker thread."""
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -143,13 +142,14 @@ class SensitivityPanel(pn.viewable.Viewer):
             return
         self._pending = key
         values, tolerances, cls = design.inputs(), dict(self.tolerances), type(design)
-        slow = not (design.shunt == "resistive" and design.shunt_tuning == "rule")
         doc = pn.state.curdoc
 
         def run():
+            # On a worker thread even on the batched path (~10 ms): inline, it held every
+            # other session's update on the server's thread for as long.
             self._pending = None
-            self.job.request(key, lambda: sensitivity(cls(**values), tolerances), slow=slow,
-                             inline=not slow, doc=doc)
+            self.job.request(key, lambda: sensitivity(cls(**values), tolerances), slow=True,
+                             doc=doc)
 
         self.rest.call(doc, run)
 
