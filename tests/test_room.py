@@ -203,3 +203,59 @@ def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
     assert {"plot_stiffness", "source_stiffness"} <= names
     assert serialized_on and all(n.startswith("vibring-pull") for n in serialized_on), (
         serialized_on)
+
+
+def test_a_slider_step_goes_out_as_one_message(monkeypatch):
+    """A κ step from a page: the plots, the headline and the slider's own value box go to
+    the page in one message (each message costs a pass over every model of the document)."""
+    import asyncio
+    import threading
+
+    from bokeh.client import pull_session
+    from bokeh.events import DocumentReady
+    from bokeh.protocol.messages.patch_doc import patch_doc
+
+    sent = []
+    create = patch_doc.create.__func__
+
+    def recording(cls, events, **metadata):
+        if threading.current_thread().name != "page":  # the server's, not the page's own
+            sent.append({type(getattr(e, "model", None)).__name__ for e in events})
+        return create(cls, events, **metadata)
+
+    monkeypatch.setattr(patch_doc, "create", classmethod(recording))
+    answered = threading.Event()
+
+    def page(url):
+        from tornado.ioloop import IOLoop
+
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        loop = IOLoop.current()
+        session = pull_session(url=url + "/", io_loop=loop)
+        session.document.callbacks.send_event(DocumentReady())  # drawn, as a browser says
+        doc = session.document
+        slider = next(m for m in doc.models if type(m).__name__ == "Slider"
+                      and m.start == 0.05 and m.end == 0.99)
+        head = next(m for m in doc.models if type(m).__name__ == "HTML"
+                    and "peak-ft" in str(getattr(m, "text", "")))
+        def changed(attr, old, new):
+            answered.set()
+            loop.call_later(0.1, session.close)
+
+        head.on_change("text", changed)
+
+        def step():
+            sent.clear()
+            slider.value = 0.71
+
+        loop.call_later(1.0, step)
+        session._connection.loop_until_closed()
+
+    with served_explorer() as url:
+        client = threading.Thread(target=page, args=(url,), daemon=True, name="page")
+        client.start()
+        client.join(timeout=60)
+    assert answered.is_set(), "the κ step was never answered"
+    carrying = [models for models in sent if "ColumnDataSource" in models]
+    assert len(carrying) == 1 and sent[0] is carrying[0], sent
+    assert {"ColumnDataSource", "HTML", "Spinner"} <= carrying[0], carrying
