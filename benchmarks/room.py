@@ -307,12 +307,15 @@ def run(args, url: str, pids: list[int]) -> dict:
         out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0, "done": 0}
 
         def drain(until=None):
-            """Take what the users reported (until ``until()`` holds or 0.2 s pass)."""
+            """Take what the users have reported (waiting up to 0.2 s for more while
+            ``until()`` does not hold yet)."""
             import queue
 
+            deadline = time.monotonic() + 0.2
             while True:
                 try:
-                    item = report.get(timeout=0.2)
+                    wait = deadline - time.monotonic() if until is not None else 0
+                    item = report.get(timeout=max(wait, 0)) if wait > 0 else report.get_nowait()
                 except queue.Empty:
                     return
                 kind = item[0]
