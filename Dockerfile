@@ -6,7 +6,6 @@ FROM ${BASE_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
-    PYTHONMALLOC=malloc \
     PIP_NO_CACHE_DIR=1 \
     VIBRING_PORT=5006 \
     VIBRING_ALLOWED_ORIGIN=localhost:5006
@@ -16,6 +15,9 @@ COPY pyproject.toml README.md ./
 COPY .ci/constraints.txt ./constraints.txt
 COPY vibring_core ./vibring_core
 COPY app ./app
+# jemalloc: `vibring serve` runs on it (memory handed back after sessions close; app/cli.py).
+RUN apt-get update && apt-get install -y --no-install-recommends libjemalloc2 \
+    && rm -rf /var/lib/apt/lists/*
 # The exact tested set of dependencies (the lock file), not whatever pip resolves today.
 RUN pip install -c constraints.txt . && useradd --create-home --uid 10001 vibring
 

@@ -549,19 +549,40 @@ def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> l
     return out
 
 
-#: ``vibring serve`` runs on the C library's allocator: with Python's own (pymalloc) a closed
-#: session's memory stays in partly used arenas, and 30 sessions opened and closed left the
-#: server at 176 MB from 106 MB 45 s later; on ``malloc`` (handed back by the collection's
-#: ``malloc_trim``) it was 96 MB. Set ``PYTHONMALLOC`` yourself to choose another.
+#: ``vibring serve`` runs on a C allocator that hands freed memory back. On Python's own
+#: (pymalloc) a closed session's memory stays in partly used arenas: 30 sessions opened and
+#: closed left the server at 176 MB from 106 MB 45 s later. On glibc's ``malloc`` (trimmed
+#: after each collection) it was 96 MB, but freeing a closed session took 2.5 times as long
+#: (a collection of five: 645 ms against 260 ms) and joins ~10 % longer; on jemalloc (Debian's
+#: ``libjemalloc2``) with a purging thread, 112 MB (and 141 MB with everyone, against 226),
+#: 304 ms, and joins as fast as pymalloc. So: jemalloc where it is installed, else glibc's.
+#: Set ``PYTHONMALLOC`` yourself to choose another (nothing here is changed then).
 SERVER_ALLOCATOR = "malloc"
+JEMALLOC_CONF = "background_thread:true,dirty_decay_ms:1000,muzzy_decay_ms:0"
+
+
+def server_environment(environ: dict, jemalloc: str | None) -> dict | None:
+    """The environment ``vibring serve`` runs in (``None``: as it is): ``PYTHONMALLOC`` set
+    to :data:`SERVER_ALLOCATOR`, and ``jemalloc`` (a library name or path, if installed)
+    preloaded with :data:`JEMALLOC_CONF` unless the environment sets its own."""
+    if environ.get("PYTHONMALLOC"):
+        return None
+    env = {**environ, "PYTHONMALLOC": SERVER_ALLOCATOR}
+    preload = environ.get("LD_PRELOAD", "")
+    if jemalloc and "jemalloc" not in preload:
+        env["LD_PRELOAD"] = f"{preload} {jemalloc}".strip()
+        env.setdefault("MALLOC_CONF", JEMALLOC_CONF)
+    return env
 
 
 def _serve_on_system_allocator() -> None:
-    """Run this same command again (the same process) with ``PYTHONMALLOC`` set to
-    :data:`SERVER_ALLOCATOR`, unless it is set: it is read only when Python starts."""
-    if os.environ.get("PYTHONMALLOC"):
+    """Run this same command again (the same process) in :func:`server_environment`: the
+    allocator is chosen only when a program starts."""
+    import ctypes.util
+
+    env = server_environment(dict(os.environ), ctypes.util.find_library("jemalloc"))
+    if env is None:
         return
-    env = {**os.environ, "PYTHONMALLOC": SERVER_ALLOCATOR}
     sys.stdout.flush()
     sys.stderr.flush()
     os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], env)

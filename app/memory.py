@@ -4,7 +4,7 @@ A session holds ~600 Bokeh/Panel models and their Python objects for as long as 
 full (generation 2) collection walks all of them, every session's: 15-85 ms on this machine,
 measured with ``gc.callbacks`` during slider steps, and each one that lands during an update
 is a visible stall. Once a page is built its objects are moved out of the collector's view
-(:func:`gc.freeze`); when sessions close they are handed back and collected once, 10-30 s
+(:func:`gc.freeze`); when sessions close they are handed back and collected once, a few seconds
 later and off the update path (a room leaving is one collection), so closed sessions do not
 leak.
 """
@@ -39,11 +39,11 @@ _TRIM = _malloc_trim()
 
 #: A closing session's collection waits this long for others to close [s] (a room leaving
 #: is one collection, not one per tab), and never longer than the second figure after the
-#: first close it serves. The collection walks every open session's objects (~20 ms each on
-#: this machine) and nothing else runs meanwhile: with visitors coming and going every few
-#: seconds, a short delay made it one such pause every few seconds for everyone.
-COLLECT_DELAY_S = 10.0
-COLLECT_MAX_WAIT_S = 30.0
+#: first close it serves. Nothing else runs during a collection: freeing a closed session's
+#: ~56 000 objects takes ~60 ms on this machine (and walking the open ones a few ms each), so
+#: the pauses are kept short (a few sessions each) rather than rare and long.
+COLLECT_DELAY_S = 3.0
+COLLECT_MAX_WAIT_S = 20.0
 _collect = {"handle": None, "loop": None, "first": None, "runs": 0}
 
 
@@ -57,10 +57,11 @@ def collect_now() -> None:
     gc.unfreeze()
     freed = gc.collect()
     gc.freeze()
+    collected = time.perf_counter()
     if _TRIM is not None:
         _TRIM(0)
-    log.info("closed sessions collected: %d objects freed in %.0f ms",
-             freed, 1e3 * (time.perf_counter() - start))
+    log.info("closed sessions collected: %d objects freed in %.0f ms, heap trimmed in %.0f ms",
+             freed, 1e3 * (collected - start), 1e3 * (time.perf_counter() - collected))
 
 
 def collect_closed_session(session_context) -> None:

@@ -194,12 +194,24 @@ def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
         return to_json(self, *args, **kwargs)
 
     monkeypatch.setattr(Document, "to_json", recording)
-    with served_explorer() as url:
-        session = pull_session(url=url + "/")
+    names = set()
+
+    def page(url):  # on a thread and loop of its own (Playwright may own this thread's)
+        import asyncio
+
+        from tornado.ioloop import IOLoop
+
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        session = pull_session(url=url + "/", io_loop=IOLoop.current())
         try:
-            names = {m.name for m in session.document.models}
+            names.update(m.name for m in session.document.models)
         finally:
             session.close()
+
+    with served_explorer() as url:
+        client = threading.Thread(target=page, args=(url,), daemon=True, name="page")
+        client.start()
+        client.join(timeout=60)
     assert {"plot_stiffness", "source_stiffness"} <= names
     assert serialized_on and all(n.startswith("vibring-pull") for n in serialized_on), (
         serialized_on)
@@ -259,3 +271,59 @@ def test_a_slider_step_goes_out_as_one_message(monkeypatch):
     carrying = [models for models in sent if "ColumnDataSource" in models]
     assert len(carrying) == 1 and sent[0] is carrying[0], sent
     assert {"ColumnDataSource", "HTML", "Spinner"} <= carrying[0], carrying
+
+
+def _wait(predicate, timeout=30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def test_a_plain_link_gets_the_explorer_built_ahead_and_the_next_is_built():
+    from app import spares
+
+    with served_explorer() as url:
+        assert _wait(spares.ready), "no explorer built ahead"
+        taken, served = spares.taken(), Explorer.served
+        status, page, _ = _status(url + "/")
+        assert status == 200 and "<title>vibring" in page
+        assert (spares.taken(), Explorer.served) == (taken + 1, served + 1)
+        assert _wait(spares.ready), "the next one was not built"
+        # A link with a design or map settings is that visitor's own build, from its values.
+        for link in ("/?kappa=0.6", "/?map_metric=verdict", "/?map=off"):
+            built = Explorer.built
+            assert _status(url + link)[0] == 200
+            assert spares.taken() == taken + 1, link
+            assert Explorer.built == built + 1, link
+
+
+@pytest.mark.parametrize("query, plain", [
+    ({}, True), ({"theme": "dark"}, True), ({"kappa": "0.6"}, False), ({"map_x": "alpha"}, False),
+    ({"map": "off"}, False)])
+def test_only_a_link_without_design_or_map_settings_is_plain(query, plain):
+    from app import spares
+    from app.links import link_keys
+    from app.map_settings import KEYS, SHOWN_KEY
+
+    assert spares.plain(query, link_keys(), [*KEYS.values(), SHOWN_KEY]) is plain
+
+
+def test_a_failing_build_ahead_is_logged_and_the_visitor_builds_their_own(caplog):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from app import spares
+
+    def broken():
+        raise RuntimeError("no memory")
+
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            spares.disable()
+            spares.enable(pool, broken)
+        assert not spares.ready() and spares.take() is None
+        assert "building a page ahead failed" in caplog.text
+    finally:
+        spares.disable()

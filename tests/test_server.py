@@ -85,11 +85,13 @@ def test_serve_uses_vibring_port_and_stops_cleanly_on_sigterm():
 
 
 @pytest.mark.parametrize("given, runs_on", [(None, "malloc"), ("pymalloc", "pymalloc")])
-def test_serve_runs_on_the_c_allocator_unless_told_otherwise(given, runs_on):
-    """`vibring serve` runs again as itself (the same process) on ``PYTHONMALLOC=malloc``,
-    whose freed memory goes back to the system; an operator's own choice is kept."""
+def test_serve_runs_on_a_c_allocator_unless_told_otherwise(given, runs_on):
+    """`vibring serve` runs again as itself (the same process) on ``PYTHONMALLOC=malloc``
+    with jemalloc preloaded (installed by .ci/run and the Dockerfile), whose freed memory goes
+    back to the system; an operator's own choice is kept as it is."""
     port = free_port()
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONMALLOC"}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONMALLOC", "LD_PRELOAD", "MALLOC_CONF")}
     env["VIBRING_PORT"] = str(port)
     if given:
         env["PYTHONMALLOC"] = given
@@ -98,13 +100,32 @@ def test_serve_runs_on_the_c_allocator_unless_told_otherwise(given, runs_on):
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
         environ = Path(f"/proc/{proc.pid}/environ").read_bytes().split(b"\0")
+        maps = Path(f"/proc/{proc.pid}/maps").read_text()
         assert f"PYTHONMALLOC={runs_on}".encode() in environ
+        assert ("libjemalloc" in maps) is (given is None), "jemalloc is loaded, unless told"
         assert _get(f"http://127.0.0.1:{port}/liveness")[0] == 200
     finally:
         proc.send_signal(signal.SIGTERM)
         out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0, out
     assert out.count("vibring explorer on") == 1, "one server, started once"
+
+
+@pytest.mark.parametrize("environ, jemalloc, expected", [
+    ({}, "libjemalloc.so.2", {"PYTHONMALLOC": "malloc", "LD_PRELOAD": "libjemalloc.so.2",
+                              "MALLOC_CONF": "background_thread:true,dirty_decay_ms:1000,"
+                                             "muzzy_decay_ms:0"}),
+    ({}, None, {"PYTHONMALLOC": "malloc"}),
+    ({"LD_PRELOAD": "libfoo.so", "MALLOC_CONF": "narenas:2"}, "libjemalloc.so.2",
+     {"PYTHONMALLOC": "malloc", "LD_PRELOAD": "libfoo.so libjemalloc.so.2",
+      "MALLOC_CONF": "narenas:2"}),
+    ({"PYTHONMALLOC": "pymalloc"}, "libjemalloc.so.2", None),
+])
+def test_server_environment(environ, jemalloc, expected):
+    from app.cli import server_environment
+
+    env = server_environment(environ, jemalloc)
+    assert env == (None if expected is None else {**environ, **expected})
 
 
 @pytest.mark.browser
