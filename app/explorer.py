@@ -17,11 +17,11 @@ import param
 from vibring_core.design import Design
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from app import internals, memory, spares, theme
+from app import internals, memory, theme
 from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
-from app.links import link_keys, parse_query, query_text
+from app.links import parse_query, query_text
 from app.named import from_json as named_from_json
 from app.named import to_json as named_to_json
 from app.plots import NAMED, SpectraPlots
@@ -32,8 +32,6 @@ from app.state import PRESETS, ExplorerState, Outcome
 from app.tolerances import Tolerances
 from app.find_best import NAME as OPTIMUM
 from app.find_best import FindBest
-from app.map_settings import KEYS as MAP_KEYS
-from app.map_settings import SHOWN_KEY as MAP_SHOWN_KEY
 from app.summary import SummaryPanel, named_table_html
 from app.viewport import Viewport
 
@@ -52,10 +50,8 @@ class Explorer(pn.viewable.Viewer):
 
     #: Every explorer alive in this process (weakly held): a closed session's must go.
     live: "weakref.WeakSet[Explorer]" = weakref.WeakSet()
-    #: How many explorers this process has built, and how many it has served to a session
-    #: (an explorer is built ahead of its visitor: :mod:`app.spares`).
+    #: How many explorers this process has built.
     built = 0
-    served = 0
 
     def __init__(self, query: dict | None = None, **params):
         params.setdefault("state", ExplorerState())
@@ -431,12 +427,7 @@ def create_app() -> pn.template.BaseTemplate:
     internals.install_accessibility(
         pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
-    explorer = None
-    if spares.plain(query, link_keys(Design), [*MAP_KEYS.values(), MAP_SHOWN_KEY]):
-        explorer = spares.take()  # built ahead, if one is ready
-    if explorer is None:
-        explorer = build_explorer(query)
-    Explorer.served += 1
+    explorer = build_explorer(query)
     widgets = list(explorer.controls.widgets.values())
     memory.install(pn.state, release=lambda: internals.release_links(widgets))
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
@@ -454,7 +445,7 @@ def create_app() -> pn.template.BaseTemplate:
 
 
 def build_explorer(query: dict | None = None) -> Explorer:
-    """The explorer of a link's ``query`` (a session's, or one built ahead with none)."""
+    """The explorer of a link's ``query``; the default design if the link breaks it."""
     try:
         return Explorer(query=query)
     except Exception:  # never a traceback in the page: the default design, and why

@@ -467,13 +467,6 @@ def check_all() -> None:
 #: The build still takes the GIL, but Python hands it back every few ms, so the server's
 #: thread keeps answering the other sessions while a page is built.
 BUILD_THREADS = 1
-_BUILD_POOL: dict = {"pool": None}
-
-
-def build_pool():
-    """The build thread's executor (``None`` until :func:`install_session_build_thread`):
-    pages built ahead (:mod:`app.spares`) are built there too, one build at a time."""
-    return _BUILD_POOL["pool"]
 
 
 def install_session_build_thread() -> bool:
@@ -492,8 +485,7 @@ def install_session_build_thread() -> bool:
 
     if getattr(Application, "vibring_threaded_build", False):
         return True
-    pool = _BUILD_POOL["pool"] = ThreadPoolExecutor(BUILD_THREADS,
-                                                   thread_name_prefix="vibring-build")
+    pool = ThreadPoolExecutor(BUILD_THREADS, thread_name_prefix="vibring-build")
     initialize, created = Application.initialize_document, Application.on_session_created
     built = weakref.WeakSet()
 

@@ -105,13 +105,6 @@ def make_server(port: int, address: str = "127.0.0.1",
 
     install_session_build_thread()  # a join does not hold the thread the updates wait on
     install_pull_off_thread()  # nor does the page's first pull of its document
-    from app import spares
-    from app.internals import build_pool
-
-    if build_pool() is not None:  # the next visitor's explorer, built ahead on that thread
-        from app.explorer import build_explorer
-
-        spares.enable(build_pool(), build_explorer)
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

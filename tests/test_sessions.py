@@ -15,12 +15,6 @@ def _live() -> int:
     return len(Explorer.live)
 
 
-def spares_ready() -> bool:
-    from app import spares
-
-    return spares.ready()
-
-
 @pytest.fixture
 def quick_expiry_server():
     """The explorer's server with sessions that expire 3 s after they go unused (long enough
@@ -29,7 +23,6 @@ def quick_expiry_server():
 
     with served_explorer(unused_session_lifetime_milliseconds=3000,
                          check_unused_sessions_milliseconds=250) as url:
-        assert _wait_for(spares_ready), "no explorer was built ahead"  # counted in `before`
         yield url
 
 
@@ -50,12 +43,11 @@ def test_page_views_without_a_websocket_leave_no_explorer_behind(quick_expiry_se
 
     before = _live()
     for views in (3, 6):  # the count must not grow with the number of page views
-        served = Explorer.served
+        built = Explorer.built
         for _ in range(views):
             with urllib.request.urlopen(quick_expiry_server + "/", timeout=30) as r:
                 assert r.status == 200
-        assert Explorer.served - served == views, "each page view gets an explorer"
-        assert _wait_for(spares_ready)  # the next one built ahead, counted in `before`
+        assert Explorer.built - built == views, "each page view builds an explorer"
         # At most the latest session's explorer lingers (the server keeps a reference to its
         # last request's session until the next one); before the fix all of them stayed.
         assert _wait_for(lambda: _live() <= before + 1), (
