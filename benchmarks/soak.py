@@ -1,8 +1,8 @@
 """Sessions come and go: 40 Chromium tabs opened and closed one after another, then tabs
 killed without closing their websocket (their browser SIGKILLed), against one ``vibring serve``
 (defaults); how fast each session is freed, and the server's memory before, after and 45 s
-after the last one left. Run on the C allocator (the server's default) and on Python's own
-(``PYTHONMALLOC=pymalloc``), side by side in the one run.
+after the last one left. Run on the allocator the server picks itself (jemalloc where
+installed) and on Python's own (``PYTHONMALLOC=pymalloc``), side by side in the one run.
 
     python benchmarks/soak.py [--sessions 40] [--killed 10] [--after 45] [--output ...soak.json]
 
@@ -29,7 +29,9 @@ sys.path.insert(0, str(ROOT))
 
 from room import rss_mb  # noqa: E402
 
-ALLOCATORS = ("malloc", "pymalloc")
+#: "default": what `vibring serve` picks itself (jemalloc where installed, else glibc's
+#: malloc: app/cli.py); "pymalloc": Python's own, set by ``PYTHONMALLOC``.
+ALLOCATORS = ("default", "pymalloc")
 
 
 def closed_count(log: Path) -> int:
@@ -109,13 +111,18 @@ def measure(args, allocator: str) -> dict:
     result: dict = {"allocator": allocator, "sessions": args.sessions, "killed": args.killed}
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
         log = Path(tmp) / "server.log"
-        env = {**os.environ, "PYTHONMALLOC": allocator}
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("PYTHONMALLOC", "LD_PRELOAD", "MALLOC_CONF")}
+        if allocator != "default":
+            env["PYTHONMALLOC"] = allocator
         with log.open("w") as out:
             server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
                                        "--max-builds-per-client", "1000"], cwd=ROOT, env=env,
                                       stdout=out, stderr=subprocess.STDOUT)
         try:
             wait_until_live(url + "liveness")
+            maps = Path(f"/proc/{server.pid}/maps").read_text()
+            result["jemalloc"] = "libjemalloc" in maps
             result["rss_fresh_mb"] = rss_mb(server.pid)
             browser = launch(pw)
             closed = 0
@@ -179,7 +186,8 @@ def main(argv=None) -> int:
     results = {a: measure(args, a) for a in args.allocators.split(",")}
     Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
     for name, r in results.items():
-        print(f"\nPYTHONMALLOC={name}: {r['sessions']} tabs closed, {r['killed']} killed")
+        print(f"\n{name} allocator{' (jemalloc)' if r['jemalloc'] else ''}: {r['sessions']} tabs "
+              f"closed, {r['killed']} killed")
         print(f"  session freed after close: median {r['freed_after_close_s']['median']:.2f} s,"
               f" max {r['freed_after_close_s']['max']:.2f} s; after a kill: median "
               f"{r['freed_after_kill_s']['median']:.2f} s, max "
