@@ -87,8 +87,12 @@ def test_serve_uses_vibring_port_and_stops_cleanly_on_sigterm():
 @pytest.mark.parametrize("given, runs_on", [(None, "malloc"), ("pymalloc", "pymalloc")])
 def test_serve_runs_on_a_c_allocator_unless_told_otherwise(given, runs_on):
     """`vibring serve` runs again as itself (the same process) on ``PYTHONMALLOC=malloc``
-    with jemalloc preloaded (installed by .ci/run and the Dockerfile), whose freed memory goes
-    back to the system; an operator's own choice is kept as it is."""
+    with jemalloc preloaded where it is installed (.ci/run and the Dockerfile install it;
+    elsewhere glibc's malloc), whose freed memory goes back to the system; an operator's own
+    choice is kept as it is."""
+    import ctypes.util
+
+    installed = ctypes.util.find_library("jemalloc") is not None
     port = free_port()
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONMALLOC", "LD_PRELOAD", "MALLOC_CONF")}
@@ -102,7 +106,8 @@ def test_serve_runs_on_a_c_allocator_unless_told_otherwise(given, runs_on):
         environ = Path(f"/proc/{proc.pid}/environ").read_bytes().split(b"\0")
         maps = Path(f"/proc/{proc.pid}/maps").read_text()
         assert f"PYTHONMALLOC={runs_on}".encode() in environ
-        assert ("libjemalloc" in maps) is (given is None), "jemalloc is loaded, unless told"
+        assert ("libjemalloc" in maps) is (given is None and installed), (
+            "jemalloc is loaded where installed, unless told otherwise")
         assert _get(f"http://127.0.0.1:{port}/liveness")[0] == 200
     finally:
         proc.send_signal(signal.SIGTERM)
