@@ -16,6 +16,8 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import panel as pn
+
 log = logging.getLogger("vibring.jobs")
 
 #: Threads shared by every session of the process for slow work (2 cores on the reference
@@ -102,8 +104,6 @@ class Job:
         self.seconds = seconds
         if key != self.wanted:  # asked for something else meanwhile
             return
-        import panel as pn
-
         with pn.io.hold():  # what it draws goes out as one message
             if exc is not None:
                 self.done_key = None

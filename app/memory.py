@@ -50,7 +50,8 @@ _collect = {"handle": None, "loop": None, "first": None, "runs": 0}
 def collect_now() -> None:
     """Collect everything once (the closed sessions' objects included), exempt the survivors
     again, and hand the freed heap back to the system (glibc ``malloc_trim``: the allocator
-    otherwise keeps it, and the server's memory would not come back after a room has left)."""
+    otherwise keeps it, and the server's memory would not come back after a room has left;
+    jemalloc, which ``vibring serve`` prefers, purges by itself on its own thread)."""
     _collect["handle"] = _collect["loop"] = _collect["first"] = None
     _collect["runs"] += 1
     start = time.perf_counter()

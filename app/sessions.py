@@ -42,7 +42,7 @@ def open_sessions() -> int:
 
 
 def closed_sessions() -> int:
-    """Sessions closed since the process started (or :func:`reset`)."""
+    """Sessions closed since the process started."""
     return _open["closed"]
 
 

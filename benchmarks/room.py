@@ -8,8 +8,8 @@ one process per core), side by side in the one run.
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
 websocket protocol as a browser, without drawing), each in a process of its own: each moves
-κ 4 times a second and waits for the new headline. The measured user is a real headless Chromium page: κ arrow key → the
-Peak FT text changed and painted. Every figure comes from this one run, alone and under load
+κ 4 times a second and waits for the new headline. The measured user is a real headless
+Chromium page: κ arrow key → the Peak FT text changed and painted. Every figure comes from this one run, alone and under load
 side by side.
 """
 

@@ -14,7 +14,7 @@ from app import sessions
 from app.explorer import Explorer
 from app.headless import served_explorer
 from app.state import MAX_POINTS
-from websocket_support import closed_by_server, open_websocket
+from websocket_support import PAGE_THREAD, closed_by_server, open_websocket, protocol_page
 
 
 def _status(url):
@@ -183,7 +183,6 @@ def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
     thread every open session's updates are answered on; the page gets its document."""
     import threading
 
-    from bokeh.client import pull_session
     from bokeh.document import Document
 
     serialized_on = []
@@ -196,22 +195,12 @@ def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
     monkeypatch.setattr(Document, "to_json", recording)
     names = set()
 
-    def page(url):  # on a thread and loop of its own (Playwright may own this thread's)
-        import asyncio
-
-        from tornado.ioloop import IOLoop
-
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        session = pull_session(url=url + "/", io_loop=IOLoop.current())
-        try:
-            names.update(m.name for m in session.document.models)
-        finally:
-            session.close()
+    def read(session, loop):
+        names.update(m.name for m in session.document.models)
+        session.close()
 
     with served_explorer() as url:
-        client = threading.Thread(target=page, args=(url,), daemon=True, name="page")
-        client.start()
-        client.join(timeout=60)
+        protocol_page(url, read)
     assert {"plot_stiffness", "source_stiffness"} <= names
     assert serialized_on and all(n.startswith("vibring-pull") for n in serialized_on), (
         serialized_on)
@@ -220,55 +209,42 @@ def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
 def test_a_slider_step_goes_out_as_one_message(monkeypatch):
     """A κ step from a page: the plots, the headline and the slider's own value box go to
     the page in one message (each message costs a pass over every model of the document)."""
-    import asyncio
     import threading
 
-    from bokeh.client import pull_session
-    from bokeh.events import DocumentReady
     from bokeh.protocol.messages.patch_doc import patch_doc
 
     sent = []
     create = patch_doc.create.__func__
 
     def recording(cls, events, **metadata):
-        if threading.current_thread().name != "page":  # the server's, not the page's own
+        if threading.current_thread().name != PAGE_THREAD:  # the server's, not the page's
             sent.append({type(getattr(e, "model", None)).__name__ for e in events})
         return create(cls, events, **metadata)
 
     monkeypatch.setattr(patch_doc, "create", classmethod(recording))
     answered = threading.Event()
 
-    def page(url):
-        from tornado.ioloop import IOLoop
-
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        loop = IOLoop.current()
-        session = pull_session(url=url + "/", io_loop=loop)
-        session.document.callbacks.send_event(DocumentReady())  # drawn, as a browser says
+    def step(session, loop):
         doc = session.document
         slider = next(m for m in doc.models if type(m).__name__ == "Slider"
                       and m.start == 0.05 and m.end == 0.99)
         head = next(m for m in doc.models if type(m).__name__ == "HTML"
                     and "peak-ft" in str(getattr(m, "text", "")))
+
         def changed(attr, old, new):
             answered.set()
             loop.call_later(0.1, session.close)
 
-        head.on_change("text", changed)
-
-        def step():
+        def move():
             sent.clear()
             slider.value = 0.71
 
-        loop.call_later(1.0, step)
-        session._connection.loop_until_closed()
+        head.on_change("text", changed)
+        loop.call_later(1.0, move)
 
     with served_explorer() as url:
-        client = threading.Thread(target=page, args=(url,), daemon=True, name="page")
-        client.start()
-        client.join(timeout=60)
+        protocol_page(url, step)
     assert answered.is_set(), "the κ step was never answered"
     carrying = [models for models in sent if "ColumnDataSource" in models]
     assert len(carrying) == 1 and sent[0] is carrying[0], sent
     assert {"ColumnDataSource", "HTML", "Spinner"} <= carrying[0], carrying
-

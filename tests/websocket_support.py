@@ -1,7 +1,8 @@
 """A websocket client done by hand on a plain socket, for the tests that need a misbehaving
 client (a foreign origin, an over-large message, a frozen tab). Each socket is the caller's to
 close, in a ``with`` block: Tornado's own client left refused or dropped connections' sockets to
-the collector, whose ResourceWarning then surfaced in whichever later test it ran."""
+the collector, whose ResourceWarning then surfaced in whichever later test it ran. And a
+well-behaved page over Bokeh's own protocol client (:func:`protocol_page`)."""
 
 import base64
 import os
@@ -68,3 +69,32 @@ def closed_by_server(sock: socket.socket, seconds: float) -> tuple[bool, bytes]:
     except TimeoutError:
         pass
     return False, received
+
+
+#: The thread :func:`protocol_page` runs its page on (tests tell its messages from the server's).
+PAGE_THREAD = "page"
+
+
+def protocol_page(url: str, body, timeout: float = 60.0) -> None:
+    """A page of the explorer at ``url`` over Bokeh's protocol client, drawn as a browser says
+    ("document ready"), on a thread and event loop of its own (Playwright may own this
+    thread's): ``body(session, loop)`` runs once the document is pulled, then the client's
+    loop until ``body`` (or a callback it scheduled) closes the session."""
+    import asyncio
+    import threading
+
+    def run():
+        from bokeh.client import pull_session
+        from bokeh.events import DocumentReady
+        from tornado.ioloop import IOLoop
+
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        loop = IOLoop.current()
+        session = pull_session(url=url + "/", io_loop=loop)
+        session.document.callbacks.send_event(DocumentReady())
+        body(session, loop)
+        session._connection.loop_until_closed()
+
+    client = threading.Thread(target=run, daemon=True, name=PAGE_THREAD)
+    client.start()
+    client.join(timeout=timeout)
