@@ -10,6 +10,7 @@ page that retries by itself.
 
 from __future__ import annotations
 
+import collections
 import html
 import logging
 import threading
@@ -35,6 +36,9 @@ BUSY_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
 _lock = threading.Lock()
 _open = {"count": 0, "opened": 0, "closed": 0}
 _builds: dict[str, list[float]] = {}
+#: The ids of the sessions closed last (most recent last), for whoever needs to know that one
+#: session in particular has gone (the count alone moves with every other session's close).
+_closed_ids: collections.deque[str] = collections.deque(maxlen=1000)
 
 
 def open_sessions() -> int:
@@ -46,6 +50,12 @@ def closed_sessions() -> int:
     return _open["closed"]
 
 
+def was_closed(session_id: str) -> bool:
+    """Whether the session ``session_id`` has closed (among the last 1000 closed)."""
+    with _lock:
+        return session_id in _closed_ids
+
+
 def opened() -> None:
     with _lock:
         _open["count"] += 1
@@ -54,10 +64,12 @@ def opened() -> None:
     log.info("session opened (%d open)", count)
 
 
-def closed() -> None:
+def closed(session_id: str | None = None) -> None:
     with _lock:
         _open["count"] = max(_open["count"] - 1, 0)
         _open["closed"] += 1
+        if session_id is not None:
+            _closed_ids.append(session_id)
         count = _open["count"]
     log.info("session closed (%d open)", count)
 

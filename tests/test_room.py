@@ -9,12 +9,14 @@ import urllib.error
 import urllib.request
 
 import pytest
+from bokeh.util.token import get_session_id
 
 from app import sessions
 from app.explorer import Explorer
 from app.headless import served_explorer
 from app.state import MAX_POINTS
-from websocket_support import PAGE_THREAD, closed_by_server, open_websocket, protocol_page
+from websocket_support import (PAGE_THREAD, closed_by_server, open_websocket, protocol_page,
+                               session_token)
 
 
 def _status(url):
@@ -132,17 +134,19 @@ def test_a_page_gone_frees_its_session_at_the_next_check(fresh_admission):
     from app.server import CHECK_UNUSED_SESSIONS_MS, UNUSED_SESSION_LIFETIME_MS
 
     with served_explorer() as url:
-        closed_before = sessions.closed_sessions()
-        status, sock = open_websocket(url)
+        token = session_token(url)
+        session_id = get_session_id(token)
+        status, sock = open_websocket(url, token=token)
         assert status.startswith(b"HTTP/1.1 101"), status
         time.sleep(0.5)
-        assert sessions.closed_sessions() == closed_before
+        assert not sessions.was_closed(session_id)
         sock.close()  # killed: the kernel drops the connection
         gone = time.monotonic()
-        while sessions.closed_sessions() == closed_before and time.monotonic() - gone < 15:
+        while not sessions.was_closed(session_id) and time.monotonic() - gone < 15:
             time.sleep(0.05)
         freed_after = time.monotonic() - gone
-    assert sessions.closed_sessions() == closed_before + 1, "the killed page's session stayed"
+    # by its id: the count of closed sessions also moves with an earlier test's sessions
+    assert sessions.was_closed(session_id), "the killed page's session stayed"
     assert freed_after < CHECK_UNUSED_SESSIONS_MS / 1e3 + 1.5 < UNUSED_SESSION_LIFETIME_MS / 1e3
 
 

@@ -19,10 +19,12 @@ def session_token(url: str) -> str:
         return re.search(r'"token":\s*"([^"]+)"', r.read().decode()).group(1)
 
 
-def open_websocket(url: str, origin: str | None = None) -> tuple[bytes, socket.socket]:
+def open_websocket(url: str, origin: str | None = None,
+                   token: str | None = None) -> tuple[bytes, socket.socket]:
     """A new session's websocket handshake, as a browser at ``origin`` (default: the explorer's
-    own) sends it. Returns the server's status line and the connected socket."""
-    token = session_token(url)
+    own) sends it, for the session of ``token`` (default: a new page's). Returns the server's
+    status line and the connected socket."""
+    token = token or session_token(url)
     host, port = url.removeprefix("http://").split(":")
     sock = socket.create_connection((host, int(port)), timeout=10)
     key = base64.b64encode(os.urandom(16)).decode()
