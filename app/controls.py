@@ -142,12 +142,21 @@ def help_icon(p: param.Parameter):
     return pn.widgets.TooltipIcon(value=description(p), margin=(24, 6, 0, 0), width=18)
 
 
+#: A control placed straight in its card [px]: its own margin plus the 10 px a wrapping
+#: column gave it (top, right, bottom, left), so the page keeps its look without one.
+CARD_CHILD_MARGIN = (12, 14, 12, 18)
+
 #: Groups whose card starts collapsed (the ratings the checks use: rarely changed).
 COLLAPSED = {LIMITS}
 
 
 class Controls(pn.viewable.Viewer):
-    """A widget and an error line for every input of the design's class, in its groups."""
+    """A widget and an error line for every input of the design's class, in its groups.
+
+    An input's error line joins its card, just below the control, the first time it has
+    something to say (then it is hidden and shown): a page starts without ~30 empty panes,
+    ~60 fewer models to build, send and draw on every join.
+    """
 
     def __init__(self, design: Design, on_change, **params):
         super().__init__(**params)
@@ -170,15 +179,18 @@ class Controls(pn.viewable.Viewer):
                                              stylesheets=[theme.ERROR_CSS],
                                              margin=(0, 10), name=f"error_{name}",
                                              sizing_mode="stretch_width")
-        #: Each input's row (its widget, help and error line), shown or hidden as a whole.
-        self.rows = {n: pn.Column(self._with_help(n), self.errors[n], margin=0)
-                     for n in self.parameters}
-        self.cards = [
-            pn.Card(*[self.rows[n] for n in names], title=title,
-                    collapsible=title in COLLAPSED, collapsed=title in COLLAPSED,
-                    sizing_mode="stretch_width", margin=(4, 2))
-            for title, names in type(design).groups().items()
-        ]
+        #: Each input's control (its widget, with its help icon if it has no tooltip of its
+        #: own), shown or hidden with its error line.
+        self.rows = {n: self._with_help(n) for n in self.parameters}
+        self.cards = []
+        self._card_of: dict[str, pn.Card] = {}
+        for title, names in type(design).groups().items():
+            card = pn.Card(*[self.rows[n] for n in names], title=title,
+                           collapsible=title in COLLAPSED, collapsed=title in COLLAPSED,
+                           sizing_mode="stretch_width", margin=(4, 2))
+            self.cards.append(card)
+            self._card_of.update(dict.fromkeys(names, card))
+        self._placed: set[str] = set()  # inputs whose error line is in their card
         self.show_applicable(design)
 
     def show_applicable(self, design: Design) -> None:
@@ -191,10 +203,23 @@ class Controls(pn.viewable.Viewer):
                 visible = manual and name in wanted
                 if self.rows[name].visible != visible:
                     self.rows[name].visible = visible
+                    self._show_error_line(name)
+
+    def _show_error_line(self, name: str) -> None:
+        """The error line of ``name`` visible when it has a message and its control shows."""
+        pane = self.errors[name]
+        visible = bool(self._shown_errors.get(name)) and self.rows[name].visible
+        if visible and name not in self._placed:
+            card = self._card_of[name]
+            card.insert(card.objects.index(self.rows[name]) + 1, pane)
+            self._placed.add(name)
+        if pane.visible != visible:
+            pane.visible = visible
 
     def _with_help(self, name):
         w = self.widgets[name]
         if "description" in w.param:
+            w.margin = CARD_CHILD_MARGIN  # where a wrapping column would have put it
             return w
         return pn.Row(w, help_icon(self.parameters[name]), margin=0,
                       sizing_mode="stretch_width")
@@ -240,7 +265,7 @@ class Controls(pn.viewable.Viewer):
             if message:
                 message = self.in_display_units(name, message)
             pane.object = f"⚠ {html.escape(message, quote=False)}" if message else ""
-            pane.visible = bool(message)
+            self._show_error_line(name)
 
     def in_display_units(self, name: str, message: str) -> str:
         """The core's message (SI) as this control speaks: a range error of a scaled control

@@ -26,6 +26,20 @@ UNUSED_SESSION_LIFETIME_MS = 15_000
 CHECK_UNUSED_SESSIONS_MS = 1_000
 
 
+def skip_document_validation(environ=os.environ) -> bool:
+    """Stop Bokeh validating each new session's document (``BOKEH_VALIDATE_DOC``), unless the
+    operator set that variable. Bokeh walks all ~600 models of every page it builds to check
+    their integrity (~0.1 s of a join here, more under load); the explorer's page is the same
+    build each time, so ``tests/test_server.py`` validates it once instead
+    (``test_the_served_page_passes_bokehs_validation``). Returns whether it was switched off."""
+    if "BOKEH_VALIDATE_DOC" in environ:
+        return False
+    from bokeh.settings import settings
+
+    settings.perform_document_validation.set_value(False)
+    return True
+
+
 def resolve_port(port: int | None) -> int:
     """``port``, else ``$VIBRING_PORT``, else 5006; checked to be in [1, 65535]."""
     if port is None:
@@ -103,6 +117,7 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
     from app.internals import install_pull_off_thread, install_session_build_thread
 
+    skip_document_validation()  # validated once by the tests, not on every join
     install_session_build_thread()  # a join does not hold the thread the updates wait on
     install_pull_off_thread()  # nor does the page's first pull of its document
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,

@@ -80,6 +80,28 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _replace_with_json_walking_once(self, doc_json) -> None:
+    """Bokeh's ``Document.replace_with_json`` (what ``pull_session`` does with the page it
+    receives) with each document's model graph walked once, not once per root: Bokeh's
+    client re-walks all ~600 models as it adds each of the page's 6 roots, twice over (into
+    a new document, then into the session's), ~0.2 s of a simulated user's CPU per join
+    here, which a browser does not spend and which the server would compete with for the
+    machine's 2 cores. The same models end in the same document."""
+    from bokeh.core.serialization import Deserializer, Serialized
+    from bokeh.document import Document
+
+    (doc_json.content if isinstance(doc_json, Serialized) else doc_json)["defs"] = []
+    struct = Deserializer().deserialize(doc_json)  # as Document.from_json
+    replacement = Document()
+    replacement._config = struct["config"]
+    with replacement.models.freeze():
+        for root in struct["roots"]:
+            replacement.add_root(root)
+    replacement.title = struct["title"]
+    with self.models.freeze():
+        replacement._destructively_move(self)
+
+
 def _client_loop():
     from tornado.ioloop import IOLoop
 
@@ -181,6 +203,9 @@ def _user_process(kind: str, url: str, index: int, stop, report) -> None:
     own (in one process the users' clients share one interpreter lock, and the harness's
     own queueing would be measured as the server's)."""
     threading.stack_size(CLIENT_STACK_BYTES)  # the client thread's (see above)
+    from bokeh.document import Document
+
+    Document.replace_with_json = _replace_with_json_walking_once
     user = CrowdUser(url, index, stop, report) if kind == "crowd" else Joiner(url, stop, report)
     user.start()
     user.join()

@@ -9,6 +9,7 @@ import sys
 import urllib.request
 from pathlib import Path
 
+import panel as pn
 import pytest
 
 from app.headless import free_port, wait_until_live
@@ -287,3 +288,62 @@ def test_dockerfile_healthcheck_probes_the_port_the_cmd_listens_on():
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=20)
+
+
+def _validation_issues(models) -> tuple[list, list]:
+    """Bokeh's integrity checks of ``models``: the errors and the warnings it would log."""
+    from bokeh.core.validation.check import check_integrity, is_silenced
+    from bokeh.core.validation.warnings import Warning as BokehWarning
+
+    issues = check_integrity(models)
+    return issues.error, [w for w in issues.warning
+                          if not is_silenced(BokehWarning.get_by_code(w.code))]
+
+
+def test_the_served_page_passes_bokehs_validation():
+    """The server no longer has Bokeh validate every page it builds (a walk over all its
+    models on each join); this is that validation, done here: no error and no warning Bokeh
+    would log, on the page as a browser receives it."""
+    from app.headless import served_explorer
+    from websocket_support import protocol_page
+
+    seen = {}
+
+    def body(session, loop):
+        seen["models"] = list(session.document.models)
+        session.close()
+
+    with served_explorer() as url:
+        protocol_page(url, body)
+    assert len(seen["models"]) > 300  # the whole page, not an empty document
+    assert _validation_issues(seen["models"]) == ([], [])
+
+
+@pytest.mark.parametrize("query", [{"shunt": "resonant", "shunt_tuning": "manual"},
+                                   {"shunt": "negative_capacitance"}, {"kappa": "2"}])
+def test_other_pages_pass_bokehs_validation(query):
+    """Links that show other controls (the circuit values, an error line) build valid
+    models too."""
+    from bokeh.document import Document
+
+    from app.explorer import Explorer
+
+    doc = Document()
+    pn.Column(Explorer(query=query)).server_doc(doc)
+    assert len(doc.models) > 300
+    assert _validation_issues(list(doc.models)) == ([], [])
+
+
+@pytest.mark.parametrize("environ, skipped", [({}, True), ({"BOKEH_VALIDATE_DOC": "true"}, False)])
+def test_document_validation_is_skipped_unless_the_operator_asks(environ, skipped, monkeypatch):
+    from bokeh.settings import settings
+
+    from app.server import skip_document_validation
+
+    monkeypatch.delenv("BOKEH_VALIDATE_DOC", raising=False)
+    settings.perform_document_validation.unset_value()
+    try:
+        assert skip_document_validation(environ) is skipped
+        assert settings.perform_document_validation() is not skipped  # off, or Bokeh's default (on) kept
+    finally:
+        skip_document_validation({})  # as every server started in this process leaves it

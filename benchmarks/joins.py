@@ -1,0 +1,117 @@
+"""What one join costs: a new page's session over Bokeh's protocol against ``vibring serve``,
+one after another on an idle server, for several servers side by side in one run (their
+joins interleaved, so the machine's drift falls on all alike).
+
+    python benchmarks/joins.py [--joins 12] [--compare REV] [--output benchmarks/joins.json]
+
+Servers measured:
+
+* ``this checkout``: ``vibring serve`` as shipped;
+* ``validating each page``: the same with ``BOKEH_VALIDATE_DOC=true`` (Bokeh's own default,
+  which the explorer's server switches off: ``app.server.skip_document_validation``);
+* with ``--compare REV``: the explorer at git revision ``REV`` (a temporary worktree), e.g.
+  the commit before a change to the page.
+
+For each: the page's model count, the join time as a protocol client sees it (median / max:
+``pull_session`` and "document ready", the client of ``benchmarks/room.py``), and the
+server's own CPU time per join (its ``/proc`` counters across the joins, so the client's
+share of this machine's 2 cores is not counted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from room import (_replace_with_json_walking_once, _stop, cpu_s,  # noqa: E402
+                  join)
+
+
+def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict) -> tuple[str, int]:
+    """``vibring serve`` from the checkout at ``cwd``; its URL and PID."""
+    from app.headless import free_port, wait_until_live
+
+    port = free_port()
+    log = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "server.log"
+    out = stack.enter_context(log.open("w"))
+    env = {**os.environ, **extra_env, "PYTHONPATH": str(cwd)}
+    server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
+                               "--max-builds-per-client", "10000"], cwd=cwd, env=env,
+                              stdout=out, stderr=subprocess.STDOUT)
+    stack.callback(_stop, server)
+    url = f"http://127.0.0.1:{port}/"
+    wait_until_live(url + "liveness", timeout=60)
+    return url, server.pid
+
+
+def worktree(stack: contextlib.ExitStack, rev: str) -> Path:
+    path = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "tree"
+    subprocess.run(["git", "worktree", "add", "--detach", "-q", str(path), rev], cwd=ROOT,
+                   check=True)
+    stack.callback(subprocess.run, ["git", "worktree", "remove", "--force", str(path)],
+                   cwd=ROOT, check=False)
+    return path
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--joins", type=int, default=12)
+    parser.add_argument("--compare", metavar="REV")
+    parser.add_argument("--output", type=Path, default=ROOT / "benchmarks" / "joins.json")
+    args = parser.parse_args(argv)
+    if args.joins < 1:
+        parser.error(f"--joins must be in [1, inf); got {args.joins}")
+    from bokeh.document import Document
+
+    Document.replace_with_json = _replace_with_json_walking_once  # as room.py's users
+    with contextlib.ExitStack() as stack:
+        servers = {"this checkout": (ROOT, {}),
+                   "validating each page": (ROOT, {"BOKEH_VALIDATE_DOC": "true"})}
+        if args.compare:
+            servers[args.compare] = (worktree(stack, args.compare), {})
+        running = {name: serve(stack, cwd, env) for name, (cwd, env) in servers.items()}
+        for url, _ in running.values():  # warm: imports, caches, first page
+            for _ in range(2):
+                session, _, _ = join(url)
+                session.close()
+        seconds = {name: [] for name in running}
+        models = {}
+        cpu_start = {name: cpu_s(pid) for name, (_, pid) in running.items()}
+        for _ in range(args.joins):
+            for name, (url, _) in running.items():
+                time.sleep(1.0)
+                session, took, _ = join(url)
+                models[name] = len(session.document.models)
+                session.close()
+                seconds[name].append(took)
+        time.sleep(6.0)  # the last sessions closed and collected (app.memory: 3 s after)
+        # all a server spent, its joins' collections included, over its joins (its idle
+        # work in between, a check every second, is a few ms)
+        cpu = {name: cpu_s(pid) - cpu_start[name] for name, (_, pid) in running.items()}
+    result = {name: {"models": models[name], "joins": args.joins,
+                     "join_p50_s": statistics.median(seconds[name]),
+                     "join_max_s": max(seconds[name]),
+                     "server_cpu_per_join_s": cpu[name] / args.joins}
+              for name in running}
+    print(f"{'server':24} {'models':>7} {'join p50 / max [s]':>20} {'server CPU / join [s]':>22}")
+    for name, r in result.items():
+        print(f"{name:24} {r['models']:7d} {r['join_p50_s']:10.2f} / {r['join_max_s']:5.2f}"
+              f" {r['server_cpu_per_join_s']:22.2f}")
+    args.output.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    main()
