@@ -54,7 +54,7 @@ class PlotView:
         self.spec = spec
         self.log_y = spec.y_axis == "log"
         empty = np.zeros(0)
-        columns = ["f", *(line.column for line in spec.lines), *OVERLAY_STYLES]
+        columns = ["f", *(line.column for line in spec.lines)]  # overlays': on first use
         self.source = ColumnDataSource(data={c: empty for c in columns},
                                        name=f"source_{spec.key}")
         y_range = Range1d(1e-3, 1.0) if self.log_y else Range1d(0.0, 1.0)
@@ -83,11 +83,10 @@ class PlotView:
         for line in spec.lines:
             self._line(fig, line.column, line.style)
         self.base_renderers = list(fig.renderers)
-        # Overlays are built once and detached while hidden: a renderer on the plot's source
-        # re-processes every data change even when invisible.
-        self.overlay_renderers = {name: self._line(fig, name, style, visible=False)
-                                  for name, style in OVERLAY_STYLES.items()}
-        fig.renderers = list(self.base_renderers)
+        # Overlays are built on first use (not in every page: 20 renderers a join, ~5 % of
+        # its build) and detached while hidden: a renderer on the plot's source re-processes
+        # every data change even when invisible.
+        self.overlay_renderers: dict = {}
         self.target_span = Span(location=800.0, dimension="height", line_dash="dashed",
                                 line_color=theme.GREY, line_width=1.2)
         fig.add_layout(self.target_span)
@@ -108,11 +107,13 @@ class PlotView:
         return r
 
     def ensure_overlay(self, name: str) -> None:
-        """Build the renderer (and column) of a named-design overlay on first use."""
+        """Build the renderer of an overlay (a preset, the reference, a named design: its
+        column too) on first use."""
         if name in self.overlay_renderers:
             return
-        self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
-        self.overlay_renderers[name] = self._line(self.figure, name, NAMED_STYLES[name],
+        if name not in self.source.data:
+            self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
+        self.overlay_renderers[name] = self._line(self.figure, name, ALL_STYLES[name],
                                                   visible=False)
         self.figure.renderers = [r for r in self.figure.renderers
                                  if r is not self.overlay_renderers[name]]

@@ -212,10 +212,14 @@ def test_grid_changes_keep_every_column_with_overlays_and_without(explorer):
         explorer.controls.widgets["points"].value = str(points)
         for src in explorer.plots.sources.values():
             assert {len(v) for v in src.data.values()} == {points}
-            assert {"f", "y", "p0", "p1", "p2", "ref"} <= set(src.data)
+            assert {"f", "y"} <= set(src.data)
     explorer.load_preset("case2")
     explorer.pin()
-    explorer.controls.widgets["points"].value = "301"
+    for points in (301, 1001, 301):  # the overlays now drawn follow the grid too
+        explorer.controls.widgets["points"].value = str(points)
+        for src in explorer.plots.sources.values():
+            assert {len(v) for v in src.data.values()} == {points}
+            assert {"f", "y", "p1", "ref"} <= set(src.data)
     ref = compute_spectra(Design(kappa=0.7, eta_b=0.0, points=301))
     np.testing.assert_allclose(explorer.plots.sources["loss"].data["p1"], ref.ring_loss_factor,
                                rtol=DISPLAY_RTOL)
