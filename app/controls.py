@@ -176,7 +176,8 @@ class Controls(pn.viewable.Viewer):
             self.widgets[name] = w
             self._names[id(w)] = name
             self.errors[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                             stylesheets=[theme.ERROR_CSS],
+                                             stylesheets=[theme.ERROR_CSS,
+                                                          theme.CONTROL_ERROR_CSS],
                                              margin=(0, 10), name=f"error_{name}",
                                              sizing_mode="stretch_width")
         #: Each input's control (its widget, with its help icon if it has no tooltip of its

@@ -38,6 +38,8 @@ SCREEN_READER_ONLY_CSS = (":host { position: absolute !important; width: 1px; he
 
 #: An error line under a control (the class sits on the pane's host element).
 ERROR_CSS = ":host(.vr-error) { color: #A3190B; font-size: 12px; margin: -4px 0 4px 2px; }"
+#: An input's error line, straight in its card: indented as the control's label and box.
+CONTROL_ERROR_CSS = ":host(.vr-error) { margin: -4px 14px 4px 18px; }"
 
 #: The explorer's classes, given as ``stylesheets`` to the panes that use them.
 CSS = f"""

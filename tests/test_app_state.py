@@ -386,3 +386,31 @@ def test_tick_labels_that_would_touch_are_left_out(explorer):
         for axis in (*fig.xaxis, *fig.yaxis):
             assert isinstance(axis.major_label_policy, NoOverlap)
             assert axis.major_label_policy.min_distance >= 4
+
+
+def test_an_error_line_joins_its_card_below_its_control_when_first_needed(explorer):
+    """A page starts without its ~30 empty error lines; the first message puts its line just
+    below its control, where it stays (hidden again once the value is good)."""
+    controls = explorer.controls
+    panes = {id(p) for p in controls.errors.values()}
+    assert not any(id(o) in panes for card in controls.cards for o in card.objects)
+    controls.widgets["rated_voltage"].value = "0"
+    card = next(c for c in controls.cards if controls.rows["rated_voltage"] in c.objects)
+    at = card.objects.index(controls.rows["rated_voltage"])
+    assert card.objects[at + 1] is controls.errors["rated_voltage"]
+    assert controls.errors["rated_voltage"].visible
+    assert sum(id(o) in panes for c in controls.cards for o in c.objects) == 1
+    controls.widgets["rated_voltage"].value = "150"
+    assert card.objects[at + 1] is controls.errors["rated_voltage"]
+    assert not controls.errors["rated_voltage"].visible
+
+
+def test_a_hidden_controls_error_line_hides_with_it():
+    """R's message shows only while R's box does (manual tuning of a resistive shunt)."""
+    e = Explorer(query={"shunt_tuning": "manual", "capacitance": "1e-6", "resistance": "1000"})
+    assert e.controls.rows["resistance"].visible
+    e.controls.widgets["resistance"].value = "-5"
+    assert e.controls.errors["resistance"].visible
+    e.controls.widgets["shunt_tuning"].value = "rule"
+    assert not e.controls.rows["resistance"].visible
+    assert not e.controls.errors["resistance"].visible
