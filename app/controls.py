@@ -191,7 +191,6 @@ class Controls(pn.viewable.Viewer):
                            sizing_mode="stretch_width", margin=(4, 2))
             self.cards.append(card)
             self._card_of.update(dict.fromkeys(names, card))
-        self._placed: set[str] = set()  # inputs whose error line is in their card
         self.show_applicable(design)
 
     def show_applicable(self, design: Design) -> None:
@@ -210,10 +209,9 @@ class Controls(pn.viewable.Viewer):
         """The error line of ``name`` visible when it has a message and its control shows."""
         pane = self.errors[name]
         visible = bool(self._shown_errors.get(name)) and self.rows[name].visible
-        if visible and name not in self._placed:
-            card = self._card_of[name]
+        card = self._card_of[name]
+        if visible and not any(o is pane for o in card.objects):  # its first message
             card.insert(card.objects.index(self.rows[name]) + 1, pane)
-            self._placed.add(name)
         if pane.visible != visible:
             pane.visible = visible
 

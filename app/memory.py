@@ -104,7 +104,7 @@ def install(state, release=None) -> None:
     sessions.expire_when_left(doc)
 
     def closed(session_context):
-        sessions.closed(getattr(session_context, "id", None))
+        sessions.closed(session_context.id)
         if release is not None:
             release()
         collect_closed_session(session_context)

@@ -111,8 +111,7 @@ class PlotView:
         column too) on first use."""
         if name in self.overlay_renderers:
             return
-        if name not in self.source.data:
-            self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
+        self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
         self.overlay_renderers[name] = self._line(self.figure, name, ALL_STYLES[name],
                                                   visible=False)
         self.figure.renderers = [r for r in self.figure.renderers

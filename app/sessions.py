@@ -64,12 +64,11 @@ def opened() -> None:
     log.info("session opened (%d open)", count)
 
 
-def closed(session_id: str | None = None) -> None:
+def closed(session_id: str) -> None:
     with _lock:
         _open["count"] = max(_open["count"] - 1, 0)
         _open["closed"] += 1
-        if session_id is not None:
-            _closed_ids.append(session_id)
+        _closed_ids.append(session_id)
         count = _open["count"]
     log.info("session closed (%d open)", count)
 

@@ -35,25 +35,18 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from room import (_replace_with_json_walking_once, _stop, cpu_s,  # noqa: E402
-                  join)
+from room import (_replace_with_json_walking_once, cpu_s, join,  # noqa: E402
+                  serve_process)
 
 
 def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict) -> tuple[str, int]:
-    """``vibring serve`` from the checkout at ``cwd``; its URL and PID."""
-    from app.headless import free_port, wait_until_live
+    """``vibring serve`` from the checkout at ``cwd``, live; its URL and PID."""
+    from app.headless import wait_until_live
 
-    port = free_port()
-    log = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "server.log"
-    out = stack.enter_context(log.open("w"))
     env = {**os.environ, **extra_env, "PYTHONPATH": str(cwd)}
-    server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
-                               "--max-builds-per-client", "10000"], cwd=cwd, env=env,
-                              stdout=out, stderr=subprocess.STDOUT)
-    stack.callback(_stop, server)
-    url = f"http://127.0.0.1:{port}/"
+    url, pid, _ = serve_process(stack, ("--max-builds-per-client", "10000"), cwd=cwd, env=env)
     wait_until_live(url + "liveness", timeout=60)
-    return url, server.pid
+    return url, pid
 
 
 def worktree(stack: contextlib.ExitStack, rev: str) -> Path:

@@ -269,8 +269,6 @@ def main(argv=None) -> int:
 
 def measure(args, serve_args: tuple, balanced: bool) -> dict:
     """One measurement: one server, or two behind nginx (the shipped recipe)."""
-    from app.headless import free_port
-
     with contextlib.ExitStack() as stack:
         if balanced:
             from app.deploy import balanced_explorer
@@ -279,20 +277,30 @@ def measure(args, serve_args: tuple, balanced: bool) -> dict:
             url, pids = running.url + "/", [p.pid for p in running.backends]
             logs = running.backend_logs
         else:
-            port = free_port()
-            log = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "server.log"
-            out = stack.enter_context(log.open("w"))
-            server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port",
-                                       str(port), *serve_args], cwd=ROOT, stdout=out,
-                                      stderr=subprocess.STDOUT)
-            stack.callback(_stop, server)
-            url, pids, logs = f"http://127.0.0.1:{port}/", [server.pid], [log]
+            url, pid, log = serve_process(stack, serve_args)
+            pids, logs = [pid], [log]
         result = run(args, url, pids)
         text = "".join(log.read_text() for log in logs)
     result["processes"] = len(pids)
     result["sessions_logged_opened"] = text.count("session opened")
     result["sessions_logged_closed"] = text.count("session closed")
     return result
+
+
+def serve_process(stack: contextlib.ExitStack, serve_args=(), cwd: Path = ROOT,
+                  env: dict | None = None) -> tuple[str, int, Path]:
+    """``vibring serve`` with ``serve_args`` from the checkout at ``cwd``, stopped when
+    ``stack`` closes: its URL, PID and log file."""
+    from app.headless import free_port
+
+    port = free_port()
+    log = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "server.log"
+    out = stack.enter_context(log.open("w"))
+    server = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
+                               *serve_args], cwd=cwd, env=env, stdout=out,
+                              stderr=subprocess.STDOUT)
+    stack.callback(_stop, server)
+    return f"http://127.0.0.1:{port}/", server.pid, log
 
 
 def _stop(server) -> None:

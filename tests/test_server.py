@@ -344,6 +344,7 @@ def test_document_validation_is_skipped_unless_the_operator_asks(environ, skippe
     settings.perform_document_validation.unset_value()
     try:
         assert skip_document_validation(environ) is skipped
-        assert settings.perform_document_validation() is not skipped  # off, or Bokeh's default (on) kept
+        # off, or Bokeh's default (on) kept
+        assert settings.perform_document_validation() is not skipped
     finally:
         skip_document_validation({})  # as every server started in this process leaves it
