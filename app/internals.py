@@ -456,6 +456,7 @@ def check_all() -> None:
     check_link_registry()
     check_session_build()
     check_pull_reply()
+    check_property_updates()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -577,3 +578,47 @@ def check_pull_reply() -> None:
     wrapper = inspect.getsource(bokeh_session._needs_document_lock)
     if "inspect.isawaitable(result)" not in wrapper or "await result" not in wrapper:
         raise InternalChanged("bokeh's _needs_document_lock no longer awaits an awaitable result")
+
+
+# -- 9. Panel: a property update looks up the design's stylesheets only when they changed ----
+#: Every property a component sends (a slider's value, a pane's text) first resolved the
+#: page design's whole stylesheet set (``Reactive._update_properties`` → ``Design.params``:
+#: modifiers, file paths, cached ``ImportedStyleSheet`` models), ~4 % of a loaded server's
+#: time, although only a change of ``stylesheets`` uses it. The lookup is skipped otherwise.
+def install_lean_property_updates() -> bool:
+    """Skip the design lookup of updates without ``stylesheets``; ``False`` where skipped (an
+    untested version)."""
+    if not _enabled("panel", "lean property updates"):
+        return False
+    from panel.reactive import Reactive
+
+    if getattr(Reactive._update_properties, "vibring_lean", False):
+        return True
+    full = Reactive._update_properties
+
+    def _update_properties(self, *events, doc):
+        if any(event.name == "stylesheets" for event in events):
+            return full(self, *events, doc=doc)
+        return self._process_param_change({event.name: event.new for event in events})
+
+    _update_properties.vibring_lean = True
+    _update_properties.vibring_original = full
+    Reactive._update_properties = _update_properties
+    return True
+
+
+def check_property_updates() -> None:
+    """``Reactive._update_properties`` still uses the design's params for ``stylesheets``
+    only, and otherwise passes the events' new values to ``_process_param_change``."""
+    from panel.reactive import Reactive
+
+    method = Reactive._update_properties
+    source = inspect.getsource(getattr(method, "vibring_original", method))
+    expected = ("self._design.params(self, doc)", "changes = {event.name: event.new",
+                "if 'stylesheets' in changes and 'stylesheets' in params:",
+                "return self._process_param_change(changes)")
+    missing = [text for text in expected if text not in source]
+    # the lookup, the test for stylesheets in it and their use: no other use of the params
+    if missing or source.count("params") != 4:
+        raise InternalChanged("panel Reactive._update_properties no longer uses the design's "
+                              f"params for stylesheets only (missing: {missing})")

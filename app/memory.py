@@ -1,12 +1,13 @@
 """Keep Python's full garbage collections off the slider's update path.
 
-A session holds ~600 Bokeh/Panel models and their Python objects for as long as it is open. A
-full (generation 2) collection walks all of them, every session's: 15-85 ms on this machine,
-measured with ``gc.callbacks`` during slider steps, and each one that lands during an update
-is a visible stall. Once a page is built its objects are moved out of the collector's view
-(:func:`gc.freeze`); when sessions close they are handed back and collected once, a few seconds
-later and off the update path (a room leaving is one collection), so closed sessions do not
-leak.
+A session holds ~560 Bokeh/Panel models and ~53 000 Python objects for as long as it is open.
+A full (generation 2) collection walks all of them, every session's: ~80 ms with one page
+built and ~300 ms with a dozen on this machine, idle (``benchmarks/room.py`` logs each), and
+every update waits for it. Once a page is built its objects are moved out of the collector's
+view (:func:`gc.freeze`); when sessions close they are handed back and collected once, later
+and off the update path: at once when no session is left open, else in a lull, else after
+six closes or a minute (:func:`why_collect`). Closed sessions do not leak, and a busy
+room is not paused at every tab that leaves.
 """
 
 from __future__ import annotations
@@ -37,23 +38,33 @@ def _malloc_trim():
 _TRIM = _malloc_trim()
 
 
-#: A closing session's collection waits this long for others to close [s] (a room leaving
-#: is one collection, not one per tab), and never longer than the second figure after the
-#: first close it serves. Nothing else runs during a collection: freeing a closed session's
-#: ~56 000 objects takes ~60 ms on this machine (and walking the open ones a few ms each), so
-#: the pauses are kept short (a few sessions each) rather than rare and long.
-COLLECT_DELAY_S = 3.0
-COLLECT_MAX_WAIT_S = 20.0
-_collect = {"handle": None, "loop": None, "first": None, "runs": 0}
+#: A collection's pause is a walk of every *open* session's objects (~35 ms an open session
+#: here, idle) plus freeing the closed ones' (~55 ms each), and everyone's updates wait for
+#: it. Collecting at every close (a busy room: every few seconds) paid the walk each time,
+#: ~15 % of a loaded server's time. So closed sessions are collected in batches and, where
+#: possible, when nobody is working: the server checks every :data:`CHECK_PERIOD_S` and
+#: collects once no session is open, or the process has used less than :data:`IDLE_CORES` of
+#: a core since the last check (a lull), or, under steady load, once :data:`MAX_PENDING`
+#: sessions have closed or the first of them closed :data:`MAX_WAIT_S` ago (memory held
+#: meanwhile: ~5 MB a closed session). The batch is kept small: freeing is part of the pause.
+CHECK_PERIOD_S = 0.5
+IDLE_CORES = 0.1
+MAX_PENDING = 6
+MAX_WAIT_S = 60.0
+_collect = {"handle": None, "loop": None, "first": None, "pending": 0, "runs": 0,
+            "cpu": None, "reasons": []}
 
 
-def collect_now() -> None:
+def collect_now(reason: str = "now") -> None:
     """Collect everything once (the closed sessions' objects included), exempt the survivors
     again, and hand the freed heap back to the system (glibc ``malloc_trim``: the allocator
     otherwise keeps it, and the server's memory would not come back after a room has left;
     jemalloc, which ``vibring serve`` prefers, purges by itself on its own thread)."""
-    _collect["handle"] = _collect["loop"] = _collect["first"] = None
+    if _collect["handle"] is not None and _collect["loop"] is not None:
+        _collect["loop"].remove_timeout(_collect["handle"])
+    _collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
     _collect["runs"] += 1
+    _collect["reasons"] = (_collect["reasons"] + [reason])[-100:]
     start = time.perf_counter()
     gc.unfreeze()
     freed = gc.collect()
@@ -61,14 +72,63 @@ def collect_now() -> None:
     collected = time.perf_counter()
     if _TRIM is not None:
         _TRIM(0)
-    log.info("closed sessions collected: %d objects freed in %.0f ms, heap trimmed in %.0f ms",
-             freed, 1e3 * (collected - start), 1e3 * (time.perf_counter() - collected))
+    log.info("closed sessions collected (%s): %d objects freed in %.0f ms, heap trimmed in "
+             "%.0f ms", reason, freed, 1e3 * (collected - start),
+             1e3 * (time.perf_counter() - collected))
+
+
+def why_collect(open_sessions: int, cores_used: float | None, pending: int,
+                waited_s: float) -> str | None:
+    """Whether closed sessions are collected now, and why (``None``: not yet).
+
+    Parameters
+    ----------
+    open_sessions : int
+        Sessions still open in this process.
+    cores_used : float or None
+        The process's CPU use since the last check [cores]; ``None`` before a first check.
+    pending : int
+        Sessions closed since the last collection.
+    waited_s : float
+        Time since the first of them closed [s].
+    """
+    if pending <= 0:
+        return None
+    if open_sessions <= 0:
+        return "no session open"
+    if cores_used is not None and cores_used < IDLE_CORES:
+        return "a lull"
+    if pending >= MAX_PENDING:
+        return f"{pending} closed sessions waiting"
+    if waited_s >= MAX_WAIT_S:
+        return f"waited {waited_s:.0f} s"
+    return None
+
+
+def _check() -> None:
+    """The server loop's periodic look at whether to collect (see :func:`why_collect`)."""
+    from app import sessions
+
+    loop = _collect["loop"]
+    _collect["handle"] = None
+    if loop is None:
+        return
+    now, cpu = loop.time(), time.process_time()
+    last = _collect["cpu"]
+    cores = None if last is None else (cpu - last[1]) / max(now - last[0], 1e-6)
+    _collect["cpu"] = (now, cpu)
+    reason = why_collect(sessions.open_sessions(), cores, _collect["pending"],
+                         now - _collect["first"])
+    if reason is not None:
+        collect_now(reason)
+    else:
+        _collect["handle"] = loop.call_later(CHECK_PERIOD_S, _check)
 
 
 def collect_closed_session(session_context) -> None:
-    """After a session closes: one full collection, deferred on the server's loop so that a
-    burst of closes costs one pause (~20 ms a live session on this machine) instead of one
-    each, and never run inside another session's update. Without a running loop: at once."""
+    """After a session closes: its objects are collected later, on the server's loop and never
+    inside another session's update, when :func:`why_collect` says (a room leaving is one
+    pause, not one per tab). Without a running loop (a script, a test): at once."""
     import asyncio
 
     from tornado.ioloop import IOLoop
@@ -79,13 +139,12 @@ def collect_closed_session(session_context) -> None:
         collect_now()
         return
     loop = IOLoop.current()
-    now = loop.time()
-    if _collect["loop"] is not loop:  # the first close (or another server's loop)
-        _collect.update(handle=None, loop=loop, first=now)
-    if _collect["handle"] is not None:
-        loop.remove_timeout(_collect["handle"])
-    delay = max(0.0, min(COLLECT_DELAY_S, _collect["first"] + COLLECT_MAX_WAIT_S - now))
-    _collect["handle"] = loop.call_later(delay, collect_now)
+    if _collect["loop"] is not loop:  # the first close since a collection (or another loop)
+        _collect.update(handle=None, loop=loop, first=loop.time(), pending=0, cpu=None)
+    _collect["pending"] += 1
+    if _collect["handle"] is None:
+        _collect["cpu"] = (loop.time(), time.process_time())
+        _collect["handle"] = loop.call_later(CHECK_PERIOD_S, _check)
 
 
 def install(state, release=None) -> None:

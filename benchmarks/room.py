@@ -20,6 +20,7 @@ import asyncio
 import contextlib
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -284,7 +285,26 @@ def measure(args, serve_args: tuple, balanced: bool) -> dict:
     result["processes"] = len(pids)
     result["sessions_logged_opened"] = text.count("session opened")
     result["sessions_logged_closed"] = text.count("session closed")
+    result["collections"] = collections_logged(text, result["load_window_epoch_s"])
     return result
+
+
+COLLECTED = re.compile(r"^(\S+ \S+) vibring\.sessions INFO closed sessions collected "
+                       r"\((.*)\): (\d+) objects freed in (\d+) ms", re.MULTILINE)
+
+
+def collections_logged(text: str, window: list[float]) -> list[dict]:
+    """The servers' collections of closed sessions (``app.memory``) from their logs: when
+    (relative to the loaded window's start [s]), why, objects freed, the pause [ms], and
+    whether it fell inside the loaded window."""
+    from datetime import datetime
+
+    found = []
+    for stamp, reason, freed, ms in COLLECTED.findall(text):
+        at = datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S,%f").timestamp()
+        found.append({"at_s": round(at - window[0], 1), "reason": reason, "freed": int(freed),
+                      "pause_ms": int(ms), "under_load": window[0] <= at <= window[1]})
+    return found
 
 
 def serve_process(stack: contextlib.ExitStack, serve_args=(), cwd: Path = ROOT,
@@ -378,6 +398,7 @@ def run(args, url: str, pids: list[int]) -> dict:
         harness = lambda: cpu_s(os.getpid()) + sum(cpu_s(u.pid) for u in users)  # noqa: E731
         cpu_before = [cpu_s(pid) for pid in pids] + [harness()]
         t_start = time.monotonic()
+        result["load_window_epoch_s"] = [time.time(), time.time() + args.seconds]
         t_end = t_start + args.seconds
         while time.monotonic() < t_end:
             loaded += measure_page(page, 5)
@@ -434,6 +455,12 @@ def report(args, result: dict) -> None:
     print(f"{'server RSS before → everyone → after':44} {result['rss_before_mb']:.0f} MB → "
           f"{result['rss_with_everyone_mb']:.0f} MB → {result['rss_after_mb']:.0f} MB "
           f"({args.after:.0f} s after)")
+    loaded = [c for c in result["collections"] if c["under_load"]]
+    print(f"{'collections of closed sessions, under load':44} {len(loaded)}"
+          + (f", longest {max(c['pause_ms'] for c in loaded)} ms" if loaded else "")
+          + f"; {len(result['collections'])} in all ("
+          + ", ".join(f"{c['reason']}: {c['pause_ms']} ms" for c in result["collections"])
+          + ")")
 
 
 if __name__ == "__main__":

@@ -154,3 +154,44 @@ def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
         time.sleep(0.1)
         gc.collect()
     assert ref() is None, "nothing else keeps a closed explorer alive"
+
+
+def test_a_changed_property_update_internal_is_caught(monkeypatch):
+    from panel.reactive import Reactive
+
+    def uses_params_for_more(self, *events, doc):
+        params, _ = self._design.params(self, doc)
+        changes = {event.name: event.new for event in events}
+        if 'stylesheets' in changes and 'stylesheets' in params:
+            changes['stylesheets'] = params['stylesheets'] + changes['stylesheets']
+        changes.update(params)
+        return self._process_param_change(changes)
+
+    monkeypatch.setattr(Reactive, "_update_properties", uses_params_for_more)
+    with pytest.raises(internals.InternalChanged, match=r"_update_properties no longer uses"):
+        internals.check_property_updates()
+
+
+def test_lean_property_updates_send_the_same_properties():
+    """With the lookup skipped, a value change sends what Panel's own path sends, and a
+    stylesheet change still gets the design's stylesheets in front of its own."""
+    from panel.reactive import Reactive
+
+    assert internals.install_lean_property_updates()
+    lean = Reactive._update_properties
+    full = lean.vibring_original
+    slider = pn.widgets.FloatSlider(start=0, end=1, value=0.5)
+    doc = Document()
+    slider.get_root(doc)
+    events = []
+    slider.param.watch(lambda *changed: events.extend(changed), ["value", "stylesheets"])
+    slider.param.update(value=0.75, stylesheets=[":host { color: red; }"])
+    by_name = {event.name: event for event in events}
+    value = lean(slider, by_name["value"], doc=doc)
+    assert value == full(slider, by_name["value"], doc=doc) == {"value": 0.75}
+    def sheets(properties):  # Panel makes a new model for each imported sheet: by URL
+        return [getattr(sheet, "url", sheet) for sheet in properties["stylesheets"]]
+
+    styled = sheets(lean(slider, by_name["stylesheets"], doc=doc))
+    assert styled == sheets(full(slider, by_name["stylesheets"], doc=doc))
+    assert len(styled) > 1 and styled[-1] == ":host { color: red; }"

@@ -142,34 +142,73 @@ def test_memory_hooks_only_in_a_session():
     memory.install(State())  # no document: no hooks, no error
 
 
-def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
-    """A room leaving: three sessions close within the delay; one collection follows, on the
-    server's loop, not inside any of the closes."""
+def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
+    """``closes`` sessions close 10 ms apart on a loop of its own (Playwright may own this
+    thread's), which then runs ``wait_s``; the threads the collections ran on, and the
+    closes' own thread (a collection inside a close would be on it before the close
+    returned)."""
     import asyncio
 
     import concurrent.futures
     import threading
 
-    monkeypatch.setattr(memory, "COLLECT_DELAY_S", 0.05)
     runs = []
     collect = memory.collect_now
-    monkeypatch.setattr(memory, "collect_now", lambda: (
-        runs.append(threading.get_ident()), collect()))
+    monkeypatch.setattr(memory, "collect_now", lambda reason="now": (
+        runs.append((threading.get_ident(), reason)), collect(reason)))
 
     async def room_leaves():
         here = threading.get_ident()
-        for _ in range(3):
+        for _ in range(closes):
             memory.collect_closed_session(None)
-            assert runs.count(here) == 0  # deferred, not at the close
+            assert [r for r in runs if r[0] == here] == []  # deferred, not at the close
             await asyncio.sleep(0.01)
-        await asyncio.sleep(0.2)
+        await asyncio.sleep(wait_s)
         return here
 
-    # a loop of its own (Playwright may own this thread's)
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        here = pool.submit(asyncio.run, room_leaves()).result(timeout=10)
-    assert runs.count(here) == 1
+        here = pool.submit(asyncio.run, room_leaves()).result(timeout=30)
     gc.unfreeze()
+    return [(thread == here, reason) for thread, reason in runs]
+
+
+def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
+    """A room leaving: three sessions close, none is left open; one collection follows, on the
+    server's loop, not inside any of the closes."""
+    from app import sessions
+
+    monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.05)
+    monkeypatch.setattr(sessions, "open_sessions", lambda: 0)
+    assert _closes_on_a_loop(monkeypatch, 3, 0.3) == [(True, "no session open")]
+
+
+def test_a_busy_room_is_not_paused_at_every_close(monkeypatch):
+    """Sessions open and the server never idle: closed sessions wait (no pause for anyone)
+    until :data:`~app.memory.MAX_PENDING` of them have closed, then one collection."""
+    from app import sessions
+
+    monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.02)
+    monkeypatch.setattr(memory, "IDLE_CORES", -1.0)  # never a lull
+    monkeypatch.setattr(memory, "MAX_PENDING", 4)
+    monkeypatch.setattr(sessions, "open_sessions", lambda: 5)
+    assert _closes_on_a_loop(monkeypatch, 3, 0.2) == []
+    assert memory._collect["pending"] == 3  # still waiting, held
+    memory._collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
+    assert _closes_on_a_loop(monkeypatch, 4, 0.2) == [(True, "4 closed sessions waiting")]
+
+
+@pytest.mark.parametrize(("open_sessions", "cores", "pending", "waited", "reason"), [
+    (3, 0.5, 0, 100.0, None),  # nothing closed: nothing to do
+    (0, 0.9, 1, 0.0, "no session open"),  # a room has left: nobody to pause
+    (3, 0.05, 1, 0.0, "a lull"),  # sessions open, nobody working
+    (3, None, 1, 0.0, None),  # no CPU figure yet
+    (3, 0.5, 5, 59.0, None),  # busy: wait
+    (3, 0.5, 6, 1.0, "6 closed sessions waiting"),  # memory bound
+    (3, 0.5, 2, 60.0, "waited 60 s"),  # time bound
+])
+def test_why_collect_follows_the_policy(open_sessions, cores, pending, waited, reason):
+    assert memory.MAX_PENDING == 6 and memory.MAX_WAIT_S == 60.0 and memory.IDLE_CORES == 0.1
+    assert memory.why_collect(open_sessions, cores, pending, waited) == reason
 
 
 def test_collect_closed_session_collects_and_refreezes():
