@@ -58,9 +58,11 @@ class Balanced:
 
 
 @contextmanager
-def balanced_explorer(serve_args: tuple = (), workdir: str | None = None):
+def balanced_explorer(serve_args: tuple = (), workdir: str | None = None,
+                      cwd: Path = ROOT, env: dict | None = None):
     """Two ``vibring serve --use-xheaders`` processes behind nginx with the shipped recipe,
-    until the block ends. Needs nginx (``apt-get install nginx-light``)."""
+    until the block ends; the explorer of the checkout at ``cwd`` (a benchmark's other
+    revision), run with ``env``. Needs nginx (``apt-get install nginx-light``)."""
     from app.headless import free_port, wait_until_live
 
     nginx = nginx_path()
@@ -77,7 +79,8 @@ def balanced_explorer(serve_args: tuple = (), workdir: str | None = None):
                 procs.append(subprocess.Popen(
                     [sys.executable, "-m", "app", "serve", "--port", str(port),
                      "--use-xheaders", "--allow-websocket-origin", f"127.0.0.1:{proxy}",
-                     *serve_args], cwd=ROOT, stdout=files[-1], stderr=subprocess.STDOUT))
+                     *serve_args], cwd=cwd, env=env, stdout=files[-1],
+                    stderr=subprocess.STDOUT))
             for port in ports:
                 wait_until_live(f"http://127.0.0.1:{port}/liveness", 60.0)
             conf = work / "nginx.conf"

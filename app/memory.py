@@ -38,7 +38,7 @@ def _malloc_trim():
 _TRIM = _malloc_trim()
 
 
-#: A collection's pause is a walk of every *open* session's objects (~35 ms an open session
+#: A collection's pause is a walk of every *open* session's objects (~25 ms an open session
 #: here, idle) plus freeing the closed ones' (~55 ms each), and everyone's updates wait for
 #: it. Collecting at every close (a busy room: every few seconds) paid the walk each time,
 #: ~15 % of a loaded server's time. So closed sessions are collected in batches and, where
@@ -52,7 +52,7 @@ IDLE_CORES = 0.1
 MAX_PENDING = 6
 MAX_WAIT_S = 60.0
 _collect = {"handle": None, "loop": None, "first": None, "pending": 0, "runs": 0,
-            "cpu": None, "reasons": []}
+            "cpu": None}
 
 
 def collect_now(reason: str = "now") -> None:
@@ -60,11 +60,10 @@ def collect_now(reason: str = "now") -> None:
     again, and hand the freed heap back to the system (glibc ``malloc_trim``: the allocator
     otherwise keeps it, and the server's memory would not come back after a room has left;
     jemalloc, which ``vibring serve`` prefers, purges by itself on its own thread)."""
-    if _collect["handle"] is not None and _collect["loop"] is not None:
-        _collect["loop"].remove_timeout(_collect["handle"])
+    # A check still scheduled finds no loop and stops (it is not cancelled from here: this
+    # may be another thread than the loop's).
     _collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
     _collect["runs"] += 1
-    _collect["reasons"] = (_collect["reasons"] + [reason])[-100:]
     start = time.perf_counter()
     gc.unfreeze()
     freed = gc.collect()
@@ -105,14 +104,16 @@ def why_collect(open_sessions: int, cores_used: float | None, pending: int,
     return None
 
 
-def _check() -> None:
-    """The server loop's periodic look at whether to collect (see :func:`why_collect`)."""
+def _check(handle_of) -> None:
+    """The server loop's periodic look at whether to collect (see :func:`why_collect`);
+    ``handle_of`` is the one-item list of this check's own timeout, so that a check left over
+    from before a collection stops instead of running beside the new one."""
     from app import sessions
 
     loop = _collect["loop"]
-    _collect["handle"] = None
-    if loop is None:
+    if loop is None or _collect["handle"] is not handle_of[0]:
         return
+    _collect["handle"] = None
     now, cpu = loop.time(), time.process_time()
     last = _collect["cpu"]
     cores = None if last is None else (cpu - last[1]) / max(now - last[0], 1e-6)
@@ -122,7 +123,13 @@ def _check() -> None:
     if reason is not None:
         collect_now(reason)
     else:
-        _collect["handle"] = loop.call_later(CHECK_PERIOD_S, _check)
+        _schedule_check(loop)
+
+
+def _schedule_check(loop) -> None:
+    handle_of: list = []
+    handle_of.append(loop.call_later(CHECK_PERIOD_S, _check, handle_of))
+    _collect["handle"] = handle_of[0]
 
 
 def collect_closed_session(session_context) -> None:
@@ -144,7 +151,7 @@ def collect_closed_session(session_context) -> None:
     _collect["pending"] += 1
     if _collect["handle"] is None:
         _collect["cpu"] = (loop.time(), time.process_time())
-        _collect["handle"] = loop.call_later(CHECK_PERIOD_S, _check)
+        _schedule_check(loop)
 
 
 def install(state, release=None) -> None:

@@ -25,9 +25,7 @@ import contextlib
 import json
 import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -36,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from room import (_replace_with_json_walking_once, cpu_s, join,  # noqa: E402
-                  serve_process)
+                  serve_process, worktree)
 
 
 def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict) -> tuple[str, int]:
@@ -47,15 +45,6 @@ def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict) -> tuple[str,
     url, pid, _ = serve_process(stack, ("--max-builds-per-client", "10000"), cwd=cwd, env=env)
     wait_until_live(url + "liveness", timeout=60)
     return url, pid
-
-
-def worktree(stack: contextlib.ExitStack, rev: str) -> Path:
-    path = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "tree"
-    subprocess.run(["git", "worktree", "add", "--detach", "-q", str(path), rev], cwd=ROOT,
-                   check=True)
-    stack.callback(subprocess.run, ["git", "worktree", "remove", "--force", str(path)],
-                   cwd=ROOT, check=False)
-    return path
 
 
 def main(argv=None) -> dict:

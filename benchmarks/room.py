@@ -253,13 +253,23 @@ def main(argv=None) -> int:
     parser.add_argument("--balanced", action="store_true",
                         help="two `vibring serve` processes behind nginx with the shipped "
                         "recipe (docs/deploy/nginx.conf): one per core")
+    parser.add_argument("--compare", metavar="REV",
+                        help="the same measurements of git revision REV (a worktree), after")
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
     args = parser.parse_args(argv)
 
     serve_args = ("--max-builds-per-client", "1000", *args.serve_args.split())
-    results = {"one_process": measure(args, serve_args, balanced=False)}
-    if args.balanced:
-        results["two_processes_nginx"] = measure(args, serve_args, balanced=True)
+    checkouts = {"": (ROOT, None)}
+    with contextlib.ExitStack() as stack:
+        if args.compare:
+            tree = worktree(stack, args.compare)
+            checkouts[f" at {args.compare}"] = (tree, {**os.environ, "PYTHONPATH": str(tree)})
+        results = {}
+        for suffix, (cwd, env) in checkouts.items():
+            results["one_process" + suffix] = measure(args, serve_args, False, cwd, env)
+            if args.balanced:
+                results["two_processes_nginx" + suffix] = measure(args, serve_args, True,
+                                                                  cwd, env)
     Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
     for name, result in results.items():
         print(f"\n{name}")
@@ -268,17 +278,19 @@ def main(argv=None) -> int:
     return 0
 
 
-def measure(args, serve_args: tuple, balanced: bool) -> dict:
-    """One measurement: one server, or two behind nginx (the shipped recipe)."""
+def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
+            env: dict | None = None) -> dict:
+    """One measurement: one server, or two behind nginx (the shipped recipe), of the
+    checkout at ``cwd``."""
     with contextlib.ExitStack() as stack:
         if balanced:
             from app.deploy import balanced_explorer
 
-            running = stack.enter_context(balanced_explorer(serve_args))
+            running = stack.enter_context(balanced_explorer(serve_args, cwd=cwd, env=env))
             url, pids = running.url + "/", [p.pid for p in running.backends]
             logs = running.backend_logs
         else:
-            url, pid, log = serve_process(stack, serve_args)
+            url, pid, log = serve_process(stack, serve_args, cwd=cwd, env=env)
             pids, logs = [pid], [log]
         result = run(args, url, pids)
         text = "".join(log.read_text() for log in logs)
@@ -289,8 +301,8 @@ def measure(args, serve_args: tuple, balanced: bool) -> dict:
     return result
 
 
-COLLECTED = re.compile(r"^(\S+ \S+) vibring\.sessions INFO closed sessions collected "
-                       r"\((.*)\): (\d+) objects freed in (\d+) ms", re.MULTILINE)
+COLLECTED = re.compile(r"^(\S+ \S+) vibring\.sessions INFO closed sessions collected ?"
+                       r"(?:\((.*)\))?: (\d+) objects freed in (\d+) ms", re.MULTILINE)
 
 
 def collections_logged(text: str, window: list[float]) -> list[dict]:
@@ -302,7 +314,8 @@ def collections_logged(text: str, window: list[float]) -> list[dict]:
     found = []
     for stamp, reason, freed, ms in COLLECTED.findall(text):
         at = datetime.strptime(stamp, "%Y-%m-%d %H:%M:%S,%f").timestamp()
-        found.append({"at_s": round(at - window[0], 1), "reason": reason, "freed": int(freed),
+        found.append({"at_s": round(at - window[0], 1), "reason": reason or "after a close",
+                      "freed": int(freed),
                       "pause_ms": int(ms), "under_load": window[0] <= at <= window[1]})
     return found
 
@@ -321,6 +334,15 @@ def serve_process(stack: contextlib.ExitStack, serve_args=(), cwd: Path = ROOT,
                               stderr=subprocess.STDOUT)
     stack.callback(_stop, server)
     return f"http://127.0.0.1:{port}/", server.pid, log
+
+
+def worktree(stack: contextlib.ExitStack, rev: str) -> Path:
+    path = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "tree"
+    subprocess.run(["git", "worktree", "add", "--detach", "-q", str(path), rev], cwd=ROOT,
+                   check=True)
+    stack.callback(subprocess.run, ["git", "worktree", "remove", "--force", str(path)],
+                   cwd=ROOT, check=False)
+    return path
 
 
 def _stop(server) -> None:
