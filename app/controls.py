@@ -212,6 +212,8 @@ class Controls(pn.viewable.Viewer):
         card = self._card_of[name]
         if visible and not any(o is pane for o in card.objects):  # its first message
             card.insert(card.objects.index(self.rows[name]) + 1, pane)
+        if visible and card.collapsed:  # a message is seen: a collapsed card opens (ratings)
+            card.collapsed = False
         if pane.visible != visible:
             pane.visible = visible
 

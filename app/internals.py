@@ -457,6 +457,7 @@ def check_all() -> None:
     check_session_build()
     check_pull_reply()
     check_property_updates()
+    check_class_defaults()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -622,3 +623,53 @@ def check_property_updates() -> None:
     if missing or source.count("params") != 4:
         raise InternalChanged("panel Reactive._update_properties no longer uses the design's "
                               f"params for stylesheets only (missing: {missing})")
+
+
+# -- 10. Bokeh: each model class's overridden defaults computed once (``_overridden_defaults``)
+#: Every property default Bokeh looks up (~110 000 a page build) merged the overridden
+#: defaults of the model's whole class hierarchy into a new dict
+#: (``HasProps._overridden_defaults``), although they are fixed once the class exists. They are
+#: kept per class instead: 1.20 → 1.12 s for a page's build and first serialization (medians
+#: of 12, interleaved, in one process).
+def install_class_defaults_cache() -> bool:
+    """Compute each class's overridden defaults once; ``False`` where skipped (an untested
+    version)."""
+    if not _enabled("bokeh", "class defaults cache"):
+        return False
+    from bokeh.core.has_props import HasProps
+
+    current = HasProps.__dict__["_overridden_defaults"].__func__
+    if getattr(current, "vibring_cached", False):
+        return True
+    cache: dict[type, dict] = {}
+
+    def _overridden_defaults(cls) -> dict:
+        try:
+            return cache[cls]
+        except KeyError:
+            return cache.setdefault(cls, current(cls))
+
+    _overridden_defaults.vibring_cached = True
+    _overridden_defaults.vibring_original = current
+    HasProps._overridden_defaults = classmethod(_overridden_defaults)
+    return True
+
+
+def check_class_defaults() -> None:
+    """``HasProps._overridden_defaults`` still depends on the class only (its MRO's
+    ``__overridden_defaults__``), and its one caller still copies what it reads."""
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.bases import Property
+
+    method = HasProps.__dict__["_overridden_defaults"].__func__
+    source = inspect.getsource(getattr(method, "vibring_original", method))
+    body = source.split('"""')[-1].split("'''")[-1]
+    if ("reversed(cls.__mro__)" not in body or "__overridden_defaults__" not in body
+            or "self" in body):
+        raise InternalChanged("bokeh HasProps._overridden_defaults no longer depends on the "
+                              "class's MRO only")
+    caller = inspect.getsource(Property.themed_default)
+    if ("cls._overridden_defaults()" not in caller
+            or "self._copy_default(overrides[name]" not in caller):
+        raise InternalChanged("bokeh Property.themed_default no longer copies the overridden "
+                              "default it reads")

@@ -405,6 +405,27 @@ def test_an_error_line_joins_its_card_below_its_control_when_first_needed(explor
     assert not controls.errors["rated_voltage"].visible
 
 
+@pytest.mark.parametrize("via", ["control", "link"])
+def test_a_message_in_a_collapsed_card_opens_it(via):
+    """The ratings card starts collapsed; a message for one of its inputs (typed, or from a
+    link) opens it, so the message is seen beside its control, not hidden in a closed card."""
+    from vibring_core.design import LIMITS
+
+    name = Design.groups()[LIMITS][0]
+    e = Explorer(query={name: "0"} if via == "link" else None)
+    card = next(c for c in e.controls.cards if e.controls.rows[name] in c.objects)
+    assert card.collapsible
+    if via == "control":
+        assert card.collapsed
+        e.controls.widgets[name].value = "0"
+    assert not card.collapsed
+    assert e.controls.errors[name].visible and name in e.controls.errors[name].object
+    # A good value (the rejected one was replaced by the kept one, so another): the message
+    # goes, the card stays as it is.
+    e.controls.widgets[name].value = str(0.75 * getattr(Design(), name))
+    assert not e.controls.errors[name].visible and not card.collapsed
+
+
 def test_a_hidden_controls_error_line_hides_with_it():
     """R's message shows only while R's box does (manual tuning of a resistive shunt)."""
     e = Explorer(query={"shunt_tuning": "manual", "capacitance": "1e-6", "resistance": "1000"})

@@ -195,3 +195,45 @@ def test_lean_property_updates_send_the_same_properties():
     styled = sheets(lean(slider, by_name["stylesheets"], doc=doc))
     assert styled == sheets(full(slider, by_name["stylesheets"], doc=doc))
     assert len(styled) > 1 and styled[-1] == ":host { color: red; }"
+
+
+def test_cached_class_defaults_are_bokehs_own():
+    """Every Bokeh model class gets the same overridden defaults from the cache as Bokeh
+    computes, once per class; a model built with the cache still has its class's overrides
+    (a figure's ``width`` default is 600, overriding LayoutDOM's ``None``)."""
+    from bokeh.core.has_props import HasProps
+    from bokeh.model import Model
+    from bokeh.plotting import figure
+
+    assert internals.install_class_defaults_cache()
+    cached = HasProps.__dict__["_overridden_defaults"].__func__
+    compute = cached.vibring_original
+    classes = list(Model.model_class_reverse_map.values())
+    assert len(classes) > 200
+    for cls in classes:
+        assert cls._overridden_defaults() == compute(cls), cls
+        assert cls._overridden_defaults() is cls._overridden_defaults()  # computed once
+    assert figure().width == 600 and figure().height == 600
+
+
+def test_a_changed_class_defaults_internal_is_caught(monkeypatch):
+    from bokeh.core.property.bases import Property
+
+    def shares_the_default(self, cls, name, theme_overrides, *, no_eval=False):
+        overrides = cls._overridden_defaults()
+        return overrides.get(name, self._raw_default(no_eval=no_eval))
+
+    monkeypatch.setattr(Property, "themed_default", shares_the_default)
+    with pytest.raises(internals.InternalChanged, match=r"themed_default no longer copies"):
+        internals.check_class_defaults()
+
+
+def test_a_class_defaults_internal_that_reads_the_instance_is_caught(monkeypatch):
+    from bokeh.core.has_props import HasProps
+
+    def per_instance(self):
+        return dict(getattr(self, "__overridden_defaults__", {}))
+
+    monkeypatch.setattr(HasProps, "_overridden_defaults", classmethod(per_instance))
+    with pytest.raises(internals.InternalChanged, match=r"_overridden_defaults no longer"):
+        internals.check_class_defaults()
