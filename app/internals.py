@@ -625,18 +625,21 @@ def check_property_updates() -> None:
                               f"params for stylesheets only (missing: {missing})")
 
 
-# -- 10. Bokeh: each model class's overridden defaults computed once (``_overridden_defaults``)
+# -- 10. Bokeh: per-class facts of each model's properties computed once ------------------------
 #: Every property default Bokeh looks up (~110 000 a page build) merged the overridden
 #: defaults of the model's whole class hierarchy into a new dict
-#: (``HasProps._overridden_defaults``), although they are fixed once the class exists. They are
-#: kept per class instead: 1.20 → 1.12 s for a page's build and first serialization (medians
-#: of 12, interleaved, in one process).
+#: (``HasProps._overridden_defaults``), and every model built asked each of its properties
+#: whether its default must be made anew (``PropertyDescriptor.has_unstable_default``: the
+#: property's type tree walked again), although both are fixed once the class exists. Both
+#: are kept per class instead: a page's build and first serialization 1.20 → 1.12 s with the
+#: first, 1.19 → 1.05 s more with the second (medians of 12, interleaved, in one process).
 def install_class_defaults_cache() -> bool:
-    """Compute each class's overridden defaults once; ``False`` where skipped (an untested
-    version)."""
+    """Compute each class's overridden defaults, and each property's "unstable default" per
+    class, once; ``False`` where skipped (an untested version)."""
     if not _enabled("bokeh", "class defaults cache"):
         return False
     from bokeh.core.has_props import HasProps
+    from bokeh.core.property.descriptors import PropertyDescriptor
 
     current = HasProps.__dict__["_overridden_defaults"].__func__
     if getattr(current, "vibring_cached", False):
@@ -649,17 +652,32 @@ def install_class_defaults_cache() -> bool:
         except KeyError:
             return cache.setdefault(cls, current(cls))
 
-    _overridden_defaults.vibring_cached = True
-    _overridden_defaults.vibring_original = current
+    unstable = PropertyDescriptor.has_unstable_default
+
+    def has_unstable_default(self, obj) -> bool:
+        known = self.__dict__.setdefault("_vibring_unstable", {})
+        cls = type(obj)
+        try:
+            return known[cls]
+        except KeyError:
+            return known.setdefault(cls, unstable(self, obj))
+
+    for patched, original in ((_overridden_defaults, current),
+                              (has_unstable_default, unstable)):
+        patched.vibring_cached = True
+        patched.vibring_original = original
     HasProps._overridden_defaults = classmethod(_overridden_defaults)
+    PropertyDescriptor.has_unstable_default = has_unstable_default
     return True
 
 
 def check_class_defaults() -> None:
     """``HasProps._overridden_defaults`` still depends on the class only (its MRO's
-    ``__overridden_defaults__``), and its one caller still copies what it reads."""
+    ``__overridden_defaults__``), its one caller still copies what it reads, and
+    ``has_unstable_default`` still depends on the property and the class's overrides only."""
     from bokeh.core.has_props import HasProps
     from bokeh.core.property.bases import Property
+    from bokeh.core.property.descriptors import PropertyDescriptor
 
     method = HasProps.__dict__["_overridden_defaults"].__func__
     source = inspect.getsource(getattr(method, "vibring_original", method))
@@ -673,3 +691,13 @@ def check_class_defaults() -> None:
             or "self._copy_default(overrides[name]" not in caller):
         raise InternalChanged("bokeh Property.themed_default no longer copies the overridden "
                               "default it reads")
+    method = PropertyDescriptor.has_unstable_default
+    code = inspect.getsource(getattr(method, "vibring_original", method))
+    code = "\n".join(line for line in code.splitlines()[1:] if not line.strip().startswith("#"))
+    if (code.count("obj") != 1 or "obj.__overridden_defaults__.get(self.name" not in code
+            or "self.property._may_have_unstable_default()" not in code):
+        raise InternalChanged("bokeh PropertyDescriptor.has_unstable_default no longer depends "
+                              "on the property and its class's overrides only")
+    if "callable(self._default)" not in inspect.getsource(Property._may_have_unstable_default):
+        raise InternalChanged("bokeh Property._may_have_unstable_default no longer depends on "
+                              "the property's default only")

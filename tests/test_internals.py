@@ -216,6 +216,33 @@ def test_cached_class_defaults_are_bokehs_own():
     assert figure().width == 600 and figure().height == 600
 
 
+def test_cached_unstable_defaults_are_bokehs_own():
+    """Whether each property of each Bokeh model class has a default made anew per model:
+    the cache answers as Bokeh does, for every class and property."""
+    from bokeh.core.property.descriptors import PropertyDescriptor
+    from bokeh.model import Model
+
+    assert internals.install_class_defaults_cache()
+    cached = PropertyDescriptor.has_unstable_default
+    compute = cached.vibring_original
+    pairs = 0
+    for cls in Model.model_class_reverse_map.values():
+        if getattr(cls, "__abstract__", False) or cls.__view_module__.startswith("panel"):
+            continue
+        try:
+            model = cls()
+        except Exception:  # a model that needs arguments
+            continue
+        for name in cls.properties():
+            descriptor = cls.lookup(name)
+            if type(descriptor).has_unstable_default is not cached:  # an alias: its target's
+                continue
+            assert descriptor.has_unstable_default(model) == compute(descriptor, model), (
+                cls, name)
+            pairs += 1
+    assert pairs > 5000
+
+
 def test_a_changed_class_defaults_internal_is_caught(monkeypatch):
     from bokeh.core.property.bases import Property
 
@@ -236,4 +263,15 @@ def test_a_class_defaults_internal_that_reads_the_instance_is_caught(monkeypatch
 
     monkeypatch.setattr(HasProps, "_overridden_defaults", classmethod(per_instance))
     with pytest.raises(internals.InternalChanged, match=r"_overridden_defaults no longer"):
+        internals.check_class_defaults()
+
+
+def test_an_unstable_default_internal_that_reads_the_instance_is_caught(monkeypatch):
+    from bokeh.core.property.descriptors import PropertyDescriptor
+
+    def per_instance(self, obj):
+        return self.property._may_have_unstable_default() or self.name in obj._property_values
+
+    monkeypatch.setattr(PropertyDescriptor, "has_unstable_default", per_instance)
+    with pytest.raises(internals.InternalChanged, match=r"has_unstable_default no longer"):
         internals.check_class_defaults()
