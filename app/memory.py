@@ -6,7 +6,7 @@ built and ~300 ms with a dozen on this machine, idle (``benchmarks/room.py`` log
 every update waits for it. Once a page is built its objects are moved out of the collector's
 view (:func:`gc.freeze`); when sessions close they are handed back and collected once, later
 and off the update path: at once when no session is left open, else in a lull, else after
-six closes or a minute (:func:`why_collect`). Closed sessions do not leak, and a busy
+four closes or a minute (:func:`why_collect`). Closed sessions do not leak, and a busy
 room is not paused at every tab that leaves.
 """
 
@@ -46,10 +46,13 @@ _TRIM = _malloc_trim()
 #: collects once no session is open, or the process has used less than :data:`IDLE_CORES` of
 #: a core since the last check (a lull), or, under steady load, once :data:`MAX_PENDING`
 #: sessions have closed or the first of them closed :data:`MAX_WAIT_S` ago (memory held
-#: meanwhile: ~5 MB a closed session). The batch is kept small: freeing is part of the pause.
+#: meanwhile: ~5 MB a closed session). The batch is kept small: freeing is part of the pause
+#: (~100 ms a closed session on a loaded machine, the walk ~450 ms there): six closed made a
+#: 0.9-1.5 s pause in the room benchmark, four make it ~1 s at most, at ~60 % less pause a
+#: close than one collection each.
 CHECK_PERIOD_S = 0.5
 IDLE_CORES = 0.1
-MAX_PENDING = 6
+MAX_PENDING = 4
 MAX_WAIT_S = 60.0
 _collect = {"handle": None, "loop": None, "first": None, "pending": 0, "runs": 0,
             "cpu": None}

@@ -202,12 +202,12 @@ def test_a_busy_room_is_not_paused_at_every_close(monkeypatch):
     (0, 0.9, 1, 0.0, "no session open"),  # a room has left: nobody to pause
     (3, 0.05, 1, 0.0, "a lull"),  # sessions open, nobody working
     (3, None, 1, 0.0, None),  # no CPU figure yet
-    (3, 0.5, 5, 59.0, None),  # busy: wait
-    (3, 0.5, 6, 1.0, "6 closed sessions waiting"),  # memory bound
+    (3, 0.5, 3, 59.0, None),  # busy: wait
+    (3, 0.5, 4, 1.0, "4 closed sessions waiting"),  # memory bound
     (3, 0.5, 2, 60.0, "waited 60 s"),  # time bound
 ])
 def test_why_collect_follows_the_policy(open_sessions, cores, pending, waited, reason):
-    assert memory.MAX_PENDING == 6 and memory.MAX_WAIT_S == 60.0 and memory.IDLE_CORES == 0.1
+    assert memory.MAX_PENDING == 4 and memory.MAX_WAIT_S == 60.0 and memory.IDLE_CORES == 0.1
     assert memory.why_collect(open_sessions, cores, pending, waited) == reason
 
 
