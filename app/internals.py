@@ -655,7 +655,9 @@ def install_class_defaults_cache() -> bool:
     unstable = PropertyDescriptor.has_unstable_default
 
     def has_unstable_default(self, obj) -> bool:
-        known = self.__dict__.setdefault("_vibring_unstable", {})
+        known = self.__dict__.get("_vibring_unstable")
+        if known is None:  # this descriptor's first model
+            known = self.__dict__.setdefault("_vibring_unstable", {})
         cls = type(obj)
         try:
             return known[cls]

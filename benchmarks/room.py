@@ -420,12 +420,14 @@ def run(args, url: str, pids: list[int]) -> dict:
         harness = lambda: cpu_s(os.getpid()) + sum(cpu_s(u.pid) for u in users)  # noqa: E731
         cpu_before = [cpu_s(pid) for pid in pids] + [harness()]
         t_start = time.monotonic()
-        result["load_window_epoch_s"] = [time.time(), time.time() + args.seconds]
+        epoch_start = time.time()
         t_end = t_start + args.seconds
         while time.monotonic() < t_end:
             loaded += measure_page(page, 5)
             drain()
         t_stop = time.monotonic()
+        # the window as it ran (its last page measurement ends past args.seconds)
+        result["load_window_epoch_s"] = [epoch_start, time.time()]
         window = t_stop - t_start
         cpu_used = [cpu_s(pid) for pid in pids] + [harness()]
         result["rss_with_everyone_mb"] = rss()
