@@ -18,6 +18,7 @@ import math
 
 import panel as pn
 import param
+from bokeh.models import Tooltip
 
 from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
@@ -110,14 +111,47 @@ def box_value(p: param.Parameter, text: str):
         return text
 
 
+#: A help text's box, as Panel styles the tooltips it makes.
+TOOLTIP_CSS = ":host { white-space: initial; max-width: 300px; }"
+
+
+def tooltip(text: str) -> Tooltip:
+    """``text`` as Bokeh's tooltip, shown as plain text (a text node in the browser).
+
+    Panel renders each widget's description as Markdown into an HTML model: a Markdown parse
+    and one more model per control on every join, for texts that are plain (a test keeps
+    every description so: its Markdown is its own text in a paragraph).
+    """
+    return Tooltip(content=text, position="right", stylesheets=[TOOLTIP_CSS])
+
+
+class _TextDescription:
+    """A Panel widget whose ``description`` goes to the browser as a :func:`tooltip`."""
+
+    def _process_param_change(self, params):
+        given = "description" in params
+        text = params.pop("description", None)
+        params = super()._process_param_change(params)
+        if given:
+            params["description"] = tooltip(text) if text else None
+        return params
+
+
+class TextBox(_TextDescription, pn.widgets.TextInput):
+    """A text input with a plain-text tooltip."""
+
+
+class Choice(_TextDescription, pn.widgets.Select):
+    """A menu with a plain-text tooltip."""
+
+
 def make_widget(p: param.Parameter, value):
     """The widget of one design input, showing ``value`` (SI) in display units."""
     factor = p.spec.display_factor
     common = dict(label=label(p), margin=(2, 4, 2, 8))
     if p.spec.control == "select":
-        return pn.widgets.Select(options=list(p.objects), value=value,
-                                 description=description(p), sizing_mode="stretch_width",
-                                 **common)
+        return Choice(options=list(p.objects), value=value, description=description(p),
+                      sizing_mode="stretch_width", **common)
     shown = to_display(p, value)
     step = p.step / factor if p.step else None
     if p.spec.control == "slider":
@@ -133,13 +167,14 @@ def make_widget(p: param.Parameter, value):
     # A text box, parsed on the server: the browser's number boxes silently turn "2.5" into
     # 25, "0,8" into 08 and an empty box into NaN; here every text gets an answer.
     common.update(description=description(p), sizing_mode="stretch_width")
-    return pn.widgets.TextInput(value=box_text(p, value), placeholder=(
-        "none" if p.allow_None else ""), **common)
+    return TextBox(value=box_text(p, value), placeholder="none" if p.allow_None else "",
+                   **common)
 
 
 def help_icon(p: param.Parameter):
     """A tooltip icon with the description, for widgets that have no ``description``."""
-    return pn.widgets.TooltipIcon(value=description(p), margin=(24, 6, 0, 0), width=18)
+    return pn.widgets.TooltipIcon(value=tooltip(description(p)), margin=(24, 6, 0, 0),
+                                  width=18)
 
 
 #: A control placed straight in its card [px]: its own margin plus the 10 px a wrapping
@@ -150,12 +185,26 @@ CARD_CHILD_MARGIN = (12, 14, 12, 18)
 COLLAPSED = {LIMITS}
 
 
+class ErrorLines(dict):
+    """Each input's error line (name → pane), made when first asked for: a Panel pane is ~2 ms
+    of a join to build, and most inputs never have a message."""
+
+    def __missing__(self, name: str) -> pn.pane.HTML:
+        pane = self[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                          stylesheets=[theme.ERROR_CSS,
+                                                       theme.CONTROL_ERROR_CSS],
+                                          margin=(0, 10), name=f"error_{name}",
+                                          sizing_mode="stretch_width")
+        return pane
+
+
 class Controls(pn.viewable.Viewer):
     """A widget and an error line for every input of the design's class, in its groups.
 
-    An input's error line joins its card, just below the control, the first time it has
-    something to say (then it is hidden and shown): a page starts without ~30 empty panes,
-    ~60 fewer models to build, send and draw on every join.
+    An input's error line is made and joins its card, just below the control, the first time
+    it has something to say (then it is hidden and shown): a page starts without ~30 empty
+    panes, ~60 fewer models to build, send and draw on every join, and ~30 fewer Panel
+    objects to make (:class:`ErrorLines`).
     """
 
     def __init__(self, design: Design, on_change, **params):
@@ -163,7 +212,7 @@ class Controls(pn.viewable.Viewer):
         self._on_change = on_change
         self.parameters = type(design).input_parameters()
         self.widgets: dict[str, pn.widgets.Widget] = {}
-        self.errors: dict[str, pn.pane.HTML] = {}
+        self.errors: dict[str, pn.pane.HTML] = ErrorLines()
         self._names: dict[int, str] = {}
         self._shown_errors: dict[str, str | None] = {}
         self._received: dict = {}  # the last value each widget sent, in display units
@@ -175,11 +224,6 @@ class Controls(pn.viewable.Viewer):
             w.param.watch(self._changed, "value")
             self.widgets[name] = w
             self._names[id(w)] = name
-            self.errors[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                             stylesheets=[theme.ERROR_CSS,
-                                                          theme.CONTROL_ERROR_CSS],
-                                             margin=(0, 10), name=f"error_{name}",
-                                             sizing_mode="stretch_width")
         #: Each input's control (its widget, with its help icon if it has no tooltip of its
         #: own), shown or hidden with its error line.
         self.rows = {n: self._with_help(n) for n in self.parameters}
@@ -205,9 +249,12 @@ class Controls(pn.viewable.Viewer):
                     self.rows[name].visible = visible
                     self._show_error_line(name)
 
+
     def _show_error_line(self, name: str) -> None:
         """The error line of ``name`` visible when it has a message and its control shows."""
-        pane = self.errors[name]
+        pane = self.errors.get(name)
+        if pane is None:  # never had a message: nothing to show or hide
+            return
         visible = bool(self._shown_errors.get(name)) and self.rows[name].visible
         card = self._card_of[name]
         if visible and not any(o is pane for o in card.objects):  # its first message
@@ -258,14 +305,16 @@ class Controls(pn.viewable.Viewer):
 
     def show_errors(self, errors: dict[str, str]) -> None:
         """Show each message beside its control; hide the others. Only changes are sent."""
-        for name, pane in self.errors.items():
+        for name in self.parameters:
             message = errors.get(name)
             if self._shown_errors.get(name) == message:
                 continue
             self._shown_errors[name] = message
             if message:
                 message = self.in_display_units(name, message)
-            pane.object = f"⚠ {html.escape(message, quote=False)}" if message else ""
+                self.errors[name].object = f"⚠ {html.escape(message, quote=False)}"
+            elif name in self.errors:
+                self.errors[name].object = ""
             self._show_error_line(name)
 
     def in_display_units(self, name: str, message: str) -> str:

@@ -22,6 +22,7 @@ from vibring_core.design import Design
 
 from app import theme
 from app.cards import lazy_card
+from app.figures import lean_all
 from app.internals import LiveHTML
 from app.map_settings import (VERDICT_LABELS, MapData, MapSettings, axis_label,
                               metric_label)
@@ -149,7 +150,7 @@ class DesignMapView(pn.viewable.Viewer):
                                    major_label_text_font_size="10px", padding=4)
         fig.add_layout(self.colour_bar, "right")
         fig.on_event(Tap, self._tapped)
-        self.figure = fig
+        self.figure = lean_all(fig)
         # A fixed height: a new caption never moves the page's layout.
         self.caption = LiveHTML("", name="map_caption", margin=(0, 10), height=48,
                                 sizing_mode="stretch_width",

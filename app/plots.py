@@ -14,6 +14,7 @@ from bokeh.plotting import figure
 from vibring_core.study import Spectra
 
 from app import series, theme
+from app.figures import lean
 from app.named import MAX_NAMED
 from app.series import PlotSpec, swatch
 
@@ -101,8 +102,8 @@ class PlotView:
 
     def _line(self, fig, column: str, style, visible: bool = True):
         colour, width, dash = style
-        r = fig.line("f", column, source=self.source, visible=visible, line_color=colour,
-                     line_width=width, line_dash=dash)
+        r = lean(fig.line("f", column, source=self.source, visible=visible, line_color=colour,
+                          line_width=width, line_dash=dash))
         self.lines.append((r, column))
         return r
 
@@ -164,9 +165,9 @@ class PlotView:
         low, high = (np.asarray(b, dtype=np.float32) for b in band)
         if self.band_renderer is None:
             self.source.data.update(band_lo=low, band_hi=high)
-            self.band_renderer = self.figure.varea(
+            self.band_renderer = lean(self.figure.varea(
                 x="f", y1="band_lo", y2="band_hi", source=self.source, fill_color=theme.BLUE,
-                fill_alpha=0.18, name=f"band_{self.spec.key}")
+                fill_alpha=0.18, name=f"band_{self.spec.key}"))
             self.figure.renderers = [self.band_renderer] + [
                 r for r in self.figure.renderers if r is not self.band_renderer]
             return

@@ -19,6 +19,7 @@ from bokeh.transform import dodge
 from vibring_core import Design, sample
 
 from app import theme
+from app.figures import lean_all
 
 #: Input → (width, "relative" or "absolute") when no spread is set for it. F_in is left out:
 #: FT is a ratio of forces and does not depend on it.
@@ -104,7 +105,7 @@ class SensitivityView(pn.viewable.Viewer):
         fig.add_tools(HoverTool(renderers=[low, high], tooltips=[
             ("input", "@label"), ("− tol", "@low_text"), ("+ tol", "@high_text")]))
         fig.ygrid.visible = False
-        self.figure = fig
+        self.figure = lean_all(fig)
         self.layout = pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
                                     margin=(0, 4))
 

@@ -1,6 +1,7 @@
 """The explorer without a browser: sources, summary, presets, pinning, last good state."""
 
 import numpy as np
+import panel as pn
 import pytest
 
 from app.explorer import Explorer
@@ -392,14 +393,15 @@ def test_an_error_line_joins_its_card_below_its_control_when_first_needed(explor
     """A page starts without its ~30 empty error lines; the first message puts its line just
     below its control, where it stays (hidden again once the value is good)."""
     controls = explorer.controls
-    panes = {id(p) for p in controls.errors.values()}
-    assert not any(id(o) in panes for card in controls.cards for o in card.objects)
+    assert controls.errors == {}, "no error line is made before it has a message"
     controls.widgets["rated_voltage"].value = "0"
+    assert list(controls.errors) == ["rated_voltage"]
     card = next(c for c in controls.cards if controls.rows["rated_voltage"] in c.objects)
     at = card.objects.index(controls.rows["rated_voltage"])
     assert card.objects[at + 1] is controls.errors["rated_voltage"]
     assert controls.errors["rated_voltage"].visible
-    assert sum(id(o) in panes for c in controls.cards for o in c.objects) == 1
+    lines = [o for c in controls.cards for o in c.objects if isinstance(o, pn.pane.HTML)]
+    assert lines == [controls.errors["rated_voltage"]]
     controls.widgets["rated_voltage"].value = "150"
     assert card.objects[at + 1] is controls.errors["rated_voltage"]
     assert not controls.errors["rated_voltage"].visible
@@ -435,3 +437,25 @@ def test_a_hidden_controls_error_line_hides_with_it():
     e.controls.widgets["shunt_tuning"].value = "rule"
     assert not e.controls.rows["resistance"].visible
     assert not e.controls.errors["resistance"].visible
+
+
+def test_the_page_sends_no_model_it_does_not_use():
+    """Two trims of every join (~60 of the page's ~560 models), kept: each help text is a
+    plain-text tooltip (no rendered-Markdown HTML model under it), and no renderer carries
+    its own nonselection or muted glyph (the page has no selection tool and no Bokeh legend;
+    BokehJS derives them if ever needed)."""
+    from bokeh.document import Document
+    from bokeh.models import GlyphRenderer, Tooltip
+
+    from app.controls import description
+
+    doc = Document()
+    pn.Column(Explorer()).server_doc(doc)
+    texts = {description(p) for p in Design.input_parameters().values()}
+    tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
+    assert len(tooltips) == len(texts)
+    assert {t.content for t in tooltips} == texts  # plain strings, one per control
+    renderers = [m for m in doc.models if isinstance(m, GlyphRenderer)]
+    assert len(renderers) >= 15
+    assert all(r.nonselection_glyph == "auto" and r.muted_glyph == "auto" for r in renderers)
+    assert all(r.glyph is not None for r in renderers)

@@ -1,6 +1,7 @@
 """One parameter table: controls, CLI options, link keys, export inputs and tooltips all come
 from the declaration on Design; a new parameter is one declaration."""
 
+import html
 import re
 from pathlib import Path
 
@@ -58,6 +59,18 @@ def test_an_extra_parameter_is_an_error_line_on_the_command_line(capsys):
     assert main(["spectra", "--k-h", "-5"], design_class=ExtendedDesign) == 2
     err = capsys.readouterr().err
     assert err.strip() == "vibring: error: housing_stiffness must be in (0, 1e+12]; got -5"
+
+
+@pytest.mark.parametrize("name", list(Design.input_parameters()))
+def test_every_description_reads_the_same_as_plain_text(name):
+    """The controls' help goes to the browser as plain text (``app.controls.tooltip``), not
+    as Panel's rendered Markdown: a description must not rely on Markdown (``*``, ``_``,
+    backticks, links), so that both show the same words."""
+    from panel.pane.markup import Markdown
+
+    text = description(Design.param[name])
+    parser = Markdown._get_parser("markdown-it", (), Markdown.hard_line_break)
+    assert parser.render(text).strip() == f"<p>{html.escape(text, quote=False)}</p>"
 
 
 @pytest.mark.parametrize("name", list(Design.input_parameters()))

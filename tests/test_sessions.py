@@ -93,7 +93,7 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
                     del template._modify_doc
                 walks.clear()
                 template._modify_doc(None, "vibring", doc, False)
-            assert len(doc.models) > 500
+            assert len(doc.models) > 400  # the whole page
             if frozen:
                 assert len(walks) == 1, walks
             else:
