@@ -371,7 +371,7 @@ def _cmd_serve(args) -> int:
                    if o.strip()]
     serve(port=args.port, address=args.address, allow_websocket_origin=origins,
           num_procs=args.num_procs, max_sessions=args.max_sessions,
-          max_builds_per_client=args.max_builds_per_client,
+          max_builds_per_client=args.max_builds_per_client, spare=not args.no_spare,
           **({"use_xheaders": True} if args.use_xheaders else {}), **public_options(args))
     return 0
 
@@ -502,6 +502,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                       "(default 100)")
     room.add_argument("--max-builds-per-client", type=_number(True), default=None,
                       help="pages one client address may open per 10 s (default 8)")
+    room.add_argument("--no-spare", action="store_true",
+                      help="build every page whole at its join (default: while anyone is on "
+                      "the server, the next page's explorer is built ahead, ~5 MB)")
     room.add_argument("--use-xheaders", action="store_true",
                       help="behind a proxy (docs/deploy/nginx.conf): the client's address "
                       "from its X-Real-Ip header, so the per-client limit counts clients, "

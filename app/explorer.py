@@ -17,7 +17,7 @@ import param
 from vibring_core.design import Design
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from app import internals, memory, theme
+from app import internals, memory, sessions, spare, theme
 from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
@@ -120,6 +120,11 @@ class Explorer(pn.viewable.Viewer):
         self.narrow = False
         self._build_main()
         self.refresh(update_url=False)
+
+    def release(self) -> None:
+        """Drop what would keep this explorer alive once its page has gone (the editable
+        sliders' jslinks in Panel's global registry: :func:`app.internals.release_links`)."""
+        internals.release_links(list(self.controls.widgets.values()))
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -427,9 +432,16 @@ def create_app() -> pn.template.BaseTemplate:
     internals.install_accessibility(
         pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
-    explorer = build_explorer(query)
-    widgets = list(explorer.controls.widgets.values())
-    memory.install(pn.state, release=lambda: internals.release_links(widgets))
+    served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+    explorer = (served and spare.take(query)) or build_explorer(query)
+    release_links = explorer.release
+
+    def release() -> None:  # the session has closed
+        release_links()
+        if sessions.open_sessions() == 0:  # an idle server keeps no explorer
+            spare.drop()
+
+    memory.install(pn.state, release=release)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
     # again, and 22 roots cost ~0.3 s more per session than 7.
@@ -441,6 +453,8 @@ def create_app() -> pn.template.BaseTemplate:
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
     _build_frozen(template)
+    if served:  # once this page is up, the next one with its link is built ahead
+        pn.state.onload(lambda: spare.prepare(query, build_explorer, sessions.open_sessions))
     return template
 
 

@@ -67,8 +67,33 @@ def served_explorer(port: int | None = None, **options):
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"
     finally:
+        left = _open_session_ids(server)
         server.stop()
         server.join(timeout=10)
+        forget_sessions(left)
+
+
+def _open_session_ids(thread) -> list[str]:
+    """The sessions a threaded server (Panel's ``StoppableThread``) has now."""
+    from panel.io.state import state
+
+    entry = state._servers.get(getattr(thread, "server_id", None))
+    if not entry:
+        return []
+    return [s.id for context in list(entry[0]._tornado._applications.values())
+            for s in list(context.sessions)]
+
+
+def forget_sessions(session_ids) -> None:
+    """A stopped server does not close the sessions it still had: count them closed, so
+    that the process's next server (tests, snapshots) starts from its true count (the
+    closed-session collections and the spare explorer go by it)."""
+    from app import sessions, spare
+
+    for session_id in session_ids:
+        sessions.closed(session_id)
+    if sessions.open_sessions() == 0:
+        spare.drop()
 
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:

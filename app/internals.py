@@ -508,7 +508,16 @@ def install_session_build_thread() -> bool:
     Application.on_session_created = on_session_created
     Application.initialize_document = initialize_document
     Application.vibring_threaded_build = True
+    Application.vibring_build_pool = pool
     return True
+
+
+def build_pool():
+    """The thread that builds sessions' documents (:func:`install_session_build_thread`), or
+    ``None`` where pages are built on the server's thread."""
+    from panel.io.application import Application
+
+    return getattr(Application, "vibring_build_pool", None)
 
 
 def check_session_build() -> None:

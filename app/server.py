@@ -65,7 +65,7 @@ def default_origins(port: int, address: str) -> list[str]:
 def make_server(port: int, address: str = "127.0.0.1",
                 allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
                 threaded: bool = False, max_sessions: int | None = None,
-                max_builds_per_client: int | None = None, **options):
+                max_builds_per_client: int | None = None, spare: bool = True, **options):
     """The explorer's server at ``/`` (with ``/liveness``), not yet started.
 
     Parameters
@@ -85,6 +85,9 @@ def make_server(port: int, address: str = "127.0.0.1",
     max_sessions, max_builds_per_client : int, optional
         Admission limits (:mod:`app.sessions`; defaults there): beyond them a page view gets
         a 503 "server busy" page that retries by itself.
+    spare : bool
+        Build the next page's explorer ahead while anyone is on the server
+        (:mod:`app.spare`); ``False``: every page is built whole at its join.
     options
         Passed to :func:`panel.serve`.
     """
@@ -107,6 +110,9 @@ def make_server(port: int, address: str = "127.0.0.1",
     if max_builds_per_client is not None:
         sessions.MAX_BUILDS_PER_CLIENT = int(max_builds_per_client)
     install_request_limits(admit=sessions.admit)
+    from app import spare as spare_module
+
+    spare_module.ENABLED = bool(spare)
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
     options.setdefault("websocket_ping_interval", PING_INTERVAL_S)
     options.setdefault("websocket_ping_timeout", PING_TIMEOUT_S)

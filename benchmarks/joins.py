@@ -1,6 +1,7 @@
 """What one join costs: a new page's session over Bokeh's protocol against ``vibring serve``,
-one after another on an idle server, for several servers side by side in one run (their
-joins interleaved, so the machine's drift falls on all alike).
+one after another on a server where one other page stays open (a room's first user, and
+nothing else running), for several servers side by side in one run (their joins
+interleaved, so the machine's drift falls on all alike).
 
     python benchmarks/joins.py [--joins 12] [--compare REV] [--output benchmarks/joins.json]
 
@@ -9,6 +10,8 @@ Servers measured:
 * ``this checkout``: ``vibring serve`` as shipped;
 * ``validating each page``: the same with ``BOKEH_VALIDATE_DOC=true`` (Bokeh's own default,
   which the explorer's server switches off: ``app.server.skip_document_validation``);
+* ``building each page whole``: ``vibring serve --no-spare`` (no explorer built ahead,
+  :mod:`app.spare`);
 * with ``--compare REV``: the explorer at git revision ``REV`` (a temporary worktree), e.g.
   the commit before a change to the page.
 
@@ -26,6 +29,7 @@ import json
 import os
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -37,14 +41,42 @@ from room import (_replace_with_json_walking_once, cpu_s, join,  # noqa: E402
                   serve_process, worktree)
 
 
-def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict) -> tuple[str, int]:
+def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict,
+          extra_args: tuple = ()) -> tuple[str, int]:
     """``vibring serve`` from the checkout at ``cwd``, live; its URL and PID."""
     from app.headless import wait_until_live
 
     env = {**os.environ, **extra_env, "PYTHONPATH": str(cwd)}
-    url, pid, _ = serve_process(stack, ("--max-builds-per-client", "10000"), cwd=cwd, env=env)
+    url, pid, _ = serve_process(stack, ("--max-builds-per-client", "10000", *extra_args),
+                                cwd=cwd, env=env)
     wait_until_live(url + "liveness", timeout=60)
     return url, pid
+
+
+SETTLE_S = 2.5
+
+
+def stay_open(url: str, stop: threading.Event) -> None:
+    """A page that stays open (answering the server's pings on its own thread) until
+    ``stop`` is set; returns once it has joined."""
+    joined = threading.Event()
+
+    def run():
+        session, _, loop = join(url)
+        joined.set()
+
+        def check():
+            if stop.is_set():
+                session.close()
+            else:
+                loop.call_later(0.5, check)
+
+        loop.call_later(0.5, check)
+        session._connection.loop_until_closed()
+
+    threading.Thread(target=run, daemon=True).start()
+    if not joined.wait(120):
+        raise RuntimeError(f"the page that stays open could not join {url}")
 
 
 def main(argv=None) -> dict:
@@ -59,21 +91,29 @@ def main(argv=None) -> dict:
 
     Document.replace_with_json = _replace_with_json_walking_once  # as room.py's users
     with contextlib.ExitStack() as stack:
-        servers = {"this checkout": (ROOT, {}),
-                   "validating each page": (ROOT, {"BOKEH_VALIDATE_DOC": "true"})}
+        servers = {"this checkout": (ROOT, {}, ()),
+                   "validating each page": (ROOT, {"BOKEH_VALIDATE_DOC": "true"}, ()),
+                   "building each page whole": (ROOT, {}, ("--no-spare",))}
         if args.compare:
-            servers[args.compare] = (worktree(stack, args.compare), {})
-        running = {name: serve(stack, cwd, env) for name, (cwd, env) in servers.items()}
+            servers[args.compare] = (worktree(stack, args.compare), {}, ())
+        running = {name: serve(stack, cwd, env, extra)
+                   for name, (cwd, env, extra) in servers.items()}
         for url, _ in running.values():  # warm: imports, caches, first page
             for _ in range(2):
                 session, _, _ = join(url)
                 session.close()
+        stop = threading.Event()
+        stack.callback(stop.set)
+        for url, _ in running.values():
+            stay_open(url, stop)
         seconds = {name: [] for name in running}
         models = {}
         cpu_start = {name: cpu_s(pid) for name, (_, pid) in running.items()}
         for _ in range(args.joins):
             for name, (url, _) in running.items():
-                time.sleep(1.0)
+                # Long enough for the last server's work after its join (its collection,
+                # its next page's explorer) to be done: it would slow this one's.
+                time.sleep(SETTLE_S)
                 session, took, _ = join(url)
                 models[name] = len(session.document.models)
                 session.close()

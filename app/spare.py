@@ -1,0 +1,114 @@
+"""The next page's explorer, built ahead while anyone is on the server.
+
+A join builds the page's Python side (the :class:`~app.explorer.Explorer`: ~300 Panel
+objects, its first spectra, map, sensitivities and checks; ~40 % of a join's server time on
+this machine) and then its Bokeh models. The Python side depends on the link's query only,
+not on the session: so once a page has been built, the session-build thread builds one more
+explorer for the same query, and the next page with that query takes it and builds only its
+models. A room opening one link joins at the cost of the models alone; the spare is built in
+the time between joins, on the thread that builds pages (so it never runs beside a join's
+build: a join that arrives meanwhile waits for it, then takes it).
+
+One spare per process, for the most recent query. Once built, its objects are moved out of
+the collector's sight (:func:`app.memory.freeze_built_objects`, as for a page just built):
+otherwise every full collection would walk its ~50 000 objects while it waits. It is
+dropped when the last session closes: an idle server holds no explorer (the soak test counts
+them), and the first page after a quiet spell is built whole, as before.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from app.memory import freeze_built_objects
+
+log = logging.getLogger("vibring.sessions")
+
+#: Whether spares are built (``vibring serve --no-spare``: no).
+ENABLED = True
+_lock = threading.Lock()
+_spare: dict = {"key": None, "explorer": None, "building": False, "generation": 0,
+                "taken": 0, "built": 0}
+
+
+def query_key(query: dict | None) -> tuple:
+    """A hashable form of a link's query (``pn.state.session_args``: name → list of bytes)."""
+    return tuple(sorted((name, tuple(v) if isinstance(v, list) else v)
+                        for name, v in (query or {}).items()))
+
+
+def take(query: dict | None):
+    """The explorer built ahead for ``query`` (it is no longer the spare), or ``None``: none
+    ready, or built for another query."""
+    key = query_key(query)
+    with _lock:
+        if _spare["explorer"] is None or _spare["key"] != key:
+            return None
+        explorer = _spare["explorer"]
+        _spare.update(key=None, explorer=None)
+        _spare["taken"] += 1
+        return explorer
+
+
+def prepare(query: dict | None, build, open_sessions) -> bool:
+    """Build ``build(query)`` (an :class:`~app.explorer.Explorer`, or anything with its
+    ``release()``) ahead on the session-build thread, as the next spare; returns whether a
+    build was queued (not where pages are built on the server's own thread, nor while one is
+    being built or already waits for this query).
+
+    ``open_sessions()`` is asked again before and after the build: nothing is kept for a
+    server that everyone has left meanwhile.
+    """
+    from app.internals import build_pool
+
+    pool = build_pool()
+    if pool is None or not ENABLED:
+        return False
+    key = query_key(query)
+    with _lock:
+        if _spare["building"] or (_spare["explorer"] is not None and _spare["key"] == key):
+            return False
+        _spare["building"] = True
+        generation = _spare["generation"]
+    pool.submit(_build, key, query, build, open_sessions, generation)
+    return True
+
+
+def _build(key, query, build, open_sessions, generation) -> None:
+    explorer = None
+    try:
+        if open_sessions() > 0:
+            explorer = build(query)
+    except Exception:  # a spare is an optimisation: the next page is built whole instead
+        log.exception("the next page's explorer could not be built ahead")
+    with _lock:
+        _spare["building"] = False
+        kept = (explorer is not None and _spare["generation"] == generation
+                and open_sessions() > 0)
+        if kept:
+            _spare.update(key=key, explorer=explorer)
+            _spare["built"] += 1
+    if kept:  # out of the collector's sight, as a page just built (app.memory)
+        freeze_built_objects()
+    elif explorer is not None:  # everyone left meanwhile
+        explorer.release()
+
+
+def drop() -> None:
+    """Forget the spare, and any being built (the last session has closed); each is released
+    (``explorer.release()``: what would keep it alive, so that the collection frees it)."""
+    with _lock:
+        _spare["generation"] += 1
+        explorer = _spare["explorer"]
+        _spare.update(key=None, explorer=None)
+    if explorer is not None:
+        explorer.release()
+
+
+def counts() -> dict:
+    """``{"built": …, "taken": …, "ready": …}``: spares built and taken since the process
+    started, and whether one is ready now."""
+    with _lock:
+        return {"built": _spare["built"], "taken": _spare["taken"],
+                "ready": _spare["explorer"] is not None}

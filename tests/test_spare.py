@@ -1,0 +1,184 @@
+"""The next page's explorer built ahead (``app.spare``): taken by the next page with the same
+link, never by another link's, and dropped once everyone has left."""
+
+import gc
+import threading
+import time
+import urllib.request
+import weakref
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from app import spare
+
+
+@pytest.fixture
+def build_thread(monkeypatch):
+    """A real one-thread pool standing in for the server's session-build thread."""
+    pool = ThreadPoolExecutor(1, thread_name_prefix="test-build")
+    monkeypatch.setattr("app.internals.build_pool", lambda: pool)
+    monkeypatch.setattr(spare, "ENABLED", True)
+    spare.drop()
+    yield pool
+    pool.shutdown(wait=True)
+    spare.drop()
+
+
+class Page:
+    """A stand-in for an explorer: counts its releases."""
+
+    def __init__(self, query=None):
+        self.query, self.released = query, 0
+
+    def release(self):
+        self.released += 1
+
+
+def _built(pool) -> None:
+    pool.submit(lambda: None).result(timeout=30)  # everything queued before has run
+
+
+def test_a_spare_is_taken_once_and_only_for_its_own_link(build_thread):
+    made = []
+    build = lambda query: made.append(query) or Page(query)  # noqa: E731
+    query = {"kappa": [b"0.5"]}
+    assert spare.prepare(query, build, lambda: 1)
+    _built(build_thread)
+    assert spare.counts()["ready"]
+    assert spare.take({"kappa": [b"0.6"]}) is None, "another link's page builds its own"
+    assert spare.take({}) is None
+    first = spare.take({"kappa": [b"0.5"]})
+    assert first.query == query and made == [query]
+    assert spare.take(query) is None, "a spare serves one page"
+    spare.drop()
+    assert first.released == 0, "a page taken is released by its own session"
+
+
+def test_one_spare_is_built_at_a_time(build_thread):
+    gate = threading.Event()
+    build = lambda query: gate.wait(10) and Page()  # noqa: E731
+    assert spare.prepare({}, build, lambda: 1)
+    assert not spare.prepare({}, build, lambda: 1), "one is being built already"
+    gate.set()
+    _built(build_thread)
+    assert not spare.prepare({}, build, lambda: 1), "one for this link is ready"
+    assert spare.take({}) is not None
+
+
+def test_nothing_is_kept_once_everyone_has_left(build_thread):
+    """Dropped and released on the last close (released: Panel's link registry would keep
+    it alive otherwise); a spare being built then is thrown away and released too; none is
+    built for an empty server."""
+    pages = []
+    build = lambda query: pages.append(Page()) or pages[-1]  # noqa: E731
+    assert spare.prepare({}, build, lambda: 1)
+    _built(build_thread)
+    spare.drop()
+    assert [p.released for p in pages] == [1]
+    gate = threading.Event()
+    slow = lambda query: gate.wait(10) and build(query)  # noqa: E731
+    assert spare.prepare({}, slow, lambda: 1)
+    spare.drop()  # the last session closed while the spare was being built
+    gate.set()
+    _built(build_thread)
+    assert not spare.counts()["ready"] and spare.take({}) is None
+    assert [p.released for p in pages] == [1, 1]
+    assert spare.prepare({}, build, lambda: 0)
+    _built(build_thread)
+    assert not spare.counts()["ready"] and len(pages) == 2, "nobody on the server: no build"
+
+
+def test_a_failed_build_leaves_no_spare_and_the_next_can_be_built(build_thread, caplog):
+    def broken(query):
+        raise RuntimeError("boom")
+
+    assert spare.prepare({}, broken, lambda: 1)
+    _built(build_thread)
+    assert not spare.counts()["ready"]
+    assert "could not be built ahead" in caplog.text
+    assert spare.prepare({}, Page, lambda: 1)
+    _built(build_thread)
+    assert spare.take({}) is not None
+
+
+def test_without_a_build_thread_or_when_switched_off_nothing_is_built(monkeypatch):
+    monkeypatch.setattr("app.internals.build_pool", lambda: None)
+    assert not spare.prepare({}, Page, lambda: 1)
+    pool = ThreadPoolExecutor(1)
+    monkeypatch.setattr("app.internals.build_pool", lambda: pool)
+    monkeypatch.setattr(spare, "ENABLED", False)
+    assert not spare.prepare({}, Page, lambda: 1)
+    pool.shutdown()
+
+
+def test_the_query_key_is_the_whole_link():
+    assert spare.query_key({"b": [b"1"], "a": [b"2"]}) == spare.query_key(
+        {"a": [b"2"], "b": [b"1"]})
+    assert spare.query_key({"a": [b"2"]}) != spare.query_key({"a": [b"2", b"3"]})
+    assert spare.query_key(None) == spare.query_key({}) == ()
+
+
+def _wait_for(predicate, timeout=30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.browser
+def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
+    """On a real server: the first page is built whole; once it is up, an explorer is built
+    ahead and the next page with the same link takes it (its own design and controls, not
+    the first page's); a page with another link is built whole. When everyone has left, no
+    explorer stays alive."""
+    from app import sessions
+    from app.explorer import Explorer
+    from app.headless import served_explorer
+    from websocket_support import protocol_page
+
+    kappas = {}
+    leave = threading.Event()
+
+    def page(url, name):
+        def body(session, loop):
+            slider = next(m for m in session.document.models if type(m).__name__ == "Slider"
+                          and m.start == 0.05 and m.end == 0.99)
+            kappas[name] = slider.value
+
+            def check():
+                if leave.is_set():
+                    session.close()
+                else:
+                    loop.call_later(0.2, check)
+
+            check()
+
+        threading.Thread(target=protocol_page, args=(url, body), daemon=True).start()
+        assert _wait_for(lambda: name in kappas), f"page {name} did not join"
+
+    earlier = weakref.WeakSet(Explorer.live)  # other tests' pages: not this test's to count
+    with served_explorer() as url:
+        before = spare.counts()
+        page(url, "first")
+        assert _wait_for(lambda: spare.counts()["ready"]), "no spare after the first page"
+        page(url, "second")
+        assert spare.counts()["taken"] == before["taken"] + 1, "the second page took it"
+        assert kappas["second"] == kappas["first"] == pytest.approx(0.7)
+        assert _wait_for(lambda: spare.counts()["ready"]), "and the next one is built"
+        taken = spare.counts()["taken"]
+        with urllib.request.urlopen(url + "/?kappa=0.5", timeout=60) as r:
+            assert r.status == 200  # another link: built whole
+        assert spare.counts()["taken"] == taken
+        leave.set()
+        assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
+        assert _wait_for(lambda: not spare.counts()["ready"] and not spare._spare["building"])
+        # At most the page of the server's last request lingers (Tornado keeps a reference
+        # to it until the next request; tests/test_sessions.py): the linked page, κ = 0.5.
+        # Neither spare nor any page of the default link may stay.
+        alive = lambda: [e.state.design.kappa for e in list(Explorer.live)  # noqa: E731
+                         if e not in earlier]
+        assert _wait_for(lambda: (gc.collect(), alive())[1] in ([], [0.5])), (
+            f"explorers alive after everyone left, by κ: {alive()}")
