@@ -226,6 +226,17 @@ def start_users(url: str, crowd: int, stop, report, joiner: bool = False) -> lis
     return procs
 
 
+#: A key press the page has not answered within this is counted as unanswered [s] (not as a
+#: latency: the statistics are of the answered ones).
+PRESS_TIMEOUT_S = 15.0
+
+
+def page_stats(seconds: list[float]) -> dict:
+    """:func:`stats` of the answered presses, with ``unanswered``: those past the timeout."""
+    answered = [s for s in seconds if s < PRESS_TIMEOUT_S]
+    return {**stats(answered), "unanswered": len(seconds) - len(answered)}
+
+
 def measure_page(page, presses: int) -> list[float]:
     from app.controls import label
     from vibring_core import Design
@@ -237,8 +248,8 @@ def measure_page(page, presses: int) -> list[float]:
         page.evaluate(KEY_JS)
         page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
         out.append(page.evaluate(
-            "() => Promise.race([window.__done, new Promise(r => setTimeout(() => r(1e9), 15000))])"
-        ) / 1e3)
+            "() => Promise.race([window.__done, new Promise(r => setTimeout(() => r(1e9), "
+            f"{1e3 * PRESS_TIMEOUT_S:.0f}))])") / 1e3)
         page.wait_for_timeout(150)
     return out
 
@@ -373,7 +384,7 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["page_load_alone_s"] = time.perf_counter() - start
         time.sleep(2.0)
         result["rss_before_mb"] = rss()
-        result["page_alone"] = stats(measure_page(page, args.presses))
+        result["page_alone"] = page_stats(measure_page(page, args.presses))
 
         import multiprocessing
 
@@ -447,7 +458,7 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["harness_cpu_share"] = (cpu_used[-1] - cpu_before[-1]) / window
         result["updates_answered"] = served
         result["server_cpu_ms_per_update"] = servers_cpu / max(served, 1) * 1e3
-        result["page_under_load"] = stats(loaded)
+        result["page_under_load"] = page_stats(loaded)
         result["crowd_updates"] = stats([seconds for _, seconds in out["updates"]])
         result["crowd_stalled_over_2s"] = out["stalled"]
         result["crowd_joins"] = stats(out["joins"])
@@ -465,7 +476,9 @@ def report(args, result: dict) -> None:
     c, j, pj = result["crowd_updates"], result["crowd_joins"], result["periodic_joins"]
     print(f"{'':44} {'alone':>12} {'under load':>16}")
     print(f"{'browser page κ key → Peak FT, p50 / p95':44} {a['p50_ms']:5.0f} / {a['p95_ms']:4.0f} ms"
-          f" {b['p50_ms']:7.0f} / {b['p95_ms']:4.0f} ms")
+          f" {b['p50_ms']:7.0f} / {b['p95_ms']:4.0f} ms, max {b['max_ms']:.0f} ms; "
+          f"{a.get('unanswered', 0) + b.get('unanswered', 0)} presses unanswered in "
+          f"{PRESS_TIMEOUT_S:.0f} s")
     print(f"{'crowd updates p50 / p95 / max':44} {'':>12} {c['p50_ms']:5.0f} / {c['p95_ms']:4.0f}"
           f" / {c['max_ms']:.0f} ms, {result['crowd_stalled_over_2s']} stalled > 2 s")
     print(f"{'joins: crowd median / max':44} {'':>12} {j['p50_ms'] / 1e3:5.1f} / "
