@@ -18,13 +18,13 @@ import math
 
 import panel as pn
 import param
-from bokeh.models import Tooltip
 
 from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
 
 from app import theme
-from app.internals import answer_in_one_message, respond_immediately, widen_value_box
+from app.internals import (Choice, TextBox, answer_in_one_message, respond_immediately,
+                           tooltip, widen_value_box)
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
@@ -109,40 +109,6 @@ def box_value(p: param.Parameter, text: str):
         return parse_number(text, is_integer_parameter(p))
     except ValueError:
         return text
-
-
-#: A help text's box, as Panel styles the tooltips it makes.
-TOOLTIP_CSS = ":host { white-space: initial; max-width: 300px; }"
-
-
-def tooltip(text: str) -> Tooltip:
-    """``text`` as Bokeh's tooltip, shown as plain text (a text node in the browser).
-
-    Panel renders each widget's description as Markdown into an HTML model: a Markdown parse
-    and one more model per control on every join, for texts that are plain (a test keeps
-    every description so: its Markdown is its own text in a paragraph).
-    """
-    return Tooltip(content=text, position="right", stylesheets=[TOOLTIP_CSS])
-
-
-class _TextDescription:
-    """A Panel widget whose ``description`` goes to the browser as a :func:`tooltip`."""
-
-    def _process_param_change(self, params):
-        given = "description" in params
-        text = params.pop("description", None)
-        params = super()._process_param_change(params)
-        if given:
-            params["description"] = tooltip(text) if text else None
-        return params
-
-
-class TextBox(_TextDescription, pn.widgets.TextInput):
-    """A text input with a plain-text tooltip."""
-
-
-class Choice(_TextDescription, pn.widgets.Select):
-    """A menu with a plain-text tooltip."""
 
 
 def make_widget(p: param.Parameter, value):

@@ -458,6 +458,7 @@ def check_all() -> None:
     check_pull_reply()
     check_property_updates()
     check_class_defaults()
+    check_text_descriptions()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -712,3 +713,53 @@ def check_class_defaults() -> None:
     if "callable(self._default)" not in inspect.getsource(Property._may_have_unstable_default):
         raise InternalChanged("bokeh Property._may_have_unstable_default no longer depends on "
                               "the property's default only")
+
+
+# -- 11. Panel: a widget's description sent as a plain-text tooltip (``_process_param_change``) --
+#: Panel renders every widget's ``description`` as Markdown into an HTML model under a Bokeh
+#: ``Tooltip`` (``Widget._process_param_change``): a Markdown parse and one more model per
+#: control on every join (27 of each a page), for help texts that are plain (a test keeps
+#: every description so: its Markdown is its own text in a paragraph). The explorer's text
+#: boxes and menus send the text itself as the tooltip's content, which BokehJS shows as a
+#: text node, with Panel's own tooltip position and style.
+TOOLTIP_CSS = ":host { white-space: initial; max-width: 300px; }"
+
+
+def tooltip(text: str):
+    """``text`` as a Bokeh tooltip, shown as plain text, styled as Panel's."""
+    from bokeh.models import Tooltip
+
+    return Tooltip(content=text, position="right", stylesheets=[TOOLTIP_CSS])
+
+
+class _TextDescription:
+    """A Panel widget whose ``description`` goes to the browser as a :func:`tooltip`
+    (Panel's own Markdown tooltip on an untested version)."""
+
+    def _process_param_change(self, params):
+        if "description" not in params or not _enabled("panel", "plain-text descriptions"):
+            return super()._process_param_change(params)
+        text = params.pop("description")
+        params = super()._process_param_change(params)
+        params["description"] = tooltip(text) if text else None
+        return params
+
+
+class TextBox(_TextDescription, pn.widgets.TextInput):
+    """A text input whose help is a plain-text tooltip."""
+
+
+class Choice(_TextDescription, pn.widgets.Select):
+    """A menu whose help is a plain-text tooltip."""
+
+
+def check_text_descriptions() -> None:
+    """Panel's widgets still make their description's tooltip in ``_process_param_change``
+    (the only place a description becomes a model), from the ``description`` key."""
+    from panel.widgets.base import Widget
+
+    source = inspect.getsource(Widget._process_param_change)
+    if ('"description" in params' not in source.replace("'", '"')
+            or "Tooltip(" not in source):
+        raise InternalChanged("panel Widget._process_param_change no longer turns the "
+                              "description into a Tooltip")

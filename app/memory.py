@@ -1,6 +1,6 @@
 """Keep Python's full garbage collections off the slider's update path.
 
-A session holds ~560 Bokeh/Panel models and ~53 000 Python objects for as long as it is open.
+A session holds ~500 Bokeh/Panel models and ~53 000 Python objects for as long as it is open.
 A full (generation 2) collection walks all of them, every session's: ~80 ms with one page
 built and ~300 ms with a dozen on this machine, idle (``benchmarks/room.py`` logs each), and
 every update waits for it. Once a page is built its objects are moved out of the collector's

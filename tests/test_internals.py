@@ -275,3 +275,36 @@ def test_an_unstable_default_internal_that_reads_the_instance_is_caught(monkeypa
     monkeypatch.setattr(PropertyDescriptor, "has_unstable_default", per_instance)
     with pytest.raises(internals.InternalChanged, match=r"has_unstable_default no longer"):
         internals.check_class_defaults()
+
+
+def test_text_boxes_and_menus_send_their_help_as_plain_text():
+    """Internals 11: the help is the tooltip's text itself (no Markdown HTML model under
+    it), in Panel's tooltip position and style; a later description replaces it, and an
+    empty one removes it."""
+    from bokeh.document import Document
+    from bokeh.models import Tooltip
+
+    for widget in (internals.TextBox(value="1", description="Valid: (0, 1e+07] N/µm."),
+                   internals.Choice(options=["a", "b"], description="A <b>menu</b>.")):
+        model = widget.get_root(Document())
+        tip = model.description
+        assert isinstance(tip, Tooltip) and isinstance(tip.content, str)
+        assert tip.content == widget.description and tip.position == "right"
+        assert tip.stylesheets == [internals.TOOLTIP_CSS]
+        widget.description = "Another text."
+        assert model.description.content == "Another text."
+        widget.description = ""
+        assert model.description is None
+    plain = pn.widgets.TextInput(description="x")  # Panel's own: Markdown in an HTML model
+    assert not isinstance(plain.get_root(Document()).description.content, str)
+
+
+def test_a_changed_description_internal_is_caught(monkeypatch):
+    from panel.widgets.base import Widget
+
+    def no_tooltip(self, params):
+        return params
+
+    monkeypatch.setattr(Widget, "_process_param_change", no_tooltip)
+    with pytest.raises(internals.InternalChanged, match=r"no longer turns the description"):
+        internals.check_text_descriptions()
