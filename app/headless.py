@@ -62,6 +62,10 @@ def served_explorer(port: int | None = None, **options):
     port = port or free_port()
     # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
     options.setdefault("max_builds_per_client", 10_000)
+    # Each page built whole unless asked (``spare=True``): a spare explorer after every page
+    # would double the page-building work of a test run, in the process that runs the
+    # tests and beside its browser (tests/test_spare.py asks; `vibring serve` builds them).
+    options.setdefault("spare", False)
     server = make_server(port, threaded=True, **options)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")

@@ -160,7 +160,7 @@ def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
         assert _wait_for(lambda: name in kappas), f"page {name} did not join"
 
     earlier = weakref.WeakSet(Explorer.live)  # other tests' pages: not this test's to count
-    with served_explorer() as url:
+    with served_explorer(spare=True) as url:
         before = spare.counts()
         page(url, "first")
         assert _wait_for(lambda: spare.counts()["ready"]), "no spare after the first page"
@@ -182,3 +182,40 @@ def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
                          if e not in earlier]
         assert _wait_for(lambda: (gc.collect(), alive())[1] in ([], [0.5])), (
             f"explorers alive after everyone left, by κ: {alive()}")
+
+
+@pytest.mark.browser
+def test_a_page_from_the_spare_draws_and_answers_in_chromium(chromium):
+    """A real browser's page made from the explorer built ahead is the whole page: drawn,
+    and its κ key answered with the new peak."""
+    from app.controls import label
+    from app.headless import served_explorer, wait_for_render
+    from vibring_core import Design, compute_spectra
+    from websocket_support import protocol_page
+
+    leave = threading.Event()
+
+    def stays(session, loop):
+        def check():
+            if leave.is_set():
+                session.close()
+            else:
+                loop.call_later(0.2, check)
+
+        check()
+
+    with served_explorer(spare=True) as url:
+        threading.Thread(target=protocol_page, args=(url, stays), daemon=True).start()
+        assert _wait_for(lambda: spare.counts()["ready"]), "no spare after the first page"
+        taken = spare.counts()["taken"]
+        page = chromium.new_page(viewport={"width": 1600, "height": 1000})
+        page.goto(url + "/")
+        wait_for_render(page)
+        assert spare.counts()["taken"] == taken + 1, "the browser's page took the spare"
+        page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True).focus()
+        page.keyboard.press("ArrowRight")
+        expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
+        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+            timeout=15_000)
+        page.close()
+        leave.set()
