@@ -71,21 +71,12 @@ def served_explorer(port: int | None = None, **options):
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"
     finally:
-        left = _open_session_ids(server)
+        from app.internals import open_session_ids
+
+        left = open_session_ids(server)
         server.stop()
         server.join(timeout=10)
         forget_sessions(left)
-
-
-def _open_session_ids(thread) -> list[str]:
-    """The sessions a threaded server (Panel's ``StoppableThread``) has now."""
-    from panel.io.state import state
-
-    entry = state._servers.get(getattr(thread, "server_id", None))
-    if not entry:
-        return []
-    return [s.id for context in list(entry[0]._tornado._applications.values())
-            for s in list(context.sessions)]
 
 
 def forget_sessions(session_ids) -> None:

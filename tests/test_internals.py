@@ -308,3 +308,28 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
     monkeypatch.setattr(Widget, "_process_param_change", no_tooltip)
     with pytest.raises(internals.InternalChanged, match=r"no longer turns the description"):
         internals.check_text_descriptions()
+
+
+def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it():
+    """Internals 12: a threaded server stopped with a session still open (a plain GET's,
+    unused) has it counted closed, so the next server of the run starts from the true count
+    (the collections and the spare go by it)."""
+    import urllib.request
+
+    from app import sessions
+    from app.headless import served_explorer
+
+    before = sessions.open_sessions()
+    with served_explorer() as url:
+        with urllib.request.urlopen(url + "/", timeout=60) as r:
+            assert r.status == 200
+        assert sessions.open_sessions() == before + 1
+    assert sessions.open_sessions() == before
+
+
+def test_a_changed_server_registry_is_caught(monkeypatch):
+    from panel.io.state import state as panel_state
+
+    monkeypatch.setattr(panel_state, "_servers", None)
+    with pytest.raises(internals.InternalChanged, match=r"no longer keeps its servers"):
+        internals.check_open_sessions()
