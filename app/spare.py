@@ -82,17 +82,21 @@ def _build(key, query, build, open_sessions, generation) -> None:
             explorer = build(query)
     except Exception:  # a spare is an optimisation: the next page is built whole instead
         log.exception("the next page's explorer could not be built ahead")
+    replaced = None
     with _lock:
         _spare["building"] = False
         kept = (explorer is not None and _spare["generation"] == generation
                 and open_sessions() > 0)
-        if kept:
+        if kept:  # the latest link's spare replaces another link's
+            replaced = _spare["explorer"]
             _spare.update(key=key, explorer=explorer)
             _spare["built"] += 1
     if kept:  # out of the collector's sight, as a page just built (app.memory)
         freeze_built_objects()
     elif explorer is not None:  # everyone left meanwhile
         explorer.release()
+    if replaced is not None:
+        replaced.release()
 
 
 def drop() -> None:

@@ -55,6 +55,18 @@ def test_a_spare_is_taken_once_and_only_for_its_own_link(build_thread):
     assert first.released == 0, "a page taken is released by its own session"
 
 
+def test_another_links_spare_replaces_the_last_one_which_is_released(build_thread):
+    pages = []
+    build = lambda query: pages.append(Page(query)) or pages[-1]  # noqa: E731
+    assert spare.prepare({"kappa": [b"0.5"]}, build, lambda: 1)
+    _built(build_thread)
+    assert spare.prepare({"kappa": [b"0.6"]}, build, lambda: 1)
+    _built(build_thread)
+    assert [p.released for p in pages] == [1, 0], "the replaced spare is released"
+    assert spare.take({"kappa": [b"0.5"]}) is None
+    assert spare.take({"kappa": [b"0.6"]}) is pages[1]
+
+
 def test_one_spare_is_built_at_a_time(build_thread):
     gate = threading.Event()
     build = lambda query: gate.wait(10) and Page()  # noqa: E731
