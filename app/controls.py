@@ -215,7 +215,6 @@ class Controls(pn.viewable.Viewer):
                     self.rows[name].visible = visible
                     self._show_error_line(name)
 
-
     def _show_error_line(self, name: str) -> None:
         """The error line of ``name`` visible when it has a message and its control shows."""
         pane = self.errors.get(name)
