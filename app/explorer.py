@@ -434,12 +434,10 @@ def create_app() -> pn.template.BaseTemplate:
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
     served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
     explorer = (served and spare.take(query)) or build_explorer(query)
-    release_links = explorer.release
 
     def release() -> None:  # the session has closed
-        release_links()
-        if sessions.open_sessions() == 0:  # an idle server keeps no explorer
-            spare.drop()
+        explorer.release()
+        spare.drop_if_idle()  # an idle server keeps no explorer
 
     memory.install(pn.state, release=release)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The

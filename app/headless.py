@@ -87,8 +87,7 @@ def forget_sessions(session_ids) -> None:
 
     for session_id in session_ids:
         sessions.closed(session_id)
-    if sessions.open_sessions() == 0:
-        spare.drop()
+    spare.drop_if_idle()
 
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:

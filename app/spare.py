@@ -110,6 +110,14 @@ def drop() -> None:
         explorer.release()
 
 
+def drop_if_idle() -> None:
+    """:func:`drop` once no session is open in this process (the last one has closed)."""
+    from app import sessions
+
+    if sessions.open_sessions() == 0:
+        drop()
+
+
 def counts() -> dict:
     """``{"built": …, "taken": …, "ready": …}``: spares built and taken since the process
     started, and whether one is ready now."""

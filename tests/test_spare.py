@@ -101,6 +101,20 @@ def test_nothing_is_kept_once_everyone_has_left(build_thread):
     assert not spare.counts()["ready"] and len(pages) == 2, "nobody on the server: no build"
 
 
+def test_the_spare_is_dropped_only_when_no_session_is_open(build_thread, monkeypatch):
+    from app import sessions
+
+    page = Page()
+    assert spare.prepare({}, lambda query: page, lambda: 1)
+    _built(build_thread)
+    monkeypatch.setattr(sessions, "open_sessions", lambda: 2)
+    spare.drop_if_idle()
+    assert spare.counts()["ready"] and page.released == 0
+    monkeypatch.setattr(sessions, "open_sessions", lambda: 0)
+    spare.drop_if_idle()
+    assert not spare.counts()["ready"] and page.released == 1
+
+
 def test_a_failed_build_leaves_no_spare_and_the_next_can_be_built(build_thread, caplog):
     def broken(query):
         raise RuntimeError("boom")
@@ -140,6 +154,26 @@ def _wait_for(predicate, timeout=30.0) -> bool:
     return False
 
 
+def _open_until(url: str, leave: threading.Event, joined=None) -> None:
+    """A protocol page of ``url`` on a thread of its own, open until ``leave`` is set;
+    ``joined(session)`` is called once it has its document."""
+    from websocket_support import protocol_page
+
+    def body(session, loop):
+        if joined is not None:
+            joined(session)
+
+        def check():
+            if leave.is_set():
+                session.close()
+            else:
+                loop.call_later(0.2, check)
+
+        check()
+
+    threading.Thread(target=protocol_page, args=(url, body), daemon=True).start()
+
+
 @pytest.mark.browser
 def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
     """On a real server: the first page is built whole; once it is up, an explorer is built
@@ -149,26 +183,17 @@ def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
     from app import sessions
     from app.explorer import Explorer
     from app.headless import served_explorer
-    from websocket_support import protocol_page
 
     kappas = {}
     leave = threading.Event()
 
     def page(url, name):
-        def body(session, loop):
+        def joined(session):
             slider = next(m for m in session.document.models if type(m).__name__ == "Slider"
                           and m.start == 0.05 and m.end == 0.99)
             kappas[name] = slider.value
 
-            def check():
-                if leave.is_set():
-                    session.close()
-                else:
-                    loop.call_later(0.2, check)
-
-            check()
-
-        threading.Thread(target=protocol_page, args=(url, body), daemon=True).start()
+        _open_until(url, leave, joined)
         assert _wait_for(lambda: name in kappas), f"page {name} did not join"
 
     earlier = weakref.WeakSet(Explorer.live)  # other tests' pages: not this test's to count
@@ -203,21 +228,10 @@ def test_a_page_from_the_spare_draws_and_answers_in_chromium(chromium):
     from app.controls import label
     from app.headless import served_explorer, wait_for_render
     from vibring_core import Design, compute_spectra
-    from websocket_support import protocol_page
 
     leave = threading.Event()
-
-    def stays(session, loop):
-        def check():
-            if leave.is_set():
-                session.close()
-            else:
-                loop.call_later(0.2, check)
-
-        check()
-
     with served_explorer(spare=True) as url:
-        threading.Thread(target=protocol_page, args=(url, stays), daemon=True).start()
+        _open_until(url, leave)
         assert _wait_for(lambda: spare.counts()["ready"]), "no spare after the first page"
         taken = spare.counts()["taken"]
         page = chromium.new_page(viewport={"width": 1600, "height": 1000})
