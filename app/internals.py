@@ -18,6 +18,7 @@ import functools
 import html
 import inspect
 import logging
+import threading
 
 import bokeh
 import panel as pn
@@ -460,6 +461,7 @@ def check_all() -> None:
     check_class_defaults()
     check_text_descriptions()
     check_open_sessions()
+    check_curdoc_stack()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -796,3 +798,83 @@ def check_open_sessions() -> None:
             or not isinstance(ApplicationContext.__dict__.get("sessions"), property)):
         raise InternalChanged("bokeh's server no longer keeps its application contexts' "
                               "sessions")
+
+
+# -- 13. Bokeh: each thread its own current document (``bokeh.io.doc._PATCHED_CURDOCS``) ------
+#: Bokeh keeps the document a callback runs for on one process-wide stack (``patch_curdoc``
+#: pushes it, ``curdoc()`` reads the top), and Panel's ``state.curdoc`` falls back to it. With
+#: pages built on the session-build thread (7) and the next page's explorer built ahead there
+#: (:mod:`app.spare`), one thread saw the other's document: a spare built while another
+#: session's callback ran on the server's thread took that session's document as its own
+#: (its deferred work scheduled there, ``pn.io.hold`` holding it from the wrong thread), and a
+#: callback whose entry the other thread had popped saw the page being built. Each thread
+#: gets its own stack instead; within one thread nothing changes.
+class _StackPerThread(threading.local):
+    """A list-like stack, one per thread (all ``patch_curdoc`` and ``curdoc`` use of it)."""
+
+    def __init__(self) -> None:
+        self.items: list = []
+
+    def append(self, item) -> None:
+        self.items.append(item)
+
+    def pop(self, index: int = -1):
+        return self.items.pop(index)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, index):
+        return self.items[index]
+
+
+def install_curdoc_per_thread() -> bool:
+    """Give each thread its own Bokeh "current document" stack; ``False`` where skipped (an
+    untested version)."""
+    if not _enabled("bokeh", "current document per thread"):
+        return False
+    from bokeh.io import doc as bokeh_doc
+
+    if not isinstance(bokeh_doc._PATCHED_CURDOCS, _StackPerThread):
+        stack = _StackPerThread()
+        for item in list(bokeh_doc._PATCHED_CURDOCS):  # this thread's, if any
+            stack.append(item)
+        bokeh_doc._PATCHED_CURDOCS = stack
+    return True
+
+
+def check_curdoc_stack() -> None:
+    """``curdoc`` and ``patch_curdoc`` still use the module's ``_PATCHED_CURDOCS`` by name,
+    only through ``len``, ``[-1]``, ``append`` and ``pop``."""
+    from bokeh.io import doc as bokeh_doc
+
+    uses = {"curdoc": ("len(_PATCHED_CURDOCS)", "_PATCHED_CURDOCS[-1]()"),
+            "patch_curdoc": ("_PATCHED_CURDOCS.append(", "_PATCHED_CURDOCS.pop()")}
+    for name, needed in uses.items():
+        function = getattr(bokeh_doc, name)
+        source = inspect.getsource(getattr(function, "__wrapped__", function))
+        if any(text not in source for text in needed):
+            raise InternalChanged(f"bokeh.io.doc.{name} no longer uses the module's "
+                                  f"_PATCHED_CURDOCS stack as tested")
+        if source.count("_PATCHED_CURDOCS") != len(needed) + ("global" in source):
+            raise InternalChanged(f"bokeh.io.doc.{name} uses _PATCHED_CURDOCS otherwise")
+    users = [m for m in _modules_naming("_PATCHED_CURDOCS") if m != bokeh_doc.__name__]
+    if users:
+        raise InternalChanged(f"{', '.join(users)} use bokeh's _PATCHED_CURDOCS directly")
+
+
+def _modules_naming(name: str) -> list[str]:
+    """The loaded bokeh and panel modules whose source names ``name``."""
+    import sys
+
+    out = []
+    for module_name, module in list(sys.modules.items()):
+        if not module_name.startswith(("bokeh.", "panel.")) or module is None:
+            continue
+        try:
+            source = inspect.getsource(module)
+        except (OSError, TypeError):
+            continue
+        if name in source:
+            out.append(module_name)
+    return out

@@ -121,11 +121,13 @@ def make_server(port: int, address: str = "127.0.0.1",
     # Tornado closes the connection without an answer when the request head exceeds this;
     # up to it, an over-long link gets the explorer's clean 414 page.
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
-    from app.internals import (install_class_defaults_cache, install_lean_property_updates,
-                               install_pull_off_thread, install_session_build_thread)
+    from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
+                               install_lean_property_updates, install_pull_off_thread,
+                               install_session_build_thread)
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_session_build_thread()  # a join does not hold the thread the updates wait on
+    install_curdoc_per_thread()  # and neither thread sees the other's current document
     install_pull_off_thread()  # nor does the page's first pull of its document
     install_lean_property_updates()  # an update does not look up the page's stylesheets
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time

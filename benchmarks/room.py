@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import itertools
 import json
 import os
 import re
@@ -237,6 +238,27 @@ def page_stats(seconds: list[float]) -> dict:
     return {**stats(answered), "unanswered": len(seconds) - len(answered)}
 
 
+#: What the page showed when a press went unanswered (:data:`PRESS_STATE_JS`), one entry per
+#: such press: the run reports them, so that a lost answer can be told from a lost press.
+UNANSWERED: list[dict] = []
+
+PRESS_STATE_JS = """
+() => {
+  const doc = Bokeh.documents[0];
+  const models = [...doc.all_models];
+  const heads = models.filter(m => typeof m.text === "string" && m.text.includes("peak-ft"));
+  const kappa = models.find(m => m.type === "Slider" && m.start === 0.05 && m.end === 0.99);
+  const active = document.activeElement;
+  return {headlines: heads.length, kappa: kappa ? kappa.value : null,
+          peak_ft: heads.length ? heads[0].text.replace(/<[^>]*>/g, " ").slice(0, 120) : null,
+          focused: active ? (active.getAttribute("aria-label") || active.tagName) : null};
+}
+"""
+
+
+_PRESSES = itertools.count()
+
+
 def measure_page(page, presses: int) -> list[float]:
     from app.controls import label
     from vibring_core import Design
@@ -244,12 +266,20 @@ def measure_page(page, presses: int) -> list[float]:
     handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
     handle.focus()
     out = []
-    for n in range(presses):
+    for _ in range(presses):
         page.evaluate(KEY_JS)
-        page.keyboard.press("ArrowRight" if n % 2 == 0 else "ArrowLeft")
+        before = page.evaluate(PRESS_STATE_JS)
+        # Right, left, right, ... across calls too: κ stays at 0.70-0.71 (an odd number of
+        # presses a call walked it up a step each call, to the slider's end, where a press
+        # changes nothing and goes unanswered).
+        page.keyboard.press("ArrowRight" if next(_PRESSES) % 2 == 0 else "ArrowLeft")
         out.append(page.evaluate(
             "() => Promise.race([window.__done, new Promise(r => setTimeout(() => r(1e9), "
             f"{1e3 * PRESS_TIMEOUT_S:.0f}))])") / 1e3)
+        if out[-1] >= PRESS_TIMEOUT_S:
+            UNANSWERED.append({"at_epoch_s": time.time(), "before": before,
+                               "after": page.evaluate(PRESS_STATE_JS)})
+            handle.focus()
         page.wait_for_timeout(150)
     return out
 
@@ -264,6 +294,8 @@ def main(argv=None) -> int:
     parser.add_argument("--balanced", action="store_true",
                         help="two `vibring serve` processes behind nginx with the shipped "
                         "recipe (docs/deploy/nginx.conf): one per core")
+    parser.add_argument("--only-balanced", action="store_true",
+                        help="only the two processes behind nginx (not one process before)")
     parser.add_argument("--compare", metavar="REV",
                         help="the same measurements of git revision REV (a worktree), after")
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
@@ -277,8 +309,9 @@ def main(argv=None) -> int:
             checkouts[f" at {args.compare}"] = (tree, {**os.environ, "PYTHONPATH": str(tree)})
         results = {}
         for suffix, (cwd, env) in checkouts.items():
-            results["one_process" + suffix] = measure(args, serve_args, False, cwd, env)
-            if args.balanced:
+            if not args.only_balanced:
+                results["one_process" + suffix] = measure(args, serve_args, False, cwd, env)
+            if args.balanced or args.only_balanced:
                 results["two_processes_nginx" + suffix] = measure(args, serve_args, True,
                                                                   cwd, env)
     Path(args.output).write_text(json.dumps(results, indent=2) + "\n")
@@ -309,7 +342,24 @@ def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
     result["sessions_logged_opened"] = text.count("session opened")
     result["sessions_logged_closed"] = text.count("session closed")
     result["collections"] = collections_logged(text, result["load_window_epoch_s"])
+    result["server_warnings"] = warnings_logged(text)
     return result
+
+
+STAMPED = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d")
+
+
+def warnings_logged(text: str, most: int = 200) -> list[str]:
+    """The servers' warnings and errors, each with the traceback logged under it."""
+    out, inside = [], False
+    for line in text.splitlines():
+        if STAMPED.match(line):
+            inside = "WARNING" in line or "ERROR" in line
+        elif "WARNING" in line or "ERROR" in line:
+            inside = True
+        if inside:
+            out.append(line)
+    return out[:most]
 
 
 COLLECTED = re.compile(r"^(\S+ \S+) vibring\.sessions INFO closed sessions collected ?"
@@ -459,6 +509,8 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["updates_answered"] = served
         result["server_cpu_ms_per_update"] = servers_cpu / max(served, 1) * 1e3
         result["page_under_load"] = page_stats(loaded)
+        result["unanswered_presses"] = list(UNANSWERED)
+        UNANSWERED.clear()
         result["crowd_updates"] = stats([seconds for _, seconds in out["updates"]])
         result["crowd_stalled_over_2s"] = out["stalled"]
         result["crowd_joins"] = stats(out["joins"])
