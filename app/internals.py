@@ -462,6 +462,7 @@ def check_all() -> None:
     check_text_descriptions()
     check_open_sessions()
     check_curdoc_stack()
+    check_patch_serializer()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -878,3 +879,112 @@ def _modules_naming(name: str) -> list[str]:
         if name in source:
             out.append(module_name)
     return out
+
+
+# -- 14. Bokeh: a patch refers to the page's models without copying all their refs (``PATCH-DOC``)
+#: Every update a server sends (``patch_doc.create``) first made a set of the document's ~500
+#: synced models and then a ``Ref`` for each (``Serializer.__init__``), to tell which models
+#: the browser already has: ~9 % of a loaded server's time (py-spy, 7 users moving κ), for
+#: updates that name a handful of models. The serializer asks the document instead, for the
+#: models the update names: the same test (in the document, not new since the last sync), the
+#: same refs, the same message.
+def _patch_serializer():
+    from bokeh.core.serialization import Serializer
+    from bokeh.model import Model
+
+    class SyncedRefsSerializer(Serializer):
+        """A :class:`Serializer` whose references are the document's synced models, looked
+        up one at a time (``models``: the document's ``DocumentModelManager``)."""
+
+        def __init__(self, models, **params) -> None:
+            super().__init__(**params)
+            self._models = models
+
+        def _synced(self, obj) -> bool:
+            if not isinstance(obj, Model):
+                return False
+            models = self._models
+            return models._models.get(obj._id) is obj and obj not in models._new_models
+
+        def has_ref(self, obj) -> bool:
+            return id(obj) in self._references or self._synced(obj)
+
+        def get_ref(self, obj):
+            ref = self._references.get(id(obj))
+            if ref is None and self._synced(obj):
+                ref = self._references[id(obj)] = obj.ref
+            return ref
+
+    return SyncedRefsSerializer
+
+
+def install_lean_patch_serializer() -> bool:
+    """Create each ``PATCH-DOC`` with :func:`_patch_serializer`'s serializer; ``False`` where
+    skipped (an untested version)."""
+    if not _enabled("bokeh", "lean patch serializer"):
+        return False
+    from bokeh.document.json import PatchJson
+    from bokeh.protocol.messages.patch_doc import patch_doc
+
+    if getattr(patch_doc.create, "vibring_lean", False):
+        return True
+    original = patch_doc.__dict__["create"].__func__
+    serializer_class = _patch_serializer()
+
+    def create(cls, events, **metadata):
+        header = cls.create_header()
+        if not events:
+            raise ValueError("PATCH-DOC message requires at least one event")
+        docs = {event.document for event in events}
+        if len(docs) != 1:
+            raise ValueError("PATCH-DOC message configured with events for more than one "
+                             "document")
+        [doc] = docs
+        serializer = serializer_class(doc.models)
+        patch_json = PatchJson(events=serializer.encode(events))
+        doc.models.flush_synced(lambda model: not serializer.has_ref(model))
+        msg = cls(header, metadata, patch_json)
+        msg.add_buffers(*serializer.buffers)
+        return msg
+
+    create.vibring_lean = True
+    create.vibring_original = original
+    patch_doc.create = classmethod(create)
+    return True
+
+
+def check_patch_serializer() -> None:
+    """``patch_doc.create`` is still the body above with Bokeh's serializer over the synced
+    references; the serializer still keeps its refs by ``id`` behind ``get_ref``/``has_ref``;
+    the synced references are still the document's models not new since the last sync."""
+    from bokeh.core.serialization import Serializer
+    from bokeh.document.models import DocumentModelManager
+    from bokeh.protocol.messages.patch_doc import patch_doc
+
+    create = patch_doc.__dict__["create"].__func__
+    source = inspect.getsource(getattr(create, "vibring_original", create))
+    for text in ("serializer = Serializer(references=doc.models.synced_references)",
+                 "patch_json = PatchJson(events=serializer.encode(events))",
+                 "doc.models.flush_synced(lambda model: not serializer.has_ref(model))",
+                 "msg = cls(header, metadata, patch_json)",
+                 "msg.add_buffers(*serializer.buffers)"):
+        if text not in source:
+            raise InternalChanged(f"bokeh patch_doc.create no longer has {text!r}")
+    sources = {name: inspect.getsource(getattr(Serializer, name))
+               for name in ("__init__", "has_ref", "get_ref", "add_ref", "encode")}
+    expected = {"__init__": "self._references = {id(obj): obj.ref for obj in references}",
+                "has_ref": "return id(obj) in self._references",
+                "get_ref": "return self._references.get(id(obj))",
+                "add_ref": "self._references[id(obj)] = ref",
+                "encode": "ref = self.get_ref(obj)"}
+    for name, text in expected.items():
+        if text not in sources[name]:
+            raise InternalChanged(f"bokeh Serializer.{name} no longer has {text!r}")
+    synced = inspect.getsource(DocumentModelManager.synced_references.fget)
+    if "self._models.values() if model not in self._new_models" not in synced:
+        raise InternalChanged("bokeh's synced references are no longer the document's models "
+                              "not new since the last sync")
+    from bokeh.model import Model
+
+    if "return Ref(id=self._id)" not in inspect.getsource(Model.ref.fget):
+        raise InternalChanged("bokeh Model.ref is no longer Ref(id=self._id)")

@@ -1,5 +1,6 @@
 """Which knob matters: how far peak FT moves when each slider input moves by ± its tolerance
-(a tornado chart, largest first), from one batched :func:`vibring_core.sample` call.
+(a tornado chart, largest first), from one batched call
+(:func:`vibring_core.design_space.sample_peak_ft`: peak FT only).
 
 Each input is moved alone, the ring re-tuned to it (as moving its slider does); the
 tolerance is the spread set in the Tolerances group where there is one, else
@@ -16,7 +17,8 @@ from bokeh.models import ColumnDataSource, FactorRange, HoverTool, Span
 from bokeh.plotting import figure
 from bokeh.transform import dodge
 
-from vibring_core import Design, sample
+from vibring_core import Design
+from vibring_core.design_space import sample_peak_ft
 
 from app import theme
 from app.figures import lean_all
@@ -66,7 +68,7 @@ def sensitivity(design: Design, tolerances: dict | None = None) -> Sensitivity:
         low, high = Design.param[name].bounds
         columns[name][2 * i] = max(nominal[name] - step, low)
         columns[name][2 * i + 1] = min(nominal[name] + step, high)
-    peaks = sample(design, **columns).metrics["peak_ft_db"]
+    peaks = sample_peak_ft(design, **columns)
     base = float(peaks[-1])
     low, high = peaks[0:rows:2] - base, peaks[1:rows:2] - base
     order = np.argsort(-np.maximum(np.abs(low), np.abs(high)), kind="stable")

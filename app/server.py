@@ -122,8 +122,8 @@ def make_server(port: int, address: str = "127.0.0.1",
     # up to it, an over-long link gets the explorer's clean 414 page.
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
     from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
-                               install_lean_property_updates, install_pull_off_thread,
-                               install_session_build_thread)
+                               install_lean_patch_serializer, install_lean_property_updates,
+                               install_pull_off_thread, install_session_build_thread)
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_session_build_thread()  # a join does not hold the thread the updates wait on
@@ -131,6 +131,7 @@ def make_server(port: int, address: str = "127.0.0.1",
     install_pull_off_thread()  # nor does the page's first pull of its document
     install_lean_property_updates()  # an update does not look up the page's stylesheets
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
+    install_lean_patch_serializer()  # nor a ref of every model of the page, each update
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

@@ -403,3 +403,73 @@ def test_a_changed_curdoc_stack_internal_is_caught(monkeypatch):
     monkeypatch.setattr(bokeh_doc_module, "curdoc", curdoc)
     with pytest.raises(internals.InternalChanged, match=r"bokeh.io.doc.curdoc no longer uses"):
         internals.check_curdoc_stack()
+
+
+@pytest.fixture
+def page_document():
+    """The explorer's whole page in a document, as a session's (``vibring serve``)."""
+    from panel.io.state import set_curdoc
+
+    from app.explorer import create_app
+
+    doc = Document()
+    with set_curdoc(doc):
+        template = create_app()
+        template.server_doc(doc)
+    return doc, template.explorer
+
+
+def _patch_both_ways(events):
+    """The ``PATCH-DOC`` of ``events`` made by Bokeh's own ``create`` and by the lean one, from
+    the same document state (each flushes what it sent), as comparable JSON."""
+    import json
+
+    from bokeh.protocol.messages.patch_doc import patch_doc
+
+    doc = events[0].document
+    new = set(doc.models._new_models)
+    lean = patch_doc.__dict__["create"].__func__
+    original = getattr(lean, "vibring_original", lean)
+    out = []
+    for create in (original, lean):
+        doc.models._new_models = set(new)
+        msg = create(patch_doc, events)
+        text = json.dumps(msg.content, sort_keys=True, default=lambda o: "<buffer>")
+        out.append((text, [bytes(b.data) for b in msg.buffers],
+                    set(doc.models._new_models)))
+    return out
+
+
+def test_a_lean_patch_is_bokehs_own_message(page_document):
+    """A κ step and a change that brings new models: the same message, the same models left
+    to sync, whichever serializer made it."""
+    from bokeh.models import Range1d, Title
+
+    internals.install_lean_patch_serializer()
+    doc, explorer = page_document
+    events = []
+    doc.on_change(lambda event: events.append(event))
+    doc.models.flush_synced()  # as once the page has pulled its document
+    explorer.controls.widgets["kappa"].value = 0.75
+    assert len(events) > 3, "the κ step changed the page"
+    bokehs, ours = _patch_both_ways(events)
+    assert ours == bokehs
+    events.clear()
+    figure = explorer.plots.figures["loss"]
+    figure.title = Title(text="new title")
+    figure.x_range = Range1d(1.0, 2.0)
+    bokehs, ours = _patch_both_ways(events)
+    assert ours == bokehs
+    assert '"type": "object"' in ours[0] and '"name": "Title"' in ours[0], "sent in full"
+    assert ours[2] == bokehs[2]
+
+
+def test_a_changed_patch_serializer_internal_is_caught(monkeypatch):
+    from bokeh.core.serialization import Serializer
+
+    def get_ref(self, obj):
+        return self._references.get(getattr(obj, "id", None))
+
+    monkeypatch.setattr(Serializer, "get_ref", get_ref)
+    with pytest.raises(internals.InternalChanged, match=r"Serializer.get_ref no longer"):
+        internals.check_patch_serializer()

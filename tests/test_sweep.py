@@ -14,7 +14,7 @@ from vibring_core import Design, compute_spectra, design_checks, sample, sweep
 from vibring_core.batch import METRICS
 from vibring_core.circuit import circuit_polynomials
 from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
-from vibring_core.design_space import CIRCUIT_METRICS, FREQUENCY_ERROR
+from vibring_core.design_space import CIRCUIT_METRICS, FREQUENCY_ERROR, sample_peak_ft
 
 #: A numerically undamped peak: |FT| = 1e8.
 UNDAMPED_DB = 160.0
@@ -181,6 +181,44 @@ def test_batched_metrics_equal_the_one_design_path(data):
         d = design.copy(**{k: (int(v[i]) if k == "points" else v[i])
                            for k, v in columns.items()})
         _assert_design(sw, i, d)
+
+
+@settings(SETTINGS, deadline=None)
+@given(st.data())
+def test_peak_ft_alone_is_the_samples_peak_ft(data):
+    """The sensitivity chart's peak-FT-only path: random report designs over the whole valid
+    space (band-edge and undamped peaks included) give :func:`sample`'s peak FT
+    to 1e-12 dB (the same computation, without the other metrics)."""
+    case = _draw_case(data, NUMERIC)
+    if case is None:
+        return
+    base, columns, n = case
+    design = Design(**base)
+    note(f"design={design!r} columns={columns!r}")
+    expected = sample(design, **columns).metrics["peak_ft_db"]
+    np.testing.assert_allclose(sample_peak_ft(design, **columns), expected, rtol=0,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("shunt,tuning", [("resonant", "rule"), ("resistive", "optimal")])
+def test_peak_ft_alone_of_other_circuits_is_the_samples(shunt, tuning):
+    design = Design(shunt=shunt, shunt_tuning=tuning, capacitance=1e-6)
+    columns = {"kappa": [0.5, 0.7, 0.9]}
+    np.testing.assert_allclose(sample_peak_ft(design, **columns),
+                               sample(design, **columns).metrics["peak_ft_db"], rtol=1e-12)
+
+
+@pytest.mark.parametrize("columns,message", [
+    ({}, r"sample needs at least one column"),
+    ({"kappa": [0.5, 0.7], "alpha": [0.3]}, r"equal lengths; got kappa: 2, alpha: 1"),
+    ({"kappa": [0.5, 1.5]}, r"kappa"),
+    ({"f_min": [10.0, 20000.0]}, r"f_min must be less than f_max"),
+])
+def test_peak_ft_alone_refuses_what_sample_refuses(columns, message):
+    with pytest.raises(ValueError, match=message):
+        sample(Design(), **columns)
+    with pytest.raises(ValueError, match=message):
+        sample_peak_ft(Design(), **columns)
 
 
 #: The circuits of the batched circuit path (all but the report's, without optimal tuning).

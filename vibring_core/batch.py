@@ -210,6 +210,62 @@ def batch_ring(values: dict):
     return n, arr, t
 
 
+def _ft_terms(values: dict):
+    """``(n, arrays, ring, ft)`` of :func:`batch_ring`, with ``ft`` the force
+    transmissibility's rational form for every design (eq 4 with the ring of Table 10 steps
+    2-5, in ``u = 2π·f·R·C``): its numerator terms ``p``, ``q``, denominator coefficients
+    ``den``, the scale ``u/f = 2π·R·C`` [s], the band [Hz] and the coarse samples the peak
+    search starts from."""
+    from types import SimpleNamespace
+
+    n, arr, t = batch_ring(values)
+    kappa = np.broadcast_to(t.kappa, (n,))
+    rc = np.broadcast_to(t.rc, (n,))
+    a = 1.0 - kappa**2
+    gk = np.broadcast_to(t.g * t.k_sc, (n,))
+    kc = np.broadcast_to(t.k_cage, (n,))
+    kb = np.broadcast_to(t.k_b_complex, (n,))
+    m = np.broadcast_to(t.m_s / rc**2, (n,))
+    p, q = kc + gk, a * kc + gk
+    den = [kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)]
+    scale = TWO_PI * rc
+    f_min, f_max = arr["f_min"], arr["f_max"]
+    coarse = coarse_samples(den, scale, f_min, f_max)
+    ft = SimpleNamespace(kappa=kappa, rc=rc, gk=gk, kc=kc, kb=kb, kb2=np.abs(kb) ** 2, p=p,
+                         q=q, den=den, scale=scale, f_min=f_min, f_max=f_max, coarse=coarse)
+    return n, arr, t, ft
+
+
+def _ft_peak(ft) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Peak FT of :func:`_ft_terms`' designs: frequency [Hz], |FT| [-], settled."""
+    zeros = np.zeros(ft.p.shape[0])
+    f, v2, ok = _maxima([ft.p * ft.p, zeros, ft.q * ft.q], ft.den, ft.scale, ft.f_min,
+                        ft.f_max, ft.coarse)
+    return f, np.sqrt(ft.kb2 * v2), ok
+
+
+def batch_peak_ft(values: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Peak force transmissibility of many report designs (a resistor at R_L^max), and
+    nothing else: :func:`batch_summary`'s ``peak_ft_db`` at a third of its cost (the
+    sensitivity chart's ± tolerance rows).
+
+    Parameters
+    ----------
+    values : dict
+        As for :func:`batch_summary`.
+
+    Returns
+    -------
+    peak_db, frequency, settled : ndarray
+        Peak FT [dB], its frequency [Hz], and False where the one-design path must decide
+        (as :func:`batch_summary`'s ``settled`` for this peak).
+    """
+    _, _, _, ft = _ft_terms(values)
+    f, v, ok = _ft_peak(ft)
+    with np.errstate(divide="ignore"):
+        return decibels(v), f, ok
+
+
 def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
     """Summary numbers of many report designs (a resistor at R_L^max), vectorised.
 
@@ -225,25 +281,13 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
         :data:`METRICS` plus the inputs the checks need; ``settled`` is False where the
         one-design path must decide.
     """
-    n, arr, t = batch_ring(values)
-    kappa = np.broadcast_to(t.kappa, (n,))
-    rc = np.broadcast_to(t.rc, (n,))
-    a = 1.0 - kappa**2
-    gk = np.broadcast_to(t.g * t.k_sc, (n,))
-    kc = np.broadcast_to(t.k_cage, (n,))
-    kb = np.broadcast_to(t.k_b_complex, (n,))
-    m = np.broadcast_to(t.m_s / rc**2, (n,))
-    p, q = kc + gk, a * kc + gk
-    den = [kb * p, 1j * kb * q, -m * (kb + p), -1j * m * (a * kb + q)]
-    scale = TWO_PI * rc
-    f_min, f_max = arr["f_min"], arr["f_max"]
+    n, arr, t, ft = _ft_terms(values)
+    kappa, rc, gk, kc, kb2 = ft.kappa, ft.rc, ft.gk, ft.kc, ft.kb2
+    den, scale, f_min, f_max, coarse = ft.den, ft.scale, ft.f_min, ft.f_max, ft.coarse
     f_in = arr["f_in"]
     tan_phi = np.broadcast_to(t.tan_phi, (n,))
-    kb2 = np.abs(kb) ** 2
     zeros = np.zeros(n)
-    coarse = coarse_samples(den, scale, f_min, f_max)
-    f_ft, v_ft2, ok_ft = _maxima([p * p, zeros, q * q], den, scale, f_min, f_max, coarse)
-    v_ft = np.sqrt(kb2 * v_ft2)
+    f_ft, v_ft, ok_ft = _ft_peak(ft)
     g, k_sc = np.broadcast_to(t.g, (n,)), np.broadcast_to(t.k_sc, (n,))
     power_factor = 0.5 * kappa**2 * (f_in * tan_phi) ** 2 * kb2 * g * g * k_sc / rc
     f_pw, v_pw, ok_pw = _maxima([zeros, zeros, np.ones(n)], den, scale, f_min, f_max, coarse)

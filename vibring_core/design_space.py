@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .batch import METRICS, batch_summary
+from .batch import METRICS, batch_peak_ft, batch_summary
 from .batch_circuits import BATCHED_TUNINGS, SUB_CHUNK, batch_circuit_summary
 from .checks import STATUS_CODES, VERDICT_CODES, batch_statuses, batch_verdict, design_checks
 from .design import Design, is_choice
@@ -181,6 +181,14 @@ def sweep(design: Design, progress=None, scheduler: str | None = None, **axes) -
 def sample(design: Design, progress=None, scheduler: str | None = None, **columns) -> Sweep:
     """Designs given as paired columns of equal length (Monte Carlo rows, an optimiser's
     population), the other inputs from ``design``."""
+    arrays = _columns(design, columns)
+    metrics, batched = _evaluate(design, arrays, progress, scheduler)
+    return Sweep(arrays, metrics, design.inputs(), True, batched)
+
+
+def _columns(design: Design, columns: dict) -> dict:
+    """:func:`sample`'s columns validated: each input's values in its range, all of one
+    length, at least one."""
     cls = type(design)
     arrays = {name: _axis(cls, name, values) for name, values in columns.items()}
     if not arrays:
@@ -189,8 +197,24 @@ def sample(design: Design, progress=None, scheduler: str | None = None, **column
     if len(set(sizes.values())) != 1:
         raise ValueError(f"sample columns must have equal lengths; got "
                          f"{', '.join(f'{k}: {v}' for k, v in sizes.items())}")
-    metrics, batched = _evaluate(design, arrays, progress, scheduler)
-    return Sweep(arrays, metrics, design.inputs(), True, batched)
+    return arrays
+
+
+def sample_peak_ft(design: Design, **columns) -> np.ndarray:
+    """Peak FT [dB] of the designs given as paired columns (as :func:`sample`), and nothing
+    else: for the report circuit (a resistor, ``shunt_tuning="rule"``) on the batched path at
+    a third of :func:`sample`'s cost (:func:`~vibring_core.batch.batch_peak_ft`), the peaks it
+    cannot settle on the one-design path; for the other circuits, :func:`sample`'s."""
+    base = design.inputs()
+    if not (base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"):
+        return sample(design, **columns).metrics["peak_ft_db"]
+    arrays = _columns(design, columns)
+    _check_combinations(design, base, arrays, next(iter(arrays.values())).size)
+    peak_db, _, settled = batch_peak_ft({**base, **arrays})
+    for i in np.flatnonzero(~settled):
+        d = design.copy(**{k: _native(design, k, v[i]) for k, v in arrays.items()})
+        peak_db[i] = compute_spectra(d).summary.peak_ft_db
+    return peak_db
 
 
 def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> None:
