@@ -4,7 +4,8 @@ measured, a crowd of Bokeh protocol clients moving κ, and a user joining and le
 ``--balanced``, the same again against two processes behind nginx (``docs/deploy/nginx.conf``,
 one process per core), side by side in the one run.
 
-    python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced] [--output ...room.json]
+    python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced | --only-balanced]
+                               [--compare REV] [--output ...room.json]
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
 websocket protocol as a browser, without drawing), each in a process of its own: each moves
