@@ -463,6 +463,7 @@ def check_all() -> None:
     check_open_sessions()
     check_curdoc_stack()
     check_patch_serializer()
+    check_busy_count()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -926,7 +927,9 @@ def install_lean_patch_serializer() -> bool:
     from bokeh.document.json import PatchJson
     from bokeh.protocol.messages.patch_doc import patch_doc
 
-    if getattr(patch_doc.create, "vibring_lean", False):
+    # Installed once per process: the class is marked, not the method (a test may wrap the
+    # method meanwhile to watch what is sent, and a server started later keeps its wrapper).
+    if patch_doc.__dict__.get("vibring_lean_create") is not None:
         return True
     original = patch_doc.__dict__["create"].__func__
     serializer_class = _patch_serializer()
@@ -947,9 +950,9 @@ def install_lean_patch_serializer() -> bool:
         msg.add_buffers(*serializer.buffers)
         return msg
 
-    create.vibring_lean = True
     create.vibring_original = original
     patch_doc.create = classmethod(create)
+    patch_doc.vibring_lean_create = create
     return True
 
 
@@ -988,3 +991,41 @@ def check_patch_serializer() -> None:
 
     if "return Ref(id=self._id)" not in inspect.getsource(Model.ref.fget):
         raise InternalChanged("bokeh Model.ref is no longer Ref(id=self._id)")
+
+
+# -- 15. Panel: no process-wide "busy" count for every browser change (``_busy__ignore``) ----
+#: Panel counts each browser change in a process-wide busy list (``state._add_busy_event`` /
+#: ``_remove_busy_event``: the list copied and filtered, every ``state`` parameter made
+#: writable and back, twice each, and the ``busy`` watchers run) for its busy indicator. The
+#: explorer's page has none (``busy_indicator=None``; its jobs say they are working by
+#: themselves), and one process-wide flag cannot say which page is busy anyway: ~4 % of a
+#: loaded server's time (py-spy). No change is counted busy instead.
+class _EveryEvent(list):
+    """``_busy__ignore`` that holds every event name."""
+
+    def __contains__(self, name) -> bool:
+        return True
+
+
+def install_no_busy_count() -> bool:
+    """Stop Panel counting browser changes as "busy"; ``False`` where skipped (an untested
+    version)."""
+    if not _enabled("panel", "no busy count"):
+        return False
+    if not isinstance(Syncable.__dict__.get("_busy__ignore"), _EveryEvent):
+        Syncable._busy__ignore = _EveryEvent()
+    return True
+
+
+def check_busy_count() -> None:
+    """``Syncable._process_events`` still counts an event busy only if it is not in
+    ``_busy__ignore``, and Panel's busy flag still has no other reader than its indicators."""
+    source = inspect.getsource(Syncable._process_events)
+    if ("if any(e for e in events if e not in self._busy__ignore):" not in source
+            or "state._add_busy_event(busy_event_id)" not in source):
+        raise InternalChanged("panel Syncable._process_events no longer skips the events in "
+                              "_busy__ignore")
+    from panel.io.state import _state
+
+    if "indicator.value = self.busy" not in inspect.getsource(_state._update_busy):
+        raise InternalChanged("panel state._update_busy no longer only sets the indicators")

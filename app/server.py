@@ -123,7 +123,8 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
     from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
                                install_lean_patch_serializer, install_lean_property_updates,
-                               install_pull_off_thread, install_session_build_thread)
+                               install_no_busy_count, install_pull_off_thread,
+                               install_session_build_thread)
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_session_build_thread()  # a join does not hold the thread the updates wait on
@@ -132,6 +133,7 @@ def make_server(port: int, address: str = "127.0.0.1",
     install_lean_property_updates()  # an update does not look up the page's stylesheets
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
     install_lean_patch_serializer()  # nor a ref of every model of the page, each update
+    install_no_busy_count()  # nor Panel a process-wide "busy" count of every browser change
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

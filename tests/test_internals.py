@@ -473,3 +473,39 @@ def test_a_changed_patch_serializer_internal_is_caught(monkeypatch):
     monkeypatch.setattr(Serializer, "get_ref", get_ref)
     with pytest.raises(internals.InternalChanged, match=r"Serializer.get_ref no longer"):
         internals.check_patch_serializer()
+
+
+def _busy_events_of_a_change(monkeypatch) -> list:
+    """The busy events Panel records while a slider processes a browser change."""
+    from panel.io.state import state
+
+    seen = []
+    monkeypatch.setattr(type(state), "_add_busy_event", lambda self, event_id: seen.append(
+        event_id))
+    slider = pn.widgets.FloatSlider(start=0.0, end=1.0, value=0.2)
+    slider._process_events({"value": 0.4})
+    assert slider.value == 0.4, "the change was processed"
+    return seen
+
+
+def test_a_browser_change_is_not_counted_busy(monkeypatch):
+    internals.install_no_busy_count()
+    assert _busy_events_of_a_change(monkeypatch) == []
+
+
+def test_without_the_fix_panel_counts_every_change_busy(monkeypatch):
+    from panel.reactive import Syncable
+
+    monkeypatch.setattr(Syncable, "_busy__ignore", [])
+    assert len(_busy_events_of_a_change(monkeypatch)) == 1
+
+
+def test_a_changed_busy_count_internal_is_caught(monkeypatch):
+    from panel.reactive import Syncable
+
+    def process_events(self, events):
+        self.param.update(**events)
+
+    monkeypatch.setattr(Syncable, "_process_events", process_events)
+    with pytest.raises(internals.InternalChanged, match=r"_busy__ignore"):
+        internals.check_busy_count()
