@@ -23,6 +23,7 @@ from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
 
 from app import theme
+from app.cards import lazy_card
 from app.internals import (Choice, TextBox, answer_in_one_message, respond_immediately,
                            tooltip, widen_value_box)
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
@@ -147,7 +148,9 @@ def help_icon(p: param.Parameter):
 #: column gave it (top, right, bottom, left), so the page keeps its look without one.
 CARD_CHILD_MARGIN = (12, 14, 12, 18)
 
-#: Groups whose card starts collapsed (the ratings the checks use: rarely changed).
+#: Groups whose card starts collapsed (the ratings the checks use: rarely changed); their
+#: controls are sent to the browser only once the card is first opened
+#: (:func:`app.cards.lazy_card`: ~16 fewer models to build, send and draw on every join).
 COLLAPSED = {LIMITS}
 
 
@@ -196,9 +199,12 @@ class Controls(pn.viewable.Viewer):
         self.cards = []
         self._card_of: dict[str, pn.Card] = {}
         for title, names in type(design).groups().items():
-            card = pn.Card(*[self.rows[n] for n in names], title=title,
-                           collapsible=title in COLLAPSED, collapsed=title in COLLAPSED,
-                           sizing_mode="stretch_width", margin=(4, 2))
+            rows = [self.rows[n] for n in names]
+            if title in COLLAPSED:  # its controls reach the browser once it is opened
+                card = lazy_card(title, rows)
+            else:
+                card = pn.Card(*rows, title=title, collapsible=False,
+                               sizing_mode="stretch_width", margin=(4, 2))
             self.cards.append(card)
             self._card_of.update(dict.fromkeys(names, card))
         self.show_applicable(design)
@@ -221,13 +227,17 @@ class Controls(pn.viewable.Viewer):
         if pane is None:  # never had a message: nothing to show or hide
             return
         visible = bool(self._shown_errors.get(name)) and self.rows[name].visible
-        card = self._card_of[name]
+        card = self.card_of(name)
+        if visible and card.collapsed:  # a message is seen: a collapsed card opens (ratings;
+            card.collapsed = False  # its controls are filled in as it opens)
         if visible and not any(o is pane for o in card.objects):  # its first message
             card.insert(card.objects.index(self.rows[name]) + 1, pane)
-        if visible and card.collapsed:  # a message is seen: a collapsed card opens (ratings)
-            card.collapsed = False
         if pane.visible != visible:
             pane.visible = visible
+
+    def card_of(self, name: str) -> pn.Card:
+        """The card that holds the control of ``name``."""
+        return self._card_of[name]
 
     def _with_help(self, name):
         w = self.widgets[name]

@@ -415,12 +415,14 @@ def test_a_message_in_a_collapsed_card_opens_it(via):
 
     name = Design.groups()[LIMITS][0]
     e = Explorer(query={name: "0"} if via == "link" else None)
-    card = next(c for c in e.controls.cards if e.controls.rows[name] in c.objects)
+    card = e.controls.card_of(name)
     assert card.collapsible
     if via == "control":
-        assert card.collapsed
+        assert card.collapsed and not card.objects, "its controls not sent until it opens"
         e.controls.widgets[name].value = "0"
     assert not card.collapsed
+    at = card.objects.index(e.controls.rows[name])
+    assert card.objects[at + 1] is e.controls.errors[name], "the message under its control"
     assert e.controls.errors[name].visible and name in e.controls.errors[name].object
     # A good value (the rejected one was replaced by the kept one, so another): the message
     # goes, the card stays as it is.
@@ -447,11 +449,14 @@ def test_the_page_sends_no_model_it_does_not_use():
     from bokeh.document import Document
     from bokeh.models import GlyphRenderer, Tooltip
 
-    from app.controls import description
+    from app.controls import COLLAPSED, description
 
     doc = Document()
     pn.Column(Explorer()).server_doc(doc)
-    texts = {description(p) for p in Design.input_parameters().values()}
+    # (the collapsed ratings card's controls join the page once it is opened)
+    texts = {description(p) for p in Design.input_parameters().values()
+             if p.spec.group not in COLLAPSED}
+    assert 0 < len(texts) < len(Design.input_parameters())
     tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
     assert len(tooltips) == len(texts)
     assert {t.content for t in tooltips} == texts  # plain strings, one per control
