@@ -248,6 +248,25 @@ def test_a_rejected_value_message_goes_with_the_next_accepted_edit(page, explore
     message.wait_for(state="detached", timeout=10_000)
 
 
+def test_the_ratings_card_sends_its_boxes_when_opened_and_they_answer(page, explorer_url):
+    """The collapsed ratings card's boxes reach the page only once it is opened; then a
+    typed value is checked like any other (its message under its box, the design kept)."""
+    from app.controls import label as control_label
+    from vibring_core.design import LIMITS
+
+    _open(page, explorer_url)
+    name = Design.groups()[LIMITS][0]
+    box = page.get_by_label(control_label(Design.param[name]), exact=True)
+    assert box.count() == 0, "not on the page before the card is opened"
+    page.get_by_text(LIMITS, exact=True).click()
+    box.wait_for(timeout=10_000)
+    peak = _peak_text(page)
+    _text_box(page, name, "-5")
+    page.get_by_text(f"{name} must be in").wait_for(timeout=10_000)
+    assert _peak_text(page) == peak
+    assert page.console_errors == []
+
+
 def test_the_verdict_says_when_a_ring_makes_things_worse(page, explorer_url):
     _open(page, explorer_url, {"kappa": "0.03"})
     assert page.locator("#verdict").inner_text() == "Verdict: not sound"
