@@ -310,21 +310,26 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
         internals.check_text_descriptions()
 
 
-def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it():
+def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypatch):
     """Internals 12: a threaded server stopped with a session still open (a plain GET's,
     unused) has it counted closed, so the next server of the run starts from the true count
-    (the collections and the spare go by it)."""
+    (the collections and the spare go by it). The count is the process's: a page of another
+    test's server may close meanwhile, so this server's own session is followed by its id."""
     import urllib.request
 
-    from app import sessions
-    from app.headless import served_explorer
+    from app import headless, sessions
 
+    forgotten = []
+    forget = headless.forget_sessions
+    monkeypatch.setattr(headless, "forget_sessions",
+                        lambda ids: (forgotten.extend(ids), forget(ids)))
     before = sessions.open_sessions()
-    with served_explorer() as url:
+    with headless.served_explorer() as url:
         with urllib.request.urlopen(url + "/", timeout=60) as r:
             assert r.status == 200
-        assert sessions.open_sessions() == before + 1
-    assert sessions.open_sessions() == before
+    assert len(forgotten) == 1, "the GET's session was still open when the server stopped"
+    assert sessions.was_closed(forgotten[0])
+    assert sessions.open_sessions() <= before
 
 
 def test_a_changed_server_registry_is_caught(monkeypatch):
