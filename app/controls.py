@@ -150,7 +150,7 @@ CARD_CHILD_MARGIN = (12, 14, 12, 18)
 
 #: Groups whose card starts collapsed (the ratings the checks use: rarely changed); their
 #: controls are sent to the browser only once the card is first opened
-#: (:func:`app.cards.lazy_card`: ~16 fewer models to build, send and draw on every join).
+#: (:func:`app.cards.lazy_card`: 12 fewer models to build, send and draw on every join).
 COLLAPSED = {LIMITS}
 
 

@@ -168,7 +168,9 @@ def _draw_case(data, numeric, fixed=None, required=()):
 @given(st.data())
 def test_batched_metrics_equal_the_one_design_path(data):
     """Random designs over the whole valid space (band-edge and undamped peaks included):
-    every metric to 1e-9, every status and the verdict equal."""
+    every metric to 1e-9, every status and the verdict equal; and the sensitivity chart's
+    peak-FT-only path gives the sample's peak FT to 1e-12 dB (the same computation,
+    without the other metrics)."""
     case = _draw_case(data, NUMERIC)
     if case is None:
         return
@@ -177,27 +179,12 @@ def test_batched_metrics_equal_the_one_design_path(data):
     note(f"design={design!r} columns={columns!r}")
     sw = sample(design, **columns)
     assert sw.evaluated_in_batch == n
+    np.testing.assert_allclose(sample_peak_ft(design, **columns), sw.metrics["peak_ft_db"],
+                               rtol=0, atol=1e-12)
     for i in range(n):
         d = design.copy(**{k: (int(v[i]) if k == "points" else v[i])
                            for k, v in columns.items()})
         _assert_design(sw, i, d)
-
-
-@settings(SETTINGS, deadline=None)
-@given(st.data())
-def test_peak_ft_alone_is_the_samples_peak_ft(data):
-    """The sensitivity chart's peak-FT-only path: random report designs over the whole valid
-    space (band-edge and undamped peaks included) give :func:`sample`'s peak FT
-    to 1e-12 dB (the same computation, without the other metrics)."""
-    case = _draw_case(data, NUMERIC)
-    if case is None:
-        return
-    base, columns, n = case
-    design = Design(**base)
-    note(f"design={design!r} columns={columns!r}")
-    expected = sample(design, **columns).metrics["peak_ft_db"]
-    np.testing.assert_allclose(sample_peak_ft(design, **columns), expected, rtol=0,
-                               atol=1e-12)
 
 
 @pytest.mark.parametrize("shunt,tuning", [("resonant", "rule"), ("resistive", "optimal")])

@@ -15,6 +15,8 @@ negative capacitance, optimal or manual tuning) run design by design through the
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from . import cage, driveline, stack
@@ -216,8 +218,6 @@ def _ft_terms(values: dict):
     2-5, in ``u = 2π·f·R·C``): its numerator terms ``p``, ``q``, denominator coefficients
     ``den``, the scale ``u/f = 2π·R·C`` [s], the band [Hz] and the coarse samples the peak
     search starts from."""
-    from types import SimpleNamespace
-
     n, arr, t = batch_ring(values)
     kappa = np.broadcast_to(t.kappa, (n,))
     rc = np.broadcast_to(t.rc, (n,))
@@ -246,8 +246,8 @@ def _ft_peak(ft) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def batch_peak_ft(values: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Peak force transmissibility of many report designs (a resistor at R_L^max), and
-    nothing else: :func:`batch_summary`'s ``peak_ft_db`` at a third of its cost (the
-    sensitivity chart's ± tolerance rows).
+    nothing else: :func:`batch_summary`'s ``peak_ft_db`` without the other metrics (the
+    sensitivity chart's ± tolerance rows, 3.5 → 1.1 ms a chart with the checks skipped too).
 
     Parameters
     ----------

@@ -202,9 +202,10 @@ def _columns(design: Design, columns: dict) -> dict:
 
 def sample_peak_ft(design: Design, **columns) -> np.ndarray:
     """Peak FT [dB] of the designs given as paired columns (as :func:`sample`), and nothing
-    else: for the report circuit (a resistor, ``shunt_tuning="rule"``) on the batched path at
-    a third of :func:`sample`'s cost (:func:`~vibring_core.batch.batch_peak_ft`), the peaks it
-    cannot settle on the one-design path; for the other circuits, :func:`sample`'s."""
+    else: for the report circuit (a resistor, ``shunt_tuning="rule"``) on the batched path
+    (:func:`~vibring_core.batch.batch_peak_ft`; no other metric, no checks: the sensitivity
+    chart's 19 designs 3.5 → 1.1 ms), the peaks it cannot settle on the one-design path; for
+    the other circuits, :func:`sample`'s."""
     base = design.inputs()
     if not (base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"):
         return sample(design, **columns).metrics["peak_ft_db"]
