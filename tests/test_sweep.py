@@ -195,6 +195,19 @@ def test_peak_ft_alone_of_other_circuits_is_the_samples(shunt, tuning):
                                sample(design, **columns).metrics["peak_ft_db"], rtol=1e-12)
 
 
+def test_peak_ft_alone_in_chunks_is_the_same(monkeypatch):
+    """Many designs go through in :func:`sample`'s chunks (bounded memory), with the same
+    peaks as in one piece."""
+    from vibring_core import design_space
+
+    columns = {"kappa": np.linspace(0.3, 0.95, 7), "alpha": np.linspace(0.1, 0.4, 7)}
+    whole = sample_peak_ft(Design(), **columns)
+    monkeypatch.setattr(design_space, "CHUNK", 3)
+    np.testing.assert_array_equal(sample_peak_ft(Design(), **columns), whole)
+    np.testing.assert_allclose(whole, sample(Design(), **columns).metrics["peak_ft_db"],
+                               rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("columns,message", [
     ({}, r"sample needs at least one column"),
     ({"kappa": [0.5, 0.7], "alpha": [0.3]}, r"equal lengths; got kappa: 2, alpha: 1"),

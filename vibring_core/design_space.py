@@ -207,15 +207,25 @@ def sample_peak_ft(design: Design, **columns) -> np.ndarray:
     chart's 19 designs 3.5 → 1.1 ms), the peaks it cannot settle on the one-design path; for
     the other circuits, :func:`sample`'s."""
     base = design.inputs()
-    if not (base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"):
+    if not _is_report_circuit(base):
         return sample(design, **columns).metrics["peak_ft_db"]
     arrays = _columns(design, columns)
-    _check_combinations(design, base, arrays, next(iter(arrays.values())).size)
-    peak_db, _, settled = batch_peak_ft({**base, **arrays})
-    for i in np.flatnonzero(~settled):
-        d = design.copy(**{k: _native(design, k, v[i]) for k, v in arrays.items()})
-        peak_db[i] = compute_spectra(d).summary.peak_ft_db
+    n = next(iter(arrays.values())).size
+    _check_combinations(design, base, arrays, n)
+    peak_db = np.empty(n)
+    for start in range(0, n, CHUNK):  # in :func:`sample`'s chunks (bounded memory)
+        part = {k: v[start:start + CHUNK] for k, v in arrays.items()}
+        peak_db[start:start + CHUNK], _, settled = batch_peak_ft({**base, **part})
+        for i in start + np.flatnonzero(~settled):
+            d = design.copy(**{k: _native(design, k, v[i]) for k, v in arrays.items()})
+            peak_db[i] = compute_spectra(d).summary.peak_ft_db
     return peak_db
+
+
+def _is_report_circuit(base: dict) -> bool:
+    """Whether the inputs ``base`` are the report's circuit (a resistor at R_L^max), the one
+    :func:`~vibring_core.batch.batch_summary` computes."""
+    return base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"
 
 
 def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> None:
@@ -293,7 +303,7 @@ def evaluate_chunk(design_class, base: dict, part: dict) -> tuple[dict, int]:
     metrics and how many went through the batched path. Runs here or on a dask worker."""
     design = design_class(**base)
     n = next(iter(part.values())).size
-    report = base["shunt"] == "resistive" and base["shunt_tuning"] == "rule"
+    report = _is_report_circuit(base)
     if not report and base["shunt_tuning"] not in BATCHED_TUNINGS:
         return _one_by_one(design, part, n), 0
     if report:
