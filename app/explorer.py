@@ -432,8 +432,9 @@ def create_app() -> pn.template.BaseTemplate:
     internals.install_accessibility(
         pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
-    served = pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
-    explorer = (served and spare.take(query)) or build_explorer(query)
+    doc = pn.state.curdoc
+    served = doc is not None and doc.session_context is not None
+    explorer = build_explorer(query)
 
     def release() -> None:  # the session has closed
         explorer.release()
@@ -452,7 +453,8 @@ def create_app() -> pn.template.BaseTemplate:
     template.explorer = explorer  # for tests and snapshots
     _build_frozen(template)
     if served:  # once this page is up, the next one with its link is built ahead
-        pn.state.onload(lambda: spare.prepare(query, build_explorer, sessions.open_sessions))
+        pn.state.onload(lambda: spare.prepare(query, spare.page_builder(doc.session_context),
+                                              sessions.open_sessions))
     return template
 
 

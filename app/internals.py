@@ -14,11 +14,14 @@ relies on something the libraries do not promise. Each has:
 
 from __future__ import annotations
 
+import contextvars
 import functools
 import html
 import inspect
+import itertools
 import logging
 import threading
+import weakref
 
 import bokeh
 import panel as pn
@@ -464,6 +467,7 @@ def check_all() -> None:
     check_curdoc_stack()
     check_patch_serializer()
     check_busy_count()
+    check_pages_built_ahead()
 
 
 # -- 7. Panel/Bokeh: a session's document built off the server's thread (``create_session_if_needed``)
@@ -500,7 +504,10 @@ def install_session_build_thread() -> bool:
     async def on_session_created(self, session_context):
         await created(self, session_context)
         doc = session_context._document
-        await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
+        if is_built_ahead(doc):  # a page built ahead (16): it is this session's now
+            _adopt(self, doc, session_context)
+        else:
+            await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
         built.add(doc)
         if doc in panel_state._thread_id_:  # Panel claimed it for the builder: now the
             panel_state._thread_id_[doc] = threading.get_ident()  # server thread's
@@ -514,6 +521,7 @@ def install_session_build_thread() -> bool:
     Application.on_session_created = on_session_created
     Application.initialize_document = initialize_document
     Application.vibring_threaded_build = True
+    Application.vibring_initialize = initialize
     Application.vibring_build_pool = pool
     return True
 
@@ -531,7 +539,8 @@ def check_session_build() -> None:
     ``initialize_document`` on the same document, and the session context keeps it."""
     from bokeh.server.contexts import ApplicationContext, BokehSessionContext
 
-    source = inspect.getsource(ApplicationContext.create_session_if_needed)
+    create = ApplicationContext.create_session_if_needed
+    source = inspect.getsource(getattr(create, "vibring_original", create))  # (16 wraps it)
     hook = source.find("await self._application.on_session_created(session_context)")
     build = source.find("self._application.initialize_document(doc)")
     if not 0 <= hook < build:
@@ -1029,3 +1038,174 @@ def check_busy_count() -> None:
 
     if "indicator.value = self.busy" not in inspect.getsource(_state._update_busy):
         raise InternalChanged("panel state._update_busy no longer only sets the indicators")
+
+
+# -- 16. Bokeh/Panel: a new session handed a page built ahead (``create_session_if_needed``) ---
+#: Building a page's Bokeh models (~480, ~1 s here, more under load) was the larger part of a
+#: join even with its explorer built ahead (:mod:`app.spare`). The whole page can be built
+#: ahead instead: into a document of its own, with a stand-in session context whose request
+#: is a copy of the last page's with the same link (its path and query; no cookies or
+#: headers). ``create_session_if_needed`` makes each new session's document with
+#: ``Document()``, the first thing it does: for a new session whose query has a page built
+#: ahead, that call returns the page's document, so every reference Panel keeps to it stays
+#: true. The session context Bokeh then makes is the real one; what Panel read from the
+#: stand-in's request (the location and the URL prefix) is read again from the real request
+#: (:func:`_adopt`), and the build hook (7) skips the build.
+_BUILT_AHEAD: contextvars.ContextVar = contextvars.ContextVar("vibring_built_ahead",
+                                                              default=None)
+_spare_ids = itertools.count(1)
+
+
+def install_pages_built_ahead(take) -> bool:
+    """Hand a new session the document ``take(arguments)`` returns for its request's query
+    arguments (name → list of bytes, as ``pn.state.session_args``), if any; ``False`` where
+    skipped (an untested version, or without the session build thread, 7)."""
+    if not (_enabled("bokeh", "pages built ahead") and _enabled("panel", "pages built ahead")):
+        return False
+    from bokeh.document import Document
+    from bokeh.server import contexts
+    from bokeh.util.token import get_token_payload
+
+    if build_pool() is None:
+        return False
+    ApplicationContext = contexts.ApplicationContext
+    create = getattr(ApplicationContext.create_session_if_needed, "vibring_original", None)
+    create = create or ApplicationContext.create_session_if_needed
+
+    def new_document():
+        doc = _BUILT_AHEAD.get()
+        if doc is None:
+            return Document()
+        _BUILT_AHEAD.set(None)
+        return doc
+
+    async def create_session_if_needed(self, session_id, request=None, token=None):
+        doc = None
+        if (request is not None and session_id and session_id not in self._sessions
+                and session_id not in self._pending_sessions):
+            payload = get_token_payload(token) if token else {}
+            arguments = contexts._RequestProxy(request, arguments=payload.get("arguments"),
+                                               cookies={}, headers={}).arguments
+            doc = take(arguments)
+        if doc is None:
+            return await create(self, session_id, request, token)
+        reset = _BUILT_AHEAD.set(doc)
+        try:
+            return await create(self, session_id, request, token)
+        finally:
+            unused = _BUILT_AHEAD.get() is doc  # not taken (cannot happen; checked): dropped
+            _BUILT_AHEAD.reset(reset)
+            if unused:
+                discard_built_ahead(doc)
+
+    create_session_if_needed.vibring_original = create
+    ApplicationContext.create_session_if_needed = create_session_if_needed
+    contexts.Document = new_document
+    return True
+
+
+def build_ahead(session_context):
+    """A page built now, as ``session_context``'s application builds one for a request like
+    its (the same path and query): a document no session has yet (call on the build thread,
+    7). :func:`discard_built_ahead` frees one that is never handed to a session."""
+    from bokeh.document import Document
+    from bokeh.server.contexts import BokehSessionContext, _RequestProxy
+    from panel.io.application import Application
+
+    server_context = session_context.server_context
+    application = server_context.application_context.application
+    doc = Document()
+    stand_in = BokehSessionContext(f"vibring-built-ahead-{next(_spare_ids)}", server_context,
+                                   doc, logout_url=session_context.logout_url)
+    request = session_context.request
+    stand_in._request = _RequestProxy(getattr(request, "_request", None),
+                                      arguments=dict(request.arguments), cookies={},
+                                      headers={})
+    doc._session_context = weakref.ref(stand_in)
+    doc.vibring_built_ahead = stand_in  # keeps it alive (the document's is a weak reference)
+    doc.vibring_when_adopted = []
+    getattr(Application, "vibring_initialize", Application.initialize_document)(application,
+                                                                              doc)
+    return doc
+
+
+def is_built_ahead(doc) -> bool:
+    """Whether ``doc`` is a page built ahead that no session has taken yet."""
+    return getattr(doc, "vibring_built_ahead", None) is not None
+
+
+def when_adopted(doc, callback) -> None:
+    """Call ``callback()`` when a session takes ``doc`` (at once if it is not built ahead)."""
+    if is_built_ahead(doc):
+        doc.vibring_when_adopted.append(callback)
+    else:
+        callback()
+
+
+def _adopt(application, doc, session_context) -> None:
+    """``doc`` is ``session_context``'s now: read again what Panel took from the stand-in's
+    request, and run the callbacks waiting for a real session."""
+    from panel.io.location import _get_location_params
+    from panel.io.state import set_curdoc
+    from panel.io.state import state as panel_state
+    from panel.util import edit_readonly
+
+    doc.vibring_built_ahead = None
+    waiting, doc.vibring_when_adopted = doc.vibring_when_adopted, []
+    panel_state._thread_id_[doc] = threading.get_ident()
+    application._set_session_prefix(doc)
+    request = getattr(session_context.request, "_request", None)
+    location = panel_state._locations.get(doc)
+    with set_curdoc(doc):
+        if location is not None and request is not None:
+            params = _get_location_params(request.protocol, request.host, request.uri)
+            with edit_readonly(location):
+                location.param.update(params)
+        for callback in waiting:
+            callback()
+
+
+def discard_built_ahead(doc) -> None:
+    """Free a page built ahead that no session took, as Bokeh ends a session: the document is
+    destroyed, then its session-destroyed callbacks run (with its stand-in context; Panel's
+    cleanup relies on that order)."""
+    stand_in = getattr(doc, "vibring_built_ahead", None)
+    if stand_in is None:
+        return
+    doc.vibring_built_ahead = None
+    doc.vibring_when_adopted = []
+    callbacks, doc.session_destroyed_callbacks = doc.session_destroyed_callbacks, set()
+    doc.destroy(None)
+    for callback in callbacks:
+        try:
+            callback(stand_in)
+        except Exception:
+            log.exception("a page built ahead could not be released")
+
+
+def check_pages_built_ahead() -> None:
+    """``create_session_if_needed`` still makes the session's document with ``Document()``
+    before it awaits anything, a context's request still comes from ``_RequestProxy``, and
+    Panel still reads the location and URL prefix it re-reads."""
+    from bokeh.server.contexts import ApplicationContext, _RequestProxy
+
+    create = ApplicationContext.create_session_if_needed
+    source = inspect.getsource(getattr(create, "vibring_original", create))
+    made, awaited = source.find("doc = Document()"), source.find("await ")
+    if not 0 <= made < awaited:
+        raise InternalChanged("create_session_if_needed no longer makes its document with "
+                              "Document() before its first await")
+    try:
+        given = _RequestProxy(None, arguments={"kappa": [b"0.5"]}, cookies={}, headers={})
+        taken = given.arguments == {"kappa": [b"0.5"]}
+    except Exception:
+        taken = False
+    if not taken:
+        raise InternalChanged("bokeh's _RequestProxy no longer keeps the arguments it is given")
+    from panel.io import location
+    from panel.io.application import Application
+    from panel.io.state import state as panel_state
+
+    if not (hasattr(location, "_get_location_params") and hasattr(panel_state, "_locations")
+            and hasattr(Application, "_set_session_prefix")):
+        raise InternalChanged("panel no longer reads the location and prefix as tested")

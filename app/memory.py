@@ -164,16 +164,24 @@ def install(state, release=None) -> None:
     would keep the session's objects alive (see :func:`app.internals.release_links`).
     """
     from app import sessions
+    from app.internals import when_adopted
 
     doc = state.curdoc
     if doc is None or doc.session_context is None:
         return
     state.onload(freeze_built_objects)
-    sessions.opened()
-    sessions.expire_when_left(doc)
+    counted = []
+
+    def opened():  # a page built ahead counts once a session has taken it (app.spare)
+        sessions.opened()
+        counted.append(True)
+        sessions.expire_when_left(doc)
+
+    when_adopted(doc, opened)
 
     def closed(session_context):
-        sessions.closed(session_context.id)
+        if counted:
+            sessions.closed(session_context.id)
         if release is not None:
             release()
         collect_closed_session(session_context)

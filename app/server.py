@@ -123,11 +123,12 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
     from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
                                install_lean_patch_serializer, install_lean_property_updates,
-                               install_no_busy_count, install_pull_off_thread,
-                               install_session_build_thread)
+                               install_no_busy_count, install_pages_built_ahead,
+                               install_pull_off_thread, install_session_build_thread)
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_session_build_thread()  # a join does not hold the thread the updates wait on
+    install_pages_built_ahead(take=spare_module.take_document)  # nor, mostly, build at all
     install_curdoc_per_thread()  # and neither thread sees the other's current document
     install_pull_off_thread()  # nor does the page's first pull of its document
     install_lean_property_updates()  # an update does not look up the page's stylesheets

@@ -1,13 +1,15 @@
-"""The next page's explorer, built ahead while anyone is on the server.
+"""The next page, built ahead while anyone is on the server.
 
-A join builds the page's Python side (the :class:`~app.explorer.Explorer`: ~300 Panel
-objects, its first spectra, map, sensitivities and checks; ~40 % of a join's server time on
-this machine) and then its Bokeh models. The Python side depends on the link's query only,
-not on the session: so once a page has been built, the session-build thread builds one more
-explorer for the same query, and the next page with that query takes it and builds only its
-models. A room opening one link joins at the cost of the models alone; the spare is built in
-the time between joins, on the thread that builds pages (so it never runs beside a join's
-build: a join that arrives meanwhile waits for it, then takes it).
+A join built the page's Python side (the :class:`~app.explorer.Explorer`: ~300 Panel objects,
+its first spectra, map, sensitivities and checks) and then its ~480 Bokeh models: ~1.5 s of
+the server's CPU on this machine, more under load, all of it while the new user waits. None
+of it depends on the session, only on the link's query: so once a page has been built, the
+session-build thread builds the whole next page for the same query, into a document of its
+own (:func:`app.internals.build_ahead`), and the next session with that query is handed that
+document (:func:`app.internals.install_pages_built_ahead`). A room opening one link joins at
+the cost of sending the page. The spare is built in the time between joins, on the thread
+that builds pages (so it never runs beside a join's build: a join that arrives meanwhile
+waits for it, then takes it).
 
 One spare per process, for the most recent query. Once built, its objects are moved out of
 the collector's sight (:func:`app.memory.freeze_built_objects`, as for a page just built):
@@ -21,6 +23,7 @@ from __future__ import annotations
 import logging
 import threading
 
+from app import internals
 from app.memory import freeze_built_objects
 
 log = logging.getLogger("vibring.sessions")
@@ -28,7 +31,7 @@ log = logging.getLogger("vibring.sessions")
 #: Whether spares are built (``vibring serve --no-spare``: no).
 ENABLED = True
 _lock = threading.Lock()
-_spare: dict = {"key": None, "explorer": None, "building": False, "generation": 0,
+_spare: dict = {"key": None, "page": None, "building": False, "generation": 0,
                 "taken": 0, "built": 0}
 
 
@@ -38,22 +41,45 @@ def query_key(query: dict | None) -> tuple:
                         for name, v in (query or {}).items()))
 
 
+class PageAhead:
+    """A page built ahead (:func:`app.internals.build_ahead`): its document, and
+    :meth:`release` to free it if no session takes it."""
+
+    def __init__(self, doc):
+        self.doc = doc
+
+    def release(self) -> None:
+        internals.discard_built_ahead(self.doc)
+
+
+def page_builder(session_context):
+    """``build(query)`` for :func:`prepare`: the next page for a request like
+    ``session_context``'s (which has the same query)."""
+    return lambda query: PageAhead(internals.build_ahead(session_context))
+
+
+def take_document(arguments: dict | None):
+    """The document of the page built ahead for a new session's query ``arguments``, or
+    ``None`` (for :func:`app.internals.install_pages_built_ahead`)."""
+    page = take(arguments)
+    return None if page is None else page.doc
+
+
 def take(query: dict | None):
-    """The explorer built ahead for ``query`` (it is no longer the spare), or ``None``: none
+    """The page built ahead for ``query`` (it is no longer the spare), or ``None``: none
     ready, or built for another query."""
     key = query_key(query)
     with _lock:
-        if _spare["explorer"] is None or _spare["key"] != key:
+        if _spare["page"] is None or _spare["key"] != key:
             return None
-        explorer = _spare["explorer"]
-        _spare.update(key=None, explorer=None)
+        page = _spare["page"]
+        _spare.update(key=None, page=None)
         _spare["taken"] += 1
-        return explorer
+        return page
 
 
 def prepare(query: dict | None, build, open_sessions) -> bool:
-    """Build ``build(query)`` (an :class:`~app.explorer.Explorer`, or anything with its
-    ``release()``) ahead on the session-build thread, as the next spare; returns whether a
+    """Build ``build(query)`` (a :class:`PageAhead`, or anything with its ``release()``) ahead on the session-build thread, as the next spare; returns whether a
     build was queued (not where pages are built on the server's own thread, nor while one is
     being built or already waits for this query).
 
@@ -67,7 +93,7 @@ def prepare(query: dict | None, build, open_sessions) -> bool:
         return False
     key = query_key(query)
     with _lock:
-        if _spare["building"] or (_spare["explorer"] is not None and _spare["key"] == key):
+        if _spare["building"] or (_spare["page"] is not None and _spare["key"] == key):
             return False
         _spare["building"] = True
         generation = _spare["generation"]
@@ -76,38 +102,38 @@ def prepare(query: dict | None, build, open_sessions) -> bool:
 
 
 def _build(key, query, build, open_sessions, generation) -> None:
-    explorer = None
+    page = None
     try:
         if open_sessions() > 0:
-            explorer = build(query)
+            page = build(query)
     except Exception:  # a spare is an optimisation: the next page is built whole instead
-        log.exception("the next page's explorer could not be built ahead")
+        log.exception("the next page could not be built ahead")
     replaced = None
     with _lock:
         _spare["building"] = False
-        kept = (explorer is not None and _spare["generation"] == generation
+        kept = (page is not None and _spare["generation"] == generation
                 and open_sessions() > 0)
         if kept:  # the latest link's spare replaces another link's
-            replaced = _spare["explorer"]
-            _spare.update(key=key, explorer=explorer)
+            replaced = _spare["page"]
+            _spare.update(key=key, page=page)
             _spare["built"] += 1
     if kept:  # out of the collector's sight, as a page just built (app.memory)
         freeze_built_objects()
-    elif explorer is not None:  # everyone left meanwhile
-        explorer.release()
+    elif page is not None:  # everyone left meanwhile
+        page.release()
     if replaced is not None:
         replaced.release()
 
 
 def drop() -> None:
     """Forget the spare, and any being built (the last session has closed); each is released
-    (``explorer.release()``: what would keep it alive, so that the collection frees it)."""
+    (``release()``: what would keep it alive, so that the collection frees it)."""
     with _lock:
         _spare["generation"] += 1
-        explorer = _spare["explorer"]
-        _spare.update(key=None, explorer=None)
-    if explorer is not None:
-        explorer.release()
+        page = _spare["page"]
+        _spare.update(key=None, page=None)
+    if page is not None:
+        page.release()
 
 
 def drop_if_idle() -> None:
@@ -123,4 +149,4 @@ def counts() -> dict:
     started, and whether one is ready now."""
     with _lock:
         return {"built": _spare["built"], "taken": _spare["taken"],
-                "ready": _spare["explorer"] is not None}
+                "ready": _spare["page"] is not None}

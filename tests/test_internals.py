@@ -514,3 +514,16 @@ def test_a_changed_busy_count_internal_is_caught(monkeypatch):
     monkeypatch.setattr(Syncable, "_process_events", process_events)
     with pytest.raises(internals.InternalChanged, match=r"_busy__ignore"):
         internals.check_busy_count()
+
+
+def test_a_changed_session_document_construction_is_caught(monkeypatch):
+    from bokeh.server.contexts import ApplicationContext
+
+    async def create_session_if_needed(self, session_id, request=None, token=None):
+        await self._application.on_session_created(None)
+        doc = Document()  # noqa: F841, F821 (never run: its source is what is checked)
+
+    monkeypatch.setattr(ApplicationContext, "create_session_if_needed",
+                        create_session_if_needed)
+    with pytest.raises(internals.InternalChanged, match=r"Document\(\) before its first await"):
+        internals.check_pages_built_ahead()

@@ -245,3 +245,48 @@ def test_a_page_from_the_spare_draws_and_answers_in_chromium(chromium):
             timeout=15_000)
         page.close()
         leave.set()
+
+
+@pytest.mark.browser
+def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
+    """The page built ahead is handed to the next session with its link: it is that session's
+    document (its context, not the stand-in it was built with), what Panel read from the
+    stand-in's request is read again from the real one (here the host: the first page came
+    through 127.0.0.1, the second through localhost), it is counted as a session once it is
+    taken (not while it waited), and one never taken is not counted as a closed session."""
+    from panel.io.state import state as panel_state
+
+    from app import internals, sessions
+    from app.headless import served_explorer
+
+    adopted = []
+    adopt = internals._adopt
+
+    def recording(application, doc, session_context):
+        assert internals.is_built_ahead(doc)
+        waited = sessions.open_sessions()
+        adopt(application, doc, session_context)
+        adopted.append((doc, session_context, waited, sessions.open_sessions()))
+
+    monkeypatch.setattr(internals, "_adopt", recording)
+    leave = threading.Event()
+    with served_explorer(spare=True) as url:
+        closed_before = sessions.closed_sessions()
+        joined = []
+        _open_until(url, leave, joined.append)
+        assert _wait_for(lambda: spare.counts()["ready"]), "no page built ahead"
+        assert sessions.open_sessions() == 1, "a page waiting to be taken is not a session"
+        _open_until(url.replace("127.0.0.1", "localhost"), leave, joined.append)
+        assert _wait_for(lambda: len(joined) == 2 and adopted)
+        doc, context, waited, counted = adopted[0]
+        assert doc.session_context is context
+        assert not context.id.startswith("vibring-built-ahead")
+        assert not internals.is_built_ahead(doc)
+        assert (waited, counted) == (1, 2), "counted once, when taken"
+        assert panel_state._locations[doc].hostname == "localhost"
+        assert _wait_for(lambda: spare.counts()["ready"]), "and the next one is built"
+        leave.set()
+        assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
+        assert _wait_for(lambda: not spare.counts()["ready"])
+        assert sessions.closed_sessions() - closed_before == 2, (
+            "the page built ahead and never taken is not a closed session")
