@@ -504,7 +504,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                       help="pages one client address may open per 10 s (default 8)")
     room.add_argument("--no-spare", action="store_true",
                       help="build every page whole at its join (default: while anyone is on "
-                      "the server, the next page's explorer is built ahead, ~5 MB)")
+                      "the server, the whole next page is built ahead)")
     room.add_argument("--use-xheaders", action="store_true",
                       help="behind a proxy (docs/deploy/nginx.conf): the client's address "
                       "from its X-Real-Ip header, so the per-client limit counts clients, "

@@ -62,7 +62,7 @@ def served_explorer(port: int | None = None, **options):
     port = port or free_port()
     # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
     options.setdefault("max_builds_per_client", 10_000)
-    # Each page built whole unless asked (``spare=True``): a spare explorer after every page
+    # Each page built whole unless asked (``spare=True``): a spare page after every page
     # would double the page-building work of a test run, in the process that runs the
     # tests and beside its browser (tests/test_spare.py asks; `vibring serve` builds them).
     options.setdefault("spare", False)
@@ -82,7 +82,7 @@ def served_explorer(port: int | None = None, **options):
 def forget_sessions(session_ids) -> None:
     """A stopped server does not close the sessions it still had: count them closed, so
     that the process's next server (tests, snapshots) starts from its true count (the
-    closed-session collections and the spare explorer go by it)."""
+    closed-session collections and the spare page go by it)."""
     from app import sessions, spare
 
     for session_id in session_ids:

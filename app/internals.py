@@ -21,6 +21,7 @@ import inspect
 import itertools
 import logging
 import threading
+import types
 import weakref
 
 import bokeh
@@ -1054,14 +1055,22 @@ def check_busy_count() -> None:
 _BUILT_AHEAD: contextvars.ContextVar = contextvars.ContextVar("vibring_built_ahead",
                                                               default=None)
 _spare_ids = itertools.count(1)
+#: What a page's build reads of its request (Panel: the location, the URL prefix, the route),
+#: copied from the last page's for the stand-in; its query arguments are copied as well.
+_BUILD_READS = ("protocol", "host", "uri", "path", "query", "app_path", "route_params")
 
 
 def install_pages_built_ahead(take) -> bool:
     """Hand a new session the document ``take(arguments)`` returns for its request's query
-    arguments (name → list of bytes, as ``pn.state.session_args``), if any; ``False`` where
-    skipped (an untested version, or without the session build thread, 7)."""
+    arguments (name → list of bytes, as ``pn.state.session_args``), if any (a
+    :class:`concurrent.futures.Future` instead: the page is being built; its session waits
+    for it and asks again); ``False`` where skipped (an untested version, or without the
+    session build thread, 7)."""
     if not (_enabled("bokeh", "pages built ahead") and _enabled("panel", "pages built ahead")):
         return False
+    import asyncio
+    import concurrent.futures
+
     from bokeh.document import Document
     from bokeh.server import contexts
     from bokeh.util.token import get_token_payload
@@ -1087,13 +1096,17 @@ def install_pages_built_ahead(take) -> bool:
             arguments = contexts._RequestProxy(request, arguments=payload.get("arguments"),
                                                cookies={}, headers={}).arguments
             doc = take(arguments)
+            if isinstance(doc, concurrent.futures.Future):  # being built: wait, then take it
+                await asyncio.wait([asyncio.wrap_future(doc)])  # (a failed build: no page)
+                doc = take(arguments)
+                doc = None if isinstance(doc, concurrent.futures.Future) else doc
         if doc is None:
             return await create(self, session_id, request, token)
         reset = _BUILT_AHEAD.set(doc)
         try:
             return await create(self, session_id, request, token)
         finally:
-            unused = _BUILT_AHEAD.get() is doc  # not taken (cannot happen; checked): dropped
+            unused = _BUILT_AHEAD.get() is doc  # not taken (the session exists): dropped
             _BUILT_AHEAD.reset(reset)
             if unused:
                 discard_built_ahead(doc)
@@ -1118,8 +1131,11 @@ def build_ahead(session_context):
     stand_in = BokehSessionContext(f"vibring-built-ahead-{next(_spare_ids)}", server_context,
                                    doc, logout_url=session_context.logout_url)
     request = session_context.request
-    stand_in._request = _RequestProxy(getattr(request, "_request", None),
-                                      arguments=dict(request.arguments), cookies={},
+    source = getattr(request, "_request", None)  # what the page's build reads, no more: not
+    copy = None if source is None else types.SimpleNamespace(**{  # another user's cookies
+        name: value for name in _BUILD_READS if (value := getattr(source, name, None))
+        is not None})
+    stand_in._request = _RequestProxy(copy, arguments=dict(request.arguments), cookies={},
                                       headers={})
     doc._session_context = weakref.ref(stand_in)
     doc.vibring_built_ahead = stand_in  # keeps it alive (the document's is a weak reference)

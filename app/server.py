@@ -86,7 +86,7 @@ def make_server(port: int, address: str = "127.0.0.1",
         Admission limits (:mod:`app.sessions`; defaults there): beyond them a page view gets
         a 503 "server busy" page that retries by itself.
     spare : bool
-        Build the next page's explorer ahead while anyone is on the server
+        Build the whole next page ahead while anyone is on the server
         (:mod:`app.spare`); ``False``: every page is built whole at its join.
     options
         Passed to :func:`panel.serve`.

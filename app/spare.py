@@ -60,9 +60,12 @@ def page_builder(session_context):
 
 def take_document(arguments: dict | None):
     """The document of the page built ahead for a new session's query ``arguments``, or
-    ``None`` (for :func:`app.internals.install_pages_built_ahead`)."""
+    ``None``; a :class:`concurrent.futures.Future` instead while that page is being built (to
+    wait for, then ask again). For :func:`app.internals.install_pages_built_ahead`."""
     page = take(arguments)
-    return None if page is None else page.doc
+    if page is None:
+        return pending(arguments)
+    return page.doc
 
 
 def take(query: dict | None):
@@ -97,8 +100,21 @@ def prepare(query: dict | None, build, open_sessions) -> bool:
             return False
         _spare["building"] = True
         generation = _spare["generation"]
-    pool.submit(_build, key, query, build, open_sessions, generation)
+        _spare["future"] = pool.submit(_build, key, query, build, open_sessions, generation)
+        _spare["future_key"] = key
     return True
+
+
+def pending(query: dict | None):
+    """The build (a :class:`concurrent.futures.Future`) of a spare for ``query`` that is under
+    way, or ``None``. A join that arrives meanwhile waits for it and takes it: its own build
+    would queue behind it on the one build thread anyway."""
+    key = query_key(query)
+    with _lock:
+        future = _spare.get("future")
+        if _spare["building"] and future is not None and _spare.get("future_key") == key:
+            return future
+        return None
 
 
 def _build(key, query, build, open_sessions, generation) -> None:
@@ -110,7 +126,7 @@ def _build(key, query, build, open_sessions, generation) -> None:
         log.exception("the next page could not be built ahead")
     replaced = None
     with _lock:
-        _spare["building"] = False
+        _spare.update(building=False, future=None, future_key=None)
         kept = (page is not None and _spare["generation"] == generation
                 and open_sessions() > 0)
         if kept:  # the latest link's spare replaces another link's

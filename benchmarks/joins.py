@@ -10,7 +10,7 @@ Servers measured:
 * ``this checkout``: ``vibring serve`` as shipped;
 * ``validating each page``: the same with ``BOKEH_VALIDATE_DOC=true`` (Bokeh's own default,
   which the explorer's server switches off: ``app.server.skip_document_validation``);
-* ``building each page whole``: ``vibring serve --no-spare`` (no explorer built ahead,
+* ``building each page whole``: ``vibring serve --no-spare`` (no page built ahead,
   :mod:`app.spare`);
 * with ``--compare REV``: the explorer at git revision ``REV`` (a temporary worktree), e.g.
   the commit before a change to the page.

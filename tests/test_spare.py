@@ -138,6 +138,30 @@ def test_without_a_build_thread_or_when_switched_off_nothing_is_built(monkeypatc
     pool.shutdown()
 
 
+def test_a_join_during_the_build_waits_for_that_page(build_thread):
+    """While a page is built ahead for a link, a session of that link is given the build to
+    wait for (it would queue behind it on the one build thread anyway), then its page."""
+    release = threading.Event()
+
+    class Ahead(Page):
+        doc = "the document"
+
+    def slow(query):
+        release.wait(30)
+        return Ahead(query)
+
+    assert spare.prepare({}, slow, lambda: 1)
+    waiting = spare.take_document({})
+    assert waiting is spare.pending({}) and not waiting.done()
+    assert spare.pending({"kappa": [b"0.5"]}) is None, "another link's session does not wait"
+    assert spare.take_document({"kappa": [b"0.5"]}) is None
+    release.set()
+    waiting.result(timeout=30)
+    assert spare.pending({}) is None
+    assert spare.take_document({}) == "the document"
+    assert spare.take_document({}) is None, "a page serves one session"
+
+
 def test_the_query_key_is_the_whole_link():
     assert spare.query_key({"b": [b"1"], "a": [b"2"]}) == spare.query_key(
         {"a": [b"2"], "b": [b"1"]})
@@ -253,7 +277,8 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
     document (its context, not the stand-in it was built with), what Panel read from the
     stand-in's request is read again from the real one (here the host: the first page came
     through 127.0.0.1, the second through localhost), it is counted as a session once it is
-    taken (not while it waited), and one never taken is not counted as a closed session."""
+    taken (not while it waited), a join while the next is being built waits and takes it,
+    and one never taken is not counted as a closed session."""
     from panel.io.state import state as panel_state
 
     from app import internals, sessions
@@ -269,6 +294,13 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         adopted.append((doc, session_context, waited, sessions.open_sessions()))
 
     monkeypatch.setattr(internals, "_adopt", recording)
+    builder = spare.page_builder
+
+    def slow_builder(session_context):
+        build = builder(session_context)
+        return lambda query: (time.sleep(2.0), build(query))[1]
+
+    monkeypatch.setattr(spare, "page_builder", slow_builder)
     leave = threading.Event()
     with served_explorer(spare=True) as url:
         closed_before = sessions.closed_sessions()
@@ -284,9 +316,13 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         assert not internals.is_built_ahead(doc)
         assert (waited, counted) == (1, 2), "counted once, when taken"
         assert panel_state._locations[doc].hostname == "localhost"
-        assert _wait_for(lambda: spare.counts()["ready"]), "and the next one is built"
+        assert _wait_for(lambda: spare._spare["building"]), "the next one is being built"
+        taken = spare.counts()["taken"]
+        _open_until(url, leave, joined.append)  # while it is (each build waits 2 s first)
+        assert _wait_for(lambda: len(joined) == 3)
+        assert spare.counts()["taken"] == taken + 1, "a join during the build waits, takes it"
         leave.set()
         assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
         assert _wait_for(lambda: not spare.counts()["ready"])
-        assert sessions.closed_sessions() - closed_before == 2, (
+        assert sessions.closed_sessions() - closed_before == 3, (
             "the page built ahead and never taken is not a closed session")
