@@ -506,7 +506,7 @@ def install_session_build_thread() -> bool:
         await created(self, session_context)
         doc = session_context._document
         if is_built_ahead(doc):  # a page built ahead (16): it is this session's now
-            _adopt(self, doc, session_context)
+            adopt_built_ahead(self, doc, session_context)
         else:
             await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
         built.add(doc)
@@ -1051,7 +1051,7 @@ def check_busy_count() -> None:
 #: ahead, that call returns the page's document, so every reference Panel keeps to it stays
 #: true. The session context Bokeh then makes is the real one; what Panel read from the
 #: stand-in's request (the location and the URL prefix) is read again from the real request
-#: (:func:`_adopt`), and the build hook (7) skips the build.
+#: (:func:`adopt_built_ahead`), and the build hook (7) skips the build.
 _BUILT_AHEAD: contextvars.ContextVar = contextvars.ContextVar("vibring_built_ahead",
                                                               default=None)
 _spare_ids = itertools.count(1)
@@ -1158,7 +1158,7 @@ def when_adopted(doc, callback) -> None:
         callback()
 
 
-def _adopt(application, doc, session_context) -> None:
+def adopt_built_ahead(application, doc, session_context) -> None:
     """``doc`` is ``session_context``'s now: read again what Panel took from the stand-in's
     request, and run the callbacks waiting for a real session."""
     from panel.io.location import _get_location_params

@@ -184,6 +184,7 @@ def install(state, release=None) -> None:
             sessions.closed(session_context.id)
         if release is not None:
             release()
-        collect_closed_session(session_context)
+        if counted:  # (a page built ahead and never taken goes with the next collection: it
+            collect_closed_session(session_context)  # may be thrown away off the loop)
 
     state.on_session_destroyed(closed)

@@ -54,6 +54,17 @@ def serve(stack: contextlib.ExitStack, cwd: Path, extra_env: dict,
 
 
 SETTLE_S = 2.5
+#: The client's loop runs this long after a join [s]: what a browser does once it has drawn
+#: the page, its "document ready", reaches the server before the page leaves (the server's
+#: on-load work runs then, the next page built ahead among it). Without it, only the page
+#: kept open ever said so, and only the first join of each server had a page built ahead.
+READY_S = 0.3
+
+
+def deliver_ready(loop) -> None:
+    import asyncio
+
+    loop.run_sync(lambda: asyncio.sleep(READY_S))
 
 
 def stay_open(url: str, stop: threading.Event) -> None:
@@ -100,7 +111,8 @@ def main(argv=None) -> dict:
                    for name, (cwd, env, extra) in servers.items()}
         for url, _ in running.values():  # warm: imports, caches, first page
             for _ in range(2):
-                session, _, _ = join(url)
+                session, _, loop = join(url)
+                deliver_ready(loop)
                 session.close()
         stop = threading.Event()
         stack.callback(stop.set)
@@ -114,8 +126,9 @@ def main(argv=None) -> dict:
                 # Long enough for the last server's work after its join (its collection,
                 # its next page's explorer) to be done: it would slow this one's.
                 time.sleep(SETTLE_S)
-                session, took, _ = join(url)
+                session, took, loop = join(url)
                 models[name] = len(session.document.models)
+                deliver_ready(loop)
                 session.close()
                 seconds[name].append(took)
         time.sleep(6.0)  # the last sessions closed and collected (app.memory: 3 s after)

@@ -285,7 +285,7 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
     from app.headless import served_explorer
 
     adopted = []
-    adopt = internals._adopt
+    adopt = internals.adopt_built_ahead
 
     def recording(application, doc, session_context):
         assert internals.is_built_ahead(doc)
@@ -293,7 +293,7 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         adopt(application, doc, session_context)
         adopted.append((doc, session_context, waited, sessions.open_sessions()))
 
-    monkeypatch.setattr(internals, "_adopt", recording)
+    monkeypatch.setattr(internals, "adopt_built_ahead", recording)
     builder = spare.page_builder
 
     def slow_builder(session_context):
@@ -323,6 +323,6 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         assert spare.counts()["taken"] == taken + 1, "a join during the build waits, takes it"
         leave.set()
         assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
-        assert _wait_for(lambda: not spare.counts()["ready"])
+        assert _wait_for(lambda: not spare.counts()["ready"] and not spare._spare["building"])
         assert sessions.closed_sessions() - closed_before == 3, (
             "the page built ahead and never taken is not a closed session")
