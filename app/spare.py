@@ -32,7 +32,7 @@ log = logging.getLogger("vibring.sessions")
 ENABLED = True
 _lock = threading.Lock()
 _spare: dict = {"key": None, "page": None, "building": False, "generation": 0,
-                "taken": 0, "built": 0}
+                "taken": 0, "built": 0, "future": None, "future_key": None}
 
 
 def query_key(query: dict | None) -> tuple:
@@ -82,9 +82,10 @@ def take(query: dict | None):
 
 
 def prepare(query: dict | None, build, open_sessions) -> bool:
-    """Build ``build(query)`` (a :class:`PageAhead`, or anything with its ``release()``) ahead on the session-build thread, as the next spare; returns whether a
-    build was queued (not where pages are built on the server's own thread, nor while one is
-    being built or already waits for this query).
+    """Build ``build(query)`` (a :class:`PageAhead`, or anything with its ``release()``)
+    ahead on the session-build thread, as the next spare; returns whether a build was queued
+    (not where pages are built on the server's own thread, nor while one is being built or
+    already waits for this query).
 
     ``open_sessions()`` is asked again before and after the build: nothing is kept for a
     server that everyone has left meanwhile.
