@@ -164,7 +164,7 @@ def install(state, release=None) -> None:
     would keep the session's objects alive (see :func:`app.internals.release_links`).
     """
     from app import sessions
-    from app.internals import when_adopted
+    from app.internals import is_built_ahead, when_adopted
 
     doc = state.curdoc
     if doc is None or doc.session_context is None:
@@ -172,12 +172,15 @@ def install(state, release=None) -> None:
     state.onload(freeze_built_objects)
     counted = []
 
-    def opened():  # a page built ahead counts once a session has taken it (app.spare)
-        sessions.opened()
+    def opened(built_ahead=False):  # a page built ahead counts once a session takes it
+        sessions.opened(built_ahead)
         counted.append(True)
         sessions.expire_when_left(doc)
 
-    when_adopted(doc, opened)
+    if is_built_ahead(doc):
+        when_adopted(doc, lambda: opened(built_ahead=True))
+    else:
+        opened()
 
     def closed(session_context):
         if counted:

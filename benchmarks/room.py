@@ -341,6 +341,7 @@ def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
         text = "".join(log.read_text() for log in logs)
     result["processes"] = len(pids)
     result["sessions_logged_opened"] = text.count("session opened")
+    result["sessions_with_page_built_ahead"] = text.count("its page built ahead")
     result["sessions_logged_closed"] = text.count("session closed")
     result["collections"] = collections_logged(text, result["load_window_epoch_s"])
     result["server_warnings"] = warnings_logged(text)
@@ -538,6 +539,9 @@ def report(args, result: dict) -> None:
           f"{j['max_ms'] / 1e3:.1f} s")
     print(f"{'joins: every 4 s, median / max':44} {result['page_load_alone_s']:9.1f} s "
           f"{pj['p50_ms'] / 1e3:5.1f} / {pj['max_ms'] / 1e3:.1f} s")
+    if "sessions_with_page_built_ahead" in result:  # (from the servers' logs, after the run)
+        print(f"{'sessions opened, of them built ahead':44} {'':>12} "
+              f"{result['sessions_logged_opened']}, {result['sessions_with_page_built_ahead']}")
     print(f"{'server CPU under load':44} {result['servers_cpu_share']:.2f} cores, "
           f"{result['server_cpu_ms_per_update']:.0f} ms an update "
           f"({result['updates_answered']} in {result['window_s']:.0f} s); the clients "

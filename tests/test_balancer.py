@@ -89,7 +89,7 @@ def test_two_users_through_nginx_each_stay_on_their_backend(chromium, balanced):
         assert status == "101" and upstream == cookie, sockets  # sticky
     assert sorted(up for _, up, _ in sockets) == sorted(up for _, up, _ in pages)
     for log in logs:  # one session built on each backend, not one more for a stray socket
-        opened = re.findall(r"session opened \(\d+ open\)", log.read_text())
+        opened = re.findall(r"session opened \(\d+ open[;)]", log.read_text())
         assert len(opened) == 1, (log.name, opened)
 
 

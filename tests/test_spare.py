@@ -2,6 +2,7 @@
 link, never by another link's, and dropped once everyone has left."""
 
 import gc
+import logging
 import threading
 import time
 import urllib.request
@@ -272,7 +273,7 @@ def test_a_page_from_the_spare_draws_and_answers_in_chromium(chromium):
 
 
 @pytest.mark.browser
-def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
+def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch, caplog):
     """The page built ahead is handed to the next session with its link: it is that session's
     document (its context, not the stand-in it was built with), what Panel read from the
     stand-in's request is read again from the real one (here the host: the first page came
@@ -294,6 +295,7 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         adopted.append((doc, session_context, waited, sessions.open_sessions()))
 
     monkeypatch.setattr(internals, "adopt_built_ahead", recording)
+    caplog.set_level(logging.INFO, logger="vibring.sessions")
     builder = spare.page_builder
 
     def slow_builder(session_context):
@@ -315,6 +317,8 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch):
         assert not context.id.startswith("vibring-built-ahead")
         assert not internals.is_built_ahead(doc)
         assert (waited, counted) == (1, 2), "counted once, when taken"
+        assert [m for m in caplog.messages if m.startswith("session opened")] == [
+            "session opened (1 open)", "session opened (2 open; its page built ahead)"]
         assert panel_state._locations[doc].hostname == "localhost"
         assert _wait_for(lambda: spare._spare["building"]), "the next one is being built"
         taken = spare.counts()["taken"]
