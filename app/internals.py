@@ -1100,13 +1100,11 @@ def install_pages_built_ahead(take) -> bool:
                 await asyncio.wait([asyncio.wrap_future(doc)])  # (a failed build: no page)
                 doc = take(arguments)
                 doc = None if isinstance(doc, concurrent.futures.Future) else doc
-        if doc is None:
-            return await create(self, session_id, request, token)
-        reset = _BUILT_AHEAD.set(doc)
+        reset = _BUILT_AHEAD.set(doc)  # (None: Bokeh's own Document())
         try:
             return await create(self, session_id, request, token)
         finally:
-            unused = _BUILT_AHEAD.get() is doc  # not taken (the session exists): dropped
+            unused = doc is not None and _BUILT_AHEAD.get() is doc  # (the session existed)
             _BUILT_AHEAD.reset(reset)
             if unused:
                 discard_built_ahead(doc)

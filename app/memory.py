@@ -172,15 +172,14 @@ def install(state, release=None) -> None:
     state.onload(freeze_built_objects)
     counted = []
 
-    def opened(built_ahead=False):  # a page built ahead counts once a session takes it
+    built_ahead = is_built_ahead(doc)
+
+    def opened():  # a page built ahead counts once a session takes it
         sessions.opened(built_ahead)
         counted.append(True)
         sessions.expire_when_left(doc)
 
-    if is_built_ahead(doc):
-        when_adopted(doc, lambda: opened(built_ahead=True))
-    else:
-        opened()
+    when_adopted(doc, opened)
 
     def closed(session_context):
         if counted:

@@ -31,8 +31,9 @@ log = logging.getLogger("vibring.sessions")
 #: Whether spares are built (``vibring serve --no-spare``: no).
 ENABLED = True
 _lock = threading.Lock()
-_spare: dict = {"key": None, "page": None, "building": False, "generation": 0,
-                "taken": 0, "built": 0, "future": None, "future_key": None}
+#: ``pending``: ``(key, future)`` of the build under way, if any.
+_spare: dict = {"key": None, "page": None, "pending": None, "generation": 0, "taken": 0,
+                "built": 0}
 
 
 def query_key(query: dict | None) -> tuple:
@@ -97,12 +98,12 @@ def prepare(query: dict | None, build, open_sessions) -> bool:
         return False
     key = query_key(query)
     with _lock:
-        if _spare["building"] or (_spare["page"] is not None and _spare["key"] == key):
+        if _spare["pending"] is not None or (_spare["page"] is not None
+                                             and _spare["key"] == key):
             return False
-        _spare["building"] = True
         generation = _spare["generation"]
-        _spare["future"] = pool.submit(_build, key, query, build, open_sessions, generation)
-        _spare["future_key"] = key
+        _spare["pending"] = (key, pool.submit(_build, key, query, build, open_sessions,
+                                              generation))
     return True
 
 
@@ -112,10 +113,8 @@ def pending(query: dict | None):
     would queue behind it on the one build thread anyway."""
     key = query_key(query)
     with _lock:
-        future = _spare.get("future")
-        if _spare["building"] and future is not None and _spare.get("future_key") == key:
-            return future
-        return None
+        pending = _spare["pending"]
+        return pending[1] if pending is not None and pending[0] == key else None
 
 
 def _build(key, query, build, open_sessions, generation) -> None:
@@ -127,7 +126,7 @@ def _build(key, query, build, open_sessions, generation) -> None:
         log.exception("the next page could not be built ahead")
     replaced = None
     with _lock:
-        _spare.update(building=False, future=None, future_key=None)
+        _spare["pending"] = None
         kept = (page is not None and _spare["generation"] == generation
                 and open_sessions() > 0)
         if kept:  # the latest link's spare replaces another link's
@@ -162,8 +161,8 @@ def drop_if_idle() -> None:
 
 
 def counts() -> dict:
-    """``{"built": …, "taken": …, "ready": …}``: spares built and taken since the process
-    started, and whether one is ready now."""
+    """``{"built": …, "taken": …, "ready": …, "building": …}``: spares built and taken since
+    the process started, whether one is ready now and whether one is being built."""
     with _lock:
         return {"built": _spare["built"], "taken": _spare["taken"],
-                "ready": _spare["page"] is not None}
+                "ready": _spare["page"] is not None, "building": _spare["pending"] is not None}

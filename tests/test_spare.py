@@ -236,7 +236,7 @@ def test_a_served_room_joins_with_the_spare_and_leaves_no_explorer():
         assert spare.counts()["taken"] == taken
         leave.set()
         assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
-        assert _wait_for(lambda: not spare.counts()["ready"] and not spare._spare["building"])
+        assert _wait_for(lambda: not spare.counts()["ready"] and not spare.counts()["building"])
         # At most the page of the server's last request lingers (Tornado keeps a reference
         # to it until the next request; tests/test_sessions.py): the linked page, κ = 0.5.
         # Neither spare nor any page of the default link may stay.
@@ -320,13 +320,13 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch, caplog):
         assert [m for m in caplog.messages if m.startswith("session opened")] == [
             "session opened (1 open)", "session opened (2 open; its page built ahead)"]
         assert panel_state._locations[doc].hostname == "localhost"
-        assert _wait_for(lambda: spare._spare["building"]), "the next one is being built"
+        assert _wait_for(lambda: spare.counts()["building"]), "the next one is being built"
         taken = spare.counts()["taken"]
         _open_until(url, leave, joined.append)  # while it is (each build waits 2 s first)
         assert _wait_for(lambda: len(joined) == 3)
         assert spare.counts()["taken"] == taken + 1, "a join during the build waits, takes it"
         leave.set()
         assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
-        assert _wait_for(lambda: not spare.counts()["ready"] and not spare._spare["building"])
+        assert _wait_for(lambda: not spare.counts()["ready"] and not spare.counts()["building"])
         assert sessions.closed_sessions() - closed_before == 3, (
             "the page built ahead and never taken is not a closed session")
