@@ -452,9 +452,13 @@ def create_app() -> pn.template.BaseTemplate:
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
     _build_frozen(template)
-    if served:  # once this page is up, the next one with its link is built ahead
-        pn.state.onload(lambda: spare.prepare(query, spare.page_builder(doc.session_context),
-                                              sessions.open_sessions))
+    if served:  # once this page is sent (else once it is up), the next one with its link
+        def build_next():  # is built ahead
+            spare.prepare(query, spare.page_builder(doc.session_context),
+                          sessions.open_sessions)
+
+        internals.when_page_sent(doc, build_next)  # (not the page's own draw: the next join
+        pn.state.onload(build_next)  # may be 4 s away, the client's draw ~1.5 s of it)
     return template
 
 

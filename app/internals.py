@@ -21,6 +21,7 @@ import inspect
 import itertools
 import logging
 import threading
+import time
 import types
 import weakref
 
@@ -31,6 +32,8 @@ from bokeh.models import CustomJS
 from panel.reactive import Syncable
 
 log = logging.getLogger("vibring.internals")
+#: How long each new session took to make (16), with the sessions' own log lines.
+made_log = logging.getLogger("vibring.sessions")
 
 #: Versions each workaround was written and tested for: (lowest, first excluded) of
 #: ``major.minor``.
@@ -582,13 +585,32 @@ def install_pull_off_thread() -> bool:
 
     def handle_pull(self, message, connection):
         # An awaitable: the lock wrapper awaits it inside the session's critical section.
-        return asyncio.get_running_loop().run_in_executor(pool, reply, self, message,
+        made = asyncio.get_running_loop().run_in_executor(pool, reply, self, message,
                                                           connection)
+        waiting = getattr(self.document, "vibring_when_sent", None)
+        if waiting:
+            self.document.vibring_when_sent = []
+            made.add_done_callback(lambda _: [callback() for callback in waiting])
+        return made
 
     locked = bokeh_session._needs_document_lock(handle_pull)
     locked.vibring_threaded_pull = True
     locked.vibring_original = reply
     ServerSession._handle_pull = locked
+    return True
+
+
+def when_page_sent(doc, callback) -> bool:
+    """Call ``callback()`` on the server's loop once ``doc``'s page has been serialized for the
+    first page that pulls it; ``False`` (never called) where pages are not pulled through this
+    module (:func:`install_pull_off_thread` skipped)."""
+    from bokeh.server.session import ServerSession
+
+    if not getattr(ServerSession._handle_pull, "vibring_threaded_pull", False):
+        return False
+    if getattr(doc, "vibring_when_sent", None) is None:
+        doc.vibring_when_sent = []  # (on the document, not keyed by it: no leak)
+    doc.vibring_when_sent.append(callback)
     return True
 
 
@@ -1089,25 +1111,32 @@ def install_pages_built_ahead(take) -> bool:
         return doc
 
     async def create_session_if_needed(self, session_id, request=None, token=None):
-        doc = None
-        if (request is not None and session_id and session_id not in self._sessions
-                and session_id not in self._pending_sessions):
+        doc, waited, started = None, None, time.perf_counter()
+        new = (request is not None and session_id and session_id not in self._sessions
+               and session_id not in self._pending_sessions)
+        if new:
             payload = get_token_payload(token) if token else {}
             arguments = contexts._RequestProxy(request, arguments=payload.get("arguments"),
                                                cookies={}, headers={}).arguments
             doc = take(arguments)
             if isinstance(doc, concurrent.futures.Future):  # being built: wait, then take it
                 await asyncio.wait([asyncio.wrap_future(doc)])  # (a failed build: no page)
+                waited = time.perf_counter() - started
                 doc = take(arguments)
                 doc = None if isinstance(doc, concurrent.futures.Future) else doc
         reset = _BUILT_AHEAD.set(doc)  # (None: Bokeh's own Document())
         try:
-            return await create(self, session_id, request, token)
+            session = await create(self, session_id, request, token)
         finally:
             unused = doc is not None and _BUILT_AHEAD.get() is doc  # (the session existed)
             _BUILT_AHEAD.reset(reset)
             if unused:
                 discard_built_ahead(doc)
+        if new:  # what a join waited for, in the operator's log
+            how = ("its page was built for it" if doc is None else "it took the page ready"
+                   if waited is None else f"it took the page after {waited:.2f} s of its build")
+            made_log.info("session made in %.2f s: %s", time.perf_counter() - started, how)
+        return session
 
     create_session_if_needed.vibring_original = create
     ApplicationContext.create_session_if_needed = create_session_if_needed
@@ -1187,7 +1216,7 @@ def discard_built_ahead(doc) -> None:
     if stand_in is None:
         return
     doc.vibring_built_ahead = None
-    doc.vibring_when_adopted = []
+    doc.vibring_when_adopted, doc.vibring_when_sent = [], []
     callbacks, doc.session_destroyed_callbacks = doc.session_destroyed_callbacks, set()
     doc.destroy(None)
     for callback in callbacks:

@@ -73,7 +73,7 @@ def stay_open(url: str, stop: threading.Event) -> None:
     joined = threading.Event()
 
     def run():
-        session, _, loop = join(url)
+        session, _, loop, _ = join(url)
         joined.set()
 
         def check():
@@ -111,7 +111,7 @@ def main(argv=None) -> dict:
                    for name, (cwd, env, extra) in servers.items()}
         for url, _ in running.values():  # warm: imports, caches, first page
             for _ in range(2):
-                session, _, loop = join(url)
+                session, _, loop, _ = join(url)
                 deliver_ready(loop)
                 session.close()
         stop = threading.Event()
@@ -126,7 +126,7 @@ def main(argv=None) -> dict:
                 # Long enough for the last server's work after its join (its collection,
                 # its next page's explorer) to be done: it would slow this one's.
                 time.sleep(SETTLE_S)
-                session, took, loop = join(url)
+                session, took, loop, _ = join(url)
                 models[name] = len(session.document.models)
                 deliver_ready(loop)
                 session.close()

@@ -93,6 +93,7 @@ def _replace_with_json_walking_once(self, doc_json) -> None:
     from bokeh.core.serialization import Deserializer, Serialized
     from bokeh.document import Document
 
+    started = time.perf_counter()
     (doc_json.content if isinstance(doc_json, Serialized) else doc_json)["defs"] = []
     struct = Deserializer().deserialize(doc_json)  # as Document.from_json
     replacement = Document()
@@ -103,6 +104,11 @@ def _replace_with_json_walking_once(self, doc_json) -> None:
     replacement.title = struct["title"]
     with self.models.freeze():
         replacement._destructively_move(self)
+    CLIENT_BUILD_S.append(time.perf_counter() - started)
+
+
+#: How long each page received took this client to build [s] (:func:`join` reads it).
+CLIENT_BUILD_S: list[float] = []
 
 
 def _client_loop():
@@ -113,17 +119,30 @@ def _client_loop():
 
 
 def join(url: str):
-    """A new session over the protocol: ``(session, seconds it took)``."""
-    from bokeh.client import pull_session
+    """A new session over the protocol, as ``bokeh.client.pull_session`` makes it, timed in
+    its parts: ``(session, seconds it took, loop, parts)``, where ``parts`` are
+    ``connect_s`` (the websocket opened and acknowledged: the server has made the session
+    and its page), ``send_s`` (the page asked for until it has arrived: the server
+    serialising it, and the transfer) and ``client_build_s`` (this client building it)."""
+    from bokeh.client.session import ClientSession
+    from bokeh.client.util import websocket_url_for_server_url
     from bokeh.events import DocumentReady
 
     loop = _client_loop()
     start = time.perf_counter()
-    session = pull_session(url=url, io_loop=loop)
+    session = ClientSession(websocket_url=websocket_url_for_server_url(url), io_loop=loop)
+    session.connect()
+    connected = time.perf_counter()
+    CLIENT_BUILD_S.clear()
+    session.pull()  # connected already: the page asked for, received and built
     # What BokehJS sends once the page is drawn: Panel runs its on-load work and from then
     # on batches each update into one message, as for a browser.
     session.document.callbacks.send_event(DocumentReady())
-    return session, time.perf_counter() - start, loop
+    seconds = time.perf_counter() - start
+    build = sum(CLIENT_BUILD_S)
+    parts = {"connect_s": connected - start, "client_build_s": build,
+             "send_s": seconds - (connected - start) - build}
+    return session, seconds, loop, parts
 
 
 def _kappa_slider(doc):
@@ -146,7 +165,7 @@ class CrowdUser(threading.Thread):
         self.url, self.index, self.stop_event, self.report = url, index, stop, report
 
     def run(self):
-        session, seconds, loop = join(self.url)
+        session, seconds, loop, _ = join(self.url)
         self.report.put(("joined", seconds))
         doc = session.document
         slider, head = _kappa_slider(doc), _headline(doc)
@@ -192,8 +211,8 @@ class Joiner(threading.Thread):
     def run(self):
         while not self.stop_event.is_set():
             started = time.perf_counter()
-            session, seconds, loop = join(self.url)
-            self.report.put(("joined_periodic", seconds))
+            session, seconds, loop, parts = join(self.url)
+            self.report.put(("joined_periodic", seconds, parts))
             loop.call_later(STAY_S, session.close)
             session._connection.loop_until_closed()
             rest = JOIN_PERIOD_S - (time.perf_counter() - started)
@@ -343,11 +362,16 @@ def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
     result["sessions_logged_opened"] = text.count("session opened")
     result["sessions_with_page_built_ahead"] = text.count("its page built ahead")
     result["sessions_logged_closed"] = text.count("session closed")
+    made = [(float(seconds), how) for seconds, how in MADE.findall(text)]
+    result["sessions_made_s"] = {
+        how: stats([seconds for seconds, kind in made if kind.startswith(how)])
+        for how in ("it took the page ready", "it took the page after", "its page was built")}
     result["collections"] = collections_logged(text, result["load_window_epoch_s"])
     result["server_warnings"] = warnings_logged(text)
     return result
 
 
+MADE = re.compile(r"session made in ([0-9.]+) s: ([^\n]*)")
 STAMPED = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d")
 
 
@@ -442,7 +466,7 @@ def run(args, url: str, pids: list[int]) -> dict:
 
         mp = multiprocessing.get_context("spawn")
         stop, report = mp.Event(), mp.Queue()
-        out = {"joins": [], "joins_periodic": [], "updates": [], "stalled": 0, "done": 0}
+        out = {"joins": [], "joins_periodic": [], "join_parts": [], "updates": [], "stalled": 0, "done": 0}
 
         def drain(until=None):
             """Take what the users have reported (waiting up to 0.2 s for more while
@@ -461,6 +485,7 @@ def run(args, url: str, pids: list[int]) -> dict:
                     out["joins"].append(item[1])
                 elif kind == "joined_periodic":
                     out["joins_periodic"].append(item[1])
+                    out["join_parts"].append(item[2])
                 elif kind == "update":
                     out["updates"].append(item[1:])
                 elif kind == "stalled":
@@ -517,6 +542,9 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["crowd_stalled_over_2s"] = out["stalled"]
         result["crowd_joins"] = stats(out["joins"])
         result["periodic_joins"] = stats(out["joins_periodic"])
+        result["periodic_join_parts"] = {
+            part: stats([parts[part] for parts in out["join_parts"]])
+            for part in ("connect_s", "send_s", "client_build_s")}
         ctx.close()
         browser.close()
     time.sleep(args.after)
@@ -539,6 +567,15 @@ def report(args, result: dict) -> None:
           f"{j['max_ms'] / 1e3:.1f} s")
     print(f"{'joins: every 4 s, median / max':44} {result['page_load_alone_s']:9.1f} s "
           f"{pj['p50_ms'] / 1e3:5.1f} / {pj['max_ms'] / 1e3:.1f} s")
+    if "periodic_join_parts" in result:
+        parts = result["periodic_join_parts"]
+        print(f"{'  of which: session made / page sent / built':44} {'':>12} " + " / ".join(
+            f"{parts[p]['p50_ms'] / 1e3:.2f}-{parts[p]['max_ms'] / 1e3:.2f}"
+            for p in ("connect_s", "send_s", "client_build_s")) + " s (median-max)")
+    for how, made in result.get("sessions_made_s", {}).items():  # (the servers' logs)
+        if made["n"]:
+            print(f"{'  server: session made, ' + how[:22]:44} {'':>12} {made['n']:5d}: "
+                  f"{made['p50_ms'] / 1e3:.2f} / {made['max_ms'] / 1e3:.2f} s")
     if "sessions_with_page_built_ahead" in result:  # (from the servers' logs, after the run)
         print(f"{'sessions opened, of them built ahead':44} {'':>12} "
               f"{result['sessions_logged_opened']}, {result['sessions_with_page_built_ahead']}")

@@ -3,6 +3,7 @@ link, never by another link's, and dropped once everyone has left."""
 
 import gc
 import logging
+import re
 import threading
 import time
 import urllib.request
@@ -179,9 +180,10 @@ def _wait_for(predicate, timeout=30.0) -> bool:
     return False
 
 
-def _open_until(url: str, leave: threading.Event, joined=None) -> None:
+def _open_until(url: str, leave: threading.Event, joined=None, drawn: bool = True) -> None:
     """A protocol page of ``url`` on a thread of its own, open until ``leave`` is set;
-    ``joined(session)`` is called once it has its document."""
+    ``joined(session)`` is called once it has its document (``drawn=False``: it never says
+    it is drawn)."""
     from websocket_support import protocol_page
 
     def body(session, loop):
@@ -196,7 +198,27 @@ def _open_until(url: str, leave: threading.Event, joined=None) -> None:
 
         check()
 
-    threading.Thread(target=protocol_page, args=(url, body), daemon=True).start()
+    threading.Thread(target=protocol_page, args=(url, body), kwargs={"drawn": drawn},
+                     daemon=True).start()
+
+
+@pytest.mark.browser
+def test_the_next_page_is_built_once_a_page_is_sent_not_drawn():
+    """The next join may come before this page's client has drawn it (a protocol client
+    builds ~480 models, ~0.5-2 s): the next page is built ahead once this one has been sent."""
+    from app import sessions
+    from app.headless import served_explorer
+
+    leave = threading.Event()
+    with served_explorer(spare=True) as url:
+        built = spare.counts()["built"]
+        joined = []
+        _open_until(url, leave, joined.append, drawn=False)
+        assert _wait_for(lambda: joined), "the page was not sent"
+        assert _wait_for(lambda: spare.counts()["built"] == built + 1), (
+            "nothing built ahead for a page sent but not drawn")
+        leave.set()
+        assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
 
 
 @pytest.mark.browser
@@ -320,11 +342,16 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch, caplog):
         assert [m for m in caplog.messages if m.startswith("session opened")] == [
             "session opened (1 open)", "session opened (2 open; its page built ahead)"]
         assert panel_state._locations[doc].hostname == "localhost"
+        made = [m.split(": ", 1)[1] for m in caplog.messages if m.startswith("session made")]
+        assert made == ["its page was built for it", "it took the page ready"]
         assert _wait_for(lambda: spare.counts()["building"]), "the next one is being built"
         taken = spare.counts()["taken"]
         _open_until(url, leave, joined.append)  # while it is (each build waits 2 s first)
         assert _wait_for(lambda: len(joined) == 3)
         assert spare.counts()["taken"] == taken + 1, "a join during the build waits, takes it"
+        made = [m for m in caplog.messages if m.startswith("session made")][-1]
+        assert re.fullmatch(r"session made in (\d\.\d\d) s: it took the page after "
+                            r"(\d\.\d\d) s of its build", made), made
         leave.set()
         assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
         assert _wait_for(lambda: not spare.counts()["ready"] and not spare.counts()["building"])

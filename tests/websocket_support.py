@@ -77,11 +77,12 @@ def closed_by_server(sock: socket.socket, seconds: float) -> tuple[bool, bytes]:
 PAGE_THREAD = "page"
 
 
-def protocol_page(url: str, body, timeout: float = 60.0) -> None:
+def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True) -> None:
     """A page of the explorer at ``url`` over Bokeh's protocol client, drawn as a browser says
-    ("document ready"), on a thread and event loop of its own (Playwright may own this
-    thread's): ``body(session, loop)`` runs once the document is pulled, then the client's
-    loop until ``body`` (or a callback it scheduled) closes the session."""
+    ("document ready"; not with ``drawn=False``: a page still drawing), on a thread and event
+    loop of its own (Playwright may own this thread's): ``body(session, loop)`` runs once the
+    document is pulled, then the client's loop until ``body`` (or a callback it scheduled)
+    closes the session."""
     import asyncio
     import threading
 
@@ -93,7 +94,8 @@ def protocol_page(url: str, body, timeout: float = 60.0) -> None:
         asyncio.set_event_loop(asyncio.new_event_loop())
         loop = IOLoop.current()
         session = pull_session(url=url + "/", io_loop=loop)
-        session.document.callbacks.send_event(DocumentReady())
+        if drawn:
+            session.document.callbacks.send_event(DocumentReady())
         body(session, loop)
         session._connection.loop_until_closed()
 
