@@ -581,7 +581,13 @@ def install_pull_off_thread() -> bool:
     if getattr(ServerSession._handle_pull, "vibring_threaded_pull", False):
         return True
     pool = ThreadPoolExecutor(PULL_THREADS, thread_name_prefix="vibring-pull")
-    reply = ServerSession._handle_pull.__wrapped__  # the body, without the lock
+    body = ServerSession._handle_pull.__wrapped__  # the body, without the lock
+
+    def reply(self, message, connection):
+        serialized = take_serialized_ahead(self.document)  # (16: a page built ahead)
+        if serialized is None:
+            return body(self, message, connection)
+        return pull_reply(message.header["msgid"], serialized)
 
     def handle_pull(self, message, connection):
         # An awaitable: the lock wrapper awaits it inside the session's critical section.
@@ -595,9 +601,20 @@ def install_pull_off_thread() -> bool:
 
     locked = bokeh_session._needs_document_lock(handle_pull)
     locked.vibring_threaded_pull = True
-    locked.vibring_original = reply
+    locked.vibring_original = body
     ServerSession._handle_pull = locked
     return True
+
+
+def pull_reply(request_id, serialized):
+    """Bokeh's ``PULL-DOC-REPLY`` to the request ``request_id`` with a document already
+    serialized (``Document.to_json()``), as ``pull_doc_reply.create`` makes it."""
+    from bokeh.protocol.messages.pull_doc_reply import PullDoc, pull_doc_reply
+
+    msg = pull_doc_reply(pull_doc_reply.create_header(request_id=request_id), {},
+                         PullDoc(doc=serialized.content))
+    msg.add_buffers(*serialized.buffers)
+    return msg
 
 
 def when_page_sent(doc, callback) -> bool:
@@ -626,6 +643,14 @@ def check_pull_reply() -> None:
     wrapper = inspect.getsource(bokeh_session._needs_document_lock)
     if "inspect.isawaitable(result)" not in wrapper or "await result" not in wrapper:
         raise InternalChanged("bokeh's _needs_document_lock no longer awaits an awaitable result")
+    from bokeh.protocol.messages.pull_doc_reply import pull_doc_reply
+
+    create = inspect.getsource(pull_doc_reply.create)
+    made = ("serialized = document.to_json()", "content = PullDoc(doc=serialized.content)",
+            "msg = cls(header, metadata, content)", "msg.add_buffers(*serialized.buffers)")
+    if any(line not in create for line in made):
+        raise InternalChanged("pull_doc_reply.create no longer makes its reply from "
+                              "Document.to_json() as pull_reply does")
 
 
 # -- 9. Panel: a property update looks up the design's stylesheets only when they changed ----
@@ -1169,7 +1194,41 @@ def build_ahead(session_context):
     doc.vibring_when_adopted = []
     getattr(Application, "vibring_initialize", Application.initialize_document)(application,
                                                                               doc)
+    serialize_ahead(doc)
     return doc
+
+
+def serialize_ahead(doc) -> None:
+    """Serialize ``doc`` now, off the server's thread, for the first page that pulls it (8):
+    ~0.25 s of the join's time here idle, several times that on a busy server. Kept only
+    until the document changes: every change of a document's models, roots or title goes
+    through its ``callbacks.trigger_on_change`` (held ones too), and the first drops it."""
+    callbacks = doc.callbacks
+    trigger = callbacks.trigger_on_change
+
+    def changed(event):
+        drop_serialized_ahead(doc)
+        trigger(event)
+
+    doc.vibring_serialized = doc.to_json()
+    callbacks.trigger_on_change = changed
+
+
+def drop_serialized_ahead(doc) -> None:
+    """Forget ``doc``'s serialization ahead (:func:`serialize_ahead`), if any."""
+    doc.vibring_serialized = None
+    callbacks = getattr(doc, "callbacks", None)
+    if callbacks is not None and "trigger_on_change" in vars(callbacks):
+        del callbacks.trigger_on_change
+
+
+def take_serialized_ahead(doc):
+    """``doc`` as :func:`serialize_ahead` serialized it (a ``Serialized``), if it has not
+    changed since, else ``None``; a page pulls it once."""
+    serialized = getattr(doc, "vibring_serialized", None)
+    if serialized is not None:
+        drop_serialized_ahead(doc)
+    return serialized
 
 
 def is_built_ahead(doc) -> bool:
@@ -1217,6 +1276,7 @@ def discard_built_ahead(doc) -> None:
         return
     doc.vibring_built_ahead = None
     doc.vibring_when_adopted, doc.vibring_when_sent = [], []
+    drop_serialized_ahead(doc)
     callbacks, doc.session_destroyed_callbacks = doc.session_destroyed_callbacks, set()
     doc.destroy(None)
     for callback in callbacks:
@@ -1252,3 +1312,13 @@ def check_pages_built_ahead() -> None:
     if not (hasattr(location, "_get_location_params") and hasattr(panel_state, "_locations")
             and hasattr(Application, "_set_session_prefix")):
         raise InternalChanged("panel no longer reads the location and prefix as tested")
+    from bokeh.document.callbacks import DocumentCallbackManager
+
+    routes = {"a model's change": inspect.getsource(DocumentCallbackManager.notify_change),
+              "add_root": inspect.getsource(Document.add_root),
+              "remove_root": inspect.getsource(Document.remove_root),
+              "the title": inspect.getsource(Document.set_title)}
+    for change, source in routes.items():  # what serialize_ahead's cache is dropped by
+        if ".trigger_on_change(" not in source:
+            raise InternalChanged(f"bokeh no longer reports {change} through "
+                                  "trigger_on_change")

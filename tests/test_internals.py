@@ -527,3 +527,26 @@ def test_a_changed_session_document_construction_is_caught(monkeypatch):
                         create_session_if_needed)
     with pytest.raises(internals.InternalChanged, match=r"Document\(\) before its first await"):
         internals.check_pages_built_ahead()
+
+
+def test_a_changed_pull_reply_or_change_route_is_caught(monkeypatch):
+    """The page serialized ahead (16) is sent as ``pull_doc_reply.create`` would make it, and
+    dropped by every change: each is checked against Bokeh's source."""
+    from bokeh.document.callbacks import DocumentCallbackManager
+    from bokeh.protocol.messages.pull_doc_reply import pull_doc_reply
+
+    def create(cls, request_id, document, **metadata):
+        return cls(cls.create_header(request_id=request_id), metadata, document.to_json())
+
+    with monkeypatch.context() as patched:
+        patched.setattr(pull_doc_reply, "create", classmethod(create))
+        with pytest.raises(internals.InternalChanged, match="pull_doc_reply.create"):
+            internals.check_pull_reply()
+
+    def notify_change(self, model, attr, old, new, hint=None, setter=None,
+                      callback_invoker=None):
+        self._held_events.append((model, attr, new))
+
+    monkeypatch.setattr(DocumentCallbackManager, "notify_change", notify_change)
+    with pytest.raises(internals.InternalChanged, match="a model's change through"):
+        internals.check_pages_built_ahead()

@@ -357,3 +357,68 @@ def test_a_page_built_ahead_becomes_the_new_sessions_own(monkeypatch, caplog):
         assert _wait_for(lambda: not spare.counts()["ready"] and not spare.counts()["building"])
         assert sessions.closed_sessions() - closed_before == 3, (
             "the page built ahead and never taken is not a closed session")
+
+
+def _location(doc):
+    return next(m for m in doc.models if type(m).__name__ == "Location")
+
+
+def _text(serialized) -> str:
+    """A serialized document (``Document.to_json()``) as text, with its binary buffers in
+    place of their ids (new at each serialization)."""
+    from bokeh.core.json_encoder import serialize_json
+
+    text = serialize_json(serialized.content)
+    for buffer in serialized.buffers:
+        text = text.replace(str(buffer.id), buffer.to_base64())
+    return text
+
+
+@pytest.mark.browser
+def test_a_page_built_ahead_is_sent_as_serialized_ahead_unless_it_changed(monkeypatch):
+    """A page built ahead is serialized on the build thread: its session's pull sends that
+    (Bokeh's own serialization is not run again), and the client has the server's page. A
+    page changed after it was built (here its location: the join comes through another
+    host) is serialized again at its pull, with the change."""
+    from bokeh.protocol.messages.pull_doc_reply import pull_doc_reply
+
+    from app import internals, sessions
+    from app.headless import served_explorer
+
+    made = []
+    create = pull_doc_reply.create.__func__
+    monkeypatch.setattr(pull_doc_reply, "create", classmethod(
+        lambda cls, *args, **kwargs: made.append(1) or create(cls, *args, **kwargs)))
+    adopted, sent = [], []
+    adopt, take = internals.adopt_built_ahead, internals.take_serialized_ahead
+    monkeypatch.setattr(internals, "adopt_built_ahead", lambda application, doc, context: (
+        adopt(application, doc, context), adopted.append(doc)))
+
+    def taking(doc):  # what is sent, and what Bokeh would send instead (under the same lock)
+        serialized = take(doc)
+        if serialized is not None:
+            sent.append((_text(serialized), _text(doc.to_json())))
+        return serialized
+
+    monkeypatch.setattr(internals, "take_serialized_ahead", taking)
+    leave = threading.Event()
+    with served_explorer(spare=True) as url:
+        joined = []
+        _open_until(url, leave, joined.append)
+        assert _wait_for(lambda: joined and spare.counts()["ready"]), "no page built ahead"
+        assert len(made) == 1, "the first page is built and serialized at its join"
+        _open_until(url, leave, joined.append)
+        assert _wait_for(lambda: len(joined) == 2 and adopted)
+        assert len(made) == 1 and len(sent) == 1, "the page was sent as serialized ahead"
+        assert sent[0][0] == sent[0][1], "what was sent is not the page as it is"
+        client, server = joined[1].document, adopted[0]
+        assert {m.id for m in client.models} == {m.id for m in server.models}
+        assert _wait_for(lambda: spare.counts()["ready"]), "no next page built ahead"
+        _open_until(url.replace("127.0.0.1", "localhost"), leave, joined.append)
+        assert _wait_for(lambda: len(joined) == 3 and len(adopted) == 2)
+        assert len(made) == 2 and len(sent) == 1, "a page changed since its build is " \
+            "serialized again"
+        assert _location(joined[2].document).hostname == "localhost"
+        assert _location(joined[1].document).hostname == "127.0.0.1"
+        leave.set()
+        assert _wait_for(lambda: sessions.open_sessions() == 0, 60)
