@@ -11,9 +11,10 @@ the cost of sending the page. The spare is built in the time between joins, on t
 that builds pages (so it never runs beside a join's build: a join that arrives meanwhile
 waits for it, then takes it).
 
-One spare per process, for the most recent query. Once built, its objects are moved out of
+Up to :data:`SPARES` pages per process, for the most recent query, built one after another.
+Once built, a page's objects are moved out of
 the collector's sight (:func:`app.memory.freeze_built_objects`, as for a page just built):
-otherwise every full collection would walk its ~50 000 objects while it waits. It is
+otherwise every full collection would walk its ~50 000 objects while it waits. They are
 dropped when the last session closes: an idle server holds no explorer (the soak test counts
 them), and the first page after a quiet spell is built whole, as before.
 """
@@ -30,9 +31,16 @@ log = logging.getLogger("vibring.sessions")
 
 #: Whether spares are built (``vibring serve --no-spare``: no).
 ENABLED = True
+#: Pages kept built ahead for the latest link. Two: behind a balancer that sends new users to
+#: the process with the fewest (``least_conn``), one process may get every join, one every
+#: 4 s in the room benchmark, and a page's build under that load took 3-4 s; with one spare,
+#: a join came while the next was being built and waited up to 1.8 s for it. A page built
+#: ahead holds ~5 MB.
+SPARES = 2
 _lock = threading.Lock()
-#: ``pending``: ``(key, future)`` of the build under way, if any.
-_spare: dict = {"key": None, "page": None, "pending": None, "generation": 0, "taken": 0,
+#: ``pages``: the spares, oldest first; ``pending``: ``(key, future)`` of the build under
+#: way, if any.
+_spare: dict = {"key": None, "pages": [], "pending": None, "generation": 0, "taken": 0,
                 "built": 0}
 
 
@@ -74,19 +82,18 @@ def take(query: dict | None):
     ready, or built for another query."""
     key = query_key(query)
     with _lock:
-        if _spare["page"] is None or _spare["key"] != key:
+        if not _spare["pages"] or _spare["key"] != key:
             return None
-        page = _spare["page"]
-        _spare.update(key=None, page=None)
+        page = _spare["pages"].pop(0)
         _spare["taken"] += 1
         return page
 
 
 def prepare(query: dict | None, build, open_sessions) -> bool:
     """Build ``build(query)`` (a :class:`PageAhead`, or anything with its ``release()``)
-    ahead on the session-build thread, as the next spare; returns whether a build was queued
-    (not where pages are built on the server's own thread, nor while one is being built or
-    already waits for this query).
+    ahead on the session-build thread, as the next spare (and then more, up to
+    :data:`SPARES`); returns whether a build was queued (not where pages are built on the
+    server's own thread, nor while one is being built or :data:`SPARES` wait for this query).
 
     ``open_sessions()`` is asked again before and after the build: nothing is kept for a
     server that everyone has left meanwhile.
@@ -98,7 +105,7 @@ def prepare(query: dict | None, build, open_sessions) -> bool:
         return False
     key = query_key(query)
     with _lock:
-        if _spare["pending"] is not None or (_spare["page"] is not None
+        if _spare["pending"] is not None or (len(_spare["pages"]) >= SPARES
                                              and _spare["key"] == key):
             return False
         generation = _spare["generation"]
@@ -124,21 +131,26 @@ def _build(key, query, build, open_sessions, generation) -> None:
             page = build(query)
     except Exception:  # a spare is an optimisation: the next page is built whole instead
         log.exception("the next page could not be built ahead")
-    replaced = None
+    replaced = []
     with _lock:
         _spare["pending"] = None
         kept = (page is not None and _spare["generation"] == generation
                 and open_sessions() > 0)
-        if kept:  # the latest link's spare replaces another link's
-            replaced = _spare["page"]
-            _spare.update(key=key, page=page)
+        if kept:
+            if _spare["key"] != key:  # the latest link's spares replace another link's
+                replaced, _spare["pages"] = _spare["pages"], []
+            _spare["key"] = key
+            _spare["pages"].append(page)
             _spare["built"] += 1
+        more = kept and len(_spare["pages"]) < SPARES
     if kept:  # out of the collector's sight, as a page just built (app.memory)
         freeze_built_objects()
     elif page is not None:  # everyone left meanwhile
         page.release()
-    if replaced is not None:
-        replaced.release()
+    for old in replaced:
+        old.release()
+    if more:
+        prepare(query, build, open_sessions)
 
 
 def drop() -> None:
@@ -146,9 +158,9 @@ def drop() -> None:
     (``release()``: what would keep it alive, so that the collection frees it)."""
     with _lock:
         _spare["generation"] += 1
-        page = _spare["page"]
-        _spare.update(key=None, page=None)
-    if page is not None:
+        pages, _spare["pages"] = _spare["pages"], []
+        _spare["key"] = None
+    for page in pages:
         page.release()
 
 
@@ -161,8 +173,10 @@ def drop_if_idle() -> None:
 
 
 def counts() -> dict:
-    """``{"built": …, "taken": …, "ready": …, "building": …}``: spares built and taken since
-    the process started, whether one is ready now and whether one is being built."""
+    """``{"built": …, "taken": …, "ready": …, "spares": …, "building": …}``: spares built and
+    taken since the process started, whether one is ready now and how many, and whether one
+    is being built."""
     with _lock:
         return {"built": _spare["built"], "taken": _spare["taken"],
-                "ready": _spare["page"] is not None, "building": _spare["pending"] is not None}
+                "ready": bool(_spare["pages"]), "spares": len(_spare["pages"]),
+                "building": _spare["pending"] is not None}

@@ -21,6 +21,7 @@ def build_thread(monkeypatch):
     pool = ThreadPoolExecutor(1, thread_name_prefix="test-build")
     monkeypatch.setattr("app.internals.build_pool", lambda: pool)
     monkeypatch.setattr(spare, "ENABLED", True)
+    monkeypatch.setattr(spare, "SPARES", 1)  # the policy of one; several: their own test
     spare.drop()
     yield pool
     pool.shutdown(wait=True)
@@ -162,6 +163,30 @@ def test_a_join_during_the_build_waits_for_that_page(build_thread):
     assert spare.pending({}) is None
     assert spare.take_document({}) == "the document"
     assert spare.take_document({}) is None, "a page serves one session"
+
+
+def test_spares_are_built_one_after_another_up_to_their_number(build_thread, monkeypatch):
+    """With room for two, a second page is built once the first is (one at a time, on the
+    build thread), then no more; a page taken is built again; another link's pages replace
+    both, and dropping releases every one."""
+    monkeypatch.setattr(spare, "SPARES", 2)
+    pages = []
+    build = lambda query: pages.append(Page(query)) or pages[-1]  # noqa: E731
+    query, built = {"kappa": [b"0.5"]}, spare.counts()["built"]
+    assert spare.prepare(query, build, lambda: 1)
+    assert _wait_for(lambda: spare.counts()["spares"] == 2 and not spare.counts()["building"])
+    assert len(pages) == 2
+    assert not spare.prepare(query, build, lambda: 1), "two wait for this link already"
+    assert spare.take(query) is pages[0], "the oldest first"
+    assert spare.prepare(query, build, lambda: 1), "one was taken: it is built again"
+    assert _wait_for(lambda: spare.counts()["spares"] == 2 and not spare.counts()["building"])
+    assert len(pages) == 3 and spare.counts()["built"] == built + 3
+    assert spare.prepare({"kappa": [b"0.6"]}, build, lambda: 1)
+    assert _wait_for(lambda: len(pages) == 5 and not spare.counts()["building"])
+    assert [p.released for p in pages] == [0, 1, 1, 0, 0], "another link's pages replace them"
+    assert spare.take(query) is None and spare.counts()["spares"] == 2
+    spare.drop()
+    assert [p.released for p in pages] == [0, 1, 1, 1, 1] and not spare.counts()["ready"]
 
 
 def test_the_query_key_is_the_whole_link():
