@@ -563,7 +563,9 @@ def check_session_build() -> None:
 #: explorer's ~600 models on the server's one thread, ~0.2 s during which no other session's
 #: update is answered (a room's joins were its updates' slowest tail). The serialization runs
 #: on a worker thread instead, still under that session's document lock (nothing of its own
-#: runs meanwhile); the other sessions keep being answered while it runs.
+#: runs meanwhile); the other sessions keep being answered while it runs. A page built ahead
+#: (16) was serialized on the build thread already: unless it changed since, that is sent.
+#: Callbacks registered with :func:`when_page_sent` run once the reply is made.
 PULL_THREADS = 1
 
 
