@@ -457,8 +457,9 @@ def create_app() -> pn.template.BaseTemplate:
             spare.prepare(query, spare.page_builder(doc.session_context),
                           sessions.open_sessions)
 
-        internals.when_page_sent(doc, build_next)  # (not the page's own draw: the next join
-        pn.state.onload(build_next)  # may be 4 s away, the client's draw ~1.5 s of it)
+        # (not at the page's own draw: the next join may be 4 s away, the draw ~1.5 s of it)
+        if not internals.when_page_sent(doc, build_next):
+            pn.state.onload(build_next)
     return template
 
 

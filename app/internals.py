@@ -580,7 +580,7 @@ def install_pull_off_thread() -> bool:
     from bokeh.server import session as bokeh_session
 
     ServerSession = bokeh_session.ServerSession
-    if getattr(ServerSession._handle_pull, "vibring_threaded_pull", False):
+    if pulls_through_here():
         return True
     pool = ThreadPoolExecutor(PULL_THREADS, thread_name_prefix="vibring-pull")
     body = ServerSession._handle_pull.__wrapped__  # the body, without the lock
@@ -619,13 +619,20 @@ def pull_reply(request_id, serialized):
     return msg
 
 
+def pulls_through_here() -> bool:
+    """Whether pages pull their documents through :func:`install_pull_off_thread` (not where
+    it was skipped): only then are :func:`when_page_sent` callbacks run and a serialization
+    ahead (16) sent."""
+    from bokeh.server.session import ServerSession
+
+    return getattr(ServerSession._handle_pull, "vibring_threaded_pull", False)
+
+
 def when_page_sent(doc, callback) -> bool:
     """Call ``callback()`` on the server's loop once ``doc``'s page has been serialized for the
     first page that pulls it; ``False`` (never called) where pages are not pulled through this
     module (:func:`install_pull_off_thread` skipped)."""
-    from bokeh.server.session import ServerSession
-
-    if not getattr(ServerSession._handle_pull, "vibring_threaded_pull", False):
+    if not pulls_through_here():
         return False
     if getattr(doc, "vibring_when_sent", None) is None:
         doc.vibring_when_sent = []  # (on the document, not keyed by it: no leak)
@@ -1196,7 +1203,8 @@ def build_ahead(session_context):
     doc.vibring_when_adopted = []
     getattr(Application, "vibring_initialize", Application.initialize_document)(application,
                                                                               doc)
-    serialize_ahead(doc)
+    if pulls_through_here():  # (elsewhere nothing would send it)
+        serialize_ahead(doc)
     return doc
 
 
