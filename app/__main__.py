@@ -1,7 +1,11 @@
-"""``python -m app``: the ``vibring`` command line."""
+"""``python -m app``: the ``vibring`` command line.
 
-import sys
+Guarded: importing this module (as any URL or tool might) runs nothing.
+"""
 
-from app.cli import main
+if __name__ == "__main__":
+    import sys
 
-sys.exit(main())
+    from app.cli import main
+
+    sys.exit(main())

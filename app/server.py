@@ -135,6 +135,10 @@ def make_server(port: int, address: str = "127.0.0.1",
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
     install_lean_patch_serializer()  # nor a ref of every model of the page, each update
     install_no_busy_count()  # nor Panel a process-wide "busy" count of every browser change
+    from app.resource_routes import component_routes
+
+    # Before Panel's own /components route: a URL may not import a module (app.resource_routes).
+    options["extra_patterns"] = [*component_routes(), *options.get("extra_patterns", [])]
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)

@@ -105,3 +105,18 @@ def test_a_crafted_backend_cookie_cannot_send_nginx_elsewhere(balanced):
                                 r"HttpOnly; SameSite=Lax", r.headers["Set-Cookie"])
     routed = _routed(access_log, "/liveness")[-3:]
     assert [up in {f"127.0.0.1:{p}" for p in backends} for _, up, _ in routed] == [True] * 3
+
+
+def test_the_recipe_refuses_component_urls_of_other_modules_itself(balanced):
+    """nginx answers a ``/components`` URL naming any module but Panel's with 404 itself: it
+    never reaches a backend (nor is retried on the next one)."""
+    import urllib.error
+
+    url, procs, access_log = balanced.url, balanced.backends, balanced.access_log
+    for path in ("/components/app.__main__/x/y/z", "/components/this/x/y/z"):
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(url + path, timeout=10)
+        refused.value.close()
+        assert refused.value.code == 404
+        assert [(status, up) for status, up, _ in _routed(access_log, path)] == [("404", "-")]
+    assert all(p.poll() is None for p in procs)
