@@ -12,6 +12,7 @@ and the value); 3 an unexpected internal error (one line, no traceback).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
@@ -32,11 +33,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"vibring: error: {message}\n")
 
 
+class AxisError(ValueError):
+    """A malformed sweep axis: its message says what the axis needs (not the input's range)."""
+
+
 def _argument(read, integer: bool, valid_range: str, name: str):
     """An argparse type from ``read(text, integer)``: its message gets the valid range."""
     def parse(text):
         try:
             return read(text, integer)
+        except AxisError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         except ValueError as exc:
             where = f" in {valid_range}" if valid_range else ""
             what, got = str(exc).split(";", 1)
@@ -47,6 +54,30 @@ def _argument(read, integer: bool, valid_range: str, name: str):
 
 def _number(integer: bool = False, valid_range: str = ""):
     return _argument(parse_number, integer, valid_range, "integer" if integer else "number")
+
+
+def _integer_in(low: int, high: int):
+    """An argparse type: an integer in ``[low, high]``, else one line giving the range."""
+    def parse(text):
+        try:
+            value = parse_number(text, True)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{low}, {high}]; got "
+                                             f"{quoted(text)}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+#: Seeds of numpy's generators: any non-negative integer below 2**63.
+SEED_RANGE = (0, 2**63 - 1)
+
+
+def max_num_procs() -> int:
+    """Most ``vibring serve --num-procs``: two per core (each process holds ~150 MB)."""
+    return 2 * (os.cpu_count() or 1)
 
 
 def add_design_options(parser: argparse.ArgumentParser, design_class: type[Design] = Design,
@@ -77,22 +108,32 @@ def add_design_options(parser: argparse.ArgumentParser, design_class: type[Desig
 def axis_values(text: str, integer: bool = False):
     """A sweep axis: ``START:STOP:N`` (N values, linear, both ends included) or a comma list
     (``0.5,0.7,0.9``); a plain number is a fixed value."""
+    from vibring_core.design_space import MAX_DESIGNS
+
     text = text.strip()
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise ValueError(f"must be START:STOP:N or a comma list; got {quoted(text)}")
+            raise AxisError(f"must be START:STOP:N or a comma list; got {quoted(text)}")
         start, stop = parse_number(parts[0]), parse_number(parts[1])
-        count = parse_number(parts[2], True)
-        if count < 1:
-            raise ValueError(f"must have N ≥ 1 in START:STOP:N; got {quoted(text)}")
+        try:
+            count = parse_number(parts[2], True)
+        except ValueError:
+            count = None
+        if count is None or not 1 <= count <= MAX_DESIGNS:
+            raise AxisError(f"N of START:STOP:N must be an integer in [1, {MAX_DESIGNS}] "
+                            f"(the most designs one sweep evaluates); got {quoted(parts[2])}")
         import numpy as np
 
         return np.linspace(start, stop, count)
     if "," in text:
         import numpy as np
 
-        return np.array([parse_number(v, integer) for v in text.split(",")], dtype=float)
+        values = text.split(",")
+        if len(values) > MAX_DESIGNS:
+            raise AxisError(f"a comma list may hold at most {MAX_DESIGNS} values; got "
+                            f"{len(values)}")
+        return np.array([parse_number(v, integer) for v in values], dtype=float)
     return parse_number(text, integer)
 
 
@@ -291,9 +332,13 @@ def _target(text: str):
         if op in text:
             name, _, value = text.partition(op)
             try:
-                return name.strip(), (kind, parse_number(value))
+                number = parse_number(value)
             except ValueError as exc:
                 raise argparse.ArgumentTypeError(f"target {exc}") from None
+            if not math.isfinite(number):
+                raise argparse.ArgumentTypeError(f"target must be a finite number; got "
+                                                 f"{quoted(value.strip())}")
+            return name.strip(), (kind, number)
     raise argparse.ArgumentTypeError(f"must be METRIC<=VALUE or METRIC>=VALUE; got "
                                      f"{quoted(text)}")
 
@@ -326,8 +371,17 @@ def _cmd_tolerance(args) -> int:
     if not spreads:
         raise ValueError("tolerance needs at least one --spread, e.g. --spread "
                          "capacitance=normal:0.05")
+    show = sys.stderr.isatty() and args.n >= 10_000
+
+    def progress(done, of):
+        if show:
+            print(f"\rvibring tolerance: {done / of:4.0%} ({done}/{of} builds)", end="",
+                  file=sys.stderr, flush=True)
+
     r = tolerance(design, spreads, n=args.n, seed=args.seed,
-                  target_peak_ft_db=args.target_peak_ft_db)
+                  target_peak_ft_db=args.target_peak_ft_db, progress=progress)
+    if show:
+        print(file=sys.stderr)
     write_output(_json({
         "inputs": design.inputs(), "spreads": {k: list(v) for k, v in spreads.items()},
         "n": r.n, "seed": r.seed, "target_peak_ft_db": args.target_peak_ft_db,
@@ -471,7 +525,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                     help="e.g. capacitance=normal:0.05 (relative; add :absolute for "
                          "absolute); repeat")
     tl.add_argument("--n", type=_number(True, "[1, 1000000]"), default=1000)
-    tl.add_argument("--seed", type=_number(True), default=0)
+    tl.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
     tl.add_argument("--target-peak-ft-db", type=_number(), default=None)
     _add_output(tl, "the JSON")
     tl.set_defaults(func=_cmd_tolerance)
@@ -483,7 +537,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     op.add_argument("--objective", default="peak_ft_db")
     op.add_argument("--bound", action="append", type=_bound, metavar="NAME=LOW:HIGH")
     op.add_argument("--target", action="append", type=_target, metavar="METRIC<=VALUE")
-    op.add_argument("--seed", type=_number(True), default=0)
+    op.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
     op.add_argument("--unconstrained", action="store_true", help="ignore the checks")
     _add_output(op, "the JSON")
     op.set_defaults(func=_cmd_optimise)
@@ -495,7 +549,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     sv.add_argument("--allow-websocket-origin", action="append", metavar="HOST[:PORT]",
                     default=None, help="may be repeated; default $VIBRING_ALLOWED_ORIGIN "
                     "(comma-separated) or localhost and 127.0.0.1 on the port")
-    sv.add_argument("--num-procs", type=_number(True), default=1)
+    sv.add_argument("--num-procs", type=_integer_in(1, max_num_procs()), default=1,
+                    help=f"server processes, at most two per core ({max_num_procs()} here); "
+                    "they end with the first")
     room = sv.add_argument_group("a room of users (see README, A room full of users)")
     room.add_argument("--max-sessions", type=_number(True), default=None,
                       help="open sessions at most; beyond, a 'server busy' page that retries "
@@ -608,6 +664,10 @@ def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> 
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130
+    except MemoryError:  # the bounds above keep every documented size well inside 24 GB
+        print("vibring: error: out of memory: this machine cannot hold the job; ask for "
+              "fewer builds, points or designs", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:  # never a traceback on a user's terminal
         print(f"vibring: internal error: {type(exc).__name__}: {exc} (please report it)",
               file=sys.stderr)

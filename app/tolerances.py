@@ -32,6 +32,23 @@ SYMBOLS = {"kappa": "κ", "capacitance": "C", "resistance": "R", "inductance": "
 MAX_WIDTH_PERCENT = 100.0
 SAMPLES = (10, 100_000)
 DEFAULT_SAMPLES = 1000
+#: Most builds × frequency points one page's Monte Carlo may evaluate (20 000 builds on the
+#: default 2001-point grid, ~7 s and ~0.3 GB on this machine; more builds on a coarser grid).
+#: The CLI (``vibring tolerance``) takes up to 1e6 builds.
+PAGE_BUILD_POINTS = 20_000 * 2001
+
+
+def page_cost_error(design: Design, request: Request, circuits: int = 1) -> str | None:
+    """Why the page will not run ``request`` on ``design`` (builds × points × circuits over
+    :data:`PAGE_BUILD_POINTS`), or ``None``."""
+    cost = request.n * design.points * circuits
+    if cost <= PAGE_BUILD_POINTS:
+        return None
+    most = PAGE_BUILD_POINTS // (design.points * circuits)
+    return (f"builds: {request.n} builds × {design.points} frequency points"
+            f"{f' × {circuits} circuits' if circuits > 1 else ''} is more than this page "
+            f"evaluates ({PAGE_BUILD_POINTS:,} values); give at most {most} builds here, "
+            f"or run vibring tolerance for more")
 
 
 @dataclass(frozen=True)
@@ -237,6 +254,10 @@ class Tolerances(pn.viewable.Viewer):
         request = self._request()
         if request is None:
             return
+        refused = page_cost_error(design, request)
+        if refused:
+            self._say(refused)
+            return
         key = tolerance_key(design, request)
         if key == self.job.wanted:
             return
@@ -250,6 +271,10 @@ class Tolerances(pn.viewable.Viewer):
             return
         request = self._request()
         if request is None:
+            return
+        refused = page_cost_error(self._design, request, circuits=len(SHUNTS))
+        if refused:
+            self._say(refused)
             return
         frozen = self._design.copy()
         self.compare_job.done_key = None

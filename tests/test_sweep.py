@@ -384,10 +384,10 @@ def test_vibring_sweep_writes_the_table(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv,message", [
     (["--kappa", "0.3:1.2:3"], "kappa must be in [0.001, 0.999]; got 1.2"),
-    (["--kappa", "0.3:0.9"], "argument --kappa: must be START:STOP:N or a comma list in "
-                             "[0.001, 0.999]; got '0.3:0.9'"),
-    (["--kappa", "0.3:0.9:0"], "argument --kappa: must have N ≥ 1 in START:STOP:N in "
-                               "[0.001, 0.999]; got '0.3:0.9:0'"),
+    (["--kappa", "0.3:0.9"], "argument --kappa: must be START:STOP:N or a comma list; "
+                             "got '0.3:0.9'"),
+    (["--kappa", "0.3:0.9:0"], "argument --kappa: N of START:STOP:N must be an integer in "
+                               "[1, 1000000] (the most designs one sweep evaluates); got '0'"),
     (["--kappa", "0.5,x"], "argument --kappa: must be a number in [0.001, 0.999]; got 'x'"),
     ([], "sweep needs at least one axis, e.g. --kappa 0.3:0.95:66"),
     (["--kappa", "0.5,0.6", "--output", ""], "--output must be a file path; got ''"),

@@ -26,6 +26,17 @@ from .validation import format_range
 
 #: Designs evaluated together (bounds the memory: ~1 kB a design on the batched path).
 CHUNK = 16_384
+#: Most designs one :func:`sweep` or :func:`sample` evaluates: its result holds ~40 metric
+#: arrays of this length (1e6 designs: 485 MB peak, 24 s on this machine, the CLI's CSV
+#: 283 MB). More is refused up front with the size asked for, never a MemoryError.
+MAX_DESIGNS = 1_000_000
+
+
+def check_design_count(n: int, what: str = "sweep") -> None:
+    """Refuse ``n`` designs beyond :data:`MAX_DESIGNS` (``ValueError`` naming both)."""
+    if n > MAX_DESIGNS:
+        raise ValueError(f"{what}: {n:,} designs asked for; at most {MAX_DESIGNS:,} in one "
+                         f"{what} (use fewer points per axis, or split it)")
 #: ``Sweep.metrics`` holds each check's status as ``status_<check id>`` (:data:`~vibring_core.
 #: checks.STATUS_CODES`: 0 pass, 1 warn, 2 fail, 3 info) and ``verdict`` (0 sound, 1 sound
 #: with warnings, 2 not sound).
@@ -171,6 +182,7 @@ def sweep(design: Design, progress=None, scheduler: str | None = None, **axes) -
     if not arrays:
         raise ValueError("sweep needs at least one axis, e.g. kappa=np.linspace(0.3, 0.95, 66)")
     shape = tuple(a.size for a in arrays.values())
+    check_design_count(math.prod(shape), "sweep")
     grids = np.meshgrid(*arrays.values(), indexing="ij") if arrays else []
     columns = {name: g.ravel() for name, g in zip(arrays, grids)}
     metrics, batched = _evaluate(design, columns, progress, scheduler)
@@ -194,6 +206,7 @@ def _columns(design: Design, columns: dict) -> dict:
     if not arrays:
         raise ValueError("sample needs at least one column, e.g. kappa=[0.5, 0.7]")
     sizes = {name: a.size for name, a in arrays.items()}
+    check_design_count(max(sizes.values()), "sample")
     if len(set(sizes.values())) != 1:
         raise ValueError(f"sample columns must have equal lengths; got "
                          f"{', '.join(f'{k}: {v}' for k, v in sizes.items())}")

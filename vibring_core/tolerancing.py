@@ -42,6 +42,28 @@ SPREAD_PARAMETERS = ("kappa", "capacitance", "k_b", "f_nb", "eta_b", "alpha", "r
                      "inductance", "negative_capacitance")
 KINDS = ("normal", "uniform")
 PERCENTILES = (5.0, 50.0, 95.0)
+#: Most builds in one call. With :data:`CHUNK_VALUES` a chunk, memory stays bounded whatever
+#: ``n`` (1e6 builds on the 2001-point grid: ~0.3 GB peak, ~8 min on this machine).
+MAX_BUILDS = 1_000_000
+#: Builds × grid points evaluated at once: a chunk's arrays take ~16 B × this each (~20 of
+#: them, ~80 MB), not the 30 GB one array of 1e6 builds × 2001 points would.
+CHUNK_VALUES = 1 << 18
+#: The 5/50/95 % bands across frequency are taken from the first this many builds (the
+#: per-build metrics and the yield from all of them): a 5 % quantile of 4000 draws has a
+#: standard error of 0.34 % points, and the rows it needs stay at 2 × 64 MB.
+BAND_BUILDS = 4000
+
+
+#: The per-build metrics, in the order results list them.
+METRIC_ORDER = ("peak_ft_db", "peak_ft_frequency_hz", "ft_reduction_db", "peak_power_mean_w",
+                "peak_power_mean_frequency_hz", "peak_ring_loss_factor", "peak_radial_force_n",
+                "peak_stack_force_n", "peak_stack_voltage_v", "ring_loss_factor_at_peak_ft",
+                "f_n_target_hz", "k_vr_n_n_per_m")
+
+
+def chunk_rows(points: int) -> int:
+    """Builds evaluated at once on a grid of ``points`` frequencies (:data:`CHUNK_VALUES`)."""
+    return max(1, CHUNK_VALUES // max(1, int(points)))
 
 
 @dataclass(frozen=True)
@@ -110,7 +132,8 @@ def _draw(rng, name, value, spread, n, bounds):
 
 
 def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
-              frequency_hz=None, target_peak_ft_db: float | None = None) -> Tolerance:
+              frequency_hz=None, target_peak_ft_db: float | None = None,
+              progress=None) -> Tolerance:
     """Monte Carlo of the built ``design`` under ``spreads`` (see the module's doc).
 
     Parameters
@@ -120,13 +143,16 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     spreads : dict
         Input name (one of :data:`SPREAD_PARAMETERS`) → ``(kind, width[, "absolute"])``.
     n : int
-        Samples, in [1, 1e6].
+        Samples, in [1, :data:`MAX_BUILDS`]; evaluated in chunks of :func:`chunk_rows` builds
+        (bounded memory); the frequency bands from the first :data:`BAND_BUILDS`.
     seed : int
         Seed of numpy's default generator: the same seed, the same samples.
     frequency_hz : array_like, optional
         Grid [Hz]; default the design's.
     target_peak_ft_db : float, optional
         A peak-FT target [dB] for :attr:`Tolerance.yield_target`.
+    progress : callable, optional
+        ``progress(done, n)`` after each chunk of builds.
 
     Raises
     ------
@@ -134,8 +160,9 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         An unknown input, a malformed spread, ``n`` out of range, or a capacitance or circuit
         value spread on a design without it.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 1_000_000:
-        raise ValueError(f"n must be an integer in [1, 1000000]; got {n!r}")
+    if (isinstance(n, bool) or not isinstance(n, (int, np.integer))
+            or not 1 <= n <= MAX_BUILDS):
+        raise ValueError(f"n must be an integer in [1, {MAX_BUILDS}]; got {n!r}")
     if not isinstance(spreads, dict):
         raise ValueError(f"spreads must be a dict of name → (kind, width); got {spreads!r}")
     p = design.validate()
@@ -174,55 +201,70 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     k_cage = float(t0.k_cage) * one
     if "alpha" in samples:
         k_cage = samples["alpha"][:, None] * float(t0.k_vr_n)
-    built = dataclasses.replace(t0, kappa=kappa, k_b_complex=k_b * (1.0 + 1j * eta_b),
-                                m_s=m_s, k_cage=k_cage)
     c = column("capacitance", capacitance) if capacitance is not None else None
-    z = ell = cn = None
-    if circuit is not None:  # the circuit's parts as built (or as they scatter), shape (n, F)
+    r = ell = cn = None
+    if circuit is not None:  # the circuit's parts as built (or as they scatter)
         r = column("resistance", circuit.resistance)
         ell = column("inductance", circuit.inductance) if circuit.inductance else None
         cn = (column("negative_capacitance", circuit.negative_capacitance)
               if circuit.negative_capacitance else None)
-        omega = TWO_PI * f
-        z = (r + 1j * omega * ell if ell is not None else
-             r + 1j / (omega * cn) if cn is not None else r + 0j * omega)
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        s = driveline_spectra(f, built, p["f_in"], c, baseline=False, load_impedance=z)
-    ft = np.abs(s["force_transmissibility"])
-    ft_db = decibels(ft)
-    power = s["power_mean"]
-    bands = np.percentile(ft_db, PERCENTILES, axis=0)
-    power_bands = np.percentile(power, PERCENTILES, axis=0)
-    peaks = {name: _grid_peak(f, rows) for name, rows in (
-        ("ft", ft), ("power", power), ("loss", s["ring_loss_factor"]),
-        ("force", np.abs(s["stack_force"])))}
-    f_ft, v_ft = peaks["ft"]
+    metrics = {name: np.empty(n) for name in (
+        "peak_ft_db", "peak_ft_frequency_hz", "peak_power_mean_w",
+        "peak_power_mean_frequency_hz", "peak_ring_loss_factor", "peak_stack_force_n",
+        "peak_stack_voltage_v", "ring_loss_factor_at_peak_ft", "k_vr_n_n_per_m",
+        "peak_radial_force_n")}
+    band_rows = min(n, BAND_BUILDS)
+    ft_band = np.empty((band_rows, f.size))
+    power_band = np.empty((band_rows, f.size))
+    omega, log_f = TWO_PI * f, np.log(f)
+    # The ring as built at the grid point nearest f_n (the "ring stiffer" check).
+    near = int(np.argmin(np.abs(np.log(f / float(t0.f_n)))))
+    rows = chunk_rows(f.size)
+    for start in range(0, n, rows):  # bounded memory: one chunk of builds × the grid at once
+        part = slice(start, min(start + rows, n))
+        built = dataclasses.replace(t0, kappa=kappa[part], k_b_complex=(
+            k_b[part] * (1.0 + 1j * eta_b[part])), m_s=m_s[part], k_cage=k_cage[part])
+        z = None
+        if circuit is not None:
+            z = (r[part] + 1j * omega * ell[part] if ell is not None else
+                 r[part] + 1j / (omega * cn[part]) if cn is not None else
+                 r[part] + 0j * omega)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            s = driveline_spectra(f, built, p["f_in"], None if c is None else c[part],
+                                  baseline=False, load_impedance=z)
+        ft = np.abs(s["force_transmissibility"])
+        power = s["power_mean"]
+        if start < band_rows:
+            keep = slice(start, min(part.stop, band_rows))
+            ft_band[keep] = decibels(ft[:keep.stop - start])
+            power_band[keep] = power[:keep.stop - start]
+        f_ft, v_ft = _grid_peak(f, ft)
+        metrics["peak_ft_frequency_hz"][part] = f_ft
+        metrics["peak_ft_db"][part] = decibels(v_ft)
+        metrics["peak_radial_force_n"][part] = p["f_in"] * v_ft
+        (metrics["peak_power_mean_frequency_hz"][part],
+         metrics["peak_power_mean_w"][part]) = _grid_peak(f, power)
+        metrics["peak_ring_loss_factor"][part] = _grid_peak(f, s["ring_loss_factor"])[1]
+        metrics["peak_stack_force_n"][part] = _grid_peak(f, np.abs(s["stack_force"]))[1]
+        metrics["peak_stack_voltage_v"][part] = (
+            np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s else np.nan)
+        # The ring loss factor where the FT peak is, by interpolation in log f on the grid.
+        metrics["ring_loss_factor_at_peak_ft"][part] = _interp_rows(
+            np.log(f_ft), log_f, s["ring_loss_factor"])
+        metrics["k_vr_n_n_per_m"][part] = s["ring_stiffness"][:, near].real
+        if progress is not None:
+            progress(part.stop, n)
+    bands = np.percentile(ft_band, PERCENTILES, axis=0)
+    power_bands = np.percentile(power_band, PERCENTILES, axis=0)
     # The baseline (no ring) of each sample's bearing and shaft: its peak at its own natural
     # frequency, or the nearest edge of the grid (closed form, as the one-design summary).
     k_b_s, eta_s, m_s_s = k_b.ravel(), eta_b.ravel(), m_s.ravel()
     baseline_db, _ = driveline.baseline_peaks(np.sqrt(k_b_s / m_s_s) / TWO_PI, eta_s, m_s_s,
                                               k_b_s, f[0], f[-1])
-    peak_db = decibels(v_ft)
-    voltage = (np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s
-               else np.full(n, np.nan))
-    # The ring loss factor where the FT peak is, by interpolation in log f on the grid.
-    loss_at_peak = np.array([np.interp(math.log(fi), np.log(f), row) for fi, row in
-                             zip(f_ft, s["ring_loss_factor"])])
-    # The ring as built at the grid point nearest f_n (the "ring stiffer" check).
-    near = int(np.argmin(np.abs(np.log(f / float(t0.f_n)))))
-    ring_n = s["ring_stiffness"][:, near].real
-    metrics = {
-        "peak_ft_db": peak_db, "peak_ft_frequency_hz": f_ft,
-        "ft_reduction_db": baseline_db - peak_db,
-        "peak_power_mean_w": peaks["power"][1], "peak_power_mean_frequency_hz": peaks["power"][0],
-        "peak_ring_loss_factor": peaks["loss"][1],
-        "peak_radial_force_n": p["f_in"] * v_ft,
-        "peak_stack_force_n": peaks["force"][1],
-        "peak_stack_voltage_v": voltage,
-        "ring_loss_factor_at_peak_ft": loss_at_peak,
-        "f_n_target_hz": np.full(n, float(t0.f_n)),
-        "k_vr_n_n_per_m": ring_n,
-    }
+    peak_db = metrics["peak_ft_db"]
+    metrics["ft_reduction_db"] = baseline_db - peak_db
+    metrics["f_n_target_hz"] = np.full(n, float(t0.f_n))
+    metrics = {name: metrics[name] for name in METRIC_ORDER}
     inputs = {**p, "kappa": kappa.ravel(), "k_b": k_b.ravel(), "alpha":
               (samples["alpha"] if "alpha" in samples else p["alpha"])}
     if capacitance is not None:
@@ -249,6 +291,16 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         percentiles=percentiles, yield_checks=float(np.mean(~failed)),
         yield_sound=float(np.mean(~failed & ~warned)), yield_target=target,
         samples=samples, spreads=dict(spreads), n=n, seed=seed)
+
+
+def _interp_rows(x: np.ndarray, xp: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``np.interp(x[i], xp, rows[i])`` for every row at once (``xp`` increasing; ``x``
+    clipped to its span)."""
+    x = np.clip(x, xp[0], xp[-1])
+    j = np.clip(np.searchsorted(xp, x) - 1, 0, xp.size - 2)
+    w = (x - xp[j]) / (xp[j + 1] - xp[j])
+    idx = np.arange(rows.shape[0])
+    return rows[idx, j] * (1.0 - w) + rows[idx, j + 1] * w
 
 
 def _grid_peak(f: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
