@@ -110,6 +110,9 @@ def make_server(port: int, address: str = "127.0.0.1",
     if max_builds_per_client is not None:
         sessions.MAX_BUILDS_PER_CLIENT = int(max_builds_per_client)
     install_request_limits(admit=sessions.admit)
+    from app import websocket
+
+    websocket.install()  # the same admission for a session a socket would create
     from app import spare as spare_module
 
     spare_module.ENABLED = bool(spare)

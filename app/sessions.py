@@ -39,6 +39,13 @@ _builds: dict[str, list[float]] = {}
 #: The ids of the sessions closed last (most recent last), for whoever needs to know that one
 #: session in particular has gone (the count alone moves with every other session's close).
 _closed_ids: collections.deque[str] = collections.deque(maxlen=1000)
+#: Sessions whose page has gone (its socket closed), by id → when [monotonic s]: never
+#: rebuilt by a socket that comes with their token (:mod:`app.websocket`). Kept for
+#: :data:`LEFT_MEMORY_S`, longer than a session token lives (300 s), at most
+#: :data:`LEFT_MAX` ids (the oldest forgotten first).
+_left: collections.OrderedDict[str, float] = collections.OrderedDict()
+LEFT_MEMORY_S = 600.0
+LEFT_MAX = 100_000
 
 
 def open_sessions() -> int:
@@ -54,6 +61,23 @@ def was_closed(session_id: str) -> bool:
     """Whether the session ``session_id`` has closed (among the last 1000 closed)."""
     with _lock:
         return session_id in _closed_ids
+
+
+def left(session_id: str, now: float | None = None) -> None:
+    """Note that the page of ``session_id`` has gone (its socket closed)."""
+    now = time.monotonic() if now is None else now
+    with _lock:
+        _left[session_id] = now
+        _left.move_to_end(session_id)
+        while _left and (len(_left) > LEFT_MAX
+                         or now - next(iter(_left.values())) > LEFT_MEMORY_S):
+            _left.popitem(last=False)
+
+
+def has_left(session_id: str) -> bool:
+    """Whether the page of ``session_id`` came and has gone (see :func:`left`)."""
+    with _lock:
+        return session_id in _left
 
 
 def opened(built_ahead: bool = False) -> None:
@@ -83,6 +107,7 @@ def expire_when_left(doc) -> None:
     context = doc.session_context
 
     def lost(event) -> None:
+        left(context.id)
         session = getattr(context, "session", None)
         if session is not None:
             session.request_expiration()
@@ -124,3 +149,4 @@ def reset() -> None:
     """Forget the build history (tests)."""
     with _lock:
         _builds.clear()
+        _left.clear()

@@ -102,3 +102,40 @@ def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True) -> 
     client = threading.Thread(target=run, daemon=True, name=PAGE_THREAD)
     client.start()
     client.join(timeout=timeout)
+
+
+def read_frames(sock: socket.socket, seconds: float) -> tuple[list[tuple[int, bytes]], bool]:
+    """The server's frames (``(opcode, payload)``, unmasked as a server sends them) read for
+    ``seconds`` or until it closes the connection; and whether it closed it."""
+    _, data = closed_by_server(sock, seconds)
+    closed = _ is True
+    frames, i = [], 0
+    while i + 2 <= len(data):
+        opcode, n = data[i] & 0x0F, data[i + 1] & 0x7F
+        i += 2
+        if n == 126:
+            n, i = struct.unpack(">H", data[i:i + 2])[0], i + 2
+        elif n == 127:
+            n, i = struct.unpack(">Q", data[i:i + 8])[0], i + 8
+        if i + n > len(data):
+            break
+        frames.append((opcode, data[i:i + n]))
+        i += n
+    return frames, closed
+
+
+def bokeh_message(msgtype: str, content: dict, msgid: str = "m1") -> bytes:
+    """One Bokeh protocol message from a browser: its header, metadata and content as three
+    text frames."""
+    import json
+
+    header = {"msgid": msgid, "msgtype": msgtype}
+    return b"".join(text_frame(json.dumps(part).encode()) for part in (header, {}, content))
+
+
+def forged_token(signed: bool = False, secret_key: bytes | None = None) -> str:
+    """A session token for a session no page was served for (a forged one)."""
+    from bokeh.util.token import generate_jwt_token, generate_session_id
+
+    return generate_jwt_token(generate_session_id(), signed=signed, secret_key=secret_key,
+                              expiration=300)
