@@ -150,6 +150,27 @@ def design_from_args(args: argparse.Namespace, design_class: type[Design] = Desi
     return design
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP during a command: raised where the command is, so that a file being
+    written is removed (:func:`_atomic`) before the program exits 128 + the signal."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate_cleanly() -> None:
+    """SIGTERM and SIGHUP raise :class:`Terminated` in the main thread (SIGINT already
+    raises KeyboardInterrupt): a half-written output never stays behind."""
+    import signal
+
+    def raise_terminated(signum, frame):
+        raise Terminated(signum)
+
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, raise_terminated)
+
+
 class OutputError(ValueError):
     """An ``--output`` that cannot be written."""
 
@@ -442,20 +463,49 @@ def public_options(args) -> dict:
                              "at least 32 characters (bokeh secret makes one); got "
                              f"{len(key)} characters")
         options.update(sign_sessions=True, secret_key=key, generate_session_ids=True)
-    cookie_secret = args.cookie_secret or os.environ.get("BOKEH_COOKIE_SECRET")
-    if args.basic_auth or args.oauth_provider:
+    for flag, value, instead in (("--cookie-secret", args.cookie_secret,
+                                  "$BOKEH_COOKIE_SECRET or --cookie-secret-file"),
+                                 ("--basic-auth", args.basic_auth if args.basic_auth and
+                                  not os.path.isfile(args.basic_auth) else None,
+                                  "$VIBRING_BASIC_AUTH or a JSON file of user → password"),
+                                 ("--oauth-secret", args.oauth_secret,
+                                  "$PANEL_OAUTH_SECRET")):
+        if value:
+            print(f"vibring: warning: {flag} on the command line can be read by every user "
+                  f"of this machine (/proc/PID/cmdline); use {instead}", file=sys.stderr)
+    cookie_secret = (args.cookie_secret or _secret_file(args.cookie_secret_file,
+                                                        "--cookie-secret-file")
+                     or os.environ.get("BOKEH_COOKIE_SECRET"))
+    basic_auth = args.basic_auth or os.environ.get("VIBRING_BASIC_AUTH")
+    oauth_secret = args.oauth_secret or os.environ.get("PANEL_OAUTH_SECRET")
+    if basic_auth or args.oauth_provider:
         if not cookie_secret:
             raise ValueError("--basic-auth and --oauth-provider need --cookie-secret (or "
                              "BOKEH_COOKIE_SECRET)")
         options["cookie_secret"] = cookie_secret
-    if args.basic_auth:
-        options["basic_auth"] = args.basic_auth
+    if basic_auth:
+        options["basic_auth"] = basic_auth
     if args.oauth_provider:
-        if not (args.oauth_key and args.oauth_secret):
-            raise ValueError("--oauth-provider needs --oauth-key and --oauth-secret")
+        if not (args.oauth_key and oauth_secret):
+            raise ValueError("--oauth-provider needs --oauth-key and --oauth-secret (or "
+                             "PANEL_OAUTH_SECRET)")
         options.update(oauth_provider=args.oauth_provider, oauth_key=args.oauth_key,
-                       oauth_secret=args.oauth_secret)
+                       oauth_secret=oauth_secret)
     return options
+
+
+def _secret_file(path: str | None, flag: str) -> str | None:
+    """The secret in the file at ``path`` (its first line), or ``None`` without a path."""
+    if path is None:
+        return None
+    try:
+        with open(path, encoding="utf-8") as fh:
+            secret = fh.readline().strip()
+    except OSError as exc:
+        raise ValueError(f"{flag} {path}: cannot be read ({exc.strerror})") from None
+    if not secret:
+        raise ValueError(f"{flag} {path}: the file holds no secret on its first line")
+    return secret
 
 
 def _cmd_snapshot(args) -> int:
@@ -573,7 +623,10 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                         help="Panel's basic authentication: one password, or a JSON file "
                         "of user → password (needs --cookie-secret)")
     public.add_argument("--cookie-secret", default=None,
-                        help="secret for Panel's login cookies; default $BOKEH_COOKIE_SECRET")
+                        help="secret for Panel's login cookies; better $BOKEH_COOKIE_SECRET "
+                        "or --cookie-secret-file (a command line is readable by all users)")
+    public.add_argument("--cookie-secret-file", metavar="PATH", default=None,
+                        help="a file whose first line is the cookie secret")
     public.add_argument("--oauth-provider", default=None,
                         help="Panel's OAuth provider (github, google, azure, generic, ...) "
                         "with --oauth-key, --oauth-secret and --cookie-secret")
@@ -657,8 +710,14 @@ def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> 
         return int(exc.code or 0)
     if command_line and args.func is _cmd_serve:
         _serve_on_system_allocator()
+    if args.func is not _cmd_serve:  # the server stops on its own signals (app.server)
+        _terminate_cleanly()
     try:
         return args.func(args)
+    except Terminated as exc:
+        print(f"vibring: stopped by signal {exc.signum}; nothing half-written was left",
+              file=sys.stderr)
+        return 128 + exc.signum
     except (ValueError, MissingDependency) as exc:  # bad input, OutputError included
         print(f"vibring: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -17,6 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 RECIPE = ROOT / "docs" / "deploy" / "nginx.conf"
 #: The backends the recipe lists, in order.
 RECIPE_BACKENDS = (5007, 5008)
+#: How often the recipe names each backend (:func:`render_recipe` checks it).
+RECIPE_MENTIONS = 4
 #: One line per request in the access log of :func:`render_recipe`: what went where.
 LOG_FORMAT = "'$request_method $uri $status up=$upstream_addr cookie=$cookie_vibring_backend'"
 
@@ -33,8 +35,10 @@ def render_recipe(proxy: int, backends: list[int], workdir: Path) -> str:
                          f"{len(backends)}")
     text = RECIPE.read_text()
     for default, port in zip(RECIPE_BACKENDS, backends):
-        if text.count(f"127.0.0.1:{default}") != 3:  # the upstream and both sides of the map
-            raise ValueError(f"{RECIPE} no longer lists 127.0.0.1:{default} three times")
+        # the pool, its own group, the other's backup and the map
+        if text.count(f"127.0.0.1:{default}") != RECIPE_MENTIONS:
+            raise ValueError(f"{RECIPE} no longer lists 127.0.0.1:{default} "
+                             f"{RECIPE_MENTIONS} times")
         text = text.replace(f"127.0.0.1:{default}", f"127.0.0.1:{port}")
     if text.count("listen 8080;") != 1:
         raise ValueError(f"{RECIPE} no longer listens on 8080 once")

@@ -22,7 +22,10 @@ from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
 from app.links import parse_query, query_text
+from app.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.named import from_json as named_from_json
+from app.lost_server import install_lost_server_notice
+from app.upload_guard import install_upload_guard
 from app.named import to_json as named_to_json
 from app.plots import NAMED, SpectraPlots
 from app.report import report_html
@@ -253,6 +256,11 @@ class Explorer(pn.viewable.Viewer):
         except ValueError as exc:
             self._named_said(str(exc))
             return
+        except Exception as exc:  # whatever a hostile file does, it is said, never lost
+            log.warning("a named-designs file was refused: %s", type(exc).__name__)
+            self._named_said(f"the file could not be read ({type(exc).__name__}); expected a "
+                             f"vibring named-designs file")
+            return
         problems += self.state.add_named(designs)
         self._named_said("; ".join(problems) if problems else None)
         self._named_changed()
@@ -432,6 +440,8 @@ def create_app() -> pn.template.BaseTemplate:
     internals.install_accessibility(
         pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
+    install_upload_guard(pn.state.curdoc, NAMED_MAX_FILE_BYTES, "named-designs file")
+    install_lost_server_notice(pn.state.curdoc)
     doc = pn.state.curdoc
     served = doc is not None and doc.session_context is not None
     explorer = build_explorer(query)

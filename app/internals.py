@@ -511,7 +511,10 @@ def install_session_build_thread() -> bool:
         if is_built_ahead(doc):  # a page built ahead (16): it is this session's now
             adopt_built_ahead(self, doc, session_context)
         else:
-            await asyncio.get_running_loop().run_in_executor(pool, initialize, self, doc)
+            from app.cards import built_under_lock
+
+            await asyncio.get_running_loop().run_in_executor(pool, built_under_lock,
+                                                             initialize, self, doc)
         built.add(doc)
         if doc in panel_state._thread_id_:  # Panel claimed it for the builder: now the
             panel_state._thread_id_[doc] = threading.get_ident()  # server thread's

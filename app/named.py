@@ -57,6 +57,9 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
         doc = json.loads(data)
     except (ValueError, UnicodeDecodeError):
         raise ValueError("the file is not JSON (expected a vibring named-designs file)") from None
+    except RecursionError:  # ~5 kB of nested brackets is enough for the JSON parser
+        raise ValueError("the file nests too deeply to be a vibring named-designs file"
+                         ) from None
     if not (isinstance(doc, dict) and doc.get("format") == FORMAT
             and isinstance(doc.get("designs"), list)):
         raise ValueError(f"the file is not a vibring named-designs file (format {FORMAT!r})")
@@ -77,6 +80,10 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
             design.validate()
         except (ValueError, TypeError) as exc:
             problems.append(f"{label} skipped: {exc}")
+            continue
+        except Exception as exc:  # a hostile value: said, the rest of the file still read
+            problems.append(f"{label} skipped: its values cannot be used "
+                            f"({type(exc).__name__})")
             continue
         if len(out) >= MAX_NAMED:
             problems.append(f"{label} skipped: at most {MAX_NAMED} named designs")

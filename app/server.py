@@ -23,6 +23,10 @@ PING_TIMEOUT_S = 10
 #: sessions are checked this often [ms]: one whose page has gone (its websocket closed) is
 #: dropped at the next check (:func:`app.sessions.expire_when_left`).
 UNUSED_SESSION_LIFETIME_MS = 15_000
+#: A request's head must have arrived this long after its connection opened (or after the
+#: previous request on it) [s], and its body this long after the head [s].
+HEADER_TIMEOUT_S = 10
+BODY_TIMEOUT_S = 30
 CHECK_UNUSED_SESSIONS_MS = 1_000
 
 
@@ -123,7 +127,12 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("check_unused_sessions_milliseconds", CHECK_UNUSED_SESSIONS_MS)
     # Tornado closes the connection without an answer when the request head exceeds this;
     # up to it, an over-long link gets the explorer's clean 414 page.
-    options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS})
+    # A directly exposed server (the Docker image) held 3 000 half-sent requests for 60 s:
+    # a request's head must arrive within HEADER_TIMEOUT_S, its body within BODY_TIMEOUT_S
+    # (Tornado's defaults: an hour and none). A websocket, once open, is not affected.
+    options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS,
+                                              "idle_connection_timeout": HEADER_TIMEOUT_S,
+                                              "body_timeout": BODY_TIMEOUT_S})
     from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
                                install_lean_patch_serializer, install_lean_property_updates,
                                install_no_busy_count, install_pages_built_ahead,
@@ -140,11 +149,33 @@ def make_server(port: int, address: str = "127.0.0.1",
     install_no_busy_count()  # nor Panel a process-wide "busy" count of every browser change
     from app.resource_routes import component_routes
 
-    # Before Panel's own /components route: a URL may not import a module (app.resource_routes).
-    options["extra_patterns"] = [*component_routes(), *options.get("extra_patterns", [])]
+    # Before Panel's own routes: a URL may not import a module (app.resource_routes), and a
+    # login is rate-limited with safer cookies (app.login).
+    routes = component_routes()
+    if options.get("basic_auth"):
+        from app.login import login_routes
+
+        routes += login_routes()
+    options["extra_patterns"] = [*routes, *options.get("extra_patterns", [])]
     return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)
+
+
+def end_with_parent(parent: int) -> None:
+    """Have the kernel send this process SIGTERM when ``parent`` ends (Linux's
+    ``PR_SET_PDEATHSIG``), and end now if it already has. ``--num-procs`` children
+    (Tornado's ``fork_processes``) otherwise outlived a stopped parent, still serving."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: children end with the parent's group
+        return
+    if os.getppid() != parent:  # the parent ended before the request was made
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def serve(port: int | None = None, address: str = "127.0.0.1",
@@ -153,7 +184,10 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
     """Serve the explorer at ``/`` until Ctrl-C or SIGTERM (see :func:`make_server`;
     ``options`` go to it, e.g. session signing and authentication)."""
     port = resolve_port(port)
+    parent = os.getpid()
     server = make_server(port, address, allow_websocket_origin, num_procs, **options)
+    if num_procs > 1:  # here in a forked child: it ends with the process that forked it
+        end_with_parent(parent)
 
     def stop(signum, frame):  # SIGTERM like Ctrl-C: stop the loop, exit 0
         server.io_loop.add_callback_from_signal(server.io_loop.stop)

@@ -128,7 +128,9 @@ def _build(key, query, build, open_sessions, generation) -> None:
     page = None
     try:
         if open_sessions() > 0:
-            page = build(query)
+            from app.cards import built_under_lock
+
+            page = built_under_lock(build, query)
     except Exception:  # a spare is an optimisation: the next page is built whole instead
         log.exception("the next page could not be built ahead")
     replaced = []

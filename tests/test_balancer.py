@@ -36,7 +36,7 @@ def balanced(tmp_path_factory):
 def test_the_recipe_is_rendered_for_other_ports_or_refused(tmp_path):
     text = render_recipe(9000, [9001, 9002], tmp_path)
     assert "listen 127.0.0.1:9000;" in text and "127.0.0.1:500" not in text
-    assert text.count("127.0.0.1:9001") == 3 and text.count("127.0.0.1:9002") == 3
+    assert text.count("127.0.0.1:9001") == 4 and text.count("127.0.0.1:9002") == 4
     with pytest.raises(ValueError, match=r"^backends: the recipe lists 2; got 3$"):
         render_recipe(9000, [1, 2, 3], tmp_path)
 
@@ -120,3 +120,46 @@ def test_the_recipe_refuses_component_urls_of_other_modules_itself(balanced):
         assert refused.value.code == 404
         assert [(status, up) for status, up, _ in _routed(access_log, path)] == [("404", "-")]
     assert all(p.poll() is None for p in procs)
+
+
+def _get_with_cookie(url, backend, timeout=30):
+    request = urllib.request.Request(url, headers={"Cookie": f"vibring_backend={backend}"})
+    started = time.monotonic()
+    with urllib.request.urlopen(request, timeout=timeout) as r:
+        r.read()
+        return r.status, r.headers["Set-Cookie"], time.monotonic() - started
+
+
+def test_a_visitor_whose_backend_has_gone_gets_a_live_one(tmp_path):
+    """``kill -9`` of the backend a cookie names: reloads got 502 for up to 5 minutes; now the
+    page comes from the other backend and the cookie names it."""
+    import signal
+
+    _require_nginx()
+    with balanced_explorer(workdir=str(tmp_path)) as running:
+        dead, live = running.ports
+        running.backends[0].send_signal(signal.SIGKILL)
+        running.backends[0].wait(timeout=10)
+        status, cookie, _ = _get_with_cookie(running.url + "/", f"127.0.0.1:{dead}")
+        assert status == 200
+        assert cookie.startswith(f"vibring_backend=127.0.0.1:{live};"), cookie
+        status, cookie, _ = _get_with_cookie(running.url + "/liveness", f"127.0.0.1:{dead}")
+        assert status == 200 and f"127.0.0.1:{live}" in cookie
+
+
+def test_a_stopped_backend_gives_way_to_the_other_within_the_page_timeout(tmp_path):
+    """``kill -STOP``: 2 of 4 new visitors hung over 15 s; now a page load that the stopped
+    backend does not answer in 10 s is served by the other."""
+    import signal
+
+    _require_nginx()
+    with balanced_explorer(workdir=str(tmp_path)) as running:
+        stopped, live = running.ports
+        running.backends[0].send_signal(signal.SIGSTOP)
+        try:
+            status, cookie, seconds = _get_with_cookie(running.url + "/",
+                                                       f"127.0.0.1:{stopped}")
+        finally:
+            running.backends[0].send_signal(signal.SIGCONT)
+        assert status == 200 and cookie.startswith(f"vibring_backend=127.0.0.1:{live};")
+        assert seconds < 14, seconds

@@ -169,7 +169,7 @@ def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tm
 @pytest.mark.parametrize("argv,pattern", [
     (["serve", "--port", "0"], r"port must be in \[1, 65535\]; got 0"),
     (["serve", "--port", "x"], r"--port: must be an integer in \[1, 65535\]; got 'x'"),
-    (["serve", "--num-procs", "0"], r"num_procs must be in \[1, inf\); got 0"),
+    (["serve", "--num-procs", "0"], r"--num-procs: must be an integer in \[1, \d+\]; got '0'"),
 ])
 def test_serve_bad_options(argv, pattern):
     proc = subprocess.run([sys.executable, "-m", "app", *argv], capture_output=True,

@@ -1,0 +1,82 @@
+"""Faults are said, in a real browser: a page whose server dies says so and stops offering
+inputs beside stale results; a card opened while another thread builds a page gets its
+controls (it used to lose them to a thread race) without holding up the server."""
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from app.headless import free_port, wait_for_render, wait_until_live
+from vibring_core import Design, compute_spectra
+
+pytestmark = pytest.mark.browser
+
+
+def test_a_page_whose_server_dies_says_so(chromium):
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+        page = context.new_page()
+        page.goto(f"http://127.0.0.1:{port}/")
+        wait_for_render(page)
+        assert page.locator("#vr-lost").count() == 0
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        notice = page.get_by_role("alertdialog", name="The explorer lost its server")
+        notice.wait_for(timeout=15_000)
+        assert "may not match the inputs" in notice.inner_text()
+        box = page.locator("#vr-lost").bounding_box()
+        assert (box["width"], box["height"]) == (1280, 800)  # the whole page is covered
+        # Nothing under it can be clicked: the element at the slider's place is the notice.
+        covered = page.evaluate("() => document.elementFromPoint(150, 300).closest('#vr-lost')"
+                                " !== null")
+        assert covered
+        assert page.get_by_role("button", name="Reload the page").is_visible()
+    finally:
+        context.close()
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_a_card_opened_during_a_build_waits_for_it_without_holding_the_server(
+        page, explorer_url):
+    """While :data:`app.cards.BUILD_LOCK` is held (a page being built on another thread),
+    opening a card leaves its contents for later and the server still answers a κ key; once
+    the build is done, the card's controls arrive."""
+    from app.cards import BUILD_LOCK
+    from app.controls import label
+
+    page.goto(explorer_url + "/")
+    wait_for_render(page)
+    held, release = threading.Event(), threading.Event()
+
+    def build():
+        with BUILD_LOCK:
+            held.set()
+            release.wait(30)
+
+    builder = threading.Thread(target=build, daemon=True)
+    builder.start()
+    held.wait(10)
+    try:
+        page.get_by_text("Tolerances", exact=True).click()
+        handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+        handle.focus()
+        page.keyboard.press("ArrowRight")
+        expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
+        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+            timeout=15_000)
+        time.sleep(0.3)
+        assert page.get_by_text("Builds (samples)").count() == 0  # still waiting
+    finally:
+        release.set()
+        builder.join(10)
+    page.get_by_text("Builds (samples)").first.wait_for(timeout=15_000)
+    assert page.console_errors == []
