@@ -17,8 +17,13 @@ WEBSOCKET_MAX_MESSAGE_BYTES = 1_000_000
 #: The server pings every open websocket this often [s] and closes one that has not answered
 #: within the timeout [s] (Tornado: at most the interval): a frozen tab (socket open, not
 #: reading) loses its session instead of keeping it forever.
-PING_INTERVAL_S = 10
-PING_TIMEOUT_S = 10
+PING_INTERVAL_S = 20
+PING_TIMEOUT_S = 20
+#: The socket's messages are compressed (permessage-deflate, zlib level 1: the page's
+#: 348 kB document goes as ~125 kB, in ~10 ms). On a 10 kB/s link the ping queued behind the
+#: uncompressed document (35 s) timed the connection out; now it waits ~12 s at most.
+WEBSOCKET_COMPRESSION_LEVEL = 1
+WEBSOCKET_COMPRESSION_MEM_LEVEL = 5
 #: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and
 #: sessions are checked this often [ms]: one whose page has gone (its websocket closed) is
 #: dropped at the next check (:func:`app.sessions.expire_when_left`).
@@ -123,6 +128,8 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
     options.setdefault("websocket_ping_interval", PING_INTERVAL_S)
     options.setdefault("websocket_ping_timeout", PING_TIMEOUT_S)
+    options.setdefault("websocket_compression_level", WEBSOCKET_COMPRESSION_LEVEL)
+    options.setdefault("websocket_compression_mem_level", WEBSOCKET_COMPRESSION_MEM_LEVEL)
     options.setdefault("unused_session_lifetime_milliseconds", UNUSED_SESSION_LIFETIME_MS)
     options.setdefault("check_unused_sessions_milliseconds", CHECK_UNUSED_SESSIONS_MS)
     # Tornado closes the connection without an answer when the request head exceeds this;

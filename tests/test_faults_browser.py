@@ -80,3 +80,40 @@ def test_a_card_opened_during_a_build_waits_for_it_without_holding_the_server(
         builder.join(10)
     page.get_by_text("Builds (samples)").first.wait_for(timeout=15_000)
     assert page.console_errors == []
+
+
+@pytest.mark.slow
+def test_a_page_on_a_ten_kilobyte_link_keeps_its_server(chromium):
+    """10 kB/s on the socket: the page loaded at 19 s and its socket was closed for a ping
+    timeout at 35 s (the ping queued behind the 348 kB document). Compressed, it is answered
+    at 50 s and still works."""
+    from app.controls import label
+    from slow_link import slow_link
+
+    port = free_port()
+    with slow_link(port, rate=10_000) as proxy:
+        proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
+                                 "--allow-websocket-origin", f"127.0.0.1:{proxy}"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        context = chromium.new_context(viewport={"width": 1280, "height": 800})
+        try:
+            wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+            page = context.new_page()
+            started = time.monotonic()
+            page.goto(f"http://127.0.0.1:{proxy}/", timeout=60_000)
+            wait_for_render(page, timeout_ms=60_000)
+            loaded = time.monotonic() - started
+            time.sleep(max(0.0, 50 - (time.monotonic() - started)))
+            assert page.locator("#vr-lost").count() == 0, "the socket was closed"
+            handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+            handle.focus()
+            page.keyboard.press("ArrowRight")
+            expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
+            page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+                timeout=30_000)
+        finally:
+            context.close()
+            proc.send_signal(signal.SIGTERM)
+            out, _ = proc.communicate(timeout=30)
+    assert loaded < 30, loaded
+    assert "ping" not in out.lower(), out
