@@ -117,3 +117,35 @@ def test_a_page_on_a_ten_kilobyte_link_keeps_its_server(chromium):
             out, _ = proc.communicate(timeout=30)
     assert loaded < 30, loaded
     assert "ping" not in out.lower(), out
+
+
+#: Every text and input value on the page, shadow roots included.
+_ALL_TEXT = """() => { const out = []; const walk = (root) => {
+  for (const el of root.querySelectorAll('*')) {
+    if (el.shadowRoot) walk(el.shadowRoot);
+    if (el.tagName === 'INPUT') out.push(el.value || '');
+  }
+  out.push(root.textContent || ''); };
+  walk(document); return out.join('\\n'); }"""
+
+
+def test_a_link_out_of_range_never_shows_nan_while_loading(chromium, explorer_url):
+    """``?link_angle=0`` is refused beside its control; no text or box of the page reads NaN at
+    any moment from the first paint on (sampled every 10 ms)."""
+    context = chromium.new_context(viewport={"width": 1600, "height": 1000})
+    try:
+        page = context.new_page()
+        page.goto(explorer_url + "/?link_angle=0", wait_until="commit")
+        seen, deadline = [], time.monotonic() + 20
+        while time.monotonic() < deadline:
+            text = page.evaluate(_ALL_TEXT)
+            seen += [line for line in text.splitlines() if "NaN" in line]
+            if "link_angle must be in [0.1, 89.9]; got 0" in text:
+                break
+            time.sleep(0.01)
+        wait_for_render(page)
+        seen += [line for line in page.evaluate(_ALL_TEXT).splitlines() if "NaN" in line]
+        assert seen == []
+        assert "got 0" in page.evaluate(_ALL_TEXT)
+    finally:
+        context.close()
