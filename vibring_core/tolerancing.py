@@ -8,7 +8,8 @@ robustness of the resistive shunt and the sensitivity of the resonant one show.
 
 What each spread perturbs (relative unless given as absolute):
 
-* ``kappa`` — the stack's coupling factor (its short-circuit stiffness stays as built);
+* ``kappa`` — the stack's own coupling factor (its short-circuit stiffness stays as built;
+  with compliant links the ring sees each sample through them: κ_eff and k_sc,eff follow);
 * ``capacitance`` — the stack's capacitance, against the fixed circuit (R, L, C_n);
 * ``k_b`` — the bearing stiffness (the shaft mass stays); ``f_nb`` — the baseline natural
   frequency through the shaft mass (``m_s = k_b/(2π f_n,b)²``, the bearing as built);
@@ -33,7 +34,7 @@ import numpy as np
 from .checks import STATUS_CODES, batch_statuses
 from .circuit import Circuit
 from .design import Design
-from . import driveline
+from . import cage, driveline
 from .study import compute_spectra, driveline_spectra
 from .units import TWO_PI, decibels
 
@@ -111,6 +112,13 @@ class Tolerance:
     seed: int
 
 
+def input_stream(seed: int, name: str) -> np.random.Generator:
+    """The random stream of one spread input: numpy's default generator seeded with
+    ``(seed, the input's place in SPREAD_PARAMETERS)``, so an input's samples depend on the
+    seed and the input alone, not on which other inputs spread or in what order."""
+    return np.random.default_rng([int(seed), SPREAD_PARAMETERS.index(name)])
+
+
 def _draw(rng, name, value, spread, n, bounds):
     if not isinstance(spread, (tuple, list)) or len(spread) not in (2, 3):
         raise ValueError(f"spreads[{name!r}] must be (kind, width) or (kind, width, "
@@ -146,7 +154,8 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         Samples, in [1, :data:`MAX_BUILDS`]; evaluated in chunks of :func:`chunk_rows` builds
         (bounded memory); the frequency bands from the first :data:`BAND_BUILDS`.
     seed : int
-        Seed of numpy's default generator: the same seed, the same samples.
+        Seed of the samples: the same seed, the same samples; each input has a stream of its
+        own (:func:`input_stream`), so the order of ``spreads`` changes nothing.
     frequency_hz : array_like, optional
         Grid [Hz]; default the design's.
     target_peak_ft_db : float, optional
@@ -172,7 +181,6 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     capacitance = p["capacitance"]
     if circuit is None and capacitance is not None:  # the report's resistor, as a part
         circuit = Circuit("resistive", "rule", float(nominal.derived.r_l_ohm))
-    rng = np.random.default_rng(seed)
     samples = {}
     for name, spread in spreads.items():
         if name not in SPREAD_PARAMETERS:
@@ -186,14 +194,22 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
                                  f"capacitance, and the circuit that uses {name})")
         else:
             value = p[name]
-        samples[name] = _draw(rng, name, float(value), spread, n,
+        samples[name] = _draw(input_stream(seed, name), name, float(value), spread, n,
                               Design.param[name].bounds)
     one = np.ones((n, 1))
 
     def column(name, nominal_value):
         return (samples[name][:, None] if name in samples else nominal_value * one)
 
-    kappa = column("kappa", float(t0.kappa))
+    # κ is the stack's own (a part's property); the ring sees it through compliant links, so
+    # each sample's κ_eff and k_sc,eff follow from it and the links as built.
+    kappa_stack = column("kappa", p["kappa"])
+    if t0.stack_kappa is not None:
+        kappa, k_sc = cage.link_compliance(kappa_stack, float(t0.stack_k_sc),
+                                           p["link_stiffness"])
+        k_sc = k_sc * one
+    else:
+        kappa, k_sc = kappa_stack, float(t0.k_sc) * one
     k_b = column("k_b", p["k_b"])
     eta_b = column("eta_b", p["eta_b"])
     m_s = (p["k_b"] / (TWO_PI * column("f_nb", p["f_nb"])) ** 2 if "f_nb" in samples
@@ -222,7 +238,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     rows = chunk_rows(f.size)
     for start in range(0, n, rows):  # bounded memory: one chunk of builds × the grid at once
         part = slice(start, min(start + rows, n))
-        built = dataclasses.replace(t0, kappa=kappa[part], k_b_complex=(
+        built = dataclasses.replace(t0, kappa=kappa[part], k_sc=k_sc[part], k_b_complex=(
             k_b[part] * (1.0 + 1j * eta_b[part])), m_s=m_s[part], k_cage=k_cage[part])
         z = None
         if circuit is not None:
@@ -265,7 +281,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     metrics["ft_reduction_db"] = baseline_db - peak_db
     metrics["f_n_target_hz"] = np.full(n, float(t0.f_n))
     metrics = {name: metrics[name] for name in METRIC_ORDER}
-    inputs = {**p, "kappa": kappa.ravel(), "k_b": k_b.ravel(), "alpha":
+    inputs = {**p, "kappa": kappa_stack.ravel(), "k_b": k_b.ravel(), "alpha":
               (samples["alpha"] if "alpha" in samples else p["alpha"])}
     if capacitance is not None:
         inputs["capacitance"] = c.ravel()
