@@ -300,6 +300,7 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
         # for the checks
         "f_n_target_hz": f_n,
         "k_vr_n_n_per_m": col(t.k_vr_n),
+        "k_vr_built_n_per_m": k_ring_n.real,
         "peak_stack_force_n": np.sqrt(np.maximum(v_fo2, 0.0)),
         "ring_loss_factor_at_peak_ft": loss_at_peak,
     }

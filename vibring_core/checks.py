@@ -105,14 +105,23 @@ def _frequency_shift(p, s: Spectra) -> Check:
 
 
 def _ring_stiffer(p, s: Spectra) -> Check:
-    ratio = s.derived.k_vr_n_n_per_m / p["k_b"]
+    """The ring *as built* (Re k~_vr at f_n, through its links and with its circuit) against
+    the bearing; the design's target k_vr,n is said beside it when they differ."""
+    built = s.built_ring_stiffness_at_fn
+    target = s.derived.k_vr_n_n_per_m / p["k_b"]
+    ratio = target if built is None else float(built.real) / p["k_b"]
     ok = ratio >= 1.0
-    exact = ("; with Table 10 step 3, k_vr,n/k_b = β²/(1−β²), so this is exactly β ≥ 1/√2 = "
+    differs = abs(ratio - target) > 0.005 * target
+    exact = ("; with Table 10 step 3 the target k_vr,n/k_b = β²/(1−β²), exactly β ≥ 1/√2 = "
              f"0.707 (β = {p['beta']:.3g})" if p.get("frequency_tuning", "report") == "report"
-             else "")
-    msg = (f"The ring is {ratio:.2f}× as stiff as the bearing at f_n; Lesson 1 asks for a ring "
-           f"stiffer than the other driveline components{exact}" +
-           ("." if ok else ", so the natural frequency shift is large (raise β)."))
+             and not differs else "")
+    intent = (f" (the design's target k_vr,n is {target:.2f}×: the links and the circuit as "
+              "built make the difference)" if differs else "")
+    msg = (f"The ring as built is {ratio:.2f}× as stiff as the bearing at f_n (Re k~_vr)"
+           f"{intent}; Lesson 1 asks for a ring stiffer than the other driveline "
+           f"components{exact}" +
+           ("." if ok else ", so the natural frequency shift is large (raise β or stiffen "
+                           "the links)."))
     return Check("ring_stiffer_than_bearing", "pass" if ok else "warn", ratio, 1.0, "-", msg)
 
 
@@ -386,7 +395,7 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     inside = ((lo <= m["f_n_target_hz"]) & (m["f_n_target_hz"] <= hi) & (lo <= p["f_nb"])
               & (p["f_nb"] <= hi))
     out["frequency_band"] = np.where(inside, code["pass"], code["warn"]).astype(np.int8)
-    out["ring_stiffer_than_bearing"] = np.where(m["k_vr_n_n_per_m"] / p["k_b"] >= 1.0,
+    out["ring_stiffer_than_bearing"] = np.where(m["k_vr_built_n_per_m"] / p["k_b"] >= 1.0,
                                                 code["pass"], code["warn"]).astype(np.int8)
     err = cage.linearization_error(np.radians(p["link_angle"]), p["deflection_ratio"])
     out["link_angle_linearization"] = np.where(

@@ -324,6 +324,9 @@ class Spectra:
     tuning: RingTuning = field(repr=False, default=None)
     #: The shunt circuit, for any but the report's resistive shunt at R_L^max (else ``None``).
     circuit: Circuit | None = field(repr=False, default=None)
+    #: The ring as built at the target ``f_n``: ``k~_vr(f_n)`` [N/m] (complex; eq 42 with the
+    #: stack seen through its links and its circuit as built), which the checks judge.
+    built_ring_stiffness_at_fn: complex | None = field(repr=False, default=None)
 
     @property
     def force_transmissibility_db(self) -> np.ndarray:
@@ -430,7 +433,22 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         stack_force=s["stack_force"], stack_loss_factor=s["stack_loss_factor"],
         ring_loss_factor=s["ring_loss_factor"], power_mean=s["power_mean"],
         power_peak=s["power_peak"], derived=derived, summary=summary,
-        stack_voltage=s.get("stack_voltage"), tuning=t, circuit=circuit)
+        stack_voltage=s.get("stack_voltage"), tuning=t, circuit=circuit,
+        built_ring_stiffness_at_fn=built_ring_stiffness(t, float(t.f_n), capacitance,
+                                                        circuit))
+
+
+def built_ring_stiffness(t: RingTuning, frequency_hz, capacitance=None,
+                         circuit: Circuit | None = None):
+    """``k~_vr`` of the ring as built at ``frequency_hz`` [N/m] (eqs 20, 42): the stack as
+    seen through its links (``t.kappa``, ``t.k_sc``) and its circuit as built (``circuit``;
+    without one, the report's resistor given by ``t.rc``). Broadcasts."""
+    if circuit is None:
+        h = stack.resistive_stiffness_factor(t.kappa, frequency_hz, t.rc)
+    else:
+        h = stack.stiffness_factor(t.kappa, frequency_hz, capacitance,
+                                   circuit.impedance(frequency_hz))
+    return cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
 
 
 def design_circuit(p: dict, t: RingTuning, band: tuple[float, float]) -> Circuit | None:

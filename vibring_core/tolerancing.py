@@ -35,7 +35,7 @@ from .checks import STATUS_CODES, batch_statuses
 from .circuit import Circuit
 from .design import Design
 from . import cage, driveline
-from .study import compute_spectra, driveline_spectra
+from .study import built_ring_stiffness, compute_spectra, driveline_spectra
 from .units import TWO_PI, decibels
 
 #: The inputs a spread may perturb (see the module's doc).
@@ -59,7 +59,7 @@ BAND_BUILDS = 4000
 METRIC_ORDER = ("peak_ft_db", "peak_ft_frequency_hz", "ft_reduction_db", "peak_power_mean_w",
                 "peak_power_mean_frequency_hz", "peak_ring_loss_factor", "peak_radial_force_n",
                 "peak_stack_force_n", "peak_stack_voltage_v", "ring_loss_factor_at_peak_ft",
-                "f_n_target_hz", "k_vr_n_n_per_m")
+                "f_n_target_hz", "k_vr_built_n_per_m")
 
 
 def chunk_rows(points: int) -> int:
@@ -227,14 +227,13 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     metrics = {name: np.empty(n) for name in (
         "peak_ft_db", "peak_ft_frequency_hz", "peak_power_mean_w",
         "peak_power_mean_frequency_hz", "peak_ring_loss_factor", "peak_stack_force_n",
-        "peak_stack_voltage_v", "ring_loss_factor_at_peak_ft", "k_vr_n_n_per_m",
+        "peak_stack_voltage_v", "ring_loss_factor_at_peak_ft", "k_vr_built_n_per_m",
         "peak_radial_force_n")}
     band_rows = min(n, BAND_BUILDS)
     ft_band = np.empty((band_rows, f.size))
     power_band = np.empty((band_rows, f.size))
     omega, log_f = TWO_PI * f, np.log(f)
-    # The ring as built at the grid point nearest f_n (the "ring stiffer" check).
-    near = int(np.argmin(np.abs(np.log(f / float(t0.f_n)))))
+    f_n = np.array([float(t0.f_n)])
     rows = chunk_rows(f.size)
     for start in range(0, n, rows):  # bounded memory: one chunk of builds × the grid at once
         part = slice(start, min(start + rows, n))
@@ -267,7 +266,10 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         # The ring loss factor where the FT peak is, by interpolation in log f on the grid.
         metrics["ring_loss_factor_at_peak_ft"][part] = _interp_rows(
             np.log(f_ft), log_f, s["ring_loss_factor"])
-        metrics["k_vr_n_n_per_m"][part] = s["ring_stiffness"][:, near].real
+        # The ring as built at f_n exactly (the "ring stiffer" check), with its parts.
+        metrics["k_vr_built_n_per_m"][part] = built_ring_stiffness(
+            built, f_n, None if c is None else c[part],
+            None if circuit is None else _sampled_circuit(circuit, r, ell, cn, part)).real[:, 0]
         if progress is not None:
             progress(part.stop, n)
     bands = np.percentile(ft_band, PERCENTILES, axis=0)
@@ -295,7 +297,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     warned = (stacked == STATUS_CODES["warn"]).any(axis=0)
     metrics["verdict"] = np.where(failed, 2, np.where(warned, 1, 0)).astype(np.int8)
     shown = {k: v for k, v in metrics.items() if k not in (
-        "f_n_target_hz", "k_vr_n_n_per_m", "ring_loss_factor_at_peak_ft",
+        "f_n_target_hz", "k_vr_built_n_per_m", "ring_loss_factor_at_peak_ft",
         "shunt_inductance_h", "shunt_negative_capacitance_f")}
     percentiles = {k: tuple(float(x) for x in np.nanpercentile(v, PERCENTILES))
                    for k, v in shown.items() if k != "verdict" and np.isfinite(v).any()}
@@ -307,6 +309,13 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         percentiles=percentiles, yield_checks=float(np.mean(~failed)),
         yield_sound=float(np.mean(~failed & ~warned)), yield_target=target,
         samples=samples, spreads=dict(spreads), n=n, seed=seed)
+
+
+def _sampled_circuit(circuit: Circuit, r, ell, cn, part: slice) -> Circuit:
+    """``circuit`` with its parts as sampled for the builds ``part`` (columns)."""
+    return Circuit(circuit.shunt, circuit.tuning, r[part],
+                   None if ell is None else ell[part], None if cn is None else cn[part],
+                   circuit.modal_coupling)
 
 
 def _interp_rows(x: np.ndarray, xp: np.ndarray, rows: np.ndarray) -> np.ndarray:
