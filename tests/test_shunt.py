@@ -195,11 +195,12 @@ def test_the_circuits_need_the_capacitance_and_their_values():
                resistance=10.0).validate()
     with pytest.raises(ValueError, match=r"^resistance is needed by manual tuning"):
         Design(shunt_tuning="manual", capacitance=1e-6).validate()
+    # The ring's own limit C₀/C = 0.878 (κ 0.7, α 0.2), not the bare stack's c = 1.
     with pytest.raises(ValueError, match=r"^negative_capacitance must be greater than "
-                                         r"C = 1e-06 F, in \(1e-06, 1\] F: c = C_n/C = 0.9 is "
-                                         r"past the stability limit"):
+                                         r"C₀ = 0\.8781·C = 8\.781e-07 F, in \(8\.781e-07, 1\] F: "
+                                         r"c = C_n/C = 0\.85 is past the stability limit"):
         Design(shunt="negative_capacitance", shunt_tuning="manual", capacitance=1e-6,
-               resistance=10.0, negative_capacitance=0.9e-6).validate()
+               resistance=10.0, negative_capacitance=0.85e-6).validate()
     with pytest.raises(ValueError, match=r"^shunt must be one of 'resistive', 'resonant', "
                                          r"'negative_capacitance'; got 'RL'$"):
         Design(shunt="RL")
@@ -209,19 +210,21 @@ def test_the_circuits_need_the_capacitance_and_their_values():
 
 
 def test_negative_capacitance_checks_say_the_margin(table10_case1_kappa07):
+    # The limit of this ring is C₀/C = 0.878: c = 0.92 is 4.8 % above it.
     near = Design(**table10_case1_kappa07, shunt="negative_capacitance", shunt_tuning="manual",
-                  resistance=50.0, negative_capacitance=1.65e-6)
+                  resistance=50.0, negative_capacitance=0.92 * 1.6e-6)
     checks = {c.id: c for c in design_checks(near)}
     nc = checks["negative_capacitance_stability"]
-    assert nc.status == "warn" and nc.value == pytest.approx(1.65 / 1.6)
-    assert "c = C_n/C = 1.031" in nc.message and "needs a supply" in nc.message
+    assert nc.status == "warn" and nc.value == pytest.approx(0.92)
+    assert "c = C_n/C = 0.920 against the stability limit C₀/C = 0.878" in nc.message
+    assert "needs a supply" in nc.message
     far = near.copy(negative_capacitance=2.4e-6)
     assert {c.id: c for c in design_checks(far)}["negative_capacitance_stability"].status == \
         "pass"
     # Hand-built spectra past the limit fail it (Design refuses such a circuit).
     s = compute_spectra(far)
     past = type(s)(**{**s.__dict__, "circuit": Circuit("negative_capacitance", "manual", 50.0,
-                                                       negative_capacitance=1.5e-6)})
+                                                       negative_capacitance=1.35e-6)})
     fail = {c.id: c for c in design_checks(far, past)}["negative_capacitance_stability"]
     assert fail.status == "fail" and verdict([fail]) == "not sound"
 

@@ -312,9 +312,10 @@ def test_a_resonant_map_splits_the_mode_and_matches_design_by_design():
 def test_a_manual_negative_capacitance_past_the_limit_is_refused():
     design = Design(capacitance=1.6e-6, shunt="negative_capacitance", shunt_tuning="manual",
                     resistance=100.0, negative_capacitance=2e-6)
-    with pytest.raises(ValueError, match=r"^negative_capacitance must be greater than C = "
-                                         r"2\.2e-06 F.*got 2e-06$"):
-        sample(design, capacitance=[1.6e-6, 2.2e-6])
+    # c = 2/2.4 = 0.833 is past this ring's limit C₀/C = 0.878 (2/2.2 = 0.909 is not)
+    with pytest.raises(ValueError, match=r"^negative_capacitance must be greater than C₀ = "
+                                         r"0\.8781·C = 2\.107e-06 F.*got 2e-06$"):
+        sample(design, capacitance=[1.6e-6, 2.2e-6, 2.4e-6])
 
 
 def test_csv_and_xarray_hold_one_row_per_design(kappa_alpha_map, tmp_path):

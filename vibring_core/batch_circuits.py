@@ -26,7 +26,7 @@ import numpy as np
 
 from . import cage, driveline, stack
 from .circuit import Circuit, circuit_polynomials, rule_values
-from .shunt import shunt_impedance
+from .shunt import negative_capacitance_limit, shunt_impedance
 from .batch import batch_ring, newton_maxima, summary_metrics
 from .peaks import COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, horner, refine_maxima
 from .units import decibels
@@ -301,6 +301,9 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
         "f_n_target_hz": f_n,
         "k_vr_n_n_per_m": col(t.k_vr_n),
         "k_vr_built_n_per_m": k_ring_n.real,
+        **({"negative_capacitance_limit": negative_capacitance_limit(
+            col(t.kappa), col(t.k_sc), col(t.k_cage), col(t.g))}
+           if circuit.negative_capacitance is not None else {}),
         "peak_stack_force_n": np.sqrt(np.maximum(v_fo2, 0.0)),
         "ring_loss_factor_at_peak_ft": loss_at_peak,
     }

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import cage
 from .design import Design
+from .shunt import negative_capacitance_limit
 from .study import Spectra, compute_spectra, peak_stack_force, ring_loss_factor_at
 
 STATUSES = ("pass", "warn", "fail", "info")
@@ -37,7 +38,8 @@ COUPLING_LOW = 0.3
 REDUCTION_MIN_DB = 3.0
 COUPLING_CRYSTAL_MAX = 0.95
 VOLTAGE_PASS_FRACTION = 0.8
-#: A negative capacitance closer than this margin ``c − 1`` to its stability limit warns: a 10 %
+#: A negative capacitance closer than this margin ``c/(C₀/C) − 1`` to its stability limit
+#: warns (the project's choice): a 10 %
 #: drift of the stack's capacitance (temperature, ageing) would make it unstable.
 NEGATIVE_CAPACITANCE_WARN_MARGIN = 0.1
 #: Above this inductance [H] a wound inductor is impractical (size, its own resistance): a
@@ -251,19 +253,27 @@ def _stack_voltage(p, s: Spectra) -> Check:
 
 
 def _negative_capacitance(p, s: Spectra) -> Check:
+    """``c = C_n/C`` against the ring's stability limit ``C₀/C``
+    (:func:`~vibring_core.shunt.negative_capacitance_limit`, from the closed-loop poles)."""
+    t = s.tuning
     c = s.circuit.negative_capacitance / p["capacitance"]
-    margin = c - 1.0
+    limit = float(negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g))
+    margin = c / limit - 1.0
     if margin <= 0.0:  # Design refuses such a circuit; spectra built by hand still get this
-        status, tail = "fail", ("at or past the stability limit c = 1: the circuit drives the "
+        status, tail = "fail", ("at or past the stability limit: the circuit drives the "
                                 "stack unstable; these spectra are not a response.")
     elif margin < NEGATIVE_CAPACITANCE_WARN_MARGIN:
-        status, tail = "warn", (f"a {margin:.1%} margin: a {margin:.0%} drop of C (temperature, "
-                                "ageing) makes it unstable.")
+        status, tail = "warn", (f"only {margin:.1%} of margin: C rising by {margin:.1%} "
+                                "(temperature, ageing) or C_n dropping as much makes it "
+                                "unstable.")
     else:
-        status, tail = "pass", f"a {margin:.0%} margin to the stability limit c = 1."
-    return Check("negative_capacitance_stability", status, c, 1.0, "-",
-                 f"c = C_n/C = {c:.3f} (series −C_n, stable for c > 1; de Marneffe & Preumont "
-                 f"2008): {tail} The circuit is active: it needs a supply.")
+        status, tail = "pass", (f"a {margin:.0%} margin: C may rise (or C_n drop) by "
+                                f"{margin:.0%} before it goes unstable.")
+    return Check("negative_capacitance_stability", status, c, limit, "-",
+                 f"c = C_n/C = {c:.3f} against the stability limit C₀/C = {limit:.3f} of this "
+                 f"ring (C₀: the stack's capacitance with the shaft mass free; the bare "
+                 f"stack's bound c > 1 of de Marneffe & Preumont 2008 is conservative): {tail} "
+                 "The circuit is active: it needs a supply.")
 
 
 def _inductor(p, s: Spectra) -> Check:
@@ -437,7 +447,8 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
             m["shunt_inductance_h"] <= INDUCTOR_PASSIVE_MAX_H, code["pass"], code["warn"]
         ).astype(np.int8)
     elif shunt == "negative_capacitance":
-        margin = m["shunt_negative_capacitance_f"] / p["capacitance"] - 1.0
+        margin = (m["shunt_negative_capacitance_f"] / p["capacitance"]
+                  / m["negative_capacitance_limit"] - 1.0)
         out["negative_capacitance_stability"] = pick(
             [margin <= 0.0, margin < NEGATIVE_CAPACITANCE_WARN_MARGIN],
             [code["fail"], code["warn"]], code["pass"])

@@ -211,7 +211,8 @@ class Design(param.Parameterized):
         None, allow_None=True, bounds=(1e-12, 1.0), inclusive_bounds=CLOSED,
         softbounds=(1e-9, 1e-5), step=1e-7, label="negative capacitance",
         doc="Magnitude C_n [F] of the series negative capacitance, manual tuning; stable "
-            "for C_n > C.",
+            "for C_n > C₀, the stack's capacitance with the shaft mass free (0.878 C at "
+            "κ 0.7, α 0.2).",
         spec=Spec("C_n", "F", "model-notes", SHUNT, display_unit="µF", display_factor=1e-6,
                   control="box", always_in_link=False))
 
@@ -400,12 +401,17 @@ class Design(param.Parameterized):
                                      f"{shunt.replace('_', '-')} shunt: give it in "
                                      f"[{low:g}, {high:g}] {unit}; got None")
             cn, c = values.get("negative_capacitance"), values["capacitance"]
-            if shunt == "negative_capacitance" and not cn > c:
-                high = Design.param["negative_capacitance"].bounds[1]
-                raise ValueError(
-                    f"negative_capacitance must be greater than C = {c:g} F, in ({c:g}, "
-                    f"{high:g}] F: c = C_n/C = {cn / c:.4g} is past the stability limit c = 1 "
-                    f"of the series negative capacitance; got {cn:g}")
+            if shunt == "negative_capacitance":
+                limit = negative_capacitance_limit_of(values)
+                if not cn > limit * c:
+                    high = Design.param["negative_capacitance"].bounds[1]
+                    low = limit * c
+                    raise ValueError(
+                        f"negative_capacitance must be greater than C₀ = {limit:.4g}·C = "
+                        f"{low:.4g} F, in ({low:.4g}, {high:g}] F: c = C_n/C = {cn / c:.4g} "
+                        f"is past the stability limit C₀/C = {limit:.4g} of the series "
+                        f"negative capacitance on this ring (C₀: the stack's capacitance "
+                        f"with the shaft mass free); got {cn:g}")
 
     _inputs_cache = None
 
@@ -438,3 +444,15 @@ class Design(param.Parameterized):
         return f"{type(self).__name__}({args})"
 
     __str__ = __repr__
+
+
+def negative_capacitance_limit_of(values: dict) -> float:
+    """``C₀/C`` (:func:`~vibring_core.shunt.negative_capacitance_limit`) of the ring Table 10
+    builds for the inputs ``values``, through compliant links where given."""
+    from .shunt import negative_capacitance_limit
+    from .study import tune_ring
+
+    t = tune_ring(values["kappa"], values["alpha"], values["beta"], values["link_angle"],
+                  values["f_nb"], values["k_b"], values["eta_b"], values.get("link_stiffness"),
+                  values.get("frequency_tuning", "report"))
+    return float(negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g))

@@ -251,7 +251,16 @@ def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> No
         raise ValueError(f"f_min must be less than f_max in every design; got f_min="
                          f"{col('f_min')[i]:g} Hz, f_max={col('f_max')[i]:g} Hz")
     if base["shunt"] == "negative_capacitance" and base["shunt_tuning"] == "manual":
-        bad = ~(col("negative_capacitance") > col("capacitance"))
+        from .shunt import negative_capacitance_limit
+        from .study import tune_ring
+
+        t = tune_ring(col("kappa"), col("alpha"), col("beta"), col("link_angle"), col("f_nb"),
+                      col("k_b"), col("eta_b"),
+                      None if base.get("link_stiffness") is None and "link_stiffness"
+                      not in columns else col("link_stiffness"),
+                      base.get("frequency_tuning", "report"))
+        limit = negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g)
+        bad = ~(col("negative_capacitance") > limit * col("capacitance"))
         if bad.any():  # the design's own message, for the first such design
             i = int(np.argmax(bad))
             design.copy(capacitance=float(col("capacitance")[i]),

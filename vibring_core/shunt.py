@@ -22,11 +22,14 @@ from .validation import as_float
 SHUNTS = ("resistive", "resonant", "negative_capacitance")
 #: How the circuit values are chosen.
 TUNINGS = ("rule", "optimal", "manual")
-#: Rule tuning of the negative-capacitance shunt: ``c = C_n/C`` 20 % above its stability
-#: limit ``c = 1`` (de Marneffe & Preumont 2008 warn that the benefit grows as the limit nears,
-#: and so does the sensitivity to a drifting C).
+#: Rule tuning of the negative-capacitance shunt: ``c = C_n/C = 1.2``, 20 % above the
+#: conservative bound ``c = 1`` of a bare stack (the true limit on this ring, ``C₀/C`` of
+#: :func:`negative_capacitance_limit`, is lower: 0.878 at κ 0.7, α 0.2, so the rule keeps a
+#: 37 % margin there). De Marneffe & Preumont 2008 warn that the benefit grows as the limit
+#: nears, and so does the sensitivity to a drifting C: the project's choice of a margin.
 NEGATIVE_CAPACITANCE_RULE_RATIO = 1.2
-#: The optimiser keeps at least this stability margin ``c − 1`` for the negative capacitance.
+#: The optimiser keeps ``c`` at least this share above the stability limit ``C₀/C``
+#: (the project's choice: 5 % of drift of C or C_n before the circuit goes unstable).
 NEGATIVE_CAPACITANCE_MIN_MARGIN = 0.05
 
 
@@ -141,9 +144,56 @@ def resonant_rule(capacitance, omega_sc, omega_oc):
     return resistance, inductance
 
 
+def negative_capacitance_limit(kappa, k_sc, k_cage, g):
+    """Stability limit ``C₀/C`` of a series ``−C_n`` on the ring [-] (model-notes, "Negative
+    capacitance"): the circuit is stable for ``c = C_n/C > C₀/C``.
+
+    ``C₀ = C[1 − κ² k_env/(k_sc + k_env)]`` is the stack's capacitance working against the
+    cage alone, ``k_env = k_cage/G`` referred to its axis (eqs 11-12, 44): the shaft mass is
+    free, so at zero frequency the bearing adds nothing. Derivation from the closed loop
+    (:func:`negative_capacitance_poles`): with ``x(s) = sCz_L = sCR − 1/c`` eq 20 is
+    ``H = (1 + x)/(1 + (1−κ²)x)``, and the shaft's characteristic polynomial
+    ``m_s s² (k_b D + N) + k_b N`` (``D = 1 + (1−κ²)x``, ``N = k_cage D + k_sc G (1 + x)``)
+    has the constant term ``k_b N(0) = k_b [k_cage (1 − (1−κ²)/c) + k_sc G (1 − 1/c)]``,
+    which changes sign, putting a real pole in the right half-plane, at exactly this ``c``.
+    The bare stack's bound ``c > 1`` (de Marneffe & Preumont 2008) is the case
+    ``k_env → ∞``; any ring is stable somewhat below it (0.944 / 0.878 / 0.760 at κ
+    0.5 / 0.7 / 0.9, case 1). A *rise* of C or a drop of C_n moves ``c`` toward the limit.
+
+    Parameters
+    ----------
+    kappa : array_like
+        The stack's coupling as the ring sees it (``κ_eff`` through compliant links) [-].
+    k_sc : array_like
+        Its short-circuit stiffness as the ring sees it [N/m].
+    k_cage : array_like
+        Cage stiffness [N/m].
+    g : array_like
+        Eq 44 factor ``G`` [-].
+    """
+    k_env = as_float(k_cage) / as_float(g)
+    return 1.0 - as_float(kappa) ** 2 * k_env / (as_float(k_sc) + k_env)
+
+
+def negative_capacitance_poles(kappa, k_sc, k_cage, g, k_b, m_s, capacitance, resistance,
+                               negative_capacitance) -> np.ndarray:
+    """Poles [rad/s, complex] of the shaft on its bearing and the ring with a series
+    ``R, −C_n`` shunt: the roots of the cubic of :func:`negative_capacitance_limit`'s
+    derivation (the bearing's real stiffness; a loss factor has no pole form). For one
+    design (scalars)."""
+    a = 1.0 - kappa**2
+    c = negative_capacitance / capacitance
+    x = np.array([capacitance * resistance, -1.0 / c])  # x(s), descending powers of s
+    d = np.polyadd([1.0], a * x)
+    n = np.polyadd(k_cage * d, k_sc * g * np.polyadd([1.0], x))
+    char = np.polyadd(np.polymul([m_s, 0.0, 0.0], np.polyadd(k_b * d, n)), k_b * n)
+    return np.roots(char)
+
+
 def negative_capacitance_coupling(kappa, ratio):
     """Effective coupling of the stack with a series ``−C_n`` [-] (de Marneffe & Preumont
-    2008): ``κ_eff² = κ² c/(c − 1 + κ²)``, ``c = C_n/C``, stable for ``c > 1``."""
+    2008): ``κ_eff² = κ² c/(c − 1 + κ²)``, ``c = C_n/C``; on the ring it is stable for
+    ``c > C₀/C`` (:func:`negative_capacitance_limit`)."""
     kap2, c = as_float(kappa) ** 2, as_float(ratio)
     return np.sqrt(kap2 * c / (c - 1.0 + kap2))
 

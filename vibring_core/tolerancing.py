@@ -33,6 +33,7 @@ import numpy as np
 
 from .checks import STATUS_CODES, batch_statuses
 from .circuit import Circuit
+from .shunt import negative_capacitance_limit
 from .design import Design
 from . import cage, driveline
 from .study import built_ring_stiffness, compute_spectra, driveline_spectra
@@ -291,6 +292,9 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         metrics["shunt_inductance_h"] = ell.ravel()
     if cn is not None:
         metrics["shunt_negative_capacitance_f"] = cn.ravel()
+        k_cage_s = np.broadcast_to(k_cage, (n, 1)).ravel()
+        metrics["negative_capacitance_limit"] = negative_capacitance_limit(
+            kappa.ravel(), np.broadcast_to(k_sc, (n, 1)).ravel(), k_cage_s, float(t0.g))
     statuses = batch_statuses(inputs, metrics)
     stacked = np.stack(list(statuses.values()))
     failed = (stacked == STATUS_CODES["fail"]).any(axis=0)
@@ -298,7 +302,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     metrics["verdict"] = np.where(failed, 2, np.where(warned, 1, 0)).astype(np.int8)
     shown = {k: v for k, v in metrics.items() if k not in (
         "f_n_target_hz", "k_vr_built_n_per_m", "ring_loss_factor_at_peak_ft",
-        "shunt_inductance_h", "shunt_negative_capacitance_f")}
+        "shunt_inductance_h", "shunt_negative_capacitance_f", "negative_capacitance_limit")}
     percentiles = {k: tuple(float(x) for x in np.nanpercentile(v, PERCENTILES))
                    for k, v in shown.items() if k != "verdict" and np.isfinite(v).any()}
     target = None

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .circuit import Circuit, peak_ft_db, rule_circuit
-from .shunt import NEGATIVE_CAPACITANCE_MIN_MARGIN
+from .shunt import NEGATIVE_CAPACITANCE_MIN_MARGIN, negative_capacitance_limit
 
 #: Stop when the simplex spans less than this in every log value, and its peaks within
 #: :data:`TOLERANCE_DB`.
@@ -72,16 +72,19 @@ def nelder_mead(objective, start, step: float = 0.25, max_evaluations: int = MAX
     return simplex[best], values[best], evaluations
 
 
-def _to_circuit(base: Circuit, capacitance: float, v: np.ndarray) -> Circuit:
+def _to_circuit(base: Circuit, capacitance: float, v: np.ndarray, limit: float) -> Circuit:
+    """The circuit of the search point ``v``; a ``−C_n`` keeps ``c`` at least
+    :data:`NEGATIVE_CAPACITANCE_MIN_MARGIN` above the ring's stability limit ``limit``."""
     if base.shunt == "negative_capacitance":
-        ratio = 1.0 + NEGATIVE_CAPACITANCE_MIN_MARGIN + math.exp(v[1])
+        ratio = limit * (1.0 + NEGATIVE_CAPACITANCE_MIN_MARGIN) + math.exp(v[1])
         return base.with_values((math.exp(v[0]), ratio * capacitance))
     return base.with_values(np.exp(v))
 
 
-def _from_circuit(c: Circuit, capacitance: float) -> np.ndarray:
+def _from_circuit(c: Circuit, capacitance: float, limit: float) -> np.ndarray:
     if c.shunt == "negative_capacitance":
-        margin = c.negative_capacitance / capacitance - 1.0 - NEGATIVE_CAPACITANCE_MIN_MARGIN
+        margin = (c.negative_capacitance / capacitance
+                  - limit * (1.0 + NEGATIVE_CAPACITANCE_MIN_MARGIN))
         return np.array([math.log(c.resistance), math.log(max(margin, 1e-6))])
     return np.log(np.array(c.values()))
 
@@ -97,11 +100,13 @@ def optimal_circuit(shunt: str, t, capacitance: float, band: tuple[float, float]
     base = Circuit(shunt, "optimal", rule.resistance, rule.inductance,
                    rule.negative_capacitance, rule.modal_coupling)
 
+    limit = float(negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g))
+
     def objective(v):
-        value = peak_ft_db(t, capacitance, _to_circuit(base, capacitance, v), band)
+        value = peak_ft_db(t, capacitance, _to_circuit(base, capacitance, v, limit), band)
         return value if math.isfinite(value) else math.inf
 
-    v = _from_circuit(rule, capacitance)
+    v = _from_circuit(rule, capacitance, limit)
     rule_db = objective(v)
     best, total = rule_db, 1
     for _ in range(6):  # restart from the result until a restart gains nothing
@@ -111,5 +116,5 @@ def optimal_circuit(shunt: str, t, capacitance: float, band: tuple[float, float]
         best = min(best, value)
         if gained <= TOLERANCE_DB:
             break
-    return _to_circuit(base, capacitance, v), {
+    return _to_circuit(base, capacitance, v, limit), {
         "peak_ft_db": best, "rule_peak_ft_db": rule_db, "evaluations": total}
