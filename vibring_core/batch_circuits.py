@@ -28,7 +28,8 @@ from . import cage, driveline, stack
 from .circuit import Circuit, circuit_polynomials, rule_values
 from .shunt import negative_capacitance_limit, shunt_impedance
 from .batch import batch_ring, newton_maxima, summary_metrics
-from .peaks import COARSE_POINTS, MAX_STEPS, ZOOM_POINTS, horner, refine_maxima
+from .peaks import (COARSE_POINTS, MAX_STEPS, SPLIT_POINTS, ZOOM_POINTS, horner,
+                    refine_maxima)
 from .units import decibels
 
 #: Designs evaluated together inside one chunk (each holds a few 512-point rows).
@@ -116,7 +117,35 @@ def _zoom(numerator, denominator, scale, low, high, f, v):
     return f, v
 
 
-def rational_peaks(numerator, coarse: Coarse):
+def _split_starts(num, den, scale, grid, k, present):
+    """:func:`~vibring_core.peaks.split_starts` for every design at once: ``(start, low,
+    high)`` arrays [Hz] of the two largest local maxima of the ratio sampled on
+    :data:`~vibring_core.peaks.SPLIT_POINTS` points over the two coarse cells either side of
+    cell ``k`` (NaN starts where absent)."""
+    n, last = grid.shape[0], grid.shape[1] - 1
+    idx = np.arange(n)
+    lo, hi = grid[idx, np.maximum(k - 2, 0)], grid[idx, np.minimum(k + 2, last)]
+    t = np.linspace(0.0, 1.0, SPLIT_POINTS)
+    zoom = np.exp(np.log(lo)[:, None] + (np.log(hi) - np.log(lo))[:, None] * t)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = horner([c[:, None] for c in den], scale[:, None] * zoom)
+        rz = horner([c[:, None] for c in num], scale[:, None] * zoom) / (
+            d.real * d.real + d.imag * d.imag)
+    rz = np.where(np.isfinite(rz), rz, -np.inf)
+    inner = rz[:, 1:-1]
+    local = (inner >= rz[:, :-2]) & (inner >= rz[:, 2:])
+    ranked = np.where(local, inner, -np.inf)
+    # Only where the samples show two maxima: with one, Newton from the coarse vertex has it.
+    two = present & (local.sum(axis=1) >= 2)
+    out = []
+    for _ in range(2):
+        j = ranked.argmax(axis=1)
+        ranked[idx, j] = -np.inf
+        out.append((np.where(two, zoom[idx, j + 1], np.nan), zoom[idx, j], zoom[idx, j + 2]))
+    return out
+
+
+def rational_peaks(numerator, coarse: Coarse, split: bool = False):
     """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]`` [Hz], for many
     designs: :func:`~vibring_core.peaks.rational_peak` vectorised (the same candidates, Newton
     and, where Newton does not settle, zoom).
@@ -188,6 +217,22 @@ def rational_peaks(numerator, coarse: Coarse):
             value = horner(num, x) / magnitude
             f = x / scale
         ok = done & (magnitude > 0.0)
+        if split:  # a resonant shunt's split peaks in neighbouring cells (peaks.split_starts)
+            for start2, low2, high2 in _split_starts(num, den, scale, grid, k,
+                                                     present & ~edge):
+                if not np.isfinite(start2).any():
+                    break
+                x2, done2 = newton_maxima(num, den, scale * start2, scale * low2,
+                                          scale * high2)
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    d2 = horner(den, x2)
+                    magnitude2 = d2.real * d2.real + d2.imag * d2.imag
+                    value2 = horner(num, x2) / magnitude2
+                ok2 = done2 & (magnitude2 > 0.0)
+                take = ok2 & (~ok | (value2 > value))
+                f = np.where(take, x2 / scale, f)
+                value = np.where(take, value2, value)
+                ok = ok | ok2
         again = np.flatnonzero(present & ~ok)
         if again.size:
             sub = lambda a: a[again]  # noqa: E731
@@ -266,8 +311,8 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
     polys = circuit_polynomials(t, capacitance, circuit, f_in)
     coarse = coarse_samples(polys.den, col(polys.scale), f_min, f_max)
     (f_ft, v_ft2), (f_pw, v_pw), (f_v, v_v2), (f_fo, v_fo2) = (
-        rational_peaks(num, coarse) for num in (polys.ft_num, polys.power_num,
-                                                polys.voltage_num, polys.force_num))
+        rational_peaks(num, coarse, split=circuit.shunt == "resonant")
+        for num in (polys.ft_num, polys.power_num, polys.voltage_num, polys.force_num))
     finite = ((0.0 <= v_ft2) & (v_ft2 < np.inf) & (0.0 <= v_pw) & (v_pw < np.inf)
               & (0.0 <= v_v2) & (v_v2 < np.inf))
     v_ft = np.sqrt(np.maximum(v_ft2, 0.0))

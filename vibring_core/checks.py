@@ -119,7 +119,7 @@ def _ring_stiffer(p, s: Spectra) -> Check:
              and not differs else "")
     intent = (f" (the design's target k_vr,n is {target:.2f}×: the links and the circuit as "
               "built make the difference)" if differs else "")
-    msg = (f"The ring as built is {ratio:.2f}× as stiff as the bearing at f_n (Re k~_vr)"
+    msg = (f"The ring as built is {ratio:.2f}× as stiff as the bearing at f_n (Re k̃_vr)"
            f"{intent}; Lesson 1 asks for a ring stiffer than the other driveline "
            f"components{exact}" +
            ("." if ok else ", so the natural frequency shift is large (raise β or stiffen "

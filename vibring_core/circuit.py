@@ -143,12 +143,13 @@ def _value(x, kind=float):
     return kind(x) if np.ndim(x) == 0 else np.asarray(x)
 
 
-def circuit_peaks(polys: Polynomials, band: tuple[float, float]) -> dict:
-    """Exact maxima of ``|FT|``, ``|P_L|/2`` and ``|V|`` over ``band``: name → (f [Hz], value)."""
+def circuit_peaks(polys: Polynomials, band: tuple[float, float], split: bool = False) -> dict:
+    """Exact maxima of ``|FT|``, ``|P_L|/2`` and ``|V|`` over ``band``: name → (f [Hz], value);
+    ``split`` for a resonant shunt (two split peaks, :func:`~vibring_core.peaks.rational_peak`)."""
     out = {}
     for name, num in (("ft", polys.ft_num), ("power", polys.power_num),
                       ("voltage", polys.voltage_num)):
-        f, v = rational_peak(num, polys.den, polys.scale, *band)
+        f, v = rational_peak(num, polys.den, polys.scale, *band, split=split)
         out[name] = (f, v if name == "power" else math.sqrt(max(v, 0.0)))
     return out
 
@@ -156,7 +157,8 @@ def circuit_peaks(polys: Polynomials, band: tuple[float, float]) -> dict:
 def peak_ft_db(t, capacitance: float, circuit: Circuit, band: tuple[float, float]) -> float:
     """Peak ``|FT|`` [dB] over ``band`` with ``circuit`` (the optimiser's objective)."""
     polys = circuit_polynomials(t, capacitance, circuit, 1.0)
-    _, value = rational_peak(polys.ft_num, polys.den, polys.scale, *band)
+    _, value = rational_peak(polys.ft_num, polys.den, polys.scale, *band,
+                             split=circuit.shunt == "resonant")
     return 10.0 * math.log10(value) if value > 0.0 else -math.inf
 
 

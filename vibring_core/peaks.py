@@ -248,16 +248,42 @@ def squared_magnitude(coefficients: Sequence[complex]) -> list[float]:
                                                [np.conj(c) for c in coefficients])]
 
 
+#: With ``split``, each interior candidate is also sampled on this many points over the two
+#: coarse cells either side of it, and Newton starts from the two largest local maxima there:
+#: a resonant shunt's two split peaks can fall in neighbouring cells with no coarse sample in
+#: the valley between them (κ 0.0439, resonant rule: 792.4 and 807.7 Hz, 2 % apart, where a
+#: cell is 1.4 %), and Newton from the one coarse maximum finds only the nearer peak.
+SPLIT_POINTS = 65
+
+
+def split_starts(numerator, denominator, scale: float, low: float, high: float
+                 ) -> list[tuple[float, float, float]]:
+    """``(start, low, high)`` [Hz] around the two largest local maxima of the ratio sampled on
+    :data:`SPLIT_POINTS` log points over ``[low, high]`` (:func:`rational_peak`'s ``split``)."""
+    zoom = np.exp(np.linspace(math.log(low), math.log(high), SPLIT_POINTS))
+    u = scale * zoom
+    d = np.polynomial.polynomial.polyval(u, np.asarray(denominator, complex))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rz = np.polynomial.polynomial.polyval(u, np.asarray(numerator, float)) / (
+            d.real**2 + d.imag**2)
+    rz = np.where(np.isfinite(rz), rz, -np.inf)
+    inner = rz[1:-1]
+    local = np.flatnonzero((inner >= rz[:-2]) & (inner >= rz[2:])) + 1
+    best = sorted(local.tolist(), key=lambda j: rz[j], reverse=True)[:2]
+    return [(float(zoom[j]), float(zoom[j - 1]), float(zoom[j + 1])) for j in best]
+
+
 def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], scale: float,
-                  f_min: float, f_max: float, points: int = COARSE_POINTS
-                  ) -> tuple[float, float]:
+                  f_min: float, f_max: float, points: int = COARSE_POINTS,
+                  split: bool = False) -> tuple[float, float]:
     """Largest ``N(u)/|D(u)|²`` over ``u = scale·f``, ``f`` in ``[f_min, f_max]`` [Hz].
 
     The ratio is sampled on a log grid of ``points``; the two largest interior local maxima
     (a resonant shunt splits the mode in two peaks of near-equal height) and both band edges
     are candidates; each interior one is settled by :func:`rational_maximum` (Newton on the
     ratio's derivative), or, where that fails (a numerically undamped peak), by zooming on its
-    bracket. Returns ``(frequency [Hz], value)`` of the largest.
+    bracket. Returns ``(frequency [Hz], value)`` of the largest. With ``split`` (a resonant
+    shunt), Newton also starts from :func:`split_starts` around each interior candidate.
     """
     # N/|D|² is unchanged by D → D/s, N → N/s²: scale both to order one (extreme stiffnesses
     # would overflow the squares otherwise).
@@ -291,14 +317,21 @@ def rational_peak(numerator: Sequence[float], denominator: Sequence[complex], sc
                   else None)
         start = (math.sqrt(low * high) if k in (0, last) else
                  grid[k] if vertex is None else math.exp(vertex[0]))
-        x = rational_maximum(numerator, denominator, scale * start, scale * low, scale * high)
-        magnitude = 0.0
-        if x is not None:
+        starts = [(start, low, high)]
+        if split and 0 < k < last:
+            starts += split_starts(numerator, denominator, scale, grid[max(k - 2, 0)],
+                                   grid[min(k + 2, last)])
+        f = v = None
+        for first, bottom, top in starts:
+            x = rational_maximum(numerator, denominator, scale * first, scale * bottom,
+                                 scale * top)
+            if x is None:
+                continue
             d = horner(denominator, x)
             magnitude = d.real * d.real + d.imag * d.imag
-        if magnitude > 0.0:
-            f, v = x / scale, horner(numerator, x) / magnitude
-        else:  # zoom on the bracket until the samples resolve the peak (or, numerically
+            if magnitude > 0.0 and (v is None or horner(numerator, x) / magnitude > v):
+                f, v = x / scale, horner(numerator, x) / magnitude
+        if v is None:  # zoom on the bracket until the samples resolve the peak (or, numerically
             # undamped, bound it: the samples never land on the pole itself)
             f, v = float(grid[k]), float(row[k])
             for _ in range(MAX_STEPS):

@@ -488,7 +488,8 @@ def summarise_circuit(p: dict, t: RingTuning, band: tuple[float, float], circuit
     """:func:`summarise` for any circuit: exact peaks from the circuit's polynomials
     (:func:`~vibring_core.circuit.circuit_polynomials`), the ring loss factor's numerically."""
     capacitance, f_in = p["capacitance"], p["f_in"]
-    peaks = circuit_peaks(circuit_polynomials(t, capacitance, circuit, f_in), band)
+    peaks = circuit_peaks(circuit_polynomials(t, capacitance, circuit, f_in), band,
+                          split=circuit.shunt == "resonant")
     (f_ft, v_ft), (f_power, v_power), (f_v, v_v) = (peaks["ft"], peaks["power"],
                                                     peaks["voltage"])
     if not all(0.0 <= v < math.inf for v in (v_ft, v_power, v_v)):
@@ -691,7 +692,8 @@ def peak_stack_force(spectra: Spectra) -> tuple[float, float]:
         f, v = rational_peak([c, 0.0, c], d, TWO_PI * float(t.rc), *band)
     else:
         polys = circuit_polynomials(t, p["capacitance"], spectra.circuit, p["f_in"])
-        f, v = rational_peak(polys.force_num, polys.den, polys.scale, *band)
+        f, v = rational_peak(polys.force_num, polys.den, polys.scale, *band,
+                             split=spectra.circuit.shunt == "resonant")
     return f, math.sqrt(max(v, 0.0))
 
 
