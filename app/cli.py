@@ -145,6 +145,12 @@ def design_from_args(args: argparse.Namespace, design_class: type[Design] = Desi
     """A validated design from the parsed options (unset options keep their defaults)."""
     values = {name: getattr(args, name) for name in design_class.input_parameters()
               if getattr(args, name, None) is not None}
+    for name in design_class.unused_circuit_values(values):  # named by its option
+        flag = option_flag(name, design_class.param[name])
+        shunt = values.get("shunt", design_class.param["shunt"].default)
+        tuning = values.get("shunt_tuning", design_class.param["shunt_tuning"].default)
+        raise ValueError(f"{flag} applies to manual tuning (--shunt-tuning manual); the "
+                         f"{shunt.replace('_', '-')} shunt with {tuning} tuning does not use it")
     design = design_class(**values)
     design.validate()
     return design

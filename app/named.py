@@ -76,7 +76,14 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
             unknown = sorted(set(entry["inputs"]) - set(known))
             if unknown:
                 raise ValueError(f"unknown inputs {', '.join(map(repr, unknown[:5]))}")
-            design = design_class(**entry["inputs"])
+            inputs = dict(entry["inputs"])
+            stale = design_class.unused_circuit_values(inputs)
+            for value_name in stale:  # an older file kept another circuit's values
+                inputs[value_name] = None
+            if stale:
+                problems.append(f"{label}: {', '.join(stale)} dropped (its circuit and "
+                                f"tuning do not use {'them' if len(stale) > 1 else 'it'})")
+            design = design_class(**inputs)
             design.validate()
         except (ValueError, TypeError) as exc:
             problems.append(f"{label} skipped: {exc}")

@@ -98,8 +98,17 @@ class ExplorerState(param.Parameterized):
         design = self.design
         errors: dict[str, str] = {}
         changed: list[str] = []
-        changes = {**self._manual_start(changes), **changes}
-        pending = dict(changes)
+        drops = self._drop_circuit_values(changes)
+        if drops is None:
+            pending = self._apply_together(changes, changed)
+        else:  # a circuit switch as one edit, with the values it uses; then any it does not
+            used = Design.circuit_values_used(changes.get("shunt", design.shunt),
+                                              changes.get("shunt_tuning", design.shunt_tuning))
+            together = {n: v for n, v in changes.items()
+                        if n not in Design.CIRCUIT_VALUES or n in used}
+            unused = {n: v for n, v in changes.items() if n not in together}
+            first = {**drops, **self._manual_start({**drops, **changes}), **together}
+            pending = {**self._apply_together(first, changed), **unused}
         # Several passes: a value that needs another of the same call (manual tuning needs its
         # R, which a link may list after it) is taken once that one is in.
         while pending:
@@ -143,13 +152,54 @@ class ExplorerState(param.Parameterized):
             self.compare_shunts = False  # nothing to compare without C
         return Outcome(tuple(changed), errors)
 
+    def _apply_together(self, changes: dict, changed: list) -> dict:
+        """Try ``changes`` as one edit (a circuit switch, its dropped and its new values hang
+        together: manual tuning needs its R, and R is only valid with manual tuning); return
+        what is left to apply one by one (everything, when they do not hold together)."""
+        design = self.design
+        moving = {n: v for n, v in changes.items()
+                  if not (v == getattr(design, n) and type(v) is type(getattr(design, n)))}
+        if len(moving) < 2 or "points" in moving:
+            return dict(moving)
+        old = {n: getattr(design, n) for n in moving}
+        try:
+            with param.discard_events(design):
+                for name, value in moving.items():
+                    setattr(design, name, value)
+            design.validate()
+        except ValueError:
+            with param.discard_events(design):
+                for name, value in old.items():
+                    setattr(design, name, value)
+            return dict(changes)
+        with param.discard_events(design):  # set again with events, for the watchers
+            for name, value in old.items():
+                setattr(design, name, value)
+        design.param.update(**moving)
+        changed.extend(moving)
+        return {}
+
+    def _drop_circuit_values(self, changes: dict) -> dict:
+        """Switching the circuit or its tuning drops every circuit value (``None``; ``None``
+        when nothing switches), the values given with the switch being applied after it: a
+        value belongs to the circuit that uses it, so no link, export or
+        report carries a part nobody builds, and manual tuning starts from the new circuit's
+        tuned values (:meth:`_manual_start`), not from another circuit's stale ones."""
+        d = self.design
+        switched = any(n in changes and changes[n] != getattr(d, n)
+                       for n in ("shunt", "shunt_tuning"))
+        if not switched:
+            return None
+        return {n: None for n in Design.CIRCUIT_VALUES if getattr(d, n) is not None}
+
     def _manual_start(self, changes: dict) -> dict:
         """Circuit values to start manual tuning from: switching to ``manual`` (or to another
         circuit while manual) fills the empty R, L, C_n with the values the circuit was tuned
         to (or its rule's), so a user tweaks the optimum rather than starting from nothing."""
         d = self.design
         shunt = changes.get("shunt", d.shunt)
-        if changes.get("shunt_tuning", d.shunt_tuning) != "manual" or d.capacitance is None:
+        capacitance = changes.get("capacitance", d.capacitance)
+        if changes.get("shunt_tuning", d.shunt_tuning) != "manual" or capacitance is None:
             return {}
         needed = [n for n in Design.MANUAL_VALUES.get(shunt, ())
                   if changes.get(n, getattr(d, n)) is None]
@@ -157,7 +207,7 @@ class ExplorerState(param.Parameterized):
             return {}
         circuit = self.spectra.circuit if self.spectra is not None else None
         if circuit is None or circuit.shunt != shunt:
-            circuit = rule_circuit(shunt, self.spectra.tuning, d.capacitance)
+            circuit = rule_circuit(shunt, self.spectra.tuning, capacitance)
         values = dict(resistance=circuit.resistance, inductance=circuit.inductance,
                       negative_capacitance=circuit.negative_capacitance)
         return {n: float(f"{values[n]:.6g}") for n in needed if values[n] is not None}
@@ -213,7 +263,8 @@ class ExplorerState(param.Parameterized):
             self._overlay_cache.clear()
             out = {}
             for kind in SHUNTS:
-                other = d.copy(shunt=kind, shunt_tuning=tuning)
+                other = d.copy(shunt=kind, shunt_tuning=tuning,
+                               **dict.fromkeys(Design.CIRCUIT_VALUES))
                 try:
                     spectra = compute_spectra(other)
                 except ValueError:  # e.g. a circuit that leaves the mode undamped: left out

@@ -271,7 +271,8 @@ def test_negative_capacitance_is_active_it_softens_the_stack_below_short_circuit
     s = compute_spectra(d)
     h = s.stack_stiffness / s.derived.k_sc_n_per_m
     assert h.real.min() < 0.5
-    passive = compute_spectra(d.copy(shunt="resistive", resistance=5.0))
+    passive = compute_spectra(d.copy(shunt="resistive", resistance=5.0,
+                                     negative_capacitance=None))
     h_passive = passive.stack_stiffness / passive.derived.k_sc_n_per_m
     assert np.all(h_passive.real >= 1.0 - 1e-12)
     assert np.all(h_passive.real <= 1.0 / (1.0 - 0.49) + 1e-12)

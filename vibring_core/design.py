@@ -382,8 +382,34 @@ class Design(param.Parameterized):
                      "negative_capacitance": ("resistance", "negative_capacitance")}
 
     @staticmethod
+    def circuit_values_used(shunt: str, tuning: str) -> tuple[str, ...]:
+        """The circuit values (of :data:`MANUAL_VALUES`) a circuit and tuning use: its R, L or
+        C_n when tuned by hand, none otherwise (the rule or the optimum chooses them)."""
+        return Design.MANUAL_VALUES.get(shunt, ()) if tuning == "manual" else ()
+
+    #: Every circuit value an input may hold.
+    CIRCUIT_VALUES = ("resistance", "inductance", "negative_capacitance")
+
+    @staticmethod
+    def unused_circuit_values(values: dict) -> tuple[str, ...]:
+        """The circuit values given in ``values`` that its circuit and tuning do not use."""
+        used = Design.circuit_values_used(values.get("shunt", "resistive"),
+                                          values.get("shunt_tuning", "rule"))
+        return tuple(n for n in Design.CIRCUIT_VALUES
+                     if values.get(n) is not None and n not in used)
+
+    @staticmethod
     def _validate_shunt(values: dict, changed: str | None) -> None:
         shunt, tuning = values.get("shunt", "resistive"), values.get("shunt_tuning", "rule")
+        # A value the design does not use is not part of it (a link, export or report would
+        # carry a part nobody builds).
+        for name in Design.unused_circuit_values(values):
+            users = [k.replace("_", "-") for k, v in Design.MANUAL_VALUES.items() if name in v]
+            which = users[0] if len(users) == 1 else ", ".join(users[:-1]) + " or " + users[-1]
+            raise ValueError(
+                f"{name} applies to manual tuning of the {which} shunt; this "
+                f"design's {shunt.replace('_', '-')} shunt with {tuning} tuning does not use "
+                f"it (leave it empty, or choose manual tuning)")
         if shunt == "resistive" and tuning == "rule":
             return  # the report's design: C is optional
         if values.get("capacitance") is None:
