@@ -141,6 +141,7 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
          vertical-align: top; line-height: 1.25; }
 .inputs td { font-size: 9px; white-space: nowrap; }
 .headline b { font-size: 13px; color: #0072B2; }
+.parts { font-size: 9px; margin: 2px 0 4px; }
 .verdict { font-weight: bold; padding: 2px 6px; border-radius: 3px; display: inline-block; }
 .plots { display: flex; flex-wrap: wrap; gap: 2px 8px; }
 .key { margin-right: 14px; white-space: nowrap; }
@@ -158,6 +159,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
         f"<tr><td>{html.escape(p.spec.symbol)}</td><td>{html.escape(p.label)}</td>"
         f"<td>{html.escape(_input_text(p, spectra.inputs[name]))}</td></tr>"
         for name, p in parameters.items() if _shown(p, spectra.inputs[name]))
+    parts = " · ".join(f'<span title="{html.escape(b)}">{html.escape(a)} = {html.escape(c)}'
+                       f'</span>' for a, b, c in series.parts_rows(spectra))
     overall = verdict(checks)
     status = VERDICT_STATUS[overall]
     fg, bg = theme.STATUS_COLOURS[status]
@@ -168,13 +171,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
                 f' · peak ring η_vr {m.peak_ring_loss_factor:.4f} · peak P_mean '
                 f'{m.peak_power_mean_w * 1e3:.4g} mW · peak ring force '
                 f'{m.peak_radial_force_n:.1f} N')
-    circuit = series.circuit_text(spectra)
-    if circuit is not None:
-        headline += (f" · shunt {html.escape(circuit)} · peak stack voltage "
-                     f"{m.peak_stack_voltage_v:.3g} V")
-    elif d.r_l_ohm is not None:
-        headline += (f" · R_L^max {d.r_l_ohm:.4g} Ω · peak stack voltage "
-                     f"{m.peak_stack_voltage_v:.3g} V")
+    if m.peak_stack_voltage_v is not None:  # the circuit and its values: "Parts as built"
+        headline += f" · peak stack voltage {m.peak_stack_voltage_v:.3g} V"
     rows = "".join(
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
@@ -194,6 +192,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
 <div class="sub">vibring · model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final
 Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
 <div class="headline">{headline}</div>
+<div class="parts" id="parts"><b>Parts as built:</b> {parts}</div>
 <div class="top">
 <table class="inputs"><tr><th colspan="3">Inputs</th></tr>{inputs}</table>
 <div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">

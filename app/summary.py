@@ -10,7 +10,7 @@ from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import theme
-from app.series import circuit_text
+from app.series import circuit_text, parts_rows
 from app.internals import LiveHTML
 
 
@@ -57,16 +57,23 @@ def derived_html(s: Spectra) -> str:
         ("G", "eq 44, cot²φ", f"{d.g:.4g}"),
         ("k_sc / k_oc", "stack short / open circuit", f"{d.k_sc_n_per_m / 1e6:.4g} / "
                                                       f"{d.k_oc_n_per_m / 1e6:.4g} N/µm"),
-        ("R_L C", "shunt time constant (eq 30)", f"{d.rc_s * 1e3:.4g} ms"),
-        ("η^max / η_vr^max", "eqs 31, 50", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
+    ]
+    # The eq 30-31 numbers are the resistive shunt's: labelled so for the other circuits.
+    own = s.circuit is None or s.circuit.shunt == "resistive"
+    tag = "" if own else " — resistive shunt's, for comparison"
+    rows += [
+        ("R_L C", f"shunt time constant (eq 30){tag}", f"{d.rc_s * 1e3:.4g} ms"),
+        ("η^max / η_vr^max", f"eqs 31, 50{tag}", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
     ]
     if d.kappa_eff is not None:
         rows.insert(5, ("κ / κ_eff", "stack / through the links (Table 8)",
                         f"{d.stack_kappa:.3f} / {d.kappa_eff:.3f}"))
         rows.insert(6, ("k_sc stack", "before the links", f"{d.stack_k_sc_n_per_m / 1e6:.4g} "
                                                           "N/µm"))
-    if d.r_l_ohm is not None:
-        rows.append(("R_L^max", "load resistance (eq 30)", f"{d.r_l_ohm:.4g} Ω"))
+    if d.r_l_ohm is not None and not own:
+        rows.append(("R_L^max", f"load resistance (eq 30){tag}", f"{d.r_l_ohm:.4g} Ω"))
+    rows += [(a, b, c) for a, b, c in parts_rows(s) if a not in ("k_sc", "k_cage")]
+    rows = [(html.escape(a), html.escape(b), html.escape(c)) for a, b, c in rows]
     body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right;white-space:nowrap'>{c}</td>"
                    "</tr>" for a, b, c in rows)
     return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Design numbers '

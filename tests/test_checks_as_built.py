@@ -37,7 +37,7 @@ def test_ring_stiffer_judges_the_ring_as_built():
     assert check.status == "warn"
     assert check.value == pytest.approx(_built_ratio(design), rel=1e-9)
     assert check.value == pytest.approx(0.914, abs=0.001)
-    assert "target k_vr,n is 1.00×" in check.message
+    assert "target k_vr,n 1.00×" in check.message
     r = tolerance(design, {"kappa": ("normal", 0.0)}, n=4)
     assert r.yield_checks == 1.0 and r.yield_sound == 0.0  # warned, as the design is
 

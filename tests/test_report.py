@@ -31,7 +31,7 @@ def test_the_report_holds_inputs_headline_verdict_checks_and_five_plots():
     other, _ = _report(resonant)
     assert "<td>shunt circuit</td><td>resonant</td>" in other
     assert "<td>shunt inductance</td>" not in other  # tuned by rule: the summary gives L
-    assert f"R_L^max {spectra.derived.r_l_ohm:.4g} Ω" in text
+    assert f"R = {spectra.derived.r_l_ohm:.4g} Ω" in text  # the resistor as built: R_L^max
     checks = design_checks(design, spectra)
     assert f"Verdict: {verdict(checks)}" in text
     for c in checks:

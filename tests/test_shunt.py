@@ -216,7 +216,7 @@ def test_negative_capacitance_checks_say_the_margin(table10_case1_kappa07):
     checks = {c.id: c for c in design_checks(near)}
     nc = checks["negative_capacitance_stability"]
     assert nc.status == "warn" and nc.value == pytest.approx(0.92)
-    assert "c = C_n/C = 0.920 against the stability limit C₀/C = 0.878" in nc.message
+    assert "c = C_n/C = 0.920 against this ring's stability limit C₀/C = 0.878" in nc.message
     assert "needs a supply" in nc.message
     far = near.copy(negative_capacitance=2.4e-6)
     assert {c.id: c for c in design_checks(far)}["negative_capacitance_stability"].status == \

@@ -175,3 +175,41 @@ def test_choosing_a_shunt_and_comparing_in_the_browser(page, explorer_url):
     for label in ("resistive · optimal", "resonant · optimal", "negative capacitance · optimal"):
         assert label in legend
     assert page.console_errors == []
+
+
+def test_switching_circuits_leaves_no_stale_value_in_the_link_or_exports(page, explorer_url):
+    """−C_n manual (R 61.18 Ω, C_n 1.92 µF), then resistive rule: the link, the named-design
+    JSON, the report and the CLI carried resistance=61.1751; now no value the design does not
+    use is anywhere, and switching back to manual starts from the tuned R_L^max."""
+    import re
+    import urllib.parse
+
+    from app.headless import wait_for_render
+    from app.named import to_json
+    from app.report import report_html
+    from vibring_core import design_checks
+
+    page.goto(explorer_url + "/?capacitance=1.6e-06&shunt=negative_capacitance"
+              "&shunt_tuning=manual&resistance=61.1751&negative_capacitance=1.92e-06")
+    wait_for_render(page)
+    page.wait_for_function("() => window.location.search.includes('resistance=61.1751')",
+                           timeout=10_000)
+    page.get_by_role("combobox", name="Shunt circuit").select_option("resistive")
+    page.get_by_role("combobox", name="Shunt tuning").select_option("rule")
+    expected = compute_spectra(Design(capacitance=C))
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected.summary.peak_ft_db:.2f} dB"
+                 ).wait_for(timeout=15_000)
+    page.wait_for_function("() => !window.location.search.includes('shunt=')", timeout=10_000)
+    query = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)
+    assert not {"resistance", "inductance", "negative_capacitance"} & set(query), page.url
+    # What the page's design exports: the same design, without the stale values.
+    design = Design(**{k: float(v[0]) if k != "shunt" else v[0] for k, v in query.items()})
+    assert "resistance" not in to_json({"d": design}).replace('"resistance": null', "")
+    report = report_html(design, expected, design_checks(design, expected))
+    assert "61.1751" not in report and "61.18" not in report
+    assert re.search(r'title="shunt resistance in use">R = 174\.1 Ω<', report)
+    page.get_by_role("combobox", name="Shunt tuning").select_option("manual")
+    box = page.get_by_role("textbox", name="R, shunt resistance [Ω]", exact=True)
+    box.wait_for(state="visible", timeout=10_000)
+    assert float(box.input_value()) == pytest.approx(expected.derived.r_l_ohm, rel=1e-5)
+    assert page.console_errors == []

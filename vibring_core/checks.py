@@ -117,10 +117,9 @@ def _ring_stiffer(p, s: Spectra) -> Check:
     exact = ("; with Table 10 step 3 the target k_vr,n/k_b = β²/(1−β²), exactly β ≥ 1/√2 = "
              f"0.707 (β = {p['beta']:.3g})" if p.get("frequency_tuning", "report") == "report"
              and not differs else "")
-    intent = (f" (the design's target k_vr,n is {target:.2f}×: the links and the circuit as "
-              "built make the difference)" if differs else "")
-    msg = (f"The ring as built is {ratio:.2f}× as stiff as the bearing at f_n (Re k̃_vr)"
-           f"{intent}; Lesson 1 asks for a ring stiffer than the other driveline "
+    intent = f"; target k_vr,n {target:.2f}×" if differs else ""
+    msg = (f"The ring as built is {ratio:.2f}× as stiff as the bearing at f_n (Re k̃_vr"
+           f"{intent}); Lesson 1 asks for a ring stiffer than the other driveline "
            f"components{exact}" +
            ("." if ok else ", so the natural frequency shift is large (raise β or stiffen "
                            "the links)."))
@@ -267,13 +266,11 @@ def _negative_capacitance(p, s: Spectra) -> Check:
                                 "(temperature, ageing) or C_n dropping as much makes it "
                                 "unstable.")
     else:
-        status, tail = "pass", (f"a {margin:.0%} margin: C may rise (or C_n drop) by "
-                                f"{margin:.0%} before it goes unstable.")
+        status, tail = "pass", f"a {margin:.0%} margin for a rise of C."
     return Check("negative_capacitance_stability", status, c, limit, "-",
-                 f"c = C_n/C = {c:.3f} against the stability limit C₀/C = {limit:.3f} of this "
-                 f"ring (C₀: the stack's capacitance with the shaft mass free; the bare "
-                 f"stack's bound c > 1 of de Marneffe & Preumont 2008 is conservative): {tail} "
-                 "The circuit is active: it needs a supply.")
+                 f"c = C_n/C = {c:.3f} against this ring's stability limit C₀/C = {limit:.3f} "
+                 f"(C₀: the stack's capacitance with the shaft mass free): {tail} The circuit "
+                 "is active: it needs a supply.")
 
 
 def _inductor(p, s: Spectra) -> Check:
