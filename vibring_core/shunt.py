@@ -128,10 +128,16 @@ def modal_coupling(omega_sc, omega_oc):
 def resonant_rule(capacitance, omega_sc, omega_oc):
     """Series R-L tuning for one mode [Ω, H] (model-notes, "Resonant shunt tuning rules").
 
-    The blocked capacitance of the mode is ``C_p = C/(1+K²)``; the electrical resonance goes to
-    ``ω_oc`` (Hagood & von Flotow 1991), ``L = 1/(C_p ω_oc²) = 1/(C ω_sc²)``; the resistance is
-    the forced-response equal-peak value of Thomas, Ducarne & Deü (2012),
-    ``R C_p ω_oc = sqrt(3/2) K``.
+    An equal-peak rule on *displacement* for one mode: with ``C_p = C/(1+K²)`` the electrical
+    resonance goes to ``ω_oc`` (Hagood & von Flotow 1991), ``L = 1/(C_p ω_oc²) = 1/(C ω_sc²)``,
+    and the resistance is the forced-response equal-peak value of Thomas, Ducarne & Deü
+    (2012), ``R C_p ω_oc = sqrt(3/2) K``. ``C_p`` is the shortcut of a bare stack, not this
+    ring's mode-blocked capacitance: the exact ``C_b = C₀/(1+K²)`` (model-notes) is 0.727 C
+    against 0.827 C at κ 0.7, α 0.2, and using it makes peak FT *worse*. The rule targets
+    displacement, not force transmissibility: measured against the numerical optimum of peak
+    FT (``tuning="optimal"``) its gap is 1.2 / 2.0 / 3.3 dB at α 0, 0.3 / 0.4 / 0.4 dB at
+    α 0.2, 1.0 / 1.4 / 1.7 dB at α 0.3 and 2.9 / 4.3 / 5.7 dB at α 0.5 (κ 0.5 / 0.7 / 0.9,
+    case 1, C 1.6 µF): a starting point, not an optimum.
 
     Returns
     -------
