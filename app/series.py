@@ -264,33 +264,33 @@ def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
     d, c, p = spectra.derived, spectra.circuit, spectra.inputs
     rows = []
     if c is None:
-        rows.append(("shunt", "circuit (tuning)", "resistive (rule: R_L^max, eq 30)"))
+        rows.append(("shunt", "circuit · tuning (the rule: R_L^max of eq 30)", "resistive · rule"))
         if d.r_l_ohm is not None:
             rows.append(("R", "shunt resistance in use", f"{d.r_l_ohm:.4g} Ω"))
         else:
             rows.append(("R·C", "the resistor as its time constant (no C given)",
                          f"{d.rc_s * 1e3:.4g} ms"))
     else:
-        rows.append(("shunt", "circuit (tuning)", f"{c.shunt.replace('_', ' ')} ({c.tuning})"))
+        rows.append(("shunt", "circuit · tuning", f"{c.shunt.replace('_', ' ')} · {c.tuning}"))
         rows.append(("R", "shunt resistance in use", f"{c.resistance:.4g} Ω"))
         if c.inductance is not None:
             rows.append(("L", "shunt inductance in use", f"{c.inductance * 1e3:.4g} mH"))
         if c.negative_capacitance is not None:
-            rows.append(("C_n", "negative capacitance in use (active)",
-                         f"{c.negative_capacitance * 1e6:.4g} µF "
-                         f"(c = {c.negative_capacitance / p['capacitance']:.3f})"))
+            rows.append(("C_n", "negative capacitance in use (active; "
+                         f"c = C_n/C = {c.negative_capacitance / p['capacitance']:.3f})",
+                         f"{c.negative_capacitance * 1e6:.4g} µF"))
     if p.get("capacitance") is not None:
         rows.append(("C", "stack capacitance", f"{p['capacitance'] * 1e6:.4g} µF"))
     if p.get("link_stiffness") is not None:
         rows.append(("k_bl", "link blocking stiffness", f"{p['link_stiffness'] / 1e6:.4g} N/µm"))
-        rows.append(("κ_eff", "stack coupling through the links",
-                     f"{d.kappa_eff:.4f} (stack {d.stack_kappa:.4f})"))
+        rows.append(("κ_eff", f"stack coupling through the links (stack {d.stack_kappa:.4f})",
+                     f"{d.kappa_eff:.4f}"))
     rows.append(("k_sc", "stack short-circuit stiffness as the ring sees it",
                  f"{d.k_sc_n_per_m / 1e6:.4g} N/µm"))
     rows.append(("k_cage", "cage stiffness", f"{d.k_cage_n_per_m / 1e6:.4g} N/µm"))
     built = spectra.built_ring_stiffness_at_fn
     if built is not None:
-        rows.append(("Re k̃_vr(f_n)", "the ring as built at f_n",
+        rows.append(("Re k̃_vr", "the ring as built at f_n",
                      f"{built.real / 1e6:.4g} N/µm"))
     return rows
 

@@ -66,10 +66,8 @@ def derived_html(s: Spectra) -> str:
         ("η^max / η_vr^max", f"eqs 31, 50{tag}", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
     ]
     if d.kappa_eff is not None:
-        rows.insert(5, ("κ / κ_eff", "stack / through the links (Table 8)",
-                        f"{d.stack_kappa:.3f} / {d.kappa_eff:.3f}"))
-        rows.insert(6, ("k_sc stack", "before the links", f"{d.stack_k_sc_n_per_m / 1e6:.4g} "
-                                                          "N/µm"))
+        rows.insert(5, ("k_sc stack", "before the links (Table 8; κ_eff below)",
+                        f"{d.stack_k_sc_n_per_m / 1e6:.4g} N/µm"))
     if d.r_l_ohm is not None and not own:
         rows.append(("R_L^max", f"load resistance (eq 30){tag}", f"{d.r_l_ohm:.4g} Ω"))
     rows += [(a, b, c) for a, b, c in parts_rows(s) if a not in ("k_sc", "k_cage")]

@@ -149,7 +149,7 @@ def test_table8_links_preset_lowers_the_coupling(table10_case1):
     assert con10b.summary.peak_ft_db > rigid.summary.peak_ft_db  # softer links damp less
     e = Explorer()
     e._apply({"link_stiffness": 49e6})
-    assert "κ / κ_eff" in e.summary.derived.object
+    assert "<b>κ_eff</b>" in e.summary.derived.object and "<b>k_bl</b>" in e.summary.derived.object
 
 
 @pytest.mark.browser
