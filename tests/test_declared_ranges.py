@@ -52,8 +52,13 @@ def declared_designs(draw):
         for name in ("capacitance", *Design.MANUAL_VALUES[values["shunt"]]):
             if values[name] is None:
                 values[name] = draw(within(Design.param[name]).filter(lambda v: v is not None))
+    for name in Design.unused_circuit_values(values):  # a value belongs to its circuit
+        values[name] = None
     if values["shunt"] == "negative_capacitance" and values["shunt_tuning"] == "manual":
-        assume(values["negative_capacitance"] > values["capacitance"])  # else refused
+        from vibring_core.design import negative_capacitance_limit_of
+
+        limit = negative_capacitance_limit_of(values)  # past the ring's limit: refused
+        assume(values["negative_capacitance"] > limit * values["capacitance"])
     return Design(**values)
 
 

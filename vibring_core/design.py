@@ -476,7 +476,7 @@ def negative_capacitance_limit_of(values: dict) -> float:
     """``C₀/C`` (:func:`~vibring_core.shunt.negative_capacitance_limit`) of the ring Table 10
     builds for the inputs ``values``, through compliant links where given."""
     from .shunt import negative_capacitance_limit
-    from .study import tune_ring
+    from .sizing import tune_ring
 
     t = tune_ring(values["kappa"], values["alpha"], values["beta"], values["link_angle"],
                   values["f_nb"], values["k_b"], values["eta_b"], values.get("link_stiffness"),

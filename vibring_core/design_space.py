@@ -252,7 +252,7 @@ def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> No
                          f"{col('f_min')[i]:g} Hz, f_max={col('f_max')[i]:g} Hz")
     if base["shunt"] == "negative_capacitance" and base["shunt_tuning"] == "manual":
         from .shunt import negative_capacitance_limit
-        from .study import tune_ring
+        from .sizing import tune_ring
 
         t = tune_ring(col("kappa"), col("alpha"), col("beta"), col("link_angle"), col("f_nb"),
                       col("k_b"), col("eta_b"),
