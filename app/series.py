@@ -256,6 +256,10 @@ def circuit_text(spectra: Spectra) -> str | None:
     return f"{c.shunt.replace('_', ' ')} ({c.tuning}): " + ", ".join(parts)
 
 
+#: Short names of the circuits, for narrow tables.
+CIRCUIT_SYMBOLS = {"resistive": "R", "resonant": "R-L", "negative_capacitance": "R, −C_n"}
+
+
 def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
     """The parts of the ring as built, for the report and "Design numbers": ``(symbol, what,
     value)`` in display units: the shunt circuit and its tuning with the values in use (R, L,
@@ -264,14 +268,15 @@ def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
     d, c, p = spectra.derived, spectra.circuit, spectra.inputs
     rows = []
     if c is None:
-        rows.append(("shunt", "circuit · tuning (the rule: R_L^max of eq 30)", "resistive · rule"))
+        rows.append(("shunt", "resistive · rule (R_L^max of eq 30)", "R · rule"))
         if d.r_l_ohm is not None:
             rows.append(("R", "shunt resistance in use", f"{d.r_l_ohm:.4g} Ω"))
         else:
             rows.append(("R·C", "the resistor as its time constant (no C given)",
                          f"{d.rc_s * 1e3:.4g} ms"))
     else:
-        rows.append(("shunt", "circuit · tuning", f"{c.shunt.replace('_', ' ')} · {c.tuning}"))
+        rows.append(("shunt", f"{c.shunt.replace('_', ' ')} · {c.tuning}",
+                     f"{CIRCUIT_SYMBOLS[c.shunt]} · {c.tuning}"))
         rows.append(("R", "shunt resistance in use", f"{c.resistance:.4g} Ω"))
         if c.inductance is not None:
             rows.append(("L", "shunt inductance in use", f"{c.inductance * 1e3:.4g} mH"))
