@@ -43,3 +43,17 @@ def set_box(page, name: str, value):
           boxes[index].value = value;
           return boxes.length === count
         }""", [sliders.index(name), value, len(sliders)])
+
+
+def kappa_key_is_answered(page, timeout_ms: int = 15_000) -> None:
+    """The page still has its server: a → key on the κ slider (0.70 → 0.71) is answered with
+    the headline's peak FT of κ 0.71, within ``timeout_ms``."""
+    from app.controls import label
+    from vibring_core import Design, compute_spectra
+
+    handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+    handle.focus()
+    page.keyboard.press("ArrowRight")
+    expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
+    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
+        timeout=timeout_ms)

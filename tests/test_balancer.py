@@ -12,11 +12,10 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from browser_support import REQUIRE
+from browser_support import REQUIRE, kappa_key_is_answered
 
 from app.deploy import balanced_explorer, nginx_path, render_recipe
 from app.headless import wait_for_render
-from vibring_core import Design, compute_spectra
 
 def _require_nginx():
     if os.path.exists(nginx_path()):
@@ -56,7 +55,6 @@ def test_two_users_through_nginx_each_stay_on_their_backend(chromium, balanced):
     the first one's websocket keeps its backend busy), each page's websocket goes where its
     page was built (one session per page, none built twice), and the explorer works through
     the proxy (a κ key press answers)."""
-    from app.controls import label
 
     url, backends, access_log, logs = (balanced.url, balanced.ports, balanced.access_log,
                                        balanced.backend_logs)
@@ -66,12 +64,7 @@ def test_two_users_through_nginx_each_stay_on_their_backend(chromium, balanced):
         page = context.new_page()
         page.goto(url + "/")
         wait_for_render(page)
-        handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
-        handle.focus()
-        page.keyboard.press("ArrowRight")
-        expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
-        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
-            timeout=15_000)
+        kappa_key_is_answered(page)
         cookie = {c["name"]: c["value"] for c in context.cookies()}["vibring_backend"]
         contexts.append((context, cookie))
     pages = _routed(access_log, "/")

@@ -9,9 +9,9 @@ import threading
 import time
 
 import pytest
+from browser_support import kappa_key_is_answered
 
 from app.headless import free_port, wait_for_render, wait_until_live
-from vibring_core import Design, compute_spectra
 
 pytestmark = pytest.mark.browser
 
@@ -51,7 +51,6 @@ def test_a_card_opened_during_a_build_waits_for_it_without_holding_the_server(
     opening a card leaves its contents for later and the server still answers a κ key; once
     the build is done, the card's controls arrive."""
     from app.cards import BUILD_LOCK
-    from app.controls import label
 
     page.goto(explorer_url + "/")
     wait_for_render(page)
@@ -67,12 +66,7 @@ def test_a_card_opened_during_a_build_waits_for_it_without_holding_the_server(
     held.wait(10)
     try:
         page.get_by_text("Tolerances", exact=True).click()
-        handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
-        handle.focus()
-        page.keyboard.press("ArrowRight")
-        expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
-        page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
-            timeout=15_000)
+        kappa_key_is_answered(page)
         time.sleep(0.3)
         assert page.get_by_text("Builds (samples)").count() == 0  # still waiting
     finally:
@@ -87,7 +81,6 @@ def test_a_page_on_a_ten_kilobyte_link_keeps_its_server(chromium):
     """10 kB/s on the socket: the page loaded at 19 s and its socket was closed for a ping
     timeout at 35 s (the ping queued behind the 348 kB document). Compressed, it is answered
     at 50 s and still works."""
-    from app.controls import label
     from slow_link import slow_link
 
     port = free_port()
@@ -105,12 +98,7 @@ def test_a_page_on_a_ten_kilobyte_link_keeps_its_server(chromium):
             loaded = time.monotonic() - started
             time.sleep(max(0.0, 50 - (time.monotonic() - started)))
             assert page.locator("#vr-lost").count() == 0, "the socket was closed"
-            handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
-            handle.focus()
-            page.keyboard.press("ArrowRight")
-            expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
-            page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(
-                timeout=30_000)
+            kappa_key_is_answered(page, timeout_ms=30_000)
         finally:
             context.close()
             proc.send_signal(signal.SIGTERM)

@@ -5,24 +5,13 @@ deeply nested one is refused by the server with a message (it raised RecursionEr
 import json
 
 import pytest
+from browser_support import kappa_key_is_answered
 
 from app.explorer import NAMED_FILE_LABEL
 from app.headless import wait_for_render
 from app.named import MAX_FILE_BYTES, from_json
-from vibring_core import Design, compute_spectra
 
 pytestmark = pytest.mark.browser
-
-
-def _still_answers(page):
-    """The page still has its server: a κ key press is answered."""
-    from app.controls import label
-
-    handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
-    handle.focus()
-    page.keyboard.press("ArrowRight")
-    expected = compute_spectra(Design(kappa=0.71)).summary.peak_ft_db
-    page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=15_000)
 
 
 def test_a_file_over_the_limit_is_refused_before_it_is_sent(page, explorer_url, tmp_path):
@@ -39,7 +28,7 @@ def test_a_file_over_the_limit_is_refused_before_it_is_sent(page, explorer_url, 
                                  f"named-designs file may be ({MAX_FILE_BYTES} bytes); "
                                  f"nothing was sent")
     assert page.locator(".vr-file-note b").count() == 0  # the name is text, not markup
-    _still_answers(page)
+    kappa_key_is_answered(page)
     assert max(sent, default=0) < 100_000  # the file never went over the socket
     assert page.console_errors == []
 
@@ -52,7 +41,7 @@ def test_a_deeply_nested_file_is_refused_with_a_message(page, explorer_url, tmp_
     page.get_by_label(NAMED_FILE_LABEL, exact=True).set_input_files(str(nested))
     page.get_by_text("the file nests too deeply to be a vibring named-designs file").wait_for(
         timeout=10_000)
-    _still_answers(page)
+    kappa_key_is_answered(page)
     assert page.console_errors == []
 
 

@@ -117,6 +117,19 @@ def _zoom(numerator, denominator, scale, low, high, f, v):
     return f, v
 
 
+def _newton_peak(num, den, scale, start, low, high):
+    """Newton (:func:`~vibring_core.batch.newton_maxima`) from ``start`` within ``[low, high]``
+    [Hz] for every design (NaN starts: none): where it lands [Hz], the ratio there, and
+    whether it settled on a finite value."""
+    x, done = newton_maxima(num, den, scale * start, scale * low, scale * high)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = horner(den, x)
+        magnitude = d.real * d.real + d.imag * d.imag
+        value = horner(num, x) / magnitude
+        f = x / scale
+    return f, value, done & (magnitude > 0.0)
+
+
 def _split_starts(num, den, scale, grid, k, present):
     """:func:`~vibring_core.peaks.split_starts` for every design at once: ``(start, low,
     high)`` arrays [Hz] of the two largest local maxima of the ratio sampled on
@@ -209,28 +222,16 @@ def rational_peaks(numerator, coarse: Coarse, split: bool = False):
         start = np.where(edge, np.sqrt(low * high),
                          np.where(has_vertex, np.exp(np.where(has_vertex, vertex, 0.0)),
                                   grid[idx, k]))
-        x, done = newton_maxima(num, den, np.where(present, scale * start, np.nan),
-                                scale * low, scale * high)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            d = horner(den, x)
-            magnitude = d.real * d.real + d.imag * d.imag
-            value = horner(num, x) / magnitude
-            f = x / scale
-        ok = done & (magnitude > 0.0)
+        f, value, ok = _newton_peak(num, den, scale, np.where(present, start, np.nan), low,
+                                    high)
         if split:  # a resonant shunt's split peaks in neighbouring cells (peaks.split_starts)
             for start2, low2, high2 in _split_starts(num, den, scale, grid, k,
                                                      present & ~edge):
                 if not np.isfinite(start2).any():
                     break
-                x2, done2 = newton_maxima(num, den, scale * start2, scale * low2,
-                                          scale * high2)
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                    d2 = horner(den, x2)
-                    magnitude2 = d2.real * d2.real + d2.imag * d2.imag
-                    value2 = horner(num, x2) / magnitude2
-                ok2 = done2 & (magnitude2 > 0.0)
+                f2, value2, ok2 = _newton_peak(num, den, scale, start2, low2, high2)
                 take = ok2 & (~ok | (value2 > value))
-                f = np.where(take, x2 / scale, f)
+                f = np.where(take, f2, f)
                 value = np.where(take, value2, value)
                 ok = ok | ok2
         again = np.flatnonzero(present & ~ok)

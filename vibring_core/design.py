@@ -428,7 +428,7 @@ class Design(param.Parameterized):
                                      f"[{low:g}, {high:g}] {unit}; got None")
             cn, c = values.get("negative_capacitance"), values["capacitance"]
             if shunt == "negative_capacitance":
-                limit = negative_capacitance_limit_of(values)
+                limit = float(negative_capacitance_limit_of(values))
                 if not cn > limit * c:
                     high = Design.param["negative_capacitance"].bounds[1]
                     low = limit * c
@@ -472,13 +472,14 @@ class Design(param.Parameterized):
     __str__ = __repr__
 
 
-def negative_capacitance_limit_of(values: dict) -> float:
+def negative_capacitance_limit_of(values: dict):
     """``C₀/C`` (:func:`~vibring_core.shunt.negative_capacitance_limit`) of the ring Table 10
-    builds for the inputs ``values``, through compliant links where given."""
+    builds for the inputs ``values``, through compliant links where given [-]; the inputs may
+    be arrays of one shape (many designs), and so is the result then."""
     from .shunt import negative_capacitance_limit
     from .sizing import tune_ring
 
     t = tune_ring(values["kappa"], values["alpha"], values["beta"], values["link_angle"],
                   values["f_nb"], values["k_b"], values["eta_b"], values.get("link_stiffness"),
                   values.get("frequency_tuning", "report"))
-    return float(negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g))
+    return negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g)

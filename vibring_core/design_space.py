@@ -20,7 +20,7 @@ import numpy as np
 from .batch import METRICS, batch_peak_ft, batch_summary
 from .batch_circuits import BATCHED_TUNINGS, SUB_CHUNK, batch_circuit_summary
 from .checks import STATUS_CODES, VERDICT_CODES, batch_statuses, batch_verdict, design_checks
-from .design import Design, is_choice
+from .design import Design, is_choice, negative_capacitance_limit_of
 from .study import compute_spectra, peak_stack_force, ring_loss_factor_at
 from .validation import format_range
 
@@ -251,15 +251,7 @@ def _check_combinations(design: Design, base: dict, columns: dict, n: int) -> No
         raise ValueError(f"f_min must be less than f_max in every design; got f_min="
                          f"{col('f_min')[i]:g} Hz, f_max={col('f_max')[i]:g} Hz")
     if base["shunt"] == "negative_capacitance" and base["shunt_tuning"] == "manual":
-        from .shunt import negative_capacitance_limit
-        from .sizing import tune_ring
-
-        t = tune_ring(col("kappa"), col("alpha"), col("beta"), col("link_angle"), col("f_nb"),
-                      col("k_b"), col("eta_b"),
-                      None if base.get("link_stiffness") is None and "link_stiffness"
-                      not in columns else col("link_stiffness"),
-                      base.get("frequency_tuning", "report"))
-        limit = negative_capacitance_limit(t.kappa, t.k_sc, t.k_cage, t.g)
+        limit = negative_capacitance_limit_of({**base, **columns})
         bad = ~(col("negative_capacitance") > limit * col("capacitance"))
         if bad.any():  # the design's own message, for the first such design
             i = int(np.argmax(bad))

@@ -233,21 +233,19 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     band_rows = min(n, BAND_BUILDS)
     ft_band = np.empty((band_rows, f.size))
     power_band = np.empty((band_rows, f.size))
-    omega, log_f = TWO_PI * f, np.log(f)
+    log_f = np.log(f)
     f_n = np.array([float(t0.f_n)])
     rows = chunk_rows(f.size)
     for start in range(0, n, rows):  # bounded memory: one chunk of builds × the grid at once
         part = slice(start, min(start + rows, n))
         built = dataclasses.replace(t0, kappa=kappa[part], k_sc=k_sc[part], k_b_complex=(
             k_b[part] * (1.0 + 1j * eta_b[part])), m_s=m_s[part], k_cage=k_cage[part])
-        z = None
-        if circuit is not None:
-            z = (r[part] + 1j * omega * ell[part] if ell is not None else
-                 r[part] + 1j / (omega * cn[part]) if cn is not None else
-                 r[part] + 0j * omega)
+        # The circuit with its parts as built (or as they scatter) for this chunk's builds.
+        sampled = None if circuit is None else _sampled_circuit(circuit, r, ell, cn, part)
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             s = driveline_spectra(f, built, p["f_in"], None if c is None else c[part],
-                                  baseline=False, load_impedance=z)
+                                  baseline=False,
+                                  load_impedance=None if sampled is None else sampled.impedance(f))
         ft = np.abs(s["force_transmissibility"])
         power = s["power_mean"]
         if start < band_rows:
@@ -269,8 +267,7 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
             np.log(f_ft), log_f, s["ring_loss_factor"])
         # The ring as built at f_n exactly (the "ring stiffer" check), with its parts.
         metrics["k_vr_built_n_per_m"][part] = built_ring_stiffness(
-            built, f_n, None if c is None else c[part],
-            None if circuit is None else _sampled_circuit(circuit, r, ell, cn, part)).real[:, 0]
+            built, f_n, None if c is None else c[part], sampled).real[:, 0]
         if progress is not None:
             progress(part.stop, n)
     bands = np.percentile(ft_band, PERCENTILES, axis=0)
