@@ -18,8 +18,8 @@ from __future__ import annotations
 import sys
 
 from panel.io.resources import COMPONENT_PATH
-from panel.io.server import ComponentResourceHandler
-from tornado.web import HTTPError, authenticated
+from panel.io.server import AuthenticatedStaticFileHandler, ComponentResourceHandler
+from tornado.web import HTTPError
 
 #: Top-level packages whose components' files a page may load through ``/components``.
 COMPONENT_PACKAGES = ("panel",)
@@ -31,37 +31,16 @@ def allowed_module(name: str) -> bool:
     return name.split(".", 1)[0] in COMPONENT_PACKAGES and name in sys.modules
 
 
-class BoundedComponentHandler(ComponentResourceHandler):
+class BoundedComponentHandler(ComponentResourceHandler, AuthenticatedStaticFileHandler):
     """Panel's component-file handler that refuses (404) any module :func:`allowed_module`
-    does not allow, before Panel would import it, and asks for the login when one is set."""
+    does not allow, before Panel would import it; the login is asked for as Panel asks it for
+    its static directories (:class:`panel.io.server.AuthenticatedStaticFileHandler`)."""
 
     def parse_url_path(self, path: str) -> str:
         module = path.split("/", 1)[0]
         if not allowed_module(module):
             raise HTTPError(404)
         return super().parse_url_path(path)
-
-    # The login, as Panel's AuthenticatedStaticFileHandler asks for it (no provider: anyone).
-    def get_login_url(self):
-        provider = self.application.auth_provider
-        if provider.get_login_url is not None:
-            return provider.get_login_url(self)
-        return provider.login_url
-
-    def get_current_user(self):
-        provider = self.application.auth_provider
-        if provider.get_user is not None:
-            return provider.get_user(self)
-        return "default_user"
-
-    async def prepare(self):
-        provider = self.application.auth_provider
-        if provider.get_user_async is not None:
-            self.current_user = await provider.get_user_async(self)
-
-    @authenticated
-    async def get(self, path, include_body=True):
-        return await super().get(path, include_body)
 
     def log_exception(self, typ, value, tb):  # a refused URL is one access-log line, no trace
         if not isinstance(value, HTTPError):

@@ -147,27 +147,28 @@ class BoundedSocket:
 
 
 class OneLineRefusals(logging.Filter):
-    """Bokeh's records of a refused browser message as one line without a traceback or the
-    message's content, at most one a connection every :data:`LOG_EVERY_S` (the rest
-    counted in the next line)."""
+    """Bokeh's error records while a browser's message is handled (:class:`BoundedSocket`
+    marks them) as one line without a traceback or the message's content, at most one a
+    connection every :data:`LOG_EVERY_S` (the rest counted in the next line); every other
+    record as Bokeh wrote it."""
 
     def filter(self, record: logging.LogRecord) -> bool:
-        if record.levelno < logging.ERROR:
-            return True
         connection = _connection.get()
+        if record.levelno < logging.ERROR or connection is None:
+            return True  # not about a browser's message: as Bokeh wrote it
         error = record.exc_info[1] if record.exc_info else None
         what = f"{type(error).__name__}: {error}" if error is not None else record.getMessage()
         what = " ".join(what.split())[:160]
-        if connection is not None and not connection.may_log():
+        if not connection.may_log():
             return False
         record.exc_info = record.exc_text = None
         record.stack_info = None
         extra = ""
-        if connection is not None and connection.suppressed:
+        if connection.suppressed:
             extra = f"; {connection.suppressed} more since the last line"
             connection.suppressed = 0
-        who = connection.client if connection is not None else "a browser"
-        record.msg, record.args = "refused a message from %s (%s)%s", (who, what, extra)
+        record.msg, record.args = ("refused a message from %s (%s)%s",
+                                   (connection.client, what, extra))
         return True
 
 
