@@ -80,9 +80,6 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
             stale = design_class.unused_circuit_values(inputs)
             for value_name in stale:  # an older file kept another circuit's values
                 inputs[value_name] = None
-            if stale:
-                problems.append(f"{label}: {', '.join(stale)} dropped (its circuit and "
-                                f"tuning do not use {'them' if len(stale) > 1 else 'it'})")
             design = design_class(**inputs)
             design.validate()
         except (ValueError, TypeError) as exc:
@@ -95,5 +92,8 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
         if len(out) >= MAX_NAMED:
             problems.append(f"{label} skipped: at most {MAX_NAMED} named designs")
             continue
+        if stale:  # said only for a design that is kept
+            problems.append(f"{label}: {', '.join(stale)} dropped (its circuit and tuning do "
+                            f"not use {'them' if len(stale) > 1 else 'it'})")
         out[name] = design
     return out, problems

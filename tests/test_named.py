@@ -122,3 +122,15 @@ def test_reading_a_file_reports_its_problems_in_the_page(explorer):
     assert "'bad' skipped: kappa must be in" in explorer.named_message.object
     explorer.read_named(b"garbage")
     assert "the file is not JSON" in explorer.named_message.object
+
+
+def test_an_older_files_stale_circuit_values_are_dropped_with_a_note():
+    """A value the design's circuit and tuning do not use is not part of it: dropped, said,
+    and only for a design that is kept."""
+    doc = {"format": "vibring-named-designs", "version": 1, "designs": [
+        {"name": "stale", "inputs": {"kappa": 0.8, "resistance": 61.1751}},
+        {"name": "bad", "inputs": {"kappa": 7, "resistance": 5.0}}]}
+    designs, problems = from_json(json.dumps(doc).encode())
+    assert list(designs) == ["stale"] and designs["stale"].resistance is None
+    assert problems == ["'stale': resistance dropped (its circuit and tuning do not use it)",
+                        "'bad' skipped: kappa must be in [0.001, 0.999]; got 7"]
