@@ -247,11 +247,91 @@ def _atomic(output: str, write_path) -> None:
                           "not changed") from None
 
 
+#: A ring file is small (a dozen numbers); a larger one is refused unread.
+RING_FILE_MAX_BYTES = 1_000_000
+#: Design inputs that a ring given by its parts replaces (its parts, or its circuit).
+RING_REPLACES = ("kappa", "alpha", "beta", "link_angle", "link_stiffness", "deflection_ratio",
+                 "capacitance", "shunt", "shunt_tuning", "resistance", "inductance",
+                 "negative_capacitance", "frequency_tuning")
+DRIVELINE_INPUTS = ("k_b", "f_nb", "eta_b", "f_in")
+
+
+def ring_from_args(args):
+    """``(Ring, Driveline, reference_hz, settings)`` of ``--ring FILE``: the file's ring (and
+    driveline, else the driveline options), the grid and ratings from the other options.
+
+    A ring file is a JSON object with ``ring`` (the parts, SI: :class:`vibring_core.Ring`),
+    optionally ``driveline`` (:class:`vibring_core.Driveline`) and ``reference_hz``; the JSON
+    of ``vibring spectra`` is one. ``ValueError`` (one line) for anything else."""
+    import json
+
+    from vibring_core.ring import Driveline, Ring
+
+    cls = args.design_class
+    given = [n for n in cls.input_parameters() if getattr(args, n, None) is not None]
+    for name in given:
+        if name in RING_REPLACES:
+            raise ValueError(f"{option_flag(name, cls.param[name])} is a design input; the "
+                             f"ring of --ring is given by its parts (leave the option out, "
+                             f"or change the ring file)")
+    path = args.ring
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(RING_FILE_MAX_BYTES + 1)
+    except OSError as exc:
+        raise ValueError(f"--ring {path}: cannot read it ({exc.strerror})") from None
+    if len(raw) > RING_FILE_MAX_BYTES:
+        raise ValueError(f"--ring {path}: larger than {RING_FILE_MAX_BYTES} bytes; a ring "
+                         "file holds a dozen numbers")
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise ValueError(f"--ring {path}: not JSON ({str(exc)[:80]})") from None
+    if not isinstance(data, dict) or "ring" not in data:
+        raise ValueError(f"--ring {path}: a ring file is a JSON object with a 'ring' entry "
+                         "(and optionally 'driveline', 'reference_hz')")
+    line_options = {n: getattr(args, n) for n in DRIVELINE_INPUTS
+                    if getattr(args, n, None) is not None}
+    if "driveline" in data and line_options:
+        name = next(iter(line_options))
+        raise ValueError(f"{option_flag(name, cls.param[name])}: the ring file {path} gives "
+                         "the driveline; give it in one place (edit the file's 'driveline', "
+                         "or remove it)")
+    try:
+        ring = Ring.from_dict(data["ring"])
+        if "driveline" in data:
+            line = Driveline.from_dict(data["driveline"])
+        else:
+            line = Driveline(**{n: line_options.get(n, cls.param[n].default)
+                                for n in DRIVELINE_INPUTS})
+    except TypeError as exc:
+        raise ValueError(f"--ring {path}: {exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"--ring {path}: {exc}") from None
+    reference = data.get("reference_hz")
+    if reference is not None:
+        from vibring_core.validation import check_scalar
+
+        reference = check_scalar("reference_hz", reference, 0.0, None)
+    settings = {n: getattr(args, n) for n in given if n not in DRIVELINE_INPUTS}
+    return ring, line, reference, settings
+
+
+def spectra_from_args(args):
+    """The spectra the options ask for: of ``--ring``'s ring, else of the design."""
+    from vibring_core.study import compute_spectra, ring_spectra
+
+    if getattr(args, "ring", None) is None:
+        return compute_spectra(design_from_args(args, args.design_class))
+    ring, line, reference, settings = ring_from_args(args)
+    args.design_class(**settings).validate()  # the grid's and ratings' own rules
+    return ring_spectra(ring, line, settings=settings, reference_hz=reference)
+
+
 def _cmd_spectra(args) -> int:
     from vibring_core.export import spectra_csv, spectra_json
-    from vibring_core.study import compute_spectra
 
-    spectra = compute_spectra(design_from_args(args, args.design_class))
+    spectra = spectra_from_args(args)
     text = spectra_csv(spectra) if args.format == "csv" else spectra_json(spectra) + "\n"
     write_output(text, args.output)
     return 0
@@ -261,7 +341,12 @@ def _cmd_check(args) -> int:
     from vibring_core.checks import design_checks
     from vibring_core.export import checks_json, checks_text
 
-    checks = design_checks(design_from_args(args, args.design_class))
+    if getattr(args, "ring", None) is None:
+        checks = design_checks(design_from_args(args, args.design_class))
+    else:
+        from vibring_core.checks import spectra_checks
+
+        checks = spectra_checks(spectra_from_args(args))
     write_output(checks_text(checks) if args.format == "text" else checks_json(checks) + "\n",
                  args.output)
     return EXIT_CHECK_FAILED if any(c.status == "fail" for c in checks) else 0
@@ -534,6 +619,12 @@ class MissingDependency(RuntimeError):
     """An optional dependency of one command is not installed."""
 
 
+def _add_ring(parser) -> None:
+    parser.add_argument("--ring", metavar="FILE", default=None,
+                        help="evaluate the ring as built given by its parts in this JSON file "
+                             "(README, The ring as built) instead of a design's targets")
+
+
 def _add_output(parser, what: str) -> None:
     parser.add_argument("--output", metavar="FILE", default=None,
                         help=f"write {what} here (atomically: written beside it, then "
@@ -549,6 +640,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     sp = sub.add_parser("spectra", help="Table 10 spectra as JSON or CSV")
     add_design_options(sp, design_class)
     sp.add_argument("--format", choices=("json", "csv"), default="json")
+    _add_ring(sp)
     _add_output(sp, "the spectra")
     sp.set_defaults(func=_cmd_spectra)
 
@@ -556,6 +648,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                         "when any check fails")
     add_design_options(ck, design_class)
     ck.add_argument("--format", choices=("json", "text"), default="json")
+    _add_ring(ck)
     _add_output(ck, "the checks")
     ck.set_defaults(func=_cmd_check)
 

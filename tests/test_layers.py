@@ -1,4 +1,4 @@
-"""Clean layers: the core needs numpy and param only, and no module imports in a circle."""
+"""Clean layers: the core needs numpy, scipy and param only, and no module imports in a circle."""
 
 import ast
 import subprocess

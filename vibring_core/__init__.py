@@ -7,11 +7,13 @@ Modules follow the physics: :mod:`~vibring_core.stack` (eqs 5-31, Table 3),
 
 from .checks import Check, design_checks
 from .design import Design
-from .study import Spectra, compute_spectra
+from .ring import Driveline, Ring
+from .study import Spectra, compute_spectra, ring_spectra
 from .design_space import Sweep, sample, sweep
 from .optimisation import OptimiseResult, optimise
 from .tolerancing import Tolerance, tolerance
 
-__all__ = ["Check", "Design", "OptimiseResult", "Spectra", "Sweep", "Tolerance",
-           "compute_spectra", "design_checks", "optimise", "sample", "sweep", "tolerance"]
+__all__ = ["Check", "Design", "Driveline", "OptimiseResult", "Ring", "Spectra", "Sweep",
+           "Tolerance", "compute_spectra", "design_checks", "optimise", "ring_spectra",
+           "sample", "sweep", "tolerance"]
 __version__ = "0.1.0"

@@ -364,6 +364,16 @@ def design_checks(design: Design, spectra: Spectra | None = None) -> list[Check]
     p = design.validate()
     if spectra is None:
         spectra = compute_spectra(design)
+    return _judge(p, spectra)
+
+
+def spectra_checks(spectra: Spectra) -> list[Check]:
+    """:func:`design_checks` of any evaluated ring (:func:`~vibring_core.study.ring_spectra`):
+    the ring as built, judged with the ratings of its ``inputs``."""
+    return _judge(spectra.inputs, spectra)
+
+
+def _judge(p: dict, spectra: Spectra) -> list[Check]:
     extra = () if spectra.circuit is None else _CIRCUIT_CHECKS.get(spectra.circuit.shunt, ())
     return [check(p, spectra) for check in (*_CHECKS, *extra)]
 

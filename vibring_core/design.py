@@ -459,6 +459,15 @@ class Design(param.Parameterized):
                                   for name in type(self).input_parameters()}
         return dict(self._inputs_cache)
 
+    def build(self):
+        """The ring and driveline this design derives (Table 10 steps 2-5, then its circuit):
+        ``(Ring, Driveline)`` of :mod:`vibring_core.ring`, the hardware to make. Validated
+        first (``ValueError`` as :meth:`validate`)."""
+        from .ring import build
+
+        ring, line, _, _ = build(self.validate())
+        return ring, line
+
     def copy(self, **changes) -> "Design":
         """A new design of the same class with ``changes`` applied (validated)."""
         values = self.inputs()

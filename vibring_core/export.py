@@ -59,6 +59,10 @@ def spectra_dict(spectra: Spectra) -> dict:
         out[key] = _as_list(getattr(spectra, attr), attr)
     out["derived"] = spectra.derived.to_dict()
     out["summary"] = spectra.summary.to_dict()
+    if spectra.ring is not None:  # the hardware evaluated: a ring file (vibring --ring)
+        out["ring"] = spectra.ring.to_dict()
+        out["driveline"] = spectra.driveline.to_dict()
+        out["reference_hz"] = float(spectra.tuning.f_n)
     return out
 
 

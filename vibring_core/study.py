@@ -17,7 +17,7 @@ Departures from the report (model-notes):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 
 import numpy as np
@@ -26,6 +26,8 @@ from . import cage, driveline, stack
 from .circuit import Circuit, circuit_peaks, circuit_polynomials, rule_circuit
 from .design import Design
 from .sizing import RingTuning, tune_ring  # Table 10 steps 2-5 (re-exported here)
+from .ring import (Driveline, Ring, build, constants, design_circuit, implied_inputs,
+                   modal_coupling_of, natural_frequency)
 from .peaks import (COARSE_POINTS, coarse_vertex, horner, rational_maximum, rational_peak,
                     refine_maxima)
 from .units import TWO_PI, decibels, decibels_scalar
@@ -225,6 +227,9 @@ class Spectra:
     #: The ring as built at the target ``f_n``: ``k~_vr(f_n)`` [N/m] (complex; eq 42 with the
     #: stack seen through its links and its circuit as built), which the checks judge.
     built_ring_stiffness_at_fn: complex | None = field(repr=False, default=None)
+    #: The hardware evaluated: the ring as built and its driveline (:mod:`vibring_core.ring`).
+    ring: Ring | None = field(repr=False, default=None)
+    driveline: Driveline | None = field(repr=False, default=None)
 
     @property
     def force_transmissibility_db(self) -> np.ndarray:
@@ -263,7 +268,9 @@ def baseline_on_grid(f_min: float, f_max: float, points: int, f_nb: float, k_b: 
 
 
 def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
-    """Run the driveline damping study (Table 10) for one design.
+    """Run the driveline damping study (Table 10) for one design: :func:`~vibring_core.ring.
+    build` (steps 2-5 and the circuit) followed by :func:`ring_spectra` (steps 6-8) at the
+    target ``f_n``.
 
     Parameters
     ----------
@@ -278,6 +285,8 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
     Returns
     -------
     Spectra
+        With ``derived`` the design's intent (target ``f_n``, ``k_vr,n``, …) and everything
+        else the ring as built; ``ring`` and ``driveline`` the hardware evaluated.
 
     Raises
     ------
@@ -285,32 +294,16 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         Invalid design or frequencies (message names the parameter, range and value).
     """
     p = design.validate()  # one read of the parameters: param attribute access is slow
-    if frequency_hz is None:
-        f = frequency_grid(p["f_min"], p["f_max"], p["points"])
-        band = (p["f_min"], p["f_max"])
-    else:
-        f = check_array("frequency_hz", frequency_hz, 0.0, None)
-        if f.size == 0:
-            raise ValueError("frequency_hz must hold at least one frequency in (0, inf); got []")
-        band = (float(f.min()), float(f.max()))
-    t = tune_ring(p["kappa"], p["alpha"], p["beta"], p["link_angle"], p["f_nb"], p["k_b"],
-                  p["eta_b"], p.get("link_stiffness"), p.get("frequency_tuning", "report"))
-    capacitance = p["capacitance"]
-    circuit = design_circuit(p, t, band)
-    z = None if circuit is None else circuit.impedance(f)
-    if frequency_hz is None:
-        s = driveline_spectra(f, t, p["f_in"], capacitance, baseline=False, load_impedance=z)
-        s["baseline_dynamic_compliance"], s["baseline_force_transmissibility"] = (
-            baseline_on_grid(p["f_min"], p["f_max"], p["points"], p["f_nb"], p["k_b"],
-                              p["eta_b"]))
-    else:
-        s = driveline_spectra(f, t, p["f_in"], capacitance, load_impedance=z)
-    if circuit is None:
-        summary = summarise(p, t, band, (f, s) if frequency_hz is None else None)
-    else:
-        summary = summarise_circuit(p, t, band, circuit)
+    ring, line, t, _ = build(p)
+    s = ring_spectra(ring, line, frequency_hz, inputs=p, reference_hz=float(t.f_n))
+    return replace(s, derived=derived_numbers(t, p["capacitance"]))
+
+
+def derived_numbers(t: RingTuning, capacitance: float | None) -> Derived:
+    """:class:`Derived` of Table 10 steps 2-5 constants ``t`` (the design's, or a ring's as
+    built from :func:`~vibring_core.ring.constants`)."""
     r_l = None if capacitance is None else float(t.rc) / capacitance
-    derived = Derived(
+    return Derived(
         m_s_kg=float(t.m_s), f_n_target_hz=float(t.f_n), k_vr_n_n_per_m=float(t.k_vr_n),
         rc_s=float(t.rc), eta_max=float(t.eta_max), eta_vr_max=float(t.eta_vr_max),
         g=float(t.g), k_n_n_per_m=float(t.k_n), k_sc_n_per_m=float(t.k_sc),
@@ -321,6 +314,89 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         **({} if t.stack_kappa is None else dict(
             stack_kappa=float(t.stack_kappa), kappa_eff=float(t.kappa),
             stack_k_sc_n_per_m=float(t.stack_k_sc))))
+
+
+def ring_inputs(ring: Ring, line: Driveline, reference_hz: float,
+                settings: dict | None = None) -> dict:
+    """The inputs a ring evaluated on its own is judged with: the design's defaults, then
+    ``settings`` (grid, ratings, options), then the numbers the ring and driveline imply
+    (:func:`~vibring_core.ring.implied_inputs`), which no setting overrides."""
+    defaults = {name: q.default for name, q in Design.input_parameters().items()}
+    for name in Design.CIRCUIT_VALUES:
+        defaults[name] = None
+    return {**defaults, **(settings or {}), **implied_inputs(ring, line, reference_hz)}
+
+
+def ring_spectra(ring: Ring, line: Driveline, frequency_hz=None, *, inputs: dict | None = None,
+                 settings: dict | None = None, reference_hz: float | None = None) -> Spectra:
+    """The response of a ring as built in a driveline (Table 10 steps 6-8): the one response
+    function, for a ring a design derives (:func:`compute_spectra`) or one written down from
+    its parts.
+
+    Parameters
+    ----------
+    ring : Ring
+        The hardware (:class:`~vibring_core.ring.Ring`).
+    line : Driveline
+        The bearing, shaft and input force (:class:`~vibring_core.ring.Driveline`).
+    frequency_hz : array_like, optional
+        Frequencies [Hz]; default the log grid of ``inputs`` (``f_min``, ``f_max``,
+        ``points``; the design's defaults 10 Hz-10 kHz, 2001 points).
+    inputs : dict, optional
+        A design's validated inputs, kept as they are (:func:`compute_spectra`).
+    settings : dict, optional
+        Without ``inputs``: the grid, ratings and options to judge the ring with
+        (:func:`ring_inputs`; design input names, SI).
+    reference_hz : float, optional
+        Where the force transfer ratio and the built ring's stiffness are stated [Hz]: a
+        design's target ``f_n``; default the driveline's natural frequency with this ring
+        (:func:`~vibring_core.ring.natural_frequency`).
+
+    Returns
+    -------
+    Spectra
+        ``derived`` holds the ring's numbers as built at ``reference_hz``.
+
+    Raises
+    ------
+    ValueError
+        Invalid frequencies or grid, or a circuit that leaves the mode undamped.
+    """
+    if reference_hz is None:
+        reference_hz = natural_frequency(ring, line)
+        if not math.isfinite(reference_hz):
+            raise ValueError("ring: no natural frequency below f_nb with this ring in this "
+                             "driveline (its real stiffness vanishes or is negative); check "
+                             "k_sc, k_cage and the circuit")
+    p = inputs if inputs is not None else ring_inputs(ring, line, reference_hz, settings)
+    if frequency_hz is None:
+        if not p["f_min"] < p["f_max"]:
+            raise ValueError(f"f_min must be less than f_max={p['f_max']:g} Hz; got "
+                             f"{p['f_min']:g}")
+        f = frequency_grid(p["f_min"], p["f_max"], p["points"])
+        band = (p["f_min"], p["f_max"])
+    else:
+        f = check_array("frequency_hz", frequency_hz, 0.0, None)
+        if f.size == 0:
+            raise ValueError("frequency_hz must hold at least one frequency in (0, inf); got []")
+        band = (float(f.min()), float(f.max()))
+    t = constants(ring, line, reference_hz)
+    capacitance = ring.capacitance
+    circuit = ring.circuit(p.get("shunt_tuning", "manual"))
+    if circuit is not None:
+        circuit = replace(circuit, modal_coupling=modal_coupling_of(t))
+    z = None if circuit is None else circuit.impedance(f)
+    if frequency_hz is None:
+        s = driveline_spectra(f, t, line.f_in, capacitance, baseline=False, load_impedance=z)
+        s["baseline_dynamic_compliance"], s["baseline_force_transmissibility"] = (
+            baseline_on_grid(p["f_min"], p["f_max"], p["points"], line.f_nb, line.k_b,
+                              line.eta_b))
+    else:
+        s = driveline_spectra(f, t, line.f_in, capacitance, load_impedance=z)
+    if circuit is None:
+        summary = summarise(p, t, band, (f, s) if frequency_hz is None else None)
+    else:
+        summary = summarise_circuit(p, t, band, circuit)
     return Spectra(
         inputs=p, frequency_hz=f,
         force_transmissibility=s["force_transmissibility"],
@@ -330,10 +406,11 @@ def compute_spectra(design: Design, frequency_hz=None) -> Spectra:
         stack_stiffness=s["stack_stiffness"], ring_stiffness=s["ring_stiffness"],
         stack_force=s["stack_force"], stack_loss_factor=s["stack_loss_factor"],
         ring_loss_factor=s["ring_loss_factor"], power_mean=s["power_mean"],
-        power_peak=s["power_peak"], derived=derived, summary=summary,
+        power_peak=s["power_peak"], derived=derived_numbers(t, capacitance), summary=summary,
         stack_voltage=s.get("stack_voltage"), tuning=t, circuit=circuit,
         built_ring_stiffness_at_fn=built_ring_stiffness(t, float(t.f_n), capacitance,
-                                                        circuit))
+                                                        circuit),
+        ring=ring, driveline=line)
 
 
 def built_ring_stiffness(t: RingTuning, frequency_hz, capacitance=None,
@@ -347,25 +424,6 @@ def built_ring_stiffness(t: RingTuning, frequency_hz, capacitance=None,
         h = stack.stiffness_factor(t.kappa, frequency_hz, capacitance,
                                    circuit.impedance(frequency_hz))
     return cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
-
-
-def design_circuit(p: dict, t: RingTuning, band: tuple[float, float]) -> Circuit | None:
-    """The shunt circuit of the validated inputs ``p`` on the ring ``t``; ``None`` for the
-    report's design (a resistor at R_L^max, computed from ``RC`` alone, C optional)."""
-    shunt, how = p.get("shunt", "resistive"), p.get("shunt_tuning", "rule")
-    if shunt == "resistive" and how == "rule":
-        return None
-    capacitance = p["capacitance"]
-    if how == "rule":
-        return rule_circuit(shunt, t, capacitance)
-    if how == "optimal":
-        from .tuning import optimal_circuit
-
-        return optimal_circuit(shunt, t, capacitance, band)[0]
-    k = rule_circuit(shunt, t, capacitance).modal_coupling
-    return Circuit(shunt, "manual", p["resistance"],
-                   p["inductance"] if shunt == "resonant" else None,
-                   p["negative_capacitance"] if shunt == "negative_capacitance" else None, k)
 
 
 def circuit_ring_loss_peak(t: RingTuning, capacitance: float, circuit: Circuit,
