@@ -168,7 +168,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
                  f"{m.ft_reduction_db:.2f} dB (baseline {m.baseline_peak_ft_db:.2f} dB)")
     headline = (f'<b>Peak FT: {m.peak_ft_db:.2f} dB</b> · reduction {reduction} · f_n '
                 f'{m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz target'
-                f' · peak ring η_vr {m.peak_ring_loss_factor:.4f} · peak P_mean '
+                f' · peak ring η_vr {series.ring_loss_text(m)} · peak P_mean '
                 f'{m.peak_power_mean_w * 1e3:.4g} mW · peak ring force '
                 f'{m.peak_radial_force_n:.1f} N')
     if m.peak_stack_voltage_v is not None:  # the circuit and its values: "Parts as built"

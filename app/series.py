@@ -54,9 +54,29 @@ def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
     return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance) * UM_PER_M)
 
 
+#: The largest ring loss factor plotted where the ring's real stiffness reaches zero [-]: a
+#: project choice, ten times any damping material's; the samples beside the zero (where
+#: ``Im/Re k~_vr`` grows without bound) are a gap, so the line shows no peak that is not one.
+LOSS_FACTOR_SHOWN_MAX = 10.0
+
+
 def ring_loss_factor(s: Spectra) -> np.ndarray:
-    """η_vr [-]."""
-    return s.ring_loss_factor
+    """η_vr [-]; where ``Re k~_vr`` reaches zero in the band (``ring_stiffness_zero_hz``) the
+    loss factor is unbounded: a gap where ``Re k~_vr ≤ 0`` or η_vr exceeds
+    :data:`LOSS_FACTOR_SHOWN_MAX`, never a tall spike."""
+    if s.summary.ring_stiffness_zero_hz is None:
+        return s.ring_loss_factor
+    unbounded = (s.ring_stiffness.real <= 0.0) | (np.abs(s.ring_loss_factor)
+                                                 > LOSS_FACTOR_SHOWN_MAX)
+    return np.where(unbounded, np.nan, s.ring_loss_factor)
+
+
+def ring_loss_text(m) -> str:
+    """The summary's peak ring loss factor in words: ``0.1155 at 823 Hz``, or unbounded where
+    the ring's real stiffness reaches zero."""
+    if m.peak_ring_loss_factor is None:
+        return (f"unbounded (Re k_vr crosses zero at {m.ring_stiffness_zero_hz:.0f} Hz)")
+    return f"{m.peak_ring_loss_factor:.4f} at {m.peak_ring_loss_factor_frequency_hz:.0f} Hz"
 
 
 def stack_loss_factor(s: Spectra) -> np.ndarray:

@@ -10,7 +10,7 @@ from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import theme
-from app.series import circuit_text, parts_rows
+from app.series import circuit_text, parts_rows, ring_loss_text
 from app.internals import LiveHTML
 
 
@@ -28,8 +28,7 @@ def headline_html(s: Spectra) -> str:
         f"<span>{reduction}</span>",
         f"<span>f_n: {m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz "
         f"target ({shift:+.1%})</span>",
-        f"<span>Peak ring η_vr: {m.peak_ring_loss_factor:.4f} at "
-        f"{m.peak_ring_loss_factor_frequency_hz:.0f} Hz</span>",
+        f"<span>Peak ring η_vr: {ring_loss_text(m)}</span>",
         f"<span>Peak P_mean: {m.peak_power_mean_w * 1e3:.4g} mW</span>",
         f"<span>Peak ring force: {m.peak_radial_force_n:.1f} N</span>",
     ]

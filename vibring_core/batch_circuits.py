@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cage, driveline, stack
-from .circuit import Circuit, circuit_polynomials, rule_values
+from .circuit import Circuit, circuit_polynomials, real_stiffness_zero, rule_values
 from .shunt import negative_capacitance_limit, shunt_impedance
 from .batch import batch_ring, newton_maxima, summary_metrics
 from .peaks import (COARSE_POINTS, MAX_STEPS, SPLIT_POINTS, ZOOM_POINTS, horner,
@@ -320,6 +320,11 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
     with np.errstate(divide="ignore"):
         peak_db = np.where((v_ft > 0.0) & np.isfinite(v_ft), decibels(v_ft), np.nan)
     f_loss, v_loss = _ring_loss_peaks(t, capacitance, circuit, f_min, f_max, n)
+    # Where Re k~_vr reaches zero the loss factor is unbounded: NaN (the one-design None),
+    # stated at that frequency.
+    zero = np.broadcast_to(real_stiffness_zero(t, capacitance, circuit, (f_min, f_max)), (n,))
+    crosses = np.isfinite(zero)
+    f_loss, v_loss = np.where(crosses, zero, f_loss), np.where(crosses, np.nan, v_loss)
     baseline, f_b = driveline.baseline_peaks(arr["f_nb"], arr["eta_b"], col(t.m_s), arr["k_b"],
                                              f_min, f_max)
     f_n = col(t.f_n)
@@ -343,6 +348,7 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
                                                      dtype=float)}
            if circuit.negative_capacitance is not None else {}),
         "modal_coupling": np.array(circuit.modal_coupling, dtype=float),
+        "ring_stiffness_zero_hz": np.array(zero, dtype=float),
         # for the checks
         "f_n_target_hz": f_n,
         "k_vr_n_n_per_m": col(t.k_vr_n),

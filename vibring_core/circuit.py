@@ -175,3 +175,57 @@ def ring_loss_factor_peak(frequency_hz: np.ndarray, ring_loss: np.ndarray
             return (float(np.exp(x1 + 0.5 * (y0 - y2) / curvature * h)),
                     float(y1 - 0.125 * (y0 - y2) ** 2 / curvature))
     return float(frequency_hz[k]), float(ring_loss[k])
+
+
+def real_stiffness_polynomial(t, capacitance, circuit: Circuit) -> tuple[list, float]:
+    """``Re k~_vr`` up to a positive factor as a real polynomial in ``u = ω/ω_n``: eq 42 with eq
+    20 is ``k~_vr = (k_cage D_H + G k_sc N_H)/D_H`` (``N_H = 1 + x``, ``D_H = 1 + (1−κ²)x``,
+    :func:`circuit_polynomials`), so ``Re k~_vr = Re[(k_cage D_H + G k_sc N_H) D̄_H]/|D_H|²``
+    and its sign is that of the numerator. Returns ``(ascending coefficients, scale)`` with
+    ``u = scale · f``; broadcasts over designs as :func:`circuit_polynomials` does."""
+    omega_n = TWO_PI * _value(t.f_n)
+    x, _ = circuits.impedance_polynomial(circuit.shunt, capacitance, circuit.resistance,
+                                         circuit.inductance, circuit.negative_capacitance)
+    x = [c * omega_n**k for k, c in enumerate(x)]
+    a = 1.0 - _value(t.kappa) ** 2
+    gk, kc = _value(t.g) * _value(t.k_sc), _value(t.k_cage)
+    n_h = [1.0 + x[0], *x[1:]]
+    d_h = [1.0 + a * x[0], *(a * c for c in x[1:])]
+    ring = [kc * dh + gk * nh for dh, nh in zip(d_h, n_h)]
+    product = polynomial_product(ring, [np.conj(c) for c in d_h])
+    return [np.real(c) for c in product], TWO_PI / omega_n
+
+
+def real_stiffness_zero(t, capacitance, circuit: Circuit, band) -> np.ndarray | float:
+    """The lowest frequency in ``band`` where the ring's real stiffness ``Re k~_vr`` reaches
+    zero [Hz], ``nan`` where it stays positive: there the ring loss factor ``Im/Re k~_vr`` is
+    unbounded (a resonant shunt near its tuning, κ 0.9: Re k~_vr down to −0.19 k_b).
+
+    Exact: the real roots of :func:`real_stiffness_polynomial`, as eigenvalues of its
+    companion matrices (:func:`numpy.linalg.eigvals`, stacked: many designs in one call); a
+    root counts as real within 1e-7 of its size. Broadcasts over designs."""
+    coefficients, scale = real_stiffness_polynomial(t, capacitance, circuit)
+    shape = np.broadcast(*coefficients).shape
+    c = np.stack([np.broadcast_to(np.asarray(k, dtype=float), shape) for k in coefficients],
+                 axis=-1).reshape(-1, len(coefficients))
+    lo, hi = (np.broadcast_to(np.asarray(b, dtype=float) * scale, shape).reshape(-1)
+              for b in band)
+    out = np.full(c.shape[0], np.nan)
+    for degree in range(c.shape[1] - 1, 0, -1):  # designs grouped by their true degree
+        top = np.abs(c[:, degree])
+        rows = np.flatnonzero((top > 1e-300) & (np.abs(c[:, degree + 1:]).max(axis=1, initial=0.0)
+                                                == 0.0))
+        if rows.size == 0:
+            continue
+        monic = c[rows, :degree] / c[rows, degree:degree + 1]
+        companion = np.zeros((rows.size, degree, degree))
+        companion[:, 0, :] = -monic[:, ::-1]
+        if degree > 1:
+            companion[:, np.arange(1, degree), np.arange(degree - 1)] = 1.0
+        roots = np.linalg.eigvals(companion)
+        real = np.abs(roots.imag) <= 1e-7 * np.abs(roots)
+        u = np.where(real & (roots.real >= lo[rows, None]) & (roots.real <= hi[rows, None]),
+                     roots.real, np.inf)
+        first = u.min(axis=1)
+        out[rows] = np.where(np.isfinite(first), first / scale, np.nan)
+    return float(out[0]) if shape == () else out.reshape(shape)

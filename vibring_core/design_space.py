@@ -47,7 +47,7 @@ FREQUENCY_ERROR = "peak_ft_frequency_error"
 #: Summary fields beside :data:`~vibring_core.batch.METRICS` of circuits other than the
 #: report's (each where the circuit has it).
 CIRCUIT_METRICS = ("shunt_resistance_ohm", "shunt_inductance_h",
-                   "shunt_negative_capacitance_f", "modal_coupling")
+                   "shunt_negative_capacitance_f", "modal_coupling", "ring_stiffness_zero_hz")
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import cage, driveline, stack
-from .circuit import Circuit, circuit_peaks, circuit_polynomials, rule_circuit
+from .circuit import Circuit, circuit_peaks, circuit_polynomials, real_stiffness_zero
 from .design import Design
 from .sizing import RingTuning, tune_ring  # Table 10 steps 2-5 (re-exported here)
 from .ring import (Driveline, Ring, build, constants, design_circuit, implied_inputs,
@@ -159,7 +159,8 @@ class Summary:
     """Headline numbers; peaks are refined beyond the grid over ``[f_min, f_max]``.
 
     ``baseline_peak_ft_db`` and ``ft_reduction_db`` are ``None`` when the baseline peak is
-    unbounded (``η_b = 0`` with ``f_n,b`` in the band). ``peak_stack_voltage_v`` is ``None``
+    unbounded (``η_b = 0`` with ``f_n,b`` in the band); ``peak_ring_loss_factor`` is ``None``
+    when the ring's real stiffness reaches zero in the band (``ring_stiffness_zero_hz``). ``peak_stack_voltage_v`` is ``None``
     without a capacitance.
     """
 
@@ -168,7 +169,7 @@ class Summary:
     baseline_peak_ft_db: float | None
     baseline_peak_ft_frequency_hz: float
     ft_reduction_db: float | None
-    peak_ring_loss_factor: float
+    peak_ring_loss_factor: float | None
     peak_ring_loss_factor_frequency_hz: float
     peak_power_mean_w: float
     peak_power_mean_frequency_hz: float
@@ -183,11 +184,15 @@ class Summary:
     shunt_negative_capacitance_f: float | None = None
     #: The driveline mode's modal coupling K (model-notes), with any circuit but the report's.
     modal_coupling: float | None = None
+    #: Where the ring's real stiffness ``Re k~_vr`` reaches zero in the band [Hz] (any circuit
+    #: but a resistor's, whose ``Re H ≥ 1``): there the ring loss factor is unbounded, so
+    #: ``peak_ring_loss_factor`` is ``None`` and its frequency this one.
+    ring_stiffness_zero_hz: float | None = None
 
     #: Fields left out of :meth:`to_dict` when ``None``.
     OPTIONAL = ("peak_stack_voltage_v", "peak_stack_voltage_frequency_hz",
                 "shunt_resistance_ohm", "shunt_inductance_h", "shunt_negative_capacitance_f",
-                "modal_coupling")
+                "modal_coupling", "ring_stiffness_zero_hz")
 
     def to_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -456,7 +461,12 @@ def summarise_circuit(p: dict, t: RingTuning, band: tuple[float, float], circuit
             f"resistance: the {circuit.shunt.replace('_', '-')} circuit "
             f"({values or circuit.tuning}) leaves the driveline mode undamped: peak FT is "
             f"unbounded at {f_ft:.4g} Hz; give a resistance that damps it")
-    f_loss, v_loss = circuit_ring_loss_peak(t, capacitance, circuit, band)
+    zero = real_stiffness_zero(t, capacitance, circuit, band)
+    if math.isfinite(zero):  # Im/Re k~_vr is unbounded there: said, not a number
+        f_loss, v_loss = zero, None
+    else:
+        f_loss, v_loss = circuit_ring_loss_peak(t, capacitance, circuit, band)
+        zero = None
     f_b, baseline_db = baseline_peak(p["f_nb"], p["eta_b"], t, band)
     peak_db = decibels_scalar(v_ft) if 0.0 < v_ft < math.inf else None
     h_n = stack.stiffness_factor(t.kappa, t.f_n, capacitance, circuit.impedance(t.f_n))
@@ -466,14 +476,15 @@ def summarise_circuit(p: dict, t: RingTuning, band: tuple[float, float], circuit
         baseline_peak_ft_db=baseline_db, baseline_peak_ft_frequency_hz=f_b,
         ft_reduction_db=None if baseline_db is None or peak_db is None
         else baseline_db - peak_db,
-        peak_ring_loss_factor=float(v_loss), peak_ring_loss_factor_frequency_hz=float(f_loss),
+        peak_ring_loss_factor=None if v_loss is None else float(v_loss),
+        peak_ring_loss_factor_frequency_hz=float(f_loss),
         peak_power_mean_w=float(v_power), peak_power_mean_frequency_hz=float(f_power),
         peak_radial_force_n=float(f_in * v_ft),
         force_transfer_ratio_at_fn=abs(1.0 - float(t.k_cage) / k_ring_n),  # eq 53
         peak_stack_voltage_v=float(v_v), peak_stack_voltage_frequency_hz=float(f_v),
         shunt_resistance_ohm=circuit.resistance, shunt_inductance_h=circuit.inductance,
         shunt_negative_capacitance_f=circuit.negative_capacitance,
-        modal_coupling=circuit.modal_coupling)
+        modal_coupling=circuit.modal_coupling, ring_stiffness_zero_hz=zero)
 
 
 def peak_rows(spectra: dict) -> list[np.ndarray]:

@@ -82,7 +82,8 @@ class Tolerance:
     metrics : dict of ndarray
         Per sample (shape ``(n,)``): ``peak_ft_db``, ``peak_ft_frequency_hz``,
         ``peak_power_mean_w``, ``peak_ring_loss_factor``, ``peak_radial_force_n``,
-        ``peak_stack_force_n``, ``peak_stack_voltage_v`` (NaN without C), ``ft_reduction_db``
+        ``peak_stack_force_n``, ``peak_stack_voltage_v`` (NaN without C; the ring loss factor
+        NaN where the build's real ring stiffness reaches zero: unbounded), ``ft_reduction_db``
         and ``verdict`` (0 sound, 1 with warnings, 2 not sound). Peaks are the grid's,
         refined by a parabola in log f.
     percentiles : dict
@@ -258,7 +259,10 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         metrics["peak_radial_force_n"][part] = p["f_in"] * v_ft
         (metrics["peak_power_mean_frequency_hz"][part],
          metrics["peak_power_mean_w"][part]) = _grid_peak(f, power)
-        metrics["peak_ring_loss_factor"][part] = _grid_peak(f, s["ring_loss_factor"])[1]
+        # Unbounded (NaN, left out of the percentiles) where Re k~_vr reaches zero on the grid.
+        metrics["peak_ring_loss_factor"][part] = np.where(
+            (s["ring_stiffness"].real <= 0.0).any(axis=1), np.nan,
+            _grid_peak(f, s["ring_loss_factor"])[1])
         metrics["peak_stack_force_n"][part] = _grid_peak(f, np.abs(s["stack_force"]))[1]
         metrics["peak_stack_voltage_v"][part] = (
             np.abs(s["stack_voltage"]).max(axis=1) if "stack_voltage" in s else np.nan)
