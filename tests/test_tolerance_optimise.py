@@ -110,6 +110,21 @@ def test_optimise_is_never_worse_than_a_brute_force_grid(free):
     assert again.design.inputs() == result.design.inputs()
 
 
+@pytest.mark.slow
+def test_three_seeds_agree_and_no_finer_grid_finds_better():
+    """The issue's case: the default design, κ, α, β free. The former hand-written DE stopped
+    at 14.925 dB (κ 0.7247, α 0 on its bound) with seed 0 while seeds 1-2 found 14.864."""
+    d = Design()
+    values = [optimise(d, seed=seed) for seed in (0, 1, 2)]
+    assert all(r.feasible for r in values)
+    best = min(r.value for r in values)
+    assert max(r.value for r in values) - best <= 0.01
+    assert best < 14.87
+    axes = {name: np.linspace(*Design.param[name].softbounds, 40)
+            for name in ("kappa", "alpha", "beta")}
+    assert _grid_best(d, axes) >= best - 0.01
+
+
 def test_optimise_objectives_targets_and_validation():
     d = Design(eta_b=0.01)
     most = optimise(d, free=("kappa",), objective="ft_reduction_db")
