@@ -1,14 +1,16 @@
-"""Which knob matters: how far peak FT moves when each slider input moves by ± its tolerance
-(a tornado chart, largest first), from one batched call
-(:func:`vibring_core.design_space.sample_peak_ft`: peak FT only).
-
-Each input is moved alone, the ring re-tuned to it (as moving its slider does); the
-tolerance is the spread set in the Tolerances group where there is one, else
-:data:`DEFAULT_TOLERANCES`.
+"""Which knob matters: how far peak FT moves when each input moves by ± its tolerance (a
+tornado chart, largest first), in one batched call, in one of two labelled meanings
+(:data:`MODES`): "as built" (default: each part of the built ring moves alone with the
+circuit's values fixed, :func:`vibring_core.tolerance` with explicit builds) or "re-tuned"
+(each design input moves and the ring is re-tuned to it, as its slider does:
+:func:`vibring_core.design_space.sample_peak_ft`). As built, the parts move by
+:data:`AS_BUILT_TOLERANCES`; re-tuned, by the spread set in the Tolerances group where there
+is one, else :data:`DEFAULT_TOLERANCES`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,9 +56,40 @@ def tolerance_text(name: str, width: float, kind: str) -> str:
     return f"±{width / spec.display_factor:.3g}{unit}"
 
 
-def sensitivity(design: Design, tolerances: dict | None = None) -> Sensitivity:
-    """Peak FT change for every input of :data:`DEFAULT_TOLERANCES` the design has
-    (``tolerances`` overrides: name → (width, kind))."""
+#: The parts of the ring as built (and of its driveline) a sensitivity "as built" moves, each
+#: where the ring has it: part → (width, kind, symbol). What manufacturing scatters.
+AS_BUILT_TOLERANCES = {
+    "kappa": (0.02, "relative", "κ"), "k_sc": (0.05, "relative", "k_sc"),
+    "k_cage": (0.05, "relative", "k_cage"), "capacitance": (0.05, "relative", "C"),
+    "resistance": (0.05, "relative", "R"), "time_constant": (0.05, "relative", "RC"),
+    "inductance": (0.05, "relative", "L"), "negative_capacitance": (0.05, "relative", "C_n"),
+    "link_stiffness": (0.10, "relative", "k_bl"), "k_b": (0.10, "relative", "k_b"),
+    "f_nb": (0.05, "relative", "f_n,b"), "eta_b": (0.002, "absolute", "η_b"),
+}
+#: The two meanings of "this input moves": a part of the ring as built moves with the circuit
+#: fixed (what manufacturing does), or the design intent moves and the ring and its circuit
+#: are re-tuned to it (what moving a slider does).
+MODES = ("as built", "re-tuned")
+
+
+def sensitivity(design: Design, tolerances: dict | None = None,
+                mode: str = "as built") -> Sensitivity:
+    """Peak FT change [dB] for each input moved alone by ± its tolerance.
+
+    ``mode="as built"``: each part of :data:`AS_BUILT_TOLERANCES` the built ring has
+    (:meth:`~vibring_core.Design.build`) moved alone, everything else as built, the circuit's
+    values fixed; each build evaluated by :func:`vibring_core.ring_spectra` (exact peaks;
+    ~25 builds, ~30 ms); a build that the move makes unstable or undamped is ``nan``.
+    ``"re-tuned"``: the inputs of :data:`DEFAULT_TOLERANCES` (``tolerances`` overrides:
+    name → (width, kind)), each a new design whose ring and circuit Table 10 re-tunes (exact
+    peaks, :func:`~vibring_core.design_space.sample_peak_ft`). The resonant shunt's C ±5 %
+    moves its peak FT by ~0.5 dB as built and by < 0.01 dB re-tuned: the difference is the
+    point (the issue's finding).
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(map(repr, MODES))}; got {mode!r}")
+    if mode == "as built":
+        return _as_built(design)
     widths = {**DEFAULT_TOLERANCES, **(tolerances or {})}
     names = [n for n in widths if getattr(design, n) is not None]
     nominal = {n: float(getattr(design, n)) for n in names}
@@ -75,6 +108,55 @@ def sensitivity(design: Design, tolerances: dict | None = None) -> Sensitivity:
     labels = tuple(f"{Design.param[names[i]].spec.symbol} "
                    f"{tolerance_text(names[i], *widths[names[i]])}" for i in order)
     return Sensitivity(tuple(names[i] for i in order), labels, low[order], high[order], base)
+
+
+def _as_built(design: Design) -> Sensitivity:
+    import dataclasses
+
+    from vibring_core import ring_spectra
+
+    ring, line = design.build()
+    reference = float(design.beta * design.f_nb)  # the target f_n, as compute_spectra states
+    settings = {n: getattr(design, n) for n in ("f_min", "f_max", "points")}
+
+    def peak(r, d) -> float:
+        try:
+            value = ring_spectra(r, d, settings=settings, reference_hz=reference
+                                 ).summary.peak_ft_db
+        except ValueError:  # the move makes the ring unstable or leaves the mode undamped
+            return math.nan
+        return math.nan if value is None else value
+
+    base = peak(ring, line)
+    names, labels, low, high = [], [], [], []
+    for name, (width, kind, symbol) in AS_BUILT_TOLERANCES.items():
+        owner = ring if hasattr(ring, name) else line
+        value = getattr(owner, name)
+        if value is None:
+            continue
+        moved = []
+        for sign in (-1.0, 1.0):
+            new = value * (1.0 + sign * width) if kind == "relative" else value + sign * width
+            try:
+                changed = dataclasses.replace(owner, **{name: max(new, 0.0)})
+            except ValueError:  # outside the part's range: not a build
+                moved.append(math.nan)
+                continue
+            moved.append(peak(changed, line) if owner is ring else peak(ring, changed))
+        names.append(name)
+        labels.append(f"{symbol} ±{width * 100:.3g} %" if kind == "relative"
+                      else f"{symbol} ±{width:g}")
+        low.append(moved[0] - base)
+        high.append(moved[1] - base)
+    low, high = np.array(low), np.array(high)
+    size = np.nan_to_num(np.maximum(np.abs(low), np.abs(high)), nan=np.inf)
+    order = np.argsort(-size, kind="stable")
+    return Sensitivity(tuple(names[i] for i in order), tuple(labels[i] for i in order),
+                       low[order], high[order], base)
+
+
+def _moved_text(value: float) -> str:
+    return "unstable or undamped" if not np.isfinite(value) else f"{value:+.2f} dB"
 
 
 class SensitivityView(pn.viewable.Viewer):
@@ -116,8 +198,8 @@ class SensitivityView(pn.viewable.Viewer):
         low, high = result.low[::-1], result.high[::-1]
         self.source.data = {"label": labels, "low": low, "high": high,
                             "zero": np.zeros(len(labels)),
-                            "low_text": [f"{v:+.2f} dB" for v in low],
-                            "high_text": [f"{v:+.2f} dB" for v in high]}
+                            "low_text": [_moved_text(v) for v in low],
+                            "high_text": [_moved_text(v) for v in high]}
         if list(self.figure.y_range.factors) != labels:
             self.figure.y_range.factors = labels
 
@@ -134,13 +216,33 @@ class SensitivityPanel(pn.viewable.Viewer):
         from app.jobs import AfterRest, Job
 
         self.view = SensitivityView()
-        self.job = Job(lambda key, result: self.view.draw(result), self._failed)
+        self.job = Job(lambda key, result: self._drawn(key, result), self._failed)
         self.rest = AfterRest()
         self.tolerances: dict = {}
         self._pending = None
+        self._design = None
+        self.mode = pn.widgets.RadioButtonGroup(
+            name="sensitivity", options=list(MODES), value=MODES[0], button_type="light",
+            margin=(0, 4), description=(
+                "as built: each part moves alone, the circuit's values fixed (what "
+                "manufacturing does); re-tuned: each design input moves and the ring and its "
+                "circuit are re-tuned to it (what a slider does)"))
+        self.mode.param.watch(lambda event: self._design is not None
+                              and self.follow(self._design), "value")
+        self.layout = pn.Column(self.mode, self.view, sizing_mode="stretch_width", margin=0)
+
+    def _drawn(self, key, result) -> None:
+        mode = key[2]
+        self.view.figure.title.text = (
+            "Sensitivity as built: peak FT, each part ± tolerance (circuit fixed)"
+            if mode == "as built" else
+            "Sensitivity re-tuned: peak FT, each input ± tolerance (ring re-tuned)")
+        self.view.draw(result)
 
     def follow(self, design: Design) -> None:
-        key = (tuple(design.inputs().items()), tuple(sorted(self.tolerances.items())))
+        self._design = design
+        mode = self.mode.value
+        key = (tuple(design.inputs().items()), tuple(sorted(self.tolerances.items())), mode)
         if key in (self.job.wanted, self._pending):
             return
         self._pending = key
@@ -151,8 +253,8 @@ class SensitivityPanel(pn.viewable.Viewer):
             # On a worker thread even on the batched path (~10 ms): inline, it held every
             # other session's update on the server's thread for as long.
             self._pending = None
-            self.job.request(key, lambda: sensitivity(cls(**values), tolerances), slow=True,
-                             doc=doc)
+            self.job.request(key, lambda: sensitivity(cls(**values), tolerances, mode),
+                             slow=True, doc=doc)
 
         self.rest.call(doc, run)
 
@@ -160,4 +262,4 @@ class SensitivityPanel(pn.viewable.Viewer):
         self.view.figure.title.text = f"Sensitivity: not available here ({exc})"[:120]
 
     def __panel__(self):
-        return self.view
+        return self.layout

@@ -38,6 +38,7 @@ from .design import Design
 from . import cage, driveline
 from .study import built_ring_stiffness, compute_spectra, driveline_spectra
 from .units import TWO_PI, decibels
+from .validation import check_array
 
 #: The inputs a spread may perturb (see the module's doc).
 SPREAD_PARAMETERS = ("kappa", "capacitance", "k_b", "f_nb", "eta_b", "alpha", "resistance",
@@ -143,7 +144,7 @@ def _draw(rng, name, value, spread, n, bounds):
 
 def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
               frequency_hz=None, target_peak_ft_db: float | None = None,
-              progress=None) -> Tolerance:
+              progress=None, builds: dict | None = None) -> Tolerance:
     """Monte Carlo of the built ``design`` under ``spreads`` (see the module's doc).
 
     Parameters
@@ -164,6 +165,10 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         A peak-FT target [dB] for :attr:`Tolerance.yield_target`.
     progress : callable, optional
         ``progress(done, n)`` after each chunk of builds.
+    builds : dict, optional
+        Explicit builds instead of random draws: input (of :data:`SPREAD_PARAMETERS`) → its
+        value in each build [SI], arrays of one length ``n`` (``spreads`` then empty); the
+        as-built sensitivity (each part moved alone) uses it.
 
     Raises
     ------
@@ -184,6 +189,26 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     if circuit is None and capacitance is not None:  # the report's resistor, as a part
         circuit = Circuit("resistive", "rule", float(nominal.derived.r_l_ohm))
     samples = {}
+    if builds:
+        if spreads:
+            raise ValueError("give spreads or builds, not both")
+        for name, values in builds.items():
+            if name not in SPREAD_PARAMETERS:
+                raise ValueError(f"builds: {name} is not a part; give one of "
+                                 f"{', '.join(SPREAD_PARAMETERS)}")
+            low, high = Design.param[name].bounds
+            samples[name] = check_array(f"builds[{name!r}]", values, low, high, (True, True))
+        sizes = {v.shape for v in samples.values()}
+        if len(sizes) != 1 or len(next(iter(sizes))) != 1:
+            raise ValueError("builds: every input needs one row of values of the same length")
+        n = next(iter(samples.values())).size
+        if n > MAX_BUILDS:
+            raise ValueError(f"builds: at most {MAX_BUILDS} builds; got {n}")
+        for name in samples:
+            if name in ("resistance", "inductance", "negative_capacitance", "capacitance") and (
+                    capacitance if name == "capacitance" else
+                    None if circuit is None else getattr(circuit, name)) is None:
+                raise ValueError(f"builds: {name} needs a design that has it")
     for name, spread in spreads.items():
         if name not in SPREAD_PARAMETERS:
             raise ValueError(f"spreads: {name} cannot spread; give one of "
