@@ -337,6 +337,13 @@ class SpectraPlots(pn.viewable.Viewer):
         offset = 4 if together else -14
         if self.eta_vr_label.y_offset != offset:
             self.eta_vr_label.y_offset = offset
+        # η^max (eq 31) and (1−α)η^max (eq 50) bound a resistive shunt only: with a resonant
+        # or negative-capacitance circuit they are not this design's, so they are not drawn.
+        resistive = spectra.circuit is None or spectra.circuit.shunt == "resistive"
+        for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
+                     self.eta_vr_label):
+            if item.visible != resistive:
+                item.visible = resistive
         band = (float(f[0]), float(f[-1]))
         if (self.x_range.reset_start, self.x_range.reset_end) != band:
             # A new band: show it (a user's zoom within the old band is not kept).

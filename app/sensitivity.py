@@ -222,7 +222,7 @@ class SensitivityPanel(pn.viewable.Viewer):
         self._pending = None
         self._design = None
         self.mode = pn.widgets.RadioButtonGroup(
-            name="sensitivity", options=list(MODES), value=MODES[0], button_type="light",
+            label="sensitivity", options=list(MODES), value=MODES[0], color="light",
             margin=(0, 4), description=(
                 "as built: each part moves alone, the circuit's values fixed (what "
                 "manufacturing does); re-tuned: each design input moves and the ring and its "

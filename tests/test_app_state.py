@@ -150,6 +150,16 @@ def test_target_frequency_marker_and_eta_levels_follow_the_design(explorer):
     assert all(span.location == pytest.approx(600.0) for span in [v.target_span for v in explorer.plots.views.values()])
     s = compute_spectra(Design(beta=0.6))
     assert explorer.plots.eta_vr_span.location == pytest.approx(s.derived.eta_vr_max)
+    assert explorer.plots.eta_max_span.visible and explorer.plots.eta_vr_label.visible
+
+
+def test_resistive_only_bounds_are_not_drawn_for_other_circuits():
+    e = Explorer(query={"capacitance": [b"1.6e-6"], "shunt": [b"resonant"]})
+    items = (e.plots.eta_max_span, e.plots.eta_vr_span, e.plots.eta_max_label,
+             e.plots.eta_vr_label)
+    assert not any(item.visible for item in items)
+    e.controls.widgets["shunt"].value = "resistive"
+    assert all(item.visible for item in items)
 
 
 def test_query_round_trip_and_invalid_query():
