@@ -93,6 +93,24 @@ def test_radial_load_limits_are_inputs(nominal, most, status):
         Design(radial_load_max=300.0).validate()
 
 
+@pytest.mark.parametrize("static,status", [(0.0, "pass"), (350.0, "warn"), (401.0, "fail"),
+                                           (700.0, "fail")])
+def test_radial_load_is_the_static_load_plus_the_dynamic_peak(static, status):
+    """The bearing carries both: the static part against the nominal rating, the sum against
+    the maximum; the batched path says the same."""
+    from vibring_core import sample
+
+    d = Design(radial_load_static=static)
+    dynamic = compute_spectra(d).summary.peak_radial_force_n
+    c = _check(d, "radial_load")
+    assert c.value == pytest.approx(static + dynamic, rel=1e-12)
+    assert c.status == status
+    if static:
+        assert f"{static:g} N static + {dynamic:.1f} N dynamic" in c.message
+    code = sample(d, kappa=[0.7]).metrics["status_radial_load"][0]
+    assert code == {"pass": 0, "warn": 1, "fail": 2}[status]
+
+
 @pytest.mark.parametrize("preload,status", [(375.0, "pass"), (95.0, "warn"), (50.0, "fail")])
 def test_stack_compression_against_the_preload(preload, status):
     from vibring_core.study import peak_stack_force

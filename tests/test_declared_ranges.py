@@ -64,8 +64,11 @@ def declared_designs(draw):
 
 def _finite_summary(s):
     for name, value in s.summary.to_dict().items():
-        if value is None:
-            assert name in ("baseline_peak_ft_db", "ft_reduction_db"), name
+        if value is None:  # unbounded: the undamped baseline, or a ring loss factor whose
+            # real stiffness reaches zero (said by its frequency)
+            assert name in ("baseline_peak_ft_db", "ft_reduction_db") or (
+                name == "peak_ring_loss_factor"
+                and math.isfinite(s.summary.ring_stiffness_zero_hz)), name
         else:
             assert math.isfinite(value), (name, value)
     for name, value in s.derived.to_dict().items():

@@ -265,6 +265,10 @@ def test_batched_circuits_equal_the_one_design_path(data):
         _assert_design(sw, i, d, conditioned=True)
         summary = compute_spectra(d).summary.to_dict()
         for name in CIRCUIT_METRICS:
+            if name == "ring_stiffness_zero_hz":  # a metric always; in the summary when found
+                got, ref = sw.metrics[name][i], summary.get(name)
+                assert math.isnan(got) if ref is None else got == pytest.approx(ref, rel=1e-9)
+                continue
             assert (name in sw.metrics) == (name in summary), name
             if name in summary:
                 assert sw.metrics[name][i] == pytest.approx(summary[name], rel=1e-12), name

@@ -170,16 +170,27 @@ def _loss_factor_tuning(p, s: Spectra) -> Check:
 
 
 def _radial_load(p, s: Spectra) -> Check:
-    load = s.summary.peak_radial_force_n
+    """What the bearing carries: the static radial load plus the dynamic amplitude
+    ``F_in·max|FT|`` (the ring's peak force). The static part must stay within the nominal
+    rating; the sum passes within it, warns within the maximum and fails above it (Table 1's
+    rig: 400 N nominal, 845 N maximum, both static specs)."""
+    dynamic = s.summary.peak_radial_force_n
+    static = p.get("radial_load_static", 0.0)
+    load = static + dynamic
     nominal, most = p["radial_load_nominal"], p["radial_load_max"]
-    if load <= nominal:
+    if static > nominal:
+        status, tail = "fail", (f"the static {static:g} N alone is above the {nominal:g} N "
+                                "nominal rating")
+    elif load <= nominal:
         status, tail = "pass", f"within the {nominal:g} N nominal radial load"
     elif load <= most:
         status, tail = "warn", f"above the {nominal:g} N nominal but within the {most:g} N maximum"
     else:
         status, tail = "fail", f"above the {most:g} N maximum radial load"
-    msg = (f"The peak ring force F_in·max|FT| is {load:.1f} N, {tail} (Table 1's rig: "
-           "400 N / 845 N, static specs).")
+    parts = (f"The peak ring force F_in·max|FT| is {dynamic:.1f} N" if static == 0.0 else
+             f"The bearing carries {static:g} N static + {dynamic:.1f} N dynamic "
+             f"(F_in·max|FT|) = {load:.1f} N at peak")
+    msg = f"{parts}, {tail} (Table 1's rig: 400 N / 845 N, static specs)."
     return Check("radial_load", status, load, nominal, "N", msg)
 
 
@@ -425,9 +436,11 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
         share = m["ring_loss_factor_at_peak_ft"] / m["peak_ring_loss_factor"]
     out["loss_factor_tuning"] = (full(code["info"]) if shunt != "resistive" else np.where(
         share >= LOSS_AT_PEAK_MIN, code["pass"], code["warn"]).astype(np.int8))
-    load = m["peak_radial_force_n"]
-    out["radial_load"] = pick([load <= p["radial_load_nominal"], load <= p["radial_load_max"]],
-                              [code["pass"], code["warn"]], code["fail"])
+    static = np.broadcast_to(np.asarray(p.get("radial_load_static", 0.0), dtype=float), n)
+    load = static + m["peak_radial_force_n"]
+    out["radial_load"] = pick([static > p["radial_load_nominal"], load <= p["radial_load_nominal"],
+                               load <= p["radial_load_max"]],
+                              [code["fail"], code["pass"], code["warn"]], code["fail"])
     k = np.broadcast_to(p["kappa"], n)
     out["coupling_realism"] = pick([k < COUPLING_LOW, k <= COUPLING_CERAMIC_MAX,
                                     k <= COUPLING_CRYSTAL_MAX],
