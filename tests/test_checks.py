@@ -16,8 +16,8 @@ def test_default_design_passes_everything_but_voltage():
         "reduction", "frequency_shift", "frequency_band", "ring_stiffer_than_bearing",
         "link_angle_linearization", "force_transfer", "loss_factor_tuning", "radial_load",
         "coupling_realism", "stack_voltage", "stack_compression", "depolarising_field",
-        "resistor_power"]
-    info = {"stack_voltage", "depolarising_field"}  # they need the capacitance
+        "resistor_power", "realisable_stack"]
+    info = {"stack_voltage", "depolarising_field", "realisable_stack"}  # they need C
     assert all(c.status == "pass" for c in checks if c.id not in info)
     assert verdict(checks) == "sound"
     for c in checks:
@@ -209,3 +209,35 @@ def test_verdict_ignores_info_and_ranks_fail_over_warn():
     assert verdict([info]) == "sound"
     assert verdict([info, warn]) == "sound with warnings"
     assert verdict([warn, fail]) == "not sound"
+
+
+def test_realisable_stack_states_the_notes_numbers_for_table10_with_c():
+    """model-notes: Table 10's 107 N/µm × 1.6 µF needs ≈ 172 where NCE51 at 0.1 mm layers
+    gives 53.9; C = 1.6 µF on the 15.8 mm Table 1 stack implies t ≈ 64 µm."""
+    c = _check(Design(capacitance=1.6e-6), "realisable_stack")
+    assert c.status == "warn"
+    for text in ("needs 63.6 µm layers", "k_sc·C = 172 N·F/m", "(A²ε33T/(t²s33E) = 53.9",
+                 "change C or k_sc"):
+        assert text in c.message, text
+
+
+def test_a_stack_built_from_nce51_layers_is_realisable_and_a_wrong_t_is_said():
+    """Independent: a stack of n = h/t NCE51 layers (eq 10, Table 3 row 1) has the C and k_sc
+    the check asks for; as a ring given by its parts it passes, and warns with t 20 % off."""
+    from vibring_core import Ring, Driveline, ring_spectra
+    from vibring_core.checks import STACK_COMPLIANCE, STACK_PERMITTIVITY, spectra_checks
+    from vibring_core.stack import element_to_stack
+
+    area, t = 25e-6, 64e-6
+    n = 250
+    k_sc, cap, _ = element_to_stack(n, area, t, STACK_COMPLIANCE, STACK_PERMITTIVITY, 0.0)
+    ring = Ring(kappa=0.72, k_sc=float(k_sc), k_cage=1e7, capacitance=float(cap),
+                resistance=150.0)
+    for thickness, status in ((t, "pass"), (1.2 * t, "warn")):
+        s = ring_spectra(ring, Driveline(), settings=dict(
+            layer_thickness=thickness, stack_area=area, stack_height=n * t))
+        check = {c.id: c for c in spectra_checks(s)}["realisable_stack"]
+        assert check.status == status, check.message
+    assert check.value == pytest.approx(1 / 1.2 - 1, abs=1e-9) or check.value == \
+        pytest.approx(abs(1 / 1.2 - 1), rel=1e-9)
+    assert "change t to about 64 µm" in check.message

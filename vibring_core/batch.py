@@ -325,6 +325,8 @@ def batch_summary(values: dict) -> tuple[dict, np.ndarray]:
         "f_n_target_hz": np.broadcast_to(t.f_n, (n,)),
         "k_vr_n_n_per_m": np.broadcast_to(t.k_vr_n, (n,)),
         "k_vr_built_n_per_m": k_ring_n.real,
+        "stack_k_sc_n_per_m": np.broadcast_to(t.k_sc if t.stack_k_sc is None
+                                              else t.stack_k_sc, (n,)),
         "peak_stack_force_n": np.sqrt(v_force),
         "ring_loss_factor_at_peak_ft": k_ring_peak.imag / k_ring_peak.real,
     }

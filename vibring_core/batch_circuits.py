@@ -353,6 +353,7 @@ def batch_circuit_summary(values: dict) -> tuple[dict, np.ndarray]:
         "f_n_target_hz": f_n,
         "k_vr_n_n_per_m": col(t.k_vr_n),
         "k_vr_built_n_per_m": k_ring_n.real,
+        "stack_k_sc_n_per_m": col(t.k_sc if t.stack_k_sc is None else t.stack_k_sc),
         **({"negative_capacitance_limit": negative_capacitance_limit(
             col(t.kappa), col(t.k_sc), col(t.k_cage), col(t.g))}
            if circuit.negative_capacitance is not None else {}),

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import cage
+from . import cage, stack
 from .design import Design
 from .shunt import negative_capacitance_limit
 from .study import Spectra, compute_spectra, peak_stack_force, ring_loss_factor_at
@@ -45,6 +45,13 @@ NEGATIVE_CAPACITANCE_WARN_MARGIN = 0.1
 #: Above this inductance [H] a wound inductor is impractical (size, its own resistance): a
 #: synthetic inductor (gyrator, op-amps and a supply) is needed.
 INDUCTOR_PASSIVE_MAX_H = 1.0
+#: The stack material the realisable_stack check assumes: Noliac NCE51 soft PZT, the Table 1
+#: stack's (model-notes, "Material facts"): ε33T = 1850 ε0 [F/m] and s33E = 19e-12 [m²/N].
+STACK_PERMITTIVITY = 1850.0 * stack.VACUUM_PERMITTIVITY
+STACK_COMPLIANCE = 19e-12
+#: How far the layer thickness that C (with h, A) or k_sc·C (with A) implies may lie from the
+#: stated one [-]: the project's choice, the ±10 % of a data sheet's ε33T and s33E.
+REALISABLE_TOLERANCE = 0.10
 
 
 @dataclass(frozen=True)
@@ -337,12 +344,55 @@ def _resistor_power(p, s: Spectra) -> Check:
                  f"{frac:.0%} of its {rating:g} W rating{tail}")
 
 
+def stack_layer_thicknesses(capacitance, k_sc, area, height):
+    """The layer thickness [m] a multilayer stack of NCE51 (:data:`STACK_PERMITTIVITY`,
+    :data:`STACK_COMPLIANCE`) needs for its capacitance and for its stiffness-capacitance
+    product (model-notes, "Capacitance from a stack"): n layers of thickness t on area A,
+    ``n = h/t``, give ``C = n ε33T A/t`` and ``k_sc = A/(n t s33E)``, so
+    ``t_C = sqrt(h ε33T A/C)`` and ``t_kC = A sqrt(ε33T/(s33E k_sc C))`` (from
+    ``k_sc·C = A² ε33T/(t² s33E)``). Broadcasts."""
+    t_c = np.sqrt(height * STACK_PERMITTIVITY * area / capacitance)
+    t_kc = area * np.sqrt(STACK_PERMITTIVITY / (STACK_COMPLIANCE * k_sc * capacitance))
+    return t_c, t_kc
+
+
+def _realisable_stack(p, s: Spectra) -> Check:
+    """The stack's C, k_sc (its own, as Table 10 sizes it) and the stated layer thickness,
+    face area and height against one another, for NCE51 (:func:`stack_layer_thicknesses`)."""
+    if p["capacitance"] is None:
+        return Check("realisable_stack", "info", None, None, "-",
+                     "Not evaluated: give the stack capacitance C to check that C, k_sc and "
+                     "the layer thickness can be built together.")
+    t, area, height = p["layer_thickness"], p["stack_area"], p["stack_height"]
+    k_sc = (s.derived.k_sc_n_per_m if s.derived.stack_k_sc_n_per_m is None
+            else s.derived.stack_k_sc_n_per_m)
+    c = p["capacitance"]
+    t_c, t_kc = (float(x) for x in stack_layer_thicknesses(c, k_sc, area, height))
+    off = max(abs(t_c / t - 1.0), abs(t_kc / t - 1.0))
+    ok = off <= REALISABLE_TOLERANCE
+    product = area**2 * STACK_PERMITTIVITY / (t**2 * STACK_COMPLIANCE)
+    msg = (f"For NCE51 (ε33T 1850 ε0, s33E 19 pm²/N) on A = {area * 1e6:.3g} mm², h = "
+           f"{height * 1e3:.3g} mm: C = {c * 1e6:.4g} µF needs {t_c * 1e6:.3g} µm layers and "
+           f"k_sc·C = {k_sc * c:.3g} N·F/m (k_sc {k_sc / 1e6:.4g} N/µm) needs "
+           f"{t_kc * 1e6:.3g} µm, against the stated t = {t * 1e6:.3g} µm (A²ε33T/(t²s33E) = "
+           f"{product:.3g} there)")
+    if ok:
+        msg += ": C, k_sc and the stack agree (within 10 %)."
+    else:
+        fix = ("t" if abs(t_c / t_kc - 1.0) <= REALISABLE_TOLERANCE else
+               "C or k_sc (κ, α, β size it), or the stack's A and h")
+        msg += (f": they cannot be built together (more than 10 % apart); change {fix}"
+                + (f" to about {0.5 * (t_c + t_kc) * 1e6:.3g} µm." if fix == "t" else "."))
+    return Check("realisable_stack", "pass" if ok else "warn", off, REALISABLE_TOLERANCE, "-",
+                 msg)
+
+
 #: Checks that apply to one circuit only.
 _CIRCUIT_CHECKS = {"negative_capacitance": (_negative_capacitance,), "resonant": (_inductor,)}
 
 _CHECKS = (_reduction, _frequency_shift, _band, _ring_stiffer, _linearization, _force_transfer,
            _loss_factor_tuning, _radial_load, _coupling, _stack_voltage, _stack_compression,
-           _depolarising_field, _resistor_power)
+           _depolarising_field, _resistor_power, _realisable_stack)
 
 #: The overall verdict of a set of checks: any fail, else any warn, else sound.
 VERDICTS = ("sound", "sound with warnings", "not sound")
@@ -445,6 +495,15 @@ def batch_statuses(inputs: dict, m: dict) -> dict[str, np.ndarray]:
     out["coupling_realism"] = pick([k < COUPLING_LOW, k <= COUPLING_CERAMIC_MAX,
                                     k <= COUPLING_CRYSTAL_MAX],
                                    [code["warn"], code["pass"], code["warn"]], code["fail"])
+    if p.get("capacitance") is None:
+        out["realisable_stack"] = full(code["info"])
+    else:
+        t = np.asarray(p["layer_thickness"], dtype=float)
+        t_c, t_kc = stack_layer_thicknesses(p["capacitance"], m["stack_k_sc_n_per_m"],
+                                            p["stack_area"], p["stack_height"])
+        off = np.maximum(np.abs(t_c / t - 1.0), np.abs(t_kc / t - 1.0))
+        out["realisable_stack"] = np.where(np.broadcast_to(off, n) <= REALISABLE_TOLERANCE,
+                                           code["pass"], code["warn"]).astype(np.int8)
     if p.get("capacitance") is None:
         out["stack_voltage"] = full(code["info"])
         out["depolarising_field"] = full(code["info"])

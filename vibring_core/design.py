@@ -294,6 +294,21 @@ class Design(param.Parameterized):
             "common multilayer-stack recommendation (not from the report).",
         spec=Spec("F_pre", "N", "Sec. 3.3; Table 1 stack", LIMITS, control="box",
                   always_in_link=False))
+    stack_area = Quantity(
+        25e-6, bounds=(1e-9, 1.0), inclusive_bounds=CLOSED, softbounds=(1e-6, 1e-3),
+        step=1e-6, label="stack face area",
+        doc="Cross-section A of the stack [m²]; Table 1's NAC2013-H16: 5 × 5 mm. With the "
+            "layer thickness and the material it says whether C and k_sc can be built "
+            "together (the realisable_stack check).",
+        spec=Spec("A", "m²", "Table 1 stack", LIMITS, display_unit="mm²", display_factor=1e-6,
+                  control="box", always_in_link=False))
+    stack_height = Quantity(
+        15.8e-3, bounds=(1e-6, 10.0), inclusive_bounds=CLOSED, softbounds=(1e-3, 0.1),
+        step=1e-4, label="stack height",
+        doc="Active height h of the stack [m] (n = h/t layers); Table 1's NAC2013-H16: "
+            "15.8 mm.",
+        spec=Spec("h", "m", "Table 1 stack", LIMITS, display_unit="mm", display_factor=1e-3,
+                  control="box", always_in_link=False))
     layer_thickness = Quantity(
         1e-4, bounds=(1e-6, 1e-1), inclusive_bounds=CLOSED, softbounds=(2e-5, 1e-3),
         step=1e-5, label="stack layer thickness",

@@ -321,6 +321,8 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         k_cage_s = np.broadcast_to(k_cage, (n, 1)).ravel()
         metrics["negative_capacitance_limit"] = negative_capacitance_limit(
             kappa.ravel(), np.broadcast_to(k_sc, (n, 1)).ravel(), k_cage_s, float(t0.g))
+    metrics["stack_k_sc_n_per_m"] = np.full(n, float(
+        t0.k_sc if t0.stack_k_sc is None else t0.stack_k_sc))  # the stack's own, as built
     statuses = batch_statuses(inputs, metrics)
     stacked = np.stack(list(statuses.values()))
     failed = (stacked == STATUS_CODES["fail"]).any(axis=0)
@@ -328,7 +330,8 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     metrics["verdict"] = np.where(failed, 2, np.where(warned, 1, 0)).astype(np.int8)
     shown = {k: v for k, v in metrics.items() if k not in (
         "f_n_target_hz", "k_vr_built_n_per_m", "ring_loss_factor_at_peak_ft",
-        "shunt_inductance_h", "shunt_negative_capacitance_f", "negative_capacitance_limit")}
+        "shunt_inductance_h", "shunt_negative_capacitance_f", "negative_capacitance_limit",
+        "stack_k_sc_n_per_m")}
     percentiles = {k: tuple(float(x) for x in np.nanpercentile(v, PERCENTILES))
                    for k, v in shown.items() if k != "verdict" and np.isfinite(v).any()}
     target = None
