@@ -18,26 +18,37 @@ from .study import Spectra, compute_spectra, peak_stack_force, ring_loss_factor_
 
 STATUSES = ("pass", "warn", "fail", "info")
 
-#: Thresholds (report references in the messages).
+#: Thresholds. Each is sourced or named as the project's choice with its reason; the checks'
+#: messages say which.
+#: The FT peak may miss the target β·f_n,b by this share [-]: the project's choice, a fifth of
+#: the half-power bandwidth (≈ η_vr·f_n ≈ 10 %) of a ring damped as Table 10's.
 FREQUENCY_SHIFT_TOLERANCE = 0.02
+#: Eq 44's overestimate of eq 43 (Fig. 25: "less than 1 %" above 35°) [-]: the report's.
 LINEARIZATION_TOLERANCE = 0.01
 #: The stack must carry at least half the force (static FTR = 1 − α, Tables 6-7): below it more
-#: force bypasses the stack through the cage than passes through it.
+#: force bypasses the stack through the cage than passes through it (the project's reading).
 FORCE_TRANSFER_MIN = 0.5
-#: The ring's loss factor at the FT peak must be at least this share of its own maximum.
+#: The ring's loss factor at the FT peak must be at least this share of its own maximum [-]:
+#: the project's choice. Measured on the default design with C 1.6 µF: the resistor at R_L^max
+#: gives 0.998, at 0.7× and 1.3× it 0.91 and 0.98, at 0.1× and 10× 0.18 and 0.20.
 LOSS_AT_PEAK_MIN = 0.9
-#: Fractions of a limit that pass (above: warn; above the limit itself: fail).
+#: Fractions of a rating that pass (above: warn; above the rating itself: fail) [-]: the
+#: project's choice, a 20 % margin for the spread of parts and of the load.
 STACK_FORCE_PASS_FRACTION = 0.8
 POWER_PASS_FRACTION = 0.8
-#: The bipolar field against the poling should stay below this share of the coercive field.
+VOLTAGE_PASS_FRACTION = 0.8
+#: The bipolar field against the poling should stay below this share of the coercive field
+#: [-]: a common derating for soft PZT driven against its poling (model-notes, material facts).
 COERCIVE_FRACTION = 1.0 / 3.0
+#: κ reachable with piezoceramics (the Table 1 stack: 0.72; NCE51 k33 0.72) and with single
+#: crystals (PMN-PT ≈ 0.92, Sec. 3.4.4) [-]; below COUPLING_LOW η^max (eq 31) is under 0.05
+#: (the project's choice: little damping to gain).
 COUPLING_CERAMIC_MAX = 0.75
 COUPLING_LOW = 0.3
-#: Least peak-FT reduction [dB] that counts as a ring worth building (warn below it; a ring
-#: that raises peak FT fails).
-REDUCTION_MIN_DB = 3.0
 COUPLING_CRYSTAL_MAX = 0.95
-VOLTAGE_PASS_FRACTION = 0.8
+#: Least peak-FT reduction [dB] that counts as a ring worth building (warn below it; a ring
+#: that raises peak FT fails): the project's choice, a halving of the transmitted power.
+REDUCTION_MIN_DB = 3.0
 #: A negative capacitance closer than this margin ``c/(C₀/C) − 1`` to its stability limit
 #: warns (the project's choice): a 10 %
 #: drift of the stack's capacitance (temperature, ageing) would make it unstable.
@@ -106,7 +117,7 @@ def _frequency_shift(p, s: Spectra) -> Check:
     ok = abs(dev) <= FREQUENCY_SHIFT_TOLERANCE
     msg = (f"The FT peak is at {achieved:.1f} Hz, {dev:+.1%} from the target β·f_n,b = "
            f"{target:.1f} Hz")
-    msg += (", within ±2 %." if ok else
+    msg += (", within ±2 % (the project's tolerance)." if ok else
             ": the undamped formula of Table 10 step 3 is imprecise for heavily damped rings "
             "(Sec. 3.4.4).")
     return Check("frequency_shift", "pass" if ok else "warn", dev, FREQUENCY_SHIFT_TOLERANCE,
@@ -212,7 +223,8 @@ def _reduction(p, s: Spectra) -> Check:
         status, tail = "fail", ": the ring makes the vibration worse than no ring (raise κ or " \
                                "lower α; Sec. 3.4.4)."
     elif r < REDUCTION_MIN_DB:
-        status, tail = "warn", f", under {REDUCTION_MIN_DB:g} dB: little gained for the ring."
+        status, tail = "warn", (f", under {REDUCTION_MIN_DB:g} dB (the project's threshold, half "
+                                "the power): little gained for the ring.")
     else:
         status, tail = "pass", "."
     return Check("reduction", status, r, REDUCTION_MIN_DB, "dB",
@@ -259,12 +271,13 @@ def _stack_voltage(p, s: Spectra) -> Check:
     rated = p["rated_voltage"]
     frac = v / rated
     status = "pass" if frac <= VOLTAGE_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
+    # VOLTAGE_PASS_FRACTION: the project's 20 % margin
     circuit = ("R_L^max = " + f"{s.derived.r_l_ohm:.4g} Ω (eqs 14, 30)" if s.circuit is None
                else f"the {s.circuit.shunt.replace('_', '-')} shunt, R = "
                     f"{s.circuit.resistance:.4g} Ω (eq 14)")
     msg = (f"The peak stack voltage is {v:.1f} V, {frac:.0%} of the {rated:g} V rating, with "
            f"{circuit}" +
-           {"pass": ".", "warn": "; above 80 % of the rating.",
+           {"pass": ".", "warn": "; above 80 % of the rating (the project's margin).",
             "fail": "; above the rating: lower F_in or pick a larger stack."}[status])
     return Check("stack_voltage", status, v, VOLTAGE_PASS_FRACTION * rated, "V", msg)
 
@@ -307,7 +320,8 @@ def _stack_compression(p, s: Spectra) -> Check:
     frac = force / preload
     status = ("pass" if frac <= STACK_FORCE_PASS_FRACTION else "warn" if frac <= 1.0
               else "fail")
-    tail = {"pass": ".", "warn": f"; above {STACK_FORCE_PASS_FRACTION:.0%} of it.",
+    tail = {"pass": ".", "warn": f"; above {STACK_FORCE_PASS_FRACTION:.0%} of it (the "
+                                 "project's margin).",
             "fail": ": the stack would go into tension, which multilayer stacks do not survive "
                     "(raise the preload or lower F_in)."}[status]
     return Check("stack_compression", status, force, STACK_FORCE_PASS_FRACTION * preload, "N",
@@ -337,7 +351,8 @@ def _resistor_power(p, s: Spectra) -> Check:
     power, rating = s.summary.peak_power_mean_w, p["resistor_power_rating"]
     frac = power / rating
     status = "pass" if frac <= POWER_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
-    tail = {"pass": ".", "warn": f"; above {POWER_PASS_FRACTION:.0%} of the rating.",
+    tail = {"pass": ".", "warn": f"; above {POWER_PASS_FRACTION:.0%} of the rating (the "
+                                 "project's margin).",
             "fail": ": above the rating (a larger resistor, or lower F_in)."}[status]
     return Check("resistor_power", status, power, POWER_PASS_FRACTION * rating, "W",
                  f"The shunt resistor dissipates up to {power * 1e3:.4g} mW mean (eq 15), "
