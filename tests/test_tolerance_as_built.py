@@ -70,3 +70,35 @@ def test_samples_do_not_depend_on_the_order_or_company_of_the_spreads():
     np.testing.assert_array_equal(a.samples["kappa"], b.samples["kappa"])
     np.testing.assert_array_equal(a.samples["capacitance"], alone.samples["capacitance"])
     np.testing.assert_array_equal(a.metrics["peak_ft_db"], b.metrics["peak_ft_db"])
+
+
+def test_a_resonant_shunt_s_yield_and_bands_agree_with_an_independent_monte_carlo():
+    """The resonant shunt with compliant links, C and L scattering about their values as
+    built (R, L fixed parts; Table 10's stack and cage): each build written out from eqs 20,
+    42, 44, 3-4 with z = R + jωL, its peak FT, the 5/50/95 % band across frequency and the
+    share below a target, against tolerance() on the same grid."""
+    design = Design(capacitance=1.6e-6, shunt="resonant", link_stiffness=200e6)
+    s = compute_spectra(design)
+    f = np.geomspace(300.0, 2000.0, 6001)
+    r = tolerance(design, {"capacitance": ("normal", 0.05), "inductance": ("normal", 0.03)},
+                  n=150, seed=3, frequency_hz=f, target_peak_ft_db=17.5)
+    d, circuit = s.derived, s.circuit
+    share = design.link_stiffness / (d.stack_k_sc_n_per_m + design.link_stiffness)
+    kappa, k_sc = design.kappa * math.sqrt(share), d.stack_k_sc_n_per_m * share
+    g = 1.0 / math.tan(math.radians(design.link_angle)) ** 2
+    m_s = design.k_b / (2 * math.pi * design.f_nb) ** 2
+    k_bc = design.k_b * (1 + 1j * design.eta_b)
+    w = 2 * math.pi * f
+    rows = []
+    for c, ell in zip(r.samples["capacitance"], r.samples["inductance"]):
+        x = 1j * w * c * (circuit.resistance + 1j * w * ell)
+        h = (1 + x) / (1 + (1 - kappa**2) * x)  # eq 20 with the circuit
+        k_ring = d.k_cage_n_per_m + k_sc * h * g  # eq 42
+        k_eff = k_bc * k_ring / (k_bc + k_ring)  # eq 3
+        rows.append(20 * np.log10(np.abs(k_eff / (k_eff - w**2 * m_s))))  # eq 4
+    hand = np.array(rows)
+    np.testing.assert_allclose(r.metrics["peak_ft_db"], hand.max(axis=1), atol=2e-3)
+    np.testing.assert_allclose(r.ft_db_bands, np.percentile(hand, (5, 50, 95), axis=0),
+                               atol=1e-9)
+    assert r.yield_target <= np.mean(hand.max(axis=1) <= 17.5 + 2e-3)
+    assert np.ptp(hand.max(axis=1)) > 0.3  # the resonant shunt's weakness is visible
