@@ -19,6 +19,8 @@ import tempfile
 
 from vibring_core.validation import format_range
 from vibring_core.design import Design, is_choice
+from vibring_core.ring import DESIGN_INPUTS_REPLACED as RING_REPLACES
+from vibring_core.ring import DRIVELINE_INPUTS
 
 from app.links import is_integer_parameter, option_flag, parse_number, quoted
 
@@ -249,11 +251,6 @@ def _atomic(output: str, write_path) -> None:
 
 #: A ring file is small (a dozen numbers); a larger one is refused unread.
 RING_FILE_MAX_BYTES = 1_000_000
-#: Design inputs that a ring given by its parts replaces (its parts, or its circuit).
-RING_REPLACES = ("kappa", "alpha", "beta", "link_angle", "link_stiffness", "deflection_ratio",
-                 "capacitance", "shunt", "shunt_tuning", "resistance", "inductance",
-                 "negative_capacitance", "frequency_tuning")
-DRIVELINE_INPUTS = ("k_b", "f_nb", "eta_b", "f_in")
 
 
 def ring_from_args(args):

@@ -15,13 +15,14 @@ import panel as pn
 import param
 
 from vibring_core.design import Design
+from vibring_core.ring import DESIGN_INPUTS_REPLACED
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, sessions, spare, theme
 from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
-from app.links import parse_query, query_text
+from app.links import parse_query, parse_ring_query, query_text
 from app.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.named import from_json as named_from_json
 from app.lost_server import install_lost_server_notice
@@ -29,6 +30,7 @@ from app.upload_guard import install_upload_guard
 from app.named import to_json as named_to_json
 from app.plots import NAMED, SpectraPlots
 from app.report import report_html
+from app.ring_entry import RingEntry, parse_ring_text
 from app.sensitivity import SensitivityPanel
 from app.series import plotted_csv
 from app.state import PRESETS, ExplorerState, Outcome
@@ -62,11 +64,18 @@ class Explorer(pn.viewable.Viewer):
         Explorer.live.add(self)
         Explorer.built += 1
         self._url_callback = None
+        ring_error = None
         if query:  # a shared link: keep every valid value, explain every rejected one
             values, errors = parse_query(query, type(self.state.design))
             self.state.apply(values)
             self.state.errors = {**{k: f"Link value ignored, kept the default: {msg}"
                                     for k, msg in self.state.errors.items()}, **errors}
+            ring, ring_error = parse_ring_query(query)
+            if ring is not None:  # a link to a ring as built
+                try:
+                    self.state.set_ring(ring)
+                except ValueError as exc:
+                    ring_error = f"Link's ring: {exc}; the design is shown instead."
         self.design_map = DesignMap(on_pick=self.pick)
         map_errors = self.design_map.settings.from_query(query) if query else {}
         self.design_map.show_settings(map_errors)
@@ -79,6 +88,8 @@ class Explorer(pn.viewable.Viewer):
                                   beside=self.design_map)
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
+        self.ring_entry = RingEntry(self.evaluate_ring, self.fill_ring, self.back_to_design)
+        self.ring_entry.said(ring_error)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
                                                 sizing_mode="stretch_width", margin=(2, 8))
                          for key, (label, _, _) in PRESETS.items()}
@@ -122,6 +133,8 @@ class Explorer(pn.viewable.Viewer):
         self.viewport = Viewport()
         self.narrow = False
         self._build_main()
+        if self.state.ring is not None:
+            self.show_ring_mode()
         self.refresh(update_url=False)
 
     def release(self) -> None:
@@ -144,9 +157,66 @@ class Explorer(pn.viewable.Viewer):
         with pn.io.hold():
             self.controls.show_errors(self.state.errors)  # with the value as received
             self.controls.show_values(self.state.design, outcome.touched)
-            self.controls.show_applicable(self.state.design)
+            if self.state.ring is None:
+                self.controls.show_applicable(self.state.design)
+            else:
+                self.ring_entry.show(self.state.ring, self.state.spectra)
             if outcome.changed:
                 self.refresh(update_url=True)
+
+    # -- the ring as built -----------------------------------------------------------------
+    def evaluate_ring(self, text: str) -> None:
+        """Evaluate the ring the box's JSON gives (its message beside the box if it does not
+        make one, the last good state kept)."""
+        try:
+            self.state.set_ring(parse_ring_text(text))
+        except ValueError as exc:
+            self.ring_entry.said(str(exc))
+            return
+        self.ring_entry.said(None)
+        self._ring_changed()
+
+    def fill_ring(self) -> None:
+        """The box gets the ring this design builds (to edit part by part)."""
+        import json
+
+        ring, _ = self.state.design.build()
+        self.ring_entry.text.value = json.dumps(ring.to_dict(), indent=1)
+        self.ring_entry.said(None)
+
+    def back_to_design(self) -> None:
+        self.state.set_ring(None)
+        self.ring_entry.said(None)
+        self._ring_changed()
+
+    def _ring_changed(self) -> None:
+        with pn.io.hold():
+            self.show_ring_mode()
+            self.refresh(update_url=True)
+
+    def show_ring_mode(self) -> None:
+        """Hide the controls a ring's parts replace while it is evaluated (they would show a
+        design the page is not showing); show them again after."""
+        ring = self.state.ring
+        for name in DESIGN_INPUTS_REPLACED:
+            row = self.controls.rows.get(name)
+            if row is not None and ring is not None and row.visible:
+                row.visible = False
+        if ring is None:
+            for name in DESIGN_INPUTS_REPLACED:
+                row = self.controls.rows.get(name)
+                if row is not None and name not in Design.CIRCUIT_VALUES and not row.visible:
+                    row.visible = True
+            self.controls.show_applicable(self.state.design)
+        # The map, the tolerances, the sensitivities and the optimiser analyse a design: with
+        # a ring given by its parts they are put away (nothing of another ring is shown).
+        for view in (self.design_map.card, self.tolerances.card, self.find_best.card,
+                     self.sensitivity.layout):
+            if view.visible != (ring is None):
+                view.visible = ring is None
+        if ring is not None:
+            self.plots.set_bands(None)
+        self.ring_entry.show(ring, self.state.spectra)
 
     def pick(self, x: float, y: float) -> None:
         """A click on the map: the design moves to ``(x, y)`` [SI] of its two axes (4
@@ -287,10 +357,11 @@ class Explorer(pn.viewable.Viewer):
                     if self.compare_table.object != table:
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
-            self.design_map.follow(s.design, self.marked_designs())
-            self.sensitivity.follow(s.design)
-            self.tolerances.follow(s.design)
-            self.find_best.follow(s.design)
+            if s.ring is None:  # they analyse a design (its intent and its build)
+                self.design_map.follow(s.design, self.marked_designs())
+                self.sensitivity.follow(s.design)
+                self.tolerances.follow(s.design)
+                self.find_best.follow(s.design)
         if update_url:
             self._schedule_url()
 
@@ -357,7 +428,8 @@ class Explorer(pn.viewable.Viewer):
 
     def _report(self):
         s = self.state
-        return io.StringIO(report_html(s.design, s.spectra, s.checks))
+        return io.StringIO(report_html(s.design, s.spectra, s.checks,
+                                       given_ring=s.ring is not None))
 
     def _plotted_csv(self):
         return io.StringIO(plotted_csv(self.state.spectra))
@@ -367,6 +439,7 @@ class Explorer(pn.viewable.Viewer):
         section = dict(margin=(10, 8, 0, 8))
         return [
             *self.controls.cards,
+            self.ring_entry.card,
             self.design_map.card,
             self.tolerances.card,
             self.find_best.card,

@@ -136,3 +136,39 @@ def parse_peak_ft(text: str | None, name: str) -> float | None:
     if not math.isfinite(value) or not -200.0 <= value <= 200.0:
         raise ValueError(f"{name} must be in [-200, 200] dB; got {quoted(text)}")
     return value
+
+
+#: Link keys of a ring given by its parts: ``ring_`` and the part's name (``ring_k_sc``).
+RING_PREFIX = "ring_"
+
+
+def ring_query(ring) -> dict:
+    """A ring as built as link values (``ring_<part>`` → value; SI), the parts it has."""
+    return {RING_PREFIX + name: value for name, value in ring.to_dict().items()}
+
+
+def parse_ring_query(args: dict):
+    """The ring of a link's ``ring_*`` keys: ``(Ring, None)``, ``(None, None)`` without any,
+    or ``(None, message)`` for a ring the keys do not make (the message names the part)."""
+    from vibring_core.ring import Ring
+
+    parts = {}
+    for key, raw in args.items():
+        if not (isinstance(key, str) and key.startswith(RING_PREFIX)):
+            continue
+        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+        text = (raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)).strip()
+        name = key[len(RING_PREFIX):]
+        if name == "shunt":
+            parts[name] = text
+            continue
+        try:
+            parts[name] = parse_number(text)
+        except ValueError as exc:
+            return None, f"Link value {quoted(key[:40])}: {exc}; the design is shown instead."
+    if not parts:
+        return None, None
+    try:
+        return Ring.from_dict(parts), None
+    except ValueError as exc:
+        return None, f"Link's ring: {exc}; the design is shown instead."

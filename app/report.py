@@ -151,8 +151,11 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
 """
 
 
-def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
-    """The one-page report as a standalone HTML document (prints on one A4 landscape page)."""
+def report_html(design: Design, spectra: Spectra, checks: list[Check],
+                given_ring: bool = False) -> str:
+    """The one-page report as a standalone HTML document (prints on one A4 landscape page);
+    ``given_ring``: ``spectra`` are of a ring given by its parts (its "Parts as built" are the
+    hardware; the inputs' κ, α, β what it implies), not of the ring ``design`` derives."""
     m, d = spectra.summary, spectra.derived
     parameters = type(design).input_parameters()
     inputs = "".join(
@@ -177,6 +180,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check]) -> str:
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
         f'<td>{html.escape(c.message)}</td></tr>' for c in checks)
+    inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"
+                    if given_ring else "Inputs")
     columns = series.columns(spectra)
     plots = []
     for spec in series.PLOTS:
@@ -194,7 +199,7 @@ Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
 <div class="headline">{headline}</div>
 <div class="parts" id="parts"><b>Parts as built:</b> {parts}</div>
 <div class="top">
-<table class="inputs"><tr><th colspan="3">Inputs</th></tr>{inputs}</table>
+<table class="inputs"><tr><th colspan="3">{inputs_title}</th></tr>{inputs}</table>
 <div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">
 Verdict: {html.escape(overall)}</div>
 <table class="checks">{rows}</table></div>

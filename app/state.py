@@ -11,12 +11,14 @@ from dataclasses import dataclass, field
 
 import param
 
-from vibring_core import Design, Spectra, compute_spectra, design_checks, stack
-from vibring_core.checks import Check
+from vibring_core import (Design, Driveline, Ring, Spectra, compute_spectra, design_checks,
+                          ring_spectra, stack)
+from vibring_core.checks import Check, spectra_checks
+from vibring_core.ring import DESIGN_INPUTS_REPLACED, DRIVELINE_INPUTS
 from vibring_core.circuit import rule_circuit
 from vibring_core.shunt import SHUNTS
 
-from app.links import design_query
+from app.links import design_query, ring_query
 from app.named import MAX_NAMED, clean_name
 
 #: name → (label, base design changes, overlays as (label, changes))
@@ -74,6 +76,9 @@ class ExplorerState(param.Parameterized):
     errors = param.Dict(default={}, doc="Parameter name → message of the last rejected value.")
     compare_shunts = param.Boolean(default=False, doc="Overlay the three shunt circuits on "
                                                       "the current hardware.")
+    ring = param.ClassSelector(class_=Ring, allow_None=True, doc=(
+        "A ring as built given by its parts, evaluated in the design's driveline with its "
+        "ratings and grid instead of the ring the design derives (None: the design's)."))
 
     def __init__(self, **params):
         params.setdefault("design", Design())
@@ -98,6 +103,13 @@ class ExplorerState(param.Parameterized):
         design = self.design
         errors: dict[str, str] = {}
         changed: list[str] = []
+        refused: dict[str, str] = {}
+        if self.ring is not None:  # the ring's parts replace these inputs: said, not applied
+            for name in [n for n in changes if n in DESIGN_INPUTS_REPLACED]:
+                if changes[name] != getattr(design, name):
+                    refused[name] = (f"{name} is given by the ring as built: edit its parts "
+                                     "in the Ring as built card, or go back to the design")
+            changes = {n: v for n, v in changes.items() if n not in DESIGN_INPUTS_REPLACED}
         drops = self._drop_circuit_values(changes)
         if drops is None:
             pending = self._apply_together(changes, changed)
@@ -146,6 +158,7 @@ class ExplorerState(param.Parameterized):
                 good = self.spectra.inputs  # the inputs of the last good result
                 design.param.update(**{k: good[k] for k in changed})
                 changed = []
+        errors = {**refused, **errors}
         if changed or errors:
             self.errors = errors
         if self.compare_shunts and design.capacitance is None:
@@ -213,9 +226,36 @@ class ExplorerState(param.Parameterized):
         return {n: float(f"{values[n]:.6g}") for n in needed if values[n] is not None}
 
     def _recompute(self) -> None:
-        spectra = compute_spectra(self.design)
-        checks = design_checks(self.design, spectra)
+        if self.ring is not None:
+            spectra = self.ring_result(self.ring)
+            checks = spectra_checks(spectra)
+        else:
+            spectra = compute_spectra(self.design)
+            checks = design_checks(self.design, spectra)
         self.spectra, self.checks = spectra, checks
+
+    def ring_result(self, ring: Ring) -> Spectra:
+        """``ring`` in the design's driveline, judged with its ratings on its grid."""
+        values = self.design.inputs()
+        line = Driveline(**{n: values[n] for n in DRIVELINE_INPUTS})
+        settings = {n: v for n, v in values.items()
+                    if n not in DESIGN_INPUTS_REPLACED and n not in DRIVELINE_INPUTS}
+        return ring_spectra(ring, line, settings=settings)
+
+    def set_ring(self, ring: Ring | None) -> None:
+        """Evaluate ``ring`` (given by its parts) instead of the design's own, or (``None``)
+        go back to the design. A ring the model refuses raises ``ValueError`` and changes
+        nothing."""
+        old = self.ring
+        self.ring = ring
+        try:
+            self._recompute()
+        except ValueError:
+            self.ring = old
+            self._recompute()
+            raise
+        if ring is not None:
+            self.compare_shunts = False  # compares a design's circuits, not this ring's
 
     # -- presets, pinning ------------------------------------------------------------------
     def load_preset(self, key: str) -> Outcome:
@@ -324,6 +364,10 @@ class ExplorerState(param.Parameterized):
             A bad name, or :data:`~app.named.MAX_NAMED` designs already kept.
         """
         name = clean_name(name)
+        if self.ring is not None:
+            raise ValueError("a ring as built is kept by its link or its Spectra JSON (its "
+                             "'ring' entry), not as a named design; go back to the design to "
+                             "name it")
         if name not in self.named and len(self.named) >= MAX_NAMED:
             raise ValueError(f"at most {MAX_NAMED} named designs; remove one first")
         self.named[name] = self.design.copy()
@@ -366,5 +410,10 @@ class ExplorerState(param.Parameterized):
         return results
 
     def query(self) -> dict:
-        """The current design as link values (see :func:`app.links.design_query`)."""
-        return design_query(self.design)
+        """The current design as link values (see :func:`app.links.design_query`); with a
+        ring as built, its parts (``ring_*``) instead of the inputs they replace."""
+        if self.ring is None:
+            return design_query(self.design)
+        keys = {Design.param[n].spec.key or n for n in DESIGN_INPUTS_REPLACED}
+        out = {k: v for k, v in design_query(self.design).items() if k not in keys}
+        return {**out, **ring_query(self.ring)}

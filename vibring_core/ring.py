@@ -53,6 +53,15 @@ PART_RANGES = {
     "f_in": (1e-6, 1e6, CLOSED, "N", "the input force amplitude F_in (eq 4)"),
 }
 
+#: The design inputs a ring given by its parts replaces (its parts, its circuit, or the
+#: targets Table 10 would size it from): with a ring, these are the ring's, not settings.
+DESIGN_INPUTS_REPLACED = ("kappa", "alpha", "beta", "link_angle", "link_stiffness",
+                          "deflection_ratio", "capacitance", "shunt", "shunt_tuning",
+                          "resistance", "inductance", "negative_capacitance",
+                          "frequency_tuning")
+#: The design inputs that are the driveline (:class:`Driveline`'s fields).
+DRIVELINE_INPUTS = ("k_b", "f_nb", "eta_b", "f_in")
+
 #: The part values each circuit has besides the stack capacitance.
 CIRCUIT_PARTS = {"resistive": ("resistance",), "resonant": ("resistance", "inductance"),
                  "negative_capacitance": ("resistance", "negative_capacitance")}
