@@ -221,6 +221,15 @@ class Controls(pn.viewable.Viewer):
                     self.rows[name].visible = visible
                     self._show_error_line(name)
 
+    def show_cards(self) -> None:
+        """Show a card only while one of its controls shows (a ring as built hides every
+        control of some groups)."""
+        for card in self.cards:
+            names = [n for n, c in self._card_of.items() if c is card]
+            visible = any(self.rows[n].visible for n in names)
+            if card.visible != visible:
+                card.visible = visible
+
     def _show_error_line(self, name: str) -> None:
         """The error line of ``name`` visible when it has a message and its control shows."""
         pane = self.errors.get(name)

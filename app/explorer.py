@@ -210,8 +210,9 @@ class Explorer(pn.viewable.Viewer):
             self.controls.show_applicable(self.state.design)
         # The map, the tolerances, the sensitivities and the optimiser analyse a design: with
         # a ring given by its parts they are put away (nothing of another ring is shown).
-        for view in (self.design_map.card, self.tolerances.card, self.find_best.card,
-                     self.sensitivity.layout):
+        self.controls.show_cards()
+        for view in (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
+                     self.find_best.card, self.sensitivity.layout):
             if view.visible != (ring is None):
                 view.visible = ring is None
         if ring is not None:

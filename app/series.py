@@ -60,15 +60,18 @@ def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
 LOSS_FACTOR_SHOWN_MAX = 10.0
 
 
+def _bounded_loss(loss: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+    """A loss factor ``Im/Re k`` with a gap where ``Re k ≤ 0`` or ``|η|`` exceeds
+    :data:`LOSS_FACTOR_SHOWN_MAX` (there it is unbounded: no spike is drawn); the array
+    itself when nothing is."""
+    unbounded = (stiffness.real <= 0.0) | (np.abs(loss) > LOSS_FACTOR_SHOWN_MAX)
+    return np.where(unbounded, np.nan, loss) if unbounded.any() else loss
+
+
 def ring_loss_factor(s: Spectra) -> np.ndarray:
     """η_vr [-]; where ``Re k~_vr`` reaches zero in the band (``ring_stiffness_zero_hz``) the
-    loss factor is unbounded: a gap where ``Re k~_vr ≤ 0`` or η_vr exceeds
-    :data:`LOSS_FACTOR_SHOWN_MAX`, never a tall spike."""
-    if s.summary.ring_stiffness_zero_hz is None:
-        return s.ring_loss_factor
-    unbounded = (s.ring_stiffness.real <= 0.0) | (np.abs(s.ring_loss_factor)
-                                                 > LOSS_FACTOR_SHOWN_MAX)
-    return np.where(unbounded, np.nan, s.ring_loss_factor)
+    loss factor is unbounded: a gap (:func:`_bounded_loss`), never a tall spike."""
+    return _bounded_loss(s.ring_loss_factor, s.ring_stiffness)
 
 
 def ring_loss_text(m) -> str:
@@ -80,8 +83,9 @@ def ring_loss_text(m) -> str:
 
 
 def stack_loss_factor(s: Spectra) -> np.ndarray:
-    """η [-]."""
-    return s.stack_loss_factor
+    """η [-]: the stack's own ``Im/Re H`` (eq 20), a gap where unbounded (a resonant shunt
+    drives ``Re H`` through zero too: :func:`_bounded_loss`)."""
+    return _bounded_loss(s.stack_loss_factor, s.stack_stiffness)
 
 
 def power_mean_mw(s: Spectra) -> np.ndarray:

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from app.series import ring_loss_factor, ring_loss_text
+from app.series import ring_loss_factor, ring_loss_text, stack_loss_factor
 from vibring_core import Design, compute_spectra, sample, tolerance
 from vibring_core.export import spectra_json
 
@@ -39,6 +39,9 @@ def test_the_zero_crossing_is_said_and_the_loss_factor_is_not_a_number():
     assert '"peak_ring_loss_factor": null' in spectra_json(s)
     shown = ring_loss_factor(s)
     assert np.nanmax(shown) <= 10.0 and np.isnan(shown).any()
+    stack = stack_loss_factor(s)  # the stack's own Re H crosses zero as well
+    assert np.abs(s.stack_loss_factor).max() > 1e3
+    assert np.nanmax(np.abs(stack)) <= 10.0 and np.isnan(stack).any()
 
 
 def test_a_bounded_ring_keeps_its_number():

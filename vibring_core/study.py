@@ -387,7 +387,9 @@ def ring_spectra(ring: Ring, line: Driveline, frequency_hz=None, *, inputs: dict
         band = (float(f.min()), float(f.max()))
     t = constants(ring, line, reference_hz)
     capacitance = ring.capacitance
-    circuit = ring.circuit(p.get("shunt_tuning", "manual"))
+    # How the circuit was chosen: the design's tuning, or for a ring on its own "as built".
+    circuit = ring.circuit(p.get("shunt_tuning", "manual") if inputs is not None
+                           else "as built")
     if circuit is not None:
         circuit = replace(circuit, modal_coupling=modal_coupling_of(t))
     z = None if circuit is None else circuit.impedance(f)
