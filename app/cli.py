@@ -355,6 +355,13 @@ def _cmd_report(args) -> int:
 
     from app.report import report_html
 
+    if getattr(args, "ring", None) is not None:  # a ring given by its parts
+        from vibring_core.checks import spectra_checks
+
+        spectra = spectra_from_args(args)
+        write_output(report_html(args.design_class(), spectra, spectra_checks(spectra),
+                                 given_ring=True), args.output)
+        return 0
     design = design_from_args(args, args.design_class)
     spectra = compute_spectra(design)
     write_output(report_html(design, spectra, design_checks(design, spectra)), args.output)
@@ -652,6 +659,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     rp = sub.add_parser("report", help="a printable one-page HTML report: inputs, headline, "
                         "verdict and checks, the five plots")
     add_design_options(rp, design_class)
+    _add_ring(rp)
     _add_output(rp, "the report")
     rp.set_defaults(func=_cmd_report)
 

@@ -164,6 +164,9 @@ def test_the_cli_evaluates_a_ring_file_and_its_own_export_round_trips(tmp_path):
     table1 = _cli("check", "--ring", str(TABLE1_RING), "--format", "text", cwd=ROOT)
     assert table1.returncode == 0, table1.stderr
     assert "ring as built is 0.4" in table1.stdout
+    report = _cli("report", "--ring", str(TABLE1_RING), cwd=ROOT)
+    assert report.returncode == 0, report.stderr
+    assert "a ring given by its parts" in report.stdout and "k_bl" in report.stdout
 
 
 @pytest.mark.parametrize("extra, match", [
