@@ -6,9 +6,12 @@ import os
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 from vibring_core import Design, compute_spectra, design_checks, sample, tolerance
-from vibring_core.checks import VERDICT_CODES, verdict
+from vibring_core.checks import STATUS_CODES, VERDICT_CODES, verdict
+
+from design_strategies import circuit_designs
 
 C = 1.6e-6  # Table 1's stack capacitance [F]
 
@@ -62,39 +65,9 @@ def test_zero_spread_builds_and_map_cells_get_the_designs_own_verdict(inputs):
     assert int(cell.metrics["verdict"][0]) == own
 
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from vibring_core.checks import STATUS_CODES  # noqa: E402
-
-CIRCUITS = [("resistive", "rule"), ("resistive", "manual"), ("resonant", "rule"),
-            ("resonant", "manual"), ("negative_capacitance", "rule"),
-            ("negative_capacitance", "manual")]
-
-
-@st.composite
-def built_designs(draw):
-    shunt, tuning = draw(st.sampled_from(CIRCUITS))
-    values = dict(kappa=draw(st.floats(0.3, 0.9)), alpha=draw(st.floats(0.0, 0.5)),
-                  beta=draw(st.floats(0.7, 0.95)), link_angle=draw(st.floats(30.0, 60.0)),
-                  shunt=shunt, shunt_tuning=tuning, capacitance=C,
-                  link_stiffness=draw(st.sampled_from([None, 49e6, 300e6])),
-                  f_in=draw(st.sampled_from([10.0, 60.0])))
-    if tuning == "manual":
-        rule = compute_spectra(Design(**{**values, "shunt_tuning": "rule"}))
-        r = rule.derived.r_l_ohm if rule.circuit is None else rule.circuit.resistance
-        values["resistance"] = r * draw(st.floats(0.7, 1.4))
-        if shunt == "resonant":
-            values["inductance"] = rule.circuit.inductance * draw(st.floats(0.97, 1.03))
-        if shunt == "negative_capacitance":
-            values["negative_capacitance"] = rule.circuit.negative_capacitance * draw(
-                st.floats(1.0, 1.2))
-    return Design(**values)
-
-
 @settings(max_examples=int(os.environ.get("VIBRING_HYPOTHESIS_EXAMPLES", "30")), deadline=None,
           suppress_health_check=[HealthCheck.too_slow])
-@given(built_designs())
+@given(circuit_designs(unstated_capacitance=False, forces=(10.0, 60.0)))
 def test_property_zero_spread_and_a_map_cell_judge_the_same_built_ring(design):
     """Done-when: every check, tolerance sample and map cell of a design judges the same
     built ring: zero spread → the design's own verdict, a map cell → every check's status,

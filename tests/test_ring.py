@@ -10,42 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from vibring_core import Design, Driveline, Ring, compute_spectra, ring_spectra
 from vibring_core.checks import design_checks, spectra_checks
 
+from design_strategies import circuit_designs
+
 ROOT = Path(__file__).resolve().parent.parent
 TABLE1_RING = ROOT / "docs" / "examples" / "table1-ring.json"
 
-CIRCUITS = [("resistive", "rule"), ("resistive", "manual"), ("resonant", "rule"),
-            ("resonant", "manual"), ("negative_capacitance", "rule"),
-            ("negative_capacitance", "manual")]
-
-
-@st.composite
-def designs(draw):
-    shunt, tuning = draw(st.sampled_from(CIRCUITS))
-    values = dict(kappa=draw(st.floats(0.3, 0.9)), alpha=draw(st.floats(0.0, 0.5)),
-                  beta=draw(st.floats(0.72, 0.95)), link_angle=draw(st.floats(25.0, 65.0)),
-                  shunt=shunt, shunt_tuning=tuning,
-                  capacitance=draw(st.sampled_from([None, 1.6e-6]))
-                  if (shunt, tuning) == ("resistive", "rule") else 1.6e-6,
-                  link_stiffness=draw(st.sampled_from([None, 49e6, 2e8])))
-    if tuning == "manual":
-        rule = compute_spectra(Design(**{**values, "shunt_tuning": "rule"})).circuit
-        r = 204.0 if rule is None else rule.resistance
-        values["resistance"] = r * draw(st.floats(0.7, 1.4))
-        if shunt == "resonant":
-            values["inductance"] = rule.inductance * draw(st.floats(0.95, 1.05))
-        if shunt == "negative_capacitance":
-            values["negative_capacitance"] = rule.negative_capacitance * draw(
-                st.floats(1.0, 1.3))
-    return Design(**values)
-
-
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(designs())
+@given(circuit_designs())
 def test_build_then_the_response_function_is_the_design_study(design):
     """Done-when: Design.build() → response equals compute_spectra(design) to 1e-12 on random
     designs, every circuit, with and without k_bl (here: exactly, one code path)."""
