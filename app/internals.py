@@ -827,6 +827,10 @@ class Choice(_TextDescription, pn.widgets.Select):
     """A menu whose help is a plain-text tooltip."""
 
 
+class TextArea(_TextDescription, pn.widgets.TextAreaInput):
+    """A text area whose help is a plain-text tooltip."""
+
+
 def check_text_descriptions() -> None:
     """Panel's widgets still make their description's tooltip in ``_process_param_change``
     (the only place a description becomes a model), from the ``description`` key."""

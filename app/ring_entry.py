@@ -16,6 +16,7 @@ import panel as pn
 from vibring_core.ring import PART_RANGES, Ring
 
 from app import theme
+from app.internals import TextArea
 
 #: The most text the ring box takes (a ring is a dozen numbers; the browser stops more, and the
 #: server refuses it unread).
@@ -74,13 +75,13 @@ class RingEntry(pn.viewable.Viewer):
     def __init__(self, on_evaluate, on_fill, on_back, **params):
         super().__init__(**params)
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
-        units = ", ".join(f"{name} [{unit}]" for name, (_, _, _, unit, _) in PART_RANGES.items()
-                          if name not in ("k_b", "f_nb", "eta_b", "f_in"))
-        self.text = pn.widgets.TextAreaInput(
+        parts = ", ".join(f"{name} in {unit}" for name, (_, _, _, unit, _)
+                          in PART_RANGES.items() if name not in ("k_b", "f_nb", "eta_b", "f_in"))
+        self.text = TextArea(
             label="Ring parts (JSON, SI)", placeholder=EXAMPLE, max_length=MAX_TEXT,
-            height=130, description=f"The ring's parts: {units}; shunt one of resistive, "
-                                    "resonant, negative_capacitance. A ring file's "
-                                    "{\"ring\": …} is taken too.", **row)
+            height=130, description=f"The ring's parts as a JSON object: {parts}; shunt one "
+                                    "of resistive, resonant, negative_capacitance. A ring "
+                                    "file's ring entry is taken too.", **row)
         self.evaluate_button = pn.widgets.Button(label="Evaluate this ring", color="primary",
                                                  **row)
         self.fill_button = pn.widgets.Button(label="Start from this design's ring",

@@ -462,11 +462,14 @@ def test_the_page_sends_no_model_it_does_not_use():
     from app.controls import COLLAPSED, description
 
     doc = Document()
-    pn.Column(Explorer()).server_doc(doc)
-    # (the collapsed ratings card's controls join the page once it is opened)
+    explorer = Explorer()
+    pn.Column(explorer).server_doc(doc)
+    # (the collapsed ratings card's controls join the page once it is opened; the ring box
+    # and the sensitivity toggle have a help text each too)
     texts = {description(p) for p in Design.input_parameters().values()
              if p.spec.group not in COLLAPSED}
-    assert 0 < len(texts) < len(Design.input_parameters())
+    texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description}
+    assert 0 < len(texts) < len(Design.input_parameters()) + 2
     tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
     assert len(tooltips) == len(texts)
     assert {t.content for t in tooltips} == texts  # plain strings, one per control

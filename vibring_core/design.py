@@ -269,13 +269,6 @@ class Design(param.Parameterized):
         10.0, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(1.0, 100.0),
         step=1.0, label="input force", doc="Input force amplitude F_in [N].",
         spec=Spec("F_in", "N", "eq 4", DRIVELINE))
-    radial_load_static = Quantity(
-        0.0, bounds=(0.0, 1e7), inclusive_bounds=CLOSED, softbounds=(0.0, 10_000.0),
-        step=10.0, label="static radial load",
-        doc="Static radial load the ring carries besides the vibration [N] (shaft weight, "
-            "gear or belt forces): within the nominal rating, and with the dynamic peak "
-            "F_in·max|FT| within the maximum. Default 0: the report's dynamic load alone.",
-        spec=Spec("F_r,static", "N", "Table 1", LIMITS, control="box", always_in_link=False))
     radial_load_nominal = Quantity(
         400.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(10.0, 10_000.0),
         step=10.0, label="nominal radial load",
@@ -286,6 +279,13 @@ class Design(param.Parameterized):
         step=10.0, label="maximum radial load",
         doc="Maximum radial load of the ring [N]; Table 1's rig: 845 N.",
         spec=Spec("F_r,max", "N", "Table 1", LIMITS, control="box", always_in_link=False))
+    radial_load_static = Quantity(
+        0.0, bounds=(0.0, 1e7), inclusive_bounds=CLOSED, softbounds=(0.0, 10_000.0),
+        step=10.0, label="static radial load",
+        doc="Static radial load the ring carries besides the vibration [N] (shaft weight, "
+            "gear or belt forces): within the nominal rating, and with the dynamic peak "
+            "F_in·max|FT| within the maximum. Default 0: the report's dynamic load alone.",
+        spec=Spec("F_r,static", "N", "Table 1", LIMITS, control="box", always_in_link=False))
     stack_preload = Quantity(
         375.0, bounds=(1e-3, 1e7), inclusive_bounds=CLOSED, softbounds=(10.0, 10_000.0),
         step=10.0, label="stack preload",
