@@ -495,12 +495,14 @@ def _cmd_tolerance(args) -> int:
                   file=sys.stderr, flush=True)
 
     r = tolerance(design, spreads, n=args.n, seed=args.seed,
-                  target_peak_ft_db=args.target_peak_ft_db, progress=progress)
+                  target_peak_ft_db=args.target_peak_ft_db, progress=progress,
+                  retune=args.retune)
     if show:
         print(file=sys.stderr)
     write_output(_json({
         "inputs": design.inputs(), "spreads": {k: list(v) for k, v in spreads.items()},
         "n": r.n, "seed": r.seed, "target_peak_ft_db": args.target_peak_ft_db,
+        "circuit": "re-tuned per unit (its rule)" if args.retune else "fixed as built",
         "yield_checks": r.yield_checks, "yield_sound": r.yield_sound,
         "yield_target": r.yield_target,
         "percentiles": {k: dict(zip(("p5", "p50", "p95"), v)) for k, v in
@@ -681,6 +683,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     tl.add_argument("--n", type=_number(True, "[1, 1000000]"), default=1000)
     tl.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
     tl.add_argument("--target-peak-ft-db", type=_number(), default=None)
+    tl.add_argument("--retune", action="store_true",
+                    help="re-tune each unit's circuit by its rule to that unit's own parts "
+                         "(default: the circuit's values fixed as built)")
     _add_output(tl, "the JSON")
     tl.set_defaults(func=_cmd_tolerance)
 

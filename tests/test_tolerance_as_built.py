@@ -102,3 +102,40 @@ def test_a_resonant_shunt_s_yield_and_bands_agree_with_an_independent_monte_carl
                                atol=1e-9)
     assert r.yield_target <= np.mean(hand.max(axis=1) <= 17.5 + 2e-3)
     assert np.ptp(hand.max(axis=1)) > 0.3  # the resonant shunt's weakness is visible
+
+
+@pytest.mark.parametrize("shunt", ["resistive", "resonant", "negative_capacitance"])
+def test_a_circuit_re_tuned_per_unit_is_the_design_with_that_unit_s_capacitance(shunt):
+    """retune=True: each unit's circuit is its rule's on its own parts. With only C
+    scattering, a unit is then exactly the design with that C (Table 10's stack and cage do
+    not depend on C), so each build's peak equals compute_spectra of that design; fixed as
+    built, the same spread scatters the peak (the resonant shunt's weakness)."""
+    design = Design(capacitance=1.6e-6, shunt=shunt)
+    spread = {"capacitance": ("normal", 0.05)}
+    fixed = tolerance(design, spread, n=40, seed=2)
+    units = tolerance(design, spread, n=40, seed=2, retune=True)
+    for c, peak in zip(units.samples["capacitance"][:8], units.metrics["peak_ft_db"][:8]):
+        own = compute_spectra(design.copy(capacitance=float(c))).summary.peak_ft_db
+        assert peak == pytest.approx(own, abs=2e-3)  # the grid's peak against the exact one
+    assert np.ptp(units.metrics["peak_ft_db"]) < 0.01 < np.ptp(fixed.metrics["peak_ft_db"])
+
+
+def test_retune_is_refused_where_it_means_nothing():
+    with pytest.raises(ValueError, match="retune: re-tuning each unit uses the circuit's rule"):
+        tolerance(Design(capacitance=1.6e-6, shunt="resonant", shunt_tuning="optimal"),
+                  {"capacitance": ("normal", 0.05)}, n=5, retune=True)
+    with pytest.raises(ValueError, match="so its inductance cannot spread as well"):
+        tolerance(Design(capacitance=1.6e-6, shunt="resonant"),
+                  {"inductance": ("normal", 0.05)}, n=5, retune=True)
+
+
+def test_the_cli_says_which_circuit_a_tolerance_run_assumed(capsys):
+    from app.cli import main
+
+    assert main(["tolerance", "--capacitance", "1.6e-6", "--shunt", "resonant", "--spread",
+                 "capacitance=normal:0.05", "--n", "30", "--retune"]) == 0
+    import json
+    out = json.loads(capsys.readouterr().out)
+    assert out["circuit"] == "re-tuned per unit (its rule)"
+    p5, p95 = out["percentiles"]["peak_ft_db"]["p5"], out["percentiles"]["peak_ft_db"]["p95"]
+    assert p95 - p5 < 0.01

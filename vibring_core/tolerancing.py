@@ -4,7 +4,9 @@ The design is built once, to its nominal values (Table 10 steps 2-5 size the sta
 and the circuit); each sample then perturbs what scatters in the parts and the environment,
 and the built hardware answers. So a spread of the bearing stiffness does not re-tune the ring,
 and a drifting capacitance meets the resistor (or R-L) chosen for the nominal one: the
-robustness of the resistive shunt and the sensitivity of the resonant one show.
+robustness of the resistive shunt and the sensitivity of the resonant one show. With
+``retune=True`` each unit's circuit is instead its rule's for that unit's own parts (a line
+that trims every unit): with only C scattering, each unit is then the design with that C.
 
 What each spread perturbs (relative unless given as absolute):
 
@@ -32,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import STATUS_CODES, batch_statuses
-from .circuit import Circuit
+from .circuit import Circuit, rule_values
 from .shunt import negative_capacitance_limit
 from .design import Design
 from . import cage, driveline
@@ -144,7 +146,7 @@ def _draw(rng, name, value, spread, n, bounds):
 
 def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
               frequency_hz=None, target_peak_ft_db: float | None = None,
-              progress=None, builds: dict | None = None) -> Tolerance:
+              progress=None, builds: dict | None = None, retune: bool = False) -> Tolerance:
     """Monte Carlo of the built ``design`` under ``spreads`` (see the module's doc).
 
     Parameters
@@ -169,6 +171,11 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         Explicit builds instead of random draws: input (of :data:`SPREAD_PARAMETERS`) → its
         value in each build [SI], arrays of one length ``n`` (``spreads`` then empty); the
         as-built sensitivity (each part moved alone) uses it.
+    retune : bool, default False
+        Re-tune the circuit per unit: each build's circuit values are its rule's for that
+        build's own stack, cage and capacitance (a production line that trims every unit),
+        instead of the values fixed as built. Needs rule tuning; the circuit's parts cannot
+        spread then.
 
     Raises
     ------
@@ -251,6 +258,25 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
         ell = column("inductance", circuit.inductance) if circuit.inductance else None
         cn = (column("negative_capacitance", circuit.negative_capacitance)
               if circuit.negative_capacitance else None)
+    rc = None
+    if retune:  # each unit's circuit from its rule, on that unit's stack, cage and C
+        tuning = p.get("shunt_tuning", "rule")
+        if tuning != "rule":
+            raise ValueError(f"retune: re-tuning each unit uses the circuit's rule; this "
+                             f"design's circuit is tuned {tuning!r} (choose rule tuning)")
+        spread = [k for k in ("resistance", "inductance", "negative_capacitance")
+                  if k in samples]
+        if spread:
+            raise ValueError(f"retune: each unit's circuit is re-tuned, so its {spread[0]} "
+                             "cannot spread as well (leave that spread out)")
+        rc = 1.0 / (TWO_PI * float(t0.f_n) * np.sqrt(1.0 - kappa**2))  # eq 30, κ_eff
+        units = dataclasses.replace(t0, kappa=kappa, k_sc=k_sc, k_b_complex=(
+            k_b * (1.0 + 1j * eta_b)), m_s=m_s, k_cage=k_cage, rc=rc)
+        if circuit is not None:
+            rule = rule_values(circuit.shunt, units, c)
+            r = np.broadcast_to(rule[0], (n, 1))
+            ell = None if rule[1] is None else np.broadcast_to(rule[1], (n, 1))
+            cn = None if rule[2] is None else np.broadcast_to(rule[2], (n, 1))
     metrics = {name: np.empty(n) for name in (
         "peak_ft_db", "peak_ft_frequency_hz", "peak_power_mean_w",
         "peak_power_mean_frequency_hz", "peak_ring_loss_factor", "peak_stack_force_n",
@@ -264,7 +290,10 @@ def tolerance(design: Design, spreads: dict, n: int = 1000, seed: int = 0,
     rows = chunk_rows(f.size)
     for start in range(0, n, rows):  # bounded memory: one chunk of builds × the grid at once
         part = slice(start, min(start + rows, n))
-        built = dataclasses.replace(t0, kappa=kappa[part], k_sc=k_sc[part], k_b_complex=(
+        # Re-tuned units without C: the report's resistor at each unit's own R·C (eq 30).
+        own_rc = ({} if rc is None or circuit is not None else
+                  {"rc": np.broadcast_to(rc, (n, 1))[part]})
+        built = dataclasses.replace(t0, **own_rc, kappa=kappa[part], k_sc=k_sc[part], k_b_complex=(
             k_b[part] * (1.0 + 1j * eta_b[part])), m_s=m_s[part], k_cage=k_cage[part])
         # The circuit with its parts as built (or as they scatter) for this chunk's builds.
         sampled = None if circuit is None else _sampled_circuit(circuit, r, ell, cn, part)
