@@ -59,6 +59,8 @@ class Request:
     n: int
     seed: int
     target_db: float | None
+    #: Each unit's circuit re-tuned by its rule to that unit's parts (else fixed as built).
+    retune: bool = False
 
     def as_dict(self) -> dict:
         return dict(self.spreads)
@@ -71,7 +73,7 @@ def tolerance_key(design: Design, request: Request) -> tuple:
 def run(design: Design, request: Request):
     """The Monte Carlo of ``design`` (raises ``ValueError`` as :func:`vibring_core.tolerance`)."""
     return tolerance(design, request.as_dict(), n=request.n, seed=request.seed,
-                     target_peak_ft_db=request.target_db)
+                     target_peak_ft_db=request.target_db, retune=request.retune)
 
 
 def compare_circuits(design: Design, request: Request) -> dict:
@@ -92,7 +94,7 @@ def compare_circuits(design: Design, request: Request) -> dict:
         spreads = {k: v for k, v in request.spreads if has.get(k, True)}
         out[f"{kind.replace('_', ' ')} · {tuning}"] = tolerance(
             other, spreads, n=request.n, seed=request.seed,
-            target_peak_ft_db=request.target_db)
+            target_peak_ft_db=request.target_db, retune=request.retune)
     return out
 
 
@@ -110,7 +112,9 @@ def yield_html(result, request: Request) -> str:
     if result.yield_target is not None:
         parts.append(f"{result.yield_target:.1%} also meet peak FT ≤ {request.target_db:g} dB")
     parts.append(f"peak FT 5/50/95 %: {p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f} dB")
-    parts.append(f"spreads: {html.escape(spreads_text(request))}; seed {request.seed}")
+    parts.append(f"spreads: {html.escape(spreads_text(request))}; seed {request.seed}; "
+                 + ("circuit re-tuned per unit" if request.retune else
+                    "circuit fixed as built"))
     return ('<div class="vr-headline" style="font-size:13px">'
             + "".join(f"<span>{x}</span>" for x in parts) + "</div>")
 
@@ -155,6 +159,9 @@ class Tolerances(pn.viewable.Viewer):
         self.seed = pn.widgets.IntInput(label="Seed", value=0, start=0, end=2**31 - 1, **small)
         self.target = pn.widgets.TextInput(label="Peak-FT target [dB] (optional)",
                                            placeholder="e.g. 20", **small)
+        self.retune = pn.widgets.Checkbox(
+            label="Re-tune each unit's circuit (its rule, to that unit's parts)", value=False,
+            **small)
         self.show = pn.widgets.Toggle(label="Show band and yield", color="primary", **small)
         self.compare_button = pn.widgets.Button(
             label="Compare circuits under these spreads", color="light", **small)
@@ -167,7 +174,8 @@ class Tolerances(pn.viewable.Viewer):
             pn.pane.HTML("Spread per part, relative: σ for normal, half-range for uniform "
                          "[%]. The design is built once; each build scatters.",
                          margin=(0, 10), styles={"font-size": "12px", "color": "#444"}),
-            *rows, self.samples, self.seed, self.target, self.show, self.compare_button,
+            *rows, self.samples, self.seed, self.target, self.retune, self.show,
+            self.compare_button,
             self.progress, self.message])
         own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
         self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), visible=False, **own)
@@ -180,7 +188,7 @@ class Tolerances(pn.viewable.Viewer):
         self.request: Request | None = None
         self.result = None
         for w in (*self.kinds.values(), *self.widths.values(), self.samples, self.seed,
-                  self.target, self.show):
+                  self.target, self.retune, self.show):
             w.param.watch(lambda event: self._changed(), "value")
         self.compare_button.on_click(lambda event: self.compare())
 
@@ -220,7 +228,7 @@ class Tolerances(pn.viewable.Viewer):
         if not spreads:
             raise ValueError("set at least one spread above 0 % (e.g. C 5 %) to run the "
                              "tolerance analysis")
-        return Request(tuple(spreads), int(n), int(seed), target)
+        return Request(tuple(spreads), int(n), int(seed), target, bool(self.retune.value))
 
     def _request(self) -> Request | None:
         """The widgets' request, or ``None`` with the reason shown beside them."""

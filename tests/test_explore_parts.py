@@ -276,6 +276,23 @@ def test_tolerance_request_is_the_widgets(tolerances):
     assert (r.n, r.seed, r.target_db) == (1000, 0, 21.5)
 
 
+def test_the_page_can_re_tune_each_unit_and_says_which_it_ran(tolerances):
+    """The Tolerances card's re-tune box reaches vibring_core.tolerance(retune=True): the
+    resonant rule's C ±5 % scatter goes flat, and the yield line says which circuit."""
+    from app.tolerances import run, yield_html
+
+    design = Design(capacitance=1.6e-6, shunt="resonant")
+    tolerances.samples.value = 50
+    fixed = tolerances.read()
+    tolerances.retune.value = True
+    units = tolerances.read()
+    assert units.retune and not fixed.retune
+    spread = [np.ptp(run(design, r).metrics["peak_ft_db"]) for r in (fixed, units)]
+    assert spread[1] < 0.01 < spread[0]
+    assert "circuit re-tuned per unit" in yield_html(run(design, units), units)
+    assert "circuit fixed as built" in yield_html(run(design, fixed), fixed)
+
+
 @pytest.mark.parametrize("free, objective, limit, message", [
     ([], "least peak FT", "", r"free inputs: choose at least one"),
     (["kappa"], "most power at a peak-FT limit", "", r"peak-FT limit: give one in dB"),
