@@ -54,7 +54,8 @@ def parse_ring_text(text: str) -> Ring:
 def implied_html(spectra) -> str:
     """The design numbers a ring implies (read-only), from its evaluated ``spectra``."""
     p, d = spectra.inputs, spectra.derived
-    rows = [("κ (stack's own)", f"{p['kappa']:.4g}"), ("α = k_cage/Re k̃_vr", f"{p['alpha']:.4g}"),
+    rows = [("κ (stack's own)", f"{p['kappa']:.4g}"),
+            ("α = k_cage/Re k̃_vr", f"{p['alpha']:.4g}"),
             ("β = f_n/f_n,b", f"{p['beta']:.4g}"),
             ("f_n (natural frequency)", f"{d.f_n_target_hz:.1f} Hz"),
             ("Re k̃_vr at f_n", f"{d.k_vr_n_n_per_m / 1e6:.4g} N/µm")]

@@ -160,8 +160,8 @@ class Summary:
 
     ``baseline_peak_ft_db`` and ``ft_reduction_db`` are ``None`` when the baseline peak is
     unbounded (``η_b = 0`` with ``f_n,b`` in the band); ``peak_ring_loss_factor`` is ``None``
-    when the ring's real stiffness reaches zero in the band (``ring_stiffness_zero_hz``). ``peak_stack_voltage_v`` is ``None``
-    without a capacitance.
+    when the ring's real stiffness reaches zero in the band (``ring_stiffness_zero_hz``).
+    ``peak_stack_voltage_v`` is ``None`` without a capacitance.
     """
 
     peak_ft_db: float | None
