@@ -1,8 +1,8 @@
 """The ring as built and the driveline it sits in: hardware given by its parts.
 
 A :class:`~vibring_core.Design` is the *intent*: targets (κ, α, β, the link angle, …) from
-which Table 10 steps 2-5 derive a ring. A :class:`Ring` is the *hardware*: the cage stiffness, the
-stack's own short-circuit stiffness, coupling and capacitance, the link angle and blocking
+which Table 10 steps 2-5 derive a ring. A :class:`Ring` is the *hardware*: the cage stiffness,
+the stack's own short-circuit stiffness, coupling and capacitance, the link angle and blocking
 stiffness, the shunt circuit and its part values, as a data sheet, a drawing or a load-frame
 test gives them. A :class:`Driveline` is the bearing, the shaft and the input force.
 :func:`build` gives the ring and driveline a design derives; a ring can equally be written down
