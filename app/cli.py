@@ -253,25 +253,11 @@ def _atomic(output: str, write_path) -> None:
 RING_FILE_MAX_BYTES = 1_000_000
 
 
-def ring_from_args(args):
-    """``(Ring, Driveline, reference_hz, settings)`` of ``--ring FILE``: the file's ring (and
-    driveline, else the driveline options), the grid and ratings from the other options.
-
-    A ring file is a JSON object with ``ring`` (the parts, SI: :class:`vibring_core.Ring`),
-    optionally ``driveline`` (:class:`vibring_core.Driveline`) and ``reference_hz``; the JSON
-    of ``vibring spectra`` is one. ``ValueError`` (one line) for anything else."""
+def read_ring_json(path: str) -> dict:
+    """The JSON object of a ring file (``ring``, optionally ``driveline`` and
+    ``reference_hz``), bounded in size; ``ValueError`` (one line) naming the file."""
     import json
 
-    from vibring_core.ring import Driveline, Ring
-
-    cls = args.design_class
-    given = [n for n in cls.input_parameters() if getattr(args, n, None) is not None]
-    for name in given:
-        if name in RING_REPLACES:
-            raise ValueError(f"{option_flag(name, cls.param[name])} is a design input; the "
-                             f"ring of --ring is given by its parts (leave the option out, "
-                             f"or change the ring file)")
-    path = args.ring
     try:
         with open(path, "rb") as fh:
             raw = fh.read(RING_FILE_MAX_BYTES + 1)
@@ -287,6 +273,27 @@ def ring_from_args(args):
     if not isinstance(data, dict) or "ring" not in data:
         raise ValueError(f"--ring {path}: a ring file is a JSON object with a 'ring' entry "
                          "(and optionally 'driveline', 'reference_hz')")
+    return data
+
+
+def ring_from_args(args):
+    """``(Ring, Driveline, reference_hz, settings)`` of ``--ring FILE``: the file's ring (and
+    driveline, else the driveline options), the grid and ratings from the other options.
+
+    A ring file is a JSON object with ``ring`` (the parts, SI: :class:`vibring_core.Ring`),
+    optionally ``driveline`` (:class:`vibring_core.Driveline`) and ``reference_hz``; the JSON
+    of ``vibring spectra`` is one. ``ValueError`` (one line) for anything else."""
+    from vibring_core.ring import Driveline, Ring
+
+    cls = args.design_class
+    given = [n for n in cls.input_parameters() if getattr(args, n, None) is not None]
+    for name in given:
+        if name in RING_REPLACES:
+            raise ValueError(f"{option_flag(name, cls.param[name])} is a design input; the "
+                             f"ring of --ring is given by its parts (leave the option out, "
+                             f"or change the ring file)")
+    path = args.ring
+    data = read_ring_json(path)
     line_options = {n: getattr(args, n) for n in DRIVELINE_INPUTS
                     if getattr(args, n, None) is not None}
     if "driveline" in data and line_options:
@@ -700,6 +707,10 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     op.add_argument("--unconstrained", action="store_true", help="ignore the checks")
     _add_output(op, "the JSON")
     op.set_defaults(func=_cmd_optimise)
+
+    from app.loadframe_cli import add_parsers as add_loadframe
+
+    add_loadframe(sub, _add_output, add_design_options, design_class)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
     sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,
