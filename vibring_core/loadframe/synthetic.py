@@ -148,20 +148,21 @@ def record_table(ring: Ring, plan: TestPlan, frequencies_hz, *, seed: int = 0,
     return head, names, np.concatenate(blocks)
 
 
-def record_text(ring: Ring, plan: TestPlan, frequencies_hz, **options) -> str:
+def record_text(ring: Ring, plan: TestPlan, frequencies_hz, digits: int = 9,
+                **options) -> str:
     """A whole record in the CSV contract (:mod:`.records`) for ``plan`` on ``ring``
-    (:func:`record_table`'s options), nine significant digits a value."""
+    (:func:`record_table`'s options), ``digits`` significant digits a value."""
     import io
 
     head, names, data = record_table(ring, plan, frequencies_hz, **options)
     out = io.StringIO()
     out.write("\n".join(head) + "\n" + ",".join(names) + "\n")
-    np.savetxt(out, data, fmt="%.9g", delimiter=",")
+    np.savetxt(out, data, fmt=f"%.{digits}g", delimiter=",")
     return out.getvalue()
 
 
 def write_campaign(folder, ring: Ring, plans=None, frequencies_hz=None, *, seed: int = 0,
-                   eta_cage: float = 0.0, **dwell_options) -> list:
+                   eta_cage: float = 0.0, digits: int = 9, **dwell_options) -> list:
     """Write one record per test of ``plans`` (default :func:`campaign_plan`) to ``folder``;
     15 dwells from 20 Hz to 1 kHz by default. Returns the paths."""
     import os
@@ -173,8 +174,8 @@ def write_campaign(folder, ring: Ring, plans=None, frequencies_hz=None, *, seed:
     for i, plan in enumerate(plans):
         path = os.path.join(folder, f"{plan.name}.csv")
         with open(path, "w", encoding="utf-8") as fh:
-            fh.write(record_text(ring, plan, f, seed=seed * 1000 + i, eta_cage=eta_cage,
-                                 **dwell_options))
+            fh.write(record_text(ring, plan, f, digits=digits, seed=seed * 1000 + i,
+                                 eta_cage=eta_cage, **dwell_options))
         paths.append(path)
     return paths
 
@@ -195,3 +196,26 @@ def campaign_records(ring: Ring, plans=None, frequencies_hz=None, *, seed: int =
     check_campaign(records)
     return records
 
+
+
+def write_example(folder) -> list:
+    """The example campaign of ``docs/examples/loadframe`` (the README's walk-through): the
+    Table 1 ring of ``docs/examples/table1-ring.json`` with a cage loss factor of 0.02,
+    8 dwells of 5 cycles from 20 Hz to 1 kHz at 10 kHz, 7 digits (small enough to keep in
+    the repository). ``python -m vibring_core.loadframe.synthetic FOLDER`` writes it."""
+    import json
+    import os
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    path = os.path.join(here, "..", "..", "docs", "examples", "table1-ring.json")
+    with open(path, encoding="utf-8") as fh:
+        ring = Ring.from_dict(json.load(fh)["ring"])
+    return write_campaign(folder, ring, frequencies_hz=np.geomspace(20.0, 1000.0, 8),
+                          seed=2026, eta_cage=0.02, sample_rate_hz=10e3, cycles=5.0,
+                          digits=7)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    print("\n".join(write_example(sys.argv[1] if len(sys.argv) > 1 else ".")))
