@@ -15,7 +15,7 @@ import panel as pn
 import param
 
 from vibring_core.design import Design
-from vibring_core.ring import DESIGN_INPUTS_REPLACED
+from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
 from app import internals, memory, sessions, spare, theme
@@ -33,7 +33,7 @@ from app.report import report_html
 from app.ring_entry import RingEntry, parse_ring_text
 from app.sensitivity import SensitivityPanel
 from app.series import plotted_csv
-from app.state import PRESETS, ExplorerState, Outcome
+from app.state import PRESETS, RING_EDITABLE, ExplorerState, Outcome
 from app.tolerances import Tolerances
 from app.find_best import NAME as OPTIMUM
 from app.find_best import FindBest
@@ -156,7 +156,7 @@ class Explorer(pn.viewable.Viewer):
     def _show(self, outcome: Outcome) -> None:
         with pn.io.hold():
             self.controls.show_errors(self.state.errors)  # with the value as received
-            self.controls.show_values(self.state.design, outcome.touched)
+            self.controls.show_values(self.state.shown_design(), outcome.touched)
             if self.state.ring is None:
                 self.controls.show_applicable(self.state.design)
             else:
@@ -200,8 +200,13 @@ class Explorer(pn.viewable.Viewer):
         ring = self.state.ring
         for name in DESIGN_INPUTS_REPLACED:
             row = self.controls.rows.get(name)
-            if row is not None and ring is not None and row.visible:
-                row.visible = False
+            if row is None or ring is None:
+                continue
+            shared = name in RING_EDITABLE  # its control moves the ring's part
+            if row.visible != shared:
+                row.visible = shared
+        if ring is not None:
+            self.controls.show_values(self.state.shown_design(), RING_EDITABLE)
         if ring is None:
             for name in DESIGN_INPUTS_REPLACED:
                 row = self.controls.rows.get(name)
@@ -311,7 +316,15 @@ class Explorer(pn.viewable.Viewer):
         self.named_select.value = name
 
     def load_named(self, name: str | None) -> None:
-        if name in self.state.named:
+        kept = self.state.named.get(name)
+        if isinstance(kept, Ring):  # a ring as built (a calibrated prototype): evaluated
+            self.state.set_ring(kept)
+            self._ring_changed()
+            return
+        if kept is not None:
+            if self.state.ring is not None:  # a design: back from the ring first
+                self.state.set_ring(None)
+                self.show_ring_mode()
             self._show(self.state.load_named(name))
 
     def remove_named(self, name: str | None) -> None:
@@ -387,7 +400,7 @@ class Explorer(pn.viewable.Viewer):
     def marked_designs(self) -> dict[str, Design]:
         """The pinned and named designs (label → design), as the map marks them."""
         out = {"pinned": self.state.reference} if self.state.reference is not None else {}
-        out.update(self.state.named)
+        out.update({k: v for k, v in self.state.named.items() if isinstance(v, Design)})
         return out
 
     #: The URL follows the design once a drag pauses, not on every step (history stays clean

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 
 from vibring_core.design import Design
+from vibring_core.ring import Ring
 
 #: At most this many named designs in a session (each is a trace on every plot).
 MAX_NAMED = 5
@@ -33,12 +34,17 @@ def clean_name(name: str) -> str:
     return text
 
 
-def to_json(named: dict[str, Design]) -> str:
+def to_json(named: dict) -> str:
     """The named designs as JSON text: ``{"format", "version", "designs": [{"name",
-    "inputs"}]}`` (SI units)."""
+    "inputs"}]}`` (SI units); a ring as built (a calibrated prototype, say) as ``{"name",
+    "ring"}`` with its parts."""
+    def entry(name, kept):
+        if isinstance(kept, Ring):
+            return {"name": name, "ring": kept.to_dict()}
+        return {"name": name, "inputs": kept.inputs()}
+
     return json.dumps({"format": FORMAT, "version": VERSION,
-                       "designs": [{"name": name, "inputs": design.inputs()}
-                                   for name, design in named.items()]},
+                       "designs": [entry(name, kept) for name, kept in named.items()]},
                       indent=1, ensure_ascii=False, allow_nan=False)
 
 
@@ -69,8 +75,16 @@ def from_json(data: bytes | str, design_class: type[Design] = Design
     for i, entry in enumerate(doc["designs"]):
         label = f"design {i + 1}"
         try:
+            if isinstance(entry, dict) and isinstance(entry.get("ring"), dict):
+                name = clean_name(entry.get("name", ""))
+                label = repr(name)
+                if len(out) >= MAX_NAMED:
+                    problems.append(f"{label} skipped: at most {MAX_NAMED} named designs")
+                    continue
+                out[name] = Ring.from_dict(entry["ring"])
+                continue
             if not isinstance(entry, dict) or not isinstance(entry.get("inputs"), dict):
-                raise ValueError("it has no inputs")
+                raise ValueError("it has no inputs (nor a ring's parts)")
             name = clean_name(entry.get("name", ""))
             label = repr(name)
             unknown = sorted(set(entry["inputs"]) - set(known))

@@ -7,7 +7,7 @@ the state rolls back to its last good design, so a session is never left half-ch
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import param
 
@@ -42,6 +42,19 @@ PRESETS = {
                 ("Con10b 49 N/µm", dict(link_stiffness=49e6)),
                 ("Con11b 60 N/µm", dict(link_stiffness=60e6))]),
 }
+
+
+#: The ring's parts that have a design control of the same meaning: with a ring as built,
+#: moving that control moves the ring (a calibrated prototype's κ, C, link angle, k_bl).
+RING_EDITABLE = ("kappa", "capacitance", "link_angle", "link_stiffness", "deflection_ratio")
+
+
+class _Shown:
+    def __init__(self, values: dict):
+        self._values = values
+
+    def inputs(self) -> dict:
+        return dict(self._values)
 
 
 @dataclass(frozen=True)
@@ -104,8 +117,18 @@ class ExplorerState(param.Parameterized):
         errors: dict[str, str] = {}
         changed: list[str] = []
         refused: dict[str, str] = {}
-        if self.ring is not None:  # the ring's parts replace these inputs: said, not applied
-            for name in [n for n in changes if n in DESIGN_INPUTS_REPLACED]:
+        ring_changed: list[str] = []
+        if self.ring is not None:  # the ring's parts replace these inputs
+            edits = {n: v for n, v in changes.items()
+                     if n in RING_EDITABLE and v != getattr(self.ring, n)}
+            if edits:  # a part the sliders share with the ring: the ring moves
+                try:
+                    self.set_ring(replace(self.ring, **edits))
+                    ring_changed = list(edits)
+                except (ValueError, TypeError) as exc:
+                    refused.update({n: str(exc) for n in edits})
+            for name in [n for n in changes if n in DESIGN_INPUTS_REPLACED
+                         and n not in RING_EDITABLE]:
                 if changes[name] != getattr(design, name):
                     refused[name] = (f"{name} is given by the ring as built: edit its parts "
                                      "in the Ring as built card, or go back to the design")
@@ -161,9 +184,11 @@ class ExplorerState(param.Parameterized):
         errors = {**refused, **errors}
         if changed or errors:
             self.errors = errors
+        if ring_changed and not changed and not errors:
+            self.errors = {}
         if self.compare_shunts and design.capacitance is None:
             self.compare_shunts = False  # nothing to compare without C
-        return Outcome(tuple(changed), errors)
+        return Outcome(tuple(ring_changed + changed), errors)
 
     def _apply_together(self, changes: dict, changed: list) -> dict:
         """Try ``changes`` as one edit (a circuit switch, its dropped and its new values hang
@@ -233,6 +258,15 @@ class ExplorerState(param.Parameterized):
             spectra = compute_spectra(self.design)
             checks = design_checks(self.design, spectra)
         self.spectra, self.checks = spectra, checks
+
+    def shown_design(self):
+        """What the controls show (anything with ``inputs()``): the design, or with a ring
+        as built the design's values and the ring's parts in the controls they share
+        (:data:`RING_EDITABLE`; not a design: the two need not make a valid one)."""
+        if self.ring is None:
+            return self.design
+        values = {**self.design.inputs(), **{n: getattr(self.ring, n) for n in RING_EDITABLE}}
+        return _Shown(values)
 
     def ring_result(self, ring: Ring) -> Spectra:
         """``ring`` in the design's driveline, judged with its ratings on its grid."""
@@ -364,13 +398,11 @@ class ExplorerState(param.Parameterized):
             A bad name, or :data:`~app.named.MAX_NAMED` designs already kept.
         """
         name = clean_name(name)
-        if self.ring is not None:
-            raise ValueError("a ring as built is kept by its link or its Spectra JSON (its "
-                             "'ring' entry), not as a named design; go back to the design to "
-                             "name it")
         if name not in self.named and len(self.named) >= MAX_NAMED:
             raise ValueError(f"at most {MAX_NAMED} named designs; remove one first")
-        self.named[name] = self.design.copy()
+        # A ring evaluated by its parts is kept as that ring (evaluated again in the
+        # driveline of the moment), a design as its inputs.
+        self.named[name] = self.ring if self.ring is not None else self.design.copy()
         return name
 
     def add_named(self, designs: dict[str, Design]) -> list[str]:
@@ -397,12 +429,19 @@ class ExplorerState(param.Parameterized):
         grid = {g: getattr(self.design, g) for g in type(self.design).grid_parameters()}
         results = {}
         for name, design in self.named.items():
-            key = (tuple(design.inputs().items()), tuple(grid.values()))
+            if isinstance(design, Ring):  # in this design's driveline, ratings and grid
+                key = (design, tuple(self.design.inputs().items()))
+            else:
+                key = (tuple(design.inputs().items()), tuple(grid.values()))
             cached = self._named_cache.get(name)
             if cached is None or cached[0] != key:
-                on_grid = design.copy(**grid)
-                spectra = compute_spectra(on_grid)
-                cached = (key, spectra, design_checks(on_grid, spectra))
+                if isinstance(design, Ring):
+                    spectra = self.ring_result(design)
+                    cached = (key, spectra, spectra_checks(spectra))
+                else:
+                    on_grid = design.copy(**grid)
+                    spectra = compute_spectra(on_grid)
+                    cached = (key, spectra, design_checks(on_grid, spectra))
                 self._named_cache[name] = cached
             results[name] = cached[1:]
         for name in [n for n in self._named_cache if n not in self.named]:

@@ -11,6 +11,8 @@ from app.explorer import Explorer
 from vibring_core import Driveline, Ring, ring_spectra
 from vibring_core.ring import DESIGN_INPUTS_REPLACED
 
+from app.state import RING_EDITABLE
+
 ROOT = Path(__file__).resolve().parent.parent
 #: The Table 1 ring of docs/examples (κ 0.72, k_sc 68 N/µm, Con10b links), as a link gives it.
 TABLE1_RING = json.loads((ROOT / "docs" / "examples" / "table1-ring.json").read_text())["ring"]
@@ -26,8 +28,12 @@ def test_a_ring_link_evaluates_that_ring_and_hides_what_it_replaces():
     assert e.state.ring == Ring.from_dict(TABLE1_RING)
     assert e.state.spectra.summary.peak_ft_db == pytest.approx(
         _expected().summary.peak_ft_db, rel=1e-12)
-    hidden = [n for n in DESIGN_INPUTS_REPLACED if n in e.controls.rows]
+    hidden = [n for n in DESIGN_INPUTS_REPLACED if n in e.controls.rows
+              and n not in RING_EDITABLE]
     assert hidden and not any(e.controls.rows[n].visible for n in hidden)
+    # The controls the ring shares with the design stay, showing the ring's parts.
+    assert all(e.controls.rows[n].visible for n in RING_EDITABLE)
+    assert e.controls.widgets["kappa"].value == pytest.approx(0.72)
     assert e.controls.rows["k_b"].visible and e.controls.rows["f_in"].visible
     assert not e.design_map.card.visible and not e.sensitivity.layout.visible
     assert "It implies" in e.ring_entry.implied.object
@@ -46,13 +52,35 @@ def test_a_ring_link_evaluates_that_ring_and_hides_what_it_replaces():
 
 def test_the_driveline_stays_live_and_a_replaced_input_is_said():
     e = Explorer(query=TABLE1_LINK)
-    outcome = e.state.apply({"f_in": 20.0, "kappa": 0.5})
+    outcome = e.state.apply({"f_in": 20.0, "alpha": 0.5})
     assert outcome.changed == ("f_in",)
-    assert "given by the ring as built" in outcome.rejected["kappa"]
+    assert "given by the ring as built" in outcome.rejected["alpha"]
     assert e.state.spectra.summary.peak_radial_force_n == pytest.approx(
         _expected(f_in=20.0).summary.peak_radial_force_n, rel=1e-12)
-    with pytest.raises(ValueError, match="kept by its link or its Spectra JSON"):
-        e.state.save_named("as built")
+
+
+def test_a_shared_slider_moves_the_ring_and_a_ring_is_kept_by_name():
+    """With a ring as built (a calibrated prototype), κ, C, the link angle and k_bl move the
+    ring's own parts; the ring is kept as a named design and loaded back as that ring."""
+    e = Explorer(query=TABLE1_LINK)
+    e._apply({"kappa": 0.8, "link_stiffness": 80e6})
+    moved = Ring.from_dict({**TABLE1_RING, "kappa": 0.8, "link_stiffness": 80e6})
+    assert e.state.ring == moved
+    assert e.state.spectra.summary.peak_ft_db == pytest.approx(
+        ring_spectra(moved, Driveline()).summary.peak_ft_db, rel=1e-12)
+    outcome = e.state.apply({"kappa": 1.5})  # the ring's own range, said beside κ
+    assert "kappa must be in [0.001, 0.999]; got 1.5" in outcome.rejected["kappa"]
+    assert e.state.ring == moved
+    e.save_named("prototype")
+    assert e.state.named["prototype"] == moved
+    e.back_to_design()
+    assert "prototype" in e.named_table.object
+    e.load_named("prototype")
+    assert e.state.ring == moved and not e.design_map.card.visible
+    from app.named import from_json, to_json
+
+    again, problems = from_json(to_json(e.state.named))
+    assert again == {"prototype": moved} and not problems
 
 
 def test_typing_a_ring_and_going_back_to_the_design():
