@@ -30,6 +30,8 @@ from app.upload_guard import install_upload_guard
 from app.named import to_json as named_to_json
 from app.plots import NAMED, SpectraPlots
 from app.report import report_html
+from app.measured import NAME as CALIBRATED
+from app.measured import MeasuredData, measured_points
 from app.ring_entry import RingEntry, parse_ring_text
 from app.sensitivity import SensitivityPanel
 from app.series import plotted_csv
@@ -90,6 +92,8 @@ class Explorer(pn.viewable.Viewer):
         self.controls.show_errors(self.state.errors)
         self.ring_entry = RingEntry(self.evaluate_ring, self.fill_ring, self.back_to_design)
         self.ring_entry.said(ring_error)
+        self.measured = MeasuredData(self.show_measured, self.load_calibrated,
+                                     self.calibration_start)
         self._presets = {key: pn.widgets.Button(label=label, color="light",
                                                 sizing_mode="stretch_width", margin=(2, 8))
                          for key, (label, _, _) in PRESETS.items()}
@@ -223,6 +227,32 @@ class Explorer(pn.viewable.Viewer):
         if ring is not None:
             self.plots.set_bands(None)
         self.ring_entry.show(ring, self.state.spectra)
+
+    # -- measured data -------------------------------------------------------------------
+    def show_measured(self, records) -> None:
+        """The records' ring tests as points on plots (c) and (e)."""
+        with pn.io.hold():
+            self.plots.set_measured(measured_points(records) if records else None)
+
+    def calibration_start(self):
+        """The fit's first guess and fixed parts (the ring on screen: the one evaluated, or
+        the one this design builds) and the driveline the calibrated ring goes in."""
+        from vibring_core.ring import DRIVELINE_INPUTS, Driveline
+
+        ring = self.state.ring if self.state.ring is not None else self.state.design.build()[0]
+        values = self.state.design.inputs()
+        return ring, Driveline(**{n: values[n] for n in DRIVELINE_INPUTS})
+
+    def load_calibrated(self, fit) -> None:
+        """The fit's ring becomes the ring as built and the named design "calibrated"."""
+        try:
+            self.state.set_ring(fit.ring)
+        except ValueError as exc:
+            self.measured.say(f"the calibrated ring cannot be evaluated here: {exc}")
+            return
+        self.state.named.pop(CALIBRATED, None)
+        self._ring_changed()
+        self.save_named(CALIBRATED)
 
     def pick(self, x: float, y: float) -> None:
         """A click on the map: the design moves to ``(x, y)`` [SI] of its two axes (4
@@ -454,6 +484,7 @@ class Explorer(pn.viewable.Viewer):
         return [
             *self.controls.cards,
             self.ring_entry.card,
+            self.measured.card,
             self.design_map.card,
             self.tolerances.card,
             self.find_best.card,
@@ -520,7 +551,7 @@ def create_app() -> pn.template.BaseTemplate:
     # The page font is global; the explorer's own classes are given only to the panes that
     # use them (raw_css would be copied into the shadow root of every one of ~200 components,
     # and the browser matches it in each on every style pass).
-    pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
+    pn.extension("filedropper", global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     internals.install_stylesheet_fix(pn.state.curdoc)
     inputs = Design.input_parameters().values()

@@ -32,13 +32,16 @@ NAMED_STYLES = {name: (colour, 1.8, "dashdot") for name, colour in
 ALL_STYLES = {**OVERLAY_STYLES, **NAMED_STYLES}
 
 
-def legend_html(overlays: dict[str, str]) -> str:
+def legend_html(overlays: dict[str, str], measured: bool = False) -> str:
     """One legend for all five plots: the design, the secondary lines of the plots that have
-    them, and the overlays shown (``name → label``; labels are escaped)."""
+    them, the overlays shown (``name → label``; labels are escaped) and measured points."""
     entries = series.legend_entries()
     entries += [(ALL_STYLES[name], label) for name, label in overlays.items()]
     items = "".join(f'<span class="vr-key">{swatch(*style)} {html.escape(text)}</span>'
                     for style, text in entries)
+    if measured:
+        items += ('<span class="vr-key">○ measured ±1σ, ring tests (c, e; hover names '
+                  'the test)</span>')
     return f'<div class="vr-legend">{items}</div>'
 
 
@@ -98,6 +101,9 @@ class PlotView:
         #: The tolerance band (5-95 %), built on first use and detached while hidden.
         self.band_renderer = None
         self._auto_y: tuple | None = None  # the y range last set from the data
+        #: Measured points (load-frame records): a source and two renderers on first use.
+        self.points_source = None
+        self.points_renderers: list = []
         self._drawn: dict = {}  # overlay name → the spectra last drawn there
 
     def _line(self, fig, column: str, style, visible: bool = True):
@@ -119,9 +125,41 @@ class PlotView:
                                  if r is not self.overlay_renderers[name]]
 
     def shown_columns(self) -> list[np.ndarray]:
-        """The data of every visible line."""
+        """The data of every visible line (and the measured points with their bars)."""
         data = self.source.data
-        return [data[column] for r, column in self.lines if r.visible]
+        shown = [data[column] for r, column in self.lines if r.visible]
+        if self.points_renderers and self.points_renderers[0] in self.figure.renderers:
+            pts = self.points_source.data
+            shown += [np.asarray(pts["lo"], float), np.asarray(pts["hi"], float)]
+        return shown
+
+    def set_points(self, columns: dict | None) -> None:
+        """Measured points with ±1σ bars (``f``, ``y``, ``lo``, ``hi``, ``test``, ``colour``;
+        display units), built on first use and detached without any (``None`` or empty)."""
+        empty = columns is None or not len(columns["f"])
+        if empty:
+            if self.points_renderers:
+                self.figure.renderers = [r for r in self.figure.renderers
+                                         if r not in self.points_renderers]
+                self.fit_y()
+            return
+        if not self.points_renderers:
+            self.points_source = ColumnDataSource(data=columns, name=f"points_{self.spec.key}")
+            bars = lean(self.figure.segment(x0="f", y0="lo", x1="f", y1="hi",
+                                            source=self.points_source, line_color="colour",
+                                            line_width=1.2))
+            dots = lean(self.figure.scatter(x="f", y="y", source=self.points_source, size=6,
+                                            marker="circle", line_color="colour",
+                                            fill_color="white", line_width=1.4))
+            self.points_renderers = [bars, dots]
+            self.figure.add_tools(HoverTool(renderers=[dots], tooltips=[
+                ("measured", "@test"), ("f", "@f{0.0} Hz"),
+                (self.spec.primary.label, "@y{0.0000} ± (@lo{0.0000} … @hi{0.0000})")]))
+        else:
+            self.points_source.data = columns
+        if self.points_renderers[0] not in self.figure.renderers:
+            self.figure.renderers = list(self.figure.renderers) + self.points_renderers
+        self.fit_y()
 
     def update(self, spectra: Spectra, columns: dict, others: dict) -> None:
         """Assign the design's ``columns`` and, where their spectra changed, the overlays'
@@ -184,7 +222,8 @@ class PlotView:
         shown = [self.overlay_renderers[n] for n in names]
         band = ([self.band_renderer] if self.band_renderer is not None
                 and self.band_renderer in self.figure.renderers else [])
-        self.figure.renderers = band + self.base_renderers + shown
+        points = [r for r in self.points_renderers if r in self.figure.renderers]
+        self.figure.renderers = band + self.base_renderers + shown + points
 
     def fit_y(self) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
@@ -296,6 +335,17 @@ class SpectraPlots(pn.viewable.Viewer):
         self.views["power"].set_band((result.power_mean_bands[0] * series.MW_PER_W,
                                       result.power_mean_bands[-1] * series.MW_PER_W))
 
+    def set_measured(self, points: dict | None) -> None:
+        """The load-frame records' points on plots (c) and (e) (:func:`app.measured.
+        measured_points`), or none; the legend says they are measured."""
+        for key in ("loss", "stiffness"):
+            self.views[key].set_points(None if points is None else points[key])
+        self.measured_shown = bool(points and len(points["loss"]["f"]))
+        self.legend.object = legend_html(dict(self._shown_overlays or ()),
+                                         self.measured_shown)
+
+    measured_shown = False
+
     @property
     def figures(self) -> dict:
         return {key: view.figure for key, view in self.views.items()}
@@ -321,7 +371,7 @@ class SpectraPlots(pn.viewable.Viewer):
         if shown != self._shown_overlays:
             for view in self.views.values():
                 view.show_overlays([name for name, _ in shown])
-            self.legend.object = legend_html(dict(shown))
+            self.legend.object = legend_html(dict(shown), self.measured_shown)
             self._shown_overlays = shown
         for key, cols in series.columns(spectra).items():
             self.views[key].update(spectra, cols, others)

@@ -7,6 +7,7 @@ the state rolls back to its last good design, so a session is never left half-ch
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import param
@@ -47,6 +48,17 @@ PRESETS = {
 #: The ring's parts that have a design control of the same meaning: with a ring as built,
 #: moving that control moves the ring (a calibrated prototype's κ, C, link angle, k_bl).
 RING_EDITABLE = ("kappa", "capacitance", "link_angle", "link_stiffness", "deflection_ratio")
+
+
+def _same_part(value, part) -> bool:
+    """A control's value is the ring's part as shown (its display rounding, ~12 digits, is
+    not a move: a control echoing the part it was given leaves the ring as it is)."""
+    if value is None or part is None or isinstance(value, str):
+        return value == part
+    try:
+        return math.isclose(float(value), float(part), rel_tol=1e-9, abs_tol=0.0)
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 class _Shown:
@@ -120,7 +132,7 @@ class ExplorerState(param.Parameterized):
         ring_changed: list[str] = []
         if self.ring is not None:  # the ring's parts replace these inputs
             edits = {n: v for n, v in changes.items()
-                     if n in RING_EDITABLE and v != getattr(self.ring, n)}
+                     if n in RING_EDITABLE and not _same_part(v, getattr(self.ring, n))}
             if edits:  # a part the sliders share with the ring: the ring moves
                 try:
                     self.set_ring(replace(self.ring, **edits))

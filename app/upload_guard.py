@@ -18,7 +18,8 @@ from bokeh.models import CustomJS
 GUARD = """
 const most = MOST, what = WHAT
 const guard = (el) => {
-  if (el.__vrSizeGuard) return
+  // The load-frame dropper (Panel's FileDropper) sends files in chunks, with its own limits.
+  if (el.__vrSizeGuard || (el.closest && el.closest('.filepond--root'))) return
   el.__vrSizeGuard = true
   // A capture listener on the target runs before Bokeh's own (registered earlier, bubbling).
   el.addEventListener('change', (event) => {

@@ -4,7 +4,6 @@ tolerance builds and its map cells agree, for every circuit and with compliant l
 import math
 import os
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 

@@ -130,8 +130,14 @@ def test_a_ring_typed_in_the_browser_is_evaluated_and_linked(page, explorer_url)
     page.wait_for_function("() => location.search.includes('ring_k_sc=')", timeout=5_000)
     query = urllib.parse.parse_qs(page.evaluate("location.search")[1:])
     assert "kappa" not in query and float(query["ring_k_sc"][0]) == 68e6
-    assert page.get_by_role("slider", name="κ, stack coupling factor [-]").count() == 0 or \
-        not page.get_by_role("slider", name="κ, stack coupling factor [-]").is_visible()
+    # κ is the ring's too: its slider stays, and moves the ring's own κ.
+    from app.controls import label
+    from vibring_core import Design
+
+    assert page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True
+                            ).is_visible()
+    alpha = page.get_by_role("slider", name=label(Design.param["alpha"]), exact=True)
+    assert alpha.count() == 0 or not alpha.is_visible()
     # A hostile part name is text, never markup.
     box.fill('{"kappa": 0.7, "k_sc": 1e8, "k_cage": 1e7, "<img src=x onerror=alert(1)>": 1}')
     box.blur()

@@ -25,8 +25,8 @@ import numpy as np
 from . import cage, driveline, stack
 from .circuit import Circuit, circuit_peaks, circuit_polynomials, real_stiffness_zero
 from .design import Design
-from .sizing import RingTuning, tune_ring  # Table 10 steps 2-5 (re-exported here)
-from .ring import (Driveline, Ring, build, constants, design_circuit, implied_inputs,
+from .sizing import RingTuning, tune_ring  # noqa: F401  (Table 10 steps 2-5, re-exported)
+from .ring import (Driveline, Ring, build, constants, design_circuit, implied_inputs,  # noqa: F401
                    modal_coupling_of, natural_frequency)
 from .peaks import (COARSE_POINTS, coarse_vertex, horner, rational_maximum, rational_peak,
                     refine_maxima)

@@ -1,0 +1,262 @@
+"""The "Measured data" card: load-frame records in, the calibrated ring out.
+
+Records (the CSV contract or TDMS, :mod:`vibring_core.loadframe.records`) are dropped or
+chosen in a chunked file dropper (Panel's ``FileDropper``: a record of many MB crosses the
+websocket in pieces under its 1 MB message limit), read and checked on a worker thread, each
+problem said beside the card with the file and line; the good records stay. "Fit the ring"
+identifies the parts from all of them at once on a worker thread (the page answers
+meanwhile), loads the calibrated ring as the ring as built and keeps it as the named design
+"calibrated", with the parts' table (±, what the tests could not tell apart) and a plot of
+the normalised residuals. The measured points go on plots (c) and (e) (the explorer's).
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import tempfile
+
+import numpy as np
+import panel as pn
+
+from vibring_core.loadframe import FREE_PARTS, RecordError, identify
+from vibring_core.loadframe.records import check_campaign, parse_bytes
+
+from app import theme
+from app.cards import lazy_card
+from app.jobs import Job
+from app.test_report import COLOURS, parts_table, svg_xy
+
+#: The calibrated ring's name among the named designs.
+NAME = "calibrated"
+#: The most records a campaign takes in the page, and their size (each, all) [bytes]: the
+#: dropper refuses more in the browser, and the server again (:class:`BoundedDropper`).
+MAX_RECORDS = 12
+MAX_RECORD_BYTES = 50 * 1024 * 1024
+MAX_CAMPAIGN_BYTES = 100 * 1024 * 1024
+CHUNK_BYTES = 512 * 1024
+
+
+class BoundedDropper(pn.widgets.FileDropper):
+    """Panel's chunked file dropper, bounded on the server too: the browser's limits
+    (``max_files``, ``max_file_size``, ``max_total_file_size``) are the dropper's own, and a
+    client that ignores them is stopped here before it can buffer more than
+    :data:`MAX_CAMPAIGN_BYTES` (Panel buffers every chunk it is sent)."""
+
+    def _process_event(self, event):
+        data = event.data
+        if event.event_name == "upload_event":
+            chunk = data.get("data") or b""
+            held = sum(len(c) for parts in self._file_buffer.values() for c in parts)
+            held += sum(len(v) for v in self.value.values())
+            name = data.get("name")
+            new = name not in self._file_buffer and name not in self.value
+            if (held + len(chunk) > MAX_CAMPAIGN_BYTES
+                    or len(self.value) + len(self._file_buffer) + new > MAX_RECORDS):
+                self._file_buffer.pop(data.get("name"), None)
+                self.refused = (f"{str(data.get('name'))[:80]}: refused, the campaign would "
+                                f"pass {MAX_RECORDS} records or "
+                                f"{MAX_CAMPAIGN_BYTES // 2 ** 20} MB")
+                self.param.trigger("value")
+                return
+        super()._process_event(event)
+
+    refused: str | None = None
+
+
+def read_uploads(files: dict) -> tuple[list, list[str]]:
+    """``(records, problems)`` of the dropped files (name → bytes or text): every record
+    read and checked alone; one problem line per file that is not a record."""
+    records, problems = [], []
+    for name, data in files.items():
+        source = os.path.basename(str(name))[:120] or "record"
+        raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+        try:
+            if len(raw) > MAX_RECORD_BYTES:
+                raise RecordError(f"{source}: over the {MAX_RECORD_BYTES // 2 ** 20} MB a "
+                                  "record may hold in the page (vibring identify reads up "
+                                  "to 500 MB)")
+            if source.lower().endswith(".tdms"):
+                records.append(_read_tdms_bytes(source, raw))
+            else:
+                records.append(parse_bytes(source, raw))
+        except ValueError as exc:
+            problems.append(str(exc))
+        except Exception as exc:  # whatever a hostile file does is said, never lost
+            problems.append(f"{source}: could not be read ({type(exc).__name__})")
+    if records:
+        try:
+            check_campaign(records)
+        except ValueError as exc:
+            problems.append(str(exc))
+            records = [r for r in records if r.link_angle == records[0].link_angle]
+    return records, problems
+
+
+def _read_tdms_bytes(source: str, raw: bytes):
+    from vibring_core.loadframe.tdms import read_tdms
+
+    with tempfile.NamedTemporaryFile(suffix=".tdms") as fh:
+        fh.write(raw)
+        fh.flush()
+        return read_tdms(fh.name, source)
+
+
+def residual_svg(fit) -> str:
+    """The normalised residuals (σ) of every record's dwells against frequency."""
+    series = []
+    for i, (rec, res) in enumerate(zip(fit.records, fit.residuals)):
+        f = [d["frequency_hz"] for d in res["dwells"]]
+        colour = COLOURS[i % len(COLOURS)]
+        series.append({"x": f, "y": [d["normalised_real"] for d in res["dwells"]],
+                       "kind": "points", "colour": colour})
+        series.append({"x": f, "y": [d["normalised_imag"] for d in res["dwells"]],
+                       "kind": "points", "colour": colour})
+    flat = np.concatenate([np.asarray(s["y"], float) for s in series])
+    series.append({"x": [min(min(s["x"]) for s in series), max(max(s["x"]) for s in series)],
+                   "y": [0.0, 0.0], "colour": "#999", "width": 1.0})
+    title = f"residuals (Re and Im, in σ); χ²/dof {fit.chi2_reduced:.3g}"
+    svg = svg_xy(title, "frequency f [Hz]", "residual [σ]", series)
+    big = int(np.sum(np.abs(flat) > 3))
+    return svg + (f"<div style='font-size:11px'>{big} of {flat.size} residuals beyond 3σ"
+                  "</div>")
+
+
+def records_html(records) -> str:
+    rows = "".join(f"<tr><td style='color:{COLOURS[i % len(COLOURS)]}'>●</td>"
+                   f"<td>{html.escape(r.source)}</td><td>{html.escape(r.label)}</td>"
+                   f"<td>{len(r.dwells)}</td></tr>" for i, r in enumerate(records))
+    return ("<table class='vr-table' style='font-size:11px'><tr><th></th><th>file</th>"
+            f"<th>test</th><th>dwells</th></tr>{rows}</table>")
+
+
+class MeasuredData(pn.viewable.Viewer):
+    """The sidebar card. ``on_records(records)`` shows the points on the plots;
+    ``on_fit(fit)`` loads the calibrated ring (the explorer's); ``start()`` gives the first
+    guess and the driveline ``(ring, driveline)``."""
+
+    def __init__(self, on_records, on_fit, start, **params):
+        super().__init__(**params)
+        self._on_records, self._on_fit, self._start = on_records, on_fit, start
+        row = dict(sizing_mode="stretch_width", margin=(2, 8))
+        self.dropper = BoundedDropper(
+            multiple=True, chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
+            max_file_size=f"{MAX_RECORD_BYTES // 2 ** 20}MB",
+            max_total_file_size=f"{MAX_CAMPAIGN_BYTES // 2 ** 20}MB", layout="compact",
+            previews=[], css_classes=["vr-measured-files"], **row)
+        self.free = pn.widgets.MultiChoice(label="Parts to identify", value=list(FREE_PARTS),
+                                           options=list(FREE_PARTS), **row)
+        self.fit_button = pn.widgets.Button(label="Fit the ring to these tests",
+                                            color="primary", disabled=True, **row)
+        self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
+                                               sizing_mode="stretch_width", margin=(2, 10))
+        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                                    sizing_mode="stretch_width", name="measured_message")
+        self.records_view = pn.pane.HTML("", visible=False, margin=(2, 10),
+                                         stylesheets=[theme.CSS], sizing_mode="stretch_width",
+                                         name="measured_records")
+        self.result = pn.pane.HTML("", visible=False, margin=(2, 6), stylesheets=[theme.CSS],
+                                   sizing_mode="stretch_width", name="measured_fit",
+                                   styles={"font-size": "11px", "overflow-x": "auto"})
+        self.records: list = []
+        self.fit = None
+        self.read_job = Job(self._read, self._failed, self._busy)
+        self.fit_job = Job(self._fitted, self._failed, self._busy)
+        self.dropper.param.watch(lambda event: self.read(event.new), "value")
+        self.fit_button.on_click(lambda event: self.run_fit())
+        self.card = lazy_card("Measured data (load frame)", [
+            pn.pane.HTML("Drop load-frame records (CSV as <code>vibring identify</code> "
+                         "reads them, or TDMS): one test per file, a ring's cage, blocked, "
+                         "short, open and shunted tests.", margin=(0, 10),
+                         styles={"font-size": "12px", "color": "#444"}),
+            self.dropper, self.message, self.records_view, self.free, self.fit_button,
+            self.progress, self.result])
+
+    # -- records -------------------------------------------------------------------------
+    def read(self, files: dict) -> None:
+        """Read the dropped files on a worker thread (each checked; problems said)."""
+        refused = self.dropper.refused
+        self.dropper.refused = None
+        files = dict(files or {})
+        key = tuple((k, len(v)) for k, v in files.items())
+        self.read_job.request(key, lambda: (*read_uploads(files), refused), slow=True,
+                              doc=pn.state.curdoc)
+
+    def _read(self, key, result) -> None:
+        records, problems, refused = result
+        if refused:
+            problems = [refused, *problems]
+        self.records = records
+        self.fit = None
+        self.say("; ".join(problems) if problems else None)
+        self.records_view.object = records_html(records) if records else ""
+        self.records_view.visible = bool(records)
+        self.fit_button.disabled = not records
+        self.result.visible = False
+        self._on_records(records)
+
+    # -- the fit -------------------------------------------------------------------------
+    def run_fit(self) -> None:
+        if not self.records:
+            self.say("drop at least one record first")
+            return
+        if not self.free.value:
+            self.say("choose at least one part to identify")
+            return
+        start, line = self._start()
+        records, free = list(self.records), list(self.free.value)
+        key = (tuple(id(r) for r in records), tuple(free), start, line)
+        self.say(None)
+        self.fit_job.request(key, lambda: identify(records, free=free, start=start,
+                                                   driveline=line),
+                             slow=True, doc=pn.state.curdoc)
+
+    def _fitted(self, key, fit) -> None:
+        self.fit = fit
+        notes = "".join(f"<p style='color:#8a4b00'>{html.escape(n)}</p>" for n in fit.notes)
+        circuit = html.escape(fit.circuit_note)
+        self.result.object = (f"<b>Calibrated ring</b> (loaded as the ring as built; kept "
+                              f"as “{NAME}”; its circuit: {circuit})"
+                              f"{parts_table(fit)}{notes}{residual_svg(fit)}")
+        self.result.visible = True
+        self._on_fit(fit)
+
+    # -- messages ------------------------------------------------------------------------
+    def say(self, message: str | None) -> None:
+        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
+        self.message.visible = bool(message)
+
+    def _failed(self, key, exc) -> None:
+        self.say(str(exc))
+
+    def _busy(self, busy: bool) -> None:
+        self.progress.visible = busy
+        self.fit_button.disabled = busy or not self.records
+
+    def __panel__(self):
+        return self.card
+
+
+def measured_points(records) -> dict:
+    """The ring tests' measured points for plots (c) and (e): per plot, columns ``f``,
+    ``y``, ``lo``, ``hi``, ``test``, ``colour`` (display units: η, N/µm)."""
+    out = {"loss": {k: [] for k in ("f", "y", "lo", "hi", "test", "colour")},
+           "stiffness": {k: [] for k in ("f", "y", "lo", "hi", "test", "colour")}}
+    for i, rec in enumerate(records):
+        if rec.test != "ring":
+            continue
+        colour = COLOURS[i % len(COLOURS)]
+        k, std = rec.stiffness, rec.stiffness_std
+        eta = k.imag / k.real
+        eta_err = std * np.sqrt(1.0 + eta ** 2) / np.abs(k.real)
+        for key, y, err in (("loss", eta, eta_err), ("stiffness", k.real * 1e-6, std * 1e-6)):
+            col = out[key]
+            col["f"] += list(rec.frequency_hz)
+            col["y"] += list(y)
+            col["lo"] += list(y - err)
+            col["hi"] += list(y + err)
+            col["test"] += [f"{rec.source} ({rec.label})"] * len(y)
+            col["colour"] += [colour] * len(y)
+    return out
+
