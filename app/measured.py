@@ -35,6 +35,10 @@ MAX_RECORDS = 12
 MAX_RECORD_BYTES = 50 * 1024 * 1024
 MAX_CAMPAIGN_BYTES = 100 * 1024 * 1024
 CHUNK_BYTES = 512 * 1024
+PARTS_CSS = (".vr-parts{border-collapse:collapse;margin:4px 0} .vr-parts td,.vr-parts th"
+             "{padding:1px 4px;text-align:right;border-bottom:1px solid #eee}"
+             " .vr-parts .l{text-align:left} .vr-parts td[title]{text-decoration:underline "
+             "dotted}")
 
 
 class BoundedDropper(pn.widgets.FileDropper):
@@ -115,19 +119,20 @@ def residual_svg(fit) -> str:
     flat = np.concatenate([np.asarray(s["y"], float) for s in series])
     series.append({"x": [min(min(s["x"]) for s in series), max(max(s["x"]) for s in series)],
                    "y": [0.0, 0.0], "colour": "#999", "width": 1.0})
-    title = f"residuals (Re and Im, in σ); χ²/dof {fit.chi2_reduced:.3g}"
-    svg = svg_xy(title, "frequency f [Hz]", "residual [σ]", series)
+    title = f"residuals, Re and Im [σ]; χ²/dof {fit.chi2_reduced:.3g}"
+    svg = svg_xy(title, "frequency f [Hz]", "residual [σ]", series, width=300, height=200)
     big = int(np.sum(np.abs(flat) > 3))
     return svg + (f"<div style='font-size:11px'>{big} of {flat.size} residuals beyond 3σ"
                   "</div>")
 
 
 def records_html(records) -> str:
+    cell = "style='padding:1px 4px'"
     rows = "".join(f"<tr><td style='color:{COLOURS[i % len(COLOURS)]}'>●</td>"
-                   f"<td>{html.escape(r.source)}</td><td>{html.escape(r.label)}</td>"
-                   f"<td>{len(r.dwells)}</td></tr>" for i, r in enumerate(records))
-    return ("<table class='vr-table' style='font-size:11px'><tr><th></th><th>file</th>"
-            f"<th>test</th><th>dwells</th></tr>{rows}</table>")
+                   f"<td {cell}>{html.escape(r.source)}</td><td {cell}>{html.escape(r.label)}"
+                   f"</td><td {cell}>{len(r.dwells)}</td></tr>" for i, r in enumerate(records))
+    return ("<table style='font-size:11px;border-collapse:collapse'><tr><th></th><th>file"
+            f"</th><th>test</th><th>dwells</th></tr>{rows}</table>")
 
 
 class MeasuredData(pn.viewable.Viewer):
@@ -156,7 +161,8 @@ class MeasuredData(pn.viewable.Viewer):
         self.records_view = pn.pane.HTML("", visible=False, margin=(2, 10),
                                          stylesheets=[theme.CSS], sizing_mode="stretch_width",
                                          name="measured_records")
-        self.result = pn.pane.HTML("", visible=False, margin=(2, 6), stylesheets=[theme.CSS],
+        self.result = pn.pane.HTML("", visible=False, margin=(2, 6),
+                                   stylesheets=[theme.CSS, PARTS_CSS],
                                    sizing_mode="stretch_width", name="measured_fit",
                                    styles={"font-size": "11px", "overflow-x": "auto"})
         self.records: list = []
@@ -218,7 +224,7 @@ class MeasuredData(pn.viewable.Viewer):
         circuit = html.escape(fit.circuit_note)
         self.result.object = (f"<b>Calibrated ring</b> (loaded as the ring as built; kept "
                               f"as “{NAME}”; its circuit: {circuit})"
-                              f"{parts_table(fit)}{notes}{residual_svg(fit)}")
+                              f"{parts_table(fit, compact=True)}{notes}{residual_svg(fit)}")
         self.result.visible = True
         self._on_fit(fit)
 

@@ -59,9 +59,10 @@ def _ticks(lo: float, hi: float, log: bool) -> list[float]:
 
 
 def svg_xy(title: str, x_label: str, y_label: str, series: list[dict], log_x: bool = True,
-           log_y: bool = False) -> str:
+           log_y: bool = False, width: int = W, height: int = H) -> str:
     """A plot as SVG: each series ``{"x", "y", "colour", "kind": "line"|"points", "err"}``
     (``err``: ± of ``y`` drawn as bars)."""
+    W, H = width, height  # noqa: N806 (the figure's own size)
     x0, x1 = M["left"], W - M["right"]
     y0, y1 = H - M["bottom"], M["top"]
     xs = np.concatenate([np.asarray(s["x"], float) for s in series])
@@ -176,29 +177,39 @@ def _display(unit: str) -> tuple[float, str]:
                                                                else unit))
 
 
-def parts_table(fit) -> str:
-    rows = []
-    for name, p in fit.parameters.items():
+def parts_table(fit, compact: bool = False) -> str:
+    """The parts with their ± and whether the tests identify them, then the combinations;
+    ``compact`` (the explorer's sidebar): the meaning as each name's tooltip, not a column."""
+    def state_of(name, p):
         if not p["free"]:
-            state = "fixed (not fitted)"
-        elif fit.identifiable[name]:
-            rel = "" if not p["std"] or not p["value"] else \
-                f" ({100 * p['std'] / abs(p['value']):.2g} %)"
-            state = "identified" + rel
-        else:
-            state = '<span class="bad">not identifiable from these tests</span>'
-        rows.append(f'<tr><td class="l">{html.escape(name)}</td><td class="l">'
-                    f'{html.escape(p["meaning"])}</td><td>{html.escape(_value(p))}</td>'
-                    f'<td class="l">{state}</td></tr>')
+            return "fixed (not fitted)"
+        if not fit.identifiable[name]:
+            return '<span class="bad" style="color:#b00020">not identifiable from these tests</span>'
+        rel = "" if not p["std"] or not p["value"] else \
+            f" ({100 * p['std'] / abs(p['value']):.2g} %)"
+        return ("✓" if compact else "identified") + rel
+
+    def name_cell(name, meaning):
+        if compact:
+            return f'<td class="l" title="{html.escape(meaning)}">{html.escape(name)}</td>'
+        return (f'<td class="l">{html.escape(name)}</td><td class="l">{html.escape(meaning)}'
+                "</td>")
+
+    rows = [f"<tr>{name_cell(name, p['meaning'])}<td>{html.escape(_value(p))}</td>"
+            f'<td class="l">{state_of(name, p)}</td></tr>'
+            for name, p in fit.parameters.items()]
     combos = "".join(
-        f'<tr><td class="l">{html.escape(c["name"])}</td><td class="l">'
-        f'{html.escape(c["meaning"])}</td><td>'
-        f'{html.escape(_value({"value": c["value"], "std": c["std"], "unit": c["unit"]}))}'
-        f'</td><td class="l">{"identified" if c["identified"] else "not identified"}</td></tr>'
+        f"<tr>{name_cell(c['name'], c['meaning'])}<td>"
+        f"{html.escape(_value({'value': c['value'], 'std': c['std'], 'unit': c['unit']}))}"
+        f'</td><td class="l">{"✓" if compact and c["identified"] else ""}'
+        f'{"" if compact else ("identified" if c["identified"] else "not identified")}'
+        f'{"" if c["identified"] or not compact else "not identified"}</td></tr>'
         for c in fit.combinations)
-    return (f'<table><tr><th class="l">part</th><th class="l">meaning</th><th>value ± 1σ'
-            f'</th><th class="l">from these tests</th></tr>{"".join(rows)}'
-            f'<tr><th class="l" colspan="4">combinations</th></tr>{combos}</table>')
+    span = 3 if compact else 4
+    head = ('<tr><th class="l">part</th>' + ("" if compact else '<th class="l">meaning</th>')
+            + '<th>value ± 1σ</th><th class="l">from these tests</th></tr>')
+    return (f'<table class="vr-parts">{head}{"".join(rows)}'
+            f'<tr><th class="l" colspan="{span}">combinations</th></tr>{combos}</table>')
 
 
 def _test_plots(fit) -> list[str]:

@@ -96,6 +96,10 @@ def test_upload_the_example_campaign_fit_and_read_the_parts(page, explorer_url):
     inputs = page.locator(".filepond--root input[type=file]")
     inputs.first.wait_for(state="attached", timeout=10_000)
     inputs.first.set_input_files([str(p) for p in EXAMPLE])
+    # The page answers while the records arrive and are read (a worker thread reads them).
+    from browser_support import kappa_key_is_answered
+
+    kappa_key_is_answered(page, timeout_ms=10_000)
     # The files arrive one by one, each read as it comes: all seven, five of them ring
     # tests of eight dwells each on plot (e).
     page.wait_for_function("() => { const s = Bokeh.documents[0].get_model_by_name("
@@ -104,9 +108,9 @@ def test_upload_the_example_campaign_fit_and_read_the_parts(page, explorer_url):
     page.get_by_text("ring, resistive 140 Ω", exact=False).wait_for(timeout=10_000)
     page.get_by_role("button", name="Fit the ring to these tests").click()
     page.get_by_text("Calibrated ring", exact=False).wait_for(timeout=30_000)
-    table = page.locator("text=the links' blocking stiffness k_bl (Table 8)").first
-    row = table.locator("xpath=..").inner_text()
-    assert "49.0" in row and "N/µm" in row and "identified" in row
+    cell = page.locator("td[title^=\"the links' blocking stiffness\"]").first
+    row = cell.locator("xpath=..").inner_text()
+    assert "49.0" in row and "N/µm" in row and "✓" in row
     assert page.locator("text=calibrated").count() > 0
     page.wait_for_function("() => location.search.includes('ring_link_stiffness=')", timeout=10_000)
     assert page.console_errors == []
