@@ -541,6 +541,24 @@ def _cmd_optimise(args) -> int:
     return 0 if r.feasible else EXIT_CHECK_FAILED
 
 
+def _cmd_identify(args) -> int:
+    from app.loadframe_cli import fit_from_args
+
+    write_output(_json(fit_from_args(args, read_ring_json).to_dict()), args.output)
+    return 0
+
+
+def _cmd_test_report(args) -> int:
+    from app.loadframe_cli import fit_from_args, loop_choice
+    from app.test_report import test_report_html
+
+    loop = loop_choice(args.loop)
+    design = design_from_args(args, args.design_class)
+    fit = fit_from_args(args, read_ring_json)
+    write_output(test_report_html(fit, design, loop), args.output)
+    return 0
+
+
 def _cmd_serve(args) -> int:
     from app.server import serve  # Panel is imported only here
 
@@ -710,7 +728,8 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
 
     from app.loadframe_cli import add_parsers as add_loadframe
 
-    add_loadframe(sub, _add_output, add_design_options, design_class)
+    add_loadframe(sub, _add_output, add_design_options, design_class, _cmd_identify,
+                  _cmd_test_report)
 
     sv = sub.add_parser("serve", help="serve the explorer (Panel) at /")
     sv.add_argument("--port", type=_number(True, "[1, 65535]"), default=None,

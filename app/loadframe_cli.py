@@ -1,5 +1,6 @@
 """``vibring identify`` and ``vibring test-report``: load-frame records in, the prototype's
-parts out (:mod:`vibring_core.loadframe`)."""
+parts out (:mod:`vibring_core.loadframe`). Their options and the fit; :mod:`app.cli` runs
+them (this module never imports it: the helpers it needs are handed in)."""
 
 from __future__ import annotations
 
@@ -12,13 +13,11 @@ def _free(text: str | None) -> list[str] | None:
     return [n.strip() for n in text.split(",") if n.strip()]
 
 
-def _start(args):
+def _start(args, read_ring_json):
     """``(start ring or None, driveline or None)`` of ``--ring``."""
     if args.ring is None:
         return None, None
     from vibring_core.ring import Driveline, Ring
-
-    from app.cli import read_ring_json
 
     data = read_ring_json(args.ring)
     try:
@@ -29,24 +28,17 @@ def _start(args):
     return ring, line
 
 
-def fit_from_args(args):
-    """The :class:`~vibring_core.loadframe.Identification` of the command's records."""
+def fit_from_args(args, read_ring_json):
+    """The :class:`~vibring_core.loadframe.Identification` of the command's records
+    (``read_ring_json``: the CLI's bounded reader of ``--ring``)."""
     from vibring_core.loadframe import identify, read_records
 
-    start, line = _start(args)
+    start, line = _start(args, read_ring_json)
     records = read_records(args.records)
     return identify(records, free=_free(args.free), start=start, driveline=line)
 
 
-def _cmd_identify(args) -> int:
-    from app.cli import _json, write_output
-
-    fit = fit_from_args(args)
-    write_output(_json(fit.to_dict()), args.output)
-    return 0
-
-
-def _loop(text: str | None) -> tuple[str, float] | None:
+def loop_choice(text: str | None) -> tuple[str, float] | None:
     if text is None:
         return None
     source, sep, freq = text.rpartition(":")
@@ -60,20 +52,11 @@ def _loop(text: str | None) -> tuple[str, float] | None:
     return source, f
 
 
-def _cmd_test_report(args) -> int:
-    from app.cli import design_from_args, write_output
-    from app.test_report import test_report_html
-
-    loop = _loop(args.loop)
-    design = design_from_args(args, args.design_class)
-    fit = fit_from_args(args)
-    write_output(test_report_html(fit, design, loop), args.output)
-    return 0
-
-
-def add_parsers(sub, add_output, add_design_options, design_class) -> None:
-    """The two commands on the ``vibring`` parser's subcommands ``sub``; the test report's
-    design options give the design intent the prototype is compared with."""
+def add_parsers(sub, add_output, add_design_options, design_class, identify_cmd,
+                test_report_cmd) -> None:
+    """The two commands on the ``vibring`` parser's subcommands ``sub`` (run by the CLI's
+    ``identify_cmd`` and ``test_report_cmd``); the test report's design options give the
+    design intent the prototype is compared with."""
     from vibring_core.loadframe import FREE_PARTS
 
     help_free = (f"the parts to identify, of {','.join(FREE_PARTS)} (default all; the others "
@@ -87,7 +70,7 @@ def add_parsers(sub, add_output, add_design_options, design_class) -> None:
     idf.add_argument("--free", default=None, metavar="NAME,...", help=help_free)
     idf.add_argument("--ring", default=None, metavar="FILE", help=help_ring)
     add_output(idf, "the fit")
-    idf.set_defaults(func=_cmd_identify)
+    idf.set_defaults(func=identify_cmd)
 
     tr = sub.add_parser("test-report", help="a printable HTML page of a load-frame campaign: "
                         "measured vs fitted, a hysteresis loop, dwell quality, the parts ±, "
@@ -100,4 +83,4 @@ def add_parsers(sub, add_output, add_design_options, design_class) -> None:
                     help="the dwell whose hysteresis loop is drawn (default: the ring test's "
                          "dwell of the largest loss factor)")
     add_output(tr, "the page")
-    tr.set_defaults(func=_cmd_test_report)
+    tr.set_defaults(func=test_report_cmd)
