@@ -526,6 +526,23 @@ def _cmd_optimise(args) -> int:
 
     design = design_from_args(args, args.design_class)
     free = tuple(n.strip() for n in args.free.split(",") if n.strip())
+    if args.spread and not args.robust:
+        raise ValueError("--spread: give --robust yield or --robust p95 too (a robust "
+                         "optimum under these tolerances)")
+    if args.robust:
+        from vibring_core.robust import side_by_side
+
+        if not args.spread:
+            raise ValueError("--robust needs the tolerances: --spread NAME=KIND:WIDTH (repeat)")
+        if args.target or args.unconstrained:
+            raise ValueError("--robust: the builds' checks are the constraint; leave out "
+                             "--target and --unconstrained")
+        result = side_by_side(design, dict(args.spread), free=free, objective=args.objective,
+                              robust=args.robust, builds=args.builds,
+                              bounds=dict(args.bound or []) or None, seed=args.seed)
+        write_output(_json({"inputs": design.inputs(), "free": list(free), **result}),
+                     args.output)
+        return 0
     r = optimise(design, free=free, objective=args.objective,
                  constraints=None if args.unconstrained else "checks",
                  bounds=dict(args.bound or []) or None, seed=args.seed,
@@ -539,6 +556,32 @@ def _cmd_optimise(args) -> int:
         "seed": r.record["seed"], "design": r.design.inputs(),
     }), args.output)
     return 0 if r.feasible else EXIT_CHECK_FAILED
+
+
+def _cmd_front(args) -> int:
+    from vibring_core.front import front
+
+    design = design_from_args(args, args.design_class)
+    free = tuple(n.strip() for n in args.free.split(",") if n.strip())
+    objectives = tuple(n.strip() for n in args.objectives.split(",") if n.strip())
+    result = front(design, free=free, objectives=objectives, n=args.n,
+                   bounds=dict(args.bound or []) or None, seed=args.seed)
+    write_output(result.to_csv, args.output)
+    return 0
+
+
+def _cmd_sobol(args) -> int:
+    from vibring_core.global_sensitivity import sobol_indices
+
+    design = design_from_args(args, args.design_class)
+    if not args.spread:
+        raise ValueError("--spread: give at least one tolerance, e.g. capacitance=normal:0.05")
+    try:
+        result = sobol_indices(design, dict(args.spread), n=args.n, seed=args.seed)
+    except ImportError as exc:
+        raise MissingDependency(str(exc)) from None
+    write_output(_json({"inputs": design.inputs(), **result.to_dict()}), args.output)
+    return 0
 
 
 def _cmd_identify(args) -> int:
@@ -723,8 +766,43 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     op.add_argument("--target", action="append", type=_target, metavar="METRIC<=VALUE")
     op.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
     op.add_argument("--unconstrained", action="store_true", help="ignore the checks")
+    op.add_argument("--robust", choices=("yield", "p95"), default=None,
+                    help="optimise the builds under --spread instead: the yield (every check "
+                         "passing, no warning) or the objective's 95th percentile; prints the "
+                         "nominal and the robust optimum side by side")
+    op.add_argument("--spread", action="append", type=_spread, metavar="NAME=KIND:WIDTH",
+                    help="a tolerance of the robust search, as for tolerance; repeat")
+    op.add_argument("--builds", type=_integer_in(50, 20000), default=500,
+                    help="Monte Carlo builds a candidate of the robust search (common random "
+                         "numbers: the same draws for every candidate)")
     _add_output(op, "the JSON")
     op.set_defaults(func=_cmd_optimise)
+
+    fr = sub.add_parser("front", help="the designs no other beats on two or three objectives "
+                        "at once (every check passing), as CSV")
+    add_design_options(fr, design_class)
+    fr.add_argument("--free", default="kappa,alpha,beta", help="comma list of inputs")
+    fr.add_argument("--objectives", default="peak_ft_db,peak_power_mean_w",
+                    help="two or three of peak_ft_db, ft_reduction_db, peak_power_mean_w, "
+                         "frequency_shift")
+    fr.add_argument("--n", type=_integer_in(64, 1_000_000), default=8192,
+                    help="Sobol points of the first sample (then three rounds around the front)")
+    fr.add_argument("--bound", action="append", type=_bound, metavar="NAME=LOW:HIGH")
+    fr.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
+    _add_output(fr, "the CSV")
+    fr.set_defaults(func=_cmd_front)
+
+    sb = sub.add_parser("sobol", help="which tolerance to tighten: first-order and total "
+                        "Sobol indices of the peak FT and the yield under spreads, as JSON "
+                        "(needs SALib: pip install 'vibring[explore]')")
+    add_design_options(sb, design_class)
+    sb.add_argument("--spread", action="append", type=_spread, metavar="NAME=KIND:WIDTH",
+                    help="as for tolerance; repeat")
+    sb.add_argument("--n", type=_integer_in(64, 65536), default=1024,
+                    help="Saltelli base samples, a power of two (n·(D+2) builds)")
+    sb.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
+    _add_output(sb, "the JSON")
+    sb.set_defaults(func=_cmd_sobol)
 
     from app.loadframe_cli import add_parsers as add_loadframe
 
