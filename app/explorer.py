@@ -38,7 +38,9 @@ from app.series import plotted_csv
 from app.state import PRESETS, RING_EDITABLE, ExplorerState, Outcome
 from app.tolerances import Tolerances
 from app.find_best import NAME as OPTIMUM
+from app.find_best import ROBUST_NAME as ROBUST_OPTIMUM
 from app.find_best import FindBest
+from app.front_card import FrontCard
 from app.summary import SummaryPanel, named_table_html
 from app.viewport import Viewport
 
@@ -85,7 +87,8 @@ class Explorer(pn.viewable.Viewer):
         self.summary = SummaryPanel()
         self.sensitivity = SensitivityPanel()
         self.tolerances = Tolerances(on_result=self._tolerance_result)
-        self.find_best = FindBest(on_found=self.load_optimum)
+        self.find_best = FindBest(on_found=self.load_optimum, spreads=self.tolerance_spreads)
+        self.front_card = FrontCard(on_pick=self._apply)
         self.plots = SpectraPlots(extra=[self.summary.derived, self.sensitivity],
                                   beside=self.design_map)
         self.controls = Controls(self.state.design, self._apply)
@@ -221,7 +224,7 @@ class Explorer(pn.viewable.Viewer):
         # a ring given by its parts they are put away (nothing of another ring is shown).
         self.controls.show_cards()
         for view in (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
-                     self.find_best.card, self.sensitivity.layout):
+                     self.find_best.card, self.front_card.card, self.sensitivity.layout):
             if view.visible != (ring is None):
                 view.visible = ring is None
         if ring is not None:
@@ -406,16 +409,27 @@ class Explorer(pn.viewable.Viewer):
                 self.sensitivity.follow(s.design)
                 self.tolerances.follow(s.design)
                 self.find_best.follow(s.design)
+                self.front_card.follow(s.design, s.spectra)
         if update_url:
             self._schedule_url()
 
     def load_optimum(self, result) -> None:
         """The optimiser's result: load its free inputs and keep it as the named design
-        "optimum" (replacing an earlier one): a trace, a table row and a map marker."""
+        "optimum" (replacing an earlier one): a trace, a table row and a map marker. Under
+        tolerances (a side-by-side dict): the robust optimum, kept as "robust optimum"."""
+        if isinstance(result, dict):
+            self._apply(dict(result["robust_optimum"]["inputs"]))
+            self.state.named.pop(ROBUST_OPTIMUM, None)
+            self.save_named(ROBUST_OPTIMUM)
+            return
         free = result.record.get("free", ())
         self._apply({n: getattr(result.design, n) for n in free})
         self.state.named.pop(OPTIMUM, None)
         self.save_named(OPTIMUM)
+
+    def tolerance_spreads(self) -> dict:
+        """The Tolerances card's spreads as set in its widgets (name → (kind, width))."""
+        return self.tolerances.read().as_dict()
 
     def _tolerance_result(self, result) -> None:
         """The Monte Carlo of the design on screen finished (or was switched off): shade the
@@ -423,8 +437,10 @@ class Explorer(pn.viewable.Viewer):
         self.plots.set_bands(result)
         widths = {} if result is None else {k: (w, "relative") for k, (_, w) in
                                             self.tolerances.request.spreads}
-        if widths != self.sensitivity.tolerances:
+        spreads = {} if result is None else self.tolerances.request.as_dict()
+        if widths != self.sensitivity.tolerances or spreads != self.sensitivity.spreads:
             self.sensitivity.tolerances = widths
+            self.sensitivity.spreads = spreads  # the Sobol indices under these spreads
             self.sensitivity.follow(self.state.design)
 
     def marked_designs(self) -> dict[str, Design]:
@@ -488,6 +504,7 @@ class Explorer(pn.viewable.Viewer):
             self.design_map.card,
             self.tolerances.card,
             self.find_best.card,
+            self.front_card.card,
             pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),

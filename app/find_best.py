@@ -25,6 +25,7 @@ OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
               "most power at a peak-FT limit": ("peak_power_mean_w", True)}
 DEFAULT_FREE = ("kappa", "alpha", "beta")
 NAME = "optimum"
+ROBUST_NAME = "robust optimum"
 
 
 def describe(result) -> str:
@@ -49,12 +50,39 @@ def describe(result) -> str:
     return text
 
 
-class FindBest(pn.viewable.Viewer):
-    """The sidebar card. ``on_found(result)`` loads the optimum (the explorer's)."""
+def robust_html(both: dict) -> str:
+    """The nominal and the robust optimum side by side: inputs, nominal value, yield (no
+    warning) and the 5-95 % of the objective over the same builds."""
+    from app.map_settings import METRICS
 
-    def __init__(self, on_found, **params):
+    label, unit, factor = METRICS.get(both["objective"], (both["objective"], "", 1.0))
+    rows = []
+    for name, row in (("nominal optimum", both["nominal"]),
+                      ("robust optimum", both["robust_optimum"])):
+        inputs = ", ".join(f"{Design.param[n].spec.symbol} {v / Design.param[n].spec.display_factor:.4g}"
+                           for n, v in row["inputs"].items())
+        lo, _, hi = row["percentiles"]
+        rows.append(f"<tr><td>{name}</td><td>{html.escape(inputs)}</td>"
+                    f"<td>{row['value'] * factor:.4g}</td><td>{100 * row['yield_sound']:.1f} %"
+                    f"</td><td>{lo * factor:.4g}–{hi * factor:.4g}</td></tr>")
+    spreads = ", ".join(f"{Design.param[k].spec.symbol} {kind} ±{100 * w:.3g} %"
+                        for k, (kind, w, *_) in both["spreads"].items())
+    return (f"<div style='font-size:12px'><b>Under these tolerances</b> ({html.escape(spreads)};"
+            f" {both['builds']} builds each, the same draws): the robust optimum is loaded."
+            f"<table class='vr-table'><tr><th></th><th>inputs</th><th>{html.escape(label)} "
+            f"[{html.escape(unit)}]</th><th>yield</th><th>5–95 %</th></tr>{''.join(rows)}"
+            "</table>yield: builds passing every check without a warning.</div>")
+
+
+class FindBest(pn.viewable.Viewer):
+    """The sidebar card. ``on_found(result)`` loads the optimum (the explorer's);
+    ``spreads()`` gives the Tolerances card's spreads for a search "under these
+    tolerances"."""
+
+    def __init__(self, on_found, spreads=None, **params):
         super().__init__(**params)
         self._on_found = on_found
+        self._spreads = spreads or (lambda: {})
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
         self.free = pn.widgets.MultiChoice(
             label="Free inputs", value=list(DEFAULT_FREE),
@@ -63,6 +91,9 @@ class FindBest(pn.viewable.Viewer):
                                            value="least peak FT", **row)
         self.limit = pn.widgets.TextInput(label="Peak-FT limit [dB] (optional)",
                                           placeholder="e.g. 20", **row)
+        self.robust = pn.widgets.Checkbox(
+            label="under these tolerances (the Tolerances card's spreads: the most builds "
+                 "sound, 500 a candidate; ~20 s)", value=False, margin=(4, 10))
         self.run_button = pn.widgets.Button(label="Run the optimiser", color="primary",
                                             **row)
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
@@ -77,7 +108,7 @@ class FindBest(pn.viewable.Viewer):
             pn.pane.HTML("Every check must pass (no failure, no warning); ranges are the "
                          "sliders'.", margin=(0, 10), styles={"font-size": "12px",
                                                               "color": "#444"}),
-            self.free, self.objective, self.limit, self.run_button, self.progress,
+            self.free, self.objective, self.limit, self.robust, self.run_button, self.progress,
             self.message, self.result_text])
         self.job = Job(self._found, self._failed, self._busy)
         self.run_button.on_click(lambda event: self.run(self._design))
@@ -123,9 +154,32 @@ class FindBest(pn.viewable.Viewer):
         except ValueError as exc:
             self._say(str(exc))
             return
-        self._say(None)
         frozen = design.copy()
         self.job.done_key = None
+        if self.robust.value:
+            try:
+                spreads = dict(self._spreads())
+            except ValueError as exc:
+                self._say(f"tolerances: {exc}")
+                return
+            if not spreads:
+                self._say("under these tolerances: set a spread in the Tolerances card first "
+                          "(e.g. κ ±2 %, C ±5 %)")
+                return
+            if targets or metric == "peak_power_mean_w":
+                self._say("under these tolerances: the builds' checks are the constraint; "
+                          "choose least peak FT or largest FT reduction, without a limit")
+                return
+            from vibring_core.robust import side_by_side
+
+            self._say(None)
+            self.job.request((tuple(design.inputs().items()), free, metric, "robust",
+                              tuple(sorted(spreads.items()))),
+                             lambda: side_by_side(frozen, spreads, free=free,
+                                                  objective=metric),
+                             slow=True, doc=pn.state.curdoc)
+            return
+        self._say(None)
         self.job.request((tuple(design.inputs().items()), free, metric, tuple(targets.items())),
                          lambda: optimise(frozen, free=free, objective=metric,
                                           targets=targets),
@@ -141,6 +195,11 @@ class FindBest(pn.viewable.Viewer):
 
     def _found(self, key, result) -> None:
         self.result = result
+        if isinstance(result, dict):  # under these tolerances: both optima side by side
+            self.result_text.object = robust_html(result)
+            self.result_text.visible = True
+            self._on_found(result)
+            return
         self.result_text.object = html.escape(describe(result), quote=False)
         self.result_text.visible = True
         self._on_found(result)

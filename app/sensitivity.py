@@ -207,6 +207,71 @@ class SensitivityView(pn.viewable.Viewer):
         return self.layout
 
 
+#: Saltelli base samples of the page's Sobol indices (n·(D+2) builds: 2048 for two spreads,
+#: ~0.2 s here).
+SOBOL_N = 512
+
+
+class SobolView:
+    """Which tolerance to tighten: first-order and total Sobol indices of the peak FT under
+    the Tolerances card's spreads (:func:`vibring_core.global_sensitivity.sobol_indices`),
+    beside the tornado, with the sentence that says what they mean. Built on first use."""
+
+    def __init__(self):
+        self.source = ColumnDataSource(data={"label": [], "s1": [], "st": [], "zero": [],
+                                             "s1_text": [], "st_text": []},
+                                       name="source_sobol")
+        fig = figure(height=200, min_width=270, sizing_mode="stretch_width",
+                     y_range=FactorRange(factors=[]), x_range=(0.0, 1.0), tools="save",
+                     toolbar_location="right", name="plot_sobol", min_border_left=64,
+                     min_border_right=12, min_border_top=8, min_border_bottom=40,
+                     output_backend="canvas",
+                     title="Global: share of the peak-FT variance under the spreads")
+        fig.title.text_font_size = "13px"
+        fig.title.text_font_style = "bold"
+        fig.toolbar.logo = None
+        fig.xaxis.axis_label = "Sobol index (dark: alone, S1; light: with interactions, ST)"
+        fig.xaxis.axis_label_text_font_style = "normal"
+        fig.xaxis.axis_label_text_font_size = "12px"
+        total = fig.hbar(y=dodge("label", 0.0, range=fig.y_range), left="zero", right="st",
+                         height=0.7, source=self.source, fill_color=theme.SKY,
+                         line_color=None, fill_alpha=0.6)
+        first = fig.hbar(y=dodge("label", 0.0, range=fig.y_range), left="zero", right="s1",
+                         height=0.4, source=self.source, fill_color=theme.BLUE,
+                         line_color=None)
+        fig.add_tools(HoverTool(renderers=[total, first], tooltips=[
+            ("part", "@label"), ("alone (S1)", "@s1_text"), ("with interactions (ST)",
+                                                            "@st_text")]))
+        fig.ygrid.visible = False
+        self.figure = lean_all(fig)
+        self.sentence = pn.pane.HTML("", margin=(0, 10), styles={"font-size": "12px"},
+                                     name="sobol_sentence", sizing_mode="stretch_width")
+        self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
+                                              margin=(0, 4)), self.sentence,
+                                sizing_mode="stretch_width", margin=0)
+
+    def draw(self, result) -> None:
+        import html as _html
+
+        idx = result.indices.get("peak_ft_db")
+        text = _html.escape(result.sentence("peak_ft_db"))
+        if idx is None:
+            self.source.data = {k: [] for k in self.source.data}
+            self.sentence.object = text
+            return
+        names = sorted(idx, key=lambda n: idx[n]["ST"])  # largest on top
+        labels = [Design.param[n].spec.symbol if n in Design.param else n for n in names]
+        self.source.data = {
+            "label": labels, "s1": [max(idx[n]["S1"], 0.0) for n in names],
+            "st": [max(idx[n]["ST"], 0.0) for n in names], "zero": [0.0] * len(names),
+            "s1_text": [f"{idx[n]['S1']:.2f} ± {idx[n]['S1_conf']:.2f}" for n in names],
+            "st_text": [f"{idx[n]['ST']:.2f} ± {idx[n]['ST_conf']:.2f}" for n in names]}
+        if list(self.figure.y_range.factors) != labels:
+            self.figure.y_range.factors = labels
+        self.sentence.object = (f"{text} <span style='color:#555'>({result.builds} builds, "
+                                "Saltelli/Sobol via SALib; ± its bootstrap 95 %)</span>")
+
+
 class SensitivityPanel(pn.viewable.Viewer):
     """The tornado chart, following the design once it rests (:class:`~app.jobs.AfterRest`:
     an analysis view a drag need not pay for on every step), computed on a worker thread."""
@@ -230,6 +295,47 @@ class SensitivityPanel(pn.viewable.Viewer):
         self.mode.param.watch(lambda event: self._design is not None
                               and self.follow(self._design), "value")
         self.layout = pn.Column(self.mode, self.view, sizing_mode="stretch_width", margin=0)
+        #: The Tolerances card's spreads (name → (kind, width)): with any, the Sobol indices
+        #: under them are drawn beside the tornado.
+        self.spreads: dict = {}
+        self.sobol: SobolView | None = None
+        self.sobol_job = Job(lambda key, result: self._sobol_drawn(result), self._sobol_failed)
+        self.sobol_message = pn.pane.HTML("", visible=False, margin=(0, 10),
+                                          styles={"font-size": "12px", "color": "#8a4b00"},
+                                          name="sobol_message")
+        self.layout.append(self.sobol_message)
+
+    def _sobol_drawn(self, result) -> None:
+        if self.sobol is None:
+            self.sobol = SobolView()
+            self.layout.append(self.sobol.layout)
+        self.sobol.draw(result)
+        self.sobol.layout.visible = True
+        self.sobol_message.visible = False
+
+    def _sobol_failed(self, key, exc) -> None:
+        self.sobol_message.object = f"Global sensitivity: not available here ({exc})"[:160]
+        self.sobol_message.visible = True
+
+    def _follow_sobol(self, design: Design, doc) -> None:
+        if not self.spreads:
+            if self.sobol is not None:
+                self.sobol.layout.visible = False
+            self.sobol_message.visible = False
+            return
+        from importlib.util import find_spec
+
+        if find_spec("SALib") is None:
+            self.sobol_message.object = ("Global sensitivity (Sobol indices) under these "
+                                         "spreads needs SALib: pip install 'vibring[explore]'")
+            self.sobol_message.visible = True
+            return
+        from vibring_core.global_sensitivity import sobol_indices
+
+        values, spreads, cls = design.inputs(), dict(self.spreads), type(design)
+        key = (tuple(values.items()), tuple(sorted(spreads.items())))
+        self.sobol_job.request(key, lambda: sobol_indices(cls(**values), spreads, n=SOBOL_N),
+                               slow=True, doc=doc)
 
     def _drawn(self, key, result) -> None:
         mode = key[2]
@@ -242,7 +348,8 @@ class SensitivityPanel(pn.viewable.Viewer):
     def follow(self, design: Design) -> None:
         self._design = design
         mode = self.mode.value
-        key = (tuple(design.inputs().items()), tuple(sorted(self.tolerances.items())), mode)
+        key = (tuple(design.inputs().items()), tuple(sorted(self.tolerances.items())), mode,
+               tuple(sorted(self.spreads.items())))
         if key in (self.job.wanted, self._pending):
             return
         self._pending = key
@@ -255,6 +362,7 @@ class SensitivityPanel(pn.viewable.Viewer):
             self._pending = None
             self.job.request(key, lambda: sensitivity(cls(**values), tolerances, mode),
                              slow=True, doc=doc)
+            self._follow_sobol(cls(**values), doc)
 
         self.rest.call(doc, run)
 
