@@ -175,7 +175,7 @@ class SensitivityView(pn.viewable.Viewer):
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
         fig.toolbar.logo = None
-        fig.xaxis.axis_label = "Δ peak FT [dB]  (blue: input − tol, red: input + tol)"
+        fig.xaxis.axis_label = "Δ peak FT [dB]  (blue: input − tol, orange: input + tol)"
         fig.xaxis.axis_label_text_font_style = "normal"
         fig.xaxis.axis_label_text_font_size = "12px"
         fig.yaxis.major_label_text_font_size = "11px"
@@ -254,7 +254,9 @@ class SobolView:
         import html as _html
 
         idx = result.indices.get("peak_ft_db")
-        text = _html.escape(result.sentence("peak_ft_db"))
+        symbols = {n: Design.param[n].spec.symbol for n in Design.param if
+                   getattr(Design.param[n], "spec", None) is not None}
+        text = _html.escape(result.sentence("peak_ft_db", symbols))
         if idx is None:
             self.source.data = {k: [] for k in self.source.data}
             self.sentence.object = text

@@ -107,13 +107,15 @@ class SobolResult:
     n: int
     builds: int
 
-    def sentence(self, output: str = "peak_ft_db") -> str:
-        """What the indices mean, in one sentence."""
+    def sentence(self, output: str = "peak_ft_db", labels: dict | None = None) -> str:
+        """What the indices mean, in one sentence (``labels``: a part's name as shown, e.g.
+        its symbol)."""
         idx = self.indices.get(output)
         meaning = SOBOL_OUTPUTS[output][1]
         if idx is None:
             return f"The {meaning} does not vary under these spreads: nothing to share out."
         name, top = max(idx.items(), key=lambda kv: kv[1]["S1"])
+        name = (labels or {}).get(name, name)
         together = 1.0 - sum(v["S1"] for v in idx.values())
         text = (f"{100 * top['S1']:.0f} % of the {meaning}'s variance comes from {name} alone "
                 f"({100 * top['ST']:.0f} % with its interactions)")
