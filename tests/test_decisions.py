@@ -81,7 +81,7 @@ def test_a_front_refuses_what_it_cannot_do():
         front(Design(), objectives=("peak_ft_db", "mass"))
     with pytest.raises(ValueError, match=r"^objectives must name two or three"):
         front(Design(), objectives=("peak_ft_db",))
-    with pytest.raises(ValueError, match=r"^free: 'shunt' is not a numeric design input"):
+    with pytest.raises(ValueError, match=r"^free: shunt is not a numeric design input$"):
         front(Design(), free=("shunt",))
     with pytest.raises(ValueError, match=r"^n must be an integer in \[64, 1000000\]; got 10"):
         front(Design(), n=10)

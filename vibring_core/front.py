@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import Design, is_choice
+from .design import Design
 from .design_space import FREQUENCY_ERROR, STATUS_PREFIX, sample
+from .optimisation import free_box
 
 #: Objective → (sense: +1 minimised, −1 maximised; unit; meaning).
 FRONT_OBJECTIVES = {
@@ -179,17 +180,7 @@ def front(design: Design, free=("kappa", "alpha", "beta"),
     free = tuple(dict.fromkeys(free))
     if not 1 <= len(free) <= 6:
         raise ValueError(f"free must name 1 to 6 numeric design inputs; got {len(free)}")
-    params = type(design).input_parameters()
-    box = []
-    for name in free:
-        if name not in params or is_choice(params[name]):
-            raise ValueError(f"free: {name!r} is not a numeric design input")
-        p = params[name]
-        low, high = (bounds or {}).get(name, p.softbounds)
-        if not (p.bounds[0] <= low < high <= p.bounds[1]):
-            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
-                             f"{(low, high)}")
-        box.append((float(low), float(high)))
+    box = free_box(design, free, bounds)
     lo, hi = np.array(box).T
     senses = np.array([FRONT_OBJECTIVES[o][0] for o in objectives])
     rng = np.random.default_rng(seed)

@@ -66,6 +66,30 @@ class OptimiseResult:
     record: dict = field(default_factory=dict, compare=False)
 
 
+def free_box(design: Design, free, bounds: dict | None = None) -> list[tuple[float, float]]:
+    """``(low, high)`` [SI] of each free input: ``bounds``' or its slider range (its
+    ``softbounds``), inside its declared range. The optimiser's, the front's and the robust
+    search's box.
+
+    Raises
+    ------
+    ValueError
+        A free input that is not a numeric design input, or bounds outside its range.
+    """
+    params = type(design).input_parameters()
+    box = []
+    for name in free:
+        if name not in params or is_choice(params[name]):
+            raise ValueError(f"free: {name} is not a numeric design input")
+        p = params[name]
+        low, high = (bounds or {}).get(name, p.softbounds)
+        if not (p.bounds[0] <= low < high <= p.bounds[1]):
+            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
+                             f"{(low, high)}")
+        box.append((float(low), float(high)))
+    return box
+
+
 def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "peak_ft_db",
              constraints: str | None = "checks", bounds: dict | None = None, seed: int = 0,
              targets: dict | None = None) -> OptimiseResult:
@@ -99,19 +123,9 @@ def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "
     if constraints not in ("checks", None):
         raise ValueError(f"constraints must be 'checks' or None; got {constraints!r}")
     free = tuple(free)
-    params = type(design).input_parameters()
     if not free:
         raise ValueError("free must name at least one design input")
-    box = []
-    for name in free:
-        if name not in params or is_choice(params[name]):
-            raise ValueError(f"free: {name} is not a numeric design input")
-        p = params[name]
-        low, high = (bounds or {}).get(name, p.softbounds)
-        if not (p.bounds[0] <= low < high <= p.bounds[1]):
-            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
-                             f"{(low, high)}")
-        box.append((float(low), float(high)))
+    box = free_box(design, free, bounds)
     lo, hi = np.array(box).T
     sense = OBJECTIVES[objective]
     targets = dict(targets or {})

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import Design, is_choice
+from .design import Design
+from .optimisation import free_box
 from .tolerancing import tolerance
 
 ROBUST_KINDS = ("yield", "p95")
@@ -144,17 +145,7 @@ def optimise_robust(design: Design, spreads: dict, free=("kappa", "alpha", "beta
             or not 50 <= builds <= 20_000):
         raise ValueError(f"builds must be an integer in [50, 20000]; got {builds!r}")
     free = tuple(free)
-    params = type(design).input_parameters()
-    box = []
-    for name in free:
-        if name not in params or is_choice(params[name]):
-            raise ValueError(f"free: {name!r} is not a numeric design input")
-        p = params[name]
-        low, high = (bounds or {}).get(name, p.softbounds)
-        if not (p.bounds[0] <= low < high <= p.bounds[1]):
-            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
-                             f"{(low, high)}")
-        box.append((float(low), float(high)))
+    box = free_box(design, free, bounds)
     evaluate_builds(design, spreads, 50, seed)  # the spreads' own errors, said at once
     count = [0]
 
