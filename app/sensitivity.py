@@ -270,8 +270,10 @@ class SobolView:
             "st_text": [f"{idx[n]['ST']:.2f} ± {idx[n]['ST_conf']:.2f}" for n in names]}
         if list(self.figure.y_range.factors) != labels:
             self.figure.y_range.factors = labels
-        self.sentence.object = (f"{text} <span style='color:#555'>({result.builds} builds, "
-                                "Saltelli/Sobol via SALib; ± its bootstrap 95 %)</span>")
+        of_yield = _html.escape(result.sentence("sound", symbols))
+        self.sentence.object = (f"{text} {of_yield} <span style='color:#555'>({result.builds} "
+                                "builds as built, Saltelli/Sobol via SALib; ± its bootstrap "
+                                "95 %)</span>")
 
 
 class SensitivityPanel(pn.viewable.Viewer):

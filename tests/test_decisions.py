@@ -117,6 +117,12 @@ def test_the_robust_search_refuses_what_it_cannot_do():
         optimise_robust(d, TOLERANCES, builds=10)
     with pytest.raises(ValueError, match=r"spreads: mass cannot spread"):
         optimise_robust(d, {"mass": ("normal", 0.1)})
+    from vibring_core import optimise
+
+    with pytest.raises(ValueError, match=r"^spreads: give robust='yield' or robust='p95'"):
+        optimise(d, spreads=TOLERANCES)
+    with pytest.raises(ValueError, match=r"^robust: the builds' checks are the constraint"):
+        optimise(d, spreads=TOLERANCES, robust="yield", targets={"peak_ft_db": ("max", 20)})
 
 
 def test_sobol_indices_of_an_additive_function_are_its_shares():

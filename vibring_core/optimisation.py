@@ -92,8 +92,15 @@ def free_box(design: Design, free, bounds: dict | None = None) -> list[tuple[flo
 
 def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "peak_ft_db",
              constraints: str | None = "checks", bounds: dict | None = None, seed: int = 0,
-             targets: dict | None = None) -> OptimiseResult:
+             targets: dict | None = None, spreads: dict | None = None,
+             robust: str | None = None, builds: int = 500):
     """Optimise ``objective`` over the ``free`` inputs of ``design``.
+
+    With ``robust`` (``"yield"`` or ``"p95"``) and ``spreads``, the builds under the spreads
+    are optimised instead (:func:`~vibring_core.robust.optimise_robust`, ``builds`` a
+    candidate, common random numbers) and a :class:`~vibring_core.robust.RobustResult` is
+    returned; ``constraints`` and ``targets`` do not apply (the builds' checks are the
+    constraint).
 
     Parameters
     ----------
@@ -118,6 +125,16 @@ def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "
     ValueError
         An unknown objective, input or constraint, or bounds outside an input's range.
     """
+    if robust is not None or spreads:
+        if robust is None:
+            raise ValueError("spreads: give robust='yield' or robust='p95' too")
+        if targets or constraints != "checks":
+            raise ValueError("robust: the builds' checks are the constraint; leave out targets "
+                             "and constraints")
+        from .robust import optimise_robust
+
+        return optimise_robust(design, spreads or {}, free=free, objective=objective,
+                               robust=robust, builds=builds, bounds=bounds, seed=seed)
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}; got {objective!r}")
     if constraints not in ("checks", None):
