@@ -424,16 +424,31 @@ def _netcdf(dataset, path: str) -> None:
 
 
 def _spread(text: str):
-    """``NAME=KIND:WIDTH`` or ``NAME=KIND:WIDTH:absolute`` → (name, spread)."""
+    """``NAME=KIND:WIDTH`` or ``NAME=KIND:WIDTH:absolute`` → (name, spread). A relative
+    width is a fraction (``0.05``) or a percentage (``5%``); a fraction over 1 is refused as
+    ambiguous (``5`` would be 500 %), never taken silently."""
     name, _, rest = text.partition("=")
     parts = rest.split(":")
     if not name or len(parts) not in (2, 3):
         raise argparse.ArgumentTypeError(f"must be NAME=KIND:WIDTH[:absolute]; got "
                                          f"{quoted(text)}")
+    absolute = len(parts) == 3 and parts[2] == "absolute"
+    raw = parts[1].strip()
+    percent = raw.endswith("%")
+    if percent and absolute:
+        raise argparse.ArgumentTypeError(f"an absolute width is in the input's SI unit, not "
+                                         f"%; got {quoted(text)}")
     try:
-        width = parse_number(parts[1])
+        width = parse_number(raw[:-1] if percent else raw)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"width {exc}") from None
+    if percent:
+        width /= 100.0
+    elif not absolute and width > 1.0:
+        raise argparse.ArgumentTypeError(
+            f"{quoted(text)}: a relative width of {raw} is {width * 100:g} %; write "
+            f"{raw}% for {raw} %, or {width / 100:g} (a fraction); a relative width over 1 "
+            "is refused as ambiguous")
     return name.strip(), (parts[0], width, *parts[2:])
 
 
@@ -746,8 +761,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                         "5/50/95 %% bands, metric percentiles and the yield, as JSON")
     add_design_options(tl, design_class)
     tl.add_argument("--spread", action="append", type=_spread, metavar="NAME=KIND:WIDTH",
-                    help="e.g. capacitance=normal:0.05 (relative; add :absolute for "
-                         "absolute); repeat")
+                    help="e.g. capacitance=normal:0.05 or capacitance=normal:5%% (relative: "
+                         "a fraction or a percentage; add :absolute for the input's SI "
+                         "unit); repeat")
     tl.add_argument("--n", type=_number(True, "[1, 1000000]"), default=1000)
     tl.add_argument("--seed", type=_integer_in(*SEED_RANGE), default=0)
     tl.add_argument("--target-peak-ft-db", type=_number(), default=None)

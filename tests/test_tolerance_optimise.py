@@ -1,5 +1,7 @@
 """Tolerance Monte Carlo and the optimiser on the batched path."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -177,6 +179,14 @@ def test_vibring_tolerance_and_optimise_print_json_with_their_inputs(capsys):
                     "capacitance=normal:0.05"),
     (["tolerance", "--spread", "kappa=normal"], "argument --spread: must be "
                                                 "NAME=KIND:WIDTH[:absolute]; got 'kappa=normal'"),
+    # Issue 28 #6: "kappa=normal:5" was taken silently as 500 % (p5-p95 11.6-43.9 dB).
+    (["tolerance", "--spread", "kappa=normal:5"], "argument --spread: 'kappa=normal:5': a "
+                                                 "relative width of 5 is 500 %; write 5% for "
+                                                 "5 %, or 0.05 (a fraction); a relative width "
+                                                 "over 1 is refused as ambiguous"),
+    (["tolerance", "--spread", "k_b=normal:5%:absolute"], "argument --spread: an absolute "
+                                                         "width is in the input's SI unit, "
+                                                         "not %; got 'k_b=normal:5%:absolute'"),
     (["tolerance", "--spread", "beta=normal:0.1"], "spreads: beta cannot spread; give one of "
                                                    "kappa, capacitance, k_b, f_nb, eta_b, "
                                                    "alpha, resistance, inductance, "
@@ -195,6 +205,17 @@ def test_tolerance_and_optimise_bad_input_is_one_line_and_exit_2(capsys, argv, m
 
     assert main(argv) == 2
     assert capsys.readouterr().err == f"vibring: error: {message}\n"
+
+
+def test_a_spread_in_percent_is_the_same_as_its_fraction(capsys):
+    from app.cli import main
+
+    runs = []
+    for width in ("5%", "0.05"):
+        assert main(["tolerance", "--capacitance", "1.6e-6", "--spread",
+                     f"capacitance=normal:{width}", "--n", "40"]) == 0
+        runs.append(json.loads(capsys.readouterr().out)["percentiles"]["peak_ft_db"])
+    assert runs[0] == runs[1]
 
 
 def test_optimise_exits_1_when_nothing_feasible_is_found(capsys):
