@@ -107,8 +107,11 @@ def spreads_text(request: Request) -> str:
 def yield_html(result, request: Request) -> str:
     """The headline's yield line."""
     p = result.percentiles["peak_ft_db"]
-    parts = [f'<b id="yield">Yield: {result.yield_checks:.1%}</b> of {result.n} builds pass '
-             f"every check ({result.yield_sound:.1%} without a warning)"]
+    # The yield is the README's and the robust search's: every check passing, no warning;
+    # the share that only warns is said beside it, not in bold.
+    parts = [f'<b id="yield">Yield: {result.yield_sound:.1%}</b> of {result.n} builds pass '
+             f"every check without a warning ({result.yield_checks:.1%} with warnings "
+             "allowed)"]
     if result.yield_target is not None:
         parts.append(f"{result.yield_target:.1%} also meet peak FT ≤ {request.target_db:g} dB")
     parts.append(f"peak FT 5/50/95 %: {p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f} dB")

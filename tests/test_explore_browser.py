@@ -132,7 +132,9 @@ def test_the_tolerance_band_and_yield(page, explorer_url):
     # the spreads in the Tolerances group's order (κ first): the draws follow it
     expected = tolerance(Design(capacitance=1.6e-6),
                          {"kappa": ("normal", 0.02), "capacitance": ("normal", 0.05)})
-    assert page.locator("#yield").inner_text() == f"Yield: {expected.yield_checks:.1%}"
+    # Issue 28 #3: the bold yield is the one without a warning (the README's), not the
+    # share that passes with warnings.
+    assert page.locator("#yield").inner_text() == f"Yield: {expected.yield_sound:.1%}"
     band = page.evaluate("""() => {
       const d = Bokeh.documents[0].get_model_by_name('source_ft').data;
       return [Array.from(d.band_lo), Array.from(d.band_hi), d.f.length]}""")

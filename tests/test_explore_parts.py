@@ -293,6 +293,21 @@ def test_the_page_can_re_tune_each_unit_and_says_which_it_ran(tolerances):
     assert "circuit fixed as built" in yield_html(run(design, fixed), fixed)
 
 
+def test_the_bold_yield_is_the_one_without_a_warning(tolerances):
+    """Issue 28 #3: "Yield: 99.8 %" in bold counted builds that warn, beside a small "(0.0 %
+    without a warning)"; the yield the README defines (and the robust search maximises) is
+    the one without a warning."""
+    from app.tolerances import run, yield_html
+
+    tolerances.samples.value = 50
+    request = tolerances.read()
+    result = run(Design(capacitance=1.6e-6), request)  # every build warns (realisable_stack)
+    assert result.yield_checks == 1.0 and result.yield_sound == 0.0
+    line = yield_html(result, request)
+    assert '<b id="yield">Yield: 0.0%</b>' in line
+    assert "(100.0% with warnings allowed)" in line
+
+
 @pytest.mark.parametrize("free, objective, limit, message", [
     ([], "least peak FT", "", r"free inputs: choose at least one"),
     (["kappa"], "most power at a peak-FT limit", "", r"peak-FT limit: give one in dB"),
