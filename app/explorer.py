@@ -492,7 +492,21 @@ class Explorer(pn.viewable.Viewer):
                                        given_ring=s.ring is not None))
 
     def _plotted_csv(self):
-        return io.StringIO(plotted_csv(self.state.spectra))
+        """What the plots show: the design, every overlay drawn (presets, the pinned
+        reference, named designs) and the tolerance band where shaded."""
+        s = self.state
+        overlays = {label: spectra for label, spectra in s.overlays().values()}
+        reference = s.reference_spectra()
+        if reference is not None:
+            overlays["pinned"] = reference
+        overlays.update({name: spectra for name, (spectra, _) in s.named_results().items()})
+        bands = {}
+        for key in ("ft", "power"):
+            band = self.plots.views[key].band_renderer
+            if band is not None and band in self.plots.views[key].figure.renderers:
+                data = self.plots.views[key].source.data
+                bands[key] = (data["band_lo"], data["band_hi"])
+        return io.StringIO(plotted_csv(s.spectra, overlays, bands))
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:

@@ -202,13 +202,27 @@ def plotted_table(s: Spectra) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def plotted_csv(s: Spectra) -> str:
+def plotted_csv(s: Spectra, overlays: dict | None = None, bands: dict | None = None) -> str:
     """The plotted lines as CSV in display units (:func:`plotted_table`), headed by ``#``
-    lines that give every design input (SI), so that the file says which design it shows.
-    A gap in a plotted line (the unbounded baseline sample) is an empty field."""
+    lines that give the design's inputs (SI, plain values; an input its circuit does not use
+    is left out), so that the file says which design it shows. ``overlays`` (label →
+    spectra on the same grid: presets, the pinned reference, named designs) add each plot's
+    primary line under their label, ``bands`` (plot key → (5 %, 95 %)) the tolerance band: as
+    the plots show them. A gap in a plotted line (the unbounded baseline sample) is an empty
+    field."""
     lines = ["# vibring plotted data, display units; design inputs (SI):"]
-    lines += [f"# {name} = {value!r}" for name, value in s.inputs.items()]
+    lines += [f"# {name} = {value}" for name, value in s.inputs.items() if value is not None]
     table = plotted_table(s)
+    for label, other in (overlays or {}).items():
+        if other.frequency_hz.shape != s.frequency_hz.shape:
+            continue  # not on this grid (it is not plotted either)
+        clean = " ".join(str(label).replace(",", " ").split())
+        for spec in PLOTS:
+            table.append((f"{spec.key} {clean} [{spec.unit}]", spec.primary.values(other)))
+    for key, (low, high) in (bands or {}).items():
+        unit = PLOTS_BY_KEY[key].unit
+        table.append((f"{key} band 5 % [{unit}]", np.asarray(low, dtype=float)))
+        table.append((f"{key} band 95 % [{unit}]", np.asarray(high, dtype=float)))
     lines.append(",".join(h for h, _ in table))
     for row in zip(*(values for _, values in table)):
         lines.append(",".join(f"{v:.9g}" if np.isfinite(v) else "" for v in row))

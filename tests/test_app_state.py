@@ -356,7 +356,11 @@ def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
     text = explorer._plotted_csv().getvalue()
     comments = [line for line in text.splitlines() if line.startswith("#")]
     for name, value in explorer.state.design.inputs().items():
-        assert f"# {name} = {value!r}" in comments
+        if value is None:  # a value its circuit does not use: not part of the design
+            assert not any(c.startswith(f"# {name} =") for c in comments)
+        else:
+            assert f"# {name} = {value}" in comments  # plain: no Python reprs (issue 28 #13)
+    assert "# shunt = resistive" in comments
     header = next(line for line in text.splitlines() if not line.startswith("#")).split(",")
     assert header[:3] == ["frequency [Hz]", "ft design [dB]", "ft no ring [dB]"]
     rows = [line for line in text.splitlines() if not line.startswith("#")][1:]
@@ -365,6 +369,24 @@ def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
     np.testing.assert_allclose(table[:, 1], data["ft"].data["y"], rtol=1e-6, atol=1e-5)
     col = header.index("stiffness design [N/µm]")
     np.testing.assert_allclose(table[:, col], data["stiffness"].data["y"], rtol=1e-6)
+
+
+def test_the_plotted_data_csv_holds_the_overlays_it_plots(explorer):
+    """Issue 28 #13: the named designs, the pinned reference and the presets drawn on the
+    plots are in the file too, under their labels."""
+    explorer.pin()
+    explorer.controls.widgets["kappa"].value = 0.8
+    explorer.save_named("k0.8, stiff")
+    text = explorer._plotted_csv().getvalue()
+    header = next(line for line in text.splitlines() if not line.startswith("#")).split(",")
+    assert "ft pinned [dB]" in header and "ft k0.8 stiff [dB]" in header
+    rows = [line for line in text.splitlines() if not line.startswith("#")][1:]
+    table = np.genfromtxt(rows, delimiter=",")
+    pinned = explorer.state.reference_spectra()
+    from app.series import PLOTS_BY_KEY
+
+    np.testing.assert_allclose(table[:, header.index("ft pinned [dB]")],
+                               PLOTS_BY_KEY["ft"].primary.values(pinned), rtol=1e-6)
 
 
 def test_the_explorer_renders_in_a_notebook_without_a_server():
