@@ -12,7 +12,7 @@ import numpy as np
 
 from vibring_core import Design
 from vibring_core.design import LIMITS, SHUNT, is_choice
-from vibring_core.checks import VERDICT_STATUS, Check, verdict
+from vibring_core.checks import DERATING_NOTE, VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app import series, theme
@@ -145,9 +145,10 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
 .verdict { font-weight: bold; padding: 2px 6px; border-radius: 3px; display: inline-block; }
 .plots { display: flex; flex-wrap: wrap; gap: 2px 8px; }
 .key { margin-right: 14px; white-space: nowrap; }
-.checks td { font-size: 9px; }
+.checks td { font-size: 9px; line-height: 1.15; }
 .checks td:nth-child(2) { white-space: nowrap; }
 .status { font-weight: bold; text-transform: uppercase; }
+.note { font-size: 8px; color: #555; margin-top: 2px; }
 """
 
 
@@ -180,6 +181,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
         f'<td>{html.escape(c.message)}</td></tr>' for c in checks)
+    note = (f'<div class="note">{html.escape(DERATING_NOTE)}</div>'
+            if any("derated" in c.message for c in checks) else "")
     inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"
                     if given_ring else "Inputs")
     columns = series.columns(spectra)
@@ -202,7 +205,7 @@ Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
 <table class="inputs"><tr><th colspan="3">{inputs_title}</th></tr>{inputs}</table>
 <div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">
 Verdict: {html.escape(overall)}</div>
-<table class="checks">{rows}</table></div>
+<table class="checks">{rows}</table>{note}</div>
 </div>
 <div class="legend">{_legend()}<span class="key">- - target β·f_n,b</span></div>
 <div class="plots">{"".join(plots)}</div>

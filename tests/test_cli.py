@@ -259,3 +259,21 @@ def test_a_device_is_written_to_not_replaced(capsys, tmp_path):
     reader.join(timeout=10)
     assert code == 0 and stat.S_ISFIFO(os.stat(fifo).st_mode)
     _strict_json(got[0])
+
+
+def test_the_check_table_has_units_and_its_limits_agree_with_its_messages(capsys):
+    """Issue 28 #11: the text table had no unit column, its limit column said 300 where the
+    message said "the 375 N preload" (and 0.2 against "its 0.25 W rating"), and the derating
+    was never explained."""
+    from vibring_core.checks import DERATING_NOTE
+
+    assert main(["check", "--capacitance", "1.6e-6", "--format", "text"]) in (0, 1)
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].split()[:5] == ["status", "check", "value", "limit", "unit"]
+    rows = {line.split()[1]: line for line in out[2:] if line[:4] in ("PASS", "WARN", "FAIL",
+                                                                    "INFO")}
+    assert rows["stack_compression"].split()[3:5] == ["300", "N"]
+    assert "375 N preload (limit 300 N: derated)" in rows["stack_compression"]
+    assert rows["resistor_power"].split()[3:5] == ["0.2", "W"]
+    assert "0.25 W rating (limit 0.2 W: derated)" in rows["resistor_power"]
+    assert out[-1] == DERATING_NOTE and "80% of the stack preload" in DERATING_NOTE

@@ -37,6 +37,12 @@ LOSS_AT_PEAK_MIN = 0.9
 STACK_FORCE_PASS_FRACTION = 0.8
 POWER_PASS_FRACTION = 0.8
 VOLTAGE_PASS_FRACTION = 0.8
+#: What "derated" means in the checks' messages (said once under every table of them).
+DERATING_NOTE = (f"Derated limits: {STACK_FORCE_PASS_FRACTION:.0%} of the stack preload, of the "
+                 f"resistor's power rating and of the stack's rated voltage (the project's "
+                 "20 % margin for the spread of parts and of the load), and a third of the "
+                 "coercive field (soft PZT driven against its poling); above a limit a check "
+                 "warns, above the rating itself it fails.")
 #: The bipolar field against the poling should stay below this share of the coercive field
 #: [-]: a common derating for soft PZT driven against its poling (model-notes, material facts).
 COERCIVE_FRACTION = 1.0 / 3.0
@@ -275,11 +281,12 @@ def _stack_voltage(p, s: Spectra) -> Check:
     circuit = ("R_L^max = " + f"{s.derived.r_l_ohm:.4g} Ω (eqs 14, 30)" if s.circuit is None
                else f"the {s.circuit.shunt.replace('_', '-')} shunt, R = "
                     f"{s.circuit.resistance:.4g} Ω (eq 14)")
-    msg = (f"The peak stack voltage is {v:.1f} V, {frac:.0%} of the {rated:g} V rating, with "
-           f"{circuit}" +
-           {"pass": ".", "warn": "; above 80 % of the rating (the project's margin).",
+    limit = VOLTAGE_PASS_FRACTION * rated
+    msg = (f"The peak stack voltage is {v:.1f} V, {frac:.0%} of the {rated:g} V rating (limit "
+           f"{limit:g} V: derated), with {circuit}" +
+           {"pass": ".", "warn": f"; above the {limit:g} V limit.",
             "fail": "; above the rating: lower F_in or pick a larger stack."}[status])
-    return Check("stack_voltage", status, v, VOLTAGE_PASS_FRACTION * rated, "V", msg)
+    return Check("stack_voltage", status, v, limit, "V", msg)
 
 
 def _negative_capacitance(p, s: Spectra) -> Check:
@@ -320,13 +327,13 @@ def _stack_compression(p, s: Spectra) -> Check:
     frac = force / preload
     status = ("pass" if frac <= STACK_FORCE_PASS_FRACTION else "warn" if frac <= 1.0
               else "fail")
-    tail = {"pass": ".", "warn": f"; above {STACK_FORCE_PASS_FRACTION:.0%} of it (the "
-                                 "project's margin).",
+    limit = STACK_FORCE_PASS_FRACTION * preload
+    tail = {"pass": ".", "warn": f"; above the {limit:g} N limit.",
             "fail": ": the stack would go into tension, which multilayer stacks do not survive "
                     "(raise the preload or lower F_in)."}[status]
-    return Check("stack_compression", status, force, STACK_FORCE_PASS_FRACTION * preload, "N",
+    return Check("stack_compression", status, force, limit, "N",
                  f"The peak dynamic stack force |F'| is {force:.1f} N at {f:.0f} Hz (eq 53), "
-                 f"{frac:.0%} of the {preload:g} N preload{tail}")
+                 f"{frac:.0%} of the {preload:g} N preload (limit {limit:g} N: derated){tail}")
 
 
 def _depolarising_field(p, s: Spectra) -> Check:
@@ -338,25 +345,26 @@ def _depolarising_field(p, s: Spectra) -> Check:
     field_ = s.summary.peak_stack_voltage_v / t
     limit = COERCIVE_FRACTION * coercive
     status = "pass" if field_ <= limit else "warn" if field_ <= coercive else "fail"
-    tail = {"pass": ".", "warn": ": above a third of it, the bipolar shunt voltage works "
+    tail = {"pass": ".", "warn": ": above the limit, the bipolar shunt voltage works "
                                  "against the poling (depoling risk).",
             "fail": ": above the coercive field, the stack depoles."}[status]
     return Check("depolarising_field", status, field_, limit, "V/m",
                  f"The peak shunt voltage {s.summary.peak_stack_voltage_v:.3g} V over "
                  f"{t * 1e3:g} mm layers is {field_ / 1e3:.3g} V/mm, {field_ / coercive:.1%} of "
-                 f"the {coercive / 1e6:g} kV/mm coercive field{tail}")
+                 f"the {coercive / 1e6:g} kV/mm coercive field (limit {limit / 1e3:.4g} V/mm: "
+                 f"derated){tail}")
 
 
 def _resistor_power(p, s: Spectra) -> Check:
     power, rating = s.summary.peak_power_mean_w, p["resistor_power_rating"]
     frac = power / rating
     status = "pass" if frac <= POWER_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
-    tail = {"pass": ".", "warn": f"; above {POWER_PASS_FRACTION:.0%} of the rating (the "
-                                 "project's margin).",
+    limit = POWER_PASS_FRACTION * rating
+    tail = {"pass": ".", "warn": f"; above the {limit:g} W limit.",
             "fail": ": above the rating (a larger resistor, or lower F_in)."}[status]
-    return Check("resistor_power", status, power, POWER_PASS_FRACTION * rating, "W",
+    return Check("resistor_power", status, power, limit, "W",
                  f"The shunt resistor dissipates up to {power * 1e3:.4g} mW mean (eq 15), "
-                 f"{frac:.0%} of its {rating:g} W rating{tail}")
+                 f"{frac:.0%} of its {rating:g} W rating (limit {limit:g} W: derated){tail}")
 
 
 def stack_layer_thicknesses(capacitance, k_sc, area, height):

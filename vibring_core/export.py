@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-from .checks import Check, verdict
+from .checks import DERATING_NOTE, Check, verdict
 from .study import Spectra
 
 #: (key in the output, attribute of Spectra, unit), in output order.
@@ -126,9 +126,13 @@ def _csv_attributes(spectra: Spectra) -> list[str]:
 def checks_text(checks: list[Check]) -> str:
     """A readable fixed-width table of the checks."""
     lines = [f"verdict: {verdict(checks)}",
-             f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  message"]
+             f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  {'unit':<5}  "
+             "message"]
     for c in checks:
         value = "" if c.value is None else f"{c.value:.4g}"
         limit = "" if c.limit is None else f"{c.limit:.4g}"
-        lines.append(f"{c.status.upper():<6}  {c.id:<26}  {value:>12}  {limit:>10}  {c.message}")
+        lines.append(f"{c.status.upper():<6}  {c.id:<26}  {value:>12}  {limit:>10}  "
+                     f"{c.unit:<5}  {c.message}")
+    if any("derated" in c.message for c in checks):
+        lines.append(DERATING_NOTE)
     return "\n".join(lines) + "\n"
