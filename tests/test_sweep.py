@@ -340,6 +340,15 @@ def test_csv_and_xarray_hold_one_row_per_design(kappa_alpha_map, tmp_path):
     assert isinstance(ds, xr.Dataset) and ds["peak_ft_db"].dims == ("kappa", "alpha")
     np.testing.assert_array_equal(ds["verdict"].values, sw.metrics["verdict"])
     assert ds.attrs["eta_b"] == 0.01 and ds.attrs["capacitance"] == "none"
+    # Issue 28 #12: CF attributes, and the codes said (a legend line in the CSV).
+    assert ds["peak_ft_db"].attrs == {"long_name": "peak ft db", "units": "dB"}
+    assert ds["peak_power_mean_w"].attrs["units"] == "W"
+    assert ds["kappa"].attrs["units"] == "1" and "coupling" in ds["kappa"].attrs["long_name"]
+    assert ds["verdict"].attrs["flag_meanings"] == "sound sound_with_warnings not_sound"
+    assert list(ds["status_reduction"].attrs["flag_values"]) == [0, 1, 2, 3]
+    assert ds.attrs["Conventions"] == "CF-1.10"
+    assert "# status_<check>: 0 pass, 1 warn, 2 fail, 3 info; verdict: 0 sound, 1 sound " \
+           "with warnings, 2 not sound" in lines
 
 
 def test_validation_names_the_parameter():
@@ -383,8 +392,8 @@ def test_vibring_sweep_writes_the_table(tmp_path, capsys):
     # stdout without --output, the same table
     assert main(["sweep", "--kappa", "0.5,0.7"]) == 0
     printed = capsys.readouterr().out
-    # a '#' line per other input, the header, two rows
-    assert printed.count("\n") == 3 + sum(1 for n in Design.input_parameters() if n != "kappa")
+    # a '#' line per other input, the codes' legend, the header, two rows
+    assert printed.count("\n") == 4 + sum(1 for n in Design.input_parameters() if n != "kappa")
 
 
 @pytest.mark.parametrize("argv,message", [
@@ -415,7 +424,10 @@ def test_vibring_sweep_to_netcdf_or_a_clear_message(tmp_path, capsys):
     if code == 0:
         import xarray as xr
 
-        assert xr.open_dataset(out)["peak_ft_db"].dims == ("kappa",)
+        ds = xr.open_dataset(out)
+        assert ds["peak_ft_db"].dims == ("kappa",)
+        assert ds["peak_ft_db"].attrs["units"] == "dB"  # CF attributes survive the file
+        assert ds["kappa"].attrs["long_name"] == "stack coupling factor (kappa)"
     else:
         assert code == 2 and err.startswith("vibring: error: writing .nc needs a netCDF "
                                             "engine")

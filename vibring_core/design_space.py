@@ -109,6 +109,7 @@ class Sweep:
         for name, value in self.base.items():
             if name not in self.axes:
                 fh.write(f"# {name} = {value}\n")
+        fh.write(f"# {STATUS_PREFIX}<check>: {STATUS_LEGEND}; verdict: {VERDICT_LEGEND}\n")
         try:  # pandas (Panel's dependency) writes a million rows in seconds
             import pandas as pd
         except ImportError:
@@ -131,13 +132,53 @@ class Sweep:
             raise ImportError("Sweep.to_xarray needs xarray: pip install 'vibring[batch]'"
                               ) from None
         if self.paired:
-            coords = {name: ("sample", v) for name, v in self.axes.items()}
+            coords = {name: ("sample", v, _input_attrs(name)) for name, v in self.axes.items()}
         else:
-            coords = dict(self.axes)
-        data = {name: (self.dims, v) for name, v in self.metrics.items()}
+            coords = {name: (name, v, _input_attrs(name)) for name, v in self.axes.items()}
+        data = {name: (self.dims, v, metric_attrs(name)) for name, v in self.metrics.items()}
         attrs = {k: ("none" if v is None else v) for k, v in self.base.items()
                  if k not in self.axes}
+        attrs["Conventions"] = "CF-1.10"
+        attrs["title"] = "vibring design-space sweep (NASA Seedling Phase 1 vibration ring)"
         return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+#: The status and verdict codes, as a CSV's legend line and as CF flag attributes.
+STATUS_LEGEND = "0 pass, 1 warn, 2 fail, 3 info"
+VERDICT_LEGEND = "0 sound, 1 sound with warnings, 2 not sound"
+#: A metric's unit by its name's ending (SI, UDUNITS spelling; "1" for a ratio).
+_UNIT_ENDINGS = (("_db", "dB"), ("_hz", "Hz"), ("_w", "W"), ("_v", "V"), ("_n", "N"),
+                 ("_f", "F"), ("_h", "H"), ("_ohm", "ohm"))
+
+
+def metric_attrs(name: str) -> dict:
+    """CF attributes of a sweep's metric: ``long_name`` and ``units``, and for a status or
+    the verdict ``flag_values``/``flag_meanings`` instead of units."""
+    if name.startswith(STATUS_PREFIX):
+        check = name[len(STATUS_PREFIX):]
+        return {"long_name": f"status of the {check.replace('_', ' ')} check",
+                "flag_values": np.array([0, 1, 2, 3], dtype=np.int8),
+                "flag_meanings": "pass warn fail info"}
+    if name == "verdict":
+        return {"long_name": "verdict of every check",
+                "flag_values": np.array([0, 1, 2], dtype=np.int8),
+                "flag_meanings": "sound sound_with_warnings not_sound"}
+    if name == FREQUENCY_ERROR:
+        return {"long_name": "FT peak frequency error against the target beta*f_nb",
+                "units": "1"}
+    unit = next((u for end, u in _UNIT_ENDINGS if name.endswith(end)), "1")
+    return {"long_name": name.replace("_", " "), "units": unit}
+
+
+def _input_attrs(name: str) -> dict:
+    p = Design.param[name] if name in Design.param else None
+    spec = getattr(p, "spec", None)
+    if spec is None:
+        return {"long_name": name.replace("_", " ")}
+    # ASCII: netCDF-3 (scipy's engine) takes no other attribute text.
+    unit = ("1" if spec.unit in ("-", "") else
+            spec.unit.replace("Ω", "ohm").replace("²", "2").replace("µ", "u"))
+    return {"long_name": f"{p.label} ({name})", "units": unit}
 
 
 def _axis(design_class, name: str, values) -> np.ndarray:
