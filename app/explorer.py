@@ -24,6 +24,7 @@ from app.design_map import DesignMap
 from app.internals import LiveHTML
 from app.links import parse_query, parse_ring_query, query_text
 from app.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
+from app.named import clean_name
 from app.named import from_json as named_from_json
 from app.lost_server import install_lost_server_notice
 from app.upload_guard import install_upload_guard
@@ -315,7 +316,11 @@ class Explorer(pn.viewable.Viewer):
         self.named_table = LiveHTML("", name="named_table", margin=(4, 10),
                                     sizing_mode="stretch_width", stylesheets=[theme.CSS],
                                     visible=False)
-        self.save_named_button.on_click(lambda event: self.save_named(self.name_input.value))
+        # The name as typed (value_input follows each key): a name typed and saved at once,
+        # before the box's change has come in, is not lost.
+        self.save_named_button.on_click(lambda event: self.save_named(
+            self.name_input.value_input or self.name_input.value, replace=False))
+        self._replace_asked: str | None = None
         self.load_named_button.on_click(lambda event: self.load_named(self.named_select.value))
         self.remove_named_button.on_click(
             lambda event: self.remove_named(self.named_select.value))
@@ -336,10 +341,24 @@ class Explorer(pn.viewable.Viewer):
                 button.disabled = not names
             self.refresh(update_url=False)
 
-    def save_named(self, name: str) -> None:
-        """Keep the current design under ``name`` (a trace on every plot, a table row)."""
+    def save_named(self, name: str, replace: bool = True) -> None:
+        """Keep the current design under ``name`` (a trace on every plot, a table row).
+        With ``replace=False`` (the Save button) a name already kept is not overwritten at
+        once: the first click says so, a second click with the same name replaces it."""
+        name = name or f"Design {len(self.state.named) + 1}"
         try:
-            name = self.state.save_named(name or f"Design {len(self.state.named) + 1}")
+            cleaned = clean_name(name)
+        except ValueError as exc:
+            self._named_said(str(exc))
+            return
+        if not replace and cleaned in self.state.named and self._replace_asked != cleaned:
+            self._replace_asked = cleaned
+            self._named_said(f"a design named {cleaned!r} is kept already: click Save again "
+                             "to replace it, or type another name")
+            return
+        self._replace_asked = None
+        try:
+            name = self.state.save_named(cleaned)
         except ValueError as exc:
             self._named_said(str(exc))
             return

@@ -364,3 +364,17 @@ def test_a_link_can_hide_the_map():
     explorer = Explorer(query={"map": "off"})
     assert not explorer.design_map.view.layout.visible
     assert explorer.design_map.view.data is None  # nothing computed while hidden
+
+
+def test_the_tornado_caption_names_the_bars_colours():
+    """Issue 28 #10: the caption said "red: input + tol" where the bars are orange."""
+    from app import theme
+    from app.sensitivity import SensitivityView
+
+    view = SensitivityView()
+    low, high = [r for r in view.figure.renderers if hasattr(r.glyph, "right")]
+    assert low.glyph.fill_color == theme.BLUE and high.glyph.fill_color == theme.VERMILLION
+    assert theme.VERMILLION.upper() == "#D55E00"  # Okabe-Ito's vermillion: an orange
+    caption = view.figure.xaxis.axis_label
+    assert "blue: input − tol" in caption and "orange: input + tol" in caption
+    assert "red" not in caption

@@ -63,6 +63,29 @@ def test_names_are_checked_and_the_count_is_capped(explorer):
     assert clean_name("  two\nlines  ") == "two lines"
 
 
+def test_saving_over_a_kept_name_is_asked_first(explorer):
+    """Issue 28 #4: saving under an existing name overwrote "k0.8 stiff" (12.75 → 15.05 dB)
+    with no prompt. The Save button says so first; a second click replaces it."""
+    explorer.controls.widgets["kappa"].value = 0.8
+    explorer.save_named("k0.8 stiff", replace=False)
+    kept = explorer.state.named["k0.8 stiff"].kappa
+    explorer.controls.widgets["kappa"].value = 0.5
+    explorer.save_named("k0.8 stiff", replace=False)
+    assert explorer.state.named["k0.8 stiff"].kappa == kept == 0.8
+    assert "is kept already: click Save again to replace it" in explorer.named_message.object
+    explorer.save_named("k0.8 stiff", replace=False)
+    assert explorer.state.named["k0.8 stiff"].kappa == 0.5
+    assert not explorer.named_message.visible
+
+
+def test_a_name_typed_and_saved_at_once_is_kept(explorer):
+    """Issue 28 #4: typing a name and clicking Save at once saved nothing and said nothing:
+    the box's value had not come in yet. The button reads what is typed."""
+    explorer.name_input.value_input = "typed just now"  # the box's change not yet in
+    explorer.save_named_button.clicks += 1
+    assert "typed just now" in explorer.state.named
+
+
 def test_a_hostile_name_is_shown_as_text(explorer):
     explorer.save_named("<img src=x onerror=alert(1)>")
     assert "<img" not in explorer.named_table.object
