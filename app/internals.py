@@ -374,7 +374,8 @@ const precise = (handle) => {
     const r = api.options.range
     const values = {'aria-valuenow': api.get(true), 'aria-valuemin': r.min, 'aria-valuemax': r.max}
     for (const [k, v] of Object.entries(values)) {
-      const text = String(Number(Array.isArray(v) ? v[0] : v))
+      // 12 significant digits: a step's float sum (0.7000000000000001) reads as 0.7.
+      const text = String(Number(Number(Array.isArray(v) ? v[0] : v).toPrecision(12)))
       if (handle.getAttribute(k) !== text) handle.setAttribute(k, text)
     }
   }

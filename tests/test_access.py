@@ -122,6 +122,16 @@ def test_screen_readers_get_names_values_help_and_plot_descriptions(page, explor
                            arg=xa.element_handle(), timeout=5_000)
     now = float(xa.get_attribute("aria-valuenow"))
     assert now == pytest.approx(0.002 + Design.param["deflection_ratio"].step, rel=1e-6)
+    # Issue 28 #14: screen readers got "0.7000000000000001" after steps of 0.01.
+    kappa = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+    kappa.focus()
+    for key in ("ArrowRight", "ArrowLeft"):  # 0.70 → 0.71 → 0.70: float sums
+        page.keyboard.press(key)
+    page.wait_for_timeout(300)
+    for handle in page.get_by_role("slider").all():
+        text = handle.get_attribute("aria-valuenow")
+        assert text is not None and len(text.replace("-", "").replace(".", "")) <= 13, text
+    assert kappa.get_attribute("aria-valuenow") == "0.7"
     # The help is the control's description, and shows on keyboard focus too.
     kappa = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
     assert kappa.get_attribute("aria-description") == description(Design.param["kappa"])
