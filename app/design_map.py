@@ -145,9 +145,7 @@ class DesignMapView(pn.viewable.Viewer):
         self.hover = HoverTool(renderers=[self.image], tooltips=[("x", "$x"), ("y", "$y"),
                                                                   ("value", "@image")])
         fig.add_tools(self.hover)
-        self.colour_bar = ColorBar(color_mapper=self.mapper, width=10, title="",
-                                   title_text_font_size="11px", title_text_font_style="normal",
-                                   major_label_text_font_size="10px", padding=4)
+        self.colour_bar = self._new_colour_bar(verdict=False)
         fig.add_layout(self.colour_bar, "right")
         fig.on_event(Tap, self._tapped)
         self.figure = lean_all(fig)
@@ -216,17 +214,33 @@ class DesignMapView(pn.viewable.Viewer):
         if tags == ["final"] and self.caption.object != caption:
             self.caption.object = caption
 
+    def _new_colour_bar(self, verdict: bool) -> ColorBar:
+        """A colour bar for the verdict's three words or for a metric's numbers. A new one
+        on each switch, not the same one re-ticked: BokehJS kept drawing the old ticks'
+        words (or none) after a ticker and its label overrides changed (issue 28 #1)."""
+        ticks = dict(ticker=FixedTicker(ticks=[0, 1, 2]),
+                     major_label_overrides={i: t for i, t in enumerate(VERDICT_LABELS)}
+                     ) if verdict else dict(ticker=BasicTicker())
+        title = self.colour_bar.title if getattr(self, "colour_bar", None) else ""
+        return ColorBar(color_mapper=self.mapper, width=10, title=title,
+                        title_text_font_size="11px", title_text_font_style="normal",
+                        major_label_text_font_size="10px", padding=4, **ticks)
+
+    def _swap_colour_bar(self, verdict: bool) -> None:
+        new = self._new_colour_bar(verdict)
+        self.figure.right = [new if r is self.colour_bar else r for r in self.figure.right]
+        self.colour_bar = new
+
     def _colour(self, data: MapData) -> None:
         if data.metric == "verdict":
             if self._metric_shown != "verdict":
                 self.mapper.update(palette=list(VERDICT_PALETTE), low=-0.5, high=2.5)
-                self.colour_bar.update(ticker=FixedTicker(ticks=[0, 1, 2]),
-                                       major_label_overrides={
-                                           i: t for i, t in enumerate(VERDICT_LABELS)})
+                self._swap_colour_bar(verdict=True)
         else:
             if self._metric_shown in (None, "verdict"):
                 self.mapper.palette = list(Viridis256)
-                self.colour_bar.update(ticker=BasicTicker(), major_label_overrides={})
+                if self._metric_shown == "verdict":
+                    self._swap_colour_bar(verdict=False)
             finite = data.values[np.isfinite(data.values)]
             low, high = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
             if not high > low:

@@ -193,3 +193,52 @@ def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_u
     assert page.locator("text=designs evaluated").count() == 0  # still optimising
     assert answered < 3_000, f"κ answered after {answered:.0f} ms while the optimiser ran"
     page.locator("text=designs evaluated").first.wait_for(timeout=120_000)
+
+
+def _map_picture(page) -> np.ndarray:
+    """The drawn map figure (its canvas, colour bar included) as an RGB array."""
+    import io
+
+    from PIL import Image
+
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('source_map')"
+                           ".tags.includes('final')", timeout=20_000)
+    page.wait_for_timeout(500)
+    box = page.evaluate("""() => {
+      const v = Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot_map'));
+      const r = v.canvas_view.el.getBoundingClientRect();
+      return {x: r.left, y: r.top, width: r.width, height: r.height} }""")
+    png = page.screenshot(clip=box)
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+
+
+def _colour_bar_region(picture: np.ndarray, width: int = 40) -> np.ndarray:
+    """The colour bar's gradient and the ``width`` px of tick labels right of it, found by
+    the gradient's columns (viridis: yellow at the top, dark purple at the bottom)."""
+    yellow = (picture[:, :, 0] > 200) & (picture[:, :, 1] > 200) & (picture[:, :, 2] < 90)
+    right = yellow & (np.arange(picture.shape[1]) > 0.6 * picture.shape[1])[None, :]
+    rows, cols = np.nonzero(right)  # the bar, not the map's own yellow cells
+    top, left = int(rows.min()), int(cols.min())
+    return picture[top:top + 150, left:left + 10 + width]
+
+
+def test_the_colour_bar_after_the_verdict_is_the_new_metric_s(page, explorer_url):
+    """Issue 28 #1: after the Verdict metric, the frequency-error map's colour bar kept the
+    verdict's words (or showed no numbers); a fresh page was right. Drawn, not only modelled:
+    the switched page's map picture equals a fresh page's."""
+    _open(page, explorer_url, {"map_metric": "verdict"})
+    _map_picture(page)
+    page.get_by_text("Design map", exact=True).first.click()
+    page.get_by_label("Map metric").select_option(
+        label="Peak-frequency error f_peak/f_n − 1 [%]")
+    page.wait_for_function("() => [...Bokeh.documents[0].all_models].some(m => m.type === "
+                           "'ColorBar' && m.title.startsWith('Peak-frequency'))",
+                           timeout=20_000)
+    page.wait_for_timeout(2000)  # the new map's values drawn (its tags stay "final")
+    switched = _map_picture(page)
+    _open(page, explorer_url, {"map_metric": "peak_ft_frequency_error"})
+    fresh = _map_picture(page)
+    a, b = _colour_bar_region(switched), _colour_bar_region(fresh)
+    assert a.shape == b.shape
+    # Measured: 0.6 with the fix (anti-aliasing), 2.9 before it (the labels differ).
+    assert np.abs(a - b).mean() < 1.5, np.abs(a - b).mean()  # the same ticks, drawn
