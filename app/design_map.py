@@ -13,25 +13,25 @@ from types import SimpleNamespace
 import numpy as np
 import panel as pn
 from bokeh.events import Tap
-from bokeh.models import (BasicTicker, ColorBar, ColumnDataSource, FixedTicker, HoverTool,
-                          LinearColorMapper, Range1d, SaveTool)
+from bokeh.models import (BasicTicker, ColorBar, ColumnDataSource, CustomJSHover, FixedTicker,
+                          HoverTool, LinearColorMapper, Range1d, SaveTool)
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
+from vibring_core.checks import TITLES as CHECK_TITLES
 from vibring_core.design import Design
 
 from app import theme
 from app.cards import lazy_card
 from app.figures import lean_all
 from app.internals import LiveHTML
-from app.map_settings import (VERDICT_LABELS, MapData, MapSettings, axis_label,
+from app.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
                               metric_label)
 
 #: Verdict colours on the map: sound, with warnings, not sound.
 VERDICT_PALETTE = ("#9BD3B5", "#F5C96B", "#E8897C")
-#: A light veil over cells where a check warns (RGBA), their edge, and the hatching of cells
-#: where a check fails.
-WARN_VEIL = (255, 255, 255, 90)
+#: The edge of cells where a check warns (dotted inside), and the hatching of cells where a
+#: check fails: over the metric's own colour, which stays readable.
 WARN_COLOUR = theme.ORANGE
 FAIL_HATCH = theme.BLACK
 #: Cells a side of the map shown while the design moves, and how long it must rest [ms]
@@ -40,12 +40,6 @@ PREVIEW_RESOLUTION = 24
 REFINE_MS = 250
 #: The colour scale is kept while the map's values span at least this share of it.
 KEEP_FRACTION = 0.9
-
-
-def _rgba(mask: np.ndarray, colour) -> np.ndarray:
-    r, g, b, a = colour
-    packed = np.uint32(r | (g << 8) | (b << 16) | (a << 24))  # little-endian RGBA
-    return np.where(mask, packed, np.uint32(0)).astype(np.uint32)
 
 
 def runs(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, list]:
@@ -94,11 +88,14 @@ class DesignMapView(pn.viewable.Viewer):
         self.settings = settings
         self._on_pick = on_pick
         self.image_source = ColumnDataSource(
-            data={"image": [np.zeros((1, 1), dtype=np.float32)], "x": [0.0], "y": [0.0],
+            data={"image": [np.zeros((1, 1), dtype=np.float32)],
+                  "why": [np.full((1, 1), -1, dtype=np.float32)], "x": [0.0], "y": [0.0],
                   "dw": [1.0], "dh": [1.0]}, name="source_map")
-        self.shade_source = ColumnDataSource(
-            data={"image": [np.zeros((1, 1), dtype=np.uint32)], "x": [0.0], "y": [0.0],
-                  "dw": [1.0], "dh": [1.0]}, name="source_map_fail")
+        # Warning cells: dotted over the metric's own colour (a veil changed the colour: a
+        # 14.1 dB design read as a pale mauve off the colour bar, issue 28 #2).
+        self.warn_source = ColumnDataSource(data={k: [] for k in ("left", "right", "bottom",
+                                                                  "top")},
+                                            name="source_map_warn_cells")
         self.outline_source = ColumnDataSource(data={k: np.zeros(0) for k in
                                                      ("x0", "y0", "x1", "y1")},
                                                name="source_map_warn")
@@ -128,11 +125,13 @@ class DesignMapView(pn.viewable.Viewer):
         fig.grid.visible = False
         self.image = fig.image(image="image", x="x", y="y", dw="dw", dh="dh",
                                source=self.image_source, color_mapper=self.mapper)
-        fig.image_rgba(image="image", x="x", y="y", dw="dw", dh="dh", source=self.shade_source)
         fig.quad(left="left", right="right", bottom="bottom", top="top",
-                 source=self.fail_source, fill_color="white", fill_alpha=0.35, line_alpha=0.0,
-                 hatch_pattern="/", hatch_color=FAIL_HATCH, hatch_alpha=0.55, hatch_scale=8,
-                 hatch_weight=1.0)
+                 source=self.warn_source, fill_alpha=0.0, line_alpha=0.0, hatch_pattern=".",
+                 hatch_color="white", hatch_alpha=0.7, hatch_scale=6, hatch_weight=1.0)
+        fig.quad(left="left", right="right", bottom="bottom", top="top",
+                 source=self.fail_source, fill_alpha=0.0, line_alpha=0.0,
+                 hatch_pattern="/", hatch_color=FAIL_HATCH, hatch_alpha=0.65, hatch_scale=8,
+                 hatch_weight=1.2)
         fig.segment(x0="x0", y0="y0", x1="x1", y1="y1", source=self.outline_source,
                     line_color=WARN_COLOUR, line_width=2.0)
         fig.scatter("x", "y", source=self.others_source, size=8, marker="diamond",
@@ -142,8 +141,13 @@ class DesignMapView(pn.viewable.Viewer):
         fig.scatter("x", "y", source=self.design_source, size=13, marker="circle_cross",
                     fill_color="white", line_color=theme.BLACK, line_width=2.0,
                     name="map_design")
+        # The check that fails or warns in a cell, by name (its code's text, in the page).
+        self.why_format = CustomJSHover(args={"names": [], "warn": WARN_CODE}, code=(
+            "const c = Math.round(value); if (!(c >= 0)) return 'every check passes'; "
+            "return c >= warn ? 'warns: ' + names[c - warn] : 'fails: ' + names[c]"))
         self.hover = HoverTool(renderers=[self.image], tooltips=[("x", "$x"), ("y", "$y"),
-                                                                  ("value", "@image")])
+                                                                  ("value", "@image")],
+                               formatters={"@why": self.why_format})
         fig.add_tools(self.hover)
         self.colour_bar = self._new_colour_bar(verdict=False)
         fig.add_layout(self.colour_bar, "right")
@@ -183,16 +187,21 @@ class DesignMapView(pn.viewable.Viewer):
         tags = ["preview"] if data.values.shape[0] < self.full_resolution else ["final"]
         if self.image_source.tags != tags:
             self.image_source.tags = tags
+        why = [(data.why if data.why is not None else np.full(data.values.shape, -1)
+                ).astype(np.float32)]
+        names = [CHECK_TITLES.get(c, c) for c in data.checks]
+        if list(self.why_format.args["names"]) != names:
+            self.why_format.args = {"names": names, "warn": WARN_CODE}
         if {k: list(self.image_source.data[k]) for k in frame} == frame:
-            self.image_source.data.update(image=image)  # the same cells: only the values go
+            self.image_source.data.update(image=image, why=why)  # the same cells: values
         else:
-            self.image_source.data = {"image": image, **frame}
+            self.image_source.data = {"image": image, "why": why, **frame}
         old = self.data
         # The regions are sent again only when they changed (a small step of β usually moves
         # the metric's colours, not where the checks pass).
         if (old is None or not np.array_equal(old.verdict, data.verdict)
                 or not (np.array_equal(old.x, data.x) and np.array_equal(old.y, data.y))):
-            self.shade_source.data = {"image": [_rgba(data.verdict == 1, WARN_VEIL)], **frame}
+            self.warn_source.data = runs(data.verdict == 1, xs, ys)
             self.fail_source.data = runs(data.verdict == 2, xs, ys)
             self.outline_source.data = outline(data.verdict >= 1, xs, ys)
         axes = (s.x, s.y, tuple(s.x_range), tuple(s.y_range))
@@ -206,7 +215,7 @@ class DesignMapView(pn.viewable.Viewer):
         self.data = data
         caption = (
             f"<b>{np.mean(data.verdict == 0):.0%}</b> sound · "
-            f"<b>{np.mean(data.verdict == 1):.0%}</b> warnings (veiled, "
+            f"<b>{np.mean(data.verdict == 1):.0%}</b> warnings (dotted, "
             f"<span style='color:{WARN_COLOUR}'>■</span> edge) · "
             f"<b>{np.mean(data.verdict == 2):.0%}</b> not sound (hatched) · "
             f"{html.escape(data.note)} · click: move the design there")
@@ -256,7 +265,8 @@ class DesignMapView(pn.viewable.Viewer):
             self.colour_bar.title = metric_label(data.metric)
             self.hover.tooltips = [(axis_label(self.settings.x), "$x{0.000[00]}"),
                                    (axis_label(self.settings.y), "$y{0.000[00]}"),
-                                   (metric_label(data.metric), "@image{0.00[00]}")]
+                                   (metric_label(data.metric), "@image{0.00[00]}"),
+                                   ("checks", "@why{custom}")]
             self._metric_shown = data.metric
 
     def mark(self, design: Design, others: dict[str, Design]) -> None:

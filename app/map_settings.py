@@ -213,6 +213,33 @@ class MapData:
     metric: str
     note: str
     batched: bool
+    #: Why each cell is not sound (:func:`why_codes`): −1 sound, ``k`` check ``k`` of
+    #: :attr:`checks` fails, ``WARN_CODE + k`` it warns.
+    why: np.ndarray | None = None
+    checks: tuple = ()
+
+
+#: A warning's code offset in :attr:`MapData.why`.
+WARN_CODE = 100
+
+
+def why_codes(metrics: dict, shape_t: bool = True) -> tuple[np.ndarray, tuple]:
+    """Per cell, the first check that fails, else the first that warns (codes of
+    :attr:`MapData.why`), and the check ids in code order."""
+    from vibring_core.design_space import STATUS_PREFIX
+
+    ids = tuple(k[len(STATUS_PREFIX):] for k in metrics if k.startswith(STATUS_PREFIX))
+    statuses = [np.asarray(metrics[STATUS_PREFIX + c]) for c in ids]
+    why = np.full(statuses[0].shape, -1, dtype=np.int16)
+    for k in reversed(range(len(ids))):  # the first check in order wins
+        why = np.where(statuses[k] == 1, WARN_CODE + k, why)
+    failed = np.zeros(statuses[0].shape, dtype=bool)
+    fail_code = np.full(statuses[0].shape, -1, dtype=np.int16)
+    for k in reversed(range(len(ids))):
+        fail_code = np.where(statuses[k] == 2, k, fail_code)
+        failed |= statuses[k] == 2
+    why = np.where(failed, fail_code, why)
+    return (why.T if shape_t else why), ids
 
 
 def resolution(design: Design) -> int:
@@ -259,5 +286,6 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
     else:
         notes.append(f"{n}×{n} designs")
     values = np.where(np.isfinite(values), values, np.nan)
+    why, ids = why_codes(sw.metrics)
     return MapData(xs, ys, values, verdict, settings.metric, "; ".join(notes),
-                   sw.evaluated_in_batch == xs.size * ys.size)
+                   sw.evaluated_in_batch == xs.size * ys.size, why, ids)

@@ -196,7 +196,8 @@ def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_u
 
 
 def _map_picture(page) -> np.ndarray:
-    """The drawn map figure (its canvas, colour bar included) as an RGB array."""
+    """The drawn map figure right of its frame (the colour bar, its labels and the toolbar)
+    as an RGB array."""
     import io
 
     from PIL import Image
@@ -207,17 +208,18 @@ def _map_picture(page) -> np.ndarray:
     box = page.evaluate("""() => {
       const v = Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot_map'));
       const r = v.canvas_view.el.getBoundingClientRect();
-      return {x: r.left, y: r.top, width: r.width, height: r.height} }""")
-    png = page.screenshot(clip=box)
+      return {x: r.left + v.frame.bbox.right + 1, y: r.top,
+              width: r.width - v.frame.bbox.right - 1, height: r.height} }""")
+    png = page.screenshot(clip=box)  # right of the map's frame: the colour bar and its labels
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
 
 
-def _colour_bar_region(picture: np.ndarray, width: int = 40) -> np.ndarray:
+def _colour_bar_region(picture: np.ndarray, width: int = 24) -> np.ndarray:
     """The colour bar's gradient and the ``width`` px of tick labels right of it, found by
-    the gradient's columns (viridis: yellow at the top, dark purple at the bottom)."""
+    the gradient's columns (viridis: yellow at the top, dark purple at the bottom); not the
+    toolbar, which shows only under the mouse."""
     yellow = (picture[:, :, 0] > 200) & (picture[:, :, 1] > 200) & (picture[:, :, 2] < 90)
-    right = yellow & (np.arange(picture.shape[1]) > 0.6 * picture.shape[1])[None, :]
-    rows, cols = np.nonzero(right)  # the bar, not the map's own yellow cells
+    rows, cols = np.nonzero(yellow)  # the picture starts right of the map's frame
     top, left = int(rows.min()), int(cols.min())
     return picture[top:top + 150, left:left + 10 + width]
 
@@ -240,5 +242,29 @@ def test_the_colour_bar_after_the_verdict_is_the_new_metric_s(page, explorer_url
     fresh = _map_picture(page)
     a, b = _colour_bar_region(switched), _colour_bar_region(fresh)
     assert a.shape == b.shape
-    # Measured: 0.6 with the fix (anti-aliasing), 2.9 before it (the labels differ).
+    # Measured: 0.6 with the fix (anti-aliasing), 5.4 before it (the labels differ).
     assert np.abs(a - b).mean() < 1.5, np.abs(a - b).mean()  # the same ticks, drawn
+
+
+def test_the_map_hover_names_the_check(page, explorer_url):
+    """Issue 28 #2: hover gave κ, α and the value but not which check warns or fails."""
+    from app.map_settings import WARN_CODE
+    from vibring_core.checks import TITLES
+
+    _open(page, explorer_url)
+    _map_picture(page)  # the full map drawn
+    data = compute_map(Design(), MapSettings())
+    for verdict, word in ((1, "warns: "), (2, "fails: ")):
+        j, i = np.argwhere(data.verdict == verdict)[len(np.argwhere(data.verdict == verdict))
+                                                     // 2]
+        code = data.why[j, i]
+        name = TITLES[data.checks[code - WARN_CODE if verdict == 1 else code]]
+        px, py = page.evaluate("""([x, y]) => {
+          const fig = Bokeh.documents[0].get_model_by_name('plot_map');
+          const v = Bokeh.index.find_one(fig);
+          const r = v.canvas_view.el.getBoundingClientRect();
+          return [r.left + v.frame.x_scale.compute(x), r.top + v.frame.y_scale.compute(y)]
+        }""", [float(data.x[i]), float(data.y[j])])
+        page.mouse.move(px, py)
+        page.get_by_text(word + name, exact=True).first.wait_for(timeout=5_000)
+    assert page.console_errors == []

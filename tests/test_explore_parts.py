@@ -378,3 +378,42 @@ def test_the_tornado_caption_names_the_bars_colours():
     caption = view.figure.xaxis.axis_label
     assert "blue: input − tol" in caption and "orange: input + tol" in caption
     assert "red" not in caption
+
+
+def test_the_map_knows_why_each_cell_is_not_sound():
+    """Issue 28 #2 / "the map says why": each cell's first failing check, else its first
+    warning, for the hover."""
+    from vibring_core.design_space import STATUS_PREFIX
+    from app.map_settings import WARN_CODE, MapSettings, compute_map, why_codes
+    from vibring_core import sweep
+
+    settings = MapSettings()
+    data = compute_map(Design(), settings, n=16)
+    assert data.why.shape == data.verdict.shape and data.checks
+    assert np.all((data.why == -1) == (data.verdict == 0))
+    assert np.all((data.why >= WARN_CODE) == (data.verdict == 1))
+    assert np.all(((data.why >= 0) & (data.why < WARN_CODE)) == (data.verdict == 2))
+    sw = sweep(Design(), **{settings.x: data.x, settings.y: data.y})
+    j, i = np.argwhere(data.verdict == 2)[0]
+    named = data.checks[data.why[j, i]]
+    assert sw.metrics[STATUS_PREFIX + named][i, j] == 2  # that check fails there
+    j, i = np.argwhere(data.verdict == 1)[0]
+    named = data.checks[data.why[j, i] - WARN_CODE]
+    assert sw.metrics[STATUS_PREFIX + named][i, j] == 1
+    codes, ids = why_codes({STATUS_PREFIX + "a": np.array([0, 1, 2, 1]),
+                            STATUS_PREFIX + "b": np.array([1, 2, 0, 1])}, shape_t=False)
+    assert ids == ("a", "b") and codes.tolist() == [WARN_CODE + 1, 1, 0, WARN_CODE]
+
+
+def test_warning_cells_keep_the_metric_s_colour():
+    """Issue 28 #2: warning cells were veiled (a 14.1 dB design read as a pale mauve off
+    the colour bar); now they are dotted and edged, over their own colour."""
+    from app.design_map import DesignMapView
+    from app.map_settings import MapSettings
+
+    view = DesignMapView(MapSettings(), on_pick=lambda x, y: None)
+    glyphs = [r.glyph for r in view.figure.renderers]
+    assert not any(type(g).__name__ == "ImageRGBA" for g in glyphs)
+    quads = [g for g in glyphs if type(g).__name__ == "Quad"]
+    assert len(quads) == 2 and all(g.fill_alpha == 0.0 for g in quads)
+    assert {g.hatch_pattern for g in quads} == {".", "/"}
