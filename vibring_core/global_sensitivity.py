@@ -81,7 +81,12 @@ def sobol_of(function, problem: dict, n: int = 1024, seed: int = 0) -> dict:
     if (isinstance(n, bool) or not isinstance(n, (int, np.integer))
             or not 64 <= n <= 65536 or n & (n - 1)):
         raise ValueError(f"n must be a power of two in [64, 65536]; got {n!r}")
-    x = sampler.sample(problem, int(n), calc_second_order=False, seed=seed)
+    # A copy each: SALib's sampler writes a "groups" entry into the problem, and with pandas
+    # 3 its analysis (SALib ≤ 1.5) takes the names only as an array (pd.unique refuses a
+    # list), which its sampler in turn cannot take (it tests them for truth).
+    x = sampler.sample(dict(problem), int(n), calc_second_order=False, seed=seed)
+    for_analysis = {**problem, "names": np.array(problem["names"], dtype=object)}
+    for_analysis.pop("groups", None)
     outputs = function(x)
     if not isinstance(outputs, dict):
         outputs = {"y": outputs}
@@ -91,7 +96,7 @@ def sobol_of(function, problem: dict, n: int = 1024, seed: int = 0) -> dict:
         if not np.isfinite(y).all() or np.var(y) == 0.0:
             out[key] = None
             continue
-        r = analyze.analyze(problem, y, calc_second_order=False, seed=seed)
+        r = analyze.analyze(dict(for_analysis), y, calc_second_order=False, seed=seed)
         out[key] = {name: {"S1": float(r["S1"][i]), "S1_conf": float(r["S1_conf"][i]),
                            "ST": float(r["ST"][i]), "ST_conf": float(r["ST_conf"][i])}
                     for i, name in enumerate(problem["names"])}
