@@ -99,6 +99,10 @@ def test_the_robust_optimum_survives_its_tolerances():
     nominal, robust = both["nominal"], both["robust_optimum"]
     assert robust["yield_sound"] >= nominal["yield_sound"] + 0.5
     assert robust["value"] > nominal["value"]  # robustness costs some nominal peak FT
+    # The margins side by side: the nominal optimum sits on the frequency-shift limit.
+    shift = {c["id"]: c for c in nominal["checks"]}["frequency_shift"]
+    assert abs(abs(shift["value"]) - shift["limit"]) < 1e-3 * shift["limit"]
+    assert {c["id"] for c in robust["checks"]} == {c["id"] for c in nominal["checks"]}
     again = optimise_robust(d, TOLERANCES, builds=500)
     assert again.yield_sound == robust["yield_sound"]
     assert {n: getattr(again.design, n) for n in ("kappa", "alpha", "beta")} == \

@@ -189,13 +189,19 @@ def side_by_side(design: Design, spreads: dict, free=("kappa", "alpha", "beta"),
     robust_result = optimise_robust(design, spreads, free=free, objective=objective,
                                     robust=robust, builds=builds, bounds=bounds, seed=seed)
 
+    from .checks import design_checks
+
     def row(d: Design, binding=()) -> dict:
         t = evaluate_builds(d, spreads, builds, seed)
         _, share, value = robust_score(t, objective, robust)
-        nominal_value = getattr(compute_spectra(d).summary, objective)
+        spectra = compute_spectra(d)
+        nominal_value = getattr(spectra.summary, objective)
+        # The margins: each check's value against its limit, as the design is (nominal).
+        checks = [{"id": c.id, "status": c.status, "value": c.value, "limit": c.limit,
+                   "unit": c.unit} for c in design_checks(d, spectra) if c.limit is not None]
         return {"inputs": {n: getattr(d, n) for n in free}, "value": nominal_value,
                 "yield_sound": share, "percentiles": list(t.percentiles[objective]),
-                "robust_value": value, "binding": list(binding)}
+                "robust_value": value, "binding": list(binding), "checks": checks}
 
     return {"objective": objective, "robust": robust, "builds": builds,
             "spreads": {k: list(v) for k, v in spreads.items()},
