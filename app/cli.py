@@ -545,7 +545,7 @@ def _cmd_optimise(args) -> int:
         raise ValueError("--spread: give --robust yield or --robust p95 too (a robust "
                          "optimum under these tolerances)")
     if args.robust:
-        from vibring_core.robust import side_by_side
+        from vibring_core.optima import side_by_side
 
         if not args.spread:
             raise ValueError("--robust needs the tolerances: --spread NAME=KIND:WIDTH (repeat)")

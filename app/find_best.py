@@ -170,7 +170,7 @@ class FindBest(pn.viewable.Viewer):
                 self._say("under these tolerances: the builds' checks are the constraint; "
                           "choose least peak FT or largest FT reduction, without a limit")
                 return
-            from vibring_core.robust import side_by_side
+            from vibring_core.optima import side_by_side
 
             self._say(None)
             self.job.request((tuple(design.inputs().items()), free, metric, "robust",

@@ -123,7 +123,7 @@ def main() -> None:
             "shortfall_vs_grid": shortfall(nsga["ft"], nsga["power"], g_ft, g_p),
             "front_shortfall_vs_nsga2": shortfall(ft, power, nsga["ft"], nsga["power"]),
             "nsga2_shortfall_vs_front": shortfall(nsga["ft"], nsga["power"], ft, power)}
-    from vibring_core.robust import side_by_side
+    from vibring_core.optima import side_by_side
 
     start = time.perf_counter()
     both = side_by_side(design, TOLERANCES, builds=500)

@@ -92,7 +92,8 @@ def test_the_robust_optimum_survives_its_tolerances():
     """The issue's target: with κ ±2 % and C ±5 %, 500 builds a candidate, the robust
     optimum's yield is at least the nominal optimum's + 0.5; the same seed, the same optimum
     (common random numbers)."""
-    from vibring_core.robust import optimise_robust, side_by_side
+    from vibring_core.optima import side_by_side
+    from vibring_core.robust import optimise_robust
 
     d = Design(**LESSON3_DESIGN)
     both = side_by_side(d, TOLERANCES, builds=500)

@@ -425,3 +425,27 @@ def _native(design: Design, name: str, value):
     p = type(design).param[name]
     return int(value) if isinstance(p.default, int) and not isinstance(p.default, bool) \
         else float(value)
+
+
+def free_box(design: Design, free, bounds: dict | None = None) -> list[tuple[float, float]]:
+    """``(low, high)`` [SI] of each free input: ``bounds``' or its slider range (its
+    ``softbounds``), inside its declared range. The optimiser's, the front's and the robust
+    search's box.
+
+    Raises
+    ------
+    ValueError
+        A free input that is not a numeric design input, or bounds outside its range.
+    """
+    params = type(design).input_parameters()
+    box = []
+    for name in free:
+        if name not in params or is_choice(params[name]):
+            raise ValueError(f"free: {name} is not a numeric design input")
+        p = params[name]
+        low, high = (bounds or {}).get(name, p.softbounds)
+        if not (p.bounds[0] <= low < high <= p.bounds[1]):
+            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
+                             f"{(low, high)}")
+        box.append((float(low), float(high)))
+    return box

@@ -23,8 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import Design
-from .design_space import FREQUENCY_ERROR, STATUS_PREFIX, sample
-from .optimisation import free_box
+from .design_space import FREQUENCY_ERROR, STATUS_PREFIX, free_box, sample
 
 #: Objective → (sense: +1 minimised, −1 maximised; unit; meaning).
 FRONT_OBJECTIVES = {

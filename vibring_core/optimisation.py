@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from .design import Design, is_choice
-from .design_space import STATUS_PREFIX, sample
+from .design import Design
+from .design_space import STATUS_PREFIX, free_box, sample
 
 #: Objective name → +1 to minimise, −1 to maximise.
 OBJECTIVES = {"peak_ft_db": 1.0, "ft_reduction_db": -1.0, "peak_power_mean_w": -1.0,
@@ -64,30 +64,6 @@ class OptimiseResult:
     at_bounds: dict
     binding: tuple
     record: dict = field(default_factory=dict, compare=False)
-
-
-def free_box(design: Design, free, bounds: dict | None = None) -> list[tuple[float, float]]:
-    """``(low, high)`` [SI] of each free input: ``bounds``' or its slider range (its
-    ``softbounds``), inside its declared range. The optimiser's, the front's and the robust
-    search's box.
-
-    Raises
-    ------
-    ValueError
-        A free input that is not a numeric design input, or bounds outside its range.
-    """
-    params = type(design).input_parameters()
-    box = []
-    for name in free:
-        if name not in params or is_choice(params[name]):
-            raise ValueError(f"free: {name} is not a numeric design input")
-        p = params[name]
-        low, high = (bounds or {}).get(name, p.softbounds)
-        if not (p.bounds[0] <= low < high <= p.bounds[1]):
-            raise ValueError(f"bounds[{name!r}] must lie in {p.bounds} with low < high; got "
-                             f"{(low, high)}")
-        box.append((float(low), float(high)))
-    return box
 
 
 def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "peak_ft_db",

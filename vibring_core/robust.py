@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import Design
-from .optimisation import free_box
+from .design_space import free_box
 from .tolerancing import tolerance
 
 ROBUST_KINDS = ("yield", "p95")
@@ -174,38 +174,3 @@ def optimise_robust(design: Design, spreads: dict, free=("kappa", "alpha", "beta
                         robust_value=value, evaluations=count[0], builds=builds,
                         record={"free": free, "bounds": dict(zip(free, box)), "seed": seed,
                                 "spreads": dict(spreads)})
-
-
-def side_by_side(design: Design, spreads: dict, free=("kappa", "alpha", "beta"),
-                 objective: str = "peak_ft_db", robust: str = "yield", builds: int = 500,
-                 bounds: dict | None = None, seed: int = 0) -> dict:
-    """The nominal optimum (:func:`~vibring_core.optimise`, every check passing) and the
-    robust one, each with its nominal value and its builds' yield and percentiles (the same
-    draws for both)."""
-    from .optimisation import optimise
-    from .study import compute_spectra
-
-    nominal = optimise(design, free=free, objective=objective, bounds=bounds, seed=seed)
-    robust_result = optimise_robust(design, spreads, free=free, objective=objective,
-                                    robust=robust, builds=builds, bounds=bounds, seed=seed)
-
-    from .checks import design_checks
-
-    def row(d: Design, binding=()) -> dict:
-        t = evaluate_builds(d, spreads, builds, seed)
-        _, share, value = robust_score(t, objective, robust)
-        spectra = compute_spectra(d)
-        nominal_value = getattr(spectra.summary, objective)
-        # The margins: each check's value against its limit, as the design is (nominal).
-        checks = [{"id": c.id, "status": c.status, "value": c.value, "limit": c.limit,
-                   "unit": c.unit} for c in design_checks(d, spectra) if c.limit is not None]
-        return {"inputs": {n: getattr(d, n) for n in free}, "value": nominal_value,
-                "yield_sound": share, "percentiles": list(t.percentiles[objective]),
-                "robust_value": value, "binding": list(binding), "checks": checks}
-
-    return {"objective": objective, "robust": robust, "builds": builds,
-            "spreads": {k: list(v) for k, v in spreads.items()},
-            "nominal": row(nominal.design, nominal.binding),
-            "robust_optimum": row(robust_result.design),
-            "evaluations": {"nominal": nominal.evaluations,
-                            "robust": robust_result.evaluations}}
