@@ -347,6 +347,18 @@ def _dwells_reduced(source: str, names: list[str], data: np.ndarray, line_no: np
                  for f, kk, s, n in zip(freq, k, std, line_no)), measured
 
 
+def _record(source: str, setup: dict, notes: dict, names: list[str], raw: bool,
+            data: np.ndarray, line_no: np.ndarray) -> LoadRecord:
+    """The checked table's dwells (sampled, or reduced rows) as a :class:`LoadRecord`: the
+    one tail of a CSV's, a TDMS file's and a synthetic record's reading."""
+    if raw:
+        dwells, measured = _dwells_raw(source, names, data, line_no), True
+    else:
+        dwells, measured = _dwells_reduced(source, names, data, line_no)
+    return LoadRecord(source=source, dwells=dwells, scatter_measured=measured, raw=raw,
+                      notes=notes, **setup)
+
+
 def parse_record(source: str, text: str) -> LoadRecord:
     """A :class:`LoadRecord` from a record's text (the CSV contract, module docstring)."""
     lines = text.splitlines()
@@ -354,12 +366,7 @@ def parse_record(source: str, text: str) -> LoadRecord:
     setup = _setup(source, values)
     names, raw = _columns(source, head + 1, lines[head])
     data, line_no = _numbers(source, lines, head + 1, len(names))
-    if raw:
-        dwells, measured = _dwells_raw(source, names, data, line_no), True
-    else:
-        dwells, measured = _dwells_reduced(source, names, data, line_no)
-    return LoadRecord(source=source, dwells=dwells, scatter_measured=measured, raw=raw,
-                      notes=notes, **setup)
+    return _record(source, setup, notes, names, raw, data, line_no)
 
 
 def record_from_table(source: str, comments: list[str], names: list[str], data: np.ndarray,
@@ -376,12 +383,7 @@ def record_from_table(source: str, comments: list[str], names: list[str], data: 
         row = int(np.argwhere(~np.isfinite(data))[0][0])
         _fail(source, f"row {line_no[row]}", "a value is NaN or infinite; every value must be "
               "a finite number")
-    if raw:
-        dwells, measured = _dwells_raw(source, names, data, line_no), True
-    else:
-        dwells, measured = _dwells_reduced(source, names, data, line_no)
-    return LoadRecord(source=source, dwells=dwells, scatter_measured=measured, raw=raw,
-                      notes=notes, **setup)
+    return _record(source, setup, notes, names, raw, data, line_no)
 
 
 def read_record(path) -> LoadRecord:
