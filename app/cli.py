@@ -626,7 +626,7 @@ def _cmd_serve(args) -> int:
                    if o.strip()]
     serve(port=args.port, address=args.address, allow_websocket_origin=origins,
           num_procs=args.num_procs, max_sessions=args.max_sessions,
-          max_builds_per_client=args.max_builds_per_client, spare=not args.no_spare,
+          max_builds_per_client=args.max_builds_per_client,
           **({"use_xheaders": True} if args.use_xheaders else {}), **public_options(args))
     return 0
 
@@ -841,9 +841,9 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                       "(default 100)")
     room.add_argument("--max-builds-per-client", type=_number(True), default=None,
                       help="pages one client address may open per 10 s (default 8)")
-    room.add_argument("--no-spare", action="store_true",
-                      help="build every page whole at its join (default: while anyone is on "
-                      "the server, the whole next page is built ahead)")
+    # Retired with the pages built ahead (every page is built at its join): still accepted,
+    # so a script that passes it keeps working.
+    room.add_argument("--no-spare", action="store_true", help=argparse.SUPPRESS)
     room.add_argument("--use-xheaders", action="store_true",
                       help="behind a proxy (docs/deploy/nginx.conf): the client's address "
                       "from its X-Real-Ip header, so the per-client limit counts clients, "

@@ -18,7 +18,7 @@ from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from app import internals, memory, sessions, spare, theme
+from app import internals, memory, theme
 from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
@@ -610,15 +610,9 @@ def create_app() -> pn.template.BaseTemplate:
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
     install_upload_guard(pn.state.curdoc, NAMED_MAX_FILE_BYTES, "named-designs file")
     install_lost_server_notice(pn.state.curdoc)
-    doc = pn.state.curdoc
-    served = doc is not None and doc.session_context is not None
     explorer = build_explorer(query)
 
-    def release() -> None:  # the session has closed
-        explorer.release()
-        spare.drop_if_idle()  # an idle server keeps no explorer
-
-    memory.install(pn.state, release=release)
+    memory.install(pn.state, release=explorer.release)  # (release: the session has closed)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
     # again, and 22 roots cost ~0.3 s more per session than 7.
@@ -629,16 +623,23 @@ def create_app() -> pn.template.BaseTemplate:
         meta_viewport="width=device-width, initial-scale=1",
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
-    _build_frozen(template)
-    if served:  # once this page is sent (else once it is up), the next one with its link
-        def build_next():  # is built ahead
-            spare.prepare(query, spare.page_builder(doc.session_context),
-                          sessions.open_sessions)
-
-        # (not at the page's own draw: the next join may be 4 s away, the draw ~1.5 s of it)
-        if not internals.when_page_sent(doc, build_next):
-            pn.state.onload(build_next)
     return template
+
+
+def serve_page() -> None:
+    """The page :func:`panel.serve` makes for each session: :func:`create_app`'s template,
+    attached to the session's document by :func:`attach` (``None``: Panel keeps that
+    document as it is)."""
+    attach(create_app(), pn.state.curdoc)
+
+
+def attach(template, doc) -> None:
+    """Attach ``template`` to ``doc`` (Panel's public ``server_doc``) with Bokeh's model graph
+    frozen (``Document.models.freeze``): each of the page's jslinks (the editable sliders'
+    boxes) otherwise makes Bokeh walk all ~600 models again as it is added (16 walks; 1.4 →
+    0.8 s of the session's build here)."""
+    with doc.models.freeze():
+        template.server_doc(doc, title=TITLE)
 
 
 def build_explorer(query: dict | None = None) -> Explorer:
@@ -653,19 +654,6 @@ def build_explorer(query: dict | None = None) -> Explorer:
                                         "design."}
         explorer.controls.show_errors(explorer.state.errors)
         return explorer
-
-
-def _build_frozen(template) -> None:
-    """Attach the page to the session's document with Bokeh's model graph frozen: each of the
-    page's jslinks (the editable sliders' boxes) otherwise makes Bokeh walk all ~600 models
-    again as it is added (16 walks; 1.4 → 0.8 s of the session's build here)."""
-    modify = template._modify_doc
-
-    def _modify_doc(server_id, title, doc, location):
-        with doc.models.freeze():
-            return modify(server_id, title, doc, location)
-
-    template._modify_doc = _modify_doc
 
 
 if pn.state.served:

@@ -62,10 +62,6 @@ def served_explorer(port: int | None = None, **options):
     port = port or free_port()
     # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
     options.setdefault("max_builds_per_client", 10_000)
-    # Each page built whole unless asked (``spare=True``): a spare page after every page
-    # would double the page-building work of a test run, in the process that runs the
-    # tests and beside its browser (tests/test_spare.py asks; `vibring serve` builds them).
-    options.setdefault("spare", False)
     server = make_server(port, threaded=True, **options)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
@@ -82,12 +78,11 @@ def served_explorer(port: int | None = None, **options):
 def forget_sessions(session_ids) -> None:
     """A stopped server does not close the sessions it still had: count them closed, so
     that the process's next server (tests, snapshots) starts from its true count (the
-    closed-session collections and the spare page go by it)."""
-    from app import sessions, spare
+    closed-session collections go by it)."""
+    from app import sessions
 
     for session_id in session_ids:
         sessions.closed(session_id)
-    spare.drop_if_idle()
 
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:

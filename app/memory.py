@@ -164,29 +164,18 @@ def install(state, release=None) -> None:
     would keep the session's objects alive (see :func:`app.internals.release_links`).
     """
     from app import sessions
-    from app.internals import is_built_ahead, when_adopted
 
     doc = state.curdoc
     if doc is None or doc.session_context is None:
         return
     state.onload(freeze_built_objects)
-    counted = []
-
-    built_ahead = is_built_ahead(doc)
-
-    def opened():  # a page built ahead counts once a session takes it
-        sessions.opened(built_ahead)
-        counted.append(True)
-        sessions.expire_when_left(doc)
-
-    when_adopted(doc, opened)
+    sessions.opened()
+    sessions.expire_when_left(doc)
 
     def closed(session_context):
-        if counted:
-            sessions.closed(session_context.id)
+        sessions.closed(session_context.id)
         if release is not None:
             release()
-        if counted:  # (a page built ahead and never taken goes with the next collection: it
-            collect_closed_session(session_context)  # may be thrown away off the loop)
+        collect_closed_session(session_context)
 
     state.on_session_destroyed(closed)

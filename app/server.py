@@ -74,7 +74,7 @@ def default_origins(port: int, address: str) -> list[str]:
 def make_server(port: int, address: str = "127.0.0.1",
                 allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
                 threaded: bool = False, max_sessions: int | None = None,
-                max_builds_per_client: int | None = None, spare: bool = True, **options):
+                max_builds_per_client: int | None = None, **options):
     """The explorer's server at ``/`` (with ``/liveness``), not yet started.
 
     Parameters
@@ -94,15 +94,12 @@ def make_server(port: int, address: str = "127.0.0.1",
     max_sessions, max_builds_per_client : int, optional
         Admission limits (:mod:`app.sessions`; defaults there): beyond them a page view gets
         a 503 "server busy" page that retries by itself.
-    spare : bool
-        Build the whole next page ahead while anyone is on the server
-        (:mod:`app.spare`); ``False``: every page is built whole at its join.
     options
         Passed to :func:`panel.serve`.
     """
     import panel as pn
 
-    from app.explorer import TITLE, create_app
+    from app.explorer import TITLE, serve_page
     from app.internals import MAX_URI_CHARS, install_request_limits
 
     if num_procs < 1:
@@ -122,9 +119,6 @@ def make_server(port: int, address: str = "127.0.0.1",
     from app import websocket
 
     websocket.install()  # the same admission for a session a socket would create
-    from app import spare as spare_module
-
-    spare_module.ENABLED = bool(spare)
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
     options.setdefault("websocket_ping_interval", PING_INTERVAL_S)
     options.setdefault("websocket_ping_timeout", PING_TIMEOUT_S)
@@ -140,16 +134,10 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS,
                                               "idle_connection_timeout": HEADER_TIMEOUT_S,
                                               "body_timeout": BODY_TIMEOUT_S})
-    from app.internals import (install_class_defaults_cache, install_curdoc_per_thread,
-                               install_lean_patch_serializer, install_lean_property_updates,
-                               install_no_busy_count, install_pages_built_ahead,
-                               install_pull_off_thread, install_session_build_thread)
+    from app.internals import (install_class_defaults_cache, install_lean_patch_serializer,
+                               install_lean_property_updates, install_no_busy_count)
 
     skip_document_validation()  # validated once by the tests, not on every join
-    install_session_build_thread()  # a join does not hold the thread the updates wait on
-    install_pages_built_ahead(take=spare_module.take_document)  # nor, mostly, build at all
-    install_curdoc_per_thread()  # and neither thread sees the other's current document
-    install_pull_off_thread()  # nor does the page's first pull of its document
     install_lean_property_updates()  # an update does not look up the page's stylesheets
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
     install_lean_patch_serializer()  # nor a ref of every model of the page, each update
@@ -164,7 +152,7 @@ def make_server(port: int, address: str = "127.0.0.1",
 
         routes += login_routes()
     options["extra_patterns"] = [*routes, *options.get("extra_patterns", [])]
-    return pn.serve({"/": create_app}, port=port, address=address, websocket_origin=origins,
+    return pn.serve({"/": serve_page}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)
 

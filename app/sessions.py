@@ -80,14 +80,13 @@ def has_left(session_id: str) -> bool:
         return session_id in _left
 
 
-def opened(built_ahead: bool = False) -> None:
-    """Count (and log) a session opened; ``built_ahead``: its page was built before it came
-    (:mod:`app.spare`), which the log says."""
+def opened() -> None:
+    """Count (and log) a session opened."""
     with _lock:
         _open["count"] += 1
         _open["opened"] += 1
         count = _open["count"]
-    log.info("session opened (%d open%s)", count, "; its page built ahead" if built_ahead else "")
+    log.info("session opened (%d open)", count)
 
 
 def closed(session_id: str) -> None:

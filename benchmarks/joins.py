@@ -10,8 +10,6 @@ Servers measured:
 * ``this checkout``: ``vibring serve`` as shipped;
 * ``validating each page``: the same with ``BOKEH_VALIDATE_DOC=true`` (Bokeh's own default,
   which the explorer's server switches off: ``app.server.skip_document_validation``);
-* ``building each page whole``: ``vibring serve --no-spare`` (no page built ahead,
-  :mod:`app.spare`);
 * with ``--compare REV``: the explorer at git revision ``REV`` (a temporary worktree), e.g.
   the commit before a change to the page.
 
@@ -103,8 +101,7 @@ def main(argv=None) -> dict:
     Document.replace_with_json = _replace_with_json_walking_once  # as room.py's users
     with contextlib.ExitStack() as stack:
         servers = {"this checkout": (ROOT, {}, ()),
-                   "validating each page": (ROOT, {"BOKEH_VALIDATE_DOC": "true"}, ()),
-                   "building each page whole": (ROOT, {}, ("--no-spare",))}
+                   "validating each page": (ROOT, {"BOKEH_VALIDATE_DOC": "true"}, ())}
         if args.compare:
             servers[args.compare] = (worktree(stack, args.compare), {}, ())
         running = {name: serve(stack, cwd, env, extra)

@@ -360,18 +360,12 @@ def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
         text = "".join(log.read_text() for log in logs)
     result["processes"] = len(pids)
     result["sessions_logged_opened"] = text.count("session opened")
-    result["sessions_with_page_built_ahead"] = text.count("its page built ahead")
     result["sessions_logged_closed"] = text.count("session closed")
-    made = [(float(seconds), how) for seconds, how in MADE.findall(text)]
-    result["sessions_made_s"] = {
-        how: stats([seconds for seconds, kind in made if kind.startswith(how)])
-        for how in ("it took the page ready", "it took the page after", "its page was built")}
     result["collections"] = collections_logged(text, result["load_window_epoch_s"])
     result["server_warnings"] = warnings_logged(text)
     return result
 
 
-MADE = re.compile(r"session made in ([0-9.]+) s: ([^\n]*)")
 STAMPED = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d")
 
 
@@ -572,13 +566,6 @@ def report(args, result: dict) -> None:
         print(f"{'  of which: session made / page sent / built':44} {'':>12} " + " / ".join(
             f"{parts[p]['p50_ms'] / 1e3:.2f}-{parts[p]['max_ms'] / 1e3:.2f}"
             for p in ("connect_s", "send_s", "client_build_s")) + " s (median-max)")
-    for how, made in result.get("sessions_made_s", {}).items():  # (the servers' logs)
-        if made["n"]:
-            print(f"{'  server: session made, ' + how[:22]:44} {'':>12} {made['n']:5d}: "
-                  f"{made['p50_ms'] / 1e3:.2f} / {made['max_ms'] / 1e3:.2f} s")
-    if "sessions_with_page_built_ahead" in result:  # (from the servers' logs, after the run)
-        print(f"{'sessions opened, of them built ahead':44} {'':>12} "
-              f"{result['sessions_logged_opened']}, {result['sessions_with_page_built_ahead']}")
     print(f"{'server CPU under load':44} {result['servers_cpu_share']:.2f} cores, "
           f"{result['server_cpu_ms_per_update']:.0f} ms an update "
           f"({result['updates_answered']} in {result['window_s']:.0f} s); the clients "

@@ -5,7 +5,6 @@ controls (it used to lose them to a thread race) without holding up the server."
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
@@ -43,37 +42,6 @@ def test_a_page_whose_server_dies_says_so(chromium):
         context.close()
         if proc.poll() is None:
             proc.kill()
-
-
-def test_a_card_opened_during_a_build_waits_for_it_without_holding_the_server(
-        page, explorer_url):
-    """While :data:`app.cards.BUILD_LOCK` is held (a page being built on another thread),
-    opening a card leaves its contents for later and the server still answers a κ key; once
-    the build is done, the card's controls arrive."""
-    from app.cards import BUILD_LOCK
-
-    page.goto(explorer_url + "/")
-    wait_for_render(page)
-    held, release = threading.Event(), threading.Event()
-
-    def build():
-        with BUILD_LOCK:
-            held.set()
-            release.wait(30)
-
-    builder = threading.Thread(target=build, daemon=True)
-    builder.start()
-    held.wait(10)
-    try:
-        page.get_by_text("Tolerances", exact=True).click()
-        kappa_key_is_answered(page)
-        time.sleep(0.3)
-        assert page.get_by_text("Builds (samples)").count() == 0  # still waiting
-    finally:
-        release.set()
-        builder.join(10)
-    page.get_by_text("Builds (samples)").first.wait_for(timeout=15_000)
-    assert page.console_errors == []
 
 
 @pytest.mark.slow

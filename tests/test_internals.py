@@ -313,7 +313,7 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
 def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypatch):
     """Internals 12: a threaded server stopped with a session still open (a plain GET's,
     unused) has it counted closed, so the next server of the run starts from the true count
-    (the collections and the spare go by it). The count is the process's: a page of another
+    (the collections go by it). The count is the process's: a page of another
     test's server may close meanwhile, so this server's own session is followed by its id."""
     import urllib.request
 
@@ -338,76 +338,6 @@ def test_a_changed_server_registry_is_caught(monkeypatch):
     monkeypatch.setattr(panel_state, "_servers", None)
     with pytest.raises(internals.InternalChanged, match=r"no longer keeps its servers"):
         internals.check_open_sessions()
-
-
-def _seen_from_another_thread(doc, pool) -> object:
-    """What Bokeh's ``curdoc()`` and Panel's ``state.curdoc`` give on a worker thread of
-    ``pool`` while this thread runs a callback for ``doc`` (Bokeh's ``patch_curdoc``)."""
-    from bokeh.io.doc import curdoc, patch_curdoc
-
-    with patch_curdoc(doc):
-        assert curdoc() is doc  # this thread's own
-        return pool.submit(lambda: (curdoc(), pn.state.curdoc)).result(timeout=10)
-
-
-@pytest.fixture
-def served_document():
-    """A document with a session context, as a served session's (Panel's ``state.curdoc``
-    takes Bokeh's current document only if it has one)."""
-    from bokeh.server.contexts import BokehSessionContext
-
-    doc = Document()
-    doc._session_context = lambda: BokehSessionContext("sid", None, doc)
-    assert doc.session_context is not None
-    return doc
-
-
-def test_a_worker_thread_does_not_see_the_servers_threads_current_document(served_document):
-    """The race the spare hit: a page's explorer built on the session-build thread while
-    the server's thread ran another session's callback took that session's document."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    internals.install_curdoc_per_thread()
-    with ThreadPoolExecutor(1) as pool:
-        bokeh_doc, panel_doc = _seen_from_another_thread(served_document, pool)
-    assert bokeh_doc is not served_document
-    assert panel_doc is None
-
-
-def test_without_the_per_thread_stack_the_worker_sees_the_other_threads_document(
-        served_document, monkeypatch):
-    """The same with Bokeh's own process-wide stack: the race is real (what the fix is for)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from bokeh.io import doc as bokeh_doc_module
-
-    monkeypatch.setattr(bokeh_doc_module, "_PATCHED_CURDOCS", [])
-    with ThreadPoolExecutor(1) as pool:
-        bokeh_doc, panel_doc = _seen_from_another_thread(served_document, pool)
-    assert bokeh_doc is served_document and panel_doc is served_document
-
-
-def test_the_per_thread_stack_keeps_each_threads_order():
-    from bokeh.io.doc import curdoc, patch_curdoc
-
-    internals.install_curdoc_per_thread()
-    outer, inner = Document(), Document()
-    with patch_curdoc(outer):
-        with patch_curdoc(inner):
-            assert curdoc() is inner
-        assert curdoc() is outer
-    assert curdoc() not in (outer, inner)
-
-
-def test_a_changed_curdoc_stack_internal_is_caught(monkeypatch):
-    from bokeh.io import doc as bokeh_doc_module
-
-    def curdoc():
-        return bokeh_doc_module.curstate().document
-
-    monkeypatch.setattr(bokeh_doc_module, "curdoc", curdoc)
-    with pytest.raises(internals.InternalChanged, match=r"bokeh.io.doc.curdoc no longer uses"):
-        internals.check_curdoc_stack()
 
 
 @pytest.fixture
@@ -514,39 +444,3 @@ def test_a_changed_busy_count_internal_is_caught(monkeypatch):
     monkeypatch.setattr(Syncable, "_process_events", process_events)
     with pytest.raises(internals.InternalChanged, match=r"_busy__ignore"):
         internals.check_busy_count()
-
-
-def test_a_changed_session_document_construction_is_caught(monkeypatch):
-    from bokeh.server.contexts import ApplicationContext
-
-    async def create_session_if_needed(self, session_id, request=None, token=None):
-        await self._application.on_session_created(None)
-        doc = Document()  # noqa: F841, F821 (never run: its source is what is checked)
-
-    monkeypatch.setattr(ApplicationContext, "create_session_if_needed",
-                        create_session_if_needed)
-    with pytest.raises(internals.InternalChanged, match=r"Document\(\) before its first await"):
-        internals.check_pages_built_ahead()
-
-
-def test_a_changed_pull_reply_or_change_route_is_caught(monkeypatch):
-    """The page serialized ahead (16) is sent as ``pull_doc_reply.create`` would make it, and
-    dropped by every change: each is checked against Bokeh's source."""
-    from bokeh.document.callbacks import DocumentCallbackManager
-    from bokeh.protocol.messages.pull_doc_reply import pull_doc_reply
-
-    def create(cls, request_id, document, **metadata):
-        return cls(cls.create_header(request_id=request_id), metadata, document.to_json())
-
-    with monkeypatch.context() as patched:
-        patched.setattr(pull_doc_reply, "create", classmethod(create))
-        with pytest.raises(internals.InternalChanged, match="pull_doc_reply.create"):
-            internals.check_pull_reply()
-
-    def notify_change(self, model, attr, old, new, hint=None, setter=None,
-                      callback_invoker=None):
-        self._held_events.append((model, attr, new))
-
-    monkeypatch.setattr(DocumentCallbackManager, "notify_change", notify_change)
-    with pytest.raises(internals.InternalChanged, match="a model's change through"):
-        internals.check_pages_built_ahead()

@@ -163,53 +163,6 @@ def test_the_explorer_caps_points_with_a_clear_message():
     assert "points must be in [2, 10001] in the explorer" in linked.state.errors["points"]
 
 
-def test_a_page_is_built_off_the_servers_thread(monkeypatch):
-    """A join builds its document on the build thread, not on the thread every open
-    session's updates are answered on; the page still works (its session is served)."""
-    import threading
-
-    built_on = []
-    init = Explorer.__init__
-
-    def recording(self, *args, **kwargs):
-        built_on.append(threading.current_thread().name)
-        init(self, *args, **kwargs)
-
-    monkeypatch.setattr(Explorer, "__init__", recording)
-    with served_explorer() as url:
-        status, page, _ = _status(url + "/")
-    assert status == 200 and "<title>vibring" in page
-    assert built_on and all(name.startswith("vibring-build") for name in built_on), built_on
-
-
-def test_a_pages_first_pull_is_serialized_off_the_servers_thread(monkeypatch):
-    """The page's pull of its whole document is serialized on the pull thread, not on the
-    thread every open session's updates are answered on; the page gets its document."""
-    import threading
-
-    from bokeh.document import Document
-
-    serialized_on = []
-    to_json = Document.to_json
-
-    def recording(self, *args, **kwargs):
-        serialized_on.append(threading.current_thread().name)
-        return to_json(self, *args, **kwargs)
-
-    monkeypatch.setattr(Document, "to_json", recording)
-    names = set()
-
-    def read(session, loop):
-        names.update(m.name for m in session.document.models)
-        session.close()
-
-    with served_explorer() as url:
-        protocol_page(url, read)
-    assert {"plot_stiffness", "source_stiffness"} <= names
-    assert serialized_on and all(n.startswith("vibring-pull") for n in serialized_on), (
-        serialized_on)
-
-
 def test_a_slider_step_goes_out_as_one_message(monkeypatch):
     """A κ step from a page: the plots, the headline and the slider's own value box go to
     the page in one message (each message costs a pass over every model of the document)."""

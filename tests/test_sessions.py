@@ -77,7 +77,7 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
     from bokeh.document.models import DocumentModelManager
     from panel.io.state import set_curdoc
 
-    from app.explorer import create_app
+    from app.explorer import attach, create_app
 
     walks = []
     recompute = DocumentModelManager.recompute
@@ -89,10 +89,11 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
             doc = Document()
             with set_curdoc(doc):
                 template = create_app()
-                if not frozen:  # the page as Panel attaches it by itself
-                    del template._modify_doc
                 walks.clear()
-                template._modify_doc(None, "vibring", doc, False)
+                if frozen:
+                    attach(template, doc)
+                else:  # the page as Panel attaches it by itself
+                    template.server_doc(doc)
             assert len(doc.models) > 400  # the whole page
             if frozen:
                 assert len(walks) == 1, walks
