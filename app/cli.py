@@ -711,7 +711,7 @@ class MissingDependency(RuntimeError):
 def _add_ring(parser) -> None:
     parser.add_argument("--ring", metavar="FILE", default=None,
                         help="evaluate the ring as built given by its parts in this JSON file "
-                             "(README, The ring as built) instead of a design's targets")
+                             "(docs/ring.md) instead of a design's targets")
 
 
 def _add_output(parser, what: str) -> None:
@@ -835,7 +835,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     sv.add_argument("--num-procs", type=_integer_in(1, max_num_procs()), default=1,
                     help=f"server processes, at most two per core ({max_num_procs()} here); "
                     "they end with the first")
-    room = sv.add_argument_group("a room of users (see README, A room full of users)")
+    room = sv.add_argument_group("a room of users (see docs/deployment.md)")
     room.add_argument("--max-sessions", type=_number(True), default=None,
                       help="open sessions at most; beyond, a 'server busy' page that retries "
                       "(default 100)")
@@ -848,7 +848,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                       help="behind a proxy (docs/deploy/nginx.conf): the client's address "
                       "from its X-Real-Ip header, so the per-client limit counts clients, "
                       "not the proxy; bind to 127.0.0.1 so only the proxy reaches it")
-    public = sv.add_argument_group("a public deployment (see README, Serving in public)")
+    public = sv.add_argument_group("a public deployment (see docs/deployment.md)")
     public.add_argument("--session-ids", choices=("unsigned", "signed"), default="unsigned",
                         help="signed: session ids are signed with $BOKEH_SECRET_KEY, so only "
                         "this server's pages can open sessions")

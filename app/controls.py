@@ -326,7 +326,7 @@ class Controls(pn.viewable.Viewer):
 
 
 def controls_markdown(design_class: type[Design] = Design) -> str:
-    """The README's table of controls, from the declaration (a test keeps the README equal
+    """The controls table of docs/explorer.md, from the declaration (a test keeps the page equal
     to it)."""
     rows = ["| group | control | unit | valid | slider | link key, CLI option | report |",
             "| --- | --- | --- | --- | --- | --- | --- |"]

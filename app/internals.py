@@ -1,6 +1,6 @@
 """Every use of a private Panel or BokehJS internal, quarantined here (nowhere else).
 
-Each workaround buys measured time on the slider's update path (README, Performance) and
+Each workaround buys measured time on the slider's update path (docs/performance.md) and
 relies on something the libraries do not promise. Each has:
 
 * a **version guard**: it is applied only on the versions it was tested on
@@ -191,7 +191,7 @@ MARKER = "__vibring_skip_unchanged__"
 #: ``core/dom.ts``: ``InlineStyleSheet._update`` sets ``textContent`` unconditionally). Each
 #: write makes Chromium re-resolve the styles of that plot's shadow root, and the next visual
 #: property read forces it: ~35 ms of main-thread work per slider step for five plots
-#: (Chrome CPU profile, README). Skipping writes of unchanged text keeps exactly the text the
+#: (Chrome CPU profile, docs/performance.md). Skipping writes of unchanged text keeps exactly the text the
 #: stylesheet would have had. If the internal is missing, the page says so in the console.
 SKIP_UNCHANGED_STYLESHEET_WRITES = f"""
 const dom = (typeof Bokeh !== "undefined" && Bokeh.require) ? Bokeh.require("core/dom") : null

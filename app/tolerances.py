@@ -107,7 +107,7 @@ def spreads_text(request: Request) -> str:
 def yield_html(result, request: Request) -> str:
     """The headline's yield line."""
     p = result.percentiles["peak_ft_db"]
-    # The yield is the README's and the robust search's: every check passing, no warning;
+    # The yield is the docs' and the robust search's: every check passing, no warning;
     # the share that only warns is said beside it, not in bold.
     parts = [f'<b id="yield">Yield: {result.yield_sound:.1%}</b> of {result.n} builds pass '
              f"every check without a warning ({result.yield_checks:.1%} with warnings "

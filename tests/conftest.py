@@ -7,6 +7,25 @@ import pytest
 
 from vibring_core import Design, compute_spectra
 
+#: Fixtures that start a real component, and the markers every test using one gets (the
+#: quick loop, ``-m "not slow and not browser and not server"``, leaves them out).
+MARKERS_OF_FIXTURE = {
+    "chromium": ("browser",),
+    "page": ("browser", "server"),
+    "explorer_url": ("server",),
+    "quick_expiry_server": ("server",),
+    "dask_cluster": ("cluster", "slow"),
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for fixture, markers in MARKERS_OF_FIXTURE.items():
+            if fixture in item.fixturenames:
+                for marker in markers:
+                    item.add_marker(marker)
+
+
 CASE1_KAPPAS = (0.5, 0.7, 0.9)  # Sec. 3.4.4, Figs 37-38
 CASE2_ALPHAS = (0.3, 0.2, 0.1)  # Sec. 3.4.5, Figs 39-40
 

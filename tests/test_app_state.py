@@ -25,6 +25,7 @@ def _snapshot(explorer):
             for k, src in explorer.plots.sources.items()}
 
 
+@pytest.mark.slow
 def test_initial_sources_hold_the_default_design(explorer):
     ref = compute_spectra(Design())
     ft = explorer.plots.sources["ft"].data
@@ -37,6 +38,7 @@ def test_initial_sources_hold_the_default_design(explorer):
     assert f"Peak FT: {ref.summary.peak_ft_db:.2f} dB" in explorer.summary.headline.object
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,value", [("kappa", 0.9), ("alpha", 0.35), ("beta", 0.6),
                                         ("link_angle", 30.0), ("f_nb", 1500.0), ("k_b", 3e8),
                                         ("eta_b", 0.05), ("f_in", 40.0)])
@@ -71,6 +73,7 @@ def test_every_parameter_updates_every_source_and_the_summary(explorer, name, va
         assert explorer.summary.checks.object != checks
 
 
+@pytest.mark.slow
 def test_invalid_value_keeps_last_good_state(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
     good = _snapshot(explorer)
@@ -87,6 +90,7 @@ def test_invalid_value_keeps_last_good_state(explorer):
     assert not explorer.controls.errors["rated_voltage"].visible
 
 
+@pytest.mark.slow
 def test_inconsistent_grid_is_rejected_with_a_message(explorer):
     explorer.controls.widgets["f_min"].value = "20000"
     assert explorer.state.design.f_min == 10.0
@@ -95,6 +99,7 @@ def test_inconsistent_grid_is_rejected_with_a_message(explorer):
     assert len(explorer.plots.sources["ft"].data["f"]) == 501
 
 
+@pytest.mark.slow
 def test_capacitance_shows_resistance_and_voltage(explorer):
     explorer.controls.widgets["capacitance"].value = "1.6"  # µF
     assert explorer.state.design.capacitance == pytest.approx(1.6e-6)
@@ -106,6 +111,7 @@ def test_capacitance_shows_resistance_and_voltage(explorer):
     assert "R_L^max" not in explorer.summary.headline.object
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key,values,label", [
     ("case1", {"kappa": (0.5, 0.7, 0.9)}, "κ = 0.5"),
     ("case2", {"alpha": (0.3, 0.2, 0.1)}, "α = 0.3"),
@@ -129,11 +135,13 @@ def test_report_presets_overlay_three_designs(explorer, key, values, label):
     assert label not in explorer.plots.legend.object
 
 
+@pytest.mark.slow
 def test_table1_preset(explorer):
     explorer.load_preset("table1")
     assert explorer.state.design.kappa == 0.72
 
 
+@pytest.mark.slow
 def test_pin_reference_then_move(explorer):
     explorer.pin()
     pinned = np.array(explorer.plots.sources["ft"].data["y"])
@@ -145,6 +153,7 @@ def test_pin_reference_then_move(explorer):
     assert not any(r.visible for r in [v.overlay_renderers["ref"] for v in explorer.plots.views.values()])
 
 
+@pytest.mark.slow
 def test_target_frequency_marker_and_eta_levels_follow_the_design(explorer):
     explorer.controls.widgets["beta"].value = 0.6
     assert all(span.location == pytest.approx(600.0) for span in [v.target_span for v in explorer.plots.views.values()])
@@ -153,6 +162,7 @@ def test_target_frequency_marker_and_eta_levels_follow_the_design(explorer):
     assert explorer.plots.eta_max_span.visible and explorer.plots.eta_vr_label.visible
 
 
+@pytest.mark.slow
 def test_resistive_only_bounds_are_not_drawn_for_other_circuits():
     e = Explorer(query={"capacitance": [b"1.6e-6"], "shunt": [b"resonant"]})
     items = (e.plots.eta_max_span, e.plots.eta_vr_span, e.plots.eta_max_label,
@@ -162,6 +172,7 @@ def test_resistive_only_bounds_are_not_drawn_for_other_circuits():
     assert all(item.visible for item in items)
 
 
+@pytest.mark.slow
 def test_query_round_trip_and_invalid_query():
     values, errors = parse_query({"kappa": [b"0.9"], "alpha": [b"x"], "points": [b"301"],
                                   "unknown": [b"1"]})
@@ -176,6 +187,7 @@ def test_query_round_trip_and_invalid_query():
                                   "eta_b", "f_in"}
 
 
+@pytest.mark.slow
 def test_sources_never_hold_nan(explorer):
     for key in ("case1", "case2"):
         explorer.load_preset(key)
@@ -185,6 +197,7 @@ def test_sources_never_hold_nan(explorer):
                 assert np.all(np.isfinite(values)), (name, col)
 
 
+@pytest.mark.slow
 def test_a_move_sends_only_the_columns_that_changed(explorer):
     explorer.load_preset("case1")
     explorer.pin()
@@ -197,6 +210,7 @@ def test_a_move_sends_only_the_columns_that_changed(explorer):
         source.data["y"], explorer.plots.sources["ft"].data["ref"])
 
 
+@pytest.mark.slow
 def test_one_source_per_plot_and_figures_are_not_rebuilt(explorer):
     figures = dict(explorer.plots.figures)
     sources = dict(explorer.plots.sources)
@@ -206,6 +220,7 @@ def test_one_source_per_plot_and_figures_are_not_rebuilt(explorer):
     assert len(sources) == len(PLOTS) == 5
 
 
+@pytest.mark.slow
 def test_importing_the_app_does_not_call_pn_extension():
     import subprocess
     import sys
@@ -218,6 +233,7 @@ def test_importing_the_app_does_not_call_pn_extension():
     assert out.stdout.strip() == "0"
 
 
+@pytest.mark.slow
 def test_grid_changes_keep_every_column_with_overlays_and_without(explorer):
     for points in (501, 2001, 501):
         explorer.controls.widgets["points"].value = str(points)
@@ -238,6 +254,7 @@ def test_grid_changes_keep_every_column_with_overlays_and_without(explorer):
                                rtol=DISPLAY_RTOL)
 
 
+@pytest.mark.slow
 def test_unbounded_baseline_sample_is_a_gap_not_a_number():
     from test_properties import EXACT_RESONANCE
 
@@ -250,6 +267,7 @@ def test_unbounded_baseline_sample_is_a_gap_not_a_number():
     assert "nan" not in e.summary.headline.object.lower()
 
 
+@pytest.mark.slow
 def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     explorer.controls.widgets["capacitance"].value = "0"  # µF
     text = explorer.controls.errors["capacitance"].object
@@ -265,6 +283,7 @@ def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
     assert explorer.controls.widgets["f_min"].value == "10"
 
 
+@pytest.mark.slow
 def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceback(
         monkeypatch):
     """Whatever goes wrong applying a link, the page is the default design with a message."""
@@ -290,6 +309,7 @@ def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceb
     assert "could not be applied" in e.controls.errors["kappa"].object
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,text,message", [
     ("points", "2.5", "points must be an integer in [2, 100000]; got '2.5'"),
     ("f_max", "0,8", "f_max must be a number in [0.001, 1e+07] Hz; got '0,8'"),
@@ -307,12 +327,14 @@ def test_number_boxes_answer_every_text(explorer, name, text, message):
     assert explorer.controls.widgets[name].value == box_text(Design.param[name], before[name])
 
 
+@pytest.mark.slow
 def test_an_emptied_slider_box_asks_for_a_value(explorer):
     explorer.controls.widgets["kappa"].value = None
     assert "kappa needs a value in [0.001, 0.999]" in explorer.controls.errors["kappa"].object
     assert explorer.controls.widgets["kappa"].value == 0.7
 
 
+@pytest.mark.slow
 def test_a_link_with_a_crossed_band_names_the_value_it_rejected():
     """f_min=5000&f_max=100: f_min is applied, f_max is refused with a message about f_max
     (not f_min), and the checks warn that the band misses the resonance."""
@@ -325,6 +347,7 @@ def test_a_link_with_a_crossed_band_names_the_value_it_rejected():
     assert "Verdict: sound with warnings" in e.summary.checks.object
 
 
+@pytest.mark.slow
 def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explorer,
                                                                           monkeypatch):
     """Whatever the model raises (here a ZeroDivisionError, as κ = 1e-300 once did), the state
@@ -351,6 +374,7 @@ def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explor
     assert not explorer.controls.errors["kappa"].visible
 
 
+@pytest.mark.slow
 def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
     text = explorer._plotted_csv().getvalue()
@@ -371,6 +395,7 @@ def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
     np.testing.assert_allclose(table[:, col], data["stiffness"].data["y"], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_the_plotted_data_csv_holds_the_overlays_it_plots(explorer):
     """Issue 28 #13: the named designs, the pinned reference and the presets drawn on the
     plots are in the file too, under their labels."""
@@ -389,6 +414,7 @@ def test_the_plotted_data_csv_holds_the_overlays_it_plots(explorer):
                                PLOTS_BY_KEY["ft"].primary.values(pinned), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_the_explorer_renders_in_a_notebook_without_a_server():
     """`Explorer` is a Panel object: shown in a notebook cell it renders like any Viewer."""
     import panel as pn
@@ -403,6 +429,7 @@ def test_the_explorer_renders_in_a_notebook_without_a_server():
     assert f"Peak FT: {expected:.2f} dB" in e.summary.headline.object
 
 
+@pytest.mark.slow
 def test_a_400_digit_number_box_value_gets_a_message(explorer):
     explorer.controls.widgets["points"].value = "9" * 400
     assert "points must be in [2, 100000]; got an integer of 400 digits" in (
@@ -421,6 +448,7 @@ def test_tick_labels_that_would_touch_are_left_out(explorer):
             assert axis.major_label_policy.min_distance >= 4
 
 
+@pytest.mark.slow
 def test_an_error_line_joins_its_card_below_its_control_when_first_needed(explorer):
     """A page starts without its ~30 empty error lines; the first message puts its line just
     below its control, where it stays (hidden again once the value is good)."""
@@ -439,6 +467,7 @@ def test_an_error_line_joins_its_card_below_its_control_when_first_needed(explor
     assert not controls.errors["rated_voltage"].visible
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("via", ["control", "link"])
 def test_a_message_in_a_collapsed_card_opens_it(via):
     """The ratings card starts collapsed; a message for one of its inputs (typed, or from a
@@ -462,6 +491,7 @@ def test_a_message_in_a_collapsed_card_opens_it(via):
     assert not e.controls.errors[name].visible and not card.collapsed
 
 
+@pytest.mark.slow
 def test_a_hidden_controls_error_line_hides_with_it():
     """R's message shows only while R's box does (manual tuning of a resistive shunt)."""
     e = Explorer(query={"shunt_tuning": "manual", "capacitance": "1e-6", "resistance": "1000"})
@@ -473,6 +503,7 @@ def test_a_hidden_controls_error_line_hides_with_it():
     assert not e.controls.errors["resistance"].visible
 
 
+@pytest.mark.slow
 def test_the_page_sends_no_model_it_does_not_use():
     """Two trims of every join (~60 of the page's ~560 models), kept: each help text is a
     plain-text tooltip (no rendered-Markdown HTML model under it), and no renderer carries

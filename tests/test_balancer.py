@@ -17,6 +17,10 @@ from browser_support import REQUIRE, kappa_key_is_answered
 from app.deploy import balanced_explorer, nginx_path, render_recipe
 from app.headless import wait_for_render
 
+#: nginx in front of two real backends.
+pytestmark = [pytest.mark.balancer, pytest.mark.server]
+
+
 def _require_nginx():
     if os.path.exists(nginx_path()):
         return

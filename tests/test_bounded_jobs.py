@@ -50,6 +50,7 @@ def test_twenty_thousand_builds_run_in_two_gib(tmp_path):
     (["tolerance", "--spread", "kappa=normal:0.01", "--n", "1000001"],
      r"n must be an integer in \[1, 1000000\]; got 1000001"),
 ])
+@pytest.mark.slow
 def test_oversized_jobs_are_refused_up_front(argv, pattern):
     import re
 

@@ -64,6 +64,7 @@ def test_zero_spread_builds_and_map_cells_get_the_designs_own_verdict(inputs):
     assert int(cell.metrics["verdict"][0]) == own
 
 
+@pytest.mark.slow
 @settings(max_examples=int(os.environ.get("VIBRING_HYPOTHESIS_EXAMPLES", "30")), deadline=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(circuit_designs(unstated_capacitance=False, forces=(10.0, 60.0)))

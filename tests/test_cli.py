@@ -115,6 +115,7 @@ def test_bad_input_exits_2_with_one_line(capsys, command, argv, pattern):
     assert len(err.strip().splitlines()) == 1 and re.search(pattern, err)
 
 
+@pytest.mark.slow
 def test_bad_input_in_a_real_process_has_no_traceback():
     for argv in (["spectra", "--kappa", "2"], ["check", "--beta", "x"], ["spectra", "--bogus"]):
         proc = subprocess.run([sys.executable, "-m", "app", *argv],
@@ -126,6 +127,7 @@ def test_bad_input_in_a_real_process_has_no_traceback():
         assert proc.stderr.startswith("vibring: error:")
 
 
+@pytest.mark.slow
 def test_valid_output_never_holds_nan_or_infinity():
     proc = subprocess.run([sys.executable, "-m", "app", "spectra", "--eta-b", "0",
                            "--kappa", "0.01", "--points", "2001"],
@@ -224,6 +226,7 @@ def test_check_exits_0_when_no_check_fails(capsys):
     assert all(c["status"] != "fail" for c in _strict_json(out)["checks"])
 
 
+@pytest.mark.slow
 def test_snapshot_without_playwright_says_what_to_install(tmp_path):
     code = ("import sys; sys.modules['playwright'] = None; sys.modules['playwright.sync_api'] = "
             f"None; from app.cli import main; sys.exit(main(['snapshot', '--output', "

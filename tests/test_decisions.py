@@ -47,6 +47,7 @@ def lesson3_front():
     return front(Design(**LESSON3_DESIGN), n=4096)
 
 
+@pytest.mark.slow
 def test_the_front_is_many_designs_each_passing_every_check(lesson3_front):
     fr = lesson3_front
     assert len(fr) >= 100 and fr.feasible <= fr.evaluations
@@ -57,6 +58,7 @@ def test_the_front_is_many_designs_each_passing_every_check(lesson3_front):
         assert all(c.status in ("pass", "info") for c in design_checks(d))
 
 
+@pytest.mark.slow
 def test_no_grid_design_beats_the_front_by_more_than_the_target(lesson3_front):
     """A 20×20×20 grid (coarser than the benchmark's 40³, for speed): at equal or more power,
     no feasible grid design has a peak FT 0.05 dB below the front's."""
@@ -164,6 +166,7 @@ def _cli(*args):
                           text=True, timeout=300, cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_the_front_and_sobol_from_the_command_line(tmp_path):
     out = tmp_path / "front.csv"
     run = _cli("front", "--capacitance", "6.5e-7", "--n", "1024", "--objectives",

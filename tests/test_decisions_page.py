@@ -12,6 +12,7 @@ from app.find_best import ROBUST_NAME
 LESSON3_LINK = {"capacitance": "6.5e-7"}
 
 
+@pytest.mark.slow
 def test_the_front_card_draws_the_front_and_a_click_loads_a_design():
     e = Explorer(query=LESSON3_LINK)
     card = e.front_card
@@ -35,6 +36,7 @@ def test_the_front_card_draws_the_front_and_a_click_loads_a_design():
     assert card.result is not fr and card.result.base["k_b"] == 2e8
 
 
+@pytest.mark.slow
 def test_the_front_card_says_what_it_cannot_do():
     e = Explorer()
     e.front_card.y.value = "peak_ft_db"
@@ -42,6 +44,7 @@ def test_the_front_card_says_what_it_cannot_do():
     assert "choose two different objectives" in e.front_card.message.object
 
 
+@pytest.mark.slow
 def test_sobol_bars_follow_the_tolerances():
     pytest.importorskip("SALib")
     e = Explorer(query=LESSON3_LINK)

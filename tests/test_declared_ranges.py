@@ -5,6 +5,7 @@ import re
 import math
 
 import numpy as np
+import pytest
 import param
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -75,6 +76,7 @@ def _finite_summary(s):
         assert math.isfinite(value), (name, value)
 
 
+@pytest.mark.slow
 @settings(SETTINGS)
 @given(declared_designs())
 def test_every_design_in_the_declared_ranges_evaluates(design):
@@ -107,6 +109,7 @@ CORNERS = [
 ]
 
 
+@pytest.mark.slow
 def test_the_corners_of_every_range_evaluate():
     for corner in CORNERS:
         s = compute_spectra(Design(**corner))

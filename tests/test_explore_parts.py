@@ -95,6 +95,7 @@ def test_map_metrics_in_display_units_and_blank_where_undefined():
     assert np.isnan(voltage.values).all() and "needs the stack capacitance C" in voltage.note
 
 
+@pytest.mark.slow
 def test_other_circuits_map_coarser_and_say_so():
     """Rule and manual circuits on the batched path at 48×48; optimal tuning (a search per
     design) at 8×8, design by design; the caption names the circuit."""
@@ -321,6 +322,7 @@ def test_optimiser_inputs_are_validated(free, objective, limit, message):
         best.read()
 
 
+@pytest.mark.slow
 def test_the_optimum_is_loaded_named_and_described():
     explorer = Explorer()
     explorer.find_best.free.value = ["kappa", "beta"]
@@ -346,6 +348,7 @@ def test_a_click_on_the_map_moves_the_design_rounded_and_inside_the_map():
     assert explorer.design_map.view.design_source.data == {"x": [0.5123], "y": [0.0]}
 
 
+@pytest.mark.slow
 def test_the_map_recomputes_for_other_inputs_not_for_its_own_axes():
     explorer = Explorer()
     first = explorer.design_map.view.data

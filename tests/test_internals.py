@@ -130,6 +130,7 @@ def test_the_lowest_versions_ci_runs_are_the_declared_lower_bounds():
         assert lowest[name].startswith(low), (name, low, lowest[name])
 
 
+@pytest.mark.slow
 def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
     import gc
     import weakref
@@ -310,6 +311,7 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
         internals.check_text_descriptions()
 
 
+@pytest.mark.slow
 def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypatch):
     """Internals 12: a threaded server stopped with a session still open (a plain GET's,
     unused) has it counted closed, so the next server of the run starts from the true count
@@ -375,6 +377,7 @@ def _patch_both_ways(events):
     return out
 
 
+@pytest.mark.slow
 def test_a_lean_patch_is_bokehs_own_message(page_document):
     """A κ step and a change that brings new models: the same message, the same models left
     to sync, whichever serializer made it."""

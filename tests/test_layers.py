@@ -52,6 +52,7 @@ def test_the_core_imports_no_app_panel_or_bokeh_even_lazily():
                         f"{name} imports {n}")
 
 
+@pytest.mark.slow
 def test_importing_the_whole_core_loads_neither_panel_nor_bokeh():
     names = [n for n, _ in _modules() if n.startswith("vibring_core")]
     code = (f"import sys; import {', '.join(names)}; "
@@ -63,6 +64,7 @@ def test_importing_the_whole_core_loads_neither_panel_nor_bokeh():
     assert out.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 def test_the_headless_commands_of_the_cli_load_no_panel():
     code = ("import sys; from app.cli import main; main(['spectra', '--points', '11', "
             "'--output', '/dev/null']); print(sorted(m for m in sys.modules if m.split('.')[0]"
@@ -98,6 +100,7 @@ def test_there_is_no_import_circle_in_the_tree():
             visit(node)
 
 
+@pytest.mark.slow
 def test_private_names_do_not_cross_modules():
     """``from x import _name`` and ``module._name`` of another project module appear nowhere
     (tests, benchmarks and the app included)."""

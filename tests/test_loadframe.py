@@ -152,6 +152,7 @@ def test_the_standard_errors_are_honest_across_20_seeds(table1_prototype):
     assert 0.55 <= np.mean(z < 1.0) <= 0.85
 
 
+@pytest.mark.slow
 def test_one_shunted_test_says_what_it_cannot_tell_apart(table1_prototype):
     records = campaign_records(table1_prototype, plans=[TestPlan("ring", "resistive",
                                                                  resistance=140.0)], seed=3)

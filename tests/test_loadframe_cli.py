@@ -37,6 +37,7 @@ def table8_campaign(tmp_path_factory):
     return ring, [*paths[:-1], str(hostile)]
 
 
+@pytest.mark.slow
 def test_identify_writes_the_fit_as_the_issue_names_it(table8_campaign, tmp_path):
     ring, paths = table8_campaign
     out = tmp_path / "fit.json"
@@ -62,6 +63,7 @@ def test_identify_writes_the_fit_as_the_issue_names_it(table8_campaign, tmp_path
     assert check.returncode in (0, 1) and "verdict:" in check.stdout
 
 
+@pytest.mark.slow
 def test_fixing_parts_from_a_start_ring(table8_campaign, tmp_path):
     _, paths = table8_campaign
     run = _cli("identify", *paths, "--free", "k_sc,kappa", "--ring",
@@ -72,6 +74,7 @@ def test_fixing_parts_from_a_start_ring(table8_campaign, tmp_path):
     assert fit["ring"]["resistance"] == 140.0  # the start ring's circuit, as built
 
 
+@pytest.mark.slow
 def test_the_test_report_shows_the_campaign_and_escapes_its_names(table8_campaign, tmp_path):
     _, paths = table8_campaign
     out = tmp_path / "test.html"
@@ -97,6 +100,7 @@ def test_the_test_report_shows_the_campaign_and_escapes_its_names(table8_campaig
     (["identify", "{campaign}/cage.csv", "--ring", "nothere.json"],
      r"^vibring: error: --ring nothere\.json: cannot read it"),
 ])
+@pytest.mark.slow
 def test_bad_input_is_one_line_and_exit_2(table8_campaign, args, match):
     folder = str(Path(table8_campaign[1][0]).parent)
     run = _cli(*[a.replace("{campaign}", folder) for a in args])
@@ -108,6 +112,7 @@ def test_bad_input_is_one_line_and_exit_2(table8_campaign, args, match):
     assert re.search(match, lines[0]), lines[0]
 
 
+@pytest.mark.slow
 def test_the_example_campaign_identifies_its_prototype():
     """docs/examples/loadframe: the README's walk-through."""
     paths = sorted(str(p) for p in EXAMPLE.glob("*.csv"))

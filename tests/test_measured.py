@@ -36,6 +36,7 @@ def test_dropped_records_are_read_and_shown_on_plots_c_and_e(phase2_example_file
     assert view.figure.y_range.end >= max(view.points_source.data["hi"])
 
 
+@pytest.mark.slow
 def test_fit_loads_the_calibrated_ring_and_keeps_it(phase2_example_files):
     e = Explorer()
     e.measured.dropper.value = dict(phase2_example_files)
@@ -51,6 +52,7 @@ def test_fit_loads_the_calibrated_ring_and_keeps_it(phase2_example_files):
     assert e.state.ring.kappa == 0.6 and e.state.ring.k_sc == fit.ring.k_sc
 
 
+@pytest.mark.slow
 def test_a_bad_record_is_said_and_the_good_ones_stay(phase2_example_files):
     files = dict(phase2_example_files)
     files["<img src=x onerror=alert(1)>.csv"] = "# test: ring\n# link_angle_deg: 45\nfrequency_hz,time_s\n"

@@ -84,6 +84,7 @@ def test_complex_step3_solves_its_equation():
         Design(frequency_tuning="exact")
 
 
+@pytest.mark.slow
 def test_optimal_tuning_is_deterministic():
     d = Design(capacitance=1.6e-6, shunt="resonant", shunt_tuning="optimal")
     first, second = compute_spectra(d), compute_spectra(d.copy())

@@ -47,6 +47,7 @@ def test_load_and_remove_a_named_design(explorer):
     assert not explorer.plots.views["ft"].overlay_renderers["n0"].visible
 
 
+@pytest.mark.slow
 def test_names_are_checked_and_the_count_is_capped(explorer):
     explorer.save_named("   ")
     assert explorer.state.named == {}
@@ -63,6 +64,7 @@ def test_names_are_checked_and_the_count_is_capped(explorer):
     assert clean_name("  two\nlines  ") == "two lines"
 
 
+@pytest.mark.slow
 def test_saving_over_a_kept_name_is_asked_first(explorer):
     """Issue 28 #4: saving under an existing name overwrote "k0.8 stiff" (12.75 → 15.05 dB)
     with no prompt. The Save button says so first; a second click replaces it."""
@@ -93,6 +95,7 @@ def test_a_hostile_name_is_shown_as_text(explorer):
     assert "<img" not in explorer.plots.legend.object
 
 
+@pytest.mark.slow
 def test_json_round_trip(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
     explorer.save_named("crystal")

@@ -73,6 +73,7 @@ def test_every_description_reads_the_same_as_plain_text(name):
     assert parser.render(text).strip() == f"<p>{html.escape(text, quote=False)}</p>"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(Design.input_parameters()))
 def test_every_control_derives_from_the_declaration(name):
     p = Design.param[name]
@@ -121,14 +122,14 @@ def test_check_value_branches():
 
 
 def controls_table() -> str:
-    """The README's controls table, derived from the declaration."""
+    """The controls table of docs/explorer.md, derived from the declaration."""
     from app.controls import controls_markdown
 
     return controls_markdown()
 
 
-def test_readme_controls_table_is_the_derived_one():
-    readme = (ROOT / "README.md").read_text()
+def test_the_explorer_pages_controls_table_is_the_derived_one():
+    readme = (ROOT / "docs" / "explorer.md").read_text()
     table = controls_table()
     assert table in readme, "regenerate with: python -c 'from app.controls import " \
                             "controls_markdown; print(controls_markdown())'"

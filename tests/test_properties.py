@@ -7,6 +7,7 @@ test_declared_ranges.py for every corner).
 import os
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -59,6 +60,7 @@ def test_undamped_baseline_exactly_at_resonance_is_unbounded_not_nan():
     assert row[3] == "" and row[0] == "1000"
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(designs)
 def test_outputs_are_finite_and_serialisable(design):

@@ -52,6 +52,7 @@ def test_an_unbounded_baseline_is_a_gap_in_the_report_not_a_number():
     assert not re.search(r"\b(nan|inf|infinity)\b", text, re.IGNORECASE)
 
 
+@pytest.mark.slow
 def test_the_page_download_is_the_cli_report(tmp_path, capsys):
     e = Explorer(query={"kappa": [b"0.8"], "capacitance": [b"1e-06"]})
     from_page = e._report().getvalue()

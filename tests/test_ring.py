@@ -32,7 +32,10 @@ def test_build_then_the_response_function_is_the_design_study(design):
     np.testing.assert_allclose(r.ring_stiffness, s.ring_stiffness, rtol=1e-12)
     np.testing.assert_allclose(r.power_mean, s.power_mean, rtol=1e-12, atol=1e-300)
     for name, value in s.summary.to_dict().items():
-        assert r.summary.to_dict()[name] == pytest.approx(value, rel=1e-12), name
+        if value is None:  # (a quantity this design does not have, or an unbounded one)
+            assert r.summary.to_dict()[name] is None, name
+        else:
+            assert r.summary.to_dict()[name] == pytest.approx(value, rel=1e-12), name
     # ...and through the ring's own JSON, as a ring file carries it.
     again = Ring.from_dict(json.loads(json.dumps(ring.to_dict())))
     assert again == ring
@@ -125,6 +128,7 @@ def _cli(*args, cwd):
                           text=True, timeout=120, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_the_cli_evaluates_a_ring_file_and_its_own_export_round_trips(tmp_path):
     design = ["--capacitance", "1.6e-6", "--shunt", "negative_capacitance", "--k-bl", "8e7"]
     first = _cli("spectra", *design, "--output", str(tmp_path / "a.json"), cwd=ROOT)
@@ -144,6 +148,7 @@ def test_the_cli_evaluates_a_ring_file_and_its_own_export_round_trips(tmp_path):
     assert "a ring given by its parts" in report.stdout and "k_bl" in report.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra, match", [
     (["--kappa", "0.5"], "--kappa is a design input; the ring of --ring is given by its parts"),
     (["--k-b", "2e8"], "--k-b: the ring file .* gives the driveline"),
@@ -157,6 +162,7 @@ def test_the_cli_says_which_option_a_ring_file_replaces(extra, match):
     assert re.search(match, out.stderr), out.stderr
 
 
+@pytest.mark.slow
 def test_a_ring_file_that_is_not_one_gets_one_line(tmp_path):
     for text in ("[1, 2]", "{not json", '{"ring": {"kappa": 0.7}}', "[" * 100_000):
         path = tmp_path / "ring.json"

@@ -23,6 +23,7 @@ def _expected(**line):
     return ring_spectra(Ring.from_dict(TABLE1_RING), Driveline(**line))
 
 
+@pytest.mark.slow
 def test_a_ring_link_evaluates_that_ring_and_hides_what_it_replaces():
     e = Explorer(query=TABLE1_LINK)
     assert e.state.ring == Ring.from_dict(TABLE1_RING)
@@ -50,6 +51,7 @@ def test_a_ring_link_evaluates_that_ring_and_hides_what_it_replaces():
     assert "a ring given by its parts" in e._report().getvalue()
 
 
+@pytest.mark.slow
 def test_the_driveline_stays_live_and_a_replaced_input_is_said():
     e = Explorer(query=TABLE1_LINK)
     outcome = e.state.apply({"f_in": 20.0, "alpha": 0.5})
@@ -59,6 +61,7 @@ def test_the_driveline_stays_live_and_a_replaced_input_is_said():
         _expected(f_in=20.0).summary.peak_radial_force_n, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_shared_slider_moves_the_ring_and_a_ring_is_kept_by_name():
     """With a ring as built (a calibrated prototype), κ, C, the link angle and k_bl move the
     ring's own parts; the ring is kept as a named design and loaded back as that ring."""
@@ -83,6 +86,7 @@ def test_a_shared_slider_moves_the_ring_and_a_ring_is_kept_by_name():
     assert again == {"prototype": moved} and not problems
 
 
+@pytest.mark.slow
 def test_typing_a_ring_and_going_back_to_the_design():
     e = Explorer()
     design_peak = e.state.spectra.summary.peak_ft_db
@@ -100,6 +104,7 @@ def test_typing_a_ring_and_going_back_to_the_design():
     assert Ring.from_dict(json.loads(e.ring_entry.text.value)) == e.state.design.build()[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("query, said", [
     ({"ring_kappa": "0.72", "ring_k_sc": "x"}, "Link value 'ring_k_sc': must be a number"),
     ({**TABLE1_LINK, "ring_colour": "1"}, "ring has no part 'colour'"),

@@ -19,6 +19,10 @@ from websocket_support import (PAGE_THREAD, closed_by_server, open_websocket, pr
                                session_token)
 
 
+#: Each test here starts a real server, or runs beside tests that do.
+pytestmark = pytest.mark.server
+
+
 def _status(url):
     try:
         with urllib.request.urlopen(url, timeout=30) as r:

@@ -14,6 +14,10 @@ import pytest
 
 from app.headless import free_port, wait_until_live
 
+#: Each test here starts a real server, or runs beside tests that do.
+pytestmark = pytest.mark.server
+
+
 ROOT = Path(__file__).resolve().parent.parent
 DOCKERFILE = (ROOT / "Dockerfile").read_text()
 

@@ -8,7 +8,7 @@ import pytest
 
 from app.explorer import Explorer
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.server]
 
 
 def _live() -> int:

@@ -140,6 +140,7 @@ def test_the_resistive_circuit_path_reproduces_the_report_design(table10_case1_k
     assert "shunt_resistance_ohm" not in report.summary.to_dict()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["resonant", "negative_capacitance", "resistive"])
 def test_optimal_is_the_least_peak_over_the_circuit_values(kind, table10_case1_kappa07):
     """A dense 2-D (or 1-D) search around the optimum finds nothing lower by 0.01 dB."""

@@ -48,6 +48,7 @@ def test_the_cli_names_what_a_circuit_needs(capsys):
     assert "\n" not in err
 
 
+@pytest.mark.slow
 def test_a_link_with_manual_tuning_before_its_values_applies_whole():
     query = {"capacitance": [b"1.6e-06"], "shunt": [b"resonant"],
              "shunt_tuning": [b"manual"], "resistance": [b"70"], "inductance": [b"0.028"]}
@@ -80,6 +81,7 @@ def test_switching_to_manual_starts_from_the_tuned_values():
     assert s.errors == {}
 
 
+@pytest.mark.slow
 def test_the_circuit_value_boxes_show_only_where_they_apply():
     e = Explorer()
     rows = e.controls.rows
@@ -95,6 +97,7 @@ def test_the_circuit_value_boxes_show_only_where_they_apply():
     assert not rows["resistance"].visible
 
 
+@pytest.mark.slow
 def test_compare_shunts_overlays_the_three_circuits_and_follows_the_hardware():
     e = Explorer()
     e.compare(True)
@@ -177,6 +180,7 @@ def test_choosing_a_shunt_and_comparing_in_the_browser(page, explorer_url):
     assert page.console_errors == []
 
 
+@pytest.mark.slow
 def test_switching_circuits_leaves_no_stale_value_in_the_link_or_exports(page, explorer_url):
     """−C_n manual (R 61.18 Ω, C_n 1.92 µF), then resistive rule: the link, the named-design
     JSON, the report and the CLI carried resistance=61.1751; now no value the design does not

@@ -164,6 +164,7 @@ def _draw_case(data, numeric, fixed=None, required=()):
     return base, columns, n
 
 
+@pytest.mark.slow
 @settings(SETTINGS, deadline=None)
 @given(st.data())
 def test_batched_metrics_equal_the_one_design_path(data):
@@ -226,6 +227,7 @@ BATCHED_CIRCUITS = [(s, t) for s in ("resistive", "resonant", "negative_capacita
                     for t in ("rule", "manual") if (s, t) != ("resistive", "rule")]
 
 
+@pytest.mark.slow
 @settings(SETTINGS, deadline=None)
 @given(st.data())
 def test_batched_circuits_equal_the_one_design_path(data):
@@ -285,6 +287,7 @@ def test_band_edge_and_undamped_peaks():
     assert np.isnan(sw.metrics["baseline_peak_ft_db"][1, 0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tuning,batched", [("rule", 2), ("optimal", 0)])
 def test_other_circuits_go_through_the_same_api(tuning, batched):
     """Rule (and manual) tuning on the batched path; optimal tuning, a search per design,
@@ -481,6 +484,7 @@ def dask_cluster(tmp_path_factory):
                     proc.kill()
 
 
+@pytest.mark.slow
 def test_the_scheduler_path_equals_the_local_one(dask_cluster, monkeypatch):
     import vibring_core.design_space as sweep_module
 
@@ -501,6 +505,7 @@ def test_the_scheduler_path_equals_the_local_one(dask_cluster, monkeypatch):
         sample(resonant, kappa=[0.5, 0.7]).metrics["peak_ft_db"])
 
 
+@pytest.mark.slow
 def test_vibring_sweep_on_a_scheduler(dask_cluster, tmp_path, capsys):
     from app.cli import main
 
@@ -514,6 +519,7 @@ def test_vibring_sweep_on_a_scheduler(dask_cluster, tmp_path, capsys):
                                               "cannot be reached")
 
 
+@pytest.mark.slow
 def test_peak_frequency_error_is_the_shift_check_quantity(kappa_alpha_map):
     """``peak_ft_frequency_error`` equals the frequency_shift check's value (f_peak/f_n − 1),
     batched and design by design."""

@@ -34,6 +34,7 @@ def test_zero_spreads_are_the_deterministic_design(table10_default_with_c):
     assert (r.yield_sound == 1.0) == all(c.status in ("pass", "info") for c in checks)
 
 
+@pytest.mark.slow
 def test_bands_are_ordered_and_the_seed_reproduces(table10_default_with_c):
     spreads = {"capacitance": ("normal", 0.05), "kappa": ("uniform", 0.02),
                "k_b": ("normal", 0.1), "eta_b": ("uniform", 0.5), "alpha": ("normal", 0.1)}
@@ -50,6 +51,7 @@ def test_bands_are_ordered_and_the_seed_reproduces(table10_default_with_c):
     assert np.mean(a.metrics["peak_ft_db"] <= 20.0) >= a.yield_target  # the target's share
 
 
+@pytest.mark.slow
 def test_the_resistor_is_robust_and_the_resonant_shunt_is_not():
     """The same 5 % capacitance spread: the resistive shunt's band is narrower."""
     widths = {}
@@ -95,6 +97,7 @@ def _grid_best(design, axes):
     return np.where(feasible, sw.metrics["peak_ft_db"], np.inf).min()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("free", [("kappa", "alpha"), ("kappa", "alpha", "beta")])
 def test_optimise_is_never_worse_than_a_brute_force_grid(free):
     d = Design(eta_b=0.01)
@@ -127,6 +130,7 @@ def test_three_seeds_agree_and_no_finer_grid_finds_better():
     assert _grid_best(d, axes) >= best - 0.01
 
 
+@pytest.mark.slow
 def test_optimise_objectives_targets_and_validation():
     d = Design(eta_b=0.01)
     most = optimise(d, free=("kappa",), objective="ft_reduction_db")
@@ -149,6 +153,7 @@ def test_optimise_objectives_targets_and_validation():
     assert "peak_ft_db" in OBJECTIVES
 
 
+@pytest.mark.slow
 def test_vibring_tolerance_and_optimise_print_json_with_their_inputs(capsys):
     import json
 
@@ -218,6 +223,7 @@ def test_a_spread_in_percent_is_the_same_as_its_fraction(capsys):
     assert runs[0] == runs[1]
 
 
+@pytest.mark.slow
 def test_optimise_exits_1_when_nothing_feasible_is_found(capsys):
     from app.cli import main
 

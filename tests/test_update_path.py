@@ -122,6 +122,7 @@ def test_live_html_sends_the_same_text_as_panel_html():
 
 
 # -- framework settings --------------------------------------------------------------------------
+@pytest.mark.slow
 def test_controls_answer_without_panel_debounce(explorer):
     assert DEBOUNCE_MS == 0
     for widget in explorer.controls.widgets.values():
@@ -136,10 +137,37 @@ def test_bokeh_fix_runs_on_document_ready():
     internals.install_stylesheet_fix(None)  # outside a session: nothing to do, no error
 
 
-def test_memory_hooks_only_in_a_session():
-    class State:
-        curdoc = None
-    memory.install(State())  # no document: no hooks, no error
+class _RecordingState:
+    """What :func:`app.memory.install` registers with Panel's ``pn.state``."""
+
+    def __init__(self, curdoc):
+        self.curdoc, self.loads, self.destroys = curdoc, [], []
+
+    def onload(self, callback):
+        self.loads.append(callback)
+
+    def on_session_destroyed(self, callback):
+        self.destroys.append(callback)
+
+
+def test_memory_hooks_only_in_a_session(monkeypatch):
+    from bokeh.server.contexts import BokehSessionContext
+
+    from app import sessions
+
+    for doc in (None, Document()):  # no document, or one outside a server: nothing
+        state = _RecordingState(doc)
+        memory.install(state)
+        assert state.loads == [] and state.destroys == []
+    doc = Document()
+    doc._session_context = lambda: BokehSessionContext("sid", None, doc)
+    monkeypatch.setattr(sessions, "expire_when_left", lambda doc: None)
+    opened = []
+    monkeypatch.setattr(sessions, "opened", lambda: opened.append(1))
+    state = _RecordingState(doc)
+    memory.install(state)  # a served session: freeze once built, count it, free it at close
+    assert state.loads == [memory.freeze_built_objects] and len(state.destroys) == 1
+    assert opened == [1]
 
 
 def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
@@ -172,6 +200,7 @@ def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
     return [(thread == here, reason) for thread, reason in runs]
 
 
+@pytest.mark.slow
 def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
     """A room leaving: three sessions close, none is left open; one collection follows, on the
     server's loop, not inside any of the closes."""
@@ -182,6 +211,7 @@ def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
     assert _closes_on_a_loop(monkeypatch, 3, 0.3) == [(True, "no session open")]
 
 
+@pytest.mark.slow
 def test_a_busy_room_is_not_paused_at_every_close(monkeypatch):
     """Sessions open and the server never idle: closed sessions wait (no pause for anyone)
     until :data:`~app.memory.MAX_PENDING` of them have closed, then one collection."""
@@ -211,6 +241,7 @@ def test_why_collect_follows_the_policy(open_sessions, cores, pending, waited, r
     assert memory.why_collect(open_sessions, cores, pending, waited) == reason
 
 
+@pytest.mark.slow
 def test_collect_closed_session_collects_and_refreezes():
     gc.freeze()
     before = gc.get_freeze_count()

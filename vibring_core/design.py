@@ -6,7 +6,7 @@ accepts), ``softbounds`` (the explorer's slider range) and ``step``. What param 
 for sits in one :class:`Spec` beside it: the symbol, the SI unit, the report reference, the
 group, the display unit and factor, the link/CLI name and whether a link always carries it.
 The explorer's controls, the CLI options, the URL keys and their types, the export
-``inputs``, the tooltips and the README's controls table are all derived from here: adding a
+``inputs``, the tooltips and the controls table of docs/explorer.md are all derived from here: adding a
 parameter to :class:`Design` (or to a subclass) is one declaration.
 """
 

@@ -6,7 +6,7 @@ for the design whose *builds* do best under the tolerance spreads (:func:`~vibri
 tolerance`, the ring as built, its circuit fixed as built):
 
 - ``robust="yield"``: the largest share of builds that pass every check without a warning (the
-  yield as the README defines it), ties broken by the builds' median objective;
+  yield as docs/explorer.md defines it), ties broken by the builds' median objective;
 - ``robust="p95"``: the best 95th percentile of the objective over the builds (its worse
   side: the 95th of a peak FT, the 5th of a power), a build that does not pass every check
   counting as the worst, so the value is finite only where ≥ 95 % of the builds are sound.

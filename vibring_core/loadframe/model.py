@@ -35,7 +35,7 @@ TEST_SHUNTS = ("short", "open", "resistive", "resonant", "negative_capacitance")
 
 
 def link_factor(link_angle_deg):
-    """``G`` of eq 44 for the link angle [deg] [-]."""
+    """``G`` of eq 44 (dimensionless) for the link angle [deg]."""
     return cage.g_linear(np.radians(np.asarray(link_angle_deg, dtype=float)))
 
 

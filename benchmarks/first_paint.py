@@ -1,0 +1,116 @@
+"""A newcomer's measure: how long a first page takes to be usable, in headless Chromium, for
+several servers side by side in one run (their pages opened in turn, so the machine's drift
+falls on all alike).
+
+    python benchmarks/first_paint.py [--pages 8] [--compare REV ...] [--query "kappa=0.9"]
+                                     [--output benchmarks/first_paint.json]
+
+Servers measured: ``this checkout`` (``vibring serve`` as shipped) and, with ``--compare REV``
+(repeatable), the explorer at git revision ``REV`` (a temporary worktree).
+
+For each page, a fresh browser context at 1600×1000 (nothing cached) opens the link and the
+page is timed from navigation to:
+
+* ``first_byte_s``: the server's answer to ``GET /`` (it builds the session's page first);
+* ``scripts_s``: the page's scripts loaded and run (``DOMContentLoaded``);
+* ``headline_s``: the headline's peak FT painted (``#peak-ft`` visible): the page is usable;
+* ``drawn_s``: every plot and the design map drawn (:func:`app.headless.wait_for_render`);
+
+and the page's Bokeh models are counted when the headline shows (``models``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from room import serve_process, worktree  # noqa: E402
+
+TIMING = """() => {
+    const n = performance.getEntriesByType('navigation')[0];
+    return [n.responseStart / 1e3, n.domContentLoadedEventEnd / 1e3,
+            Bokeh.documents[0]._all_models.size];
+}"""
+
+
+def open_page(browser, url: str) -> dict:
+    """One page from a fresh context, timed (see the module's docstring)."""
+    from app.headless import wait_for_render
+
+    context = browser.new_context(viewport={"width": 1600, "height": 1000})
+    try:
+        page = context.new_page()
+        started = time.perf_counter()
+        page.goto(url, wait_until="commit")
+        page.wait_for_selector("#peak-ft", state="visible", timeout=120_000)
+        headline = time.perf_counter() - started
+        first_byte, scripts, models = page.evaluate(TIMING)
+        wait_for_render(page, timeout_ms=120_000)
+        drawn = time.perf_counter() - started
+    finally:
+        context.close()
+    return {"first_byte_s": first_byte, "scripts_s": scripts, "headline_s": headline,
+            "drawn_s": drawn, "models": models}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--pages", type=int, default=8)
+    parser.add_argument("--compare", metavar="REV", action="append", default=[])
+    parser.add_argument("--query", default="", help="the link's query, e.g. kappa=0.9")
+    parser.add_argument("--output", type=Path, default=ROOT / "benchmarks" / "first_paint.json")
+    args = parser.parse_args(argv)
+    if args.pages < 1:
+        parser.error(f"--pages must be in [1, inf); got {args.pages}")
+    from playwright.sync_api import sync_playwright
+
+    from app.headless import launch, wait_until_live
+
+    with contextlib.ExitStack() as stack:
+        trees = {"this checkout": ROOT}
+        for rev in args.compare:
+            trees[rev] = worktree(stack, rev)
+        urls = {}
+        for name, cwd in trees.items():
+            env = {**os.environ, "PYTHONPATH": str(cwd)}
+            url, _, _ = serve_process(stack, ("--max-builds-per-client", "10000"), cwd=cwd,
+                                      env=env)
+            wait_until_live(url + "liveness", timeout=60)
+            urls[name] = url + (f"?{args.query}" if args.query else "")
+        playwright = stack.enter_context(sync_playwright())
+        browser = launch(playwright)
+        stack.callback(browser.close)
+        for url in urls.values():  # warm: imports, caches, the first page of each
+            open_page(browser, url)
+        pages = {name: [] for name in urls}
+        for _ in range(args.pages):
+            for name, url in urls.items():
+                pages[name].append(open_page(browser, url))
+    result = {"pages": args.pages, "query": args.query, "servers": {}}
+    for name, runs in pages.items():
+        summary = {key: statistics.median(run[key] for run in runs)
+                   for key in ("first_byte_s", "scripts_s", "headline_s", "drawn_s")}
+        summary.update(headline_max_s=max(run["headline_s"] for run in runs),
+                       models=runs[-1]["models"])
+        result["servers"][name] = summary
+    print(f"{'server':16} {'models':>7} {'first byte':>11} {'scripts':>8} "
+          f"{'headline p50 / max [s]':>23} {'all drawn':>10}")
+    for name, r in result["servers"].items():
+        print(f"{name:16} {r['models']:7d} {r['first_byte_s']:11.2f} {r['scripts_s']:8.2f} "
+              f"{r['headline_s']:14.2f} / {r['headline_max_s']:5.2f} {r['drawn_s']:10.2f}")
+    args.output.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    main()
