@@ -18,7 +18,7 @@ from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from app import internals, memory, theme
+from app import internals, theme
 from app.controls import Controls, description, label
 from app.design_map import DesignMap
 from app.internals import LiveHTML
@@ -612,7 +612,6 @@ def create_app() -> pn.template.BaseTemplate:
     install_lost_server_notice(pn.state.curdoc)
     explorer = build_explorer(query)
 
-    memory.install(pn.state, release=explorer.release)  # (release: the session has closed)
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
     # again, and 22 roots cost ~0.3 s more per session than 7.
@@ -624,13 +623,6 @@ def create_app() -> pn.template.BaseTemplate:
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
     return template
-
-
-def serve_page() -> None:
-    """The page :func:`panel.serve` makes for each session: :func:`create_app`'s template,
-    attached to the session's document by :func:`attach` (``None``: Panel keeps that
-    document as it is)."""
-    attach(create_app(), pn.state.curdoc)
 
 
 def attach(template, doc) -> None:
@@ -656,5 +648,7 @@ def build_explorer(query: dict | None = None) -> Explorer:
         return explorer
 
 
-if pn.state.served:
-    create_app().servable(title=TITLE)
+if pn.state.served:  # `panel serve app/explorer.py`: Panel's own server, without vibring's
+    _template = create_app()  # runtime (app.server wires the sessions for `vibring serve`)
+    pn.state.on_session_destroyed(lambda session_context: _template.explorer.release())
+    _template.servable(title=TITLE)

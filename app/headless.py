@@ -61,7 +61,9 @@ def served_explorer(port: int | None = None, **options):
 
     port = port or free_port()
     # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
-    options.setdefault("max_builds_per_client", 10_000)
+    from app.config import ServerConfig
+
+    options.setdefault("config", ServerConfig(max_builds_per_client=10_000))
     server = make_server(port, threaded=True, **options)
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness")

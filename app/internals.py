@@ -62,7 +62,14 @@ def reset_warnings() -> None:
     _warned.clear()
 
 
+#: Workarounds a failing check turned off when the server started (:func:`check_at_start`):
+#: name → why.
+turned_off: dict[str, str] = {}
+
+
 def _enabled(package: str, what: str) -> bool:
+    if what in turned_off:  # (said once, when the server started)
+        return False
     if tested(package):
         return True
     if what not in _warned:
@@ -441,6 +448,46 @@ def install_accessibility(doc: Document | None, sliders: list[str], helps: dict[
     code = (ACCESSIBILITY.replace("LABELS", json.dumps(sliders))
             .replace("HELPS", json.dumps(helps)).replace("FILE_LABEL", json.dumps(file_label)))
     doc.js_on_event("document_ready", CustomJS(code=code))
+
+
+def workaround_checks() -> dict:
+    """Each workaround's name (as it asks :func:`_enabled`) → its library and the check of
+    the internal it relies on. The BokehJS ones (3, 6) are checked in the browser by the
+    tests; 12 serves the tests only."""
+    return {"respond_immediately": ("panel", check_debounce),
+            "answer_in_one_message": ("panel", check_change_event),
+            "widen_value_box": ("panel", check_value_box),
+            "LiveHTML": ("panel", check_html_update),
+            "request limits": ("panel", check_doc_route),
+            "release_links": ("panel", check_link_registry),
+            "lean property updates": ("panel", check_property_updates),
+            "class defaults cache": ("bokeh", check_class_defaults),
+            "plain-text descriptions": ("panel", check_text_descriptions),
+            "lean patch serializer": ("bokeh", check_patch_serializer),
+            "no busy count": ("panel", check_busy_count)}
+
+
+def check_at_start() -> dict[str, str]:
+    """Check every workaround's internal when the server starts (~25 ms), before any is
+    installed: one that is not as tested, or whose library is outside the tested range, is
+    turned off with one logged line (the explorer works without it, only slower). Returns
+    the workarounds turned off, name → why."""
+    for what, (package, check) in workaround_checks().items():
+        if what in turned_off:
+            continue
+        if not tested(package):
+            version = pn.__version__ if package == "panel" else bokeh.__version__
+            why = f"{package} {version} is outside the tested range {TESTED[package]}"
+        else:
+            try:
+                check()
+                continue
+            except Exception as error:  # InternalChanged, or the internal is gone altogether
+                why = f"{type(error).__name__}: {error}"
+        turned_off[what] = why
+        _warned.add(what)  # (this line says it: not again at its first use)
+        log.warning("workaround %r turned off at start: %s", what, why)
+    return dict(turned_off)
 
 
 def check_all() -> None:

@@ -6,9 +6,12 @@ benchmarks and the tests all start the explorer through it.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import signal
+
+from app.config import ServerConfig
 
 DEFAULT_PORT = 5006
 #: Largest websocket message a browser may send [bytes] (Bokeh's default: 20 MB). A page's own
@@ -74,7 +77,8 @@ def default_origins(port: int, address: str) -> list[str]:
 def make_server(port: int, address: str = "127.0.0.1",
                 allow_websocket_origin: list[str] | None = None, num_procs: int = 1,
                 threaded: bool = False, max_sessions: int | None = None,
-                max_builds_per_client: int | None = None, **options):
+                max_builds_per_client: int | None = None, config: ServerConfig | None = None,
+                **options):
     """The explorer's server at ``/`` (with ``/liveness``), not yet started.
 
     Parameters
@@ -92,33 +96,40 @@ def make_server(port: int, address: str = "127.0.0.1",
         Run in a background thread, already started (tests, snapshots); stop it with
         ``server.stop()``.
     max_sessions, max_builds_per_client : int, optional
-        Admission limits (:mod:`app.sessions`; defaults there): beyond them a page view gets
-        a 503 "server busy" page that retries by itself.
+        Admission limits (``config``'s fields, given alone): beyond them a page view gets a
+        503 "server busy" page that retries by itself.
+    config : ServerConfig, optional
+        The server's settings (:class:`app.config.ServerConfig`; default its defaults),
+        passed down to the page route's and the websocket's admission.
     options
         Passed to :func:`panel.serve`.
     """
     import panel as pn
 
-    from app.explorer import TITLE, serve_page
-    from app.internals import MAX_URI_CHARS, install_request_limits
+    from app.explorer import TITLE
+    from app.internals import MAX_URI_CHARS, check_at_start, install_request_limits
+
+    check_at_start()  # a workaround whose internal changed is turned off, with one log line
 
     if num_procs < 1:
         raise ValueError(f"num_procs must be in [1, inf); got {num_procs}")
     origins = list(allow_websocket_origin or default_origins(port, address))
     from app import sessions
 
-    for name, value in (("max_sessions", max_sessions),
-                        ("max_builds_per_client", max_builds_per_client)):
-        if value is not None and not int(value) >= 1:
-            raise ValueError(f"{name} must be in [1, inf); got {value}")
-    if max_sessions is not None:
-        sessions.MAX_SESSIONS = int(max_sessions)
-    if max_builds_per_client is not None:
-        sessions.MAX_BUILDS_PER_CLIENT = int(max_builds_per_client)
-    install_request_limits(admit=sessions.admit)
+    limits = {name: value for name, value in (("max_sessions", max_sessions),
+                                              ("max_builds_per_client", max_builds_per_client))
+              if value is not None}
+    config = config or ServerConfig()
+    if limits:
+        config = dataclasses.replace(config, **limits)  # (checked there)
+
+    def admit(request):
+        return sessions.admit(request, config)
+
+    install_request_limits(admit=admit)
     from app import websocket
 
-    websocket.install()  # the same admission for a session a socket would create
+    websocket.install(admit)  # the same admission for a session a socket would create
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
     options.setdefault("websocket_ping_interval", PING_INTERVAL_S)
     options.setdefault("websocket_ping_timeout", PING_TIMEOUT_S)
@@ -157,6 +168,22 @@ def make_server(port: int, address: str = "127.0.0.1",
                     title=TITLE, liveness=True, verbose=False, **options)
 
 
+def serve_page() -> None:
+    """The page :func:`panel.serve` makes for each session: the explorer's template
+    (:func:`app.explorer.create_app`) with the session's lifecycle wired by the runtime
+    (:func:`app.memory.install`: counted, its objects frozen once built, released and
+    collected when it closes), attached to the session's document
+    (:func:`app.explorer.attach`; ``None`` returned: Panel keeps that document)."""
+    import panel as pn
+
+    from app import memory
+    from app.explorer import attach, create_app
+
+    template = create_app()
+    memory.install(pn.state, release=template.explorer.release)
+    attach(template, pn.state.curdoc)
+
+
 def end_with_parent(parent: int) -> None:
     """Have the kernel send this process SIGTERM when ``parent`` ends (Linux's
     ``PR_SET_PDEATHSIG``), and end now if it already has. ``--num-procs`` children
@@ -179,6 +206,13 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
     """Serve the explorer at ``/`` until Ctrl-C or SIGTERM (see :func:`make_server`;
     ``options`` go to it, e.g. session signing and authentication)."""
     port = resolve_port(port)
+    # Sessions opened and closed, with their count, and refused pages: an operator sees a
+    # room; and, as it starts, any workaround a changed library turned off.
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
+    for name in ("vibring.sessions", "vibring.explorer", "vibring.internals"):
+        logging.getLogger(name).addHandler(handler)
+        logging.getLogger(name).setLevel(logging.INFO)
     parent = os.getpid()
     server = make_server(port, address, allow_websocket_origin, num_procs, **options)
     if num_procs > 1:  # here in a forked child: it ends with the process that forked it
@@ -189,12 +223,6 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
-    # Sessions opened and closed, with their count, and refused pages: an operator sees a room.
-    handler = logging.StreamHandler()
-    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message)s"))
-    for name in ("vibring.sessions", "vibring.explorer"):
-        logging.getLogger(name).addHandler(handler)
-        logging.getLogger(name).setLevel(logging.INFO)
     print(f"vibring explorer on http://{address}:{port}/  (liveness: /liveness)", flush=True)
     server.start()
     try:

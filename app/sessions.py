@@ -16,15 +16,9 @@ import logging
 import threading
 import time
 
-log = logging.getLogger("vibring.sessions")
+from app.config import ServerConfig
 
-#: Open sessions at most (each holds ~5 MB and its share of the one thread); more wait.
-MAX_SESSIONS = 100
-#: Page builds one client address may start per :data:`BUILD_WINDOW_S` (a tab reloading a few
-#: times is fine; a script looping ``GET /`` is not).
-MAX_BUILDS_PER_CLIENT = 8
-BUILD_WINDOW_S = 10.0
-RETRY_AFTER_S = 5
+log = logging.getLogger("vibring.sessions")
 
 BUSY_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
@@ -115,17 +109,21 @@ def expire_when_left(doc) -> None:
         doc.on_event("connection_lost", lost)
 
 
-def admit(request, now: float | None = None) -> tuple[int, str] | None:
-    """``None`` to build the page, else ``(status, html)`` to answer instead."""
+def admit(request, config: ServerConfig | None = None,
+          now: float | None = None) -> tuple[int, str] | None:
+    """``None`` to build the page, else ``(status, html)`` to answer instead, by the limits of
+    ``config`` (the server's; default :class:`~app.config.ServerConfig`'s)."""
+    config = ServerConfig() if config is None else config
     now = time.monotonic() if now is None else now
-    if _open["count"] >= MAX_SESSIONS:
+    window = config.build_window_s
+    if _open["count"] >= config.max_sessions:
         log.warning("page refused: %d sessions open (the limit)", _open["count"])
-        return 503, BUSY_PAGE.format(retry=RETRY_AFTER_S * 6, reason=(
-            f"{MAX_SESSIONS} sessions are open, the most this server holds"))
+        return 503, BUSY_PAGE.format(retry=config.retry_after_s * 6, reason=(
+            f"{config.max_sessions} sessions are open, the most this server holds"))
     client = request.remote_ip or "?"
     with _lock:
-        recent = [t for t in _builds.get(client, []) if now - t < BUILD_WINDOW_S]
-        if len(recent) >= MAX_BUILDS_PER_CLIENT:
+        recent = [t for t in _builds.get(client, []) if now - t < window]
+        if len(recent) >= config.max_builds_per_client:
             _builds[client] = recent
             refused = True
         else:
@@ -133,14 +131,13 @@ def admit(request, now: float | None = None) -> tuple[int, str] | None:
             _builds[client] = recent
             refused = False
         if len(_builds) > 10_000:  # forget quiet clients
-            for key in [k for k, v in _builds.items() if not v or now - v[-1] > BUILD_WINDOW_S]:
+            for key in [k for k, v in _builds.items() if not v or now - v[-1] > window]:
                 del _builds[key]
     if refused:
-        log.warning("page refused: %s opened %d pages in %g s", client, len(recent),
-                    BUILD_WINDOW_S)
-        return 503, BUSY_PAGE.format(retry=RETRY_AFTER_S, reason=(
+        log.warning("page refused: %s opened %d pages in %g s", client, len(recent), window)
+        return 503, BUSY_PAGE.format(retry=config.retry_after_s, reason=(
             f"{html.escape(client)} opened {len(recent)} pages in the last "
-            f"{BUILD_WINDOW_S:g} s, the most one client may"))
+            f"{window:g} s, the most one client may"))
     return None
 
 

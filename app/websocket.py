@@ -100,6 +100,14 @@ class BoundedSocket:
     """Mixed in before the socket handler the route table holds (Panel's subclass of
     Bokeh's): admission, a message budget and no traceback sent."""
 
+    @staticmethod
+    def admit(request):
+        """``None`` or ``(status, html)``: the server's admission (:func:`install` sets it to
+        :func:`app.sessions.admit` with the server's :class:`~app.config.ServerConfig`)."""
+        from app import sessions
+
+        return sessions.admit(request)
+
     def open(self, *args, **kwargs):
         from app import sessions
 
@@ -111,7 +119,7 @@ class BoundedSocket:
                             session_id[:12])
                 self.close(CLOSE_REFUSED, "this session has closed: reload the page")
                 return None
-            refused = sessions.admit(self.request)
+            refused = self.admit(self.request)
             if refused is not None:
                 log.warning("socket refused: it would create a session the server does not "
                             "admit (%s)", self._vibring.client)
@@ -177,17 +185,20 @@ REFUSAL_LOGGERS = ("bokeh.server.protocol_handler", "bokeh.server.views.ws",
                    "bokeh.server.session", "bokeh.server.connection")
 
 
-def install() -> None:
+def install(admit) -> None:
     """Serve ``/ws`` with the route table's handler and :class:`BoundedSocket` mixed in
-    (before the server is made) and filter Bokeh's refusal records (idempotent)."""
+    (before the server is made), admitting a session it would create by ``admit(request)``
+    (the page route's admission), and filter Bokeh's refusal records (idempotent; ``admit``
+    replaced)."""
     import panel.io.server  # noqa: F401  (Panel puts its socket handler on the table)
     from bokeh.server.urls import per_app_patterns
 
     for i, (pattern, handler, *rest) in enumerate(per_app_patterns):
         if pattern == r"/ws":
             if not issubclass(handler, BoundedSocket):
-                bounded = type("BoundedWSHandler", (BoundedSocket, handler), {})
-                per_app_patterns[i] = (pattern, bounded, *rest)
+                handler = type("BoundedWSHandler", (BoundedSocket, handler), {})
+                per_app_patterns[i] = (pattern, handler, *rest)
+            handler.admit = staticmethod(admit)
             break
     else:
         raise RuntimeError("bokeh.server.urls.per_app_patterns has no r'/ws' route")

@@ -447,3 +447,65 @@ def test_a_changed_busy_count_internal_is_caught(monkeypatch):
     monkeypatch.setattr(Syncable, "_process_events", process_events)
     with pytest.raises(internals.InternalChanged, match=r"_busy__ignore"):
         internals.check_busy_count()
+
+
+# -- checked when the server starts ------------------------------------------------------------
+@pytest.mark.server
+def test_a_changed_internal_turns_its_workaround_off_at_start_and_the_page_is_served(
+        monkeypatch, caplog):
+    """A check that fails when the server starts turns that workaround off with one log line
+    (not again at its first use); the others stay on and the explorer is served."""
+    import urllib.request
+
+    from app.headless import served_explorer
+
+    def changed():
+        raise internals.InternalChanged("Panel no longer counts busy events as tested")
+
+    monkeypatch.setattr(internals, "turned_off", {})
+    monkeypatch.setattr(internals, "check_busy_count", changed)
+    caplog.set_level(logging.WARNING, logger="vibring.internals")
+    with served_explorer() as url:
+        with urllib.request.urlopen(url + "/", timeout=60) as answer:
+            assert answer.status == 200 and "<title>vibring" in answer.read().decode()
+    assert set(internals.turned_off) == {"no busy count"}
+    lines = [r.getMessage() for r in caplog.records if "turned off" in r.getMessage()]
+    assert lines == ["workaround 'no busy count' turned off at start: InternalChanged: Panel "
+                     "no longer counts busy events as tested"]
+    assert internals.install_no_busy_count() is False
+    widget = pn.widgets.FloatSlider(start=0, end=1)
+    internals.respond_immediately(widget)  # the others stay on
+    assert set(internals.debounce_of(widget)) == {0}
+
+
+@pytest.mark.server
+@pytest.mark.slow
+def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_serves():
+    """``vibring serve`` on a Panel it was not tested on (the version it reads is 1.99.0):
+    each Panel workaround is named off in the log as the server starts, and the page works."""
+    import subprocess
+    import sys
+    import urllib.request
+
+    from app.headless import free_port, wait_until_live
+
+    port = free_port()
+    code = ("import panel; panel.__version__ = '1.99.0'; from app.cli import main; "
+            f"raise SystemExit(main(['serve', '--port', '{port}']))")
+    server = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=60)
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=60) as answer:
+            assert answer.status == 200 and "<title>vibring" in answer.read().decode()
+    finally:
+        server.terminate()
+        log, _ = server.communicate(timeout=30)
+    off = [line for line in log.splitlines() if "turned off at start" in line]
+    panel_workarounds = [w for w, (package, _) in internals.workaround_checks().items()
+                         if package == "panel"]
+    assert len(off) == len(panel_workarounds) >= 8, log
+    for name in panel_workarounds:
+        assert any(f"'{name}' turned off at start: panel 1.99.0 is outside the tested range"
+                   in line for line in off), name
+    assert "Traceback" not in log

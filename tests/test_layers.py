@@ -139,3 +139,23 @@ def test_two_pi_and_decibels_are_defined_once():
     uses = [name for name, path in _modules() if "20.0 * np.log10" in path.read_text()
             or "20 * np.log10" in path.read_text()]
     assert uses == ["vibring_core.units"]
+
+
+#: The server's runtime: the session lifecycle, admission, memory, the socket and the routes.
+RUNTIME = {"app.server", "app.sessions", "app.memory", "app.websocket", "app.login",
+           "app.resource_routes", "app.deploy"}
+
+
+def test_the_page_never_imports_the_servers_runtime():
+    """The explorer and every module it reaches (lazy imports too) build the page only; the
+    server wires each session's lifecycle (``app.server.serve_page``)."""
+    graph = {name: _imports(name, path) for name, path in _modules()}
+    reached, todo = set(), ["app.explorer"]
+    while todo:
+        name = todo.pop()
+        if name in reached:
+            continue
+        reached.add(name)
+        todo.extend(graph.get(name, ()))
+    assert reached & RUNTIME == set(), sorted(reached & RUNTIME)
+    assert "app.explorer" in graph["app.server"]  # (the server is what brings the page)

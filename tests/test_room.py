@@ -12,6 +12,7 @@ import pytest
 from bokeh.util.token import get_session_id
 
 from app import sessions
+from app.config import ServerConfig
 from app.explorer import Explorer
 from app.headless import served_explorer
 from app.state import MAX_POINTS
@@ -44,8 +45,8 @@ def test_one_client_looping_page_views_gets_a_busy_page(fresh_admission, monkeyp
     503 with Retry-After and a page that retries by itself; the server stays live."""
     # A window far longer than three builds take on a loaded CI machine (10 s by default:
     # three builds once took longer than that there, and the first left the window).
-    monkeypatch.setattr(sessions, "BUILD_WINDOW_S", 120.0)
-    with served_explorer(max_builds_per_client=3) as url:
+    config = ServerConfig(max_builds_per_client=3, build_window_s=120.0)
+    with served_explorer(config=config) as url:
         answers = [_status(url + "/") for _ in range(5)]
         assert [a[0] for a in answers] == [200, 200, 200, 503, 503]
         status, page, headers = answers[-1]
@@ -53,7 +54,7 @@ def test_one_client_looping_page_views_gets_a_busy_page(fresh_admission, monkeyp
         assert "The explorer is busy" in page and 'http-equiv="refresh"' in page
         assert "127.0.0.1 opened 3 pages in the last 120 s" in page
         assert _status(url + "/liveness")[0] == 200
-        monkeypatch.setattr(sessions, "BUILD_WINDOW_S", 0.5)
+        config.build_window_s = 0.5  # (the server reads its config at each admission)
         time.sleep(0.6)  # the window moves on: the client may open a page again
         assert _status(url + "/")[0] == 200
 
@@ -65,11 +66,11 @@ def test_the_session_cap_answers_busy_beyond_it(fresh_admission, monkeypatch):
     class Request:
         remote_ip = "192.0.2.7"
 
-    monkeypatch.setattr(sessions, "MAX_SESSIONS", 5)
+    config = ServerConfig(max_sessions=5)
     monkeypatch.setitem(sessions._open, "count", 4)
-    assert sessions.admit(Request()) is None
+    assert sessions.admit(Request(), config) is None
     monkeypatch.setitem(sessions._open, "count", 5)
-    status, page = sessions.admit(Request())
+    status, page = sessions.admit(Request(), config)
     assert status == 503 and "5 sessions are open, the most this server holds" in page
     assert 'content="30"' in page  # a full server: retry in 30 s
 
@@ -78,9 +79,9 @@ def test_the_busy_page_escapes_the_client_address(fresh_admission, monkeypatch):
     class Request:
         remote_ip = "<script>alert(1)</script>"
 
-    monkeypatch.setattr(sessions, "MAX_BUILDS_PER_CLIENT", 1)
-    assert sessions.admit(Request(), now=0.0) is None
-    status, page = sessions.admit(Request(), now=1.0)
+    config = ServerConfig(max_builds_per_client=1)
+    assert sessions.admit(Request(), config, now=0.0) is None
+    status, page = sessions.admit(Request(), config, now=1.0)
     assert status == 503 and "<script>" not in page and "&lt;script&gt;" in page
 
 
