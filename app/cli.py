@@ -776,7 +776,8 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     op = sub.add_parser("optimise", help="the best design over free inputs with every check "
                         "passing, as JSON; exit 1 if nothing feasible was found")
     add_design_options(op, design_class)
-    op.add_argument("--free", default="kappa,alpha,beta", help="comma list of inputs")
+    op.add_argument("--free", default=",".join(design_class.optimiser_free()),
+                    help="comma list of inputs")
     op.add_argument("--objective", default="peak_ft_db")
     op.add_argument("--bound", action="append", type=_bound, metavar="NAME=LOW:HIGH")
     op.add_argument("--target", action="append", type=_target, metavar="METRIC<=VALUE")
@@ -797,7 +798,8 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     fr = sub.add_parser("front", help="the designs no other beats on two or three objectives "
                         "at once (every check passing), as CSV")
     add_design_options(fr, design_class)
-    fr.add_argument("--free", default="kappa,alpha,beta", help="comma list of inputs")
+    fr.add_argument("--free", default=",".join(design_class.optimiser_free()),
+                    help="comma list of inputs")
     fr.add_argument("--objectives", default="peak_ft_db,peak_power_mean_w",
                     help="two or three of peak_ft_db, ft_reduction_db, peak_power_mean_w, "
                          "frequency_shift")

@@ -23,7 +23,7 @@ from app.map_settings import AXES, axis_label
 OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
               "largest FT reduction": ("ft_reduction_db", False),
               "most power at a peak-FT limit": ("peak_power_mean_w", True)}
-DEFAULT_FREE = ("kappa", "alpha", "beta")
+DEFAULT_FREE = Design.optimiser_free()  # (Spec.optimiser_frees)
 NAME = "optimum"
 ROBUST_NAME = "robust optimum"
 

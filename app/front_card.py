@@ -32,7 +32,7 @@ PAGE_POINTS = 4096
 SHOWN = {"peak_ft_db": ("peak FT", 1.0, "dB"), "ft_reduction_db": ("FT reduction", 1.0, "dB"),
          "peak_power_mean_w": ("peak mean power", 1e3, "mW"),
          "frequency_shift": ("frequency shift", 100.0, "%")}
-DEFAULT_FREE = ("kappa", "alpha", "beta")
+DEFAULT_FREE = Design.optimiser_free()  # (Spec.optimiser_frees)
 
 
 def current_value(spectra, name: str) -> float | None:

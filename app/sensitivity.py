@@ -25,14 +25,9 @@ from vibring_core.design_space import sample_peak_ft
 from app import theme
 from app.figures import lean_all
 
-#: Input → (width, "relative" or "absolute") when no spread is set for it. F_in is left out:
-#: FT is a ratio of forces and does not depend on it.
-DEFAULT_TOLERANCES = {
-    "kappa": (0.02, "relative"), "alpha": (0.05, "relative"), "beta": (0.02, "relative"),
-    "link_angle": (1.0, "absolute"), "deflection_ratio": (0.10, "relative"),
-    "f_nb": (0.05, "relative"), "k_b": (0.10, "relative"), "eta_b": (0.002, "absolute"),
-    "capacitance": (0.05, "relative"),
-}
+#: Input → (width, "relative" or "absolute") when no spread is set for it, declared with each
+#: input (``Spec.tolerance``). F_in has none: FT is a ratio of forces and does not depend on it.
+DEFAULT_TOLERANCES = Design.default_tolerances()
 
 
 @dataclass(frozen=True)

@@ -24,10 +24,13 @@ from app.internals import LiveHTML
 from app.jobs import Job
 from app.links import parse_peak_ft
 
-#: The parts and environment a spread can be set for, in the order shown.
-INPUTS = ("kappa", "capacitance", "resistance", "inductance", "k_b", "f_nb", "eta_b", "alpha")
-SYMBOLS = {"kappa": "κ", "capacitance": "C", "resistance": "R", "inductance": "L",
-           "k_b": "k_b", "f_nb": "f_n,b", "eta_b": "η_b", "alpha": "α (k_cage)"}
+#: The parts and environment a spread can be set for (``Spec.spread_stream``), in the order
+#: they are declared and shown, with the symbol each is shown by (and what its spread
+#: scatters in the ring as built, where that is not the input itself: ``α (k_cage)``).
+INPUTS = tuple(n for n in Design.input_parameters() if n in Design.spread_inputs())
+SYMBOLS = {n: (f"{p.spec.symbol} ({p.spec.spread_part})" if p.spec.spread_part
+               else p.spec.symbol)
+           for n, p in Design.input_parameters().items() if n in INPUTS}
 #: Largest spread [%] and the range of the number of builds.
 MAX_WIDTH_PERCENT = 100.0
 SAMPLES = (10, 100_000)

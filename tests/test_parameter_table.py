@@ -134,3 +134,43 @@ def test_the_explorer_pages_controls_table_is_the_derived_one():
     assert table in readme, "regenerate with: python -c 'from app.controls import " \
                             "controls_markdown; print(controls_markdown())'"
     assert re.search(r"\| κ, stack coupling factor \| - \| \[0\.001, 0\.999\] \| 0.05 – 0.99 \|", table)
+
+
+def test_each_inputs_roles_are_in_its_declaration_and_the_app_and_core_agree():
+    """Issue 26 #5: the tolerance and spread inputs, the default tolerances and the
+    optimiser's free inputs are fields of each input's Spec, not side tables."""
+    from app.find_best import DEFAULT_FREE
+    from app.sensitivity import DEFAULT_TOLERANCES
+    from app.tolerances import INPUTS, SYMBOLS
+    from vibring_core.tolerancing import SPREAD_PARAMETERS
+
+    specs = {n: p.spec for n, p in Design.input_parameters().items()}
+    assert SPREAD_PARAMETERS == Design.spread_inputs()
+    assert set(INPUTS) == set(SPREAD_PARAMETERS)  # the card offers what the core spreads
+    streams = [specs[n].spread_stream for n in SPREAD_PARAMETERS]
+    assert streams == sorted(set(streams))  # one stream each, in order
+    assert SYMBOLS["alpha"] == "α (k_cage)" and SYMBOLS["kappa"] == "κ"
+    assert DEFAULT_TOLERANCES == {n: s.tolerance for n, s in specs.items() if s.tolerance}
+    assert "f_in" not in DEFAULT_TOLERANCES  # FT is a ratio of forces
+    assert DEFAULT_FREE == Design.optimiser_free() == ("kappa", "alpha", "beta")
+    parser = build_parser()
+    assert parser.parse_args(["optimise"]).free == "kappa,alpha,beta"
+
+
+def test_a_subclass_input_declares_its_roles_too():
+    class Freed(Design):
+        gap = Quantity(0.5, bounds=(0.0, 1.0), label="gap", doc="A gap [-].",
+                       spec=Spec("g", "-", "none", DRIVELINE, tolerance=(0.1, "absolute"),
+                                 optimiser_frees=True))
+
+    assert Freed.optimiser_free() == ("kappa", "alpha", "beta", "gap")
+    assert Freed.default_tolerances()["gap"] == (0.1, "absolute")
+    assert Design.optimiser_free() == ("kappa", "alpha", "beta")  # the base is untouched
+
+
+@pytest.mark.parametrize("tolerance", [(0.0, "relative"), (0.1, "percent"), (float("nan"),
+                                                                              "absolute")])
+def test_a_bad_tolerance_in_a_declaration_is_refused(tolerance):
+    with pytest.raises(ValueError, match=r"tolerance must be \(width > 0, 'relative' or "
+                                         r"'absolute'\); got"):
+        Spec("g", "-", "none", DRIVELINE, tolerance=tolerance)

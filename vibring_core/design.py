@@ -4,10 +4,13 @@ Each input is one parameter of :class:`Design`. param's own slots hold its ``lab
 name shown to people), ``doc`` (meaning and report reference), ``bounds`` (what the model
 accepts), ``softbounds`` (the explorer's slider range) and ``step``. What param has no slot
 for sits in one :class:`Spec` beside it: the symbol, the SI unit, the report reference, the
-group, the display unit and factor, the link/CLI name and whether a link always carries it.
-The explorer's controls, the CLI options, the URL keys and their types, the export
-``inputs``, the tooltips and the controls table of docs/explorer.md are all derived from here: adding a
-parameter to :class:`Design` (or to a subclass) is one declaration.
+group, the display unit and factor, the link/CLI name and whether a link always carries it,
+and its roles: its default tolerance, whether a spread may scatter it (and its random
+stream), whether the optimiser frees it. The explorer's controls, the CLI options, the URL
+keys and their types, the export ``inputs``, the tooltips, the controls table of
+docs/explorer.md, the tolerance and sensitivity inputs and the optimiser's default free inputs
+are all derived from here: adding a parameter to :class:`Design` (or to a subclass) is one
+declaration.
 """
 
 from __future__ import annotations
@@ -55,6 +58,19 @@ class Spec:
         Name in links and (with dashes) on the command line; default the parameter name.
     always_in_link : bool
         A link always carries it (it defines the design); else only when not the default.
+    tolerance : tuple of (float, str), optional
+        Its default tolerance for the sensitivity chart, ``(width, "relative")`` or
+        ``(width, "absolute")`` [SI], where no spread is set for it; ``None``: not shown.
+    spread_stream : int, optional
+        The input is a part a tolerance spread may scatter
+        (:func:`vibring_core.tolerancing.tolerance`); its random stream is
+        ``(seed, spread_stream)``, fixed here so that a seed's builds stay the same whatever
+        else is declared. ``None``: no spread.
+    spread_part : str, optional
+        What its spread scatters in the ring as built, where that is not the input itself
+        (``k_cage`` for α).
+    optimiser_frees : bool
+        Freed by the optimiser, the front and the robust search when no free inputs are given.
     """
 
     symbol: str
@@ -66,8 +82,18 @@ class Spec:
     control: str = "slider"
     key: str | None = None
     always_in_link: bool = True
+    tolerance: tuple | None = None
+    spread_stream: int | None = None
+    spread_part: str | None = None
+    optimiser_frees: bool = False
 
     def __post_init__(self):
+        if self.tolerance is not None:
+            width, kind = self.tolerance
+            if kind not in ("relative", "absolute") or not (math.isfinite(width)
+                                                             and width > 0.0):
+                raise ValueError(f"tolerance must be (width > 0, 'relative' or 'absolute'); "
+                                 f"got {self.tolerance!r}")
         if self.control not in ("slider", "box", "select"):
             raise ValueError(f"control must be 'slider', 'box' or 'select'; got "
                              f"{self.control!r}")
@@ -167,14 +193,16 @@ class Design(param.Parameterized):
         label="stack coupling factor",
         doc="Stack electromechanical coupling factor κ [-] (eqs 18-19); 0.7 piezoceramic, "
             "0.9 single crystal.",
-        spec=Spec("κ", "-", "eqs 18-19, 31", STACK))
+        spec=Spec("κ", "-", "eqs 18-19, 31", STACK, tolerance=(0.02, "relative"),
+                  spread_stream=0, optimiser_frees=True))
     capacitance = Quantity(
         None, allow_None=True, bounds=(1e-12, 1.0), inclusive_bounds=CLOSED,
         softbounds=(1e-9, 1e-5), step=1e-7, label="stack capacitance",
         doc="Free stack capacitance C [F] (eq 10); optional, sets R_L^max and the stack "
             "voltage.",
         spec=Spec("C", "F", "eq 10, Table 3", STACK, display_unit="µF", display_factor=1e-6,
-                  control="box", always_in_link=False))
+                  control="box", always_in_link=False, tolerance=(0.05, "relative"),
+                  spread_stream=1))
     rated_voltage = Quantity(
         200.0, bounds=(1e-3, 1e5), inclusive_bounds=CLOSED, softbounds=(10.0, 1000.0),
         step=10.0, label="stack rated voltage",
@@ -199,14 +227,15 @@ class Design(param.Parameterized):
         None, allow_None=True, bounds=(1e-3, 1e12), inclusive_bounds=CLOSED,
         softbounds=(1.0, 1e6), step=1.0, label="shunt resistance",
         doc="Shunt resistance R [Ω] for manual tuning.",
-        spec=Spec("R", "Ω", "eq 20", SHUNT, control="box", always_in_link=False))
+        spec=Spec("R", "Ω", "eq 20", SHUNT, control="box", always_in_link=False,
+                  spread_stream=6))
     inductance = Quantity(
         None, allow_None=True, bounds=(1e-9, 1e6), inclusive_bounds=CLOSED,
         softbounds=(1e-3, 100.0), step=0.01, label="shunt inductance",
         doc="Series inductance L [H] of the resonant shunt, manual tuning; above ~1 H it "
             "needs a synthetic inductor.",
         spec=Spec("L", "H", "eq 20; model-notes", SHUNT, control="box",
-                  always_in_link=False))
+                  always_in_link=False, spread_stream=7))
     negative_capacitance = Quantity(
         None, allow_None=True, bounds=(1e-12, 1.0), inclusive_bounds=CLOSED,
         softbounds=(1e-9, 1e-5), step=1e-7, label="negative capacitance",
@@ -214,17 +243,18 @@ class Design(param.Parameterized):
             "for C_n > C₀, the stack's capacitance with the shaft mass free (0.878 C at "
             "κ 0.7, α 0.2).",
         spec=Spec("C_n", "F", "model-notes", SHUNT, display_unit="µF", display_factor=1e-6,
-                  control="box", always_in_link=False))
+                  control="box", always_in_link=False, spread_stream=8))
 
     alpha = Quantity(
         0.2, bounds=(0.0, 0.99), inclusive_bounds=CLOSED, softbounds=(0.0, 0.6),
         step=0.01, label="cage stiffness ratio",
         doc="Cage stiffness ratio α = k_cage/k_vr [-] (eq 47); FEA gave 0.3.",
-        spec=Spec("α", "-", "eq 47", CAGE))
+        spec=Spec("α", "-", "eq 47", CAGE, tolerance=(0.05, "relative"), spread_stream=5,
+                  spread_part="k_cage", optimiser_frees=True))
     link_angle = Quantity(
         45.0, bounds=(0.1, 89.9), inclusive_bounds=CLOSED, softbounds=(10.0, 80.0), step=0.5,
         label="link angle", doc="Unloaded link angle φ [deg] (eqs 32-44).",
-        spec=Spec("φ", "deg", "eqs 32-44", CAGE))
+        spec=Spec("φ", "deg", "eqs 32-44", CAGE, tolerance=(1.0, "absolute")))
     link_stiffness = Quantity(
         None, allow_None=True, bounds=(1e3, 1e13), inclusive_bounds=CLOSED,
         softbounds=(1e7, 1e9), step=1e6, label="link blocking stiffness",
@@ -237,12 +267,14 @@ class Design(param.Parameterized):
         0.002, bounds=(1e-6, 0.1), inclusive_bounds=CLOSED, softbounds=(0.0001, 0.01),
         step=0.0001, label="deflection ratio",
         doc="Deflection ratio x/a for the eq 43 linearisation check [-] (Fig. 25).",
-        spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False))
+        spec=Spec("x/a", "-", "eq 43, Fig. 25", CAGE, always_in_link=False,
+                  tolerance=(0.10, "relative")))
     beta = Quantity(
         0.8, bounds=(0.01, 0.999), inclusive_bounds=CLOSED, softbounds=(0.3, 0.95), step=0.01,
         label="frequency ratio",
         doc="Natural frequency ratio β = f_n/f_n,b [-] (Table 10 step 3).",
-        spec=Spec("β", "-", "Table 10 step 3", DRIVELINE))
+        spec=Spec("β", "-", "Table 10 step 3", DRIVELINE, tolerance=(0.02, "relative"),
+                  optimiser_frees=True))
     frequency_tuning = Choice(
         "report", objects=("report", "complex"), label="frequency tuning",
         doc="Table 10 step 3 [-]: report (the undamped formula, the report's figures) or "
@@ -254,17 +286,20 @@ class Design(param.Parameterized):
         1000.0, bounds=(0.1, 1e6), inclusive_bounds=CLOSED, softbounds=(100.0, 5000.0),
         step=10.0, label="baseline natural freq.",
         doc="Natural frequency of the baseline driveline f_n,b [Hz].",
-        spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE))
+        spec=Spec("f_n,b", "Hz", "Table 10 step 1", DRIVELINE, tolerance=(0.05, "relative"),
+                  spread_stream=3))
     k_b = Quantity(
         1e8, bounds=(1.0, 1e13), inclusive_bounds=CLOSED, softbounds=(1e7, 1e9),
         step=1e6, label="bearing stiffness",
         doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
-        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6))
+        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6,
+                  tolerance=(0.10, "relative"), spread_stream=2))
     eta_b = Quantity(
         0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True), softbounds=(0.0, 0.1),
         step=0.001, label="bearing loss factor",
         doc="Bearing loss factor η_b [-] (eq 1); 0 gives an unbounded baseline.",
-        spec=Spec("η_b", "-", "eq 1", DRIVELINE))
+        spec=Spec("η_b", "-", "eq 1", DRIVELINE, tolerance=(0.002, "absolute"),
+                  spread_stream=4))
     f_in = Quantity(
         10.0, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(1.0, 100.0),
         step=1.0, label="input force", doc="Input force amplitude F_in [N].",
@@ -359,6 +394,27 @@ class Design(param.Parameterized):
         for name, p in cls.input_parameters().items():
             out.setdefault(p.spec.group, []).append(name)
         return out
+
+    @classmethod
+    def spread_inputs(cls) -> tuple[str, ...]:
+        """The parts a tolerance spread may scatter (``Spec.spread_stream`` set), in the order
+        of their random streams."""
+        specs = {n: p.spec for n, p in cls.input_parameters().items()
+                 if p.spec.spread_stream is not None}
+        return tuple(sorted(specs, key=lambda n: specs[n].spread_stream))
+
+    @classmethod
+    def default_tolerances(cls) -> dict[str, tuple]:
+        """Input → its default tolerance ``(width, "relative" | "absolute")`` for the
+        sensitivity chart (``Spec.tolerance``), in declaration order."""
+        return {n: p.spec.tolerance for n, p in cls.input_parameters().items()
+                if p.spec.tolerance is not None}
+
+    @classmethod
+    def optimiser_free(cls) -> tuple[str, ...]:
+        """The inputs the optimiser, the front and the robust search free by default
+        (``Spec.optimiser_frees``), in declaration order."""
+        return tuple(n for n, p in cls.input_parameters().items() if p.spec.optimiser_frees)
 
     @classmethod
     def grid_parameters(cls) -> tuple[str, ...]:

@@ -135,7 +135,7 @@ def _objective_values(metrics: dict, name: str) -> np.ndarray:
     return np.asarray(metrics[name], dtype=float)
 
 
-def front(design: Design, free=("kappa", "alpha", "beta"),
+def front(design: Design, free=Design.optimiser_free(),
           objectives=("peak_ft_db", "peak_power_mean_w"), n: int = 8192,
           bounds: dict | None = None, seed: int = 0, refine: int = REFINE_ROUNDS) -> Front:
     """The designs over ``free`` that no other beats on every one of ``objectives`` at once,

@@ -11,7 +11,7 @@ from .robust import evaluate_builds, optimise_robust, robust_score
 from .study import compute_spectra
 
 
-def side_by_side(design: Design, spreads: dict, free=("kappa", "alpha", "beta"),
+def side_by_side(design: Design, spreads: dict, free=Design.optimiser_free(),
                  objective: str = "peak_ft_db", robust: str = "yield", builds: int = 500,
                  bounds: dict | None = None, seed: int = 0) -> dict:
     """The nominal optimum (:func:`~vibring_core.optimise`, every check passing) and the

@@ -66,7 +66,7 @@ class OptimiseResult:
     record: dict = field(default_factory=dict, compare=False)
 
 
-def optimise(design: Design, free=("kappa", "alpha", "beta"), objective: str = "peak_ft_db",
+def optimise(design: Design, free=Design.optimiser_free(), objective: str = "peak_ft_db",
              constraints: str | None = "checks", bounds: dict | None = None, seed: int = 0,
              targets: dict | None = None, spreads: dict | None = None,
              robust: str | None = None, builds: int = 500):

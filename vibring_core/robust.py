@@ -106,7 +106,7 @@ def evaluate_builds(design: Design, spreads: dict, builds: int, seed: int):
     return tolerance(design, spreads, n=builds, seed=seed, frequency_hz=local_grid(design))
 
 
-def optimise_robust(design: Design, spreads: dict, free=("kappa", "alpha", "beta"),
+def optimise_robust(design: Design, spreads: dict, free=Design.optimiser_free(),
                     objective: str = "peak_ft_db", robust: str = "yield", builds: int = 500,
                     bounds: dict | None = None, seed: int = 0) -> RobustResult:
     """The design over ``free`` whose builds under ``spreads`` do best (module docstring).

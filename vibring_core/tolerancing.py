@@ -42,9 +42,9 @@ from .study import built_ring_stiffness, compute_spectra, driveline_spectra
 from .units import TWO_PI, decibels
 from .validation import check_array
 
-#: The inputs a spread may perturb (see the module's doc).
-SPREAD_PARAMETERS = ("kappa", "capacitance", "k_b", "f_nb", "eta_b", "alpha", "resistance",
-                     "inductance", "negative_capacitance")
+#: The inputs a spread may perturb (see the module's doc), in the order of their random
+#: streams: declared with each input (``Spec.spread_stream``, :meth:`Design.spread_inputs`).
+SPREAD_PARAMETERS = Design.spread_inputs()
 KINDS = ("normal", "uniform")
 PERCENTILES = (5.0, 50.0, 95.0)
 #: Most builds in one call. With :data:`CHUNK_VALUES` a chunk, memory stays bounded whatever
