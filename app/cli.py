@@ -22,7 +22,7 @@ from vibring_core.design import Design, is_choice
 from vibring_core.ring import DESIGN_INPUTS_REPLACED as RING_REPLACES
 from vibring_core.ring import DRIVELINE_INPUTS
 
-from app.links import is_integer_parameter, option_flag, parse_number, quoted
+from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
 
 #: Exit status of ``vibring check`` when any check fails.
 EXIT_CHECK_FAILED = 1
@@ -360,7 +360,7 @@ def _cmd_report(args) -> int:
     from vibring_core.checks import design_checks
     from vibring_core.study import compute_spectra
 
-    from app.report import report_html
+    from app.ui.report import report_html
 
     if getattr(args, "ring", None) is not None:  # a ring given by its parts
         from vibring_core.checks import spectra_checks
@@ -608,7 +608,7 @@ def _cmd_identify(args) -> int:
 
 def _cmd_test_report(args) -> int:
     from app.loadframe_cli import fit_from_args, loop_choice
-    from app.test_report import test_report_html
+    from app.ui.test_report import test_report_html
 
     loop = loop_choice(args.loop)
     design = design_from_args(args, args.design_class)
@@ -618,7 +618,7 @@ def _cmd_test_report(args) -> int:
 
 
 def _cmd_serve(args) -> int:
-    from app.server import serve  # Panel is imported only here
+    from app.serve.server import serve  # Panel is imported only here
 
     origins = args.allow_websocket_origin
     if not origins and os.environ.get("VIBRING_ALLOWED_ORIGIN"):
@@ -945,7 +945,7 @@ def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> 
         return int(exc.code or 0)
     if command_line and args.func is _cmd_serve:
         _serve_on_system_allocator()
-    if args.func is not _cmd_serve:  # the server stops on its own signals (app.server)
+    if args.func is not _cmd_serve:  # the server stops on its own signals (app.serve.server)
         _terminate_cleanly()
     try:
         return args.func(args)

@@ -56,12 +56,12 @@ def wait_until_live(url: str, timeout: float = 30.0) -> None:
 @contextlib.contextmanager
 def served_explorer(port: int | None = None, **options):
     """Serve the explorer in a background thread; yields its base URL. ``options`` go to
-    :func:`app.server.make_server`."""
-    from app.server import make_server
+    :func:`app.serve.server.make_server`."""
+    from app.serve.server import make_server
 
     port = port or free_port()
     # Tests, snapshots and benchmarks open many pages from one address in a few seconds.
-    from app.config import ServerConfig
+    from app.serve.config import ServerConfig
 
     options.setdefault("config", ServerConfig(max_builds_per_client=10_000))
     server = make_server(port, threaded=True, **options)
@@ -81,7 +81,7 @@ def forget_sessions(session_ids) -> None:
     """A stopped server does not close the sessions it still had: count them closed, so
     that the process's next server (tests, snapshots) starts from its true count (the
     closed-session collections go by it)."""
-    from app import sessions
+    from app.serve import sessions
 
     for session_id in session_ids:
         sessions.closed(session_id)

@@ -270,7 +270,7 @@ def check_doc_route() -> None:
 
 
 #: ``admit(request) -> None | (status, html)``: who may have a page built (set by
-#: :func:`install_request_limits`; :func:`app.sessions.admit`).
+#: :func:`install_request_limits`; :func:`app.serve.sessions.admit`).
 _admission = {"admit": None}
 
 
@@ -690,7 +690,7 @@ def check_text_descriptions() -> None:
 
 # -- 12. Panel/Bokeh: the sessions a threaded test server still has (``state._servers``) -------
 #: A stopped server does not close the sessions it still has, so the process's session count
-#: (``app.sessions``) would stay up for the next server of a test run;
+#: (``app.serve.sessions``) would stay up for the next server of a test run;
 #: :func:`app.headless.served_explorer` counts them closed (:func:`app.headless.forget_sessions`).
 def open_session_ids(thread) -> list[str]:
     """The ids of the sessions a threaded server (Panel's ``StoppableThread``) has now."""

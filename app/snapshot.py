@@ -8,7 +8,7 @@ from vibring_core import Design, compute_spectra
 from vibring_core.export import spectra_json
 
 from app.headless import launch, served_explorer, wait_for_render
-from app.links import design_url
+from vibring_core.links import design_url
 
 
 def snapshot(design: Design, output_dir: str, width: int = 1600, height: int = 1000

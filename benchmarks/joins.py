@@ -9,7 +9,7 @@ Servers measured:
 
 * ``this checkout``: ``vibring serve`` as shipped;
 * ``validating each page``: the same with ``BOKEH_VALIDATE_DOC=true`` (Bokeh's own default,
-  which the explorer's server switches off: ``app.server.skip_document_validation``);
+  which the explorer's server switches off: ``app.serve.server.skip_document_validation``);
 * with ``--compare REV``: the explorer at git revision ``REV`` (a temporary worktree), e.g.
   the commit before a change to the page.
 
@@ -128,7 +128,7 @@ def main(argv=None) -> dict:
                 deliver_ready(loop)
                 session.close()
                 seconds[name].append(took)
-        time.sleep(6.0)  # the last sessions closed and collected (app.memory: 3 s after)
+        time.sleep(6.0)  # the last sessions closed and collected (app.serve.memory: 3 s after)
         # all a server spent, its joins' collections included, over its joins (its idle
         # work in between, a check every second, is a few ms)
         cpu = {name: cpu_s(pid) - cpu_start[name] for name, (_, pid) in running.items()}

@@ -9,7 +9,7 @@ a 200 N preload (:mod:`vibring_core.loadframe.synthetic`). Side by side in one r
 
 - ``vibring identify`` on the seven CSV files in a child process (wall clock, best of three:
   the command an engineer types, reading included);
-- the page's path in this process: the dropped files' bytes read (``app.measured.
+- the page's path in this process: the dropped files' bytes read (``app.ui.measured.
   read_uploads``) and the fit (``identify``), as the Measured data card runs them;
 - over ``--seeds`` campaigns: every part's error against the truth, and how often the truth
   lies within 1 and 3 standard errors (the honesty of the ± the tool prints).
@@ -60,7 +60,7 @@ def main() -> None:
             walls.append(time.perf_counter() - start)
             assert run.returncode == 0, run.stderr
         out["cli_identify_s"] = min(walls)
-        from app.measured import read_uploads
+        from app.ui.measured import read_uploads
 
         files = {Path(p).name: Path(p).read_text() for p in paths}
         start = time.perf_counter()

@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import app.explorer  # noqa: E402,F401  (the page's own component types, for the clients)
+import app.ui.explorer  # noqa: E402,F401  (the page's own component types, for the clients)
 
 #: bokeh.client's message loop recurses once per message received (``_handle_messages`` →
 #: ``_next`` → ``run`` → ``_handle_messages``): a protocol client answered quickly for 30 s
@@ -280,7 +280,7 @@ _PRESSES = itertools.count()
 
 
 def measure_page(page, presses: int) -> list[float]:
-    from app.controls import label
+    from app.ui.controls import label
     from vibring_core import Design
 
     handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
@@ -348,7 +348,7 @@ def measure(args, serve_args: tuple, balanced: bool, cwd: Path = ROOT,
     checkout at ``cwd``."""
     with contextlib.ExitStack() as stack:
         if balanced:
-            from app.deploy import balanced_explorer
+            from app.serve.deploy import balanced_explorer
 
             running = stack.enter_context(balanced_explorer(serve_args, cwd=cwd, env=env))
             url, pids = running.url + "/", [p.pid for p in running.backends]
@@ -387,7 +387,7 @@ COLLECTED = re.compile(r"^(\S+ \S+) vibring\.sessions INFO closed sessions colle
 
 
 def collections_logged(text: str, window: list[float]) -> list[dict]:
-    """The servers' collections of closed sessions (``app.memory``) from their logs: when
+    """The servers' collections of closed sessions (``app.serve.memory``) from their logs: when
     (relative to the loaded window's start [s]), why, objects freed, the pause [ms], and
     whether it fell inside the loaded window."""
     from datetime import datetime

@@ -145,7 +145,7 @@ def bench_server_update(repeat: int) -> dict:
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
-    from app.explorer import create_app
+    from app.ui.explorer import create_app
 
     doc = Document()
     with set_curdoc(doc):
@@ -270,7 +270,7 @@ def bench_map(presses: int) -> dict:
     β key → the full 64×64 map painted once the design rests."""
     from playwright.sync_api import sync_playwright
 
-    from app.controls import label
+    from app.ui.controls import label
     from app.headless import free_port, launch, wait_for_render
 
     port = free_port()

@@ -51,7 +51,7 @@ def wait_closed(log: Path, count: int, timeout: float = 60.0) -> float:
 
 def one_tab(browser, url: str) -> None:
     """Open the explorer, wait until it is drawn, answer one κ key."""
-    from app.controls import label
+    from app.ui.controls import label
     from app.headless import wait_for_render
     from vibring_core import Design
 

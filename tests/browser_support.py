@@ -23,7 +23,7 @@ def set_box(page, name: str, value):
     travels the websocket protocol exactly as typing (or a hostile client) sends it. A slider's
     box is a Spinner model (in the order of declaration), a number box a TextInput (found by
     its label). Returns whether the box was found."""
-    from app.controls import label
+    from app.ui.controls import label
     from vibring_core import Design
 
     params = Design.input_parameters()
@@ -48,7 +48,7 @@ def set_box(page, name: str, value):
 def kappa_key_is_answered(page, timeout_ms: int = 15_000) -> None:
     """The page still has its server: a → key on the κ slider (0.70 → 0.71) is answered with
     the headline's peak FT of κ 0.71, within ``timeout_ms``."""
-    from app.controls import label
+    from app.ui.controls import label
     from vibring_core import Design, compute_spectra
 
     handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)

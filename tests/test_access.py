@@ -4,10 +4,10 @@ import re
 
 import pytest
 
-from app.controls import COLLAPSED, description, label
+from app.ui.controls import COLLAPSED, description, label
 from app.headless import wait_for_render
-from app.series import PLOTS, text_alternative
-from app.viewport import NARROW_PX
+from app.ui.series import PLOTS, text_alternative
+from app.ui.viewport import NARROW_PX
 from vibring_core import Design, compute_spectra
 
 pytestmark = pytest.mark.browser

@@ -4,11 +4,11 @@ import numpy as np
 import panel as pn
 import pytest
 
-from app.explorer import Explorer
-from app.links import parse_query
-from app.plots import OVERLAYS
-from app.series import PLOTS
-from app.state import ExplorerState
+from app.ui.explorer import Explorer
+from vibring_core.links import parse_query
+from app.ui.plots import OVERLAYS
+from app.ui.series import PLOTS
+from app.ui.state import ExplorerState
 from vibring_core import Design, compute_spectra
 
 #: The plots carry float32 (display precision); the model itself is float64.
@@ -46,7 +46,7 @@ def test_every_parameter_updates_every_source_and_the_summary(explorer, name, va
     before = _snapshot(explorer)
     headline, checks = explorer.summary.headline.object, explorer.summary.checks.object
     explorer.controls.widgets[name].value = explorer.controls.widgets[name].value  # no-op
-    from app.controls import to_display
+    from app.ui.controls import to_display
 
     explorer.controls.widgets[name].value = to_display(Design.param[name], value)
     assert getattr(explorer.state.design, name) == pytest.approx(value)
@@ -226,7 +226,7 @@ def test_importing_the_app_does_not_call_pn_extension():
     import sys
 
     code = ("import panel as pn; calls = []; pn.extension = lambda *a, **k: calls.append(1); "
-            "import app.explorer, app.plots, app.server, app.cli; print(len(calls))")
+            "import app.ui.explorer, app.ui.plots, app.serve.server, app.cli; print(len(calls))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
@@ -287,7 +287,7 @@ def test_errors_of_scaled_controls_say_which_unit_the_control_uses(explorer):
 def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceback(
         monkeypatch):
     """Whatever goes wrong applying a link, the page is the default design with a message."""
-    import app.explorer as explorer_module
+    import app.ui.explorer as explorer_module
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
@@ -322,7 +322,7 @@ def test_number_boxes_answer_every_text(explorer, name, text, message):
     explorer.controls.widgets[name].value = text
     assert explorer.state.design.inputs() == before
     assert message in explorer.controls.errors[name].object
-    from app.controls import box_text
+    from app.ui.controls import box_text
 
     assert explorer.controls.widgets[name].value == box_text(Design.param[name], before[name])
 
@@ -352,7 +352,7 @@ def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explor
                                                                           monkeypatch):
     """Whatever the model raises (here a ZeroDivisionError, as κ = 1e-300 once did), the state
     keeps its last good design and results, says why, and the next move works."""
-    import app.state as state_module
+    import app.ui.state as state_module
 
     real = state_module.compute_spectra
 
@@ -408,7 +408,7 @@ def test_the_plotted_data_csv_holds_the_overlays_it_plots(explorer):
     rows = [line for line in text.splitlines() if not line.startswith("#")][1:]
     table = np.genfromtxt(rows, delimiter=",")
     pinned = explorer.state.reference_spectra()
-    from app.series import PLOTS_BY_KEY
+    from app.ui.series import PLOTS_BY_KEY
 
     np.testing.assert_allclose(table[:, header.index("ft pinned [dB]")],
                                PLOTS_BY_KEY["ft"].primary.values(pinned), rtol=1e-6)
@@ -512,7 +512,7 @@ def test_the_page_sends_no_model_it_does_not_use():
     from bokeh.document import Document
     from bokeh.models import GlyphRenderer, Tooltip
 
-    from app.controls import COLLAPSED, description
+    from app.ui.controls import COLLAPSED, description
 
     doc = Document()
     explorer = Explorer()

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from browser_support import REQUIRE, kappa_key_is_answered
 
-from app.deploy import balanced_explorer, nginx_path, render_recipe
+from app.serve.deploy import balanced_explorer, nginx_path, render_recipe
 from app.headless import wait_for_render
 
 #: nginx in front of two real backends.

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from app.tolerances import PAGE_BUILD_POINTS, Request, page_cost_error
+from app.ui.tolerances import PAGE_BUILD_POINTS, Request, page_cost_error
 from vibring_core import Design, sweep, tolerance
 from vibring_core import tolerancing
 from vibring_core.design_space import MAX_DESIGNS, sample

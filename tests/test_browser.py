@@ -192,7 +192,7 @@ _spinner = set_box
 def _text_box(page, name, text):
     """Type ``text`` into the text box of design input ``name`` and press Enter."""
     label = Design.param[name]
-    from app.controls import label as control_label
+    from app.ui.controls import label as control_label
 
     box = page.get_by_label(control_label(label), exact=True)
     box.fill(text)
@@ -251,7 +251,7 @@ def test_a_rejected_value_message_goes_with_the_next_accepted_edit(page, explore
 def test_the_ratings_card_sends_its_boxes_when_opened_and_they_answer(page, explorer_url):
     """The collapsed ratings card's boxes reach the page only once it is opened; then a
     typed value is checked like any other (its message under its box, the design kept)."""
-    from app.controls import label as control_label
+    from app.ui.controls import label as control_label
     from vibring_core.design import LIMITS
 
     _open(page, explorer_url)
@@ -294,7 +294,7 @@ def test_named_designs_in_the_page(page, explorer_url):
 def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, explorer_url):
     """Bokeh's slider handles have role=slider and no name: each gets its control's label, so
     a screen reader (and Playwright's role query) finds "κ, stack coupling factor [-]"."""
-    from app.controls import label
+    from app.ui.controls import label
 
     _open(page, explorer_url)
     sliders = [p for p in Design.input_parameters().values() if p.spec.control == "slider"]

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from app.explorer import Explorer
-from app.find_best import ROBUST_NAME
+from app.ui.explorer import Explorer
+from app.ui.find_best import ROBUST_NAME
 
 #: A stack that can be built (realisable_stack passes), as tests/test_decisions.py.
 LESSON3_LINK = {"capacitance": "6.5e-7"}

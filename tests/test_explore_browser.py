@@ -8,7 +8,7 @@ import pytest
 from browser_support import set_box
 
 from app.headless import wait_for_render
-from app.map_settings import MapSettings, compute_map
+from app.ui.map_settings import MapSettings, compute_map
 from vibring_core import Design, compute_spectra, design_checks, tolerance
 
 pytestmark = pytest.mark.browser
@@ -180,7 +180,7 @@ def test_long_work_shows_progress_and_the_controls_still_answer(page, explorer_u
     page.get_by_text("Find the best design", exact=True).first.click()
     page.get_by_role("button", name="Run the optimiser").click()
     page.locator("progress").first.wait_for(state="visible", timeout=5_000)  # running
-    from app.controls import label
+    from app.ui.controls import label
 
     handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
     handle.focus()
@@ -248,7 +248,7 @@ def test_the_colour_bar_after_the_verdict_is_the_new_metric_s(page, explorer_url
 
 def test_the_map_hover_names_the_check(page, explorer_url):
     """Issue 28 #2: hover gave κ, α and the value but not which check warns or fails."""
-    from app.map_settings import WARN_CODE
+    from app.ui.map_settings import WARN_CODE
     from vibring_core.checks import TITLES
 
     _open(page, explorer_url)

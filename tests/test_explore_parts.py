@@ -4,14 +4,14 @@ regions, the latest-wins jobs, sensitivities, tolerance and optimiser inputs."""
 import numpy as np
 import pytest
 
-from app.design_map import outline, runs
-from app.explorer import Explorer
-from app.find_best import FindBest, describe
-from app.jobs import Job
-from app.map_settings import (AXES, METRICS, MapSettings, compute_map, parse_range,
+from app.ui.design_map import outline, runs
+from app.ui.explorer import Explorer
+from app.ui.find_best import FindBest, describe
+from app.ui.jobs import Job
+from app.ui.map_settings import (AXES, METRICS, MapSettings, compute_map, parse_range,
                               resolution)
-from app.sensitivity import DEFAULT_TOLERANCES, sensitivity
-from app.tolerances import Tolerances
+from app.ui.sensitivity import DEFAULT_TOLERANCES, sensitivity
+from app.ui.tolerances import Tolerances
 from vibring_core import Design, optimise, sample, sweep
 from vibring_core.design_space import FREQUENCY_ERROR
 
@@ -280,7 +280,7 @@ def test_tolerance_request_is_the_widgets(tolerances):
 def test_the_page_can_re_tune_each_unit_and_says_which_it_ran(tolerances):
     """The Tolerances card's re-tune box reaches vibring_core.tolerance(retune=True): the
     resonant rule's C ±5 % scatter goes flat, and the yield line says which circuit."""
-    from app.tolerances import run, yield_html
+    from app.ui.tolerances import run, yield_html
 
     design = Design(capacitance=1.6e-6, shunt="resonant")
     tolerances.samples.value = 50
@@ -298,7 +298,7 @@ def test_the_bold_yield_is_the_one_without_a_warning(tolerances):
     """Issue 28 #3: "Yield: 99.8 %" in bold counted builds that warn, beside a small "(0.0 %
     without a warning)"; the yield the README defines (and the robust search maximises) is
     the one without a warning."""
-    from app.tolerances import run, yield_html
+    from app.ui.tolerances import run, yield_html
 
     tolerances.samples.value = 50
     request = tolerances.read()
@@ -371,8 +371,8 @@ def test_a_link_can_hide_the_map():
 
 def test_the_tornado_caption_names_the_bars_colours():
     """Issue 28 #10: the caption said "red: input + tol" where the bars are orange."""
-    from app import theme
-    from app.sensitivity import SensitivityView
+    from app.ui import theme
+    from app.ui.sensitivity import SensitivityView
 
     view = SensitivityView()
     low, high = [r for r in view.figure.renderers if hasattr(r.glyph, "right")]
@@ -387,7 +387,7 @@ def test_the_map_knows_why_each_cell_is_not_sound():
     """Issue 28 #2 / "the map says why": each cell's first failing check, else its first
     warning, for the hover."""
     from vibring_core.design_space import STATUS_PREFIX
-    from app.map_settings import WARN_CODE, MapSettings, compute_map, why_codes
+    from app.ui.map_settings import WARN_CODE, MapSettings, compute_map, why_codes
     from vibring_core import sweep
 
     settings = MapSettings()
@@ -411,8 +411,8 @@ def test_the_map_knows_why_each_cell_is_not_sound():
 def test_warning_cells_keep_the_metric_s_colour():
     """Issue 28 #2: warning cells were veiled (a 14.1 dB design read as a pale mauve off
     the colour bar); now they are dotted and edged, over their own colour."""
-    from app.design_map import DesignMapView
-    from app.map_settings import MapSettings
+    from app.ui.design_map import DesignMapView
+    from app.ui.map_settings import MapSettings
 
     view = DesignMapView(MapSettings(), on_pick=lambda x, y: None)
     glyphs = [r.glyph for r in view.figure.renderers]

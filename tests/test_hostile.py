@@ -180,7 +180,7 @@ def test_a_foreign_websocket_origin_is_refused(explorer_url):
 def test_an_over_large_websocket_message_is_refused(explorer_url, caplog):
     """Bokeh accepts 20 MB by default; the explorer's server closes a connection that sends
     more than 1 MB (its own messages are a few kB)."""
-    from app.server import WEBSOCKET_MAX_MESSAGE_BYTES
+    from app.serve.server import WEBSOCKET_MAX_MESSAGE_BYTES
 
     def send(size):
         """Whether the server closed the socket after a frame of ``size`` bytes of junk."""

@@ -137,7 +137,7 @@ def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
 
     from panel.links import Callback
 
-    from app.explorer import Explorer
+    from app.ui.explorer import Explorer
 
     explorer = Explorer()
     widgets = list(explorer.controls.widgets.values())
@@ -319,7 +319,9 @@ def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypat
     test's server may close meanwhile, so this server's own session is followed by its id."""
     import urllib.request
 
-    from app import headless, sessions
+    from app import headless
+
+    from app.serve import sessions
 
     forgotten = []
     forget = headless.forget_sessions
@@ -347,7 +349,7 @@ def page_document():
     """The explorer's whole page in a document, as a session's (``vibring serve``)."""
     from panel.io.state import set_curdoc
 
-    from app.explorer import create_app
+    from app.ui.explorer import create_app
 
     doc = Document()
     with set_curdoc(doc):

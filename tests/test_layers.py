@@ -13,9 +13,9 @@ PACKAGES = ("vibring_core", "app")
 
 def _modules():
     for package in PACKAGES:
-        for path in sorted((ROOT / package).glob("*.py")):
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
-            yield name, path
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            yield ".".join(parts[:-1] if path.stem == "__init__" else parts), path
 
 
 def _imports(name: str, path: Path) -> set[str]:
@@ -27,8 +27,9 @@ def _imports(name: str, path: Path) -> set[str]:
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
-            if node.level:
-                base = ".".join([package, *([base] if base else [])])
+            if node.level:  # relative: up level − 1 packages from this module's own
+                up = package.split(".")[:len(package.split(".")) - (node.level - 1)]
+                base = ".".join([*up, *([base] if base else [])])
             targets = [base] + [f"{base}.{alias.name}" for alias in node.names]
         else:
             continue
@@ -141,21 +142,22 @@ def test_two_pi_and_decibels_are_defined_once():
     assert uses == ["vibring_core.units"]
 
 
-#: The server's runtime: the session lifecycle, admission, memory, the socket and the routes.
-RUNTIME = {"app.server", "app.sessions", "app.memory", "app.websocket", "app.login",
-           "app.resource_routes", "app.deploy"}
-
-
 def test_the_page_never_imports_the_servers_runtime():
-    """The explorer and every module it reaches (lazy imports too) build the page only; the
-    server wires each session's lifecycle (``app.server.serve_page``)."""
+    """The house (issue 26): the page (``app.ui``) and every module it reaches, lazy imports
+    too, never import the runtime (``app.serve``); the runtime takes from the page only the
+    explorer it serves (``app.serve.server.serve_page`` wires each session's lifecycle)."""
     graph = {name: _imports(name, path) for name, path in _modules()}
-    reached, todo = set(), ["app.explorer"]
+    page = [name for name in graph if name.startswith("app.ui")]
+    assert "app.ui.explorer" in page and len(page) > 20
+    reached, todo = set(), list(page)
     while todo:
         name = todo.pop()
         if name in reached:
             continue
         reached.add(name)
         todo.extend(graph.get(name, ()))
-    assert reached & RUNTIME == set(), sorted(reached & RUNTIME)
-    assert "app.explorer" in graph["app.server"]  # (the server is what brings the page)
+    runtime = sorted(name for name in reached if name.startswith("app.serve"))
+    assert runtime == [], runtime
+    from_page = {target for name, targets in graph.items() if name.startswith("app.serve")
+                 for target in targets if target.startswith("app.ui")}
+    assert from_page == {"app.ui.explorer"}, from_page

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from app.explorer import Explorer
-from app.measured import MAX_RECORDS, NAME, read_uploads
+from app.ui.explorer import Explorer
+from app.ui.measured import MAX_RECORDS, NAME, read_uploads
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = sorted((ROOT / "docs" / "examples" / "loadframe").glob("*.csv"))
@@ -73,7 +73,7 @@ def test_the_server_bounds_what_a_client_can_send():
     """A client that ignores the dropper's browser limits is stopped on the server."""
     from types import SimpleNamespace
 
-    from app.measured import BoundedDropper
+    from app.ui.measured import BoundedDropper
 
     d = BoundedDropper(multiple=True)
     for i in range(MAX_RECORDS + 2):

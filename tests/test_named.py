@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from app.explorer import Explorer
-from app.named import MAX_NAMED, clean_name, from_json, to_json
-from app.plots import NAMED
+from app.ui.explorer import Explorer
+from app.ui.named import MAX_NAMED, clean_name, from_json, to_json
+from app.ui.plots import NAMED
 from vibring_core import Design, compute_spectra
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from app.cli import build_parser, main
-from app.controls import Controls, description, label, number_format
-from app.links import design_query, link_keys, parse_query
+from app.ui.controls import Controls, description, label, number_format
+from vibring_core.links import design_query, link_keys, parse_query
 from vibring_core import Design, compute_spectra
 from vibring_core.design import DRIVELINE, Quantity, Spec, check_value
 
@@ -63,7 +63,7 @@ def test_an_extra_parameter_is_an_error_line_on_the_command_line(capsys):
 
 @pytest.mark.parametrize("name", list(Design.input_parameters()))
 def test_every_description_reads_the_same_as_plain_text(name):
-    """The controls' help goes to the browser as plain text (``app.controls.tooltip``), not
+    """The controls' help goes to the browser as plain text (``app.ui.controls.tooltip``), not
     as Panel's rendered Markdown: a description must not rely on Markdown (``*``, ``_``,
     backticks, links), so that both show the same words."""
     from panel.pane.markup import Markdown
@@ -123,7 +123,7 @@ def test_check_value_branches():
 
 def controls_table() -> str:
     """The controls table of docs/explorer.md, derived from the declaration."""
-    from app.controls import controls_markdown
+    from app.ui.controls import controls_markdown
 
     return controls_markdown()
 
@@ -131,7 +131,7 @@ def controls_table() -> str:
 def test_the_explorer_pages_controls_table_is_the_derived_one():
     readme = (ROOT / "docs" / "explorer.md").read_text()
     table = controls_table()
-    assert table in readme, "regenerate with: python -c 'from app.controls import " \
+    assert table in readme, "regenerate with: python -c 'from app.ui.controls import " \
                             "controls_markdown; print(controls_markdown())'"
     assert re.search(r"\| κ, stack coupling factor \| - \| \[0\.001, 0\.999\] \| 0.05 – 0.99 \|", table)
 
@@ -139,9 +139,9 @@ def test_the_explorer_pages_controls_table_is_the_derived_one():
 def test_each_inputs_roles_are_in_its_declaration_and_the_app_and_core_agree():
     """Issue 26 #5: the tolerance and spread inputs, the default tolerances and the
     optimiser's free inputs are fields of each input's Spec, not side tables."""
-    from app.find_best import DEFAULT_FREE
-    from app.sensitivity import DEFAULT_TOLERANCES
-    from app.tolerances import INPUTS, SYMBOLS
+    from app.ui.find_best import DEFAULT_FREE
+    from app.ui.sensitivity import DEFAULT_TOLERANCES
+    from app.ui.tolerances import INPUTS, SYMBOLS
     from vibring_core.tolerancing import SPREAD_PARAMETERS
 
     specs = {n: p.spec for n, p in Design.input_parameters().items()}

@@ -14,8 +14,8 @@ import urllib.request
 import pytest
 
 from app.headless import free_port, wait_until_live
-from app.login import MAX_FAILURES
-from app.server import HEADER_TIMEOUT_S
+from app.serve.login import MAX_FAILURES
+from app.serve.server import HEADER_TIMEOUT_S
 
 pytestmark = pytest.mark.server
 

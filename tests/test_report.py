@@ -5,9 +5,9 @@ import re
 import pytest
 
 from app.cli import main
-from app.explorer import Explorer
-from app.report import report_html
-from app.series import PLOTS
+from app.ui.explorer import Explorer
+from app.ui.report import report_html
+from app.ui.series import PLOTS
 from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core import Design, compute_spectra, design_checks
 from vibring_core.checks import verdict

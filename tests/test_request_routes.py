@@ -13,7 +13,7 @@ import urllib.request
 import pytest
 
 from app.headless import free_port
-from app.resource_routes import allowed_module
+from app.serve.resource_routes import allowed_module
 from test_server import _serve, _status
 
 pytestmark = pytest.mark.server

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from app.explorer import Explorer
+from app.ui.explorer import Explorer
 from vibring_core import Driveline, Ring, ring_spectra
 from vibring_core.ring import DESIGN_INPUTS_REPLACED
 
-from app.state import RING_EDITABLE
+from app.ui.state import RING_EDITABLE
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The Table 1 ring of docs/examples (κ 0.72, k_sc 68 N/µm, Con10b links), as a link gives it.
@@ -80,7 +80,7 @@ def test_a_shared_slider_moves_the_ring_and_a_ring_is_kept_by_name():
     assert "prototype" in e.named_table.object
     e.load_named("prototype")
     assert e.state.ring == moved and not e.design_map.card.visible
-    from app.named import from_json, to_json
+    from app.ui.named import from_json, to_json
 
     again, problems = from_json(to_json(e.state.named))
     assert again == {"prototype": moved} and not problems
@@ -136,7 +136,7 @@ def test_a_ring_typed_in_the_browser_is_evaluated_and_linked(page, explorer_url)
     query = urllib.parse.parse_qs(page.evaluate("location.search")[1:])
     assert "kappa" not in query and float(query["ring_k_sc"][0]) == 68e6
     # κ is the ring's too: its slider stays, and moves the ring's own κ.
-    from app.controls import label
+    from app.ui.controls import label
     from vibring_core import Design
 
     assert page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True

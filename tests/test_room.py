@@ -11,11 +11,11 @@ import urllib.request
 import pytest
 from bokeh.util.token import get_session_id
 
-from app import sessions
-from app.config import ServerConfig
-from app.explorer import Explorer
+from app.serve import sessions
+from app.serve.config import ServerConfig
+from app.ui.explorer import Explorer
 from app.headless import served_explorer
-from app.state import MAX_POINTS
+from app.ui.state import MAX_POINTS
 from websocket_support import (PAGE_THREAD, closed_by_server, open_websocket, protocol_page,
                                session_token)
 
@@ -90,7 +90,7 @@ def test_the_busy_page_escapes_the_client_address(fresh_admission, monkeypatch):
     ({"max_builds_per_client": -1}, r"max_builds_per_client must be in \[1, inf\); got -1"),
 ])
 def test_bad_admission_limits_are_refused(options, message):
-    from app.server import make_server
+    from app.serve.server import make_server
 
     with pytest.raises(ValueError, match=message):
         make_server(5999, **options)
@@ -136,7 +136,7 @@ def test_a_frozen_client_is_dropped_by_the_ping_timeout(fresh_admission):
 def test_a_page_gone_frees_its_session_at_the_next_check(fresh_admission):
     """A tab killed (its socket dropped, no close frame) frees its session within about a
     second of the server's check, not after the 15 s a page still loading is given."""
-    from app.server import CHECK_UNUSED_SESSIONS_MS, UNUSED_SESSION_LIFETIME_MS
+    from app.serve.server import CHECK_UNUSED_SESSIONS_MS, UNUSED_SESSION_LIFETIME_MS
 
     with served_explorer() as url:
         token = session_token(url)

@@ -140,13 +140,13 @@ def test_server_environment(environ, jemalloc, expected):
 
 @pytest.mark.browser
 def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tmp_path):
-    """The README's ``panel serve app/explorer.py`` serves the whole explorer (it once served
+    """The README's ``panel serve app/ui/explorer.py`` serves the whole explorer (it once served
     a blank page: a relative import failed when Panel ran the file as a script)."""
     from app.headless import wait_for_render
     from vibring_core import Design, compute_spectra
 
     port = free_port()
-    argv = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "explorer.py"),
+    argv = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "ui" / "explorer.py"),
             "--port", str(port), "--liveness", "--allow-websocket-origin",
             f"127.0.0.1:{port}"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -330,7 +330,7 @@ def test_other_pages_pass_bokehs_validation(query):
     models too."""
     from bokeh.document import Document
 
-    from app.explorer import Explorer
+    from app.ui.explorer import Explorer
 
     doc = Document()
     pn.Column(Explorer(query=query)).server_doc(doc)
@@ -342,7 +342,7 @@ def test_other_pages_pass_bokehs_validation(query):
 def test_document_validation_is_skipped_unless_the_operator_asks(environ, skipped, monkeypatch):
     from bokeh.settings import settings
 
-    from app.server import skip_document_validation
+    from app.serve.server import skip_document_validation
 
     monkeypatch.delenv("BOKEH_VALIDATE_DOC", raising=False)
     settings.perform_document_validation.unset_value()

@@ -6,7 +6,7 @@ import urllib.request
 
 import pytest
 
-from app.explorer import Explorer
+from app.ui.explorer import Explorer
 
 pytestmark = [pytest.mark.browser, pytest.mark.server]
 
@@ -39,7 +39,7 @@ def _wait_for(predicate, timeout=20.0):
 def test_page_views_without_a_websocket_leave_no_explorer_behind(quick_expiry_server):
     """Plain GETs build a session each (the explorer included); once they expire, every
     one of them is freed (they once stayed forever: ~4-6 MB a page view)."""
-    from app.explorer import Explorer
+    from app.ui.explorer import Explorer
 
     before = _live()
     for views in (3, 6):  # the count must not grow with the number of page views
@@ -77,7 +77,7 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
     from bokeh.document.models import DocumentModelManager
     from panel.io.state import set_curdoc
 
-    from app.explorer import attach, create_app
+    from app.ui.explorer import attach, create_app
 
     walks = []
     recompute = DocumentModelManager.recompute

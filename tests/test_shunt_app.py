@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.explorer import Explorer
-from app.links import parse_query
-from app.state import ExplorerState
+from app.ui.explorer import Explorer
+from vibring_core.links import parse_query
+from app.ui.state import ExplorerState
 from vibring_core import Design, compute_spectra
 from vibring_core.shunt import SHUNTS
 
@@ -189,8 +189,8 @@ def test_switching_circuits_leaves_no_stale_value_in_the_link_or_exports(page, e
     import urllib.parse
 
     from app.headless import wait_for_render
-    from app.named import to_json
-    from app.report import report_html
+    from app.ui.named import to_json
+    from app.ui.report import report_html
     from vibring_core import design_checks
 
     page.goto(explorer_url + "/?capacitance=1.6e-06&shunt=negative_capacitance"

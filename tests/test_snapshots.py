@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.state import PRESETS
+from app.ui.state import PRESETS
 from vibring_core import Design, compute_spectra
 
 GOLDEN = Path(__file__).parent / "golden"

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from app.series import ring_loss_factor, ring_loss_text, stack_loss_factor
+from app.ui.series import ring_loss_factor, ring_loss_text, stack_loss_factor
 from vibring_core import Design, compute_spectra, sample, tolerance
 from vibring_core.export import spectra_json
 

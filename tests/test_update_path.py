@@ -6,10 +6,14 @@ import numpy as np
 import pytest
 from bokeh.document import Document
 
-from app import internals, memory, series
-from app.explorer import Explorer
+from app import internals
+
+from app.serve import memory
+
+from app.ui import series
+from app.ui.explorer import Explorer
 from app.internals import DEBOUNCE_MS, LiveHTML
-from app.plots import OVERLAYS, legend_html
+from app.ui.plots import OVERLAYS, legend_html
 
 
 @pytest.fixture
@@ -138,7 +142,7 @@ def test_bokeh_fix_runs_on_document_ready():
 
 
 class _RecordingState:
-    """What :func:`app.memory.install` registers with Panel's ``pn.state``."""
+    """What :func:`app.serve.memory.install` registers with Panel's ``pn.state``."""
 
     def __init__(self, curdoc):
         self.curdoc, self.loads, self.destroys = curdoc, [], []
@@ -153,7 +157,7 @@ class _RecordingState:
 def test_memory_hooks_only_in_a_session(monkeypatch):
     from bokeh.server.contexts import BokehSessionContext
 
-    from app import sessions
+    from app.serve import sessions
 
     for doc in (None, Document()):  # no document, or one outside a server: nothing
         state = _RecordingState(doc)
@@ -204,7 +208,7 @@ def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
 def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
     """A room leaving: three sessions close, none is left open; one collection follows, on the
     server's loop, not inside any of the closes."""
-    from app import sessions
+    from app.serve import sessions
 
     monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.05)
     monkeypatch.setattr(sessions, "open_sessions", lambda: 0)
@@ -214,8 +218,8 @@ def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
 @pytest.mark.slow
 def test_a_busy_room_is_not_paused_at_every_close(monkeypatch):
     """Sessions open and the server never idle: closed sessions wait (no pause for anyone)
-    until :data:`~app.memory.MAX_PENDING` of them have closed, then one collection."""
-    from app import sessions
+    until :data:`~app.serve.memory.MAX_PENDING` of them have closed, then one collection."""
+    from app.serve import sessions
 
     monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.02)
     monkeypatch.setattr(memory, "IDLE_CORES", -1.0)  # never a lull

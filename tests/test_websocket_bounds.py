@@ -13,7 +13,7 @@ import time
 import pytest
 
 from app.headless import free_port
-from app.websocket import BURST_FRAGMENTS, ERROR_TEXT, Bucket
+from app.serve.websocket import BURST_FRAGMENTS, ERROR_TEXT, Bucket
 from test_server import _serve
 from websocket_support import (bokeh_message, forged_token, open_websocket, read_frames,
                                session_token)

@@ -11,7 +11,8 @@ tests, benchmarks and the example campaign.
 from .dwell import Dwell, reduce_dwell
 from .identify import FREE_PARTS, Identification, identify
 from .model import TEST_KINDS, TEST_SHUNTS, setup_stiffness
-from .records import RECORD_MAX_BYTES, RecordError, LoadRecord, read_record, read_records
+from .files import read_record, read_records
+from .records import RECORD_MAX_BYTES, RecordError, LoadRecord
 
 __all__ = ["Dwell", "FREE_PARTS", "Identification", "RECORD_MAX_BYTES", "RecordError",
            "TEST_KINDS", "TEST_SHUNTS", "LoadRecord", "identify", "read_record",

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..units import decibels, decibels_scalar
+
 #: Harmonics of the drive fitted besides the fundamental (those under the Nyquist frequency).
 HARMONICS = 5
 #: The fewest drive cycles a dwell must hold.
@@ -79,7 +81,7 @@ class Dwell:
     @property
     def stiffness_level_db(self) -> float:
         """ISO 10846-2's dynamic stiffness level ``L_k = 20 log10(|k| / 1 N/m)`` [dB]."""
-        return 20.0 * math.log10(abs(self.stiffness))
+        return decibels_scalar(abs(self.stiffness))
 
     @property
     def energy_per_cycle_j(self) -> float | None:
@@ -176,7 +178,7 @@ def reduce_dwell(time_s, frequency_hz: float, force_n, displacement_m, voltage_v
         distortion = float(np.max(np.sqrt((np.abs(phasor[1:, :2]) ** 2).sum(axis=0)) / amp1))
     rms_resid = np.sqrt(sigma2[:2])
     with np.errstate(divide="ignore"):
-        snr = 20.0 * np.log10((amp1 / math.sqrt(2.0)) / rms_resid)
+        snr = decibels((amp1 / math.sqrt(2.0)) / rms_resid)
     v_per_x = complex(phasor[0, 2] / x1) if voltage_v is not None else None
     last = max(int(round(2.0 * rate / frequency_hz)), 2)
     step = -(-last // LOOP_POINTS)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import io
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -386,30 +385,11 @@ def record_from_table(source: str, comments: list[str], names: list[str], data: 
     return _record(source, setup, notes, names, raw, data, line_no)
 
 
-def read_record(path) -> LoadRecord:
-    """Read one record file: CSV (the contract), or ``.tdms`` with ``nptdms`` installed.
-
-    Raises
-    ------
-    RecordError
-        The file is missing, larger than :data:`RECORD_MAX_BYTES`, not text, or breaks the
-        contract; the message names the file, the line or channel and what to fix.
-    """
-    source = os.path.basename(str(path))
-    try:
-        size = os.path.getsize(path)
-    except OSError as exc:
-        _fail(source, "", f"cannot read it ({exc.strerror})")
+def check_record_size(source: str, size: int) -> None:
+    """``RecordError`` if a file of ``size`` [bytes] is over :data:`RECORD_MAX_BYTES`."""
     if size > RECORD_MAX_BYTES:
         _fail(source, "", f"{size / 1e6:.0f} MB, over the {RECORD_MAX_BYTES / 1e6:.0f} MB a "
               "record may hold; split the campaign into one file per test")
-    if str(path).lower().endswith(".tdms"):
-        from .tdms import read_tdms
-
-        return read_tdms(path, source)
-    with open(path, "rb") as fh:
-        raw = fh.read()
-    return parse_bytes(source, raw)
 
 
 def parse_bytes(source: str, raw: bytes) -> LoadRecord:
@@ -423,14 +403,6 @@ def parse_bytes(source: str, raw: bytes) -> LoadRecord:
     if "\x00" in text:
         _fail(source, "", "holds NUL bytes: not a CSV text record")
     return parse_record(source, text)
-
-
-def read_records(paths) -> list[LoadRecord]:
-    """Read every record of a campaign (:func:`read_record`), checking they describe one
-    ring (the same link angle)."""
-    records = [read_record(p) for p in paths]
-    check_campaign(records)
-    return records
 
 
 def check_campaign(records: list[LoadRecord]) -> None:

@@ -16,7 +16,7 @@ import logging
 import threading
 import time
 
-from app.config import ServerConfig
+from app.serve.config import ServerConfig
 
 log = logging.getLogger("vibring.sessions")
 
@@ -34,7 +34,7 @@ _builds: dict[str, list[float]] = {}
 #: session in particular has gone (the count alone moves with every other session's close).
 _closed_ids: collections.deque[str] = collections.deque(maxlen=1000)
 #: Sessions whose page has gone (its socket closed), by id → when [monotonic s]: never
-#: rebuilt by a socket that comes with their token (:mod:`app.websocket`). Kept for
+#: rebuilt by a socket that comes with their token (:mod:`app.serve.websocket`). Kept for
 #: :data:`LEFT_MEMORY_S`, longer than a session token lives (300 s), at most
 #: :data:`LEFT_MAX` ids (the oldest forgotten first).
 _left: collections.OrderedDict[str, float] = collections.OrderedDict()
@@ -112,7 +112,7 @@ def expire_when_left(doc) -> None:
 def admit(request, config: ServerConfig | None = None,
           now: float | None = None) -> tuple[int, str] | None:
     """``None`` to build the page, else ``(status, html)`` to answer instead, by the limits of
-    ``config`` (the server's; default :class:`~app.config.ServerConfig`'s)."""
+    ``config`` (the server's; default :class:`~app.serve.config.ServerConfig`'s)."""
     config = ServerConfig() if config is None else config
     now = time.monotonic() if now is None else now
     window = config.build_window_s

@@ -6,7 +6,7 @@ server closed the socket (1006) and the page went dead without a word. This scri
 once the page is drawn (Bokeh's public ``document_ready`` event), stops the chooser's
 ``change`` before Bokeh reads a file over the limit, clears the chooser and says why beside
 it (as text: a file's name is untrusted). The server checks the size again
-(:func:`app.named.from_json`): a browser need not run this script.
+(:func:`app.ui.named.from_json`): a browser need not run this script.
 """
 
 from __future__ import annotations

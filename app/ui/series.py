@@ -15,7 +15,7 @@ import numpy as np
 from vibring_core.study import Spectra
 from vibring_core.units import decibels
 
-from app import theme
+from app.ui import theme
 
 N_PER_UM = 1e6  # N/m per N/µm
 UM_PER_M = 1e6  # µm per m

@@ -1,4 +1,4 @@
-"""What a server is configured with, in one object passed down from :func:`app.server.make_server`
+"""What a server is configured with, in one object passed down from :func:`app.serve.server.make_server`
 to what needs it (the page route's admission, the websocket's), instead of module globals
 rewritten at start."""
 

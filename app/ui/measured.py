@@ -22,10 +22,10 @@ import panel as pn
 from vibring_core.loadframe import FREE_PARTS, RecordError, identify
 from vibring_core.loadframe.records import check_campaign, parse_bytes
 
-from app import theme
-from app.cards import lazy_card
-from app.jobs import Job
-from app.test_report import COLOURS, parts_table, svg_xy
+from app.ui import theme
+from app.ui.cards import lazy_card
+from app.ui.jobs import Job
+from app.ui.test_report import COLOURS, parts_table, svg_xy
 
 #: The calibrated ring's name among the named designs.
 NAME = "calibrated"

@@ -1,6 +1,6 @@
 """The vibration-ring design explorer: a Panel app over vibring_core.
 
-Run with ``vibring serve`` or ``panel serve app/explorer.py``.
+Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 """
 
 from __future__ import annotations
@@ -18,32 +18,34 @@ from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
 
-from app import internals, theme
-from app.controls import Controls, description, label
-from app.design_map import DesignMap
+from app import internals
+
+from app.ui import theme
+from app.ui.controls import Controls, description, label
+from app.ui.design_map import DesignMap
 from app.internals import LiveHTML
-from app.links import parse_query, parse_ring_query, query_text
-from app.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
-from app.named import clean_name
-from app.named import from_json as named_from_json
-from app.lost_server import install_lost_server_notice
-from app.upload_guard import install_upload_guard
-from app.named import to_json as named_to_json
-from app.plots import NAMED, SpectraPlots
-from app.report import report_html
-from app.measured import NAME as CALIBRATED
-from app.measured import MeasuredData, measured_points
-from app.ring_entry import RingEntry, parse_ring_text
-from app.sensitivity import SensitivityPanel
-from app.series import plotted_csv
-from app.state import PRESETS, RING_EDITABLE, ExplorerState, Outcome
-from app.tolerances import Tolerances
-from app.find_best import NAME as OPTIMUM
-from app.find_best import ROBUST_NAME as ROBUST_OPTIMUM
-from app.find_best import FindBest
-from app.front_card import FrontCard
-from app.summary import SummaryPanel, named_table_html
-from app.viewport import Viewport
+from vibring_core.links import parse_query, parse_ring_query, query_text
+from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
+from app.ui.named import clean_name
+from app.ui.named import from_json as named_from_json
+from app.ui.lost_server import install_lost_server_notice
+from app.ui.upload_guard import install_upload_guard
+from app.ui.named import to_json as named_to_json
+from app.ui.plots import NAMED, SpectraPlots
+from app.ui.report import report_html
+from app.ui.measured import NAME as CALIBRATED
+from app.ui.measured import MeasuredData, measured_points
+from app.ui.ring_entry import RingEntry, parse_ring_text
+from app.ui.sensitivity import SensitivityPanel
+from app.ui.series import plotted_csv
+from app.ui.state import PRESETS, RING_EDITABLE, ExplorerState, Outcome
+from app.ui.tolerances import Tolerances
+from app.ui.find_best import NAME as OPTIMUM
+from app.ui.find_best import ROBUST_NAME as ROBUST_OPTIMUM
+from app.ui.find_best import FindBest
+from app.ui.front_card import FrontCard
+from app.ui.summary import SummaryPanel, named_table_html
+from app.ui.viewport import Viewport
 
 TITLE = "vibring · vibration-ring design explorer"
 #: The source of every equation, table and figure number on the page.
@@ -648,7 +650,7 @@ def build_explorer(query: dict | None = None) -> Explorer:
         return explorer
 
 
-if pn.state.served:  # `panel serve app/explorer.py`: Panel's own server, without vibring's
-    _template = create_app()  # runtime (app.server wires the sessions for `vibring serve`)
+if pn.state.served:  # `panel serve app/ui/explorer.py`: Panel's own server, without vibring's
+    _template = create_app()  # runtime (app.serve.server wires the sessions for `vibring serve`)
     pn.state.on_session_destroyed(lambda session_context: _template.explorer.release())
     _template.servable(title=TITLE)

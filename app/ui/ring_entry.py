@@ -15,7 +15,7 @@ import panel as pn
 
 from vibring_core.ring import PART_RANGES, Ring
 
-from app import theme
+from app.ui import theme
 from app.internals import TextArea
 
 #: The most text the ring box takes (a ring is a dozen numbers; the browser stops more, and the

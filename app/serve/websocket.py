@@ -10,8 +10,8 @@ on Bokeh's documented route table (:data:`bokeh.server.urls.per_app_patterns`, w
 puts its own subclass) and:
 
 * admits a session the socket would *create* as the page route admits a page
-  (:func:`app.sessions.admit`: the session cap and the per-client build rate), and never
-  rebuilds a session whose page has come and gone (:func:`app.sessions.has_left`): such a
+  (:func:`app.serve.sessions.admit`: the session cap and the per-client build rate), and never
+  rebuilds a session whose page has come and gone (:func:`app.serve.sessions.has_left`): such a
   socket is closed with code 1008 and one log line;
 * meters each socket's messages (a token bucket of :data:`RATE_FRAGMENTS_PER_S` fragments a
   second, :data:`BURST_FRAGMENTS` at once): beyond it the socket's next message waits
@@ -103,13 +103,13 @@ class BoundedSocket:
     @staticmethod
     def admit(request):
         """``None`` or ``(status, html)``: the server's admission (:func:`install` sets it to
-        :func:`app.sessions.admit` with the server's :class:`~app.config.ServerConfig`)."""
-        from app import sessions
+        :func:`app.serve.sessions.admit` with the server's :class:`~app.serve.config.ServerConfig`)."""
+        from app.serve import sessions
 
         return sessions.admit(request)
 
     def open(self, *args, **kwargs):
-        from app import sessions
+        from app.serve import sessions
 
         session_id = session_id_of(self.request)
         self._vibring = Connection(self.request.remote_ip or "?")

@@ -20,11 +20,11 @@ from bokeh.plotting import figure
 from vibring_core import Design
 from vibring_core.front import FRONT_OBJECTIVES, front
 
-from app import theme
-from app.cards import lazy_card
-from app.figures import lean_all
-from app.jobs import AfterRest, Job
-from app.map_settings import AXES, axis_label
+from app.ui import theme
+from app.ui.cards import lazy_card
+from app.ui.figures import lean_all
+from app.ui.jobs import AfterRest, Job
+from app.ui.map_settings import AXES, axis_label
 
 #: The page's front: Sobol points of the first sample (then three rounds around the front).
 PAGE_POINTS = 4096

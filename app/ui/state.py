@@ -19,8 +19,8 @@ from vibring_core.ring import DESIGN_INPUTS_REPLACED, DRIVELINE_INPUTS
 from vibring_core.circuit import rule_circuit
 from vibring_core.shunt import SHUNTS
 
-from app.links import design_query, ring_query
-from app.named import MAX_NAMED, clean_name
+from vibring_core.links import design_query, ring_query
+from app.ui.named import MAX_NAMED, clean_name
 
 #: name → (label, base design changes, overlays as (label, changes))
 TABLE1 = stack.TABLE1_STACK
@@ -407,7 +407,7 @@ class ExplorerState(param.Parameterized):
         Raises
         ------
         ValueError
-            A bad name, or :data:`~app.named.MAX_NAMED` designs already kept.
+            A bad name, or :data:`~app.ui.named.MAX_NAMED` designs already kept.
         """
         name = clean_name(name)
         if name not in self.named and len(self.named) >= MAX_NAMED:
@@ -461,7 +461,7 @@ class ExplorerState(param.Parameterized):
         return results
 
     def query(self) -> dict:
-        """The current design as link values (see :func:`app.links.design_query`); with a
+        """The current design as link values (see :func:`vibring_core.links.design_query`); with a
         ring as built, its parts (``ring_*``) instead of the inputs they replace."""
         if self.ring is None:
             return design_query(self.design)

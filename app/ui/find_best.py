@@ -13,11 +13,11 @@ import panel as pn
 from vibring_core import Design, optimise
 from vibring_core.checks import TITLES as CHECK_TITLES
 
-from app import theme
-from app.cards import lazy_card
-from app.jobs import Job
-from app.links import parse_peak_ft
-from app.map_settings import AXES, axis_label
+from app.ui import theme
+from app.ui.cards import lazy_card
+from app.ui.jobs import Job
+from vibring_core.links import parse_peak_ft
+from app.ui.map_settings import AXES, axis_label
 
 #: Objective label → (metric, needs the peak-FT limit as a constraint).
 OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
@@ -30,7 +30,7 @@ ROBUST_NAME = "robust optimum"
 
 def describe(result) -> str:
     """What was found and what stops it, as one paragraph of text."""
-    from app.map_settings import METRICS
+    from app.ui.map_settings import METRICS
 
     label, unit, factor = METRICS.get(result.objective, (result.objective, "", 1.0))
     free = result.record.get("free", ())
@@ -53,7 +53,7 @@ def describe(result) -> str:
 def robust_html(both: dict) -> str:
     """The nominal and the robust optimum side by side: inputs, nominal value, yield (no
     warning) and the 5-95 % of the objective over the same builds."""
-    from app.map_settings import METRICS
+    from app.ui.map_settings import METRICS
 
     label, unit, factor = METRICS.get(both["objective"], (both["objective"], "", 1.0))
     rows = []

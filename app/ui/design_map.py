@@ -21,11 +21,11 @@ from bokeh.plotting import figure
 from vibring_core.checks import TITLES as CHECK_TITLES
 from vibring_core.design import Design
 
-from app import theme
-from app.cards import lazy_card
-from app.figures import lean_all
+from app.ui import theme
+from app.ui.cards import lazy_card
+from app.ui.figures import lean_all
 from app.internals import LiveHTML
-from app.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
+from app.ui.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
                               metric_label)
 
 #: Verdict colours on the map: sound, with warnings, not sound.
@@ -35,7 +35,7 @@ VERDICT_PALETTE = ("#9BD3B5", "#F5C96B", "#E8897C")
 WARN_COLOUR = theme.ORANGE
 FAIL_HATCH = theme.BLACK
 #: Cells a side of the map shown while the design moves, and how long it must rest [ms]
-#: before the full map (:data:`~app.map_settings.RESOLUTION`) replaces it.
+#: before the full map (:data:`~app.ui.map_settings.RESOLUTION`) replaces it.
 PREVIEW_RESOLUTION = 24
 REFINE_MS = 250
 #: The colour scale is kept while the map's values span at least this share of it.
@@ -309,13 +309,13 @@ class DesignMapView(pn.viewable.Viewer):
 
 class DesignMap(pn.viewable.Viewer):
     """The map component: its settings card for the sidebar, the view, and the work that
-    keeps it following the design (:class:`~app.jobs.Job`: the batched map at the next tick,
+    keeps it following the design (:class:`~app.ui.jobs.Job`: the batched map at the next tick,
     a design-by-design map on a worker thread with a progress bar)."""
 
     def __init__(self, on_pick, settings: MapSettings | None = None, **params):
         super().__init__(**params)
-        from app.jobs import Job
-        from app.map_settings import AXES, METRICS, range_text
+        from app.ui.jobs import Job
+        from app.ui.map_settings import AXES, METRICS, range_text
 
         self.settings = settings or MapSettings()
         self.view = DesignMapView(self.settings, on_pick)
@@ -342,7 +342,7 @@ class DesignMap(pn.viewable.Viewer):
         self.card = lazy_card("Design map", [*self.widgets.values(), self.message])
         self._design = None
         self._others: dict = {}
-        from app.jobs import AfterRest
+        from app.ui.jobs import AfterRest
 
         self._rest = AfterRest(REFINE_MS)
         self._refining = None  # the key whose full map waits for the design to rest
@@ -363,7 +363,7 @@ class DesignMap(pn.viewable.Viewer):
     def show_settings(self, errors: dict | None = None) -> None:
         """Write the settings into the widgets (a new axis brings its range) and say what was
         refused."""
-        from app.map_settings import range_text
+        from app.ui.map_settings import range_text
 
         s = self.settings
         with pn.io.hold():
@@ -389,7 +389,7 @@ class DesignMap(pn.viewable.Viewer):
     # -- following the design ---------------------------------------------------------
     def follow(self, design: Design, others: dict[str, Design]) -> None:
         """Move the markers now; recompute the map when anything but its two axes changed."""
-        from app.map_settings import compute_map, is_report_circuit, resolution
+        from app.ui.map_settings import compute_map, is_report_circuit, resolution
 
         self._design, self._others = design, others
         if not self.settings.shown:

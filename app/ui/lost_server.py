@@ -4,7 +4,7 @@ After the server process died (``kill -9`` of a backend) a tab kept the κ just 
 beside results for κ 0.7, with no notice. BokehJS raises its public ``connection_lost``
 document event when the socket closes; this script covers the page with a notice and a
 reload button, so nothing typed afterwards looks computed. The server never rebuilds the
-closed session (:mod:`app.websocket`), so a reload is the way back.
+closed session (:mod:`app.serve.websocket`), so a reload is the way back.
 """
 
 from __future__ import annotations

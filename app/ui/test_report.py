@@ -15,7 +15,7 @@ import zlib
 
 import numpy as np
 
-from app import theme
+from app.ui import theme
 
 W, H = 460, 250
 M = {"left": 64, "right": 12, "top": 22, "bottom": 34}

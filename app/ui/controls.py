@@ -22,11 +22,11 @@ import param
 from vibring_core.design import LIMITS, Design, is_choice
 from vibring_core.validation import format_range
 
-from app import theme
-from app.cards import lazy_card
+from app.ui import theme
+from app.ui.cards import lazy_card
 from app.internals import (Choice, TextBox, answer_in_one_message, respond_immediately,
                            tooltip, widen_value_box)
-from app.links import is_integer_parameter, option_flag, parse_number, quoted
+from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
 def label(p: param.Parameter) -> str:
@@ -150,7 +150,7 @@ CARD_CHILD_MARGIN = (12, 14, 12, 18)
 
 #: Groups whose card starts collapsed (the ratings the checks use: rarely changed); their
 #: controls are sent to the browser only once the card is first opened
-#: (:func:`app.cards.lazy_card`: 12 fewer models to build, send and draw on every join).
+#: (:func:`app.ui.cards.lazy_card`: 12 fewer models to build, send and draw on every join).
 COLLAPSED = {LIMITS}
 
 

@@ -1,4 +1,4 @@
-"""The five spectra plots (report Figs 37-40), drawn from :data:`app.series.PLOTS`: one
+"""The five spectra plots (report Figs 37-40), drawn from :data:`app.ui.series.PLOTS`: one
 ColumnDataSource each, updated in place."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
 
-from app import series, theme
-from app.figures import lean
-from app.named import MAX_NAMED
-from app.series import PlotSpec, swatch
+from app.ui import series, theme
+from app.ui.figures import lean
+from app.ui.named import MAX_NAMED
+from app.ui.series import PlotSpec, swatch
 
 OVERLAYS = ("p0", "p1", "p2")
 REFERENCE = "ref"
@@ -46,7 +46,7 @@ def legend_html(overlays: dict[str, str], measured: bool = False) -> str:
 
 
 class PlotView:
-    """One plot of :data:`~app.series.PLOTS`: its figure, source, lines and y-range fitting."""
+    """One plot of :data:`~app.ui.series.PLOTS`: its figure, source, lines and y-range fitting."""
 
     #: A y range is kept while the fitted one lies inside it and spans at least this fraction
     #: of it (in decades on a log axis): small slider steps then leave the axes still (no
@@ -336,7 +336,7 @@ class SpectraPlots(pn.viewable.Viewer):
                                       result.power_mean_bands[-1] * series.MW_PER_W))
 
     def set_measured(self, points: dict | None) -> None:
-        """The load-frame records' points on plots (c) and (e) (:func:`app.measured.
+        """The load-frame records' points on plots (c) and (e) (:func:`app.ui.measured.
         measured_points`), or none; the legend says they are measured."""
         for key in ("loss", "stiffness"):
             self.views[key].set_points(None if points is None else points[key])

@@ -11,7 +11,7 @@ import logging
 import os
 import signal
 
-from app.config import ServerConfig
+from app.serve.config import ServerConfig
 
 DEFAULT_PORT = 5006
 #: Largest websocket message a browser may send [bytes] (Bokeh's default: 20 MB). A page's own
@@ -29,7 +29,7 @@ WEBSOCKET_COMPRESSION_LEVEL = 1
 WEBSOCKET_COMPRESSION_MEM_LEVEL = 5
 #: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and
 #: sessions are checked this often [ms]: one whose page has gone (its websocket closed) is
-#: dropped at the next check (:func:`app.sessions.expire_when_left`).
+#: dropped at the next check (:func:`app.serve.sessions.expire_when_left`).
 UNUSED_SESSION_LIFETIME_MS = 15_000
 #: A request's head must have arrived this long after its connection opened (or after the
 #: previous request on it) [s], and its body this long after the head [s].
@@ -99,14 +99,14 @@ def make_server(port: int, address: str = "127.0.0.1",
         Admission limits (``config``'s fields, given alone): beyond them a page view gets a
         503 "server busy" page that retries by itself.
     config : ServerConfig, optional
-        The server's settings (:class:`app.config.ServerConfig`; default its defaults),
+        The server's settings (:class:`app.serve.config.ServerConfig`; default its defaults),
         passed down to the page route's and the websocket's admission.
     options
         Passed to :func:`panel.serve`.
     """
     import panel as pn
 
-    from app.explorer import TITLE
+    from app.ui.explorer import TITLE
     from app.internals import MAX_URI_CHARS, check_at_start, install_request_limits
 
     check_at_start()  # a workaround whose internal changed is turned off, with one log line
@@ -114,7 +114,7 @@ def make_server(port: int, address: str = "127.0.0.1",
     if num_procs < 1:
         raise ValueError(f"num_procs must be in [1, inf); got {num_procs}")
     origins = list(allow_websocket_origin or default_origins(port, address))
-    from app import sessions
+    from app.serve import sessions
 
     limits = {name: value for name, value in (("max_sessions", max_sessions),
                                               ("max_builds_per_client", max_builds_per_client))
@@ -127,7 +127,7 @@ def make_server(port: int, address: str = "127.0.0.1",
         return sessions.admit(request, config)
 
     install_request_limits(admit=admit)
-    from app import websocket
+    from app.serve import websocket
 
     websocket.install(admit)  # the same admission for a session a socket would create
     options.setdefault("websocket_max_message_size", WEBSOCKET_MAX_MESSAGE_BYTES)
@@ -153,13 +153,13 @@ def make_server(port: int, address: str = "127.0.0.1",
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
     install_lean_patch_serializer()  # nor a ref of every model of the page, each update
     install_no_busy_count()  # nor Panel a process-wide "busy" count of every browser change
-    from app.resource_routes import component_routes
+    from app.serve.resource_routes import component_routes
 
-    # Before Panel's own routes: a URL may not import a module (app.resource_routes), and a
-    # login is rate-limited with safer cookies (app.login).
+    # Before Panel's own routes: a URL may not import a module (app.serve.resource_routes), and a
+    # login is rate-limited with safer cookies (app.serve.login).
     routes = component_routes()
     if options.get("basic_auth"):
-        from app.login import login_routes
+        from app.serve.login import login_routes
 
         routes += login_routes()
     options["extra_patterns"] = [*routes, *options.get("extra_patterns", [])]
@@ -170,14 +170,14 @@ def make_server(port: int, address: str = "127.0.0.1",
 
 def serve_page() -> None:
     """The page :func:`panel.serve` makes for each session: the explorer's template
-    (:func:`app.explorer.create_app`) with the session's lifecycle wired by the runtime
-    (:func:`app.memory.install`: counted, its objects frozen once built, released and
+    (:func:`app.ui.explorer.create_app`) with the session's lifecycle wired by the runtime
+    (:func:`app.serve.memory.install`: counted, its objects frozen once built, released and
     collected when it closes), attached to the session's document
-    (:func:`app.explorer.attach`; ``None`` returned: Panel keeps that document)."""
+    (:func:`app.ui.explorer.attach`; ``None`` returned: Panel keeps that document)."""
     import panel as pn
 
-    from app import memory
-    from app.explorer import attach, create_app
+    from app.serve import memory
+    from app.ui.explorer import attach, create_app
 
     template = create_app()
     memory.install(pn.state, release=template.explorer.release)

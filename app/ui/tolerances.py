@@ -18,11 +18,11 @@ import panel as pn
 from vibring_core import Design, tolerance
 from vibring_core.shunt import SHUNTS
 
-from app import theme
-from app.cards import lazy_card
+from app.ui import theme
+from app.ui.cards import lazy_card
 from app.internals import LiveHTML
-from app.jobs import Job
-from app.links import parse_peak_ft
+from app.ui.jobs import Job
+from vibring_core.links import parse_peak_ft
 
 #: The parts and environment a spread can be set for (``Spec.spread_stream``), in the order
 #: they are declared and shown, with the symbol each is shown by (and what its spread

@@ -17,7 +17,7 @@ import param
 from vibring_core.design import Design, is_choice
 from vibring_core.design_space import FREQUENCY_ERROR, sweep
 
-from app.links import parse_number, quoted
+from vibring_core.links import parse_number, quoted
 
 #: Inputs a map axis can be: the sliders and the stack capacitance.
 AXES = tuple(n for n, p in Design.input_parameters().items()

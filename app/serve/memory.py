@@ -111,7 +111,7 @@ def _check(handle_of) -> None:
     """The server loop's periodic look at whether to collect (see :func:`why_collect`);
     ``handle_of`` is the one-item list of this check's own timeout, so that a check left over
     from before a collection stops instead of running beside the new one."""
-    from app import sessions
+    from app.serve import sessions
 
     loop = _collect["loop"]
     if loop is None or _collect["handle"] is not handle_of[0]:
@@ -163,7 +163,7 @@ def install(state, release=None) -> None:
     ``release`` is called when the session closes, before the collection: it drops what
     would keep the session's objects alive (see :func:`app.internals.release_links`).
     """
-    from app import sessions
+    from app.serve import sessions
 
     doc = state.curdoc
     if doc is None or doc.session_context is None:

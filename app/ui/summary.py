@@ -9,8 +9,8 @@ import panel as pn
 from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
-from app import theme
-from app.series import circuit_text, parts_rows, ring_loss_text
+from app.ui import theme
+from app.ui.series import circuit_text, parts_rows, ring_loss_text
 from app.internals import LiveHTML
 
 

@@ -15,7 +15,7 @@ from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core.checks import DERATING_NOTE, VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
-from app import series, theme
+from app.ui import series, theme
 
 #: Size of one plot [px]; three plots a row fit A4 landscape.
 PLOT_W, PLOT_H = 345, 180

@@ -22,8 +22,8 @@ from bokeh.transform import dodge
 from vibring_core import Design
 from vibring_core.design_space import sample_peak_ft
 
-from app import theme
-from app.figures import lean_all
+from app.ui import theme
+from app.ui.figures import lean_all
 
 #: Input → (width, "relative" or "absolute") when no spread is set for it, declared with each
 #: input (``Spec.tolerance``). F_in has none: FT is a ratio of forces and does not depend on it.
@@ -272,12 +272,12 @@ class SobolView:
 
 
 class SensitivityPanel(pn.viewable.Viewer):
-    """The tornado chart, following the design once it rests (:class:`~app.jobs.AfterRest`:
+    """The tornado chart, following the design once it rests (:class:`~app.ui.jobs.AfterRest`:
     an analysis view a drag need not pay for on every step), computed on a worker thread."""
 
     def __init__(self, **params):
         super().__init__(**params)
-        from app.jobs import AfterRest, Job
+        from app.ui.jobs import AfterRest, Job
 
         self.view = SensitivityView()
         self.job = Job(lambda key, result: self._drawn(key, result), self._failed)
