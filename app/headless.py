@@ -69,7 +69,7 @@ def served_explorer(port: int | None = None, **options):
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"
     finally:
-        from app.internals import open_session_ids
+        from app.patches.panel import open_session_ids
 
         left = open_session_ids(server)
         server.stop()

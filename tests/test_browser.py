@@ -114,7 +114,7 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     the y ranges arrive with the data instead of changing during the paint."""
     _open(page, explorer_url)
     assert page.evaluate("(m) => Bokeh.require('core/dom').InlineStyleSheet.prototype[m]",
-                         __import__("app.internals", fromlist=["MARKER"]).MARKER) is True
+                         __import__("app.patches.bokehjs", fromlist=["MARKER"]).MARKER) is True
     page.evaluate("""() => { window.__paints = 0;
       const PV = Bokeh.require("models/plots/plot_canvas").PlotView;
       const paint = PV.prototype.paint;

@@ -161,3 +161,15 @@ def test_the_page_never_imports_the_servers_runtime():
     from_page = {target for name, targets in graph.items() if name.startswith("app.serve")
                  for target in targets if target.startswith("app.ui")}
     assert from_page == {"app.ui.explorer"}, from_page
+
+
+def test_every_package_of_the_tree_is_one_the_project_installs():
+    """A sub-package left out of ``[tool.setuptools] packages`` is missing from a wheel (the
+    Dockerfile's install) though an editable checkout still imports it."""
+    import tomllib
+
+    declared = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                   ["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for package in PACKAGES
+             for p in (ROOT / package).rglob("__init__.py")}
+    assert found == declared

@@ -73,9 +73,10 @@ def test_the_server_bounds_what_a_client_can_send():
     """A client that ignores the dropper's browser limits is stopped on the server."""
     from types import SimpleNamespace
 
-    from app.ui.measured import BoundedDropper
+    from app.ui.measured import MAX_CAMPAIGN_BYTES
+    from app.ui.widgets import BoundedDropper
 
-    d = BoundedDropper(multiple=True)
+    d = BoundedDropper(multiple=True, most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES)
     for i in range(MAX_RECORDS + 2):
         d._process_event(SimpleNamespace(event_name="upload_event", data={
             "name": f"f{i}.csv", "chunk": 1, "total_chunks": 1, "data": b"x",

@@ -175,7 +175,7 @@ def test_a_slider_step_goes_out_as_one_message(monkeypatch):
 
     from bokeh.protocol.messages.patch_doc import patch_doc
 
-    from app.internals import install_lean_patch_serializer
+    from app.patches.bokeh import install_lean_patch_serializer
 
     install_lean_patch_serializer()  # the server's own create (as make_server installs it)
     sent = []

@@ -5,14 +5,13 @@ import gc
 import numpy as np
 import pytest
 from bokeh.document import Document
-
-from app import internals
-
+from app.patches import bokehjs
+from app.patches import panel as panel_patches
 from app.serve import memory
-
 from app.ui import series
 from app.ui.explorer import Explorer
-from app.internals import DEBOUNCE_MS, LiveHTML
+from app.patches.panel import DEBOUNCE_MS
+from app.ui.widgets import LiveHTML
 from app.ui.plots import OVERLAYS, legend_html
 
 
@@ -130,15 +129,15 @@ def test_live_html_sends_the_same_text_as_panel_html():
 def test_controls_answer_without_panel_debounce(explorer):
     assert DEBOUNCE_MS == 0
     for widget in explorer.controls.widgets.values():
-        assert set(internals.debounce_of(widget)) == {0}
+        assert set(panel_patches.debounce_of(widget)) == {0}
 
 
 def test_bokeh_fix_runs_on_document_ready():
     doc = Document()
-    internals.install_stylesheet_fix(doc)
+    bokehjs.install_stylesheet_fix(doc)
     (callback,) = doc.callbacks.js_event_callbacks["document_ready"]
-    assert internals.MARKER in callback.code and "InlineStyleSheet" in callback.code
-    internals.install_stylesheet_fix(None)  # outside a session: nothing to do, no error
+    assert bokehjs.MARKER in callback.code and "InlineStyleSheet" in callback.code
+    bokehjs.install_stylesheet_fix(None)  # outside a session: nothing to do, no error
 
 
 class _RecordingState:

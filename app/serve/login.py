@@ -16,6 +16,8 @@ import time
 
 from panel.auth import BasicLoginHandler
 
+from app.patches.panel import login_is_valid
+
 log = logging.getLogger("vibring.sessions")
 
 #: Failed logins one client address may make per :data:`WINDOW_S` seconds.
@@ -60,7 +62,7 @@ class GuardedLoginHandler(BasicLoginHandler):
             return None
         username = self.get_argument("username", "")
         password = self.get_argument("password", "")
-        if not self._validate(username, password):
+        if login_is_valid(self, username, password) is False:
             with _lock:
                 _recent(client, now).append(now)
         return super().post()

@@ -161,7 +161,7 @@ def install(state, release=None) -> None:
     """Register both with Panel for the current session (``pn.state``); no-op outside one.
 
     ``release`` is called when the session closes, before the collection: it drops what
-    would keep the session's objects alive (see :func:`app.internals.release_links`).
+    would keep the session's objects alive (see :func:`app.patches.panel.release_links`).
     """
     from app.serve import sessions
 

@@ -107,7 +107,8 @@ def make_server(port: int, address: str = "127.0.0.1",
     import panel as pn
 
     from app.ui.explorer import TITLE
-    from app.internals import MAX_URI_CHARS, check_at_start, install_request_limits
+    from app.patches.panel import MAX_URI_CHARS, install_request_limits
+    from app.patches import check_at_start
 
     check_at_start()  # a workaround whose internal changed is turned off, with one log line
 
@@ -145,8 +146,8 @@ def make_server(port: int, address: str = "127.0.0.1",
     options.setdefault("http_server_kwargs", {"max_header_size": 16 * MAX_URI_CHARS,
                                               "idle_connection_timeout": HEADER_TIMEOUT_S,
                                               "body_timeout": BODY_TIMEOUT_S})
-    from app.internals import (install_class_defaults_cache, install_lean_patch_serializer,
-                               install_lean_property_updates, install_no_busy_count)
+    from app.patches.bokeh import install_class_defaults_cache, install_lean_patch_serializer
+    from app.patches.panel import install_lean_property_updates, install_no_busy_count
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_lean_property_updates()  # an update does not look up the page's stylesheets

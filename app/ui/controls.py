@@ -24,8 +24,8 @@ from vibring_core.validation import format_range
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.internals import (Choice, TextBox, answer_in_one_message, respond_immediately,
-                           tooltip, widen_value_box)
+from app.ui.widgets import Choice, TextBox, tooltip
+from app.patches.panel import answer_in_one_message, respond_immediately, widen_value_box
 from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
 
 

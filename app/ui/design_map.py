@@ -24,7 +24,7 @@ from vibring_core.design import Design
 from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
-from app.internals import LiveHTML
+from app.ui.widgets import LiveHTML
 from app.ui.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
                               metric_label)
 

@@ -17,13 +17,12 @@ import param
 from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
-
-from app import internals
-
+from app.patches import bokehjs
+from app.patches import panel as panel_patches
 from app.ui import theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
-from app.internals import LiveHTML
+from app.ui.widgets import LiveHTML
 from vibring_core.links import parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.ui.named import clean_name
@@ -149,8 +148,8 @@ class Explorer(pn.viewable.Viewer):
 
     def release(self) -> None:
         """Drop what would keep this explorer alive once its page has gone (the editable
-        sliders' jslinks in Panel's global registry: :func:`app.internals.release_links`)."""
-        internals.release_links(list(self.controls.widgets.values()))
+        sliders' jslinks in Panel's global registry: :func:`app.patches.panel.release_links`)."""
+        panel_patches.release_links(list(self.controls.widgets.values()))
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -605,9 +604,9 @@ def create_app() -> pn.template.BaseTemplate:
     # and the browser matches it in each on every style pass).
     pn.extension("filedropper", global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
-    internals.install_stylesheet_fix(pn.state.curdoc)
+    bokehjs.install_stylesheet_fix(pn.state.curdoc)
     inputs = Design.input_parameters().values()
-    internals.install_accessibility(
+    bokehjs.install_accessibility(
         pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
         helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
     install_upload_guard(pn.state.curdoc, NAMED_MAX_FILE_BYTES, "named-designs file")

@@ -26,6 +26,7 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from app.ui.test_report import COLOURS, parts_table, svg_xy
+from app.ui.widgets import BoundedDropper
 
 #: The calibrated ring's name among the named designs.
 NAME = "calibrated"
@@ -39,33 +40,6 @@ PARTS_CSS = (".vr-parts{border-collapse:collapse;margin:4px 0} .vr-parts td,.vr-
              "{padding:1px 4px;text-align:right;border-bottom:1px solid #eee}"
              " .vr-parts .l{text-align:left} .vr-parts td[title]{text-decoration:underline "
              "dotted}")
-
-
-class BoundedDropper(pn.widgets.FileDropper):
-    """Panel's chunked file dropper, bounded on the server too: the browser's limits
-    (``max_files``, ``max_file_size``, ``max_total_file_size``) are the dropper's own, and a
-    client that ignores them is stopped here before it can buffer more than
-    :data:`MAX_CAMPAIGN_BYTES` (Panel buffers every chunk it is sent)."""
-
-    def _process_event(self, event):
-        data = event.data
-        if event.event_name == "upload_event":
-            chunk = data.get("data") or b""
-            held = sum(len(c) for parts in self._file_buffer.values() for c in parts)
-            held += sum(len(v) for v in self.value.values())
-            name = data.get("name")
-            new = name not in self._file_buffer and name not in self.value
-            if (held + len(chunk) > MAX_CAMPAIGN_BYTES
-                    or len(self.value) + len(self._file_buffer) + new > MAX_RECORDS):
-                self._file_buffer.pop(data.get("name"), None)
-                self.refused = (f"{str(data.get('name'))[:80]}: refused, the campaign would "
-                                f"pass {MAX_RECORDS} records or "
-                                f"{MAX_CAMPAIGN_BYTES // 2 ** 20} MB")
-                self.param.trigger("value")
-                return
-        super()._process_event(event)
-
-    refused: str | None = None
 
 
 def read_uploads(files: dict) -> tuple[list, list[str]]:
@@ -145,7 +119,7 @@ class MeasuredData(pn.viewable.Viewer):
         self._on_records, self._on_fit, self._start = on_records, on_fit, start
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
         self.dropper = BoundedDropper(
-            multiple=True, chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
+            most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES, multiple=True, chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
             max_file_size=f"{MAX_RECORD_BYTES // 2 ** 20}MB",
             max_total_file_size=f"{MAX_CAMPAIGN_BYTES // 2 ** 20}MB", layout="compact",
             previews=[], css_classes=["vr-measured-files"], **row)

@@ -16,7 +16,7 @@ import panel as pn
 from vibring_core.ring import PART_RANGES, Ring
 
 from app.ui import theme
-from app.internals import TextArea
+from app.ui.widgets import TextArea
 
 #: The most text the ring box takes (a ring is a dozen numbers; the browser stops more, and the
 #: server refuses it unread).

@@ -11,7 +11,7 @@ from vibring_core.study import Spectra
 
 from app.ui import theme
 from app.ui.series import circuit_text, parts_rows, ring_loss_text
-from app.internals import LiveHTML
+from app.ui.widgets import LiveHTML
 
 
 def headline_html(s: Spectra) -> str:

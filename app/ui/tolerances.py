@@ -20,7 +20,7 @@ from vibring_core.shunt import SHUNTS
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.internals import LiveHTML
+from app.ui.widgets import LiveHTML
 from app.ui.jobs import Job
 from vibring_core.links import parse_peak_ft
 

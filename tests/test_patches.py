@@ -1,4 +1,5 @@
-"""The private Panel/BokehJS internals of app/internals.py: as tested, or a loud failure."""
+"""The private Panel/BokehJS internals of app/patches/: as tested, or a loud failure (and
+turned off, with one log line, when a server starts on anything else)."""
 
 import logging
 import time
@@ -7,13 +8,18 @@ import panel as pn
 import pytest
 from bokeh.document import Document
 
-from app import internals
+from app import patches
+from app.patches import bokeh as bokeh_patches
+from app.patches import bokehjs
+from app.patches import guard
+from app.patches import panel as panel_patches
+from app.ui import widgets
 
 
 def test_installed_versions_are_the_tested_ones_and_every_internal_is_as_expected():
     """Fails loudly when an upgrade changes what a workaround relies on (then re-measure the
     workaround, adapt it or drop it, and move TESTED with the pyproject bounds)."""
-    internals.check_all()
+    patches.check_all()
 
 
 def test_the_pyproject_bounds_match_the_tested_ranges():
@@ -22,7 +28,7 @@ def test_the_pyproject_bounds_match_the_tested_ranges():
 
     deps = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml")
                          .read_text())["project"]["dependencies"]
-    for package, (low, high) in internals.TESTED.items():
+    for package, (low, high) in guard.TESTED.items():
         spec = next(d for d in deps if d.startswith(package))
         assert f">={low[0]}.{low[1]}" in spec and f"<{high[0]}.{high[1]}" in spec, spec
 
@@ -31,8 +37,8 @@ def test_a_changed_debounce_internal_is_caught(monkeypatch):
     from panel.reactive import Syncable
 
     monkeypatch.setattr(Syncable, "_debounce", None)
-    with pytest.raises(internals.InternalChanged, match=r"Syncable\._debounce is None"):
-        internals.check_debounce()
+    with pytest.raises(guard.InternalChanged, match=r"Syncable\._debounce is None"):
+        panel_patches.check_debounce()
 
 
 def test_a_changed_value_box_internal_is_caught(monkeypatch):
@@ -43,44 +49,44 @@ def test_a_changed_value_box_internal_is_caught(monkeypatch):
         del self._value_edit
 
     monkeypatch.setattr(pn.widgets.EditableFloatSlider, "__init__", without_box)
-    with pytest.raises(internals.InternalChanged, match=r"EditableFloatSlider\._value_edit"):
-        internals.check_value_box()
+    with pytest.raises(guard.InternalChanged, match=r"EditableFloatSlider\._value_edit"):
+        panel_patches.check_value_box()
 
 
 def test_the_value_box_is_widened_with_room_for_the_arrows():
     slider = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5, width=272)
-    internals.widen_value_box(slider)
+    panel_patches.widen_value_box(slider)
     box = slider._value_edit
-    assert box.width == internals.VALUE_BOX_PX > 272 // 4
-    assert internals.VALUE_BOX_CSS in box.stylesheets
+    assert box.width == panel_patches.VALUE_BOX_PX > 272 // 4
+    assert panel_patches.VALUE_BOX_CSS in box.stylesheets
 
 
 def test_a_changed_html_update_internal_is_caught(monkeypatch):
     monkeypatch.setattr(pn.pane.HTML, "_update", lambda self, model: None)
-    with pytest.raises(internals.InternalChanged, match=r"HTML\._update\(self, ref, model\)"):
-        internals.check_html_update()
+    with pytest.raises(guard.InternalChanged, match=r"HTML\._update\(self, ref, model\)"):
+        panel_patches.check_html_update()
 
 
 def test_a_missing_process_param_change_is_caught(monkeypatch):
     monkeypatch.setattr(pn.pane.HTML, "_process_param_change", None)
-    with pytest.raises(internals.InternalChanged, match=r"_process_param_change is gone"):
-        internals.check_html_update()
+    with pytest.raises(guard.InternalChanged, match=r"_process_param_change is gone"):
+        panel_patches.check_html_update()
 
 
 def test_an_untested_version_skips_the_workarounds_with_a_warning(monkeypatch, caplog):
     monkeypatch.setattr(pn, "__version__", "2.0.0")
-    internals.reset_warnings()
-    assert not internals.tested("panel")
+    guard.reset_warnings()
+    assert not guard.tested("panel")
     widget = pn.widgets.FloatSlider()
-    before = internals.debounce_of(widget)
+    before = panel_patches.debounce_of(widget)
     with caplog.at_level(logging.WARNING, logger="vibring.internals"):
-        internals.respond_immediately(widget)
-    assert internals.debounce_of(widget) == before, "left as Panel made it"
+        panel_patches.respond_immediately(widget)
+    assert panel_patches.debounce_of(widget) == before, "left as Panel made it"
     assert "respond_immediately skipped: panel 2.0.0 is outside the tested range" in caplog.text
-    with pytest.raises(internals.InternalChanged, match=r"panel is outside the tested range"):
-        internals.check_all()
+    with pytest.raises(guard.InternalChanged, match=r"panel is outside the tested range"):
+        patches.check_all()
     # LiveHTML falls back to Panel's own HTML pane: its text still arrives.
-    live = internals.LiveHTML("a")
+    live = widgets.LiveHTML("a")
     model = live.get_root(Document())
     live.object = "b & c"
     assert "b &amp; c" in model.text or "b & c" in model.text
@@ -90,16 +96,16 @@ def test_an_untested_bokeh_installs_no_browser_fix(monkeypatch):
     import bokeh
 
     monkeypatch.setattr(bokeh, "__version__", "3.10.0")
-    internals.reset_warnings()
+    guard.reset_warnings()
     doc = Document()
-    internals.install_stylesheet_fix(doc)
+    bokehjs.install_stylesheet_fix(doc)
     assert "document_ready" not in doc.callbacks.js_event_callbacks
 
 
 @pytest.mark.parametrize("text,expected", [("1.9.4", (1, 9)), ("3.10.0rc1", (3, 10)),
                                            ("1.10.0.dev3", (1, 10))])
 def test_versions_are_read_as_major_minor(text, expected):
-    assert internals.parse_version(text) == expected
+    assert guard.parse_version(text) == expected
 
 
 def test_only_internals_uses_private_library_apis():
@@ -143,7 +149,7 @@ def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
     widgets = list(explorer.controls.widgets.values())
     parts = [p for w in widgets for p in w.select(pn.widgets.Widget)]
     assert any(p in Callback.registry for p in parts), "the editable sliders jslink their parts"
-    assert internals.release_links(widgets) >= 9
+    assert panel_patches.release_links(widgets) >= 9
     assert not any(p in Callback.registry for p in parts)
     ref = weakref.ref(explorer)
     del explorer, widgets, parts
@@ -169,8 +175,8 @@ def test_a_changed_property_update_internal_is_caught(monkeypatch):
         return self._process_param_change(changes)
 
     monkeypatch.setattr(Reactive, "_update_properties", uses_params_for_more)
-    with pytest.raises(internals.InternalChanged, match=r"_update_properties no longer uses"):
-        internals.check_property_updates()
+    with pytest.raises(guard.InternalChanged, match=r"_update_properties no longer uses"):
+        panel_patches.check_property_updates()
 
 
 def test_lean_property_updates_send_the_same_properties():
@@ -178,7 +184,7 @@ def test_lean_property_updates_send_the_same_properties():
     stylesheet change still gets the design's stylesheets in front of its own."""
     from panel.reactive import Reactive
 
-    assert internals.install_lean_property_updates()
+    assert panel_patches.install_lean_property_updates()
     lean = Reactive._update_properties
     full = lean.vibring_original
     slider = pn.widgets.FloatSlider(start=0, end=1, value=0.5)
@@ -206,7 +212,7 @@ def test_cached_class_defaults_are_bokehs_own():
     from bokeh.model import Model
     from bokeh.plotting import figure
 
-    assert internals.install_class_defaults_cache()
+    assert bokeh_patches.install_class_defaults_cache()
     cached = HasProps.__dict__["_overridden_defaults"].__func__
     compute = cached.vibring_original
     classes = list(Model.model_class_reverse_map.values())
@@ -223,7 +229,7 @@ def test_cached_unstable_defaults_are_bokehs_own():
     from bokeh.core.property.descriptors import PropertyDescriptor
     from bokeh.model import Model
 
-    assert internals.install_class_defaults_cache()
+    assert bokeh_patches.install_class_defaults_cache()
     cached = PropertyDescriptor.has_unstable_default
     compute = cached.vibring_original
     pairs = 0
@@ -252,8 +258,8 @@ def test_a_changed_class_defaults_internal_is_caught(monkeypatch):
         return overrides.get(name, self._raw_default(no_eval=no_eval))
 
     monkeypatch.setattr(Property, "themed_default", shares_the_default)
-    with pytest.raises(internals.InternalChanged, match=r"themed_default no longer copies"):
-        internals.check_class_defaults()
+    with pytest.raises(guard.InternalChanged, match=r"themed_default no longer copies"):
+        bokeh_patches.check_class_defaults()
 
 
 def test_a_class_defaults_internal_that_reads_the_instance_is_caught(monkeypatch):
@@ -263,8 +269,8 @@ def test_a_class_defaults_internal_that_reads_the_instance_is_caught(monkeypatch
         return dict(getattr(self, "__overridden_defaults__", {}))
 
     monkeypatch.setattr(HasProps, "_overridden_defaults", classmethod(per_instance))
-    with pytest.raises(internals.InternalChanged, match=r"_overridden_defaults no longer"):
-        internals.check_class_defaults()
+    with pytest.raises(guard.InternalChanged, match=r"_overridden_defaults no longer"):
+        bokeh_patches.check_class_defaults()
 
 
 def test_an_unstable_default_internal_that_reads_the_instance_is_caught(monkeypatch):
@@ -274,8 +280,8 @@ def test_an_unstable_default_internal_that_reads_the_instance_is_caught(monkeypa
         return self.property._may_have_unstable_default() or self.name in obj._property_values
 
     monkeypatch.setattr(PropertyDescriptor, "has_unstable_default", per_instance)
-    with pytest.raises(internals.InternalChanged, match=r"has_unstable_default no longer"):
-        internals.check_class_defaults()
+    with pytest.raises(guard.InternalChanged, match=r"has_unstable_default no longer"):
+        bokeh_patches.check_class_defaults()
 
 
 def test_text_boxes_and_menus_send_their_help_as_plain_text():
@@ -285,13 +291,13 @@ def test_text_boxes_and_menus_send_their_help_as_plain_text():
     from bokeh.document import Document
     from bokeh.models import Tooltip
 
-    for widget in (internals.TextBox(value="1", description="Valid: (0, 1e+07] N/µm."),
-                   internals.Choice(options=["a", "b"], description="A <b>menu</b>.")):
+    for widget in (widgets.TextBox(value="1", description="Valid: (0, 1e+07] N/µm."),
+                   widgets.Choice(options=["a", "b"], description="A <b>menu</b>.")):
         model = widget.get_root(Document())
         tip = model.description
         assert isinstance(tip, Tooltip) and isinstance(tip.content, str)
         assert tip.content == widget.description and tip.position == "right"
-        assert tip.stylesheets == [internals.TOOLTIP_CSS]
+        assert tip.stylesheets == [widgets.TOOLTIP_CSS]
         widget.description = "Another text."
         assert model.description.content == "Another text."
         widget.description = ""
@@ -307,8 +313,8 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
         return params
 
     monkeypatch.setattr(Widget, "_process_param_change", no_tooltip)
-    with pytest.raises(internals.InternalChanged, match=r"no longer turns the description"):
-        internals.check_text_descriptions()
+    with pytest.raises(guard.InternalChanged, match=r"no longer turns the description"):
+        panel_patches.check_text_descriptions()
 
 
 @pytest.mark.slow
@@ -340,8 +346,8 @@ def test_a_changed_server_registry_is_caught(monkeypatch):
     from panel.io.state import state as panel_state
 
     monkeypatch.setattr(panel_state, "_servers", None)
-    with pytest.raises(internals.InternalChanged, match=r"no longer keeps its servers"):
-        internals.check_open_sessions()
+    with pytest.raises(guard.InternalChanged, match=r"no longer keeps its servers"):
+        panel_patches.check_open_sessions()
 
 
 @pytest.fixture
@@ -385,7 +391,7 @@ def test_a_lean_patch_is_bokehs_own_message(page_document):
     to sync, whichever serializer made it."""
     from bokeh.models import Range1d, Title
 
-    internals.install_lean_patch_serializer()
+    bokeh_patches.install_lean_patch_serializer()
     doc, explorer = page_document
     events = []
     doc.on_change(lambda event: events.append(event))
@@ -411,8 +417,8 @@ def test_a_changed_patch_serializer_internal_is_caught(monkeypatch):
         return self._references.get(getattr(obj, "id", None))
 
     monkeypatch.setattr(Serializer, "get_ref", get_ref)
-    with pytest.raises(internals.InternalChanged, match=r"Serializer.get_ref no longer"):
-        internals.check_patch_serializer()
+    with pytest.raises(guard.InternalChanged, match=r"Serializer.get_ref no longer"):
+        bokeh_patches.check_patch_serializer()
 
 
 def _busy_events_of_a_change(monkeypatch) -> list:
@@ -429,7 +435,7 @@ def _busy_events_of_a_change(monkeypatch) -> list:
 
 
 def test_a_browser_change_is_not_counted_busy(monkeypatch):
-    internals.install_no_busy_count()
+    panel_patches.install_no_busy_count()
     assert _busy_events_of_a_change(monkeypatch) == []
 
 
@@ -447,8 +453,8 @@ def test_a_changed_busy_count_internal_is_caught(monkeypatch):
         self.param.update(**events)
 
     monkeypatch.setattr(Syncable, "_process_events", process_events)
-    with pytest.raises(internals.InternalChanged, match=r"_busy__ignore"):
-        internals.check_busy_count()
+    with pytest.raises(guard.InternalChanged, match=r"_busy__ignore"):
+        panel_patches.check_busy_count()
 
 
 # -- checked when the server starts ------------------------------------------------------------
@@ -462,22 +468,22 @@ def test_a_changed_internal_turns_its_workaround_off_at_start_and_the_page_is_se
     from app.headless import served_explorer
 
     def changed():
-        raise internals.InternalChanged("Panel no longer counts busy events as tested")
+        raise guard.InternalChanged("Panel no longer counts busy events as tested")
 
-    monkeypatch.setattr(internals, "turned_off", {})
-    monkeypatch.setattr(internals, "check_busy_count", changed)
+    monkeypatch.setattr(guard, "turned_off", {})
+    monkeypatch.setattr(patches, "check_busy_count", changed)
     caplog.set_level(logging.WARNING, logger="vibring.internals")
     with served_explorer() as url:
         with urllib.request.urlopen(url + "/", timeout=60) as answer:
             assert answer.status == 200 and "<title>vibring" in answer.read().decode()
-    assert set(internals.turned_off) == {"no busy count"}
+    assert set(guard.turned_off) == {"no busy count"}
     lines = [r.getMessage() for r in caplog.records if "turned off" in r.getMessage()]
     assert lines == ["workaround 'no busy count' turned off at start: InternalChanged: Panel "
                      "no longer counts busy events as tested"]
-    assert internals.install_no_busy_count() is False
+    assert panel_patches.install_no_busy_count() is False
     widget = pn.widgets.FloatSlider(start=0, end=1)
-    internals.respond_immediately(widget)  # the others stay on
-    assert set(internals.debounce_of(widget)) == {0}
+    panel_patches.respond_immediately(widget)  # the others stay on
+    assert set(panel_patches.debounce_of(widget)) == {0}
 
 
 @pytest.mark.server
@@ -504,10 +510,131 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
         server.terminate()
         log, _ = server.communicate(timeout=30)
     off = [line for line in log.splitlines() if "turned off at start" in line]
-    panel_workarounds = [w for w, (package, _) in internals.workaround_checks().items()
+    panel_workarounds = [w for w, (package, _) in patches.workaround_checks().items()
                          if package == "panel"]
     assert len(off) == len(panel_workarounds) >= 8, log
     for name in panel_workarounds:
         assert any(f"'{name}' turned off at start: panel 1.99.0 is outside the tested range"
                    in line for line in off), name
     assert "Traceback" not in log
+
+
+# -- the private names the app touches ---------------------------------------------------------
+#: Where a private name of Panel, Bokeh or Tornado may be touched: the patches, and the
+#: widgets the app defines on Panel's (issue 26).
+QUARANTINE = ("app/patches/", "app/ui/widgets.py")
+#: Distinct private library names touched today. The issue's target is at most 8: not met yet;
+#: this ratchet keeps the count from growing while it is brought down.
+MOST_PRIVATE_NAMES = 22
+#: Underscored names a library documents as its extension points (Panel's ``JSComponent``
+#: takes its script as ``_esm``): not private.
+DOCUMENTED = {"_esm"}
+
+
+def private_library_names() -> dict[str, set]:
+    """Each private (single-underscore) name of a library the app touches → the files that
+    touch it: attributes read or written on anything but the app's own objects, names
+    imported from a library, names given to ``getattr``/``setattr``/``hasattr`` or looked up
+    in a ``__dict__``, and methods of a class built on a library's (or mixed into one) that
+    override a private name of it."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    trees = {str(p.relative_to(root)): ast.parse(p.read_text())
+             for p in [*(root / "app").rglob("*.py"), *(root / "vibring_core").rglob("*.py")]}
+    classes = {node.name: node for tree in trees.values() for node in ast.walk(tree)
+               if isinstance(node, ast.ClassDef)}
+
+    def base_names(node):
+        return [b.id if isinstance(b, ast.Name) else b.attr if isinstance(b, ast.Attribute)
+                else "" for b in node.bases]
+
+    # A class is the app's own unless it is built on a library's class or mixed into one.
+    facing = {name for name, node in classes.items()
+              if any(b not in classes and b not in ("object", "") for b in base_names(node))}
+    grown = True
+    while grown:
+        more = {b for name in facing for b in base_names(classes[name]) if b in classes}
+        grown = not more <= facing
+        facing |= more
+    own = set()  # names the app defines for itself
+    for tree in trees.values():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):  # (overrides are counted below)
+                own.update(n.name for n in node.body
+                           if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)))
+            if isinstance(node, ast.ClassDef):
+                own.add(node.name)
+            elif isinstance(node, ast.arg):
+                own.add(node.arg)
+            elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+                for target in (node.targets if isinstance(node, ast.Assign) else [node.target]):
+                    for n in (target.elts if isinstance(target, (ast.Tuple, ast.List))
+                              else [target]):
+                        if isinstance(n, ast.Name):
+                            own.add(n.id)
+                        elif (isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
+                              and n.value.id in ("self", "cls")):
+                            own.add(n.attr)
+        for node in tree.body:  # module-level functions
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                own.add(node.name)
+
+    def library_bases(where, name) -> list:
+        """The library classes a project class is built on, or (a mixin) is mixed into."""
+        import importlib
+        import inspect as inspect_module
+
+        module = importlib.import_module(
+            ".".join(Path(where).with_suffix("").parts).removesuffix(".__init__"))
+        cls = getattr(module, name, None)
+        if not inspect_module.isclass(cls):
+            return []
+        users = [cls] + [c for _, c in inspect_module.getmembers(module, inspect_module.isclass)
+                         if cls in c.__mro__]
+        return [b for c in users for b in c.__mro__
+                if not b.__module__.startswith(("app", "vibring_core")) and b is not object]
+
+    def private(name):
+        return (isinstance(name, str) and name.startswith("_") and not name.startswith("__")
+                and name not in DOCUMENTED)
+
+    out: dict[str, set] = {}
+    for where, tree in trees.items():
+        if not where.startswith("app"):
+            continue
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Attribute):
+                names = [node.attr]
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] not in (
+                    "app", "vibring_core"):
+                names = [a.name for a in node.names]
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                  and node.func.id in ("getattr", "setattr", "hasattr", "delattr")
+                  and len(node.args) > 1 and isinstance(node.args[1], ast.Constant)):
+                names = [node.args[1].value]
+            elif (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Attribute)
+                  and node.value.attr == "__dict__" and isinstance(node.slice, ast.Constant)):
+                names = [node.slice.value]
+            elif isinstance(node, ast.ClassDef) and node.name in facing:
+                library = library_bases(where, node.name)
+                for n in node.body:  # a method overriding a library class's private one
+                    if (isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and private(n.name)
+                            and any(hasattr(base, n.name) for base in library)):
+                        out.setdefault(n.name, set()).add(where)
+                continue
+            for name in names:
+                if private(name) and name not in own:
+                    out.setdefault(name, set()).add(where)
+    return out
+
+
+def test_private_library_names_are_touched_only_in_the_quarantine_and_counted():
+    names = private_library_names()
+    outside = {n: sorted(p for p in paths if not p.startswith(QUARANTINE))
+               for n, paths in names.items()}
+    assert {n: p for n, p in outside.items() if p} == {}
+    assert {"_debounce", "_update", "_process_param_change", "_validate"} <= set(names)
+    assert len(names) <= MOST_PRIVATE_NAMES, sorted(names)

@@ -1,0 +1,150 @@
+"""BokehJS workarounds (3, 6 of docs/patches.md), installed into a page's document as scripts
+run on document ready; checked in the browser by the tests."""
+
+from __future__ import annotations
+
+
+from bokeh.document import Document
+from bokeh.models import CustomJS
+from .guard import enabled
+
+# -- 3. BokehJS: skip unchanged stylesheet writes (``InlineStyleSheet._update``) -----------------
+#: Marker set on the patched prototype (tests look for it).
+MARKER = "__vibring_skip_unchanged__"
+
+#: Every renderer of a Bokeh plot (glyphs, axes, grids, title) rewrites its ``position``
+#: stylesheet on every paint, with the same text when nothing moved (BokehJS 3.9
+#: ``core/dom.ts``: ``InlineStyleSheet._update`` sets ``textContent`` unconditionally). Each
+#: write makes Chromium re-resolve the styles of that plot's shadow root, and the next visual
+#: property read forces it: ~35 ms of main-thread work per slider step for five plots
+#: (Chrome CPU profile, docs/performance.md). Skipping writes of unchanged text keeps exactly the text the
+#: stylesheet would have had. If the internal is missing, the page says so in the console.
+SKIP_UNCHANGED_STYLESHEET_WRITES = f"""
+const dom = (typeof Bokeh !== "undefined" && Bokeh.require) ? Bokeh.require("core/dom") : null
+const proto = dom != null && dom.InlineStyleSheet != null ? dom.InlineStyleSheet.prototype : null
+if (proto == null || typeof proto._update !== "function") {{
+  console.warn("vibring: BokehJS InlineStyleSheet._update not found; stylesheet fix not applied")
+}} else if (!proto.{MARKER}) {{
+  const update = proto._update
+  proto._update = function (css) {{
+    if (this.el.textContent !== css) {{
+      update.call(this, css)
+    }}
+  }}
+  proto.{MARKER} = true
+}}
+"""
+
+
+def install_stylesheet_fix(doc: Document | None) -> None:
+    """Run the BokehJS fix in the browser once ``doc`` is ready (no-op without a document or
+    on an untested Bokeh)."""
+    if doc is None or not enabled("bokeh", "stylesheet fix"):
+        return
+    doc.js_on_event("document_ready", CustomJS(code=SKIP_UNCHANGED_STYLESHEET_WRITES))
+
+
+# -- 6. BokehJS: screen readers and keyboard (noUiSlider handles, spinners, "?" icons) --------
+#: Marker set on each labelled handle (tests look for it).
+LABELLED = "data-vibring-label"
+
+ACCESSIBILITY = """
+const labels = LABELS, helps = HELPS
+let tries = 0
+const sequence = () => {
+  const seq = []
+  const walk = (root) => {
+    for (const el of root.querySelectorAll('*')) {
+      seq.push(el)
+      if (el.shadowRoot) walk(el.shadowRoot)
+    }
+  }
+  walk(document)
+  return seq
+}
+const has = (el, cls) => el.classList && el.classList.contains(cls)
+// noUiSlider writes aria-valuenow/min/max rounded to one decimal (x/a reads 0.0 / 0.0 / 0.0):
+// rewrite them with the slider's own numbers whenever it writes them.
+const precise = (handle) => {
+  const target = handle.closest('.noUi-target')
+  const api = target && target.noUiSlider
+  if (!api) return
+  const write = () => {
+    const r = api.options.range
+    const values = {'aria-valuenow': api.get(true), 'aria-valuemin': r.min, 'aria-valuemax': r.max}
+    for (const [k, v] of Object.entries(values)) {
+      // 12 significant digits: a step's float sum (0.7000000000000001) reads as 0.7.
+      const text = String(Number(Number(Array.isArray(v) ? v[0] : v).toPrecision(12)))
+      if (handle.getAttribute(k) !== text) handle.setAttribute(k, text)
+    }
+  }
+  new MutationObserver(write).observe(handle, {attributes: true,
+                                               attributeFilter: ['aria-valuenow']})
+  write()
+}
+// The "?" help shows on keyboard focus of its control, not only on mouse hover, and its text
+// is the control's accessible description.
+const helpOnFocus = (icon, targets, help) => {
+  icon.setAttribute('aria-hidden', 'true')
+  for (const t of targets) {
+    if (help) t.setAttribute('aria-description', help)
+    t.addEventListener('focus', () => icon.dispatchEvent(new Event('mouseenter')))
+    t.addEventListener('blur', () => icon.dispatchEvent(new Event('mouseleave')))
+  }
+}
+const fix = () => {
+  const seq = sequence()
+  const handles = seq.filter(el => has(el, 'noUi-handle'))
+  if (handles.length < labels.length && tries++ < 100) { setTimeout(fix, 100); return }
+  let k = 0, input = null, spins = [], slider = null
+  for (const el of seq) {
+    if (el.tagName === 'INPUT' && el.type === 'file') {
+      el.setAttribute('aria-label', FILE_LABEL)
+    } else if (el.tagName === 'INPUT' && has(el, 'bk-input')) {
+      input = el; spins = []
+      const root = el.getRootNode()
+      const title = root.querySelector && root.querySelector('label')
+      const name = title ? title.textContent.trim().replace(/:$/, '') : ''
+      const icon = root.querySelector && root.querySelector('.bk-description')
+      if (name && icon) { helpOnFocus(icon, [el], helps[name]); slider = null }
+    } else if (has(el, 'bk-spin-btn')) {
+      spins.push(el)
+    } else if (has(el, 'noUi-handle') && k < labels.length) {
+      const name = labels[k++]
+      el.setAttribute('aria-label', name)
+      el.setAttribute('MARKER', '1')
+      precise(el)
+      // One tab stop for the value box and one for the handle: the spinner's arrow buttons
+      // repeat what the arrow keys do in the box.
+      for (const b of spins) { b.tabIndex = -1; b.setAttribute('aria-hidden', 'true') }
+      if (input) input.setAttribute('aria-label', name)
+      slider = {name, targets: input ? [input, el] : [el]}
+    } else if (has(el, 'bk-description') && slider) {
+      helpOnFocus(el, slider.targets, helps[slider.name])
+      slider = null
+    }
+  }
+}
+fix()
+""".replace("MARKER", LABELLED)
+
+
+def install_accessibility(doc: Document | None, sliders: list[str], helps: dict[str, str],
+                          file_label: str) -> None:
+    """Screen-reader names and keyboard help for Bokeh's widgets, run once the page is drawn:
+
+    - each slider handle (noUiSlider, ``role=slider`` without a name) and its value box get the
+      control's name (``sliders``, in the order of the sliders on the page);
+    - ``aria-valuenow/min/max`` carry the slider's numbers in full, not rounded to 0.1;
+    - the spinners' arrow buttons leave the tab order (the arrow keys step the box);
+    - each "?" help (``helps``: control name → text) becomes the control's accessible
+      description and shows while the control has keyboard focus;
+    - the file chooser gets ``file_label``.
+    """
+    if doc is None or not enabled("bokeh", "accessibility"):
+        return
+    import json
+
+    code = (ACCESSIBILITY.replace("LABELS", json.dumps(sliders))
+            .replace("HELPS", json.dumps(helps)).replace("FILE_LABEL", json.dumps(file_label)))
+    doc.js_on_event("document_ready", CustomJS(code=code))

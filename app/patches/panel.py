@@ -1,0 +1,374 @@
+"""Panel workarounds (1, 1b, 1c, 2, 4, 5, 9, 11, 12, 15 of docs/patches.md): each one function
+with its check; guarded by :mod:`.guard`."""
+
+from __future__ import annotations
+
+import html
+import inspect
+
+import panel as pn
+from panel.reactive import Syncable
+from .guard import InternalChanged, enabled
+
+# -- 1. Panel: no debounce of browser changes (``Syncable._debounce``) ---------------------------
+#: Panel waits this long after a browser change before running its Python callback
+#: (``Syncable._debounce``, 50 ms by default) so that bursts coalesce. The explorer's whole
+#: server-side update takes ~5 ms, so its controls answer at once; changes that arrive while
+#: one is being handled still coalesce (Panel keeps the latest value of each property).
+DEBOUNCE_MS = 0
+
+
+def check_debounce() -> None:
+    """``Syncable._debounce`` is an integer number of milliseconds (Panel 1.9: 50)."""
+    value = getattr(Syncable, "_debounce", None)
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise InternalChanged(f"panel Syncable._debounce is {value!r}, expected an int [ms]")
+
+
+def respond_immediately(widget) -> None:
+    """Drop Panel's debounce of browser changes for ``widget`` and its parts."""
+    if not enabled("panel", "respond_immediately"):
+        return
+    for part in widget.select(pn.widgets.Widget):
+        part._debounce = DEBOUNCE_MS
+
+
+def debounce_of(widget) -> list[int]:
+    """The debounce [ms] of ``widget`` and each of its parts (for tests)."""
+    return [part._debounce for part in widget.select(pn.widgets.Widget)]
+
+
+# -- 1c. Panel: a browser change answered in one message (``Syncable._change_event``) ----------
+#: Panel runs a browser change's Python callbacks (``_change_event``) without holding the
+#: document: the explorer's update goes out as one message, then the editable slider's own
+#: echo (its value box) as another. Each message costs Bokeh a pass over all of the
+#: document's ~600 models (its references), so a control's whole answer is held and sent
+#: as one.
+def check_change_event() -> None:
+    """``_change_coroutine`` still calls ``self._change_event(doc)`` (looked up on the
+    instance, so a widget's own wins)."""
+    source = inspect.getsource(Syncable._change_coroutine)
+    if "self._change_event(doc)" not in source:
+        raise InternalChanged("panel Syncable._change_coroutine no longer calls "
+                              "self._change_event(doc)")
+
+
+def answer_in_one_message(widget) -> None:
+    """Hold the document while ``widget`` (and each of its parts) handles a browser change,
+    so that everything it changes goes out in one message."""
+    if not enabled("panel", "answer_in_one_message"):
+        return
+    from panel.io.document import hold
+
+    for part in widget.select(pn.widgets.Widget):
+        change_event = part._change_event
+
+        def held(doc, change_event=change_event):
+            with hold(doc):
+                change_event(doc)
+
+        part._change_event = held
+
+
+# -- 1b. Panel: the editable slider's value box (``EditableFloatSlider._value_edit``) -------------
+#: Width [px] of the typed-value box beside a slider's label (Panel: a quarter of the widget's
+#: width, 68 px here, where "0.0020" ran under the spinner's arrows), and room kept for them.
+VALUE_BOX_PX = 84
+VALUE_BOX_CSS = (":host(.slider-edit) .bk-input-group .bk-input { padding-right: 16px; }")
+
+
+def check_value_box() -> None:
+    """``EditableFloatSlider`` builds its value box as ``_value_edit`` (a widget with
+    ``width`` and ``stylesheets``)."""
+    w = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5)
+    box = getattr(w, "_value_edit", None)
+    if not isinstance(box, pn.widgets.Widget) or "stylesheets" not in box.param:
+        raise InternalChanged("panel EditableFloatSlider._value_edit is gone or changed")
+
+
+def widen_value_box(widget) -> None:
+    """Give an editable slider's value box room for its digits beside the spinner arrows."""
+    if not enabled("panel", "widen_value_box"):
+        return
+    box = widget._value_edit
+    box.param.update(width=VALUE_BOX_PX, stylesheets=[*box.stylesheets, VALUE_BOX_CSS])
+
+
+# -- 2. Panel: an HTML pane that sends only its text (``HTML._update``) --------------------------
+def check_html_update() -> None:
+    """``pn.pane.HTML._update(self, ref, model)`` exists, and ``_process_param_change``."""
+    update = getattr(pn.pane.HTML, "_update", None)
+    if update is None or list(inspect.signature(update).parameters) != ["self", "ref", "model"]:
+        raise InternalChanged("panel pane HTML._update(self, ref, model) is gone or changed")
+    if not callable(getattr(pn.pane.HTML, "_process_param_change", None)):
+        raise InternalChanged("panel pane HTML._process_param_change is gone")
+
+
+# -- 4. Panel/Bokeh: over-long links get a clean 414 (``bokeh.server.urls.per_app_patterns``) ---
+#: Longest request URI served [characters]. A real link is under 1 kB; a longer one is
+#: refused with 414 before Panel parses it (Panel's query parsing turns a digit string longer
+#: than Python's 4300-digit limit into an HTTP 500).
+MAX_URI_CHARS = 16_384
+#: Longest single query value served [characters]: no number needs more.
+MAX_VALUE_CHARS = 512
+
+TOO_LONG_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>vibring: link too long</title></head><body style="font-family: sans-serif">
+<h1>This link is too long</h1><p>{reason}. A vibring link holds a few short numbers;
+<a href="/">open the explorer with the default design</a>.</p></body></html>"""
+
+
+def _too_long(request) -> str | None:
+    """Why ``request`` is refused, or ``None``."""
+    if len(request.uri) > MAX_URI_CHARS:
+        return f"It has {len(request.uri)} characters; the limit is {MAX_URI_CHARS}"
+    for key, values in request.query_arguments.items():
+        for value in values:
+            if len(value) > MAX_VALUE_CHARS:
+                return (f"A value of {html.escape(key[:40])} has {len(value)} characters; "
+                        f"the limit is {MAX_VALUE_CHARS}")
+    return None
+
+
+def _doc_route_index(patterns) -> int:
+    for i, (pattern, handler, *_) in enumerate(patterns):
+        if pattern == r"/?":
+            return i
+    raise InternalChanged("bokeh per_app_patterns has no document route r'/?'")
+
+
+def check_doc_route() -> None:
+    """Panel 1.9 puts its document handler at ``r'/?'`` in Bokeh's ``per_app_patterns``."""
+    from bokeh.server.urls import per_app_patterns
+    from panel.io.server import DocHandler
+
+    handler = per_app_patterns[_doc_route_index(per_app_patterns)][1]
+    if not (isinstance(handler, type) and issubclass(handler, DocHandler)):
+        raise InternalChanged(f"the document route is served by {handler!r}, not Panel's")
+
+
+#: ``admit(request) -> None | (status, html)``: who may have a page built (set by
+#: :func:`install_request_limits`; :func:`app.serve.sessions.admit`).
+_admission = {"admit": None}
+
+
+def install_request_limits(admit=None) -> None:
+    """Serve the document route with a handler that refuses over-long links with 414 and,
+    when ``admit`` refuses a request, answers its status and page instead of building a
+    session (no-op on an untested Panel; installed once, ``admit`` replaced)."""
+    _admission["admit"] = admit
+    if not enabled("panel", "request limits"):
+        return
+    from bokeh.server.urls import per_app_patterns
+
+    i = _doc_route_index(per_app_patterns)
+    handler = per_app_patterns[i][1]
+    if getattr(handler, "vibring_bounded", False):
+        return
+
+    class BoundedDocHandler(handler):
+        vibring_bounded = True
+
+        def prepare(self):
+            reason = _too_long(self.request)
+            if reason is not None:
+                self.set_status(414)
+                self.set_header("Content-Type", "text/html; charset=utf-8")
+                self.finish(TOO_LONG_PAGE.format(reason=reason))
+                return None
+            admit = _admission["admit"]
+            refused = admit(self.request) if admit is not None else None
+            if refused is not None:
+                status, page = refused
+                self.set_status(status)
+                self.set_header("Retry-After", "5")
+                self.set_header("Content-Type", "text/html; charset=utf-8")
+                self.finish(page)
+                return None
+            return super().prepare()
+
+    per_app_patterns[i] = (per_app_patterns[i][0], BoundedDocHandler, *per_app_patterns[i][2:])
+
+
+# -- 5. Panel: a closed session's jslinks are released (``panel.links.Callback.registry``) --------
+def check_link_registry() -> None:
+    """``panel.links.Callback.registry`` is the weak-key dict of jslinks Panel 1.9 keeps."""
+    import weakref
+
+    from panel.links import Callback
+
+    if not isinstance(getattr(Callback, "registry", None), weakref.WeakKeyDictionary):
+        raise InternalChanged("panel.links.Callback.registry is gone or no longer weak-keyed")
+
+
+def release_links(widgets) -> int:
+    """Drop the jslinks of ``widgets`` (and their parts) from Panel's global registry; returns
+    how many entries went.
+
+    Panel's ``EditableFloatSlider`` links its parts in the browser with ``jslink``; the
+    registry holds each link under its source widget *weakly*, but the link holds the source
+    strongly, so the entry never goes, and with it every session's explorer stays alive
+    (4-6 MB a page view, measured). Called when a session closes.
+    """
+    if not enabled("panel", "release_links"):
+        return 0
+    from panel.links import Callback
+
+    gone = 0
+    for widget in widgets:
+        for part in widget.select(pn.widgets.Widget):
+            if Callback.registry.pop(part, None) is not None:
+                gone += 1
+    return gone
+
+
+# -- 9. Panel: a property update looks up the design's stylesheets only when they changed ----
+#: Every property a component sends (a slider's value, a pane's text) first resolved the
+#: page design's whole stylesheet set (``Reactive._update_properties`` → ``Design.params``:
+#: modifiers, file paths, cached ``ImportedStyleSheet`` models), ~4 % of a loaded server's
+#: time, although only a change of ``stylesheets`` uses it. The lookup is skipped otherwise.
+def install_lean_property_updates() -> bool:
+    """Skip the design lookup of updates without ``stylesheets``; ``False`` where skipped (an
+    untested version)."""
+    if not enabled("panel", "lean property updates"):
+        return False
+    from panel.reactive import Reactive
+
+    if getattr(Reactive._update_properties, "vibring_lean", False):
+        return True
+    full = Reactive._update_properties
+
+    def _update_properties(self, *events, doc):
+        if any(event.name == "stylesheets" for event in events):
+            return full(self, *events, doc=doc)
+        return self._process_param_change({event.name: event.new for event in events})
+
+    _update_properties.vibring_lean = True
+    _update_properties.vibring_original = full
+    Reactive._update_properties = _update_properties
+    return True
+
+
+def check_property_updates() -> None:
+    """``Reactive._update_properties`` still uses the design's params for ``stylesheets``
+    only, and otherwise passes the events' new values to ``_process_param_change``."""
+    from panel.reactive import Reactive
+
+    method = Reactive._update_properties
+    source = inspect.getsource(getattr(method, "vibring_original", method))
+    expected = ("self._design.params(self, doc)", "changes = {event.name: event.new",
+                "if 'stylesheets' in changes and 'stylesheets' in params:",
+                "return self._process_param_change(changes)")
+    missing = [text for text in expected if text not in source]
+    # the lookup, the test for stylesheets in it and their use: no other use of the params
+    if missing or source.count("params") != 4:
+        raise InternalChanged("panel Reactive._update_properties no longer uses the design's "
+                              f"params for stylesheets only (missing: {missing})")
+
+
+# -- 11. Panel: a widget's description sent as a plain-text tooltip (``_process_param_change``) --
+def check_text_descriptions() -> None:
+    """Panel's widgets still make their description's tooltip in ``_process_param_change``
+    (the only place a description becomes a model), from the ``description`` key."""
+    from panel.widgets.base import Widget
+
+    source = inspect.getsource(Widget._process_param_change)
+    if ('"description" in params' not in source.replace("'", '"')
+            or "Tooltip(" not in source):
+        raise InternalChanged("panel Widget._process_param_change no longer turns the "
+                              "description into a Tooltip")
+
+
+# -- 12. Panel/Bokeh: the sessions a threaded test server still has (``state._servers``) -------
+#: A stopped server does not close the sessions it still has, so the process's session count
+#: (``app.serve.sessions``) would stay up for the next server of a test run;
+#: :func:`app.headless.served_explorer` counts them closed (:func:`app.headless.forget_sessions`).
+def open_session_ids(thread) -> list[str]:
+    """The ids of the sessions a threaded server (Panel's ``StoppableThread``) has now."""
+    from panel.io.state import state as panel_state
+
+    entry = panel_state._servers.get(getattr(thread, "server_id", None))
+    if not entry:
+        return []
+    return [s.id for context in list(entry[0]._tornado._applications.values())
+            for s in list(context.sessions)]
+
+
+def check_open_sessions() -> None:
+    """Panel still registers each server as ``(server, ...)`` by id, and Bokeh's server still
+    keeps its application contexts, each with its sessions."""
+    from bokeh.server.contexts import ApplicationContext
+    from bokeh.server.server import BaseServer
+    from bokeh.server.tornado import BokehTornado
+    from panel.io.state import state as panel_state
+
+    if not isinstance(getattr(panel_state, "_servers", None), dict):
+        raise InternalChanged("panel.state no longer keeps its servers by id")
+    if ("self._applications" not in inspect.getsource(BokehTornado.__init__)
+            or "self._tornado = " not in inspect.getsource(BaseServer.__init__)
+            or not isinstance(ApplicationContext.__dict__.get("sessions"), property)):
+        raise InternalChanged("bokeh's server no longer keeps its application contexts' "
+                              "sessions")
+
+
+# -- 15. Panel: no process-wide "busy" count for every browser change (``_busy__ignore``) ----
+#: Panel counts each browser change in a process-wide busy list (``state._add_busy_event`` /
+#: ``_remove_busy_event``: the list copied and filtered, every ``state`` parameter made
+#: writable and back, twice each, and the ``busy`` watchers run) for its busy indicator. The
+#: explorer's page has none (``busy_indicator=None``; its jobs say they are working by
+#: themselves), and one process-wide flag cannot say which page is busy anyway: ~4 % of a
+#: loaded server's time (py-spy). No change is counted busy instead.
+class _EveryEvent(list):
+    """``_busy__ignore`` that holds every event name."""
+
+    def __contains__(self, name) -> bool:
+        return True
+
+
+def install_no_busy_count() -> bool:
+    """Stop Panel counting browser changes as "busy"; ``False`` where skipped (an untested
+    version)."""
+    if not enabled("panel", "no busy count"):
+        return False
+    if not isinstance(Syncable.__dict__.get("_busy__ignore"), _EveryEvent):
+        Syncable._busy__ignore = _EveryEvent()
+    return True
+
+
+def check_busy_count() -> None:
+    """``Syncable._process_events`` still counts an event busy only if it is not in
+    ``_busy__ignore``, and Panel's busy flag still has no other reader than its indicators."""
+    source = inspect.getsource(Syncable._process_events)
+    if ("if any(e for e in events if e not in self._busy__ignore):" not in source
+            or "state._add_busy_event(busy_event_id)" not in source):
+        raise InternalChanged("panel Syncable._process_events no longer skips the events in "
+                              "_busy__ignore")
+    from panel.io.state import _state
+
+    if "indicator.value = self.busy" not in inspect.getsource(_state._update_busy):
+        raise InternalChanged("panel state._update_busy no longer only sets the indicators")
+
+
+# -- 16. Panel: the basic login's own check of a password (``BasicLoginHandler._validate``) ---
+#: Panel's basic login answers a wrong password with its login page again, and keeps no count:
+#: a script can try passwords as fast as the server answers. The explorer's login handler
+#: (:class:`app.serve.login.GuardedLoginHandler`) counts the failed attempts per client; to
+#: tell a failed attempt, it asks Panel's own check of the password.
+def login_is_valid(handler, username: str, password: str) -> bool | None:
+    """Whether Panel's basic login ``handler`` accepts ``username`` and ``password`` (its own
+    check); ``None`` where this workaround is off (the attempt is not counted)."""
+    if not enabled("panel", "failed logins counted"):
+        return None
+    return bool(handler._validate(username, password))
+
+
+def check_login_validate() -> None:
+    """``panel.auth.BasicLoginHandler._validate(self, username, password)`` exists."""
+    from panel.auth import BasicLoginHandler
+
+    validate = getattr(BasicLoginHandler, "_validate", None)
+    if validate is None or list(inspect.signature(validate).parameters) != [
+            "self", "username", "password"]:
+        raise InternalChanged("panel BasicLoginHandler._validate(self, username, password) is "
+                              "gone or changed")

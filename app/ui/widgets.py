@@ -1,0 +1,97 @@
+"""The widgets the explorer defines: an HTML pane that sends only its text (:class:`LiveHTML`),
+inputs whose help is a plain-text tooltip (:class:`TextBox`, :class:`Choice`,
+:class:`TextArea`) and a file dropper bounded on the server too (:class:`BoundedDropper`).
+Each is Panel's own where its workaround is off (:mod:`app.patches`)."""
+
+from __future__ import annotations
+
+
+import panel as pn
+from app.patches.guard import enabled
+
+class LiveHTML(pn.pane.HTML):
+    """An HTML pane for text that changes on every slider move.
+
+    A change of ``object`` makes :class:`panel.pane.HTML` recompute every property of its model
+    (the design's stylesheets included) before sending the one that changed: ~0.8 ms a pane,
+    most of the server-side update. This pane sends only the new text; everything else about
+    it is Panel's HTML pane (and on an untested Panel it is exactly Panel's HTML pane).
+    """
+
+    def _update(self, ref, model) -> None:
+        if not enabled("panel", "LiveHTML"):
+            return super()._update(ref, model)
+        model.update(**self._process_param_change({"object": self.object}))
+
+
+# -- 11. Panel: a widget's description sent as a plain-text tooltip (``_process_param_change``) --
+#: Panel renders every widget's ``description`` as Markdown into an HTML model under a Bokeh
+#: ``Tooltip`` (``Widget._process_param_change``): a Markdown parse and one more model per
+#: control on every join (27 of each a page), for help texts that are plain (a test keeps
+#: every description so: its Markdown is its own text in a paragraph). The explorer's text
+#: boxes and menus send the text itself as the tooltip's content, which BokehJS shows as a
+#: text node, with Panel's own tooltip position and style.
+TOOLTIP_CSS = ":host { white-space: initial; max-width: 300px; }"
+
+
+def tooltip(text: str):
+    """``text`` as a Bokeh tooltip, shown as plain text, styled as Panel's."""
+    from bokeh.models import Tooltip
+
+    return Tooltip(content=text, position="right", stylesheets=[TOOLTIP_CSS])
+
+
+class _TextDescription:
+    """A Panel widget whose ``description`` goes to the browser as a :func:`tooltip`
+    (Panel's own Markdown tooltip on an untested version)."""
+
+    def _process_param_change(self, params):
+        if "description" not in params or not enabled("panel", "plain-text descriptions"):
+            return super()._process_param_change(params)
+        text = params.pop("description")
+        params = super()._process_param_change(params)
+        params["description"] = tooltip(text) if text else None
+        return params
+
+
+class TextBox(_TextDescription, pn.widgets.TextInput):
+    """A text input whose help is a plain-text tooltip."""
+
+
+class Choice(_TextDescription, pn.widgets.Select):
+    """A menu whose help is a plain-text tooltip."""
+
+
+class TextArea(_TextDescription, pn.widgets.TextAreaInput):
+    """A text area whose help is a plain-text tooltip."""
+
+
+class BoundedDropper(pn.widgets.FileDropper):
+    """Panel's chunked file dropper, bounded on the server too: the browser's limits
+    (``max_files``, ``max_file_size``, ``max_total_file_size``) are the dropper's own, and a
+    client that ignores them is stopped here before it can buffer more than ``most_bytes``
+    in all or ``most_files`` files (Panel buffers every chunk it is sent)."""
+
+    def __init__(self, *, most_files: int, most_bytes: int, **params):
+        super().__init__(**params)
+        self._most_files, self._most_bytes = int(most_files), int(most_bytes)
+
+    def _process_event(self, event):
+        data = event.data
+        if event.event_name == "upload_event":
+            chunk = data.get("data") or b""
+            held = sum(len(c) for parts in self._file_buffer.values() for c in parts)
+            held += sum(len(v) for v in self.value.values())
+            name = data.get("name")
+            new = name not in self._file_buffer and name not in self.value
+            if (held + len(chunk) > self._most_bytes
+                    or len(self.value) + len(self._file_buffer) + new > self._most_files):
+                self._file_buffer.pop(data.get("name"), None)
+                self.refused = (f"{str(data.get('name'))[:80]}: refused, the campaign would "
+                                f"pass {self._most_files} records or "
+                                f"{self._most_bytes // 2 ** 20} MB")
+                self.param.trigger("value")
+                return
+        super()._process_event(event)
+
+    refused: str | None = None
