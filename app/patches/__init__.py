@@ -7,7 +7,7 @@ relies on something the libraries do not promise. Each has:
   (:data:`TESTED`, the same ranges as ``pyproject.toml``'s upper bounds and the lock file);
   elsewhere it is skipped with one logged warning, and the explorer still works, only slower;
 * a **check** (:func:`check_all`) that inspects the internal it relies on and raises
-  :class:`InternalChanged` if it is not as expected; ``tests/test_internals.py`` runs it, so
+  :class:`InternalChanged` if it is not as expected; ``tests/test_patches.py`` runs it, so
   a library upgrade that changes the internal fails the suite loudly instead of silently
   dropping the speed-up.
 """
