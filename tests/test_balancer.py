@@ -115,6 +115,9 @@ def test_the_recipe_refuses_component_urls_of_other_modules_itself(balanced):
             urllib.request.urlopen(url + path, timeout=10)
         refused.value.close()
         assert refused.value.code == 404
+        deadline = time.monotonic() + 5  # (nginx logs a request once it has answered it)
+        while not _routed(access_log, path) and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert [(status, up) for status, up, _ in _routed(access_log, path)] == [("404", "-")]
     assert all(p.poll() is None for p in procs)
 

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # (app/serve/deploy.py → the checkout)
 RECIPE = ROOT / "docs" / "deploy" / "nginx.conf"
 #: The backends the recipe lists, in order.
 RECIPE_BACKENDS = (5007, 5008)
