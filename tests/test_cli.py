@@ -272,11 +272,15 @@ def test_the_check_table_has_units_and_its_limits_agree_with_its_messages(capsys
 
     assert main(["check", "--capacitance", "1.6e-6", "--format", "text"]) in (0, 1)
     out = capsys.readouterr().out.splitlines()
-    assert out[1].split()[:5] == ["status", "check", "value", "limit", "unit"]
+    assert out[1].split()[:6] == ["status", "check", "value", "limit", "margin", "unit"]
     rows = {line.split()[1]: line for line in out[2:] if line[:4] in ("PASS", "WARN", "FAIL",
                                                                     "INFO")}
-    assert rows["stack_compression"].split()[3:5] == ["300", "N"]
+    words = rows["stack_compression"].split()
+    assert (words[3], words[5]) == ("300", "N")
+    # The margin column: the limit minus the value, in the unit column's unit.
+    assert float(words[4]) == pytest.approx(300.0 - float(words[2]), rel=1e-3)
     assert "375 N preload (limit 300 N: derated)" in rows["stack_compression"]
-    assert rows["resistor_power"].split()[3:5] == ["0.2", "W"]
+    words = rows["resistor_power"].split()
+    assert (words[3], words[5]) == ("0.2", "W")
     assert "0.25 W rating (limit 0.2 W: derated)" in rows["resistor_power"]
     assert out[-1] == DERATING_NOTE and "80% of the stack preload" in DERATING_NOTE

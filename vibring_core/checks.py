@@ -1,12 +1,14 @@
 """Design checks: verdicts on a design against the report's findings and limits.
 
 Each check is a :class:`Check` with ``status`` one of ``pass``, ``warn``, ``fail`` or ``info``,
-the measured ``value``, the pass ``limit`` (both in the check's ``unit``, SI) and a one-sentence
-``message`` that says why, citing the report.
+the measured ``value``, the pass ``limit`` (both in the check's ``unit``, SI), the ``margin``
+(how far the value lies inside its limit, in the same unit: negative past it) and a
+one-sentence ``message`` that says why, citing the report.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -71,9 +73,33 @@ STACK_COMPLIANCE = 19e-12
 REALISABLE_TOLERANCE = 0.10
 
 
+#: How a value meets its limit: at most it (``max``), at least it (``min``), or within it
+#: either way (``abs``, ``|value| <= limit``).
+SENSES = ("max", "min", "abs")
+
+
+def limit_margin(value, limit, sense):
+    """How far ``value`` lies inside ``limit`` [the check's unit]: ``limit − value`` for a
+    ``max`` limit, ``value − limit`` for a ``min`` one, ``limit − |value|`` for an ``abs`` one;
+    negative past the limit. ``None`` where there is no value or limit to compare. Broadcasts."""
+    if value is None or limit is None or sense is None:
+        return None
+    if sense not in SENSES:
+        raise ValueError(f"sense must be one of {', '.join(SENSES)}; got {sense!r}")
+    value = np.asarray(value, dtype=float)
+    out = {"max": limit - value, "min": value - limit, "abs": limit - np.abs(value)}[sense]
+    return float(out) if out.ndim == 0 else out
+
+
 @dataclass(frozen=True)
 class Check:
-    """One verdict. ``value`` and ``limit`` are ``None`` for an ``info`` check."""
+    """One verdict. ``value`` and ``limit`` are ``None`` for an ``info`` check.
+
+    ``sense`` says how ``value`` meets ``limit`` (:data:`SENSES`); ``margin`` is
+    :func:`limit_margin` of them unless given (the band's is in Hz, from its edges). An
+    unbounded value (the undamped baseline's reduction) has ``value`` and ``margin`` ``None``
+    and ``unbounded`` true: it is said, never shown as a number.
+    """
 
     id: str
     status: str
@@ -81,6 +107,15 @@ class Check:
     limit: float | None
     unit: str
     message: str
+    sense: str | None = None
+    margin: float | None = None
+    unbounded: bool = False
+
+    def __post_init__(self):
+        if self.margin is None:
+            object.__setattr__(self, "margin", limit_margin(self.value, self.limit, self.sense))
+        if self.margin is not None and not math.isfinite(self.margin):
+            raise ValueError(f"{self.id}: margin must be finite; got {self.margin!r}")
 
     @property
     def title(self) -> str:
@@ -127,7 +162,7 @@ def _frequency_shift(p, s: Spectra) -> Check:
             ": the undamped formula of Table 10 step 3 is imprecise for heavily damped rings "
             "(Sec. 3.4.4).")
     return Check("frequency_shift", "pass" if ok else "warn", dev, FREQUENCY_SHIFT_TOLERANCE,
-                 "-", msg)
+                 "-", msg, "abs")
 
 
 def _ring_stiffer(p, s: Spectra) -> Check:
@@ -147,7 +182,8 @@ def _ring_stiffer(p, s: Spectra) -> Check:
            f"components{exact}" +
            ("." if ok else ", so the natural frequency shift is large (raise β or stiffen "
                            "the links)."))
-    return Check("ring_stiffer_than_bearing", "pass" if ok else "warn", ratio, 1.0, "-", msg)
+    return Check("ring_stiffer_than_bearing", "pass" if ok else "warn", ratio, 1.0, "-", msg,
+                 "min")
 
 
 def _linearization(p, s: Spectra) -> Check:
@@ -157,7 +193,7 @@ def _linearization(p, s: Spectra) -> Check:
            f"{p['link_angle']:g}° and x/a = {p['deflection_ratio']:g} (k_cage = 0, the worst case"
            " of Fig. 25)" + ("." if ok else "; Fig. 25 shows this above 1 % below about 35°."))
     return Check("link_angle_linearization", "pass" if ok else "warn", err,
-                 LINEARIZATION_TOLERANCE, "-", msg)
+                 LINEARIZATION_TOLERANCE, "-", msg, "max")
 
 
 def _force_transfer(p, s: Spectra) -> Check:
@@ -169,7 +205,7 @@ def _force_transfer(p, s: Spectra) -> Check:
             ": below 0.5 more force bypasses the stack through the cage than reaches it "
             "(lower α)."))
     return Check("force_transfer", "pass" if ok else "warn", static, FORCE_TRANSFER_MIN, "-",
-                 msg)
+                 msg, "min")
 
 
 def _loss_factor_tuning(p, s: Spectra) -> Check:
@@ -190,7 +226,7 @@ def _loss_factor_tuning(p, s: Spectra) -> Check:
             "to the target f_n, not to where the peak landed (try frequency_tuning 'complex' "
             "or optimal tuning)."))
     return Check("loss_factor_tuning", "pass" if ok else "warn", share, LOSS_AT_PEAK_MIN, "-",
-                 msg)
+                 msg, "min")
 
 
 def _radial_load(p, s: Spectra) -> Check:
@@ -215,7 +251,7 @@ def _radial_load(p, s: Spectra) -> Check:
              f"The bearing carries {static:g} N static + {dynamic:.1f} N dynamic "
              f"(F_in·max|FT|) = {load:.1f} N at peak")
     msg = f"{parts}, {tail} (Table 1's rig: 400 N / 845 N, static specs)."
-    return Check("radial_load", status, load, nominal, "N", msg)
+    return Check("radial_load", status, load, nominal, "N", msg, "max")
 
 
 def _reduction(p, s: Spectra) -> Check:
@@ -223,7 +259,7 @@ def _reduction(p, s: Spectra) -> Check:
     if m.ft_reduction_db is None:
         return Check("reduction", "pass", None, REDUCTION_MIN_DB, "dB",
                      f"The baseline peak is unbounded (η_b = 0 with f_n,b in the band); the ring "
-                     f"bounds it at {m.peak_ft_db:.2f} dB.")
+                     f"bounds it at {m.peak_ft_db:.2f} dB.", "min", unbounded=True)
     r = m.ft_reduction_db
     if r < 0.0:
         status, tail = "fail", ": the ring makes the vibration worse than no ring (raise κ or " \
@@ -235,7 +271,7 @@ def _reduction(p, s: Spectra) -> Check:
         status, tail = "pass", "."
     return Check("reduction", status, r, REDUCTION_MIN_DB, "dB",
                  f"Peak FT {m.peak_ft_db:.2f} dB against {m.baseline_peak_ft_db:.2f} dB without "
-                 f"the ring: a reduction of {r:.2f} dB{tail}")
+                 f"the ring: a reduction of {r:.2f} dB{tail}", "min")
 
 
 def _band(p, s: Spectra) -> Check:
@@ -243,13 +279,16 @@ def _band(p, s: Spectra) -> Check:
     target, f_nb = s.derived.f_n_target_hz, p["f_nb"]
     outside = [f"{label} = {f:.1f} Hz" for label, f in (("the target β·f_n,b", target),
                                                          ("f_n,b", f_nb)) if not lo <= f <= hi]
+    # The margin: how far the nearer of the two frequencies lies inside the nearer edge [Hz].
+    margin = float(min(min(f - lo, hi - f) for f in (target, f_nb)))
     if outside:
         return Check("frequency_band", "warn", None, None, "Hz",
                      f"{' and '.join(outside)} lie outside the band {lo:g}-{hi:g} Hz: the peaks "
-                     "shown are the band's edges, not the resonance (widen f_min-f_max).")
+                     "shown are the band's edges, not the resonance (widen f_min-f_max).",
+                     margin=margin)
     return Check("frequency_band", "pass", None, None, "Hz",
                  f"The band {lo:g}-{hi:g} Hz holds the target β·f_n,b = {target:.1f} Hz and "
-                 f"f_n,b = {f_nb:.1f} Hz.")
+                 f"f_n,b = {f_nb:.1f} Hz.", margin=margin)
 
 
 def _coupling(p, s: Spectra) -> Check:
@@ -264,8 +303,10 @@ def _coupling(p, s: Spectra) -> Check:
                                 "(Sec. 3.4.4, PMN-PT ≈ 0.92).")
     else:
         status, tail = "fail", "above what any stack material offers (single crystal ≤ 0.95)."
-    return Check("coupling_realism", status, k, COUPLING_CERAMIC_MAX, "-",
-                 f"κ = {k:.3f} is {tail}")
+    # The limit that binds: the low one below it, the ceramic ceiling otherwise.
+    low = k < COUPLING_LOW
+    return Check("coupling_realism", status, k, COUPLING_LOW if low else COUPLING_CERAMIC_MAX,
+                 "-", f"κ = {k:.3f} is {tail}", "min" if low else "max")
 
 
 def _stack_voltage(p, s: Spectra) -> Check:
@@ -286,7 +327,7 @@ def _stack_voltage(p, s: Spectra) -> Check:
            f"{limit:g} V: derated), with {circuit}" +
            {"pass": ".", "warn": f"; above the {limit:g} V limit.",
             "fail": "; above the rating: lower F_in or pick a larger stack."}[status])
-    return Check("stack_voltage", status, v, limit, "V", msg)
+    return Check("stack_voltage", status, v, limit, "V", msg, "max")
 
 
 def _negative_capacitance(p, s: Spectra) -> Check:
@@ -308,7 +349,7 @@ def _negative_capacitance(p, s: Spectra) -> Check:
     return Check("negative_capacitance_stability", status, c, limit, "-",
                  f"c = C_n/C = {c:.3f} against this ring's stability limit C₀/C = {limit:.3f} "
                  f"(C₀: the stack's capacitance with the shaft mass free): {tail} The circuit "
-                 "is active: it needs a supply.")
+                 "is active: it needs a supply.", "min")
 
 
 def _inductor(p, s: Spectra) -> Check:
@@ -318,7 +359,8 @@ def _inductor(p, s: Spectra) -> Check:
             f"above {INDUCTOR_PASSIVE_MAX_H:g} H a wound inductor is impractical: it needs a "
             "synthetic inductor (gyrator, op-amps and a supply).")
     return Check("inductor_buildability", "pass" if ok else "warn", ell,
-                 INDUCTOR_PASSIVE_MAX_H, "H", f"The resonant shunt needs L = {ell:.4g} H: {tail}")
+                 INDUCTOR_PASSIVE_MAX_H, "H", f"The resonant shunt needs L = {ell:.4g} H: {tail}",
+                 "max")
 
 
 def _stack_compression(p, s: Spectra) -> Check:
@@ -333,7 +375,8 @@ def _stack_compression(p, s: Spectra) -> Check:
                     "(raise the preload or lower F_in)."}[status]
     return Check("stack_compression", status, force, limit, "N",
                  f"The peak dynamic stack force |F'| is {force:.1f} N at {f:.0f} Hz (eq 53), "
-                 f"{frac:.0%} of the {preload:g} N preload (limit {limit:g} N: derated){tail}")
+                 f"{frac:.0%} of the {preload:g} N preload (limit {limit:g} N: derated){tail}",
+                 "max")
 
 
 def _depolarising_field(p, s: Spectra) -> Check:
@@ -352,7 +395,7 @@ def _depolarising_field(p, s: Spectra) -> Check:
                  f"The peak shunt voltage {s.summary.peak_stack_voltage_v:.3g} V over "
                  f"{t * 1e3:g} mm layers is {field_ / 1e3:.3g} V/mm, {field_ / coercive:.1%} of "
                  f"the {coercive / 1e6:g} kV/mm coercive field (limit {limit / 1e3:.4g} V/mm: "
-                 f"derated){tail}")
+                 f"derated){tail}", "max")
 
 
 def _resistor_power(p, s: Spectra) -> Check:
@@ -364,7 +407,8 @@ def _resistor_power(p, s: Spectra) -> Check:
             "fail": ": above the rating (a larger resistor, or lower F_in)."}[status]
     return Check("resistor_power", status, power, limit, "W",
                  f"The shunt resistor dissipates up to {power * 1e3:.4g} mW mean (eq 15), "
-                 f"{frac:.0%} of its {rating:g} W rating (limit {limit:g} W: derated){tail}")
+                 f"{frac:.0%} of its {rating:g} W rating (limit {limit:g} W: derated){tail}",
+                 "max")
 
 
 def stack_layer_thicknesses(capacitance, k_sc, area, height):
@@ -407,7 +451,7 @@ def _realisable_stack(p, s: Spectra) -> Check:
         msg += (f": they cannot be built together (more than 10 % apart); change {fix}"
                 + (f" to about {0.5 * (t_c + t_kc) * 1e6:.3g} µm." if fix == "t" else "."))
     return Check("realisable_stack", "pass" if ok else "warn", off, REALISABLE_TOLERANCE, "-",
-                 msg)
+                 msg, "max")
 
 
 #: Checks that apply to one circuit only.

@@ -124,15 +124,18 @@ def _csv_attributes(spectra: Spectra) -> list[str]:
 
 
 def checks_text(checks: list[Check]) -> str:
-    """A readable fixed-width table of the checks."""
+    """A readable fixed-width table of the checks: value, limit and margin (how far inside its
+    limit, negative past it) in the unit column's unit."""
     lines = [f"verdict: {verdict(checks)}",
-             f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  {'unit':<5}  "
-             "message"]
+             f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  {'margin':>10}  "
+             f"{'unit':<5}  message"]
     for c in checks:
-        value = "" if c.value is None else f"{c.value:.4g}"
+        value = "unbounded" if c.unbounded else "" if c.value is None else f"{c.value:.4g}"
         limit = "" if c.limit is None else f"{c.limit:.4g}"
+        margin = ("unbounded" if c.unbounded else "" if c.margin is None
+                  else f"{c.margin:+.4g}")
         lines.append(f"{c.status.upper():<6}  {c.id:<26}  {value:>12}  {limit:>10}  "
-                     f"{c.unit:<5}  {c.message}")
+                     f"{margin:>10}  {c.unit:<5}  {c.message}")
     if any("derated" in c.message for c in checks):
         lines.append(DERATING_NOTE)
     return "\n".join(lines) + "\n"

@@ -28,7 +28,8 @@ def side_by_side(design: Design, spreads: dict, free=Design.optimiser_free(),
         nominal_value = getattr(spectra.summary, objective)
         # The margins: each check's value against its limit, as the design is (nominal).
         checks = [{"id": c.id, "status": c.status, "value": c.value, "limit": c.limit,
-                   "unit": c.unit} for c in design_checks(d, spectra) if c.limit is not None]
+                   "margin": c.margin, "unit": c.unit}
+                  for c in design_checks(d, spectra) if c.limit is not None]
         return {"inputs": {n: getattr(d, n) for n in free}, "value": nominal_value,
                 "yield_sound": share, "percentiles": list(t.percentiles[objective]),
                 "robust_value": value, "binding": list(binding), "checks": checks}

@@ -18,7 +18,7 @@ from vibring_core.study import Spectra
 from app.ui import series, theme
 
 #: Size of one plot [px]; three plots a row fit A4 landscape.
-PLOT_W, PLOT_H = 345, 180
+PLOT_W, PLOT_H = 345, 168
 MARGIN = dict(left=52, right=20, top=22, bottom=34)
 
 
@@ -147,9 +147,15 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
 .key { margin-right: 14px; white-space: nowrap; }
 .checks td { font-size: 9px; line-height: 1.15; }
 .checks td:nth-child(2) { white-space: nowrap; }
+.checks .margin { color: #444; }
 .status { font-weight: bold; text-transform: uppercase; }
 .note { font-size: 8px; color: #555; margin-top: 2px; }
 """
+
+
+def _margin(c: Check) -> str:
+    text = series.margin_text(c)
+    return f' <span class="margin">[{html.escape(text)}]</span>' if text else ""
 
 
 def report_html(design: Design, spectra: Spectra, checks: list[Check],
@@ -180,7 +186,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
     rows = "".join(
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
-        f'<td>{html.escape(c.message)}</td></tr>' for c in checks)
+        f'<td>{html.escape(c.message)}{_margin(c)}</td></tr>' for c in checks)
     note = (f'<div class="note">{html.escape(DERATING_NOTE)}</div>'
             if any("derated" in c.message for c in checks) else "")
     inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"

@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from vibring_core.checks import Check
 from vibring_core.study import Spectra
 from vibring_core.units import decibels
 
@@ -337,3 +338,26 @@ def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
                      f"{built.real / 1e6:.4g} N/µm"))
     return rows
 
+
+#: The display unit of a check's margin: SI unit → (shown unit, factor); the "-" checks whose
+#: value is a share are shown in percent (points), the other "-" ones (ratios, κ) as numbers.
+MARGIN_UNITS = {"W": ("mW", 1e3), "V/m": ("V/mm", 1e-3), "H": ("H", 1.0), "N": ("N", 1.0),
+                "V": ("V", 1.0), "dB": ("dB", 1.0), "Hz": ("Hz", 1.0)}
+SHARE_CHECKS = ("frequency_shift", "link_angle_linearization", "loss_factor_tuning",
+                "realisable_stack")
+
+
+def margin_text(c: Check) -> str:
+    """``"margin +9.31 dB"``, ``"past its limit by 12.4 N"``, ``"margin unbounded"`` or ``""``
+    (no limit to measure against), in display units."""
+    if c.unbounded:
+        return "margin unbounded"
+    if c.margin is None:
+        return ""
+    if c.unit == "-":
+        unit, factor = ("%", 100.0) if c.id in SHARE_CHECKS else ("", 1.0)
+    else:
+        unit, factor = MARGIN_UNITS.get(c.unit, (c.unit, 1.0))
+    amount = abs(c.margin) * factor
+    number = f"{amount:.3g}" + (f" {unit}" if unit and unit != "%" else unit)
+    return f"margin {number}" if c.margin >= 0 else f"past its limit by {number}"

@@ -10,7 +10,7 @@ from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
 
 from app.ui import theme
-from app.ui.series import circuit_text, parts_rows, ring_loss_text
+from app.ui.series import circuit_text, margin_text, parts_rows, ring_loss_text
 from app.ui.widgets import LiveHTML
 
 
@@ -84,10 +84,15 @@ def badge(status: str) -> str:
 
 
 def checks_html(checks: list[Check]) -> str:
+    def margin(c: Check) -> str:
+        text = margin_text(c)
+        return f' <span class="vr-margin">{html.escape(text)}</span>' if text else ""
+
     rows = "".join(
         f'<tr data-check="{html.escape(c.id)}"><td>{badge(c.status)} '
         f'<b>{html.escape(c.title)}</b> <span class="vr-id">{html.escape(c.id)}</span>'
-        f'<div class="vr-msg">{html.escape(c.message)}</div></td></tr>' for c in checks)
+        f'{margin(c)}<div class="vr-msg">{html.escape(c.message)}</div></td></tr>'
+        for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
     overall = verdict(checks)
