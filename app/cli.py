@@ -521,7 +521,7 @@ def _cmd_tolerance(args) -> int:
                   retune=args.retune)
     if show:
         print(file=sys.stderr)
-    write_output(_json({
+    out = {
         "inputs": design.inputs(), "spreads": {k: list(v) for k, v in spreads.items()},
         "n": r.n, "seed": r.seed, "target_peak_ft_db": args.target_peak_ft_db,
         "circuit": "re-tuned per unit (its rule)" if args.retune else "fixed as built",
@@ -529,10 +529,13 @@ def _cmd_tolerance(args) -> int:
         "yield_target": r.yield_target,
         "percentiles": {k: dict(zip(("p5", "p50", "p95"), v)) for k, v in
                         r.percentiles.items()},
-        "frequency_hz": r.frequency_hz,
-        "ft_db_bands": dict(zip(("p5", "p50", "p95"), r.ft_db_bands)),
-        "power_mean_w_bands": dict(zip(("p5", "p50", "p95"), r.power_mean_bands)),
-    }), args.output)
+    }
+    if args.bands:  # the frequency-resolved bands: ~340 kB at 2001 points, so only if asked
+        out.update({"frequency_hz": r.frequency_hz,
+                    "ft_db_bands": dict(zip(("p5", "p50", "p95"), r.ft_db_bands)),
+                    "power_mean_w_bands": dict(zip(("p5", "p50", "p95"),
+                                                   r.power_mean_bands))})
+    write_output(_json(out), args.output)
     return 0
 
 
@@ -758,7 +761,8 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     sw.set_defaults(func=_cmd_sweep)
 
     tl = sub.add_parser("tolerance", help="Monte Carlo of the built design under spreads: "
-                        "5/50/95 %% bands, metric percentiles and the yield, as JSON")
+                        "the yield and metric percentiles (--bands: and the 5/50/95 %% bands), "
+                        "as JSON")
     add_design_options(tl, design_class)
     tl.add_argument("--spread", action="append", type=_spread, metavar="NAME=KIND:WIDTH",
                     help="e.g. capacitance=normal:0.05 or capacitance=normal:5%% (relative: "
@@ -770,6 +774,10 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     tl.add_argument("--retune", action="store_true",
                     help="re-tune each unit's circuit by its rule to that unit's own parts "
                          "(default: the circuit's values fixed as built)")
+    tl.add_argument("--bands", action="store_true",
+                    help="add the 5/50/95 %% bands of FT [dB] and mean power [W] at every "
+                         "frequency (frequency_hz, ft_db_bands, power_mean_w_bands; ~340 kB "
+                         "at 2001 points); default: the yields and percentiles only (~2 kB)")
     _add_output(tl, "the JSON")
     tl.set_defaults(func=_cmd_tolerance)
 

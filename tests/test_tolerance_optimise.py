@@ -170,7 +170,16 @@ def test_vibring_tolerance_and_optimise_print_json_with_their_inputs(capsys):
                        target_peak_ft_db=20.0)
     assert out["yield_target"] == direct.yield_target
     assert out["percentiles"]["peak_ft_db"]["p50"] == direct.percentiles["peak_ft_db"][1]
-    assert len(out["ft_db_bands"]["p95"]) == len(out["frequency_hz"]) == 2001
+    # The frequency-resolved bands only when asked (issue 28 #12: ~340 kB by default).
+    assert "ft_db_bands" not in out and "frequency_hz" not in out
+    assert len(json.dumps(out)) < 4000
+    assert main(["tolerance", "--capacitance", "1.6e-6", "--spread",
+                 "capacitance=normal:0.05", "--spread", "kappa=uniform:0.02", "--n", "64",
+                 "--seed", "2", "--bands"]) == 0
+    banded = json.loads(capsys.readouterr().out)
+    assert len(banded["ft_db_bands"]["p95"]) == len(banded["frequency_hz"]) == 2001
+    np.testing.assert_array_equal(banded["power_mean_w_bands"]["p5"], direct.power_mean_bands[0])
+    assert banded["percentiles"] == out["percentiles"]
     assert main(["optimise", "--free", "kappa,alpha", "--eta-b", "0.01"]) == 0
     opt = json.loads(capsys.readouterr().out)
     assert opt["feasible"] and opt["free"] == ["kappa", "alpha"]
