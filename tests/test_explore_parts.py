@@ -108,7 +108,7 @@ def test_other_circuits_map_coarser_and_say_so():
     assert data.values[2, 1] == pytest.approx(one.metrics["peak_ft_db"][0], rel=1e-12)
     optimal = compute_map(resonant.copy(shunt_tuning="optimal"), MapSettings(), n=2)
     assert not optimal.batched
-    assert optimal.note == "2×2 designs, each tuned on its own (resonant, optimal)"
+    assert optimal.note == "2×2 designs, each tuned (resonant, optimal)"
 
 
 def test_region_rectangles_and_outline_follow_the_cells():
@@ -420,3 +420,26 @@ def test_warning_cells_keep_the_metric_s_colour():
     quads = [g for g in glyphs if type(g).__name__ == "Quad"]
     assert len(quads) == 2 and all(g.fill_alpha == 0.0 for g in quads)
     assert {g.hatch_pattern for g in quads} == {".", "/"}
+
+
+@pytest.mark.slow
+def test_a_map_being_computed_says_what_is_coming_not_the_last_map_s_circuit():
+    """Issue 28 #8: after switching to −C_n the caption still said "(resonant, optimal)" while
+    the next map computed, and the progress bar was drawn over the caption. The bar is now in
+    the caption, which says which map is coming; the last map's cells are dimmed meanwhile."""
+    explorer = Explorer(query={"shunt": [b"resonant"], "shunt_tuning": [b"optimal"],
+                               "capacitance": [b"1.6e-06"]})
+    view = explorer.design_map.view
+    assert "(resonant, optimal)" in view.caption.object
+    assert all(type(o).__name__ != "Progress" for o in view.layout.objects)
+    explorer._apply({"shunt": "negative_capacitance", "shunt_tuning": "rule"})
+    assert view.pending == " for the negative-capacitance shunt (rule)"
+    drawn = view.caption.object
+    assert "(negative capacitance, rule)" in drawn
+    view.set_busy(True)  # what the job does once a worker's map runs past BUSY_AFTER_MS
+    busy = view.caption.object
+    assert busy.startswith('<progress class="vr-map-progress"')
+    assert "Computing the map for the negative-capacitance shunt (rule)…" in busy
+    assert "resonant" not in busy and view.image.glyph.global_alpha < 1.0
+    view.set_busy(False)  # superseded or failed without a new map: the last caption again
+    assert view.caption.object == drawn and view.image.glyph.global_alpha == 1.0

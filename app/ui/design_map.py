@@ -153,17 +153,20 @@ class DesignMapView(pn.viewable.Viewer):
         fig.add_layout(self.colour_bar, "right")
         fig.on_event(Tap, self._tapped)
         self.figure = lean_all(fig)
-        # A fixed height: a new caption never moves the page's layout.
-        self.caption = LiveHTML("", name="map_caption", margin=(0, 10), height=48,
+        # A fixed height: a new caption never moves the page's layout. While a map computes
+        # its progress bar is in the caption (an HTML <progress>: no bar drawn over the text,
+        # no model of its own), which says what is coming instead of the last map's note.
+        self.caption = LiveHTML("", name="map_caption", margin=(0, 10), height=64,
                                 sizing_mode="stretch_width",
                                 styles={"font-size": "12px", "color": "#444"})
-        self.busy = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
-                                           sizing_mode="stretch_width", margin=(0, 10),
-                                           css_classes=["vr-map-busy"])
         self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width",
                                                min_width=270, margin=(0, 4)),
-                                 self.busy, self.caption, sizing_mode="stretch_width",
+                                 self.caption, sizing_mode="stretch_width",
                                  margin=0, name="design_map")
+        self.busy = False
+        #: What the map being computed is (" for the resonant shunt (optimal)"), for the caption.
+        self.pending = ""
+        self._caption_shown = ""  # the last full map's caption
         self._axes_shown = None
         self._metric_shown = None
         self.full_resolution = 0  # the resolution of the design's full map (set by DesignMap)
@@ -220,8 +223,12 @@ class DesignMapView(pn.viewable.Viewer):
             f"<b>{np.mean(data.verdict == 2):.0%}</b> not sound (hatched) · "
             f"{html.escape(data.note)} · click: move the design there")
         # The caption follows the full map only (a preview's would flicker at every step).
-        if tags == ["final"] and self.caption.object != caption:
-            self.caption.object = caption
+        if tags == ["final"]:
+            self._caption_shown = caption
+            if self.caption.object != caption:
+                self.caption.object = caption
+            if self.image.glyph.global_alpha != 1.0:
+                self.image.glyph.global_alpha = 1.0
 
     def _new_colour_bar(self, verdict: bool) -> ColorBar:
         """A colour bar for the verdict's three words or for a metric's numbers. A new one
@@ -294,8 +301,24 @@ class DesignMapView(pn.viewable.Viewer):
             self.others_source.data = data
 
     def set_busy(self, busy: bool) -> None:
-        if self.busy.visible != busy:
-            self.busy.visible = busy
+        """While a map computes (past :data:`~app.ui.jobs.BUSY_AFTER_MS`): the caption says
+        what is coming, with a progress bar, and the cells shown, the last map's, are dimmed
+        (issue 28 #8: the caption said "(resonant, optimal)" while the −C_n map computed)."""
+        if busy == self.busy:
+            return
+        self.busy = busy
+        with pn.io.hold():
+            if busy:
+                self.image.glyph.global_alpha = 0.35
+                self.caption.object = (
+                    '<progress class="vr-map-progress" aria-label="computing the map" '
+                    'style="width:60px;height:8px;vertical-align:middle"></progress>'
+                    f" Computing the map{html.escape(self.pending)}… the cells "
+                    "shown (dimmed) are the last map's.")
+            else:  # drawn meanwhile (a new caption), or superseded or failed: say so
+                self.image.glyph.global_alpha = 1.0
+                if self.caption.object.startswith('<progress class="vr-map-progress"'):
+                    self.caption.object = self._caption_shown
 
     def _tapped(self, event) -> None:
         s = self.settings
@@ -410,6 +433,8 @@ class DesignMap(pn.viewable.Viewer):
         live = doc is not None and doc.session_context is not None
         previewed = is_report_circuit(design)
         self.view.full_resolution = resolution(design)
+        self.view.pending = (f" for the {design.shunt.replace('_', '-')} shunt "
+                             f"({design.shunt_tuning})")
         if not live or self.view.data is None:
             # No session, or the page's first map: at once, with the page (no worker thread
             # racing the session's start).

@@ -280,7 +280,7 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
             notes.append("blank: not defined there")
     circuit = f"{design.shunt.replace('_', ' ')}, {design.shunt_tuning}"
     if sw.evaluated_in_batch < xs.size * ys.size:
-        notes.append(f"{n}×{n} designs, each tuned on its own ({circuit})")
+        notes.append(f"{n}×{n} designs, each tuned ({circuit})")
     elif not is_report_circuit(design):
         notes.append(f"{n}×{n} designs ({circuit})")
     else:
