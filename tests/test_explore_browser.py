@@ -268,3 +268,51 @@ def test_the_map_hover_names_the_check(page, explorer_url):
         page.mouse.move(px, py)
         page.get_by_text(word + name, exact=True).first.wait_for(timeout=5_000)
     assert page.console_errors == []
+
+
+@pytest.fixture
+def laptop_page(chromium, explorer_url):
+    """A 1280×800 page: where the clipping of issue 28 #5 was seen."""
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    pg = context.new_page()
+    yield pg
+    context.close()
+
+
+def test_design_numbers_and_the_tornado_are_not_cut_at_1280x800(laptop_page, explorer_url):
+    """Issue 28 #5: at 1280×800 the Design numbers' units were cut ("2.533 k", "177.8 N/µ")
+    under the tornado, whose title and caption were truncated. Every value of the table lies
+    inside its pane, the tornado's title fits its canvas, and its caption is whole."""
+    page = laptop_page
+    _open(page, explorer_url, {"capacitance": "1.6e-06"})
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('plot_sensitivity')"
+                           ".title.text.startsWith('Sensitivity as built')", timeout=20_000)
+    page.wait_for_timeout(500)
+    table = page.evaluate("""() => {
+      let host = null;
+      const walk = (r) => { for (const e of r.querySelectorAll('*')) {
+        if (e.shadowRoot) { if (e.shadowRoot.textContent.includes('Design numbers (Table 10'))
+          host = host || e; walk(e.shadowRoot) } } };
+      walk(document);
+      const inner = [...host.shadowRoot.querySelectorAll('*')].find(
+        e => e.shadowRoot && e.shadowRoot.querySelector('table')) || host;
+      const root = inner.shadowRoot || host.shadowRoot;
+      const box = inner.getBoundingClientRect();
+      const values = [...root.querySelectorAll('tr > td:last-child')].map(td => {
+        const r = td.getBoundingClientRect(); return [td.textContent, r.right] });
+      return {right: box.right, values: values} }""")
+    assert len(table["values"]) >= 10
+    cut = [text for text, right in table["values"] if right > table["right"] + 0.5]
+    assert cut == [], f"values past the pane's edge ({table['right']:.0f} px): {cut}"
+    assert any(text == "177.8 N/µm" for text, _ in table["values"])
+    title = page.evaluate("""() => {
+      const fig = Bokeh.documents[0].get_model_by_name('plot_sensitivity');
+      const v = Bokeh.index.find_one(fig);
+      const ctx = document.createElement('canvas').getContext('2d');
+      ctx.font = 'bold 13px helvetica';
+      return {text: fig.title.text, width: ctx.measureText(fig.title.text).width,
+              room: v.frame.bbox.width + v.frame.bbox.left} }""")
+    assert title["width"] <= title["room"], title
+    caption = page.locator("text=orange: input + tol").first
+    assert "blue: input − tol" in caption.inner_text()
+    assert caption.evaluate("e => e.scrollWidth <= e.clientWidth + 1")

@@ -378,9 +378,9 @@ def test_the_tornado_caption_names_the_bars_colours():
     low, high = [r for r in view.figure.renderers if hasattr(r.glyph, "right")]
     assert low.glyph.fill_color == theme.BLUE and high.glyph.fill_color == theme.VERMILLION
     assert theme.VERMILLION.upper() == "#D55E00"  # Okabe-Ito's vermillion: an orange
-    caption = view.figure.xaxis.axis_label
+    caption = view.caption.object
     assert "blue: input − tol" in caption and "orange: input + tol" in caption
-    assert "red" not in caption
+    assert "red" not in caption and view.figure.xaxis.axis_label == "Δ peak FT [dB]"
 
 
 def test_the_map_knows_why_each_cell_is_not_sound():

@@ -10,6 +10,7 @@ is one, else :data:`DEFAULT_TOLERANCES`.
 
 from __future__ import annotations
 
+import html
 import math
 from dataclasses import dataclass
 
@@ -150,6 +151,16 @@ def _as_built(design: Design) -> Sensitivity:
                        low[order], high[order], base)
 
 
+def caption_html(mode: str, problem: str | None = None) -> str:
+    """The tornado's caption: what moved, what the bars' colours mean (or why there are none)."""
+    if problem is not None:
+        return "⚠ Not available here: " + html.escape(problem, quote=False)
+    what = ("each part ± its tolerance alone, the circuit's values fixed" if mode == "as built"
+            else "each design input ± its tolerance alone, the ring and circuit re-tuned")
+    return (f"{what}; <span style='color:{theme.BLUE}'>■</span> blue: input − tol, "
+            f"<span style='color:{theme.VERMILLION}'>■</span> orange: input + tol")
+
+
 def _moved_text(value: float) -> str:
     return "unstable or undamped" if not np.isfinite(value) else f"{value:+.2f} dB"
 
@@ -166,11 +177,11 @@ class SensitivityView(pn.viewable.Viewer):
                      y_range=FactorRange(factors=[]), tools="save", toolbar_location="right",
                      name="plot_sensitivity", min_border_left=64, min_border_right=12,
                      min_border_top=8, min_border_bottom=40, output_backend="canvas",
-                     title="Sensitivity: peak FT, each input ± tolerance")
+                     title="Sensitivity: peak FT")
         fig.title.text_font_size = "13px"
         fig.title.text_font_style = "bold"
         fig.toolbar.logo = None
-        fig.xaxis.axis_label = "Δ peak FT [dB]  (blue: input − tol, orange: input + tol)"
+        fig.xaxis.axis_label = "Δ peak FT [dB]"
         fig.xaxis.axis_label_text_font_style = "normal"
         fig.xaxis.axis_label_text_font_size = "12px"
         fig.yaxis.major_label_text_font_size = "11px"
@@ -185,8 +196,14 @@ class SensitivityView(pn.viewable.Viewer):
             ("input", "@label"), ("− tol", "@low_text"), ("+ tol", "@high_text")]))
         fig.ygrid.visible = False
         self.figure = lean_all(fig)
-        self.layout = pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
-                                    margin=(0, 4))
+        # What the bars are, under the chart: an HTML line wraps where the canvas's title and
+        # axis label were cut at 1280×800 (issue 28 #5).
+        self.caption = pn.pane.HTML(caption_html(MODES[0]), name="sensitivity_caption",
+                                    margin=(0, 10), sizing_mode="stretch_width",
+                                    styles={"font-size": "12px", "color": "#444"})
+        self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
+                                              margin=(0, 4)), self.caption,
+                                sizing_mode="stretch_width", margin=0)
 
     def draw(self, result: Sensitivity) -> None:
         labels = list(reversed(result.labels))  # a y factor axis runs bottom to top
@@ -338,11 +355,14 @@ class SensitivityPanel(pn.viewable.Viewer):
 
     def _drawn(self, key, result) -> None:
         mode = key[2]
-        self.view.figure.title.text = (
-            "Sensitivity as built: peak FT, each part ± tolerance (circuit fixed)"
-            if mode == "as built" else
-            "Sensitivity re-tuned: peak FT, each input ± tolerance (ring re-tuned)")
-        self.view.draw(result)
+        title = f"Sensitivity {mode}: peak FT"
+        with pn.io.hold():
+            if self.view.figure.title.text != title:
+                self.view.figure.title.text = title
+            caption = caption_html(mode)
+            if self.view.caption.object != caption:
+                self.view.caption.object = caption
+            self.view.draw(result)
 
     def follow(self, design: Design) -> None:
         self._design = design
@@ -366,7 +386,9 @@ class SensitivityPanel(pn.viewable.Viewer):
         self.rest.call(doc, run)
 
     def _failed(self, key, exc) -> None:
-        self.view.figure.title.text = f"Sensitivity: not available here ({exc})"[:120]
+        with pn.io.hold():
+            self.view.figure.title.text = "Sensitivity: not available here"
+            self.view.caption.object = caption_html(self.mode.value, str(exc)[:300])
 
     def __panel__(self):
         return self.layout

@@ -71,8 +71,11 @@ def derived_html(s: Spectra) -> str:
         rows.append(("R_L^max", f"load resistance (eq 30){tag}", f"{d.r_l_ohm:.4g} Ω"))
     rows += [(a, b, c) for a, b, c in parts_rows(s) if a not in ("k_sc", "k_cage")]
     rows = [(html.escape(a), html.escape(b), html.escape(c)) for a, b, c in rows]
-    body = "".join(f"<tr><td><b>{a}</b></td><td>{b}</td><td style='text-align:right;white-space:nowrap'>{c}</td>"
-                   "</tr>" for a, b, c in rows)
+    # Two columns: the symbol with its description under it (wraps), the value with its unit
+    # (never wraps): three columns were wider than a plot cell at 1280×800 and the values'
+    # units were cut ("2.533 k", "177.8 N/µ"; issue 28 #5).
+    body = "".join(f"<tr><td><b>{a}</b> <span class='vr-desc'>{b}</span></td>"
+                   f"<td class='vr-value'>{c}</td></tr>" for a, b, c in rows)
     return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Design numbers '
             '(Table 10 steps 2-5)</div><table class="vr-checks">' + body + "</table>")
 
@@ -112,7 +115,7 @@ class SummaryPanel(pn.viewable.Viewer):
         own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
         self.headline = LiveHTML("", name="headline", margin=(4, 10), **own)
         self.checks = LiveHTML("", name="checks", margin=(0, 10), **own)
-        self.derived = LiveHTML("", name="derived", margin=(6, 16, 0, 16), **own)
+        self.derived = LiveHTML("", name="derived", margin=(6, 8, 0, 8), **own)
 
     def update(self, spectra: Spectra, checks: list[Check]) -> None:
         """Swap the HTML of the panes whose text changed (unchanged panes send nothing)."""

@@ -56,6 +56,8 @@ table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
 table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
 table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 10px;
                          color: #777; }}
+table.vr-checks .vr-desc {{ color: #555; font-size: 12px; }}
+table.vr-checks .vr-value {{ text-align: right; white-space: nowrap; }}
 table.vr-checks .vr-margin {{ font-size: 11px; color: #444; white-space: nowrap;
                              margin-left: 4px; }}
 table.vr-checks .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
