@@ -316,3 +316,28 @@ def test_design_numbers_and_the_tornado_are_not_cut_at_1280x800(laptop_page, exp
     caption = page.locator("text=orange: input + tol").first
     assert "blue: input − tol" in caption.inner_text()
     assert caption.evaluate("e => e.scrollWidth <= e.clientWidth + 1")
+
+
+def test_the_map_downloads_from_its_card(page, explorer_url):
+    """The Design map card's downloads give the shown map's sweep: one row per cell, the
+    map's axes first, every metric and check status (what `vibring sweep` writes)."""
+    import xarray as xr
+
+    _open(page, explorer_url, {"capacitance": "1.6e-06"})
+    page.get_by_text("Design map", exact=True).first.click()
+    with page.expect_download(timeout=20_000) as info:
+        page.get_by_role("button", name="Download the map (CSV)").click()
+    assert info.value.suggested_filename == "vibring-map.csv"
+    with open(info.value.path(), encoding="utf-8") as fh:
+        text = fh.read()
+    rows = [line for line in text.splitlines() if not line.startswith("#")]
+    assert rows[0].split(",")[:2] == ["kappa", "alpha"] and "peak_ft_db" in rows[0]
+    assert len(rows) == 1 + 64 * 64 and "# capacitance = 1.6e-06" in text
+    with page.expect_download(timeout=20_000) as info:
+        page.get_by_role("button", name="Download the map (netCDF)").click()
+    assert info.value.suggested_filename == "vibring-map.nc"
+    with xr.open_dataset(info.value.path(), engine="scipy") as opened:
+        data = opened.load()
+    assert dict(data.sizes) == {"kappa": 64, "alpha": 64}
+    np.testing.assert_allclose(data["peak_ft_db"].values.T, _map_image(page), rtol=1e-6)
+    assert page.console_errors == []

@@ -4,7 +4,7 @@ regions, the latest-wins jobs, sensitivities, tolerance and optimiser inputs."""
 import numpy as np
 import pytest
 
-from app.ui.design_map import outline, runs
+from app.ui.map_cells import outline, runs
 from app.ui.explorer import Explorer
 from app.ui.find_best import FindBest, describe
 from app.ui.jobs import Job
@@ -443,3 +443,37 @@ def test_a_map_being_computed_says_what_is_coming_not_the_last_map_s_circuit():
     assert "resonant" not in busy and view.image.glyph.global_alpha < 1.0
     view.set_busy(False)  # superseded or failed without a new map: the last caption again
     assert view.caption.object == drawn and view.image.glyph.global_alpha == 1.0
+
+
+def test_the_map_downloads_as_vibring_sweep_writes_it(tmp_path):
+    """Issue 28, "the map out of the page": the shown map's file is what `vibring sweep`
+    writes for its two axes around the design, as CSV and as netCDF (CF attributes)."""
+    import io
+
+    import xarray as xr
+
+    from app.cli import main
+
+    explorer = Explorer(query={"capacitance": [b"1.6e-06"], "beta": [b"0.82"]})
+    dm = explorer.design_map
+    s = dm.settings
+    n = dm.view.full_resolution
+    assert (s.x, s.y, n) == ("kappa", "alpha", 64)
+    axes = [f"--{s.x}", f"{s.x_range[0]!r}:{s.x_range[1]!r}:{n}",
+            f"--{s.y}", f"{s.y_range[0]!r}:{s.y_range[1]!r}:{n}"]
+    target = tmp_path / "cli.csv"
+    assert main(["sweep", "--capacitance", "1.6e-06", "--beta", "0.82", *axes,
+                 "--output", str(target)]) == 0
+    page_csv = dm._map_csv().getvalue()
+    assert page_csv == target.read_text(encoding="utf-8")
+    assert "# beta = 0.82" in page_csv and page_csv.count("\n") == 64 * 64 + 1 + page_csv.count("#")
+    nc = tmp_path / "cli.nc"
+    assert main(["sweep", "--capacitance", "1.6e-06", "--beta", "0.82", *axes,
+                 "--output", str(nc)]) == 0
+    with xr.open_dataset(io.BytesIO(dm._map_netcdf().getvalue()), engine="scipy") as a, \
+            xr.open_dataset(nc) as b:
+        page, cli = a.load(), b.load()
+    xr.testing.assert_identical(page, cli)
+    shown = dm.view.data.values  # the map's metric in display units, rows along y
+    np.testing.assert_allclose(page["peak_ft_db"].values.T, shown, rtol=1e-6)
+    assert page["peak_ft_db"].attrs["units"] == "dB"

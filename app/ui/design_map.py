@@ -24,6 +24,7 @@ from vibring_core.design import Design
 from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
+from app.ui.map_cells import netcdf_bytes, outline, runs
 from app.ui.widgets import LiveHTML
 from app.ui.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
                               metric_label)
@@ -40,44 +41,6 @@ PREVIEW_RESOLUTION = 24
 REFINE_MS = 250
 #: The colour scale is kept while the map's values span at least this share of it.
 KEEP_FRACTION = 0.9
-
-
-def runs(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, list]:
-    """The cells where ``mask`` holds (rows along ``ys``) as rectangles, one per run of cells
-    in a row: ``left/right/bottom/top`` for ``quad`` (a few dozen, not one per cell)."""
-    ny, nx = mask.shape
-    dx = (xs[-1] - xs[0]) / (nx - 1) if nx > 1 else 1.0
-    dy = (ys[-1] - ys[0]) / (ny - 1) if ny > 1 else 1.0
-    out = {"left": [], "right": [], "bottom": [], "top": []}
-    padded = np.pad(mask, ((0, 0), (1, 1)), constant_values=False).astype(np.int8)
-    step = np.diff(padded, axis=1)  # +1 where a run starts, -1 after it ends
-    for j in range(ny):
-        starts, ends = np.flatnonzero(step[j] == 1), np.flatnonzero(step[j] == -1)
-        for a, b in zip(starts, ends):
-            out["left"].append(float(xs[a] - dx / 2))
-            out["right"].append(float(xs[b - 1] + dx / 2))
-            out["bottom"].append(float(ys[j] - dy / 2))
-            out["top"].append(float(ys[j] + dy / 2))
-    return out
-
-
-def outline(mask: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> dict[str, np.ndarray]:
-    """The boundary of the cells where ``mask`` holds (rows along ``ys``): the cell edges
-    between a cell inside and one outside, as ``x0, y0, x1, y1`` arrays for ``segment``."""
-    ny, nx = mask.shape
-    dx = (xs[-1] - xs[0]) / (nx - 1) if nx > 1 else 1.0
-    dy = (ys[-1] - ys[0]) / (ny - 1) if ny > 1 else 1.0
-    x_edges = np.concatenate([[xs[0] - dx / 2], xs + dx / 2])
-    y_edges = np.concatenate([[ys[0] - dy / 2], ys + dy / 2])
-    padded = np.pad(mask, 1, constant_values=False)
-    # vertical edges between horizontally adjacent cells that differ: (ny, nx + 1)
-    j, i = np.nonzero(padded[1:-1, 1:] != padded[1:-1, :-1])
-    # horizontal edges between vertically adjacent cells that differ: (ny + 1, nx)
-    k, m = np.nonzero(padded[1:, 1:-1] != padded[:-1, 1:-1])
-    return {"x0": np.concatenate([x_edges[i], x_edges[m]]),
-            "y0": np.concatenate([y_edges[j], y_edges[k]]),
-            "x1": np.concatenate([x_edges[i], x_edges[m + 1]]),
-            "y1": np.concatenate([y_edges[j + 1], y_edges[k]])}
 
 
 class DesignMapView(pn.viewable.Viewer):
@@ -362,7 +325,8 @@ class DesignMap(pn.viewable.Viewer):
                                     sizing_mode="stretch_width", name="map_message")
         for name, w in self.widgets.items():
             w.param.watch(lambda event, name=name: self._widget(name, event.new), "value")
-        self.card = lazy_card("Design map", [*self.widgets.values(), self.message])
+        self.card = lazy_card("Design map", [*self.widgets.values(), self.message,
+                                             *self._downloads()])
         self._design = None
         self._others: dict = {}
         from app.ui.jobs import AfterRest
@@ -370,6 +334,42 @@ class DesignMap(pn.viewable.Viewer):
         self._rest = AfterRest(REFINE_MS)
         self._refining = None  # the key whose full map waits for the design to rest
         self.on_settings = None  # the explorer's hook: the URL follows the settings
+
+    # -- the map out of the page --------------------------------------------------------
+    def _downloads(self) -> list:
+        """The shown map's sweep as CSV or netCDF: the file ``vibring sweep`` writes for the
+        map's two axes (``LOW:HIGH:N`` each) around this design, every metric and check
+        status of every cell (netCDF with CF attributes; it needs xarray)."""
+        import importlib.util
+
+        row = dict(sizing_mode="stretch_width", margin=(2, 8), color="light", embed=False)
+        csv = pn.widgets.FileDownload(callback=self._map_csv, filename="vibring-map.csv",
+                                      label="Download the map (CSV)", **row)
+        has_xarray = importlib.util.find_spec("xarray") is not None
+        nc = pn.widgets.FileDownload(
+            callback=self._map_netcdf, filename="vibring-map.nc",
+            label="Download the map (netCDF)" if has_xarray else
+            "Download the map (netCDF: needs xarray, pip install 'vibring[batch]')",
+            disabled=not has_xarray, **row)
+        return [csv, nc]
+
+    def _map_sweep(self):
+        from app.ui.map_settings import map_sweep
+
+        return map_sweep(self._design, self.settings)
+
+    def _map_csv(self):
+        import io
+
+        buf = io.StringIO()
+        self._map_sweep().to_csv(buf)
+        buf.seek(0)
+        return buf
+
+    def _map_netcdf(self):
+        import io
+
+        return io.BytesIO(netcdf_bytes(self._map_sweep().to_xarray()))
 
     # -- settings ---------------------------------------------------------------------
     def _widget(self, name: str, value) -> None:

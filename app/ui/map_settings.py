@@ -255,6 +255,20 @@ def is_report_circuit(design: Design) -> bool:
     return design.shunt == "resistive" and design.shunt_tuning == "rule"
 
 
+def map_axes(design: Design, settings, n: int | None = None) -> dict[str, np.ndarray]:
+    """The map's two axes [SI], ``n`` cells a side (default :func:`resolution`): what
+    ``vibring sweep --<x> LOW:HIGH:N --<y> LOW:HIGH:N`` sweeps."""
+    n = n or resolution(design)
+    return {settings.x: np.linspace(*settings.x_range, n),
+            settings.y: np.linspace(*settings.y_range, n)}
+
+
+def map_sweep(design: Design, settings, n: int | None = None):
+    """The batched sweep behind a map (:func:`~vibring_core.design_space.sweep` over
+    :func:`map_axes`): every metric and check status of every cell, for the map's download."""
+    return sweep(design, **map_axes(design, settings, n))
+
+
 def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> MapData:
     """The map of ``settings.metric`` over the two axes around ``design``.
 
@@ -264,8 +278,7 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
         A combination the design refuses over the map (e.g. ``f_min >= f_max``).
     """
     n = n or resolution(design)
-    xs = np.linspace(*settings.x_range, n)
-    ys = np.linspace(*settings.y_range, n)
+    xs, ys = map_axes(design, settings, n).values()
     sw = sweep(design, **{settings.x: xs, settings.y: ys})
     _, unit, factor = METRICS[settings.metric]
     values = np.asarray(sw.metrics[settings.metric], dtype=float).T * factor
