@@ -164,3 +164,30 @@ def test_each_slider_costs_two_tab_stops(page, explorer_url):
     assert page.evaluate(active) == label(Design.param["alpha"])  # the handle, no arrows
     page.keyboard.press("Tab")
     assert page.evaluate(active) == label(Design.param["link_angle"])  # the next box
+
+
+def test_a_tap_on_the_map_moves_the_design_on_a_phone(phone, explorer_url):
+    """Issue 28 #7: at 390×844 (touch) a tap on the map did nothing, only the hover showed.
+    The phone layout re-parented the plots, and Panel's clean-up of their old rows cleared the
+    map figure's Python callbacks; the plots now wrap in place instead of moving."""
+    phone.goto(explorer_url + "/")
+    wait_for_render(phone)
+    phone.wait_for_function(
+        """() => { const v = (n) => Bokeh.index.find_one(
+                     Bokeh.documents[0].get_model_by_name(n)).el.getBoundingClientRect();
+                   return v('plot_map').top >= v('plot_ft').bottom - 1 }""", timeout=10_000)
+    phone.evaluate("() => Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name("
+                   "'plot_map')).canvas_view.el.scrollIntoView()")
+    phone.wait_for_timeout(300)
+    x, y = phone.evaluate("""([x, y]) => {
+      const v = Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot_map'));
+      const r = v.canvas_view.el.getBoundingClientRect();
+      return [r.left + v.frame.x_scale.compute(x), r.top + v.frame.y_scale.compute(y)] }""",
+                          [0.5, 0.4])
+    phone.touchscreen.tap(x, y)
+    expected = compute_spectra(Design(kappa=0.5, alpha=0.4)).summary.peak_ft_db
+    phone.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+    marker = phone.evaluate("() => Bokeh.documents[0].get_model_by_name("
+                            "'source_map_design').data.x[0]")
+    assert marker == pytest.approx(0.5)
+    assert phone.console_errors == []

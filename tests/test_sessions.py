@@ -17,16 +17,17 @@ def _live() -> int:
 
 @pytest.fixture
 def quick_expiry_server():
-    """The explorer's server with sessions that expire 3 s after they go unused (long enough
-    to see each page view's explorer alive, short enough for a quick test)."""
+    """The explorer's server with sessions that expire 8 s after they go unused (long enough
+    for a page on a loaded machine to open its websocket, short enough for a quick test:
+    3 s expired a page before it connected when the CI shared the machine)."""
     from app.headless import served_explorer
 
-    with served_explorer(unused_session_lifetime_milliseconds=3000,
+    with served_explorer(unused_session_lifetime_milliseconds=8000,
                          check_unused_sessions_milliseconds=250) as url:
         yield url
 
 
-def _wait_for(predicate, timeout=20.0):
+def _wait_for(predicate, timeout=30.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         gc.collect()

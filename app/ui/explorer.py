@@ -561,8 +561,11 @@ class Explorer(pn.viewable.Viewer):
             pn.pane.HTML(f"<b>Design checks</b><div style='font-size:11px;color:#555'>"
                          f"{REPORT_CITATION}</div>", margin=(4, 10, 0, 10)),
             self.summary.checks, width=340, margin=(0, 0, 0, 6),
-            styles={"border-left": "1px solid #ddd"})
-        self._body = pn.Row(self.plots, self._checks, sizing_mode="stretch_width")
+            styles={"border-left": "1px solid #ddd", "flex": "0 0 auto"})
+        # The checks beside the plots, wrapping under them on a phone: nothing moves between
+        # layouts (see SpectraPlots).
+        self._body = pn.FlexBox(self.plots, self._checks, flex_wrap="nowrap",
+                                sizing_mode="stretch_width")
         self._main = pn.Column(self.viewport, self.summary.headline,
                                self.tolerances.yield_line, self._body,
                                self.tolerances.comparison, self.compare_table,
@@ -576,22 +579,16 @@ class Explorer(pn.viewable.Viewer):
         self.narrow = narrow
         with pn.io.hold():
             self.plots.set_columns(1 if narrow else 2)
-            if narrow:
+            self._body.flex_wrap = "wrap" if narrow else "nowrap"
+            if narrow:  # the checks take a line of their own under the plots
                 self._checks.param.update(width=None, sizing_mode="stretch_width",
-                                          margin=(8, 0, 0, 0), styles={})
-                self._body.objects = []
-                self._main.objects = [self.viewport, self.summary.headline,
-                                      self.tolerances.yield_line, self.plots, self._checks,
-                                      self.tolerances.comparison, self.compare_table,
-                                      self.named_table]
+                                          min_width=300, margin=(8, 0, 0, 0),
+                                          styles={"flex": "1 1 100%"})
             else:
-                self._checks.param.update(sizing_mode="fixed", width=340, margin=(0, 0, 0, 6),
-                                          styles={"border-left": "1px solid #ddd"})
-                self._body.objects = [self.plots, self._checks]
-                self._main.objects = [self.viewport, self.summary.headline,
-                                      self.tolerances.yield_line, self._body,
-                                      self.tolerances.comparison, self.compare_table,
-                                      self.named_table]
+                self._checks.param.update(sizing_mode="fixed", width=340, min_width=None,
+                                          margin=(0, 0, 0, 6),
+                                          styles={"border-left": "1px solid #ddd",
+                                                  "flex": "0 0 auto"})
 
     def __panel__(self):
         return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)

@@ -309,19 +309,30 @@ class SpectraPlots(pn.viewable.Viewer):
         for cell in (extra if isinstance(extra, (list, tuple)) else [extra]):
             if cell is not None:
                 self._cells.append(cell)
-        self._layout = pn.Column(sizing_mode="stretch_width")
-        self.columns = 0
-        self.set_columns(2)
+        # Two cells a row, each row wrapping to one a line where two do not fit (a phone): the
+        # plots never move between layouts. Moving a pane re-parents its figure, and Panel's
+        # clean-up of the old parent clears the figure's Python event callbacks (the map's
+        # click did nothing on a phone; docs/upstream/panel-moved-pane-callbacks.md).
+        cell_style = {"flex": "1 1 270px"}
+        for i, cell in enumerate(self._cells):
+            while isinstance(cell, pn.viewable.Viewer):  # a component: its layout
+                cell = cell.__panel__()
+            cell.styles = {**cell.styles, **cell_style}
+            self._cells[i] = cell
+        # A FlexBox, not a Row: Panel gives a stretching Row the sum of its cells' least
+        # widths as its own, so it would never wrap.
+        rows = [pn.FlexBox(*self._cells[i:i + 2], flex_wrap="wrap", sizing_mode="stretch_width")
+                for i in range(0, len(self._cells), 2)]
+        self._layout = pn.Column(self.legend, self.captions, *rows, sizing_mode="stretch_width",
+                                 min_width=560, styles={"flex": "1 1 560px"})
+        self.columns = 2
 
     def set_columns(self, n: int) -> None:
-        """Lay the plots out ``n`` to a row (2 on a desktop, 1 on a phone)."""
+        """Two plots a row on a desktop, one on a phone (``n``): the rows wrap by themselves;
+        this sets the least width the plots ask for."""
         if n == self.columns:
             return
-        cells = self._cells
-        rows = [pn.Row(*cells[i:i + n], sizing_mode="stretch_width")
-                for i in range(0, len(cells), n)]
-        self._layout.min_width = 280 * n
-        self._layout.objects = [self.legend, self.captions, *rows]
+        self._layout.param.update(min_width=280 * n, styles={"flex": f"1 1 {280 * n}px"})
         self.columns = n
 
     def set_bands(self, result) -> None:
