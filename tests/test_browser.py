@@ -305,3 +305,19 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
     page.keyboard.press("ArrowRight")
     expected = compute_spectra(Design(alpha=0.21)).summary.peak_ft_db
     page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
+
+
+#: Bokeh models in the document when the headline is painted. Issue 26 asks for at most 250:
+#: not met yet; this ratchet keeps the page from growing while it is brought down (506 before
+#: the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5).
+MOST_MODELS_AT_FIRST_PAINT = 511
+
+
+def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explorer_url):
+    page.goto(explorer_url + "/")
+    page.wait_for_selector("#peak-ft")
+    at_paint = page.evaluate("() => Bokeh.documents[0]._all_models.size")
+    wait_for_render(page)
+    after = page.evaluate("() => Bokeh.documents[0]._all_models.size")
+    assert at_paint <= MOST_MODELS_AT_FIRST_PAINT, at_paint
+    assert after <= MOST_MODELS_AT_FIRST_PAINT, after  # the cards are filled when opened
