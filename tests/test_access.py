@@ -191,3 +191,38 @@ def test_a_tap_on_the_map_moves_the_design_on_a_phone(phone, explorer_url):
                             "'source_map_design').data.x[0]")
     assert marker == pytest.approx(0.5)
     assert phone.console_errors == []
+
+
+@pytest.fixture
+def laptop(chromium, explorer_url):
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    pg = context.new_page()
+    yield pg
+    context.close()
+
+
+def test_the_help_does_not_linger_over_the_plots(laptop, explorer_url):
+    """Issue 28 #9 (1280×800): after a drag of κ the help stayed while the slider had focus,
+    over plot (a)'s title and legend. A mouse's focus shows no help; keyboard focus shows it
+    until the first key that works the control."""
+    page = laptop
+    page.goto(explorer_url + "/")
+    wait_for_render(page)
+    page.locator("[data-vibring-label]").nth(len(SLIDERS) - 1).wait_for(state="attached")
+    help_text = page.get_by_text(Design.param["kappa"].doc).first
+    handle = page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True)
+    box = handle.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 30, box["y"] + box["height"] / 2, steps=5)
+    page.mouse.up()
+    page.mouse.move(700, 500)  # off the control, over plot (c)
+    page.wait_for_timeout(500)
+    assert not help_text.is_visible()  # it stayed before: the slider kept focus
+    # Keyboard: Tab to the handle from its value box shows the help; an arrow key hides it.
+    value_box = page.get_by_role("textbox", name=label(Design.param["kappa"]), exact=True)
+    value_box.focus()
+    page.keyboard.press("Tab")
+    help_text.wait_for(state="visible", timeout=5_000)
+    page.keyboard.press("ArrowRight")
+    help_text.wait_for(state="hidden", timeout=5_000)

@@ -82,14 +82,19 @@ const precise = (handle) => {
                                                attributeFilter: ['aria-valuenow']})
   write()
 }
-// The "?" help shows on keyboard focus of its control, not only on mouse hover, and its text
-// is the control's accessible description.
+// The "?" help shows when its control gets keyboard focus (not a mouse's: a drag left it over
+// plot (a)'s title and legend, issue 28 #9), not only on mouse hover, and goes at the first
+// key that works the control (an arrow, a digit, Escape) or when focus leaves; its text is
+// the control's accessible description.
 const helpOnFocus = (icon, targets, help) => {
   icon.setAttribute('aria-hidden', 'true')
+  const show = () => icon.dispatchEvent(new Event('mouseenter'))
+  const hide = () => icon.dispatchEvent(new Event('mouseleave'))
   for (const t of targets) {
     if (help) t.setAttribute('aria-description', help)
-    t.addEventListener('focus', () => icon.dispatchEvent(new Event('mouseenter')))
-    t.addEventListener('blur', () => icon.dispatchEvent(new Event('mouseleave')))
+    t.addEventListener('focus', () => { if (t.matches(':focus-visible')) show() })
+    t.addEventListener('blur', hide)
+    t.addEventListener('keydown', (e) => { if (e.key !== 'Tab' && e.key !== 'Shift') hide() })
   }
 }
 const fix = () => {
@@ -138,7 +143,7 @@ def install_accessibility(doc: Document | None, sliders: list[str], helps: dict[
     - ``aria-valuenow/min/max`` carry the slider's numbers in full, not rounded to 0.1;
     - the spinners' arrow buttons leave the tab order (the arrow keys step the box);
     - each "?" help (``helps``: control name → text) becomes the control's accessible
-      description and shows while the control has keyboard focus;
+      description and shows when the control gets keyboard focus, until its first key;
     - the file chooser gets ``file_label``.
     """
     if doc is None or not enabled("bokeh", "accessibility"):
