@@ -226,3 +226,16 @@ def test_the_help_does_not_linger_over_the_plots(laptop, explorer_url):
     help_text.wait_for(state="visible", timeout=5_000)
     page.keyboard.press("ArrowRight")
     help_text.wait_for(state="hidden", timeout=5_000)
+
+
+def test_a_slider_s_value_box_shows_its_focus(laptop, explorer_url):
+    """Issue 28 #14: the slider value boxes showed no focus ring (no border, no outline)."""
+    page = laptop
+    page.goto(explorer_url + "/")
+    wait_for_render(page)
+    box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)
+    ring = "e => { const c = getComputedStyle(e); return [c.outlineStyle, c.outlineWidth] }"
+    assert box.evaluate(ring)[0] == "none"  # unfocused: no ring
+    box.focus()
+    style, width = box.evaluate(ring)
+    assert style == "solid" and float(width.rstrip("px")) >= 2.0, (style, width)

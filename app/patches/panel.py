@@ -74,7 +74,11 @@ def answer_in_one_message(widget) -> None:
 #: Width [px] of the typed-value box beside a slider's label (Panel: a quarter of the widget's
 #: width, 68 px here, where "0.0020" ran under the spinner's arrows), and room kept for them.
 VALUE_BOX_PX = 84
-VALUE_BOX_CSS = (":host(.slider-edit) .bk-input-group .bk-input { padding-right: 16px; }")
+#: Room for the arrows, and a focus ring: Panel draws the box without a border or outline, so
+#: a keyboard user could not see the box had focus (issue 28 #14).
+VALUE_BOX_CSS = (":host(.slider-edit) .bk-input-group .bk-input { padding-right: 16px; }"
+                 ":host(.slider-edit) .bk-input-group .bk-input:focus { outline: 2px solid "
+                 "#0072B2; outline-offset: 1px; border-radius: 2px; }")
 
 
 def check_value_box() -> None:
@@ -87,7 +91,8 @@ def check_value_box() -> None:
 
 
 def widen_value_box(widget) -> None:
-    """Give an editable slider's value box room for its digits beside the spinner arrows."""
+    """Give an editable slider's value box room for its digits beside the spinner arrows, and
+    a focus ring."""
     if not enabled("panel", "widen_value_box"):
         return
     box = widget._value_edit
