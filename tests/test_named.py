@@ -160,3 +160,29 @@ def test_an_older_files_stale_circuit_values_are_dropped_with_a_note():
     assert list(designs) == ["stale"] and designs["stale"].resistance is None
     assert problems == ["'stale': resistance dropped (its circuit and tuning do not use it)",
                         "'bad' skipped: kappa must be in [0.001, 0.999]; got 7"]
+
+
+def test_named_designs_compare_their_inputs_and_parts(explorer):
+    """Issue 28: named designs side by side by their *inputs* (not only results) and parts
+    as built, only where they differ, carried into the report with a version and date."""
+    import datetime
+    import re
+
+    explorer.save_named("ceramic")  # κ 0.7, the resistor at R_L^max
+    explorer.controls.widgets["kappa"].value = 0.9
+    explorer.controls.widgets["link_stiffness"].value = "200"  # k_bl 200 N/µm
+    explorer.save_named("crystal <linked>")
+    explorer.controls.widgets["kappa"].value = 0.8
+    table = explorer.named_table.object
+    inputs = table[table.index('id="named-inputs"'):]
+    rows = {m.group(1): m.group(2) for m in re.finditer(
+        r"<tr><td><b>([^<]+)</b></td>(.*?)</tr>", inputs)}
+    assert "κ" in rows and "k_bl" in rows and "α" not in rows  # only what differs
+    assert re.findall(r"<td>(?:<b>)?([^<]+)", rows["κ"]) == ["0.8", "0.7", "0.9"]
+    assert "none" in rows["k_bl"] and "200 N/µm" in rows["k_bl"]
+    assert "k_sc (as built)" in rows  # the links change the stack's stiffness as built
+    assert "crystal &lt;linked&gt;" in table and "<linked>" not in table
+    report = explorer._report().getvalue()
+    assert 'break-before: page' in report and 'id="named-inputs"' in report
+    today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
+    assert re.search(rf"vibring \d+\.\d+\.\d+\S* · {today} \(UTC\)", report)

@@ -83,3 +83,40 @@ def test_the_report_prints_on_one_a4_page(chromium, tmp_path, design):
     page.close()
     pages = len(re.findall(rb"/Type\s*/Page[^s]", pdf))
     assert pages == 1, f"{pages} pages"
+
+
+def _pages(chromium, tmp_path, text):
+    path = tmp_path / "r.html"
+    path.write_text(text, encoding="utf-8")
+    page = chromium.new_page()
+    page.goto(path.as_uri())
+    pdf = page.pdf(landscape=True, format="A4")
+    page.close()
+    return len(re.findall(rb"/Type\s*/Page[^s]", pdf))
+
+
+@pytest.mark.browser
+def test_the_named_designs_print_on_a_page_of_their_own(chromium, tmp_path):
+    """The design's page stays one page with the tolerance line under its headline; the named
+    designs (results, inputs and parts side by side) follow on the second."""
+    from app.ui.tolerances import Request, yield_html
+    from vibring_core import tolerance
+
+    design = Design(kappa=0.72, capacitance=1.6e-6, shunt="negative_capacitance",
+                    shunt_tuning="manual", resistance=50.0, negative_capacitance=2e-6,
+                    link_stiffness=49e6, frequency_tuning="complex", stack_preload=300.0)
+    spectra = compute_spectra(design)
+    checks = design_checks(design, spectra)
+    request = Request(spreads=(("capacitance", ("normal", 0.05)),), n=64, seed=0,
+                      target_db=None)
+    line = yield_html(tolerance(design, request.as_dict(), n=64, seed=0), request)
+    assert _pages(chromium, tmp_path, report_html(design, spectra, checks,
+                                                  yield_html=line)) == 1
+    named = {}
+    for name, kappa in (("low", 0.5), ("high", 0.9)):
+        d = Design(kappa=kappa, capacitance=1.6e-6)
+        s = compute_spectra(d)
+        named[name] = (s, design_checks(d, s))
+    text = report_html(design, spectra, checks, named=named, yield_html=line)
+    assert "Yield:" in text and 'id="named-inputs"' in text
+    assert _pages(chromium, tmp_path, text) == 2

@@ -43,7 +43,7 @@ from app.ui.find_best import NAME as OPTIMUM
 from app.ui.find_best import ROBUST_NAME as ROBUST_OPTIMUM
 from app.ui.find_best import FindBest
 from app.ui.front_card import FrontCard
-from app.ui.summary import SummaryPanel, named_table_html
+from app.ui.summary import SummaryPanel, named_inputs_html, named_table_html
 from app.ui.viewport import Viewport
 
 TITLE = "vibring · vibration-ring design explorer"
@@ -411,7 +411,9 @@ class Explorer(pn.viewable.Viewer):
             self.plots.update(s.spectra, {**s.overlays(), **traces}, s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
             if named or self.named_table.visible:
-                table = named_table_html(s.spectra, s.checks, named)
+                table = named_table_html(s.spectra, s.checks, named) + (named_inputs_html(
+                    s.spectra, {n: spectra for n, (spectra, _) in named.items()})
+                    if named else "")
                 if self.named_table.object != table:
                     self.named_table.object = table
                 self.named_table.visible = bool(named)
@@ -508,8 +510,11 @@ class Explorer(pn.viewable.Viewer):
 
     def _report(self):
         s = self.state
-        return io.StringIO(report_html(s.design, s.spectra, s.checks,
-                                       given_ring=s.ring is not None))
+        t = self.tolerances
+        return io.StringIO(report_html(
+            s.design, s.spectra, s.checks, given_ring=s.ring is not None,
+            named=s.named_results(),
+            yield_html=t.yield_line.object if t.result is not None else None))
 
     def _plotted_csv(self):
         """What the plots show: the design, every overlay drawn (presets, the pinned

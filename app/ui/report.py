@@ -18,7 +18,7 @@ from vibring_core.study import Spectra
 from app.ui import series, theme
 
 #: Size of one plot [px]; three plots a row fit A4 landscape.
-PLOT_W, PLOT_H = 345, 168
+PLOT_W, PLOT_H = 345, 160
 MARGIN = dict(left=52, right=20, top=22, bottom=34)
 
 
@@ -150,6 +150,9 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
 .checks .margin { color: #444; }
 .status { font-weight: bold; text-transform: uppercase; }
 .note { font-size: 8px; color: #555; margin-top: 2px; }
+.vr-headline { font-size: 9px !important; margin: 1px 0; }
+.vr-headline span { margin-right: 10px; }
+.named table { margin-bottom: 6px; }
 """
 
 
@@ -158,11 +161,28 @@ def _margin(c: Check) -> str:
     return f' <span class="margin">[{html.escape(text)}]</span>' if text else ""
 
 
+def stamp() -> str:
+    """``vibring 0.1.0 · 2026-12-22 (UTC)``: which version made a report, and when."""
+    import datetime
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ours = version("vibring")
+    except PackageNotFoundError:  # a checkout run without installing it
+        ours = "unknown version"
+    return f"vibring {ours} · {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d} (UTC)"
+
+
 def report_html(design: Design, spectra: Spectra, checks: list[Check],
-                given_ring: bool = False) -> str:
-    """The one-page report as a standalone HTML document (prints on one A4 landscape page);
-    ``given_ring``: ``spectra`` are of a ring given by its parts (its "Parts as built" are the
-    hardware; the inputs' κ, α, β what it implies), not of the ring ``design`` derives."""
+                given_ring: bool = False, named: dict | None = None,
+                yield_html: str | None = None) -> str:
+    """The report as a standalone HTML document: its first page prints on one A4 landscape
+    page; ``given_ring``: ``spectra`` are of a ring given by its parts (its "Parts as built"
+    are the hardware; the inputs' κ, α, β what it implies), not of the ring ``design``
+    derives. ``named`` (name → ``(Spectra, checks)``): the named designs on a second page,
+    their results and their inputs and parts side by side with this design's; ``yield_html``:
+    the page's tolerance line for this design, under the headline (both as the page shows
+    them). Stamped with the version and the date."""
     m, d = spectra.summary, spectra.derived
     parameters = type(design).input_parameters()
     inputs = "".join(
@@ -203,9 +223,9 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
 <title>vibring report: Peak FT {m.peak_ft_db:.2f} dB, {html.escape(overall)}</title>
 <style>{CSS}</style></head><body>
 <h1>Vibration-ring design report</h1>
-<div class="sub">vibring · model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final
-Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
-<div class="headline">{headline}</div>
+<div class="sub">{html.escape(stamp())} · model: <i>The Vibration Ring</i>, NASA Seedling Fund
+Phase 1 Final Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
+<div class="headline">{headline}</div>{yield_html or ""}
 <div class="parts" id="parts"><b>Parts as built:</b> {parts}</div>
 <div class="top">
 <table class="inputs"><tr><th colspan="3">{inputs_title}</th></tr>{inputs}</table>
@@ -215,8 +235,20 @@ Verdict: {html.escape(overall)}</div>
 </div>
 <div class="legend">{_legend()}<span class="key">- - target β·f_n,b</span></div>
 <div class="plots">{"".join(plots)}</div>
-</body></html>
+{_named_page(spectra, checks, named)}</body></html>
 """
+
+
+def _named_page(spectra: Spectra, checks: list[Check], named: dict | None) -> str:
+    """The named designs' page: their results, then their inputs and parts, beside this
+    design's (the explorer's own tables)."""
+    if not named:
+        return ""
+    from app.ui.summary import named_inputs_html, named_table_html
+
+    return ('<div class="named" style="break-before: page">'
+            + named_table_html(spectra, checks, named)
+            + named_inputs_html(spectra, {n: s for n, (s, _) in named.items()}) + "</div>\n")
 
 
 def _shown(p, value) -> bool:

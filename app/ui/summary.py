@@ -155,6 +155,54 @@ def named_table_html(current: Spectra, current_checks: list[Check],
             + "".join(rows) + "</table>")
 
 
+def _input_text(name: str, value) -> str:
+    """One input in its display unit (``"0.72"``, ``"1.6 µF"``, ``"none"``)."""
+    from vibring_core import Design
+
+    if value is None:
+        return "none"
+    if isinstance(value, str):
+        return value.replace("_", " ")
+    spec = Design.param[name].spec
+    unit = "" if spec.display_unit in ("-", "") else f" {spec.display_unit}"
+    return f"{value / spec.display_factor:.4g}{unit}"
+
+
+def named_inputs_html(current: Spectra, named: dict[str, Spectra]) -> str:
+    """The named designs' *inputs* and parts as built side by side with this design's: only
+    the rows where any of them differ, the differing cells bold (names escaped)."""
+    from vibring_core import Design
+
+    columns = {"this design": current, **named}
+    grid = set(Design.grid_parameters())
+    rows = []
+    for name in Design.input_parameters():
+        if name in grid:
+            continue
+        values = [s.inputs.get(name) for s in columns.values()]
+        if len({repr(v) for v in values}) > 1:
+            spec = Design.param[name].spec
+            rows.append((spec.symbol, [_input_text(name, v) for v in values]))
+    parts = [{symbol: value for symbol, _, value in parts_rows(s)} for s in columns.values()]
+    inputs_shown = {label for label, _ in rows}
+    for symbol in dict.fromkeys(k for p in parts for k in p):
+        values = [p.get(symbol, "—") for p in parts]
+        if len(set(values)) > 1 and symbol not in inputs_shown:  # k_bl: an input already
+            rows.append((f"{symbol} (as built)", values))
+    head = ("<tr><th>input / part</th>" + "".join(f"<th>{html.escape(n)}</th>" for n in columns)
+            + "</tr>")
+    body = "".join(
+        f"<tr><td><b>{html.escape(label)}</b></td>" + "".join(
+            f"<td>{'<b>' if v != values[0] else ''}{html.escape(v)}"
+            f"{'</b>' if v != values[0] else ''}</td>" for v in values) + "</tr>"
+        for label, values in rows)
+    if not rows:
+        body = f"<tr><td colspan='{len(columns) + 1}'>the same inputs and parts</td></tr>"
+    return ('<div style="font-size:13px;font-weight:bold;margin:8px 0 4px">Inputs and parts '
+            'side by side (where they differ; bold: unlike this design)</div>'
+            '<table class="vr-checks vr-named" id="named-inputs">' + head + body + "</table>")
+
+
 def _delta(value, reference, show: bool, fmt: str) -> str:
     text = fmt.format(value)
     if show and reference is not None and value is not None:
