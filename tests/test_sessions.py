@@ -1,5 +1,6 @@
 """Sessions come and go without leaking: a closed session's explorer is freed."""
 
+import contextlib
 import gc
 import time
 import urllib.request
@@ -102,3 +103,42 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
                 assert len(walks) > 10, walks
     finally:
         logging.getLogger("panel").disabled = False
+
+
+def test_the_tolerance_band_is_drawn_with_the_model_graph_walked_once(monkeypatch):
+    """Issue 28 #15: the first tolerance band added a renderer to two plots of a live page,
+    and each new model and property made Bokeh walk all the page's models again (8 walks,
+    0.63 s on the session's thread); frozen, it walks them once."""
+    from bokeh.document import Document
+    from bokeh.document.models import DocumentModelManager
+
+    from app.ui import figures
+    from app.ui.explorer import Explorer
+    from vibring_core import tolerance
+
+    explorer = Explorer(query={"capacitance": [b"1.6e-06"]})
+    result = tolerance(explorer.state.design, {"capacitance": ("normal", 0.05)}, n=32)
+    walks = []
+    recompute = DocumentModelManager.recompute
+    monkeypatch.setattr(DocumentModelManager, "recompute",
+                        lambda self: (walks.append(1), recompute(self))[1])
+    for freeze in (True, False):
+        doc = Document()
+        doc.add_root(explorer.plots.__panel__().get_root(doc))
+        explorer.plots.set_bands(None)
+        for view in explorer.plots.views.values():
+            view.band_renderer = None  # drawn anew: the first band of a page
+        if not freeze:
+            monkeypatch.setattr(figures, "frozen", lambda model: contextlib.nullcontext())
+            import app.ui.plots
+            monkeypatch.setattr(app.ui.plots, "frozen",
+                                lambda model: contextlib.nullcontext())
+        walks.clear()
+        explorer.plots.set_bands(result)
+        band = explorer.plots.views["ft"].band_renderer
+        assert band is not None and band in explorer.plots.views["ft"].figure.renderers
+        assert band.document is doc
+        if freeze:
+            assert len(walks) <= 1, walks
+        else:
+            assert len(walks) > 2, walks

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 
 def lean(renderer):
     """``renderer`` without its own nonselection and muted glyphs.
@@ -22,3 +24,17 @@ def lean_all(fig):
     for renderer in fig.renderers:
         lean(renderer)
     return fig
+
+
+@contextlib.contextmanager
+def frozen(model):
+    """Bokeh's model graph held (``Document.models.freeze``) while ``model``'s figure gains
+    renderers in a live page: each new renderer, and each property set on it, otherwise makes
+    Bokeh walk all ~500 of the page's models again (8 walks, 0.63 s of the tolerance band's
+    first draw on the session's thread here); one walk at the end. Without a document: as is."""
+    doc = getattr(model, "document", None)
+    if doc is None:
+        yield
+        return
+    with doc.models.freeze():
+        yield

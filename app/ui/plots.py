@@ -14,7 +14,7 @@ from bokeh.plotting import figure
 from vibring_core.study import Spectra
 
 from app.ui import series, theme
-from app.ui.figures import lean
+from app.ui.figures import frozen, lean
 from app.ui.named import MAX_NAMED
 from app.ui.series import PlotSpec, swatch
 
@@ -118,11 +118,12 @@ class PlotView:
         column too) on first use."""
         if name in self.overlay_renderers:
             return
-        self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
-        self.overlay_renderers[name] = self._line(self.figure, name, ALL_STYLES[name],
-                                                  visible=False)
-        self.figure.renderers = [r for r in self.figure.renderers
-                                 if r is not self.overlay_renderers[name]]
+        with frozen(self.figure):
+            self.source.data[name] = np.zeros(len(self.source.data["f"]), dtype=np.float32)
+            self.overlay_renderers[name] = self._line(self.figure, name, ALL_STYLES[name],
+                                                      visible=False)
+            self.figure.renderers = [r for r in self.figure.renderers
+                                     if r is not self.overlay_renderers[name]]
 
     def shown_columns(self) -> list[np.ndarray]:
         """The data of every visible line (and the measured points with their bars)."""
@@ -143,22 +144,25 @@ class PlotView:
                                          if r not in self.points_renderers]
                 self.fit_y()
             return
-        if not self.points_renderers:
-            self.points_source = ColumnDataSource(data=columns, name=f"points_{self.spec.key}")
-            bars = lean(self.figure.segment(x0="f", y0="lo", x1="f", y1="hi",
-                                            source=self.points_source, line_color="colour",
-                                            line_width=1.2))
-            dots = lean(self.figure.scatter(x="f", y="y", source=self.points_source, size=6,
-                                            marker="circle", line_color="colour",
-                                            fill_color="white", line_width=1.4))
-            self.points_renderers = [bars, dots]
-            self.figure.add_tools(HoverTool(renderers=[dots], tooltips=[
-                ("measured", "@test"), ("f", "@f{0.0} Hz"),
-                (self.spec.primary.label, "@y{0.0000} ± (@lo{0.0000} … @hi{0.0000})")]))
-        else:
-            self.points_source.data = columns
-        if self.points_renderers[0] not in self.figure.renderers:
-            self.figure.renderers = list(self.figure.renderers) + self.points_renderers
+        with frozen(self.figure):
+            if not self.points_renderers:
+                self.points_source = ColumnDataSource(data=columns,
+                                                      name=f"points_{self.spec.key}")
+                bars = lean(self.figure.segment(x0="f", y0="lo", x1="f", y1="hi",
+                                                source=self.points_source,
+                                                line_color="colour", line_width=1.2))
+                dots = lean(self.figure.scatter(x="f", y="y", source=self.points_source,
+                                                size=6, marker="circle", line_color="colour",
+                                                fill_color="white", line_width=1.4))
+                self.points_renderers = [bars, dots]
+                self.figure.add_tools(HoverTool(renderers=[dots], tooltips=[
+                    ("measured", "@test"), ("f", "@f{0.0} Hz"),
+                    (self.spec.primary.label,
+                     "@y{0.0000} ± (@lo{0.0000} … @hi{0.0000})")]))
+            else:
+                self.points_source.data = columns
+            if self.points_renderers[0] not in self.figure.renderers:
+                self.figure.renderers = list(self.figure.renderers) + self.points_renderers
         self.fit_y()
 
     def update(self, spectra: Spectra, columns: dict, others: dict) -> None:
@@ -338,13 +342,14 @@ class SpectraPlots(pn.viewable.Viewer):
     def set_bands(self, result) -> None:
         """Shade the tolerance bands (5-95 %) of a :class:`~vibring_core.tolerancing.Tolerance`
         on plots (a) and (d), or take them away (``None``)."""
-        if result is None:
-            for key in ("ft", "power"):
-                self.views[key].set_band(None)
-            return
-        self.views["ft"].set_band((result.ft_db_bands[0], result.ft_db_bands[-1]))
-        self.views["power"].set_band((result.power_mean_bands[0] * series.MW_PER_W,
-                                      result.power_mean_bands[-1] * series.MW_PER_W))
+        with frozen(self.views["ft"].figure):
+            if result is None:
+                for key in ("ft", "power"):
+                    self.views[key].set_band(None)
+                return
+            self.views["ft"].set_band((result.ft_db_bands[0], result.ft_db_bands[-1]))
+            self.views["power"].set_band((result.power_mean_bands[0] * series.MW_PER_W,
+                                          result.power_mean_bands[-1] * series.MW_PER_W))
 
     def set_measured(self, points: dict | None) -> None:
         """The load-frame records' points on plots (c) and (e) (:func:`app.ui.measured.
