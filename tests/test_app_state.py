@@ -530,3 +530,18 @@ def test_the_page_sends_no_model_it_does_not_use():
     assert len(renderers) >= 15
     assert all(r.nonselection_glyph == "auto" and r.muted_glyph == "auto" for r in renderers)
     assert all(r.glyph is not None for r in renderers)
+
+
+def test_a_control_s_help_speaks_its_own_unit():
+    """Issue 28 #6: the C tooltip mixed "[F]" with "Valid [1e-06, 1e+06] µF"."""
+    from app.ui.controls import description
+
+    for name, p in Design.input_parameters().items():
+        spec = getattr(p, "spec", None)
+        if spec is None or spec.display_unit == spec.unit:
+            continue
+        text = description(p)
+        assert f"[{spec.unit}]" not in text, (name, text)
+        assert spec.display_unit in text, (name, text)
+    assert description(Design.param["capacitance"]).startswith(
+        "Free stack capacitance C [µF] (eq 10)")

@@ -55,7 +55,10 @@ def description(p: param.Parameter) -> str:
     if is_choice(p):
         return f"{p.doc} Report: {p.spec.reference}."
     optional = " Leave empty for none." if p.allow_None else ""
-    return f"{p.doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
+    doc = p.doc
+    if p.spec.display_unit != p.spec.unit:  # the page's unit, not the core's SI one (#6)
+        doc = doc.replace(f"[{p.spec.unit}]", f"[{p.spec.display_unit}]")
+    return f"{doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
 
 
 def to_display(p: param.Parameter, value):
