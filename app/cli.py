@@ -22,7 +22,8 @@ from vibring_core.design import Design, is_choice
 from vibring_core.ring import DESIGN_INPUTS_REPLACED as RING_REPLACES
 from vibring_core.ring import DRIVELINE_INPUTS
 
-from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
+from vibring_core.links import (UnitError, is_integer_parameter, option_flag, parse_number,
+                                parse_quantity, quoted)
 
 #: Exit status of ``vibring check`` when any check fails.
 EXIT_CHECK_FAILED = 1
@@ -44,7 +45,7 @@ def _argument(read, integer: bool, valid_range: str, name: str):
     def parse(text):
         try:
             return read(text, integer)
-        except AxisError as exc:
+        except (AxisError, UnitError) as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
         except ValueError as exc:
             where = f" in {valid_range}" if valid_range else ""
@@ -88,7 +89,8 @@ def add_design_options(parser: argparse.ArgumentParser, design_class: type[Desig
     default as help; with ``axes``, a numeric option also takes a sweep axis
     (:func:`axis_values`)."""
     for group_name, names in design_class.groups().items():
-        group = parser.add_argument_group(f"{group_name.lower()} (SI units)")
+        group = parser.add_argument_group(
+            f"{group_name.lower()} (SI units, or the unit after the number: 1.6uF, 49N/um)")
         for name in names:
             p = design_class.param[name]
             if is_choice(p):
@@ -98,18 +100,28 @@ def add_design_options(parser: argparse.ArgumentParser, design_class: type[Desig
                 continue
             valid = format_range(*(p.bounds or (None, None)), p.inclusive_bounds)
             unit = p.spec.unit
-            kind = _axis_or_number if axes else _number
+
+            def read(text, integer, p=p):  # a number, with a unit of its input or without
+                return parse_quantity(text, p, integer)
+
+            if axes:
+                def read_axis(text, integer, read=read):
+                    return axis_values(text, integer, read)
+                kind = _argument(read_axis, is_integer_parameter(p), valid, "axis")
+            else:
+                kind = _argument(read, is_integer_parameter(p), valid, "number")
             group.add_argument(
-                option_flag(name, p), dest=name, default=None,
-                type=kind(is_integer_parameter(p), valid),
+                option_flag(name, p), dest=name, default=None, type=kind,
                 metavar="START:STOP:N|A,B,..|VALUE" if axes else name.upper(),
                 help=f"{p.doc} Valid: {valid}{'' if unit == '-' else ' ' + unit}. "
                      f"Default: {p.default}.")
 
 
-def axis_values(text: str, integer: bool = False):
+def axis_values(text: str, integer: bool = False, read=None):
     """A sweep axis: ``START:STOP:N`` (N values, linear, both ends included) or a comma list
-    (``0.5,0.7,0.9``); a plain number is a fixed value."""
+    (``0.5,0.7,0.9``); a plain number is a fixed value. ``read(text, integer)`` reads each
+    value (default: a plain number; the design options read a unit of their input too)."""
+    parse_number_ = read or parse_number
     from vibring_core.design_space import MAX_DESIGNS
 
     text = text.strip()
@@ -117,7 +129,7 @@ def axis_values(text: str, integer: bool = False):
         parts = text.split(":")
         if len(parts) != 3:
             raise AxisError(f"must be START:STOP:N or a comma list; got {quoted(text)}")
-        start, stop = parse_number(parts[0]), parse_number(parts[1])
+        start, stop = parse_number_(parts[0], False), parse_number_(parts[1], False)
         try:
             count = parse_number(parts[2], True)
         except ValueError:
@@ -135,8 +147,8 @@ def axis_values(text: str, integer: bool = False):
         if len(values) > MAX_DESIGNS:
             raise AxisError(f"a comma list may hold at most {MAX_DESIGNS} values; got "
                             f"{len(values)}")
-        return np.array([parse_number(v, integer) for v in values], dtype=float)
-    return parse_number(text, integer)
+        return np.array([parse_number_(v, integer) for v in values], dtype=float)
+    return parse_number_(text, integer)
 
 
 def _axis_or_number(integer: bool, valid_range: str):
@@ -966,6 +978,12 @@ def main(argv: list[str] | None = None, design_class: type[Design] = Design) -> 
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader stopped early (`| head`): not an error of ours
+        try:  # Python's advice: no second BrokenPipeError when stdout is flushed at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return 0
     except MemoryError:  # the bounds above keep every documented size well inside 24 GB
         print("vibring: error: out of memory: this machine cannot hold the job; ask for "
               "fewer builds, points or designs", file=sys.stderr)

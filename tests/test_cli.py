@@ -284,3 +284,44 @@ def test_the_check_table_has_units_and_its_limits_agree_with_its_messages(capsys
     assert (words[3], words[5]) == ("0.2", "W")
     assert "0.25 W rating (limit 0.2 W: derated)" in rows["resistor_power"]
     assert out[-1] == DERATING_NOTE and "80% of the stack preload" in DERATING_NOTE
+
+
+def test_options_take_a_unit_after_the_number(capsys):
+    """Issue 28 #6: the CLI takes its inputs in SI or with the unit written after the number
+    (the explorer's unit, or SI's), so 1.6uF and 1.6e-6 are the same design; a unit the
+    input does not take is refused naming the units it does."""
+    import json
+
+    from vibring_core.links import parse_quantity
+
+    p = Design.param
+    assert parse_quantity("1.6uF", p["capacitance"]) == 1.6e-6
+    assert parse_quantity("1.6 µF", p["capacitance"]) == parse_quantity("1.6e-6F",
+                                                                        p["capacitance"])
+    assert parse_quantity("49N/um", p["link_stiffness"]) == 49e6
+    assert parse_quantity("1e6", p["capacitance"]) == 1e6  # an exponent is not a unit
+    with pytest.raises(ValueError, match=r"unit must be F or µF \(u for µ\); got 'mF'"):
+        parse_quantity("1.6mF", p["capacitance"])
+    with pytest.raises(ValueError, match=r"must be a number; got '0.7x'"):
+        parse_quantity("0.7x", p["kappa"])  # a dimensionless input: a plain number
+    assert main(["spectra", "--capacitance", "1.6uF", "--k-bl", "49N/um", "--points",
+                 "11"]) == 0
+    with_units = json.loads(capsys.readouterr().out)
+    assert main(["spectra", "--capacitance", "1.6e-6", "--k-bl", "4.9e7", "--points",
+                 "11"]) == 0
+    assert json.loads(capsys.readouterr().out) == with_units
+    assert main(["check", "--capacitance", "1.6mF"]) == 2
+    assert capsys.readouterr().err == ("vibring: error: argument --capacitance: unit must be "
+                                       "F or µF (u for µ); got 'mF'\n")
+    # A sweep axis takes units on its ends and its list values.
+    assert main(["sweep", "--capacitance", "1uF:2uF:2", "--points", "11"]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if not line.startswith("#")]
+    assert [float(r.split(",")[0]) for r in rows[1:]] == [1e-6, 2e-6]
+
+
+def test_a_reader_that_stops_early_is_no_error():
+    """`vibring sweep ... | head`: the pipe closes; the CLI said "internal error"."""
+    proc = subprocess.run(f"{sys.executable} -m app sweep --kappa 0.1:0.9:2000 | head -n 1",
+                          shell=True, capture_output=True, text=True, timeout=120)
+    assert proc.stdout.startswith("# ") and proc.stderr == "", proc.stderr

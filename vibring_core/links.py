@@ -54,6 +54,59 @@ def parse_number(text: str, integer: bool = False) -> int | float:
     raise ValueError(f"must be a number; got {quoted(text)}")
 
 
+class UnitError(ValueError):
+    """A number given with a unit its input does not take (the message names the units)."""
+
+
+def parameter_units(parameter: param.Parameter) -> dict[str, float]:
+    """The units a design input's value may be written in → each one's size in SI: its SI
+    unit and its display unit (``"F": 1.0, "µF": 1e-6``); none for a dimensionless input."""
+    spec = parameter.spec
+    units = {}
+    if spec.unit not in ("-", ""):
+        units[spec.unit] = 1.0
+    if spec.display_unit not in ("-", "", spec.unit):
+        units[spec.display_unit] = spec.display_factor
+    return units
+
+
+_WITH_UNIT = re.compile(r"(?P<number>[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*"
+                        r"(?P<unit>[A-Za-zµ°%][A-Za-z0-9µ°%/]*)")
+
+
+def parse_quantity(text: str, parameter: param.Parameter, integer: bool = False):
+    """A number with an optional unit of its input (:func:`parameter_units`): ``1.6e-6``
+    (SI), ``1.6e-6F``, ``1.6µF`` or ``1.6 uF`` (``u`` for ``µ``), ``49N/µm``. Returns the SI
+    value (``int`` if ``integer``).
+
+    Raises
+    ------
+    UnitError
+        A unit the input does not take: ``"unit must be F or µF (u for µ); got 'mF'"``.
+    ValueError
+        Not a number (:func:`parse_number`).
+    """
+    units = parameter_units(parameter)
+    try:
+        return parse_number(text, integer)
+    except ValueError:
+        match = _WITH_UNIT.fullmatch(text.strip())
+        # A dimensionless input takes a plain number; "0x1" is not 0 in a unit "x1".
+        if match is None or not units or any(c.isdigit() for c in match.group("unit")):
+            raise
+    written = match.group("unit")
+    unit = re.sub(r"(^|/)u", r"\1µ", written)
+    if unit not in units:
+        known = " or ".join(units)
+        raise UnitError(f"unit must be {known}{' (u for µ)' if 'µ' in known else ''}; got "
+                        f"{quoted(written)}")
+    value = parse_number(match.group("number"), integer and units[unit] == 1.0)
+    si = value * units[unit]
+    if integer:
+        return int(round(si))
+    return float(f"{si:.15g}")  # 1.6 µF is 1.6e-06 F, not 1.6000000000000001e-06
+
+
 def option_flag(name: str, parameter: param.Parameter) -> str:
     """The command-line option of a design input: its link key, dashed (``--link-angle``)."""
     return "--" + (parameter.spec.key or name).replace("_", "-")
