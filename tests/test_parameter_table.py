@@ -81,7 +81,9 @@ def test_every_control_derives_from_the_declaration(name):
     w = controls.widgets[name]
     assert w.label == label(p) and p.label in w.label.lower()
     assert p.spec.symbol in w.label or p.spec.control == "select"
-    assert p.spec.reference in description(p) and p.doc in description(p)
+    # the doc in the control's own unit (issue 28 #6: "[F]" beside a µF range)
+    doc = p.doc.replace(f"[{p.spec.unit}]", f"[{p.spec.display_unit}]")
+    assert p.spec.reference in description(p) and doc in description(p)
     if p.spec.control == "select":
         assert list(w.options) == list(p.objects) and w.value == p.default
     if p.spec.control == "slider":
