@@ -203,7 +203,10 @@ def test_switching_circuits_leaves_no_stale_value_in_the_link_or_exports(page, e
     expected = compute_spectra(Design(capacitance=C))
     page.locator("#peak-ft", has_text=f"Peak FT: {expected.summary.peak_ft_db:.2f} dB"
                  ).wait_for(timeout=15_000)
-    page.wait_for_function("() => !window.location.search.includes('shunt=')", timeout=10_000)
+    # The link follows once the page rests: wait for both menus' changes in it (the default
+    # circuit and tuning leave it), not only the first (the CI read it in between once).
+    page.wait_for_function("() => !window.location.search.includes('shunt=') && "
+                           "!window.location.search.includes('shunt_tuning=')", timeout=10_000)
     query = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)
     assert not {"resistance", "inductance", "negative_capacitance"} & set(query), page.url
     # What the page's design exports: the same design, without the stale values.
