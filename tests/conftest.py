@@ -92,6 +92,15 @@ def chromium():
 
 
 @pytest.fixture
+def laptop_page(chromium, explorer_url):
+    """A fresh 1280×800 page: where issue 28's clipping and lingering help were seen."""
+    context = chromium.new_context(viewport={"width": 1280, "height": 800})
+    pg = context.new_page()
+    yield pg
+    context.close()
+
+
+@pytest.fixture
 def page(chromium, explorer_url):
     """A fresh 1600×1000 page that records console errors and failed requests."""
     context = chromium.new_context(viewport={"width": 1600, "height": 1000},

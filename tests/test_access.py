@@ -193,19 +193,11 @@ def test_a_tap_on_the_map_moves_the_design_on_a_phone(phone, explorer_url):
     assert phone.console_errors == []
 
 
-@pytest.fixture
-def laptop(chromium, explorer_url):
-    context = chromium.new_context(viewport={"width": 1280, "height": 800})
-    pg = context.new_page()
-    yield pg
-    context.close()
-
-
-def test_the_help_does_not_linger_over_the_plots(laptop, explorer_url):
+def test_the_help_does_not_linger_over_the_plots(laptop_page, explorer_url):
     """Issue 28 #9 (1280×800): after a drag of κ the help stayed while the slider had focus,
     over plot (a)'s title and legend. A mouse's focus shows no help; keyboard focus shows it
     until the first key that works the control."""
-    page = laptop
+    page = laptop_page
     page.goto(explorer_url + "/")
     wait_for_render(page)
     page.locator("[data-vibring-label]").nth(len(SLIDERS) - 1).wait_for(state="attached")
@@ -228,9 +220,9 @@ def test_the_help_does_not_linger_over_the_plots(laptop, explorer_url):
     help_text.wait_for(state="hidden", timeout=5_000)
 
 
-def test_a_slider_s_value_box_shows_its_focus(laptop, explorer_url):
+def test_a_slider_s_value_box_shows_its_focus(laptop_page, explorer_url):
     """Issue 28 #14: the slider value boxes showed no focus ring (no border, no outline)."""
-    page = laptop
+    page = laptop_page
     page.goto(explorer_url + "/")
     wait_for_render(page)
     box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)

@@ -270,15 +270,6 @@ def test_the_map_hover_names_the_check(page, explorer_url):
     assert page.console_errors == []
 
 
-@pytest.fixture
-def laptop_page(chromium, explorer_url):
-    """A 1280×800 page: where the clipping of issue 28 #5 was seen."""
-    context = chromium.new_context(viewport={"width": 1280, "height": 800})
-    pg = context.new_page()
-    yield pg
-    context.close()
-
-
 def test_design_numbers_and_the_tornado_are_not_cut_at_1280x800(laptop_page, explorer_url):
     """Issue 28 #5: at 1280×800 the Design numbers' units were cut ("2.533 k", "177.8 N/µ")
     under the tornado, whose title and caption were truncated. Every value of the table lies

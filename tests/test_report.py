@@ -75,17 +75,12 @@ def test_report_bad_input_is_one_line(capsys):
            link_stiffness=49e6, frequency_tuning="complex", stack_preload=300.0)])
 def test_the_report_prints_on_one_a4_page(chromium, tmp_path, design):
     text, _ = _report(design)
-    path = tmp_path / "r.html"
-    path.write_text(text, encoding="utf-8")
-    page = chromium.new_page()
-    page.goto(path.as_uri())
-    pdf = page.pdf(landscape=True, format="A4")
-    page.close()
-    pages = len(re.findall(rb"/Type\s*/Page[^s]", pdf))
+    pages = _pages(chromium, tmp_path, text)
     assert pages == 1, f"{pages} pages"
 
 
 def _pages(chromium, tmp_path, text):
+    """The A4 landscape pages ``text`` prints on in Chromium."""
     path = tmp_path / "r.html"
     path.write_text(text, encoding="utf-8")
     page = chromium.new_page()
