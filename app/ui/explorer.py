@@ -137,7 +137,7 @@ class Explorer(pn.viewable.Viewer):
                                     filename="vibring-plotted.csv",
                                     label="Plotted data CSV (display units)", **download),
             pn.widgets.FileDownload(callback=self._report, filename="vibring-report.html",
-                                    label="Report (HTML, prints on one page)", **download),
+                                    label="Report (HTML, the design on one page)", **download),
         ]
         self.viewport = Viewport()
         self.narrow = False
