@@ -10,7 +10,6 @@ from app.ui.find_best import FindBest, describe
 from app.ui.jobs import Job
 from app.ui.map_settings import (AXES, METRICS, MapSettings, compute_map, parse_range,
                               resolution)
-from app.ui.sensitivity import DEFAULT_TOLERANCES, sensitivity
 from app.ui.tolerances import Tolerances
 from vibring_core import Design, optimise, sample, sweep
 from vibring_core.design_space import FREQUENCY_ERROR
@@ -183,57 +182,6 @@ def test_a_job_reports_a_value_error_and_forgets_the_key():
 
     job.request("k", bad)
     assert failed == ["f_min must be less than f_max"] and job.done_key is None
-
-
-# -- sensitivity ----------------------------------------------------------------------------
-def test_sensitivity_is_each_input_moved_alone_largest_first():
-    design = Design()
-    result = sensitivity(design, mode="re-tuned")
-    magnitudes = np.maximum(np.abs(result.low), np.abs(result.high))
-    assert list(magnitudes) == sorted(magnitudes, reverse=True)
-    i = result.names.index("beta")
-    moved = sample(design, beta=[0.8 * 0.98, 0.8 * 1.02]).metrics["peak_ft_db"]
-    assert result.low[i] == pytest.approx(moved[0] - result.nominal, abs=1e-9)
-    assert result.high[i] == pytest.approx(moved[1] - result.nominal, abs=1e-9)
-    assert result.labels[i] == "β ±2 %"
-    assert "capacitance" not in result.names  # none given
-    assert set(result.names) == set(DEFAULT_TOLERANCES) - {"capacitance"}
-    wider = sensitivity(design, {"beta": (0.05, "relative")}, mode="re-tuned")
-    j = wider.names.index("beta")
-    assert abs(wider.high[j]) > abs(result.high[i]) and wider.labels[j] == "β ±5 %"
-
-
-def test_sensitivity_as_built_moves_the_parts_with_the_circuit_fixed():
-    """The issue's case: re-tuning hid the resonant shunt's weakness to C (C ±5 % → 0 dB).
-    As built, each part moves alone on the built ring: checked against the Ring with that
-    part changed and the peak FT of tolerance() (the independent grid path) to 0.02 dB."""
-    import dataclasses
-
-    from vibring_core import ring_spectra
-
-    design = Design(capacitance=1.6e-6, shunt="resonant")
-    built = sensitivity(design)
-    retuned = sensitivity(design, mode="re-tuned")
-    i, j = built.names.index("capacitance"), retuned.names.index("capacitance")
-    assert abs(retuned.low[j]) < 0.01 and abs(retuned.high[j]) < 0.01
-    assert max(abs(built.low[i]), abs(built.high[i])) > 0.3
-    ring, line = design.build()
-    f_n = design.beta * design.f_nb
-    nominal = ring_spectra(ring, line, reference_hz=f_n).summary.peak_ft_db
-    for sign, moved in ((-1, built.low[i]), (1, built.high[i])):
-        other = dataclasses.replace(ring, capacitance=1.6e-6 * (1 + sign * 0.05))
-        exact = ring_spectra(other, line, reference_hz=f_n).summary.peak_ft_db - nominal
-        assert moved == pytest.approx(exact, abs=1e-9)
-    from vibring_core import tolerance
-
-    grid = tolerance(design, {}, builds={"capacitance": [1.52e-6, 1.68e-6, 1.6e-6]})
-    peaks = grid.metrics["peak_ft_db"]
-    assert built.low[i] == pytest.approx(peaks[0] - peaks[2], abs=0.02)
-    assert built.high[i] == pytest.approx(peaks[1] - peaks[2], abs=0.02)
-    assert {"resistance", "inductance", "k_sc", "k_cage"} <= set(built.names)
-    assert "beta" not in built.names and "negative_capacitance" not in built.names
-    with pytest.raises(ValueError, match="mode must be one of 'as built', 're-tuned'"):
-        sensitivity(design, mode="retuned")
 
 
 # -- tolerance and optimiser inputs -------------------------------------------------------------

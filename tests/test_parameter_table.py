@@ -142,7 +142,7 @@ def test_each_inputs_roles_are_in_its_declaration_and_the_app_and_core_agree():
     """Issue 26 #5: the tolerance and spread inputs, the default tolerances and the
     optimiser's free inputs are fields of each input's Spec, not side tables."""
     from app.ui.find_best import DEFAULT_FREE
-    from app.ui.sensitivity import DEFAULT_TOLERANCES
+    from vibring_core.local_sensitivity import DEFAULT_TOLERANCES
     from app.ui.tolerances import INPUTS, SYMBOLS
     from vibring_core.tolerancing import SPREAD_PARAMETERS
 

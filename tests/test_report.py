@@ -115,3 +115,38 @@ def test_the_named_designs_print_on_a_page_of_their_own(chromium, tmp_path):
     text = report_html(design, spectra, checks, named=named, yield_html=line)
     assert "Yield:" in text and 'id="named-inputs"' in text
     assert _pages(chromium, tmp_path, text) == 2
+
+
+def test_the_report_carries_the_sensitivities_largest_first():
+    """The tornado chart in numbers, in the order and with the labels the page draws; a move
+    that makes the ring unstable reads "no peak", never a number."""
+    from vibring_core.local_sensitivity import sensitivity
+
+    design = Design(kappa=0.72, capacitance=1.6e-6, shunt="negative_capacitance",
+                    shunt_tuning="manual", resistance=50.0, negative_capacitance=0.95 * 1.6e-6,
+                    link_stiffness=49e6, stack_preload=300.0)
+    text, _ = _report(design)
+    line = re.search(r'<div class="parts" id="sensitivity">(.*?)</div>', text).group(1)
+    assert line.startswith("<b>Sensitivity as built</b>")
+    result = sensitivity(design)
+    positions = [line.index(f"{label}: ") for label in result.labels]
+    assert positions == sorted(positions) and len(positions) >= 8
+    assert line.count("no peak") == 2  # C + 5 % and C_n − 5 % cross the stability limit
+    assert not re.search(r"\bnan\b", line)
+
+
+@pytest.mark.slow
+def test_the_page_report_prints_the_sensitivities_it_shows():
+    """Re-tuned on the page: the report says so and has the re-tuned numbers (β ±2 % moves
+    peak FT as built not at all: it is no part)."""
+    from vibring_core.local_sensitivity import sensitivity
+
+    e = Explorer(query={"kappa": [b"0.8"], "capacitance": [b"1.6e-06"]})
+    assert "<b>Sensitivity as built</b>" in e._report().getvalue()
+    e.sensitivity.mode.value = "re-tuned"
+    text = e._report().getvalue()
+    assert "<b>Sensitivity re-tuned</b>" in text
+    retuned = sensitivity(e.state.design, mode="re-tuned")
+    i = retuned.names.index("beta")
+    assert (f"β ±2 %: {retuned.low[i]:+.2f} / {retuned.high[i]:+.2f}".replace("-", "−")
+            in text)

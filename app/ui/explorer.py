@@ -17,6 +17,7 @@ import param
 from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.export import checks_json, spectra_csv, spectra_json
+from vibring_core.local_sensitivity import MODES, sensitivity
 from app.patches import bokehjs
 from app.patches import panel as panel_patches
 from app.ui import theme
@@ -511,10 +512,14 @@ class Explorer(pn.viewable.Viewer):
     def _report(self):
         s = self.state
         t = self.tolerances
+        shown = None  # as built (the report's default) unless the page shows re-tuned
+        if s.ring is None and self.sensitivity.mode.value == MODES[1]:
+            shown = sensitivity(s.design, self.sensitivity.tolerances, MODES[1])
         return io.StringIO(report_html(
             s.design, s.spectra, s.checks, given_ring=s.ring is not None,
             named=s.named_results(),
-            yield_html=t.yield_line.object if t.result is not None else None))
+            yield_html=t.yield_line.object if t.result is not None else None,
+            sensitivity=shown))
 
     def _plotted_csv(self):
         """What the plots show: the design, every overlay drawn (presets, the pinned

@@ -13,12 +13,13 @@ import numpy as np
 from vibring_core import Design
 from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core.checks import DERATING_NOTE, VERDICT_STATUS, Check, verdict
+from vibring_core.local_sensitivity import Sensitivity, spectra_sensitivity
 from vibring_core.study import Spectra
 
 from app.ui import series, theme
 
 #: Size of one plot [px]; three plots a row fit A4 landscape.
-PLOT_W, PLOT_H = 345, 160
+PLOT_W, PLOT_H = 345, 148
 MARGIN = dict(left=52, right=20, top=22, bottom=34)
 
 
@@ -156,6 +157,22 @@ td, th { padding: 0 5px; border-bottom: 1px solid #e5e5e5; text-align: left;
 """
 
 
+def _moved(value: float) -> str:
+    return "no peak" if not math.isfinite(value) else f"{value:+.2f}".replace("-", "−")
+
+
+def sensitivity_html(result: Sensitivity) -> str:
+    """The sensitivities in one line: each input ± its tolerance and the peak-FT changes
+    [dB] at − and + tolerance, largest first; "no peak" where the move leaves the ring
+    unstable or undamped (the page's tornado chart, in numbers)."""
+    what = ("each part alone, the circuit's values fixed" if result.mode == "as built"
+            else "each design input alone, the ring re-tuned")
+    items = " · ".join(f"{html.escape(label)}: {_moved(lo)} / {_moved(hi)}"
+                       for label, lo, hi in zip(result.labels, result.low, result.high))
+    return (f'<div class="parts" id="sensitivity"><b>Sensitivity {html.escape(result.mode)}'
+            f'</b> ({html.escape(what)}; Δ peak FT [dB] at − / + tol): {items}</div>')
+
+
 def _margin(c: Check) -> str:
     text = series.margin_text(c)
     return f' <span class="margin">[{html.escape(text)}]</span>' if text else ""
@@ -175,14 +192,18 @@ def stamp() -> str:
 
 def report_html(design: Design, spectra: Spectra, checks: list[Check],
                 given_ring: bool = False, named: dict | None = None,
-                yield_html: str | None = None) -> str:
+                yield_html: str | None = None,
+                sensitivity: Sensitivity | None = None) -> str:
     """The report as a standalone HTML document: its first page prints on one A4 landscape
     page; ``given_ring``: ``spectra`` are of a ring given by its parts (its "Parts as built"
     are the hardware; the inputs' κ, α, β what it implies), not of the ring ``design``
     derives. ``named`` (name → ``(Spectra, checks)``): the named designs on a second page,
     their results and their inputs and parts side by side with this design's; ``yield_html``:
     the page's tolerance line for this design, under the headline (both as the page shows
-    them). Stamped with the version and the date."""
+    them); ``sensitivity``: the one-at-a-time sensitivities to print (the page's, in its
+    mode), by default those of the ring ``spectra`` evaluated, as built
+    (:func:`~vibring_core.local_sensitivity.spectra_sensitivity`). Stamped with the version
+    and the date."""
     m, d = spectra.summary, spectra.derived
     parameters = type(design).input_parameters()
     inputs = "".join(
@@ -211,6 +232,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
             if any("derated" in c.message for c in checks) else "")
     inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"
                     if given_ring else "Inputs")
+    if sensitivity is None:
+        sensitivity = spectra_sensitivity(spectra)
     columns = series.columns(spectra)
     plots = []
     for spec in series.PLOTS:
@@ -227,6 +250,7 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
 Phase 1 Final Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
 <div class="headline">{headline}</div>{yield_html or ""}
 <div class="parts" id="parts"><b>Parts as built:</b> {parts}</div>
+{sensitivity_html(sensitivity)}
 <div class="top">
 <table class="inputs"><tr><th colspan="3">{inputs_title}</th></tr>{inputs}</table>
 <div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">

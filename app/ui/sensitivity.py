@@ -1,18 +1,13 @@
-"""Which knob matters: how far peak FT moves when each input moves by ± its tolerance (a
-tornado chart, largest first), in one batched call, in one of two labelled meanings
-(:data:`MODES`): "as built" (default: each part of the built ring moves alone with the
-circuit's values fixed, :func:`vibring_core.tolerance` with explicit builds) or "re-tuned"
-(each design input moves and the ring is re-tuned to it, as its slider does:
-:func:`vibring_core.design_space.sample_peak_ft`). As built, the parts move by
-:data:`AS_BUILT_TOLERANCES`; re-tuned, by the spread set in the Tolerances group where there
-is one, else :data:`DEFAULT_TOLERANCES`.
+"""Which knob matters, drawn: the tornado chart of peak FT moved by each input ± its
+tolerance, largest first, in one of two labelled meanings ("as built" or "re-tuned"; the
+numbers are :mod:`vibring_core.local_sensitivity`'s), and beside it the Sobol indices under
+the Tolerances card's spreads. Re-tuned, the inputs move by the spread set in the Tolerances
+group where there is one, else by their declared default tolerance.
 """
 
 from __future__ import annotations
 
 import html
-import math
-from dataclasses import dataclass
 
 import numpy as np
 import panel as pn
@@ -21,134 +16,10 @@ from bokeh.plotting import figure
 from bokeh.transform import dodge
 
 from vibring_core import Design
-from vibring_core.design_space import sample_peak_ft
+from vibring_core.local_sensitivity import MODES, Sensitivity, sensitivity
 
 from app.ui import theme
 from app.ui.figures import lean_all
-
-#: Input → (width, "relative" or "absolute") when no spread is set for it, declared with each
-#: input (``Spec.tolerance``). F_in has none: FT is a ratio of forces and does not depend on it.
-DEFAULT_TOLERANCES = Design.default_tolerances()
-
-
-@dataclass(frozen=True)
-class Sensitivity:
-    """``low``/``high``: peak FT change [dB] with the input at ``value − tol`` / ``+ tol``,
-    per input, sorted by the larger magnitude (largest first); ``text``: each tolerance as
-    shown (``±2 %``, ``±1 deg``); ``nominal``: this design's peak FT [dB]."""
-
-    names: tuple
-    labels: tuple
-    low: np.ndarray
-    high: np.ndarray
-    nominal: float
-
-
-def tolerance_text(name: str, width: float, kind: str) -> str:
-    spec = Design.param[name].spec
-    if kind == "relative":
-        return f"±{width * 100:.3g} %"
-    unit = "" if spec.display_unit == "-" else f" {spec.display_unit}"
-    return f"±{width / spec.display_factor:.3g}{unit}"
-
-
-#: The parts of the ring as built (and of its driveline) a sensitivity "as built" moves, each
-#: where the ring has it: part → (width, kind, symbol). What manufacturing scatters.
-AS_BUILT_TOLERANCES = {
-    "kappa": (0.02, "relative", "κ"), "k_sc": (0.05, "relative", "k_sc"),
-    "k_cage": (0.05, "relative", "k_cage"), "capacitance": (0.05, "relative", "C"),
-    "resistance": (0.05, "relative", "R"), "time_constant": (0.05, "relative", "RC"),
-    "inductance": (0.05, "relative", "L"), "negative_capacitance": (0.05, "relative", "C_n"),
-    "link_stiffness": (0.10, "relative", "k_bl"), "k_b": (0.10, "relative", "k_b"),
-    "f_nb": (0.05, "relative", "f_n,b"), "eta_b": (0.002, "absolute", "η_b"),
-}
-#: The two meanings of "this input moves": a part of the ring as built moves with the circuit
-#: fixed (what manufacturing does), or the design intent moves and the ring and its circuit
-#: are re-tuned to it (what moving a slider does).
-MODES = ("as built", "re-tuned")
-
-
-def sensitivity(design: Design, tolerances: dict | None = None,
-                mode: str = "as built") -> Sensitivity:
-    """Peak FT change [dB] for each input moved alone by ± its tolerance.
-
-    ``mode="as built"``: each part of :data:`AS_BUILT_TOLERANCES` the built ring has
-    (:meth:`~vibring_core.Design.build`) moved alone, everything else as built, the circuit's
-    values fixed; each build evaluated by :func:`vibring_core.ring_spectra` (exact peaks;
-    ~25 builds, ~30 ms); a build that the move makes unstable or undamped is ``nan``.
-    ``"re-tuned"``: the inputs of :data:`DEFAULT_TOLERANCES` (``tolerances`` overrides:
-    name → (width, kind)), each a new design whose ring and circuit Table 10 re-tunes (exact
-    peaks, :func:`~vibring_core.design_space.sample_peak_ft`). The resonant shunt's C ±5 %
-    moves its peak FT by ~0.5 dB as built and by < 0.01 dB re-tuned: the difference is the
-    point (the issue's finding).
-    """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {', '.join(map(repr, MODES))}; got {mode!r}")
-    if mode == "as built":
-        return _as_built(design)
-    widths = {**DEFAULT_TOLERANCES, **(tolerances or {})}
-    names = [n for n in widths if getattr(design, n) is not None]
-    nominal = {n: float(getattr(design, n)) for n in names}
-    rows = 2 * len(names)
-    columns = {n: np.full(rows + 1, nominal[n]) for n in names}
-    for i, name in enumerate(names):
-        width, kind = widths[name]
-        step = width * abs(nominal[name]) if kind == "relative" else width
-        low, high = Design.param[name].bounds
-        columns[name][2 * i] = max(nominal[name] - step, low)
-        columns[name][2 * i + 1] = min(nominal[name] + step, high)
-    peaks = sample_peak_ft(design, **columns)
-    base = float(peaks[-1])
-    low, high = peaks[0:rows:2] - base, peaks[1:rows:2] - base
-    order = np.argsort(-np.maximum(np.abs(low), np.abs(high)), kind="stable")
-    labels = tuple(f"{Design.param[names[i]].spec.symbol} "
-                   f"{tolerance_text(names[i], *widths[names[i]])}" for i in order)
-    return Sensitivity(tuple(names[i] for i in order), labels, low[order], high[order], base)
-
-
-def _as_built(design: Design) -> Sensitivity:
-    import dataclasses
-
-    from vibring_core import ring_spectra
-
-    ring, line = design.build()
-    reference = float(design.beta * design.f_nb)  # the target f_n, as compute_spectra states
-    settings = {n: getattr(design, n) for n in ("f_min", "f_max", "points")}
-
-    def peak(r, d) -> float:
-        try:
-            value = ring_spectra(r, d, settings=settings, reference_hz=reference
-                                 ).summary.peak_ft_db
-        except ValueError:  # the move makes the ring unstable or leaves the mode undamped
-            return math.nan
-        return math.nan if value is None else value
-
-    base = peak(ring, line)
-    names, labels, low, high = [], [], [], []
-    for name, (width, kind, symbol) in AS_BUILT_TOLERANCES.items():
-        owner = ring if hasattr(ring, name) else line
-        value = getattr(owner, name)
-        if value is None:
-            continue
-        moved = []
-        for sign in (-1.0, 1.0):
-            new = value * (1.0 + sign * width) if kind == "relative" else value + sign * width
-            try:
-                changed = dataclasses.replace(owner, **{name: max(new, 0.0)})
-            except ValueError:  # outside the part's range: not a build
-                moved.append(math.nan)
-                continue
-            moved.append(peak(changed, line) if owner is ring else peak(ring, changed))
-        names.append(name)
-        labels.append(f"{symbol} ±{width * 100:.3g} %" if kind == "relative"
-                      else f"{symbol} ±{width:g}")
-        low.append(moved[0] - base)
-        high.append(moved[1] - base)
-    low, high = np.array(low), np.array(high)
-    size = np.nan_to_num(np.maximum(np.abs(low), np.abs(high)), nan=np.inf)
-    order = np.argsort(-size, kind="stable")
-    return Sensitivity(tuple(names[i] for i in order), tuple(labels[i] for i in order),
-                       low[order], high[order], base)
 
 
 def caption_html(mode: str, problem: str | None = None) -> str:
