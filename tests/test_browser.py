@@ -309,8 +309,10 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
 
 #: Bokeh models in the document when the headline is painted. Issue 26 asks for at most 250:
 #: not met yet; this ratchet keeps the page from growing while it is brought down (506 before
-#: the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5).
-MOST_MODELS_AT_FIRST_PAINT = 511
+#: the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5; 511 before the figures
+#: shared their stateless tickers, formatters, label policies, filters and selection
+#: policies: −62).
+MOST_MODELS_AT_FIRST_PAINT = 449
 
 
 def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explorer_url):

@@ -23,6 +23,7 @@ from app.patches import panel as panel_patches
 from app.ui import theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
+from app.ui.figures import share_stateless
 from app.ui.widgets import LiveHTML
 from vibring_core.links import parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
@@ -94,6 +95,8 @@ class Explorer(pn.viewable.Viewer):
         self.front_card = FrontCard(on_pick=self._apply)
         self.plots = SpectraPlots(extra=[self.summary.derived, self.sensitivity],
                                   beside=self.design_map)
+        share_stateless(*(view.figure for view in self.plots.views.values()),
+                        self.design_map.view.figure, self.sensitivity.view.figure)
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
         self.ring_entry = RingEntry(self.evaluate_ring, self.fill_ring, self.back_to_design)

@@ -38,3 +38,49 @@ def frozen(model):
         return
     with doc.models.freeze():
         yield
+
+
+#: The axis slots :func:`share_stateless` fills with one instance a page.
+AXIS_SLOTS = ("ticker", "formatter", "major_label_policy")
+
+
+def _key(model):
+    """What makes two stateless models interchangeable: their type and non-default values."""
+    values = model.properties_with_values(include_defaults=False)
+    return type(model), tuple(sorted((k, repr(v)) for k, v in values.items()))
+
+
+def share_stateless(*figures) -> int:
+    """Let ``figures`` share one instance of each stateless default model they hold (axis
+    tickers, tick formatters and label policies, each renderer's ``AllIndices`` filter and
+    its source's ``UnionRenderers`` selection policy) where their settings are equal; returns
+    how many models the page no longer holds.
+
+    Bokeh gives every axis, renderer and source its own instances (~65 of the page's ~510
+    models); each is one more model to serialise, send and build in the browser on every join
+    (issue 26: a lighter page). Call before the figures join a document. A model that app
+    code later replaces (the map's colour-bar ticker) is simply replaced; no code here
+    mutates a shared one. Not shared: scales, views (``CDSView`` caches its indices per
+    source), selections and tools, which keep state in the browser.
+    """
+    from bokeh.models import Axis, ColumnDataSource, GlyphRenderer
+
+    shared: dict = {}
+    before = set()
+
+    def one(model):
+        before.add(model.id)
+        return shared.setdefault(_key(model), model)
+
+    for fig in figures:
+        for model in list(fig.references()):
+            if isinstance(model, Axis):
+                for slot in AXIS_SLOTS:
+                    value = getattr(model, slot)
+                    if value is not None and not getattr(value, "ticker", None):
+                        setattr(model, slot, one(value))
+            elif isinstance(model, GlyphRenderer) and model.view is not None:
+                model.view.filter = one(model.view.filter)
+            elif isinstance(model, ColumnDataSource):
+                model.selection_policy = one(model.selection_policy)
+    return len(before) - len({m.id for m in shared.values()})
