@@ -15,7 +15,7 @@ COPY pyproject.toml README.md ./
 COPY .ci/constraints.txt ./constraints.txt
 COPY vibring_core ./vibring_core
 COPY app ./app
-# jemalloc: `vibring serve` runs on it (memory handed back after sessions close; app/cli.py).
+# jemalloc: `vibring serve` runs on it (memory handed back after sessions close; app/cli/serving.py).
 RUN apt-get update && apt-get install -y --no-install-recommends libjemalloc2 \
     && rm -rf /var/lib/apt/lists/*
 # The exact tested set of dependencies (the lock file), not whatever pip resolves today.

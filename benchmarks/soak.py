@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 from room import rss_mb  # noqa: E402
 
 #: "default": what `vibring serve` picks itself (jemalloc where installed, else glibc's
-#: malloc: app/cli.py); "pymalloc": Python's own, set by ``PYTHONMALLOC``.
+#: malloc: app/cli/serving.py); "pymalloc": Python's own, set by ``PYTHONMALLOC``.
 ALLOCATORS = ("default", "pymalloc")
 
 

@@ -377,7 +377,7 @@ def test_any_model_exception_rolls_the_state_back_and_the_session_goes_on(explor
 @pytest.mark.slow
 def test_the_plotted_data_csv_names_its_design_and_matches_the_plots(explorer):
     explorer.controls.widgets["kappa"].value = 0.9
-    text = explorer._plotted_csv().getvalue()
+    text = explorer.export.plotted_csv().getvalue()
     comments = [line for line in text.splitlines() if line.startswith("#")]
     for name, value in explorer.state.design.inputs().items():
         if value is None:  # a value its circuit does not use: not part of the design
@@ -402,7 +402,7 @@ def test_the_plotted_data_csv_holds_the_overlays_it_plots(explorer):
     explorer.pin()
     explorer.controls.widgets["kappa"].value = 0.8
     explorer.save_named("k0.8, stiff")
-    text = explorer._plotted_csv().getvalue()
+    text = explorer.export.plotted_csv().getvalue()
     header = next(line for line in text.splitlines() if not line.startswith("#")).split(",")
     assert "ft pinned [dB]" in header and "ft k0.8 stiff [dB]" in header
     rows = [line for line in text.splitlines() if not line.startswith("#")][1:]

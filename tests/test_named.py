@@ -182,7 +182,7 @@ def test_named_designs_compare_their_inputs_and_parts(explorer):
     assert "none" in rows["k_bl"] and "200 N/µm" in rows["k_bl"]
     assert "k_sc (as built)" in rows  # the links change the stack's stiffness as built
     assert "crystal &lt;linked&gt;" in table and "<linked>" not in table
-    report = explorer._report().getvalue()
+    report = explorer.export.report().getvalue()
     assert 'break-before: page' in report and 'id="named-inputs"' in report
     today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
     assert re.search(rf"vibring \d+\.\d+\.\d+\S* · {today} \(UTC\)", report)

@@ -55,7 +55,7 @@ def test_an_unbounded_baseline_is_a_gap_in_the_report_not_a_number():
 @pytest.mark.slow
 def test_the_page_download_is_the_cli_report(tmp_path, capsys):
     e = Explorer(query={"kappa": [b"0.8"], "capacitance": [b"1e-06"]})
-    from_page = e._report().getvalue()
+    from_page = e.export.report().getvalue()
     target = tmp_path / "design.html"
     assert main(["report", "--kappa", "0.8", "--capacitance", "1e-6", "--output",
                  str(target)]) == 0
@@ -142,9 +142,9 @@ def test_the_page_report_prints_the_sensitivities_it_shows():
     from vibring_core.local_sensitivity import sensitivity
 
     e = Explorer(query={"kappa": [b"0.8"], "capacitance": [b"1.6e-06"]})
-    assert "<b>Sensitivity as built</b>" in e._report().getvalue()
+    assert "<b>Sensitivity as built</b>" in e.export.report().getvalue()
     e.sensitivity.mode.value = "re-tuned"
-    text = e._report().getvalue()
+    text = e.export.report().getvalue()
     assert "<b>Sensitivity re-tuned</b>" in text
     retuned = sensitivity(e.state.design, mode="re-tuned")
     i = retuned.names.index("beta")

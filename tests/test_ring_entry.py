@@ -46,9 +46,9 @@ def test_a_ring_link_evaluates_that_ring_and_hides_what_it_replaces():
     again = Explorer(query={k: str(v) for k, v in query.items()})
     assert again.state.ring == e.state.ring
     # The exports are the ring's: its parts in the JSON, the report says what it is.
-    exported = json.loads(e._spectra_json().getvalue())
+    exported = json.loads(e.export.spectra_json().getvalue())
     assert exported["ring"] == Ring.from_dict(TABLE1_RING).to_dict()
-    assert "a ring given by its parts" in e._report().getvalue()
+    assert "a ring given by its parts" in e.export.report().getvalue()
 
 
 @pytest.mark.slow

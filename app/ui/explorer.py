@@ -16,13 +16,12 @@ import param
 
 from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
-from vibring_core.export import checks_json, spectra_csv, spectra_json
-from vibring_core.local_sensitivity import MODES, sensitivity
 from app.patches import bokehjs
 from app.patches import panel as panel_patches
 from app.ui import theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
+from app.ui.downloads import Downloads
 from app.ui.figures import share_stateless
 from app.ui.widgets import LiveHTML
 from vibring_core.links import parse_query, parse_ring_query, query_text
@@ -33,12 +32,10 @@ from app.ui.lost_server import install_lost_server_notice
 from app.ui.upload_guard import install_upload_guard
 from app.ui.named import to_json as named_to_json
 from app.ui.plots import NAMED, SpectraPlots
-from app.ui.report import report_html
 from app.ui.measured import NAME as CALIBRATED
 from app.ui.measured import MeasuredData, measured_points
 from app.ui.ring_entry import RingEntry, parse_ring_text
 from app.ui.sensitivity import SensitivityPanel
-from app.ui.series import plotted_csv
 from app.ui.state import PRESETS, RING_EDITABLE, ExplorerState, Outcome
 from app.ui.tolerances import Tolerances
 from app.ui.find_best import NAME as OPTIMUM
@@ -128,21 +125,7 @@ class Explorer(pn.viewable.Viewer):
                                       sizing_mode="stretch_width", stylesheets=[theme.CSS],
                                       visible=False)
         self._build_named()
-        download = dict(sizing_mode="stretch_width", margin=(2, 8), color="light",
-                        embed=False)
-        self.downloads = [
-            pn.widgets.FileDownload(callback=self._csv, filename="vibring-spectra.csv",
-                                    label="Spectra CSV", **download),
-            pn.widgets.FileDownload(callback=self._spectra_json, filename="vibring-spectra.json",
-                                    label="Spectra JSON", **download),
-            pn.widgets.FileDownload(callback=self._checks_json, filename="vibring-checks.json",
-                                    label="Checks JSON", **download),
-            pn.widgets.FileDownload(callback=self._plotted_csv,
-                                    filename="vibring-plotted.csv",
-                                    label="Plotted data CSV (display units)", **download),
-            pn.widgets.FileDownload(callback=self._report, filename="vibring-report.html",
-                                    label="Report (HTML, the design on one page)", **download),
-        ]
+        self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
         self.viewport = Viewport()
         self.narrow = False
         self._build_main()
@@ -502,45 +485,6 @@ class Explorer(pn.viewable.Viewer):
         query.update(self.design_map.settings.query())
         location.search = "?" + urllib.parse.urlencode(query)
 
-    # -- downloads -----------------------------------------------------------------------
-    def _csv(self):
-        return io.StringIO(spectra_csv(self.state.spectra))
-
-    def _spectra_json(self):
-        return io.StringIO(spectra_json(self.state.spectra, indent=1))
-
-    def _checks_json(self):
-        return io.StringIO(checks_json(self.state.checks))
-
-    def _report(self):
-        s = self.state
-        t = self.tolerances
-        shown = None  # as built (the report's default) unless the page shows re-tuned
-        if s.ring is None and self.sensitivity.mode.value == MODES[1]:
-            shown = sensitivity(s.design, self.sensitivity.tolerances, MODES[1])
-        return io.StringIO(report_html(
-            s.design, s.spectra, s.checks, given_ring=s.ring is not None,
-            named=s.named_results(),
-            yield_html=t.yield_line.object if t.result is not None else None,
-            sensitivity=shown))
-
-    def _plotted_csv(self):
-        """What the plots show: the design, every overlay drawn (presets, the pinned
-        reference, named designs) and the tolerance band where shaded."""
-        s = self.state
-        overlays = {label: spectra for label, spectra in s.overlays().values()}
-        reference = s.reference_spectra()
-        if reference is not None:
-            overlays["pinned"] = reference
-        overlays.update({name: spectra for name, (spectra, _) in s.named_results().items()})
-        bands = {}
-        for key in ("ft", "power"):
-            band = self.plots.views[key].band_renderer
-            if band is not None and band in self.plots.views[key].figure.renderers:
-                data = self.plots.views[key].source.data
-                bands[key] = (data["band_lo"], data["band_hi"])
-        return io.StringIO(plotted_csv(s.spectra, overlays, bands))
-
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
         section = dict(margin=(10, 8, 0, 8))
@@ -563,7 +507,7 @@ class Explorer(pn.viewable.Viewer):
             pn.pane.HTML(NAMED_FILE_LABEL + ":", margin=(4, 10, 0, 10)),
             self.named_file, self.named_download,
             pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
-            *self.downloads,
+            *self.export.buttons,
         ]
 
     def main(self) -> list:
