@@ -5,13 +5,14 @@ import html
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.cli import build_parser, main
 from app.ui.controls import Controls, description, label, number_format
 from vibring_core.links import design_query, link_keys, parse_query
 from vibring_core import Design, compute_spectra
-from vibring_core.design import DRIVELINE, Quantity, Spec, check_value
+from vibring_core.design import DRIVELINE, Quantity, Spec, check_value, is_choice
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -176,3 +177,57 @@ def test_a_bad_tolerance_in_a_declaration_is_refused(tolerance):
     with pytest.raises(ValueError, match=r"tolerance must be \(width > 0, 'relative' or "
                                          r"'absolute'\); got"):
         Spec("g", "-", "none", DRIVELINE, tolerance=tolerance)
+
+
+def test_the_map_axes_and_their_ranges_are_in_the_declarations():
+    """Issue 26 #5: an input is a map axis as a slider or by declaring ``Spec.map_range``,
+    and its default span is that range, else its slider's (no name-by-name special case)."""
+    from app.ui.map_settings import AXES, MapSettings, default_range
+
+    params = Design.input_parameters()
+    assert set(AXES) == {n for n, p in params.items() if not is_choice(p) and (
+        p.spec.control == "slider" or p.spec.map_range is not None)}
+    assert "capacitance" in AXES and params["capacitance"].spec.control == "box"
+    assert default_range("capacitance") == params["capacitance"].spec.map_range == (1e-7, 5e-6)
+    for name in AXES:
+        low, high = default_range(name)
+        bound_lo, bound_hi = params[name].bounds
+        assert bound_lo <= low < high <= bound_hi, name
+        if params[name].spec.map_range is None:
+            assert (low, high) == tuple(params[name].softbounds)
+    settings = MapSettings()
+    assert settings.change(y="capacitance") == {}  # as the card's axis menu does
+    assert tuple(settings.y_range) == (1e-7, 5e-6)
+    assert settings.query() == {"map_y": "capacitance"}  # the default span: not in the link
+
+
+@pytest.mark.parametrize("span", [(5e-6, 1e-7), (1e-7, float("inf")), (1e-6, 1e-6)])
+def test_a_bad_map_range_in_a_declaration_is_refused(span):
+    with pytest.raises(ValueError, match=r"map_range must be \(low, high\) with low < high"):
+        Spec("C", "F", "eq 10", DRIVELINE, map_range=span)
+
+
+def test_the_plots_shade_the_bands_their_specs_declare():
+    """Issue 26 #5: which plots shade a tolerance band, and in which unit, is each PlotSpec's
+    ``band`` (no plot keys or W → mW in the plots' code)."""
+    from app.ui.explorer import Explorer
+    from app.ui.series import BANDED, PLOTS
+    from vibring_core import tolerance
+
+    assert BANDED == tuple(s.key for s in PLOTS if s.band is not None) == ("ft", "power")
+    e = Explorer(query={"capacitance": [b"1.6e-06"]})
+    result = tolerance(e.state.design, {"capacitance": ("normal", 0.05)}, n=32, seed=0)
+    e.plots.set_bands(result)
+    for spec in PLOTS:
+        view = e.plots.views[spec.key]
+        shaded = view.band_renderer is not None and view.band_renderer in view.figure.renderers
+        assert shaded == (spec.band is not None), spec.key
+        if shaded:
+            low, high = spec.band(result)
+            np.testing.assert_allclose(view.source.data["band_lo"], low, rtol=1e-6)
+            np.testing.assert_allclose(view.source.data["band_hi"], high, rtol=1e-6)
+    np.testing.assert_allclose(e.plots.views["power"].source.data["band_hi"],
+                               result.power_mean_bands[-1] * 1e3, rtol=1e-6)  # mW shown
+    e.plots.set_bands(None)
+    assert all(v.band_renderer not in v.figure.renderers for v in e.plots.views.values()
+               if v.band_renderer is not None)

@@ -71,6 +71,10 @@ class Spec:
         (``k_cage`` for α).
     optimiser_frees : bool
         Freed by the optimiser, the front and the robust search when no free inputs are given.
+    map_range : tuple of (float, float), optional
+        The span [SI] a design-map axis over it covers by default; an input with one is a map
+        axis although it is no slider (C: 0.1-5 µF). ``None``: a slider's axis spans its
+        ``softbounds``; a number box without one is no map axis.
     """
 
     symbol: str
@@ -86,6 +90,7 @@ class Spec:
     spread_stream: int | None = None
     spread_part: str | None = None
     optimiser_frees: bool = False
+    map_range: tuple | None = None
 
     def __post_init__(self):
         if self.tolerance is not None:
@@ -101,6 +106,11 @@ class Spec:
             raise ValueError(f"display_factor must be in (0, inf); got {self.display_factor!r}")
         if self.display_unit is None:
             object.__setattr__(self, "display_unit", self.unit)
+        if self.map_range is not None:
+            low, high = self.map_range
+            if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                raise ValueError(f"map_range must be (low, high) with low < high; got "
+                                 f"{self.map_range!r}")
 
 
 class Quantity(param.Number):
@@ -202,7 +212,7 @@ class Design(param.Parameterized):
             "voltage.",
         spec=Spec("C", "F", "eq 10, Table 3", STACK, display_unit="µF", display_factor=1e-6,
                   control="box", always_in_link=False, tolerance=(0.05, "relative"),
-                  spread_stream=1))
+                  spread_stream=1, map_range=(1e-7, 5e-6)))
     rated_voltage = Quantity(
         200.0, bounds=(1e-3, 1e5), inclusive_bounds=CLOSED, softbounds=(10.0, 1000.0),
         step=10.0, label="stack rated voltage",

@@ -12,7 +12,7 @@ from vibring_core.export import checks_json, spectra_csv, spectra_json
 from vibring_core.local_sensitivity import MODES, sensitivity
 
 from app.ui.report import report_html
-from app.ui.series import plotted_csv
+from app.ui.series import BANDED, plotted_csv
 
 
 class Downloads(pn.viewable.Viewer):
@@ -72,7 +72,7 @@ class Downloads(pn.viewable.Viewer):
             overlays["pinned"] = reference
         overlays.update({name: spectra for name, (spectra, _) in s.named_results().items()})
         bands = {}
-        for key in ("ft", "power"):
+        for key in BANDED:
             view = self.plots.views[key]
             if view.band_renderer is not None and view.band_renderer in view.figure.renderers:
                 bands[key] = (view.source.data["band_lo"], view.source.data["band_hi"])

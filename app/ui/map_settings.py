@@ -19,9 +19,11 @@ from vibring_core.design_space import FREQUENCY_ERROR, sweep
 
 from vibring_core.links import parse_number, quoted
 
-#: Inputs a map axis can be: the sliders and the stack capacitance.
+#: Inputs a map axis can be: the sliders and any input that declares a map range
+#: (``Spec.map_range``: the stack capacitance).
 AXES = tuple(n for n, p in Design.input_parameters().items()
-             if not is_choice(p) and (p.spec.control == "slider" or n == "capacitance"))
+             if not is_choice(p) and (p.spec.control == "slider"
+                                      or p.spec.map_range is not None))
 #: Metric → (label, display unit, display factor: shown = SI × factor).
 METRICS = {
     "peak_ft_db": ("Peak FT", "dB", 1.0),
@@ -58,10 +60,10 @@ def metric_label(metric: str) -> str:
 
 
 def default_range(name: str) -> tuple[float, float]:
-    """An axis' default range: its slider's (the capacitance: 0.1-5 µF)."""
-    if name == "capacitance":
-        return (1e-7, 5e-6)
-    low, high = Design.param[name].softbounds
+    """An axis' default range [SI]: its declared ``Spec.map_range`` (the capacitance:
+    0.1-5 µF), else its slider's."""
+    p = Design.param[name]
+    low, high = p.spec.map_range or p.softbounds
     return (float(low), float(high))
 
 

@@ -341,15 +341,12 @@ class SpectraPlots(pn.viewable.Viewer):
 
     def set_bands(self, result) -> None:
         """Shade the tolerance bands (5-95 %) of a :class:`~vibring_core.tolerancing.Tolerance`
-        on plots (a) and (d), or take them away (``None``)."""
+        on the plots that declare one (``PlotSpec.band``: (a) and (d)), or take them away
+        (``None``)."""
         with frozen(self.views["ft"].figure):
-            if result is None:
-                for key in ("ft", "power"):
-                    self.views[key].set_band(None)
-                return
-            self.views["ft"].set_band((result.ft_db_bands[0], result.ft_db_bands[-1]))
-            self.views["power"].set_band((result.power_mean_bands[0] * series.MW_PER_W,
-                                          result.power_mean_bands[-1] * series.MW_PER_W))
+            for key in series.BANDED:
+                band = series.PLOTS_BY_KEY[key].band
+                self.views[key].set_band(None if result is None else band(result))
 
     def set_measured(self, points: dict | None) -> None:
         """The load-frame records' points on plots (c) and (e) (:func:`app.ui.measured.

@@ -104,6 +104,17 @@ def stack_stiffness_n_per_um(s: Spectra) -> np.ndarray:
     return s.stack_stiffness.real / N_PER_UM
 
 
+def ft_band_db(t) -> tuple[np.ndarray, np.ndarray]:
+    """5 % and 95 % of FT [dB] at each frequency over a tolerance run's builds
+    (:class:`~vibring_core.tolerancing.Tolerance`)."""
+    return t.ft_db_bands[0], t.ft_db_bands[-1]
+
+
+def power_band_mw(t) -> tuple[np.ndarray, np.ndarray]:
+    """5 % and 95 % of the mean power [mW] at each frequency over a tolerance run's builds."""
+    return t.power_mean_bands[0] * MW_PER_W, t.power_mean_bands[-1] * MW_PER_W
+
+
 #: SVG ``stroke-dasharray`` of each Bokeh line dash, for legends and the report's plots.
 SVG_DASH = {"solid": "", "dashed": "6 4", "dotted": "2 3", "dashdot": "6 3 2 3"}
 
@@ -134,7 +145,8 @@ class Line:
 class PlotSpec:
     """One plot: title, y axis, hover format, the design's line and an optional second line
     of the same design. Overlays (presets, the pinned design) draw ``primary`` of their own
-    spectra."""
+    spectra. ``band``: the plot's tolerance band (5 %, 95 %) of a tolerance run, in its
+    unit, where the plot shades one (``None``: none)."""
 
     key: str
     title: str
@@ -144,6 +156,7 @@ class PlotSpec:
     hover_format: str
     primary: Line
     secondary: Line | None = None
+    band: Callable | None = None
 
     @property
     def lines(self) -> tuple[Line, ...]:
@@ -156,8 +169,7 @@ _STACK = (theme.SKY, SECONDARY_WIDTH, "dashed")
 PLOTS: tuple[PlotSpec, ...] = (
     PlotSpec("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "dB", "linear",
              "@y{0.00} dB", Line("y", "ring", ft_db),
-             Line("baseline", "no ring", baseline_ft_db,
-                  _NO_RING)),
+             Line("baseline", "no ring", baseline_ft_db, _NO_RING), band=ft_band_db),
     PlotSpec("compliance", "(b) Dynamic compliance |c| (step 7)", "|c| [µm/N]", "µm/N", "log",
              "@y{0.000e} µm/N", Line("y", "ring", compliance_um_per_n),
              Line("baseline", "no ring", baseline_compliance_um_per_n,
@@ -166,12 +178,14 @@ PLOTS: tuple[PlotSpec, ...] = (
              "@y{0.0000}", Line("y", "ring η_vr", ring_loss_factor),
              Line("stack", "stack", stack_loss_factor, _STACK)),
     PlotSpec("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean [mW]", "mW", "log",
-             "@y{0.000e} mW", Line("y", "P_mean", power_mean_mw)),
+             "@y{0.000e} mW", Line("y", "P_mean", power_mean_mw), band=power_band_mw),
     PlotSpec("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k [N/µm]", "N/µm", "linear",
              "@y{0.0} N/µm", Line("y", "ring k_vr", ring_stiffness_n_per_um),
              Line("stack", "stack", stack_stiffness_n_per_um, _STACK)),
 )
 PLOTS_BY_KEY = {spec.key: spec for spec in PLOTS}
+#: The plots that shade a tolerance band.
+BANDED = tuple(spec.key for spec in PLOTS if spec.band is not None)
 
 
 def legend_entries() -> list[tuple[tuple[str, float, str], str]]:
