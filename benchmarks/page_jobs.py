@@ -10,7 +10,13 @@ Servers measured: ``this checkout`` (``vibring serve`` as shipped) and, with ``-
 page at 1600×1000 with C = 1.6 µF, the spreads C ±5 % and κ ±2 % (normal), 1000 builds:
 
 * ``page_s``: the click on "Show band and yield" to ``#yield`` painted;
-* ``direct_s``: the same ``tolerance(...)`` called in this process (no page), for scale.
+* ``direct_s``: the same ``tolerance(...)`` called in this process (no page), for scale;
+* ``parts_ms`` (this checkout, whose server logs each slow job's trace with
+  ``VIBRING_JOB_TIMES=1``): where the page's time went, on one wall clock: the click to the
+  job handed to a worker (the browser's event, its round trip and the server's handling),
+  waiting for a worker, the run, waiting for the session's thread, drawing, the answer's way
+  to the browser (serialised, sent, received: its websocket frame that carries the yield),
+  and the browser's work from that frame to the yield painted.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import argparse
 import contextlib
 import json
 import os
+import re
 import statistics
 import sys
 import time
@@ -34,12 +41,48 @@ SPREADS = {"capacitance": ("normal", 0.05), "kappa": ("normal", 0.02)}
 BUILDS = 1000
 
 
-def page_run(browser, url: str) -> float:
-    """One tolerance run from a fresh page: seconds from the click to the yield painted."""
+#: In the page, before its scripts: the wall-clock time of the click and of each websocket
+#: frame that carries the yield line.
+PAGE_CLOCKS = """
+window.__vrYield = [];
+document.addEventListener('click', () => { window.__vrClick = Date.now(); }, true);
+const Socket = window.WebSocket;
+window.WebSocket = class extends Socket {
+  constructor(...args) {
+    super(...args);
+    this.addEventListener('message', (event) => {
+      if (typeof event.data === 'string' && event.data.includes('Yield:'))
+        window.__vrYield.push(Date.now());
+    });
+  }
+};
+"""
+TRACE = re.compile(r"tolerance: waited (\d+) ms for a worker, ran (\d+) ms, waited (\d+) ms for "
+                   r"the session's thread, drew in (\d+) ms \(submitted at ([\d.]+)\)")
+
+
+def parts(clicked: float, painted: float, frame: float | None, line: str) -> dict | None:
+    """The run's parts [ms] from the browser's clocks [s] and the server's trace line."""
+    m = TRACE.search(line)
+    if m is None or frame is None:
+        return None
+    worker, ran, back, drew = (float(g) for g in m.groups()[:4])
+    submitted = float(m.group(5))
+    drawn = submitted + (worker + ran + back + drew) / 1e3
+    return {"click to worker queue": 1e3 * (submitted - clicked), "waiting for a worker": worker,
+            "run": ran, "waiting for the session's thread": back, "drawing": drew,
+            "answer to the browser": 1e3 * (frame - drawn),
+            "browser: frame to yield painted": 1e3 * (painted - frame)}
+
+
+def page_run(browser, url: str, log: Path | None = None) -> tuple[float, dict | None]:
+    """One tolerance run from a fresh page: seconds from the click to the yield painted, and
+    (with the server's ``log``) where they went."""
     from app.headless import wait_for_render
 
     context = browser.new_context(viewport={"width": 1600, "height": 1000})
     try:
+        context.add_init_script(PAGE_CLOCKS)
         page = context.new_page()
         page.goto(url + "?capacitance=1.6e-06")
         wait_for_render(page, timeout_ms=120_000)
@@ -49,10 +92,21 @@ def page_run(browser, url: str) -> float:
             box.fill(width)
             box.press("Enter")
         page.wait_for_timeout(1500)  # the page at rest (the spreads' own updates done)
+        seen = log.read_text().count("tolerance: waited") if log else 0
         started = time.perf_counter()
         page.get_by_role("button", name="Show band and yield").click()
         page.wait_for_selector("#yield", state="visible", timeout=120_000)
-        return time.perf_counter() - started
+        elapsed, painted = time.perf_counter() - started, time.time()
+        if log is None:
+            return elapsed, None
+        clicked, frames = page.evaluate("() => [window.__vrClick, window.__vrYield]")
+        for _ in range(50):  # the trace line is written just after the answer goes out
+            lines = [x for x in log.read_text().splitlines() if "tolerance: waited" in x]
+            if len(lines) > seen:
+                break
+            time.sleep(0.02)
+        return elapsed, parts(clicked / 1e3, painted, frames[0] / 1e3 if frames else None,
+                              lines[-1] if len(lines) > seen else "")
     finally:
         context.close()
 
@@ -81,13 +135,14 @@ def main(argv=None) -> dict:
         trees = {"this checkout": ROOT}
         for rev in args.compare:
             trees[rev] = worktree(stack, rev)
-        urls = {}
+        urls, logs = {}, {}
         for name, cwd in trees.items():
-            env = {**os.environ, "PYTHONPATH": str(cwd)}
-            url, _, _ = serve_process(stack, ("--max-builds-per-client", "100000"), cwd=cwd,
-                                      env=env)
+            env = {**os.environ, "PYTHONPATH": str(cwd), "VIBRING_JOB_TIMES": "1"}
+            url, _, log = serve_process(stack, ("--max-builds-per-client", "100000"), cwd=cwd,
+                                        env=env)
             wait_until_live(url + "liveness", timeout=60)
             urls[name] = url
+            logs[name] = log if cwd == ROOT else None
         playwright = stack.enter_context(sync_playwright())
         browser = launch(playwright)
         stack.callback(browser.close)
@@ -95,21 +150,30 @@ def main(argv=None) -> dict:
         for url in urls.values():
             page_run(browser, url)  # warm: imports, caches
         runs = {name: [] for name in urls}
+        breakdowns = []
         direct = []
         for _ in range(args.runs):  # interleaved: the machine's drift falls on all alike
             direct.append(direct_run())
             for name, url in urls.items():
-                runs[name].append(page_run(browser, url))
+                elapsed, where = page_run(browser, url, logs[name])
+                runs[name].append(elapsed)
+                if where is not None:
+                    breakdowns.append(where)
     result = {"runs": args.runs, "builds": BUILDS,
               "spreads": {k: list(v) for k, v in SPREADS.items()},
               "direct_s": {"p50": statistics.median(direct), "max": max(direct)},
               "servers": {name: {"page_s_p50": statistics.median(r), "page_s_max": max(r)}
                           for name, r in runs.items()}}
+    if breakdowns:
+        result["this checkout parts_ms_p50"] = {
+            k: statistics.median(b[k] for b in breakdowns) for k in breakdowns[0]}
     print(f"direct tolerance(): {result['direct_s']['p50']:.2f} s (max "
           f"{result['direct_s']['max']:.2f})")
     for name, r in result["servers"].items():
         print(f"{name:16} click → yield painted p50 {r['page_s_p50']:.2f} s, max "
               f"{r['page_s_max']:.2f} s")
+    for part, ms in result.get("this checkout parts_ms_p50", {}).items():
+        print(f"  {part:36} {ms:7.0f} ms (p50)")
     args.output.write_text(json.dumps(result, indent=2) + "\n")
     return result
 

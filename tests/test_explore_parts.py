@@ -173,6 +173,33 @@ def test_a_slow_job_runs_on_a_worker_and_drops_a_stale_result():
     assert drawn == ["B"] and busy == [True, False]
 
 
+def test_a_slow_job_says_where_its_time_went(caplog):
+    """Issue 28 #15: each slow piece's wall-clock trace (submitted → started on a worker →
+    ran → picked up on the session's thread → drawn), and its timing line at DEBUG."""
+    import logging
+    import threading
+    import time
+
+    drawn, doc = [], _Session()
+    job = Job(lambda key, result: (time.sleep(0.02), drawn.append(result)),
+              lambda key, exc: None, name="tolerance")
+    with caplog.at_level(logging.DEBUG, logger="vibring.jobs"):
+        job.request("a", lambda: (time.sleep(0.05), "A")[1], slow=True, doc=doc)
+        for _ in range(300):
+            doc.run()
+            if not job.running:
+                break
+            threading.Event().wait(0.01)
+    assert drawn == ["A"]
+    t = job.trace
+    order = [t[k] for k in ("submitted", "started", "ran", "picked", "drawn")]
+    assert order == sorted(order)
+    assert t["ran"] - t["started"] >= 0.05 and t["drawn"] - t["picked"] >= 0.02
+    lines = [r.getMessage() for r in caplog.records if r.name == "vibring.jobs"]
+    assert len(lines) == 1 and lines[0].startswith("tolerance: waited ")
+    assert "for a worker, ran " in lines[0] and "drew in " in lines[0]
+
+
 def test_a_job_reports_a_value_error_and_forgets_the_key():
     failed = []
     job = Job(lambda key, result: None, lambda key, exc: failed.append(str(exc)))

@@ -214,6 +214,9 @@ def serve(port: int | None = None, address: str = "127.0.0.1",
     for name in ("vibring.sessions", "vibring.explorer", "vibring.internals"):
         logging.getLogger(name).addHandler(handler)
         logging.getLogger(name).setLevel(logging.INFO)
+    if os.environ.get("VIBRING_JOB_TIMES"):  # each slow job's timing line (docs/performance.md)
+        logging.getLogger("vibring.jobs").addHandler(handler)
+        logging.getLogger("vibring.jobs").setLevel(logging.DEBUG)
     parent = os.getpid()
     server = make_server(port, address, allow_websocket_origin, num_procs, **options)
     if num_procs > 1:  # here in a forked child: it ends with the process that forked it

@@ -305,7 +305,7 @@ class DesignMap(pn.viewable.Viewer):
 
         self.settings = settings or MapSettings()
         self.view = DesignMapView(self.settings, on_pick)
-        self.job = Job(self._computed, self._failed, self.view.set_busy)
+        self.job = Job(self._computed, self._failed, self.view.set_busy, name="map")
         s = self.settings
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
         axes = {axis_label(n).split(" [")[0] + f" ({n})": n for n in AXES}

@@ -110,7 +110,7 @@ class FindBest(pn.viewable.Viewer):
                                                               "color": "#444"}),
             self.free, self.objective, self.limit, self.robust, self.run_button, self.progress,
             self.message, self.result_text])
-        self.job = Job(self._found, self._failed, self._busy)
+        self.job = Job(self._found, self._failed, self._busy, name="find best")
         self.run_button.on_click(lambda event: self.run(self._design))
         self._design: Design | None = None
         self.result = None

@@ -83,7 +83,7 @@ class FrontCard(pn.viewable.Viewer):
         fig.on_event(Tap, self._tapped)
         self.figure = lean_all(fig)
         self.pane = pn.pane.Bokeh(fig, sizing_mode="stretch_width", margin=(0, 4))
-        self.job = Job(self._computed, self._failed, self._busy)
+        self.job = Job(self._computed, self._failed, self._busy, name="front")
         self.rest = AfterRest()
         self.result = None
         self._design: Design | None = None

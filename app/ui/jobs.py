@@ -53,10 +53,19 @@ class Job:
         ``busy(True)`` once slow work has run for :data:`BUSY_AFTER_MS` (a progress bar for
         work a user waits for, no flicker for a 30 ms map), ``busy(False)`` when the last
         request is done.
+    name : str
+        What the work is, for the timing line logged at DEBUG (``vibring.jobs``) after each
+        slow piece: how long it waited for a worker, ran, waited for the session's thread
+        and took to draw (issue 28 #15: where a job's time in the page goes).
     """
 
-    def __init__(self, apply, fail, busy=None):
+    def __init__(self, apply, fail, busy=None, name: str = "job"):
         self._apply, self._fail, self._busy = apply, fail, busy
+        self.name = name
+        #: Wall-clock times [s, ``time.time``] of the last slow piece: ``submitted``,
+        #: ``started``, ``ran`` (on the worker), ``picked`` (back on the session's thread),
+        #: ``drawn``.
+        self.trace: dict[str, float] = {}
         self._pending = None  # (key, fn, slow)
         self._running = False
         self._busy_on = False
@@ -139,18 +148,38 @@ class Job:
                 doc.add_timeout_callback(show, BUSY_AFTER_MS)
             except Exception:  # a document without timeouts (a test's stand-in): at once
                 show()
-        future = pool().submit(self._call, fn)
+        trace = {"submitted": time.time()}
+
+        def timed():
+            trace["started"] = time.time()
+            try:
+                return self._call(fn)
+            finally:
+                trace["ran"] = time.time()
+
+        future = pool().submit(timed)
 
         def back(done):
             try:
-                doc.add_next_tick_callback(lambda: self._slow_done(doc, key, done.result()))
+                doc.add_next_tick_callback(
+                    lambda: self._slow_done(doc, key, done.result(), trace))
             except Exception:  # the session has gone meanwhile: nothing to draw
                 log.debug("session closed before its work finished", exc_info=True)
 
         future.add_done_callback(back)
 
-    def _slow_done(self, doc, key, outcome) -> None:
+    def _slow_done(self, doc, key, outcome, trace=None) -> None:
+        picked = time.time()
         self._finish(key, *outcome)  # dropped when a newer request came meanwhile
+        if trace is not None:
+            trace.update(picked=picked, drawn=time.time())
+            self.trace = trace
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("%s: waited %.0f ms for a worker, ran %.0f ms, waited %.0f ms for "
+                          "the session's thread, drew in %.0f ms (submitted at %.3f)",
+                          self.name, *(1e3 * (trace[b] - trace[a]) for a, b in (
+                              ("submitted", "started"), ("started", "ran"),
+                              ("ran", "picked"), ("picked", "drawn"))), trace["submitted"])
         self._next(doc)
 
     def _next(self, doc) -> None:

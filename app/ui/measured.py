@@ -141,8 +141,8 @@ class MeasuredData(pn.viewable.Viewer):
                                    styles={"font-size": "11px", "overflow-x": "auto"})
         self.records: list = []
         self.fit = None
-        self.read_job = Job(self._read, self._failed, self._busy)
-        self.fit_job = Job(self._fitted, self._failed, self._busy)
+        self.read_job = Job(self._read, self._failed, self._busy, name="records read")
+        self.fit_job = Job(self._fitted, self._failed, self._busy, name="fit")
         self.dropper.param.watch(lambda event: self.read(event.new), "value")
         self.fit_button.on_click(lambda event: self.run_fit())
         self.card = lazy_card("Measured data (load frame)", [

@@ -168,7 +168,8 @@ class SensitivityPanel(pn.viewable.Viewer):
         from app.ui.jobs import AfterRest, Job
 
         self.view = SensitivityView()
-        self.job = Job(lambda key, result: self._drawn(key, result), self._failed)
+        self.job = Job(lambda key, result: self._drawn(key, result), self._failed,
+                       name="sensitivity")
         self.rest = AfterRest()
         self.tolerances: dict = {}
         self._pending = None
@@ -186,7 +187,8 @@ class SensitivityPanel(pn.viewable.Viewer):
         #: under them are drawn beside the tornado.
         self.spreads: dict = {}
         self.sobol: SobolView | None = None
-        self.sobol_job = Job(lambda key, result: self._sobol_drawn(result), self._sobol_failed)
+        self.sobol_job = Job(lambda key, result: self._sobol_drawn(result), self._sobol_failed,
+                             name="sobol")
         self.sobol_message = pn.pane.HTML("", visible=False, margin=(0, 10),
                                           styles={"font-size": "12px", "color": "#8a4b00"},
                                           name="sobol_message")

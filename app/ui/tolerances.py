@@ -187,8 +187,9 @@ class Tolerances(pn.viewable.Viewer):
         self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), visible=False, **own)
         self.comparison = LiveHTML("", name="tolerance_comparison", margin=(4, 10),
                                    visible=False, **own)
-        self.job = Job(self._computed, self._failed, self._busy)
-        self.compare_job = Job(self._compared, self._failed, self._busy)
+        self.job = Job(self._computed, self._failed, self._busy, name="tolerance")
+        self.compare_job = Job(self._compared, self._failed, self._busy,
+                               name="tolerance comparison")
         self._busy_count = 0
         self._design: Design | None = None
         self.request: Request | None = None
