@@ -136,14 +136,14 @@ def test_the_tolerance_band_and_yield(page, explorer_url):
     # share that passes with warnings.
     assert page.locator("#yield").inner_text() == f"Yield: {expected.yield_sound:.1%}"
     band = page.evaluate("""() => {
-      const d = Bokeh.documents[0].get_model_by_name('source_ft').data;
-      return [Array.from(d.band_lo), Array.from(d.band_hi), d.f.length]}""")
+      const d = Bokeh.documents[0].get_model_by_name('band_source_ft').data;
+      return [Array.from(d.lo), Array.from(d.hi), d.f.length]}""")
     low, high, size = np.array(band[0]), np.array(band[1]), band[2]
     assert low.size == size == 2001
     np.testing.assert_allclose(low, expected.ft_db_bands[0], rtol=1e-5, atol=1e-5)
     assert np.all(high >= low) and np.max(high - low) > 0.1
     shown = page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
-                          ".some(r => r.name === 'band_ft')")
+                          ".some(r => r.name === 'band_ft' && r.visible)")
     assert shown
     page.get_by_role("button", name="Compare circuits under these spreads").click()
     table = page.locator("#tolerance-comparison")

@@ -220,14 +220,12 @@ def test_the_plots_shade_the_bands_their_specs_declare():
     e.plots.set_bands(result)
     for spec in PLOTS:
         view = e.plots.views[spec.key]
-        shaded = view.band_renderer is not None and view.band_renderer in view.figure.renderers
-        assert shaded == (spec.band is not None), spec.key
-        if shaded:
+        assert view.band_shown == (spec.band is not None), spec.key
+        if view.band_shown:
             low, high = spec.band(result)
-            np.testing.assert_allclose(view.source.data["band_lo"], low, rtol=1e-6)
-            np.testing.assert_allclose(view.source.data["band_hi"], high, rtol=1e-6)
-    np.testing.assert_allclose(e.plots.views["power"].source.data["band_hi"],
+            np.testing.assert_allclose(view.band_source.data["lo"], low, rtol=1e-6)
+            np.testing.assert_allclose(view.band_source.data["hi"], high, rtol=1e-6)
+    np.testing.assert_allclose(e.plots.views["power"].band_source.data["hi"],
                                result.power_mean_bands[-1] * 1e3, rtol=1e-6)  # mW shown
     e.plots.set_bands(None)
-    assert all(v.band_renderer not in v.figure.renderers for v in e.plots.views.values()
-               if v.band_renderer is not None)
+    assert not any(v.band_shown for v in e.plots.views.values())

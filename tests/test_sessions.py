@@ -105,40 +105,62 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
         logging.getLogger("panel").disabled = False
 
 
-def test_the_tolerance_band_is_drawn_with_the_model_graph_walked_once(monkeypatch):
-    """Issue 28 #15: the first tolerance band added a renderer to two plots of a live page,
-    and each new model and property made Bokeh walk all the page's models again (8 walks,
-    0.63 s on the session's thread); frozen, it walks them once."""
+def test_a_named_trace_is_drawn_with_the_model_graph_walked_once(monkeypatch):
+    """Issue 28 #15: a renderer added to a plot of a live page (a named design's trace on
+    each of the five) made Bokeh walk all the page's models again for each new model and
+    property (the first tolerance band did so: 8 walks, 0.63 s on the session's thread);
+    frozen, it walks them once."""
     from bokeh.document import Document
     from bokeh.document.models import DocumentModelManager
 
     from app.ui import figures
     from app.ui.explorer import Explorer
-    from vibring_core import tolerance
+    from app.ui.plots import NAMED
 
-    explorer = Explorer(query={"capacitance": [b"1.6e-06"]})
-    result = tolerance(explorer.state.design, {"capacitance": ("normal", 0.05)}, n=32)
     walks = []
     recompute = DocumentModelManager.recompute
     monkeypatch.setattr(DocumentModelManager, "recompute",
                         lambda self: (walks.append(1), recompute(self))[1])
-    for freeze in (True, False):
+    for freeze, name in ((True, NAMED[0]), (False, NAMED[1])):  # 2 walks against 5 here
+        explorer = Explorer(query={"capacitance": [b"1.6e-06"]})
         doc = Document()
         doc.add_root(explorer.plots.__panel__().get_root(doc))
-        explorer.plots.set_bands(None)
-        for view in explorer.plots.views.values():
-            view.band_renderer = None  # drawn anew: the first band of a page
         if not freeze:
             monkeypatch.setattr(figures, "frozen", lambda model: contextlib.nullcontext())
             import app.ui.plots
             monkeypatch.setattr(app.ui.plots, "frozen",
                                 lambda model: contextlib.nullcontext())
+        view = explorer.plots.views["ft"]
         walks.clear()
-        explorer.plots.set_bands(result)
-        band = explorer.plots.views["ft"].band_renderer
-        assert band is not None and band in explorer.plots.views["ft"].figure.renderers
-        assert band.document is doc
+        view.show_overlays([name])  # built on first use (frozen), then attached: one walk
+        trace = view.overlay_renderers[name]
+        assert trace.document is doc and trace.visible
         if freeze:
-            assert len(walks) <= 1, walks
+            assert len(walks) <= 2, walks
         else:
-            assert len(walks) > 2, walks
+            assert len(walks) > 3, walks
+
+
+def test_the_tolerance_band_adds_no_model_and_leaves_the_renderers_alone(monkeypatch):
+    """Issue 28 #15: a band is built hidden with its plot and shown by ``visible``: adding a
+    renderer to a live figure made BokehJS lay the whole page out again (~240 ms of the
+    first band's ~520 ms in the browser, profiled), and Bokeh walk its models."""
+    from bokeh.document import Document
+
+    from app.ui.explorer import Explorer
+    from app.ui.series import BANDED
+    from vibring_core import tolerance
+
+    explorer = Explorer(query={"capacitance": [b"1.6e-06"]})
+    doc = Document()
+    doc.add_root(explorer.plots.__panel__().get_root(doc))
+    before = {m.id for m in doc.models}
+    renderers = {k: list(v.figure.renderers) for k, v in explorer.plots.views.items()}
+    result = tolerance(explorer.state.design, {"capacitance": ("normal", 0.05)}, n=32)
+    explorer.plots.set_bands(result)
+    assert {m.id for m in doc.models} == before
+    assert {k: list(v.figure.renderers) for k, v in explorer.plots.views.items()} == renderers
+    assert [k for k, v in explorer.plots.views.items() if v.band_shown] == list(BANDED)
+    explorer.plots.set_bands(None)
+    assert not any(v.band_shown for v in explorer.plots.views.values())
+    assert {k: list(v.figure.renderers) for k, v in explorer.plots.views.items()} == renderers

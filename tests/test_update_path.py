@@ -104,8 +104,11 @@ def test_plots_have_no_bokeh_legends(explorer):
 
 
 def test_overlays_are_detached_when_hidden(explorer):
-    for fig in explorer.plots.figures.values():
-        assert len(fig.renderers) <= 2
+    for key, fig in explorer.plots.figures.items():
+        view = explorer.plots.views[key]
+        assert fig.renderers == [*([view.band_renderer] if view.band_renderer else []),
+                                 *view.base_renderers]  # the design's lines (hidden band)
+        assert len(view.base_renderers) <= 2
     explorer.load_preset("case2")
     for key, fig in explorer.plots.figures.items():
         view = explorer.plots.views[key]

@@ -74,8 +74,8 @@ class Downloads(pn.viewable.Viewer):
         bands = {}
         for key in BANDED:
             view = self.plots.views[key]
-            if view.band_renderer is not None and view.band_renderer in view.figure.renderers:
-                bands[key] = (view.source.data["band_lo"], view.source.data["band_hi"])
+            if view.band_shown:
+                bands[key] = (view.band_source.data["lo"], view.band_source.data["hi"])
         return io.StringIO(plotted_csv(s.spectra, overlays, bands))
 
     def __panel__(self):

@@ -86,7 +86,7 @@ class PlotView:
         self.lines: list[tuple] = []
         for line in spec.lines:
             self._line(fig, line.column, line.style)
-        self.base_renderers = list(fig.renderers)
+        self.base_renderers = list(fig.renderers)  # the design's lines
         # Overlays are built on first use (not in every page: 20 renderers a join, ~5 % of
         # its build) and detached while hidden: a renderer on the plot's source re-processes
         # every data change even when invisible.
@@ -98,8 +98,21 @@ class PlotView:
                                 tooltips=[("f", "@f{0.0} Hz"),
                                           (spec.primary.label, spec.hover_format)]))
         self.figure = fig
-        #: The tolerance band (5-95 %), built on first use and detached while hidden.
-        self.band_renderer = None
+        #: The tolerance band (5-95 %) of a plot whose spec declares one: built with the
+        #: plot, hidden, on a source of its own, and shown or hidden by ``visible``. Adding
+        #: a renderer to a live figure (or taking one away) makes BokehJS lay the whole page
+        #: out again (~240 ms of the first band's 520 ms in the browser, profiled); a
+        #: hidden renderer on a source that does not change costs nothing while the sliders
+        #: move.
+        self.band_renderer = self.band_source = None
+        if spec.band is not None:
+            self.band_source = ColumnDataSource(data={"f": empty, "lo": empty, "hi": empty},
+                                                name=f"band_source_{spec.key}")
+            self.band_renderer = lean(fig.varea(
+                x="f", y1="lo", y2="hi", source=self.band_source, fill_color=theme.BLUE,
+                fill_alpha=0.18, name=f"band_{spec.key}", visible=False))
+            fig.renderers = [self.band_renderer] + [r for r in fig.renderers
+                                                    if r is not self.band_renderer]
         self._auto_y: tuple | None = None  # the y range last set from the data
         #: Measured points (load-frame records): a source and two renderers on first use.
         self.points_source = None
@@ -187,35 +200,33 @@ class PlotView:
             else:
                 data[name] = self.spec.primary.values(other)
             self._drawn[name] = other
-        if new_grid and self.band_renderer is not None:  # a band of the old grid goes
-            data["band_lo"] = data["band_hi"] = np.zeros(f.size, dtype=np.float32)
+        if new_grid and self.band_shown:  # a band of the old grid goes
             self.set_band(None)
         self._assign(data)
         self.fit_y()
 
+    @property
+    def band_shown(self) -> bool:
+        """Whether the plot shades a tolerance band now."""
+        return self.band_renderer is not None and self.band_renderer.visible
+
     def set_band(self, band) -> None:
         """Shade ``(low, high)`` (display units, on the source's grid) or, with ``None`` or a
-        band of another grid, take the shading away."""
-        size = len(self.source.data["f"])
-        if band is not None and (len(band[0]) != size or size == 0):
+        band of another grid, take the shading away. A plot without a band of its own
+        (``PlotSpec.band``) ignores it."""
+        if self.band_renderer is None:
+            return
+        f = self.source.data["f"]
+        if band is not None and (len(band[0]) != len(f) or len(f) == 0):
             band = None
         if band is None:
-            if self.band_renderer is not None and self.band_renderer in self.figure.renderers:
-                self.figure.renderers = [r for r in self.figure.renderers
-                                         if r is not self.band_renderer]
+            if self.band_renderer.visible:
+                self.band_renderer.visible = False
             return
         low, high = (np.asarray(b, dtype=np.float32) for b in band)
-        if self.band_renderer is None:
-            self.source.data.update(band_lo=low, band_hi=high)
-            self.band_renderer = lean(self.figure.varea(
-                x="f", y1="band_lo", y2="band_hi", source=self.source, fill_color=theme.BLUE,
-                fill_alpha=0.18, name=f"band_{self.spec.key}"))
-            self.figure.renderers = [self.band_renderer] + [
-                r for r in self.figure.renderers if r is not self.band_renderer]
-            return
-        self._assign({"f": self.source.data["f"], "band_lo": low, "band_hi": high})
-        if self.band_renderer not in self.figure.renderers:
-            self.figure.renderers = [self.band_renderer] + list(self.figure.renderers)
+        self.band_source.data = {"f": f, "lo": low, "hi": high}
+        if not self.band_renderer.visible:
+            self.band_renderer.visible = True
 
     def show_overlays(self, names) -> None:
         """Attach the overlays in ``names`` and detach the others."""
@@ -224,8 +235,7 @@ class PlotView:
         for name, r in self.overlay_renderers.items():
             r.visible = name in names
         shown = [self.overlay_renderers[n] for n in names]
-        band = ([self.band_renderer] if self.band_renderer is not None
-                and self.band_renderer in self.figure.renderers else [])
+        band = [self.band_renderer] if self.band_renderer is not None else []
         points = [r for r in self.points_renderers if r in self.figure.renderers]
         self.figure.renderers = band + self.base_renderers + shown + points
 

@@ -184,7 +184,9 @@ class Tolerances(pn.viewable.Viewer):
             self.compare_button,
             self.progress, self.message])
         own = dict(sizing_mode="stretch_width", stylesheets=[theme.CSS])
-        self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), visible=False, **own)
+        # Always in the page, empty until a run: a line appearing (``visible``) made BokehJS lay
+        # the whole page out again, ~160 ms of the first yield's time in the browser.
+        self.yield_line = LiveHTML("", name="yield_line", margin=(0, 10), **own)
         self.comparison = LiveHTML("", name="tolerance_comparison", margin=(4, 10),
                                    visible=False, **own)
         self.job = Job(self._computed, self._failed, self._busy, name="tolerance")
@@ -260,10 +262,10 @@ class Tolerances(pn.viewable.Viewer):
         """Run (or re-run) the Monte Carlo of ``design`` when the band is shown."""
         self._design = design
         if not self.show.value:
-            if self.result is not None or self.yield_line.visible:
+            if self.result is not None or self.yield_line.object:
                 self.result = None
                 self.job.wanted = None
-                self.yield_line.visible = False
+                self.yield_line.object = ""
                 self._on_result(None)
             return
         request = self._request()
@@ -308,7 +310,6 @@ class Tolerances(pn.viewable.Viewer):
         self.request, self.result = request, result
         with pn.io.hold():
             self.yield_line.object = yield_html(result, request)
-            self.yield_line.visible = True
             self._on_result(result)
 
     def _compared(self, key, outcome) -> None:
