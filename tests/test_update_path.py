@@ -103,16 +103,31 @@ def test_plots_have_no_bokeh_legends(explorer):
         assert not fig.legend, "BokehJS measures legend boxes on every paint"
 
 
-def test_overlays_are_detached_when_hidden(explorer):
+def test_overlays_join_a_plot_when_first_shown_and_stay_hidden_after(explorer):
+    """An overlay's line is built and attached the first time it is shown, then shown and
+    hidden by ``visible``: a change of a figure's renderers makes BokehJS lay the whole page
+    out again (first pin 1.37 → 1.07 s, clearing it 0.90 → 0.23 s in Chromium), while a
+    hidden line costs the κ key nothing measurable (102.7 against 102.8 ms p50)."""
+    from app.ui.plots import REFERENCE
+
     for key, fig in explorer.plots.figures.items():
         view = explorer.plots.views[key]
         assert fig.renderers == [*([view.band_renderer] if view.band_renderer else []),
                                  *view.base_renderers]  # the design's lines (hidden band)
-        assert len(view.base_renderers) <= 2
+        assert len(view.base_renderers) <= 2 and not view.overlay_renderers
     explorer.load_preset("case2")
     for key, fig in explorer.plots.figures.items():
         view = explorer.plots.views[key]
         assert all(view.overlay_renderers[name] in fig.renderers for name in OVERLAYS)
+    explorer.pin()
+    attached = {k: list(f.renderers) for k, f in explorer.plots.figures.items()}
+    assert all(explorer.plots.views[k].overlay_renderers[REFERENCE].visible for k in attached)
+    explorer.unpin()
+    assert {k: list(f.renderers) for k, f in explorer.plots.figures.items()} == attached
+    assert not any(explorer.plots.views[k].overlay_renderers[REFERENCE].visible
+                   for k in attached)
+    explorer.pin()
+    assert {k: list(f.renderers) for k, f in explorer.plots.figures.items()} == attached
 
 
 # -- summary panes send only their text ----------------------------------------------------------

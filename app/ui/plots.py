@@ -229,15 +229,22 @@ class PlotView:
             self.band_renderer.visible = True
 
     def show_overlays(self, names) -> None:
-        """Attach the overlays in ``names`` and detach the others."""
+        """Show the overlays in ``names`` and hide the others. An overlay joins the plot the
+        first time it is shown and stays, hidden by ``visible``: every change of a figure's
+        ``renderers`` makes BokehJS lay the whole page out again (~90 ms a plot here,
+        docs/upstream/bokehjs-renderers-relayout.md), a hidden line costs next to nothing."""
         for name in names:
             self.ensure_overlay(name)
         for name, r in self.overlay_renderers.items():
-            r.visible = name in names
-        shown = [self.overlay_renderers[n] for n in names]
-        band = [self.band_renderer] if self.band_renderer is not None else []
-        points = [r for r in self.points_renderers if r in self.figure.renderers]
-        self.figure.renderers = band + self.base_renderers + shown + points
+            if r.visible != (name in names):
+                r.visible = name in names
+        attached = set(self.figure.renderers)
+        new = [self.overlay_renderers[n] for n in names
+               if self.overlay_renderers[n] not in attached]
+        if new:
+            points = [r for r in self.points_renderers if r in attached]
+            self.figure.renderers = [r for r in self.figure.renderers
+                                     if r not in points] + new + points
 
     def fit_y(self) -> None:
         """Fit the y range to the lines shown, unless the user has zoomed or panned it (then
@@ -392,8 +399,11 @@ class SpectraPlots(pn.viewable.Viewer):
             shown += ((REFERENCE, "pinned"),)
         shown += tuple((name, overlays[name][0]) for name in NAMED if name in overlays)
         if shown != self._shown_overlays:
-            for view in self.views.values():
-                view.show_overlays([name for name, _ in shown])
+            # One walk of the model graph for the five plots' new renderers, not one each
+            # (~100 ms each with the page's ~460 models: a pin took 0.53 s on the server).
+            with frozen(self.views["ft"].figure):
+                for view in self.views.values():
+                    view.show_overlays([name for name, _ in shown])
             self.legend.object = legend_html(dict(shown), self.measured_shown)
             self._shown_overlays = shown
         for key, cols in series.columns(spectra).items():
