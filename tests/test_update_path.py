@@ -106,8 +106,8 @@ def test_plots_have_no_bokeh_legends(explorer):
 def test_overlays_join_a_plot_when_first_shown_and_stay_hidden_after(explorer):
     """An overlay's line is built and attached the first time it is shown, then shown and
     hidden by ``visible``: a change of a figure's renderers makes BokehJS lay the whole page
-    out again (first pin 1.37 → 1.07 s, clearing it 0.90 → 0.23 s in Chromium), while a
-    hidden line costs the κ key nothing measurable (102.7 against 102.8 ms p50)."""
+    out again (benchmarks/overlays.py: first pin 1.36 → 0.97 s, clearing it 0.93 → 0.22 s
+    in Chromium), while a hidden line costs the κ key nothing measurable."""
     from app.ui.plots import REFERENCE
 
     for key, fig in explorer.plots.figures.items():
