@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import statistics
 import sys
 import time
@@ -29,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from room import serve_process, worktree  # noqa: E402
+from room import browser_for, servers_side_by_side  # noqa: E402
 from run import E2E_JS  # noqa: E402
 
 FRAMES = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
@@ -100,24 +99,9 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.pages < 1:
         parser.error(f"--pages must be in [1, inf); got {args.pages}")
-    from playwright.sync_api import sync_playwright
-
-    from app.headless import launch, wait_until_live
-
     with contextlib.ExitStack() as stack:
-        trees = {"this checkout": ROOT}
-        for rev in args.compare:
-            trees[rev] = worktree(stack, rev)
-        urls = {}
-        for name, cwd in trees.items():
-            env = {**os.environ, "PYTHONPATH": str(cwd)}
-            url, _, _ = serve_process(stack, ("--max-builds-per-client", "100000"), cwd=cwd,
-                                      env=env)
-            wait_until_live(url + "liveness", timeout=60)
-            urls[name] = url
-        playwright = stack.enter_context(sync_playwright())
-        browser = launch(playwright)
-        stack.callback(browser.close)
+        urls = {name: url for name, (url, _) in servers_side_by_side(stack, args.compare).items()}
+        browser = browser_for(stack)
         runs = {name: [] for name in urls}
         for _ in range(args.pages):  # interleaved: the machine's drift falls on all alike
             for name, url in urls.items():

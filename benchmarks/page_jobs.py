@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import re
 import statistics
 import sys
@@ -35,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from room import serve_process, worktree  # noqa: E402
+from room import browser_for, servers_side_by_side  # noqa: E402
 
 SPREADS = {"capacitance": ("normal", 0.05), "kappa": ("normal", 0.02)}
 BUILDS = 1000
@@ -127,25 +126,11 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.runs < 1:
         parser.error(f"--runs must be in [1, inf); got {args.runs}")
-    from playwright.sync_api import sync_playwright
-
-    from app.headless import launch, wait_until_live
-
     with contextlib.ExitStack() as stack:
-        trees = {"this checkout": ROOT}
-        for rev in args.compare:
-            trees[rev] = worktree(stack, rev)
-        urls, logs = {}, {}
-        for name, cwd in trees.items():
-            env = {**os.environ, "PYTHONPATH": str(cwd), "VIBRING_JOB_TIMES": "1"}
-            url, _, log = serve_process(stack, ("--max-builds-per-client", "100000"), cwd=cwd,
-                                        env=env)
-            wait_until_live(url + "liveness", timeout=60)
-            urls[name] = url
-            logs[name] = log if cwd == ROOT else None
-        playwright = stack.enter_context(sync_playwright())
-        browser = launch(playwright)
-        stack.callback(browser.close)
+        served = servers_side_by_side(stack, args.compare, env={"VIBRING_JOB_TIMES": "1"})
+        urls = {name: url for name, (url, _) in served.items()}
+        logs = {name: log for name, (_, log) in served.items()}
+        browser = browser_for(stack)
         direct_run()  # warm
         for url in urls.values():
             page_run(browser, url)  # warm: imports, caches

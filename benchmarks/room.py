@@ -417,6 +417,38 @@ def serve_process(stack: contextlib.ExitStack, serve_args=(), cwd: Path = ROOT,
     return f"http://127.0.0.1:{port}/", server.pid, log
 
 
+def servers_side_by_side(stack: contextlib.ExitStack, revs, env: dict | None = None,
+                         max_builds: int = 100_000) -> dict[str, tuple[str, Path | None]]:
+    """``vibring serve`` from this checkout and from each git revision of ``revs`` (a
+    temporary worktree each), live, stopped when ``stack`` closes: name (``this checkout``
+    or the revision) → (base URL, this checkout's log file or ``None``). ``env`` is added to
+    each server's environment."""
+    from app.headless import wait_until_live
+
+    trees = {"this checkout": ROOT}
+    for rev in revs:
+        trees[rev] = worktree(stack, rev)
+    out = {}
+    for name, cwd in trees.items():
+        url, _, log = serve_process(stack, ("--max-builds-per-client", str(max_builds)),
+                                    cwd=cwd, env={**os.environ, "PYTHONPATH": str(cwd),
+                                                  **(env or {})})
+        wait_until_live(url + "liveness", timeout=60)
+        out[name] = (url, log if cwd == ROOT else None)
+    return out
+
+
+def browser_for(stack: contextlib.ExitStack):
+    """Headless Chromium (:func:`app.headless.launch`), closed when ``stack`` closes."""
+    from playwright.sync_api import sync_playwright
+
+    from app.headless import launch
+
+    browser = launch(stack.enter_context(sync_playwright()))
+    stack.callback(browser.close)
+    return browser
+
+
 def worktree(stack: contextlib.ExitStack, rev: str) -> Path:
     path = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "tree"
     subprocess.run(["git", "worktree", "add", "--detach", "-q", str(path), rev], cwd=ROOT,
