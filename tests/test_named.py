@@ -28,8 +28,8 @@ def test_named_designs_are_traces_and_table_rows(explorer):
         assert explorer.plots.views["ft"].overlay_renderers[slot].visible
     legend = explorer.plots.legend.object
     assert "ceramic" in legend and "crystal" in legend
-    table = explorer.named_table.object
-    assert explorer.named_table.visible and "ceramic" in table and "crystal" in table
+    table = explorer.named.table.object
+    assert explorer.named.table.visible and "ceramic" in table and "crystal" in table
     here = compute_spectra(Design(kappa=0.5)).summary.peak_ft_db
     there = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
     assert f"({'+' if there >= here else '−'}{abs(there - here):.2f} dB)" in table
@@ -43,7 +43,7 @@ def test_load_and_remove_a_named_design(explorer):
     assert explorer.state.design.kappa == 0.9
     assert explorer.controls.widgets["kappa"].value == 0.9, "the slider follows"
     explorer.remove_named("crystal")
-    assert explorer.state.named == {} and not explorer.named_table.visible
+    assert explorer.state.named == {} and not explorer.named.table.visible
     assert not explorer.plots.views["ft"].overlay_renderers["n0"].visible
 
 
@@ -51,14 +51,14 @@ def test_load_and_remove_a_named_design(explorer):
 def test_names_are_checked_and_the_count_is_capped(explorer):
     explorer.save_named("   ")
     assert explorer.state.named == {}
-    assert "name must be 1 to 40 characters; got ''" in explorer.named_message.object
+    assert "name must be 1 to 40 characters; got ''" in explorer.named.message.object
     explorer.save_named("")  # no name given: a default one
     assert list(explorer.state.named) == ["Design 1"]
     explorer.remove_named("Design 1")
     for i in range(MAX_NAMED + 1):
         explorer.save_named(f"d{i}")
     assert len(explorer.state.named) == MAX_NAMED
-    assert f"at most {MAX_NAMED} named designs" in explorer.named_message.object
+    assert f"at most {MAX_NAMED} named designs" in explorer.named.message.object
     with pytest.raises(ValueError, match=r"^name must be 1 to 40 characters; got 'x{40}…'$"):
         clean_name("x" * 41)
     assert clean_name("  two\nlines  ") == "two lines"
@@ -74,24 +74,24 @@ def test_saving_over_a_kept_name_is_asked_first(explorer):
     explorer.controls.widgets["kappa"].value = 0.5
     explorer.save_named("k0.8 stiff", replace=False)
     assert explorer.state.named["k0.8 stiff"].kappa == kept == 0.8
-    assert "is kept already: click Save again to replace it" in explorer.named_message.object
+    assert "is kept already: click Save again to replace it" in explorer.named.message.object
     explorer.save_named("k0.8 stiff", replace=False)
     assert explorer.state.named["k0.8 stiff"].kappa == 0.5
-    assert not explorer.named_message.visible
+    assert not explorer.named.message.visible
 
 
 def test_a_name_typed_and_saved_at_once_is_kept(explorer):
     """Issue 28 #4: typing a name and clicking Save at once saved nothing and said nothing:
     the box's value had not come in yet. The button reads what is typed."""
-    explorer.name_input.value_input = "typed just now"  # the box's change not yet in
-    explorer.save_named_button.clicks += 1
+    explorer.named.name_input.value_input = "typed just now"  # the box's change not yet in
+    explorer.named.save_button.clicks += 1
     assert "typed just now" in explorer.state.named
 
 
 def test_a_hostile_name_is_shown_as_text(explorer):
     explorer.save_named("<img src=x onerror=alert(1)>")
-    assert "<img" not in explorer.named_table.object
-    assert "&lt;img src=x onerror=alert(1)&gt;" in explorer.named_table.object
+    assert "<img" not in explorer.named.table.object
+    assert "&lt;img src=x onerror=alert(1)&gt;" in explorer.named.table.object
     assert "<img" not in explorer.plots.legend.object
 
 
@@ -105,7 +105,7 @@ def test_json_round_trip(explorer):
     other = Explorer()
     other.read_named(text.encode())
     assert list(other.state.named) == ["crystal"]
-    assert other.named_table.visible
+    assert other.named.table.visible
 
 
 @pytest.mark.parametrize("data,message", [
@@ -144,10 +144,10 @@ def test_reading_a_file_reports_its_problems_in_the_page(explorer):
     doc = {"format": "vibring-named-designs", "version": 1,
            "designs": [{"name": "bad", "inputs": {"kappa": 2}}]}
     explorer.read_named(json.dumps(doc).encode())
-    assert "&#x27;bad&#x27;" not in explorer.named_message.object
-    assert "'bad' skipped: kappa must be in" in explorer.named_message.object
+    assert "&#x27;bad&#x27;" not in explorer.named.message.object
+    assert "'bad' skipped: kappa must be in" in explorer.named.message.object
     explorer.read_named(b"garbage")
-    assert "the file is not JSON" in explorer.named_message.object
+    assert "the file is not JSON" in explorer.named.message.object
 
 
 def test_an_older_files_stale_circuit_values_are_dropped_with_a_note():
@@ -173,7 +173,7 @@ def test_named_designs_compare_their_inputs_and_parts(explorer):
     explorer.controls.widgets["link_stiffness"].value = "200"  # k_bl 200 N/µm
     explorer.save_named("crystal <linked>")
     explorer.controls.widgets["kappa"].value = 0.8
-    table = explorer.named_table.object
+    table = explorer.named.table.object
     inputs = table[table.index('id="named-inputs"'):]
     rows = {m.group(1): m.group(2) for m in re.finditer(
         r"<tr><td><b>([^<]+)</b></td>(.*?)</tr>", inputs)}

@@ -77,7 +77,7 @@ def test_a_shared_slider_moves_the_ring_and_a_ring_is_kept_by_name():
     e.save_named("prototype")
     assert e.state.named["prototype"] == moved
     e.back_to_design()
-    assert "prototype" in e.named_table.object
+    assert "prototype" in e.named.table.object
     e.load_named("prototype")
     assert e.state.ring == moved and not e.design_map.card.visible
     from app.ui.named import from_json, to_json

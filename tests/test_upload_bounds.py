@@ -7,7 +7,7 @@ import json
 import pytest
 from browser_support import kappa_key_is_answered
 
-from app.ui.explorer import NAMED_FILE_LABEL
+from app.ui.named_card import NAMED_FILE_LABEL
 from app.headless import wait_for_render
 from app.ui.named import MAX_FILE_BYTES, from_json
 

@@ -6,7 +6,6 @@ Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 from __future__ import annotations
 
 import html
-import io
 import logging
 import urllib.parse
 import weakref
@@ -26,11 +25,9 @@ from app.ui.figures import share_stateless
 from app.ui.widgets import LiveHTML
 from vibring_core.links import parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
-from app.ui.named import clean_name
-from app.ui.named import from_json as named_from_json
+from app.ui.named_card import NAMED_FILE_LABEL, NamedDesigns
 from app.ui.lost_server import install_lost_server_notice
 from app.ui.upload_guard import install_upload_guard
-from app.ui.named import to_json as named_to_json
 from app.ui.plots import NAMED, SpectraPlots
 from app.ui.measured import NAME as CALIBRATED
 from app.ui.measured import MeasuredData, measured_points
@@ -49,7 +46,6 @@ TITLE = "vibring · vibration-ring design explorer"
 #: The source of every equation, table and figure number on the page.
 REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
                    "Report; eq, Table and Fig. numbers cite it.")
-NAMED_FILE_LABEL = "Read named designs (.json)"
 log = logging.getLogger("vibring.explorer")
 
 
@@ -124,7 +120,8 @@ class Explorer(pn.viewable.Viewer):
         self.compare_table = LiveHTML("", name="compare_table", margin=(4, 10),
                                       sizing_mode="stretch_width", stylesheets=[theme.CSS],
                                       visible=False)
-        self._build_named()
+        self.named = NamedDesigns(self.state, on_change=lambda: self.refresh(update_url=False),
+                                  on_load=self.load_named)
         self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
         self.viewport = Viewport()
         self.narrow = False
@@ -281,79 +278,9 @@ class Explorer(pn.viewable.Viewer):
         self.refresh(update_url=False)
 
     # -- named designs ---------------------------------------------------------------------
-    def _build_named(self) -> None:
-        row = dict(sizing_mode="stretch_width", margin=(2, 8))
-        self.name_input = pn.widgets.TextInput(label="Name this design",
-                                               placeholder="e.g. ceramic stack", **row)
-        self.save_named_button = pn.widgets.Button(label="Save as named design",
-                                                   color="primary", **row)
-        self.named_select = pn.widgets.Select(label="Named designs", options=[], **row)
-        self.load_named_button = pn.widgets.Button(label="Load", color="light", disabled=True,
-                                                   sizing_mode="stretch_width", margin=(2, 4))
-        self.remove_named_button = pn.widgets.Button(label="Remove", color="light",
-                                                     disabled=True, sizing_mode="stretch_width",
-                                                     margin=(2, 4))
-        self.named_file = pn.widgets.FileInput(accept=".json", multiple=False, **row)
-        self.named_download = pn.widgets.FileDownload(
-            callback=lambda: io.StringIO(named_to_json(self.state.named)),
-            filename="vibring-named-designs.json", label="Named designs JSON", color="light",
-            embed=False, **row)
-        self.named_message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                          stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                          sizing_mode="stretch_width")
-        self.named_table = LiveHTML("", name="named_table", margin=(4, 10),
-                                    sizing_mode="stretch_width", stylesheets=[theme.CSS],
-                                    visible=False)
-        # The name as typed (value_input follows each key): a name typed and saved at once,
-        # before the box's change has come in, is not lost.
-        self.save_named_button.on_click(lambda event: self.save_named(
-            self.name_input.value_input or self.name_input.value, replace=False))
-        self._replace_asked: str | None = None
-        self.load_named_button.on_click(lambda event: self.load_named(self.named_select.value))
-        self.remove_named_button.on_click(
-            lambda event: self.remove_named(self.named_select.value))
-        self.named_file.param.watch(lambda event: self.read_named(event.new), "value")
-
-    def _named_said(self, message: str | None) -> None:
-        self.named_message.object = "" if not message else (
-            "⚠ " + html.escape(message, quote=False))
-        self.named_message.visible = bool(message)
-
-    def _named_changed(self) -> None:
-        names = list(self.state.named)
-        with pn.io.hold():
-            self.named_select.options = names
-            if names and self.named_select.value not in names:
-                self.named_select.value = names[-1]
-            for button in (self.load_named_button, self.remove_named_button):
-                button.disabled = not names
-            self.refresh(update_url=False)
-
     def save_named(self, name: str, replace: bool = True) -> None:
-        """Keep the current design under ``name`` (a trace on every plot, a table row).
-        With ``replace=False`` (the Save button) a name already kept is not overwritten at
-        once: the first click says so, a second click with the same name replaces it."""
-        name = name or f"Design {len(self.state.named) + 1}"
-        try:
-            cleaned = clean_name(name)
-        except ValueError as exc:
-            self._named_said(str(exc))
-            return
-        if not replace and cleaned in self.state.named and self._replace_asked != cleaned:
-            self._replace_asked = cleaned
-            self._named_said(f"a design named {cleaned!r} is kept already: click Save again "
-                             "to replace it, or type another name")
-            return
-        self._replace_asked = None
-        try:
-            name = self.state.save_named(cleaned)
-        except ValueError as exc:
-            self._named_said(str(exc))
-            return
-        self._named_said(None)
-        self.named_select.value = None
-        self._named_changed()
-        self.named_select.value = name
+        """Keep the current design under ``name`` (:meth:`NamedDesigns.save`)."""
+        self.named.save(name, replace)
 
     def load_named(self, name: str | None) -> None:
         kept = self.state.named.get(name)
@@ -368,26 +295,11 @@ class Explorer(pn.viewable.Viewer):
             self._show(self.state.load_named(name))
 
     def remove_named(self, name: str | None) -> None:
-        self.state.remove_named(name)
-        self._named_changed()
+        self.named.remove(name)
 
     def read_named(self, data: bytes | None) -> None:
-        """Add the designs of an uploaded named-designs file (validated; problems said)."""
-        if not data:
-            return
-        try:
-            designs, problems = named_from_json(data, type(self.state.design))
-        except ValueError as exc:
-            self._named_said(str(exc))
-            return
-        except Exception as exc:  # whatever a hostile file does, it is said, never lost
-            log.warning("a named-designs file was refused: %s", type(exc).__name__)
-            self._named_said(f"the file could not be read ({type(exc).__name__}); expected a "
-                             f"vibring named-designs file")
-            return
-        problems += self.state.add_named(designs)
-        self._named_said("; ".join(problems) if problems else None)
-        self._named_changed()
+        """Add the designs of an uploaded named-designs file (:meth:`NamedDesigns.read`)."""
+        self.named.read(data)
 
     def refresh(self, update_url: bool = True) -> None:
         """Redraw everything from the state in one batched update (last good state)."""
@@ -397,13 +309,13 @@ class Explorer(pn.viewable.Viewer):
             traces = dict(zip(NAMED, ((name, spectra) for name, (spectra, _) in named.items())))
             self.plots.update(s.spectra, {**s.overlays(), **traces}, s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
-            if named or self.named_table.visible:
+            if named or self.named.table.visible:
                 table = named_table_html(s.spectra, s.checks, named) + (named_inputs_html(
                     s.spectra, {n: spectra for n, (spectra, _) in named.items()})
                     if named else "")
-                if self.named_table.object != table:
-                    self.named_table.object = table
-                self.named_table.visible = bool(named)
+                if self.named.table.object != table:
+                    self.named.table.object = table
+                self.named.table.visible = bool(named)
             if self.compare_toggle.value != s.compare_shunts:
                 self.compare_toggle.value = s.compare_shunts  # a preset or a cleared C
             if s.compare_shunts or self.compare_table.visible:
@@ -500,12 +412,7 @@ class Explorer(pn.viewable.Viewer):
             *self._presets.values(),
             pn.pane.HTML("<b>Compare</b>", **section),
             self.pin_button, self.unpin_button, self.compare_toggle, self.compare_message,
-            self.name_input, self.save_named_button, self.named_select,
-            pn.Row(self.load_named_button, self.remove_named_button, margin=(0, 4),
-                   sizing_mode="stretch_width"),
-            self.named_message,
-            pn.pane.HTML(NAMED_FILE_LABEL + ":", margin=(4, 10, 0, 10)),
-            self.named_file, self.named_download,
+            *self.named.sidebar(),
             pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
             *self.export.buttons,
         ]
@@ -526,7 +433,7 @@ class Explorer(pn.viewable.Viewer):
         self._main = pn.Column(self.viewport, self.summary.headline,
                                self.tolerances.yield_line, self._body,
                                self.tolerances.comparison, self.compare_table,
-                               self.named_table, sizing_mode="stretch_width")
+                               self.named.table, sizing_mode="stretch_width")
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
     def set_narrow(self, narrow: bool) -> None:
