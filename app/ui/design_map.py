@@ -25,7 +25,7 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
 from app.ui.map_cells import netcdf_bytes, outline, runs
-from app.ui.widgets import LiveHTML
+from app.ui.widgets import LiveHTML, message_line, say
 from app.ui.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
                               metric_label)
 
@@ -320,9 +320,7 @@ class DesignMap(pn.viewable.Viewer):
             "y_range": pn.widgets.TextInput(label="Map y range (LOW:HIGH, display units)",
                                             value=range_text(s.y, s.y_range), **row),
         }
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="map_message")
+        self.message = message_line(name="map_message")
         for name, w in self.widgets.items():
             w.param.watch(lambda event, name=name: self._widget(name, event.new), "value")
         self.card = lazy_card("Design map", [*self.widgets.values(), self.message,
@@ -398,9 +396,7 @@ class DesignMap(pn.viewable.Viewer):
                     continue
                 if self.widgets[name].value != value:
                     self.widgets[name].value = value
-            text = " ".join(f"⚠ {html.escape(m, quote=False)}" for m in (errors or {}).values())
-            self.message.object = text
-            self.message.visible = bool(text)
+            say(self.message, " ⚠ ".join((errors or {}).values()))
         self.view.layout.visible = s.shown
 
     def _refresh(self) -> None:

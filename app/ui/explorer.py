@@ -5,7 +5,6 @@ Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 
 from __future__ import annotations
 
-import html
 import logging
 import urllib.parse
 import weakref
@@ -22,7 +21,7 @@ from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
 from app.ui.downloads import Downloads
 from app.ui.figures import share_stateless
-from app.ui.widgets import LiveHTML
+from app.ui.widgets import LiveHTML, message_line, say
 from vibring_core.links import parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.ui.named_card import NAMED_FILE_LABEL, NamedDesigns
@@ -114,9 +113,7 @@ class Explorer(pn.viewable.Viewer):
             label="Compare shunts (resistive, resonant, −C_n)", color="light",
             sizing_mode="stretch_width", margin=(2, 8))
         self.compare_toggle.param.watch(lambda event: self.compare(event.new), "value")
-        self.compare_message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                            stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                            sizing_mode="stretch_width")
+        self.compare_message = message_line()
         self.compare_table = LiveHTML("", name="compare_table", margin=(4, 10),
                                       sizing_mode="stretch_width", stylesheets=[theme.CSS],
                                       visible=False)
@@ -260,8 +257,7 @@ class Explorer(pn.viewable.Viewer):
         try:
             self.state.compare(on)
         except ValueError as exc:
-            self.compare_message.object = "⚠ " + html.escape(str(exc), quote=False)
-            self.compare_message.visible = True
+            say(self.compare_message, str(exc))
             self.compare_toggle.value = False
             return
         self.compare_message.visible = False

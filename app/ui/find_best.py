@@ -13,11 +13,11 @@ import panel as pn
 from vibring_core import Design, optimise
 from vibring_core.checks import TITLES as CHECK_TITLES
 
-from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from vibring_core.links import parse_peak_ft
 from app.ui.map_settings import AXES, axis_label
+from app.ui.widgets import message_line, say
 
 #: Objective label → (metric, needs the peak-FT limit as a constraint).
 OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
@@ -98,9 +98,7 @@ class FindBest(pn.viewable.Viewer):
                                             **row)
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="best_message")
+        self.message = message_line(name="best_message")
         self.result_text = pn.pane.HTML("", visible=False, margin=(2, 10),
                                         sizing_mode="stretch_width", name="best_result",
                                         styles={"font-size": "12px"})
@@ -186,8 +184,7 @@ class FindBest(pn.viewable.Viewer):
                          slow=True, doc=pn.state.curdoc)
 
     def _say(self, message: str | None) -> None:
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
 
     def _busy(self, busy: bool) -> None:
         self.progress.visible = busy

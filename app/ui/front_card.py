@@ -25,6 +25,7 @@ from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
 from app.ui.jobs import AfterRest, Job
 from app.ui.map_settings import AXES, axis_label
+from app.ui.widgets import message_line, say
 
 #: The page's front: Sobol points of the first sample (then three rounds around the front).
 PAGE_POINTS = 4096
@@ -62,9 +63,7 @@ class FrontCard(pn.viewable.Viewer):
         self.run_button = pn.widgets.Button(label="Compute the front", color="primary", **row)
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="front_message")
+        self.message = message_line(name="front_message")
         self.caption = pn.pane.HTML("", margin=(0, 10), styles={"font-size": "12px"},
                                     name="front_caption", sizing_mode="stretch_width")
         self.source = ColumnDataSource(data={"x": [], "y": [], "text": []},
@@ -184,8 +183,7 @@ class FrontCard(pn.viewable.Viewer):
         self._on_pick({n: float(v[i]) for n, v in self.result.inputs.items()})
 
     def _say(self, message: str | None) -> None:
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
 
     def _failed(self, key, exc) -> None:
         self._say(str(exc))

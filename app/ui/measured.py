@@ -26,7 +26,7 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from app.ui.test_report import COLOURS, parts_table, svg_xy
-from app.ui.widgets import BoundedDropper
+from app.ui.widgets import BoundedDropper, message_line, say
 
 #: The calibrated ring's name among the named designs.
 NAME = "calibrated"
@@ -129,9 +129,7 @@ class MeasuredData(pn.viewable.Viewer):
                                             color="primary", disabled=True, **row)
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="measured_message")
+        self.message = message_line(name="measured_message")
         self.records_view = pn.pane.HTML("", visible=False, margin=(2, 10),
                                          stylesheets=[theme.CSS], sizing_mode="stretch_width",
                                          name="measured_records")
@@ -204,8 +202,7 @@ class MeasuredData(pn.viewable.Viewer):
 
     # -- messages ------------------------------------------------------------------------
     def say(self, message: str | None) -> None:
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
 
     def _failed(self, key, exc) -> None:
         self.say(str(exc))

@@ -5,7 +5,6 @@ reading a file is untrusted input (:mod:`app.ui.named`)."""
 
 from __future__ import annotations
 
-import html
 import io
 import logging
 
@@ -15,7 +14,7 @@ from app.ui import theme
 from app.ui.named import clean_name
 from app.ui.named import from_json as named_from_json
 from app.ui.named import to_json as named_to_json
-from app.ui.widgets import LiveHTML
+from app.ui.widgets import LiveHTML, message_line, say
 
 log = logging.getLogger("vibring.explorer")
 
@@ -46,9 +45,7 @@ class NamedDesigns(pn.viewable.Viewer):
             callback=lambda: io.StringIO(named_to_json(self.state.named)),
             filename="vibring-named-designs.json", label="Named designs JSON", color="light",
             embed=False, **row)
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width")
+        self.message = message_line()
         self.table = LiveHTML("", name="named_table", margin=(4, 10),
                               sizing_mode="stretch_width", stylesheets=[theme.CSS],
                               visible=False)
@@ -63,8 +60,7 @@ class NamedDesigns(pn.viewable.Viewer):
 
     def said(self, message: str | None) -> None:
         """Show ``message`` under the controls (escaped), or take it away (``None``)."""
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
 
     def changed(self) -> None:
         """The kept set changed: the menu and buttons follow, then the page."""

@@ -16,7 +16,7 @@ import panel as pn
 from vibring_core.ring import PART_RANGES, Ring
 
 from app.ui import theme
-from app.ui.widgets import TextArea
+from app.ui.widgets import message_line, say, TextArea
 
 #: The most text the ring box takes (a ring is a dozen numbers; the browser stops more, and the
 #: server refuses it unread).
@@ -89,9 +89,7 @@ class RingEntry(pn.viewable.Viewer):
                                              color="light", **row)
         self.back_button = pn.widgets.Button(label="Back to the design", color="light",
                                              disabled=True, **row)
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="ring_message")
+        self.message = message_line(name="ring_message")
         self.implied = pn.pane.HTML("", visible=False, margin=(4, 10),
                                     stylesheets=[theme.CSS], sizing_mode="stretch_width",
                                     name="ring_implied")
@@ -105,8 +103,7 @@ class RingEntry(pn.viewable.Viewer):
                             margin=(4, 2))
 
     def said(self, message: str | None) -> None:
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
         if message and self.card.collapsed:
             self.card.collapsed = False
 

@@ -20,7 +20,7 @@ from vibring_core.shunt import SHUNTS
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.ui.widgets import LiveHTML
+from app.ui.widgets import LiveHTML, message_line, say
 from app.ui.jobs import Job
 from vibring_core.links import parse_peak_ft
 
@@ -171,9 +171,7 @@ class Tolerances(pn.viewable.Viewer):
         self.show = pn.widgets.Toggle(label="Show band and yield", color="primary", **small)
         self.compare_button = pn.widgets.Button(
             label="Compare circuits under these spreads", color="light", **small)
-        self.message = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
-                                    stylesheets=[theme.ERROR_CSS], margin=(0, 10),
-                                    sizing_mode="stretch_width", name="tolerance_message")
+        self.message = message_line(name="tolerance_message")
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
         self.card = lazy_card("Tolerances", [
@@ -250,8 +248,7 @@ class Tolerances(pn.viewable.Viewer):
         return request
 
     def _say(self, message: str | None) -> None:
-        self.message.object = "" if not message else "⚠ " + html.escape(message, quote=False)
-        self.message.visible = bool(message)
+        say(self.message, message)
 
     def _changed(self) -> None:
         if self._design is not None:

@@ -5,9 +5,28 @@ Each is Panel's own where its workaround is off (:mod:`app.patches`)."""
 
 from __future__ import annotations
 
+import html
 
 import panel as pn
+
 from app.patches.guard import enabled
+from app.ui import theme
+
+
+def message_line(**params) -> pn.pane.HTML:
+    """A card's message line under its controls (a refusal, an error), hidden while it has
+    nothing to say; :func:`say` fills it. ``params`` go to the pane (its ``name``)."""
+    return pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+                        stylesheets=[theme.ERROR_CSS], margin=(0, 10),
+                        sizing_mode="stretch_width", **params)
+
+
+def say(line: pn.pane.HTML, message: str | None) -> None:
+    """Show ``message`` on a :func:`message_line` after a ⚠, escaped (it may quote what a
+    user typed or uploaded), or hide the line (``None`` or empty)."""
+    line.object = "" if not message else "⚠ " + html.escape(message, quote=False)
+    line.visible = bool(message)
+
 
 class LiveHTML(pn.pane.HTML):
     """An HTML pane for text that changes on every slider move.
