@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vibring_core import Design, compute_spectra, ring_spectra, sample
-from vibring_core.local_sensitivity import (DEFAULT_TOLERANCES, ring_sensitivity, sensitivity,
+from vibring_core.local_sensitivity import (DEFAULT_TOLERANCES, sensitivity,
                                             spectra_sensitivity)
 
 

@@ -88,8 +88,8 @@ class PlotView:
             self._line(fig, line.column, line.style)
         self.base_renderers = list(fig.renderers)  # the design's lines
         # Overlays are built on first use (not in every page: 20 renderers a join, ~5 % of
-        # its build) and detached while hidden: a renderer on the plot's source re-processes
-        # every data change even when invisible.
+        # its build) and join the plot when first shown, then stay, hidden by ``visible``
+        # (:meth:`show_overlays`).
         self.overlay_renderers: dict = {}
         self.target_span = Span(location=800.0, dimension="height", line_dash="dashed",
                                 line_color=theme.GREY, line_width=1.2)

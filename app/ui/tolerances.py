@@ -12,7 +12,6 @@ import html
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import panel as pn
 
 from vibring_core import Design, tolerance
@@ -316,13 +315,6 @@ class Tolerances(pn.viewable.Viewer):
 
     def _failed(self, key, exc) -> None:
         self._say(str(exc))
-
-    def band(self, plot: str):
-        """``(low, high)`` of the 5-95 % band of ``"ft"`` [dB] or ``"power"`` [W], or None."""
-        if self.result is None:
-            return None
-        bands = self.result.ft_db_bands if plot == "ft" else self.result.power_mean_bands
-        return np.asarray(bands[0]), np.asarray(bands[-1])
 
     def __panel__(self):
         return self.card
