@@ -172,8 +172,9 @@ def sensitivity(design: Design, tolerances: dict | None = None,
                 mode: str = "as built") -> Sensitivity:
     """Peak FT change [dB] for each input moved alone by ± its tolerance, in ``mode``.
 
-    ``"as built"``: the parts of the ring ``design`` builds (:meth:`~Design.build`), moved by
-    :func:`ring_sensitivity`; ``"re-tuned"``: the design inputs, by
+    ``"as built"``: the parts of the ring ``design`` builds, moved by
+    :func:`spectra_sensitivity` of its result (the ring, grid and target f_n
+    :func:`~vibring_core.study.compute_spectra` evaluates); ``"re-tuned"``: the design inputs, by
     :func:`design_sensitivity` (``tolerances`` applies there). The resonant shunt's C ±5 %
     moves its peak FT by ~0.5 dB as built and by < 0.01 dB re-tuned: the difference is the
     point.
@@ -187,10 +188,9 @@ def sensitivity(design: Design, tolerances: dict | None = None,
         raise ValueError(f"mode must be one of {', '.join(map(repr, MODES))}; got {mode!r}")
     if mode == MODES[1]:
         return design_sensitivity(design, tolerances)
-    ring, line = design.build()
-    settings = {n: getattr(design, n) for n in ("f_min", "f_max", "points")}
-    # The target f_n, as compute_spectra states the design's force transfer.
-    return ring_sensitivity(ring, line, settings, float(design.beta * design.f_nb))
+    from .study import compute_spectra
+
+    return spectra_sensitivity(compute_spectra(design))
 
 
 def spectra_sensitivity(spectra) -> Sensitivity:
