@@ -38,7 +38,7 @@ from app.ui.find_best import NAME as OPTIMUM
 from app.ui.find_best import ROBUST_NAME as ROBUST_OPTIMUM
 from app.ui.find_best import FindBest
 from app.ui.front_card import FrontCard
-from app.ui.summary import SummaryPanel, named_inputs_html, named_table_html
+from app.ui.summary import SummaryPanel, named_table_html
 from app.ui.viewport import Viewport
 
 TITLE = "vibring · vibration-ring design explorer"
@@ -305,13 +305,7 @@ class Explorer(pn.viewable.Viewer):
             traces = dict(zip(NAMED, ((name, spectra) for name, (spectra, _) in named.items())))
             self.plots.update(s.spectra, {**s.overlays(), **traces}, s.reference_spectra())
             self.summary.update(s.spectra, s.checks)
-            if named or self.named.table.visible:
-                table = named_table_html(s.spectra, s.checks, named) + (named_inputs_html(
-                    s.spectra, {n: spectra for n, (spectra, _) in named.items()})
-                    if named else "")
-                if self.named.table.object != table:
-                    self.named.table.object = table
-                self.named.table.visible = bool(named)
+            self.named.draw(s.spectra, s.checks, named)
             if self.compare_toggle.value != s.compare_shunts:
                 self.compare_toggle.value = s.compare_shunts  # a preset or a cleared C
             if s.compare_shunts or self.compare_table.visible:

@@ -14,6 +14,7 @@ from app.ui import theme
 from app.ui.named import clean_name
 from app.ui.named import from_json as named_from_json
 from app.ui.named import to_json as named_to_json
+from app.ui.summary import named_tables_html
 from app.ui.widgets import LiveHTML, message_line, say
 
 log = logging.getLogger("vibring.explorer")
@@ -120,6 +121,16 @@ class NamedDesigns(pn.viewable.Viewer):
         problems += self.state.add_named(designs)
         self.said("; ".join(problems) if problems else None)
         self.changed()
+
+    def draw(self, current, checks, named: dict) -> None:
+        """The table of the kept designs (name → ``(spectra, checks)``) beside the current
+        one; hidden while none is kept."""
+        if not named and not self.table.visible:
+            return
+        table = named_tables_html(current, checks, named) if named else ""
+        if self.table.object != table:
+            self.table.object = table
+        self.table.visible = bool(named)
 
     def sidebar(self) -> list:
         """The controls, in the sidebar's order."""

@@ -268,11 +268,10 @@ def _named_page(spectra: Spectra, checks: list[Check], named: dict | None) -> st
     design's (the explorer's own tables)."""
     if not named:
         return ""
-    from app.ui.summary import named_inputs_html, named_table_html
+    from app.ui.summary import named_tables_html
 
     return ('<div class="named" style="break-before: page">'
-            + named_table_html(spectra, checks, named)
-            + named_inputs_html(spectra, {n: s for n, (s, _) in named.items()}) + "</div>\n")
+            + named_tables_html(spectra, checks, named) + "</div>\n")
 
 
 def _shown(p, value) -> bool:

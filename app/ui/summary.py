@@ -203,6 +203,15 @@ def named_inputs_html(current: Spectra, named: dict[str, Spectra]) -> str:
             '<table class="vr-checks vr-named" id="named-inputs">' + head + body + "</table>")
 
 
+def named_tables_html(current: Spectra, current_checks: list[Check],
+                      named: dict[str, tuple[Spectra, list[Check]]]) -> str:
+    """The named designs beside the current one: their results (:func:`named_table_html`),
+    then their inputs and parts (:func:`named_inputs_html`); as the page and the report's
+    second page show them."""
+    return (named_table_html(current, current_checks, named)
+            + named_inputs_html(current, {n: spectra for n, (spectra, _) in named.items()}))
+
+
 def _delta(value, reference, show: bool, fmt: str) -> str:
     text = fmt.format(value)
     if show and reference is not None and value is not None:
