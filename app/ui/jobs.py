@@ -168,18 +168,17 @@ class Job:
 
         future.add_done_callback(back)
 
-    def _slow_done(self, doc, key, outcome, trace=None) -> None:
+    def _slow_done(self, doc, key, outcome, trace: dict) -> None:
         picked = time.time()
         self._finish(key, *outcome)  # dropped when a newer request came meanwhile
-        if trace is not None:
-            trace.update(picked=picked, drawn=time.time())
-            self.trace = trace
-            if log.isEnabledFor(logging.DEBUG):
-                log.debug("%s: waited %.0f ms for a worker, ran %.0f ms, waited %.0f ms for "
-                          "the session's thread, drew in %.0f ms (submitted at %.3f)",
-                          self.name, *(1e3 * (trace[b] - trace[a]) for a, b in (
-                              ("submitted", "started"), ("started", "ran"),
-                              ("ran", "picked"), ("picked", "drawn"))), trace["submitted"])
+        trace.update(picked=picked, drawn=time.time())
+        self.trace = trace
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("%s: waited %.0f ms for a worker, ran %.0f ms, waited %.0f ms for the "
+                      "session's thread, drew in %.0f ms (submitted at %.3f)",
+                      self.name, *(1e3 * (trace[b] - trace[a]) for a, b in (
+                          ("submitted", "started"), ("started", "ran"),
+                          ("ran", "picked"), ("picked", "drawn"))), trace["submitted"])
         self._next(doc)
 
     def _next(self, doc) -> None:
