@@ -109,10 +109,10 @@ def test_the_page_and_the_report_show_margins_in_display_units(table10_checks):
     c = table10_checks
     power = (c["resistor_power"].limit - c["resistor_power"].value) * 1e3
     assert margin_text(c["resistor_power"]) == f"margin {power:.3g} mW"
-    field = (c["depolarising_field"].limit - c["depolarising_field"].value) / 1e3
-    assert margin_text(c["depolarising_field"]) == f"margin {field:.3g} V/mm"
+    field = (c["depolarising_field"].limit - c["depolarising_field"].value) / 1e6
+    assert margin_text(c["depolarising_field"]) == f"margin {field:.3g} kV/mm"
     assert margin_text(c["realisable_stack"]) == (
-        f"past its limit by {abs(c['realisable_stack'].margin) * 100:.3g}%")
+        f"past its limit by {abs(c['realisable_stack'].margin) * 100:.3g} %")
     assert margin_text(_checks(Design(eta_b=0.0))["reduction"]) == "margin unbounded"
     page = checks_html(list(c.values()))
     assert page.count('class="vr-margin"') == sum(bool(margin_text(x)) for x in c.values())

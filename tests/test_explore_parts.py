@@ -9,10 +9,11 @@ from app.ui.explorer import Explorer
 from app.ui.find_best import FindBest, describe
 from app.ui.jobs import Job
 from app.ui.map_settings import (AXES, METRICS, MapSettings, compute_map, parse_range,
-                              resolution)
+                              resolution, metric_unit)
 from app.ui.tolerances import Tolerances
 from vibring_core import Design, optimise, sample, sweep
 from vibring_core.design_space import FREQUENCY_ERROR
+from vibring_core.units import SI
 
 
 # -- map settings ------------------------------------------------------------------------------
@@ -40,11 +41,15 @@ def test_a_bad_map_range_is_refused_with_its_range(text, message):
         parse_range("kappa", text)
 
 
-def test_map_ranges_are_in_display_units():
+def test_map_ranges_are_typed_in_the_pages_units_and_linked_in_si():
     assert parse_range("k_b", "50:200") == (50e6, 200e6)
+    assert parse_range("k_b", "5e7:2e8", SI) == (50e6, 200e6)
+    assert parse_range("capacitance", "0.1uF:5µF") == (1e-7, 5e-6)  # a unit of its own
     s = MapSettings()
     assert s.change(x="k_b", x_range="50:200") == {}
-    assert s.x_range == (50e6, 200e6) and s.query()["map_xr"] == "50:200"
+    assert s.x_range == (50e6, 200e6) and s.query()["map_xr"] == "5e+07:2e+08"
+    again = MapSettings()
+    assert again.from_query(s.query()) == {} and again.x_range == s.x_range
 
 
 def test_map_settings_refuse_bad_values_and_keep_the_rest():
@@ -88,7 +93,10 @@ def test_map_metrics_in_display_units_and_blank_where_undefined():
     s.change(metric="peak_power_mean_w")
     power = compute_map(Design(), s, n=4)
     ref = sweep(Design(), kappa=np.linspace(0.05, 0.99, 4), alpha=np.linspace(0, 0.6, 4))
-    np.testing.assert_allclose(power.values, ref.metrics["peak_power_mean_w"].T * 1e3)
+    np.testing.assert_allclose(power.values, ref.metrics["peak_power_mean_w"].T)  # SI
+    assert metric_unit("peak_power_mean_w") == ("mW", 1e-3)
+    assert metric_unit("peak_power_mean_w", SI) == ("W", 1.0)
+    assert metric_unit(FREQUENCY_ERROR) == ("%", 0.01)
     s.change(metric="peak_stack_voltage_v")
     voltage = compute_map(Design(), s, n=4)
     assert np.isnan(voltage.values).all() and "needs the stack capacitance C" in voltage.note
@@ -225,7 +233,7 @@ def tolerances():
     ("seed", -1, r"seed must be an integer in \[0, 2147483647\]; got -1"),
     ("target", "abc", r"peak-FT target must be a number; got 'abc'"),
     ("target", "inf", r"peak-FT target must be in \[-200, 200\] dB; got 'inf'"),
-    ("none", None, r"set at least one spread above 0 %"),
+    ("none", None, r"set at least one spread above 0 "),
 ])
 def test_tolerance_inputs_are_validated(tolerances, widget, value, message):
     if widget == "width":
@@ -280,8 +288,11 @@ def test_the_bold_yield_is_the_one_without_a_warning(tolerances):
     result = run(Design(capacitance=1.6e-6), request)  # every build warns (realisable_stack)
     assert result.yield_checks == 1.0 and result.yield_sound == 0.0
     line = yield_html(result, request)
-    assert '<b id="yield">Yield: 0.0%</b>' in line
-    assert "(100.0% with warnings allowed)" in line
+    assert '<b id="yield">Yield: 0.0 %</b>' in line
+    assert "(100.0 % with warnings allowed)" in line
+    si = yield_html(result, request, SI)  # the same run, its shares as fractions
+    assert '<b id="yield">Yield: 0.000</b>' in si and "(1.000 with warnings allowed)" in si
+    assert "C normal ±0.05" in si
 
 
 @pytest.mark.parametrize("free, objective, limit, message", [

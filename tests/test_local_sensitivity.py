@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from vibring_core import Design, compute_spectra, ring_spectra, sample
+from vibring_core.units import SI
 from vibring_core.local_sensitivity import (DEFAULT_TOLERANCES, sensitivity,
                                             spectra_sensitivity)
 
@@ -21,12 +22,12 @@ def test_sensitivity_is_each_input_moved_alone_largest_first():
     moved = sample(design, beta=[0.8 * 0.98, 0.8 * 1.02]).metrics["peak_ft_db"]
     assert result.low[i] == pytest.approx(moved[0] - result.nominal, abs=1e-9)
     assert result.high[i] == pytest.approx(moved[1] - result.nominal, abs=1e-9)
-    assert result.labels[i] == "β ±2 %"
+    assert result.labels()[i] == "β ±2 %" and result.labels(SI)[i] == "β ±0.02"
     assert "capacitance" not in result.names  # none given
     assert set(result.names) == set(DEFAULT_TOLERANCES) - {"capacitance"}
     wider = sensitivity(design, {"beta": (0.05, "relative")}, mode="re-tuned")
     j = wider.names.index("beta")
-    assert abs(wider.high[j]) > abs(result.high[i]) and wider.labels[j] == "β ±5 %"
+    assert abs(wider.high[j]) > abs(result.high[i]) and wider.labels()[j] == "β ±5 %"
 
 
 def test_sensitivity_as_built_moves_the_parts_with_the_circuit_fixed():
@@ -69,7 +70,7 @@ def test_the_report_s_sensitivities_are_those_of_the_ring_its_result_evaluated()
     design = Design(kappa=0.8, capacitance=1.6e-6, shunt="resonant")
     page = sensitivity(design)
     report = spectra_sensitivity(compute_spectra(design))
-    assert report.names == page.names and report.labels == page.labels
+    assert report.names == page.names and report.tolerances == page.tolerances
     np.testing.assert_array_equal(report.low, page.low)
     np.testing.assert_array_equal(report.high, page.high)
     assert report.mode == page.mode == "as built"

@@ -24,8 +24,7 @@ class ExtendedDesign(Design):
         5e7, bounds=(0.0, 1e12), inclusive_bounds=(False, True), softbounds=(1e7, 1e9),
         step=1e6, label="housing stiffness",
         doc="Stiffness of the bearing housing k_h [N/m] (Table 8).",
-        spec=Spec("k_h", "N/m", "Table 8", DRIVELINE, display_unit="N/µm",
-                  display_factor=1e6, key="k_h", always_in_link=False))
+        spec=Spec("k_h", "N/m", "Table 8", DRIVELINE, key="k_h", always_in_link=False))
 
 
 def test_an_extra_parameter_gets_a_control_a_cli_flag_and_a_link_key():
@@ -106,12 +105,6 @@ def test_number_format_has_the_decimals_of_the_step(step, fmt):
 def test_spec_rejects_an_unknown_control(control):
     with pytest.raises(ValueError, match=rf"^control must be 'slider', 'box' or 'select'; got '{control}'$"):
         Spec("x", "-", "ref", DRIVELINE, control=control)
-
-
-@pytest.mark.parametrize("factor", [0.0, -1.0, float("nan"), float("inf")])
-def test_spec_rejects_a_bad_display_factor(factor):
-    with pytest.raises(ValueError, match=r"^display_factor must be in \(0, inf\); got "):
-        Spec("x", "-", "ref", DRIVELINE, display_factor=factor)
 
 
 def test_check_value_branches():
@@ -222,7 +215,7 @@ def test_the_plots_shade_the_bands_their_specs_declare():
         view = e.plots.views[spec.key]
         assert view.band_shown == (spec.band is not None), spec.key
         if view.band_shown:
-            low, high = spec.band(result)
+            low, high = spec.shown(spec.band(result))  # SI, shown in engineering units
             np.testing.assert_allclose(view.band_source.data["lo"], low, rtol=1e-6)
             np.testing.assert_allclose(view.band_source.data["hi"], high, rtol=1e-6)
     np.testing.assert_allclose(e.plots.views["power"].band_source.data["hi"],

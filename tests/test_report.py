@@ -129,7 +129,7 @@ def test_the_report_carries_the_sensitivities_largest_first():
     line = re.search(r'<div class="parts" id="sensitivity">(.*?)</div>', text).group(1)
     assert line.startswith("<b>Sensitivity as built</b>")
     result = sensitivity(design)
-    positions = [line.index(f"{label}: ") for label in result.labels]
+    positions = [line.index(f"{label}: ") for label in result.labels()]
     assert positions == sorted(positions) and len(positions) >= 8
     assert line.count("no peak") == 2  # C + 5 % and C_n − 5 % cross the stability limit
     assert not re.search(r"\bnan\b", line)

@@ -22,6 +22,7 @@ from numbers import Integral
 import param
 
 from .shunt import SHUNTS, TUNINGS
+from .units import ENGINEERING, UnitSystem
 from .validation import check_scalar, format_range
 
 #: Groups of inputs, in the order the explorer and the CLI help show them.
@@ -47,10 +48,6 @@ class Spec:
         Where the report defines it (``eqs 18-19, 31``).
     group : str
         Control group (one of the module's group constants).
-    display_unit : str, optional
-        Unit the explorer shows; default ``unit``.
-    display_factor : float
-        SI value of one display unit (``1e6`` for N/µm shown, N/m held).
     control : {"slider", "box", "select"}
         A slider over ``softbounds`` with a typed-value box, a number box only, or a choice
         among named options (:class:`Choice`).
@@ -81,8 +78,6 @@ class Spec:
     unit: str
     reference: str
     group: str
-    display_unit: str | None = None
-    display_factor: float = 1.0
     control: str = "slider"
     key: str | None = None
     always_in_link: bool = True
@@ -102,15 +97,30 @@ class Spec:
         if self.control not in ("slider", "box", "select"):
             raise ValueError(f"control must be 'slider', 'box' or 'select'; got "
                              f"{self.control!r}")
-        if not (math.isfinite(self.display_factor) and self.display_factor > 0.0):
-            raise ValueError(f"display_factor must be in (0, inf); got {self.display_factor!r}")
-        if self.display_unit is None:
-            object.__setattr__(self, "display_unit", self.unit)
         if self.map_range is not None:
             low, high = self.map_range
             if not (math.isfinite(low) and math.isfinite(high) and low < high):
                 raise ValueError(f"map_range must be (low, high) with low < high; got "
                                  f"{self.map_range!r}")
+
+    def unit_in(self, units: UnitSystem = ENGINEERING) -> str:
+        """The unit its value is shown in, in ``units`` (``N/µm`` for k_b in engineering
+        units, ``N/m`` in SI)."""
+        return units.unit(self.unit)
+
+    def size_in(self, units: UnitSystem = ENGINEERING) -> float:
+        """SI value of one shown unit in ``units`` (``1e6`` for k_b in N/µm)."""
+        return units.size(self.unit)
+
+    @property
+    def display_unit(self) -> str:
+        """The unit the explorer shows by default (:data:`~vibring_core.units.ENGINEERING`)."""
+        return self.unit_in(ENGINEERING)
+
+    @property
+    def display_factor(self) -> float:
+        """SI value of one :attr:`display_unit` (``1e6`` for N/µm shown, N/m held)."""
+        return self.size_in(ENGINEERING)
 
 
 class Quantity(param.Number):
@@ -210,9 +220,8 @@ class Design(param.Parameterized):
         softbounds=(1e-9, 1e-5), step=1e-7, label="stack capacitance",
         doc="Free stack capacitance C [F] (eq 10); optional, sets R_L^max and the stack "
             "voltage.",
-        spec=Spec("C", "F", "eq 10, Table 3", STACK, display_unit="µF", display_factor=1e-6,
-                  control="box", always_in_link=False, tolerance=(0.05, "relative"),
-                  spread_stream=1, map_range=(1e-7, 5e-6)))
+        spec=Spec("C", "F", "eq 10, Table 3", STACK, control="box", always_in_link=False,
+                  tolerance=(0.05, "relative"), spread_stream=1, map_range=(1e-7, 5e-6)))
     rated_voltage = Quantity(
         200.0, bounds=(1e-3, 1e5), inclusive_bounds=CLOSED, softbounds=(10.0, 1000.0),
         step=10.0, label="stack rated voltage",
@@ -252,8 +261,8 @@ class Design(param.Parameterized):
         doc="Magnitude C_n [F] of the series negative capacitance, manual tuning; stable "
             "for C_n > C₀, the stack's capacitance with the shaft mass free (0.878 C at "
             "κ 0.7, α 0.2).",
-        spec=Spec("C_n", "F", "model-notes", SHUNT, display_unit="µF", display_factor=1e-6,
-                  control="box", always_in_link=False, spread_stream=8))
+        spec=Spec("C_n", "F", "model-notes", SHUNT, control="box", always_in_link=False,
+                  spread_stream=8))
 
     alpha = Quantity(
         0.2, bounds=(0.0, 0.99), inclusive_bounds=CLOSED, softbounds=(0.0, 0.6),
@@ -271,8 +280,8 @@ class Design(param.Parameterized):
         doc="Blocking stiffness k_bl of the links, in series with the stack [N/m]; optional, "
             "empty for rigid links (the report's model). Table 8: Con10b 49 N/µm, Con11b "
             "60 N/µm.",
-        spec=Spec("k_bl", "N/m", "Sec. 3.3.2, Table 8", CAGE, display_unit="N/µm",
-                  display_factor=1e6, control="box", key="k_bl", always_in_link=False))
+        spec=Spec("k_bl", "N/m", "Sec. 3.3.2, Table 8", CAGE, control="box", key="k_bl",
+                  always_in_link=False))
     deflection_ratio = Quantity(
         0.002, bounds=(1e-6, 0.1), inclusive_bounds=CLOSED, softbounds=(0.0001, 0.01),
         step=0.0001, label="deflection ratio",
@@ -302,8 +311,7 @@ class Design(param.Parameterized):
         1e8, bounds=(1.0, 1e13), inclusive_bounds=CLOSED, softbounds=(1e7, 1e9),
         step=1e6, label="bearing stiffness",
         doc="Bearing (baseline) stiffness k_b [N/m] (eq 1).",
-        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, display_unit="N/µm", display_factor=1e6,
-                  tolerance=(0.10, "relative"), spread_stream=2))
+        spec=Spec("k_b", "N/m", "eq 1", DRIVELINE, tolerance=(0.10, "relative"), spread_stream=2))
     eta_b = Quantity(
         0.01, bounds=(0.0, 1.0), inclusive_bounds=(True, True), softbounds=(0.0, 0.1),
         step=0.001, label="bearing loss factor",
@@ -345,29 +353,26 @@ class Design(param.Parameterized):
         doc="Cross-section A of the stack [m²]; Table 1's NAC2013-H16: 5 × 5 mm. With the "
             "layer thickness and the material it says whether C and k_sc can be built "
             "together (the realisable_stack check).",
-        spec=Spec("A", "m²", "Table 1 stack", LIMITS, display_unit="mm²", display_factor=1e-6,
-                  control="box", always_in_link=False))
+        spec=Spec("A", "m²", "Table 1 stack", LIMITS, control="box", always_in_link=False))
     stack_height = Quantity(
         15.8e-3, bounds=(1e-6, 10.0), inclusive_bounds=CLOSED, softbounds=(1e-3, 0.1),
         step=1e-4, label="stack height",
         doc="Active height h of the stack [m] (n = h/t layers); Table 1's NAC2013-H16: "
             "15.8 mm.",
-        spec=Spec("h", "m", "Table 1 stack", LIMITS, display_unit="mm", display_factor=1e-3,
-                  control="box", always_in_link=False))
+        spec=Spec("h", "m", "Table 1 stack", LIMITS, control="box", always_in_link=False))
     layer_thickness = Quantity(
         1e-4, bounds=(1e-6, 1e-1), inclusive_bounds=CLOSED, softbounds=(2e-5, 1e-3),
         step=1e-5, label="stack layer thickness",
         doc="Thickness of one piezo layer [m]; sets the field V/t of the shunt voltage. "
             "Default 0.1 mm, stated (the report does not give it).",
-        spec=Spec("t", "m", "eq 10", LIMITS, display_unit="mm", display_factor=1e-3,
-                  control="box", always_in_link=False))
+        spec=Spec("t", "m", "eq 10", LIMITS, control="box", always_in_link=False))
     coercive_field = Quantity(
         1e6, bounds=(1e3, 1e9), inclusive_bounds=CLOSED, softbounds=(1e5, 1e7), step=1e5,
         label="coercive field",
         doc="Coercive field of the piezoceramic [V/m]; soft PZT ~1 kV/mm. The shunt voltage "
             "is bipolar: its field against the poling should stay below a third of it.",
-        spec=Spec("E_c", "V/m", "model-notes (material facts)", LIMITS, display_unit="kV/mm",
-                  display_factor=1e6, control="box", always_in_link=False))
+        spec=Spec("E_c", "V/m", "model-notes (material facts)", LIMITS, control="box",
+                  always_in_link=False))
     resistor_power_rating = Quantity(
         0.25, bounds=(1e-6, 1e6), inclusive_bounds=CLOSED, softbounds=(0.01, 100.0),
         step=0.05, label="resistor power rating",

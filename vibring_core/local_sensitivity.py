@@ -20,6 +20,7 @@ import numpy as np
 from .design import Design
 from .design_space import sample_peak_ft
 from .ring import Driveline, Ring
+from .units import ENGINEERING, UnitSystem
 
 #: Input → (width, "relative" or "absolute") where no spread is set for it, declared with each
 #: input (``Spec.tolerance``). F_in has none: FT is a ratio of forces and does not depend on it.
@@ -50,8 +51,9 @@ class Sensitivity:
     ----------
     names : tuple of str
         The inputs (re-tuned) or parts (as built) moved, largest effect first.
-    labels : tuple of str
-        Each with its tolerance as shown (``κ ±2 %``, ``η_b ±0.002``).
+    tolerances : tuple
+        Each one's ``(symbol, width, kind, SI unit)``: its tolerance, ``kind`` ``"relative"``
+        or ``"absolute"`` (``width`` then in the SI unit); :meth:`labels` writes them.
     low, high : ndarray
         Peak FT change [dB] with it at ``value − tol`` / ``value + tol``; ``nan`` where the
         move leaves the ring unstable or its mode undamped (no finite peak).
@@ -62,28 +64,33 @@ class Sensitivity:
     """
 
     names: tuple
-    labels: tuple
+    tolerances: tuple
     low: np.ndarray
     high: np.ndarray
     nominal: float
     mode: str = MODES[0]
 
+    def labels(self, units: UnitSystem = ENGINEERING) -> tuple[str, ...]:
+        """Each input or part with its tolerance, as shown in ``units``: ``κ ±2 %``,
+        ``η_b ±0.002``, ``φ ±1 deg`` (``κ ±0.02`` in SI, a relative tolerance a fraction)."""
+        return tuple(f"{symbol} {tolerance_text(width, kind, unit, units)}"
+                     for symbol, width, kind, unit in self.tolerances)
 
-def tolerance_text(name: str, width: float, kind: str) -> str:
-    """A design input's tolerance as shown: ``±2 %`` (relative), ``±1 deg`` (absolute, in its
-    display unit)."""
-    spec = Design.param[name].spec
+
+def tolerance_text(width: float, kind: str, si_unit: str = "-",
+                   units: UnitSystem = ENGINEERING) -> str:
+    """A tolerance as shown in ``units``: ``±2 %`` (relative; ``±0.02`` in SI), ``±1 deg``
+    (absolute, ``width`` [``si_unit``] in the unit ``units`` shows)."""
     if kind == "relative":
-        return f"±{width * 100:.3g} %"
-    unit = "" if spec.display_unit == "-" else f" {spec.display_unit}"
-    return f"±{width / spec.display_factor:.3g}{unit}"
+        return f"±{units.fraction(width)}"
+    return f"±{units.text(width, si_unit, '.3g')}"
 
 
-def _largest_first(names, labels, low, high, nominal, mode) -> Sensitivity:
+def _largest_first(names, tolerances, low, high, nominal, mode) -> Sensitivity:
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     size = np.nan_to_num(np.maximum(np.abs(low), np.abs(high)), nan=np.inf)
     order = np.argsort(-size, kind="stable")  # a move with no finite peak counts as largest
-    return Sensitivity(tuple(names[i] for i in order), tuple(labels[i] for i in order),
+    return Sensitivity(tuple(names[i] for i in order), tuple(tolerances[i] for i in order),
                        low[order], high[order], float(nominal), mode)
 
 
@@ -112,8 +119,9 @@ def design_sensitivity(design: Design, tolerances: dict | None = None) -> Sensit
         columns[name][2 * i + 1] = min(nominal[name] + step, high)
     peaks = sample_peak_ft(design, **columns)
     base = float(peaks[-1])
-    labels = [f"{Design.param[n].spec.symbol} {tolerance_text(n, *widths[n])}" for n in names]
-    return _largest_first(names, labels, peaks[0:rows:2] - base, peaks[1:rows:2] - base, base,
+    tolerances = [(Design.param[n].spec.symbol, *widths[n], Design.param[n].spec.unit)
+                  for n in names]
+    return _largest_first(names, tolerances, peaks[0:rows:2] - base, peaks[1:rows:2] - base, base,
                           MODES[1])
 
 
@@ -161,8 +169,7 @@ def ring_sensitivity(ring: Ring, line: Driveline, settings: dict | None = None,
                 continue
             moved.append(peak(changed, line) if owner is ring else peak(ring, changed))
         names.append(name)
-        labels.append(f"{symbol} ±{width * 100:.3g} %" if kind == "relative"
-                      else f"{symbol} ±{width:g}")
+        labels.append((symbol, width, kind, "-"))  # the one absolute one, η_b, a ratio
         low.append(moved[0] - base)
         high.append(moved[1] - base)
     return _largest_first(names, labels, low, high, base, MODES[0])

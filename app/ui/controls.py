@@ -20,6 +20,7 @@ import panel as pn
 import param
 
 from vibring_core.design import LIMITS, Design, is_choice
+from vibring_core.units import ENGINEERING, UnitSystem
 from vibring_core.validation import format_range
 
 from app.ui import theme
@@ -29,48 +30,52 @@ from app.patches.panel import answer_in_one_message, respond_immediately, widen_
 from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
-def label(p: param.Parameter) -> str:
-    """``κ, stack coupling factor [-]``: symbol, name and display unit (a choice: its name)."""
+def label(p: param.Parameter, units: UnitSystem = ENGINEERING) -> str:
+    """``κ, stack coupling factor [-]``: symbol, name and its unit in ``units`` (a choice:
+    its name)."""
     if is_choice(p):
         return p.label[0].upper() + p.label[1:]
-    return f"{p.spec.symbol}, {p.label} [{p.spec.display_unit}]"
+    return f"{p.spec.symbol}, {p.label} [{p.spec.unit_in(units)}]"
 
 
-def display_interval(p: param.Parameter) -> str:
-    """The valid range in display units without the unit, e.g. ``(0, 1e+07]``."""
-    factor = p.spec.display_factor
+def display_interval(p: param.Parameter, units: UnitSystem = ENGINEERING) -> str:
+    """The valid range in ``units`` without the unit, e.g. ``(0, 1e+07]``."""
+    factor = p.spec.size_in(units)
     low, high = p.bounds or (None, None)
     return format_range(None if low is None else low / factor,
                         None if high is None else high / factor, p.inclusive_bounds)
 
 
-def display_range(p: param.Parameter) -> str:
-    """The valid range in display units, e.g. ``(0, 1e+07] N/µm``."""
-    unit = p.spec.display_unit
-    return display_interval(p) if unit == "-" else f"{display_interval(p)} {unit}"
+def display_range(p: param.Parameter, units: UnitSystem = ENGINEERING) -> str:
+    """The valid range in ``units``, e.g. ``(0, 1e+07] N/µm``."""
+    unit = p.spec.unit_in(units)
+    interval = display_interval(p, units)
+    return interval if unit == "-" else f"{interval} {unit}"
 
 
-def description(p: param.Parameter) -> str:
-    """Tooltip: the parameter's doc, the report reference and the valid range."""
+def description(p: param.Parameter, units: UnitSystem = ENGINEERING) -> str:
+    """Tooltip: the parameter's doc, the report reference and the valid range, in ``units``
+    (the doc's SI unit is restated in the control's: issue 28 #6)."""
     if is_choice(p):
         return f"{p.doc} Report: {p.spec.reference}."
     optional = " Leave empty for none." if p.allow_None else ""
     doc = p.doc
-    if p.spec.display_unit != p.spec.unit:  # the page's unit, not the core's SI one (#6)
-        doc = doc.replace(f"[{p.spec.unit}]", f"[{p.spec.display_unit}]")
-    return f"{doc} Report: {p.spec.reference}. Valid: {display_range(p)}.{optional}"
+    if p.spec.unit_in(units) != p.spec.unit:
+        doc = doc.replace(f"[{p.spec.unit}]", f"[{p.spec.unit_in(units)}]")
+    return f"{doc} Report: {p.spec.reference}. Valid: {display_range(p, units)}.{optional}"
 
 
-def to_display(p: param.Parameter, value):
-    """SI value → the control's value (display units)."""
+def to_display(p: param.Parameter, value, units: UnitSystem = ENGINEERING):
+    """SI value → the control's value (in ``units``)."""
     if value is None or is_integer_parameter(p) or is_choice(p):
         return value
-    return value / p.spec.display_factor
+    return value / p.spec.size_in(units)
 
 
-def to_si(p: param.Parameter, value):
-    """Display value → SI; slider steps like 0.7 + 5 × 0.01 are cleaned to 12 significant
-    digits (0.75, not 0.7499999999999999), which keeps any typed value's precision."""
+def to_si(p: param.Parameter, value, units: UnitSystem = ENGINEERING):
+    """A control's value (in ``units``) → SI; slider steps like 0.7 + 5 × 0.01 are cleaned to
+    12 significant digits (0.75, not 0.7499999999999999), which keeps any typed value's
+    precision."""
     if value is None or is_choice(p):
         return value
     if is_integer_parameter(p):
@@ -78,7 +83,8 @@ def to_si(p: param.Parameter, value):
     value = float(value)
     if math.isfinite(value):
         value = float(f"{value:.12g}")
-    return value * p.spec.display_factor
+    si = value * p.spec.size_in(units)
+    return float(f"{si:.15g}") if math.isfinite(si) and si != value else si
 
 
 #: Optional decimals a slider's box shows beyond its step's (a typed 0.995 shows as 0.995).
@@ -94,10 +100,10 @@ def number_format(step: float) -> str:
     return f"0.{fixed}[{'0' * EXTRA_DECIMALS}]" if fixed else f"0.[{'0' * EXTRA_DECIMALS}]"
 
 
-def box_text(p: param.Parameter, value) -> str:
-    """What a number box shows for ``value`` (SI): the display value with up to 12
+def box_text(p: param.Parameter, value, units: UnitSystem = ENGINEERING) -> str:
+    """What a number box shows for ``value`` (SI): the value in ``units`` with up to 12
     significant digits, empty for none."""
-    shown = to_display(p, value)
+    shown = to_display(p, value, units)
     if shown is None:
         return ""
     return str(shown) if is_integer_parameter(p) else f"{shown:.12g}"
@@ -115,35 +121,39 @@ def box_value(p: param.Parameter, text: str):
         return text
 
 
-def make_widget(p: param.Parameter, value):
-    """The widget of one design input, showing ``value`` (SI) in display units."""
-    factor = p.spec.display_factor
-    common = dict(label=label(p), margin=(2, 4, 2, 8))
+def slider_settings(p: param.Parameter, value, units: UnitSystem = ENGINEERING) -> dict:
+    """A slider's label, span, step, number format and value in ``units``."""
+    factor = p.spec.size_in(units)
+    step = p.step / factor
+    soft_low, soft_high = p.softbounds
+    return dict(label=label(p, units), start=soft_low / factor, end=soft_high / factor,
+                step=step, format=number_format(step), value=to_display(p, value, units))
+
+
+def make_widget(p: param.Parameter, value, units: UnitSystem = ENGINEERING):
+    """The widget of one design input, showing ``value`` (SI) in ``units``."""
+    common = dict(margin=(2, 4, 2, 8))
     if p.spec.control == "select":
         return Choice(options=list(p.objects), value=value, description=description(p),
-                      sizing_mode="stretch_width", **common)
-    shown = to_display(p, value)
-    step = p.step / factor if p.step else None
+                      sizing_mode="stretch_width", label=label(p), **common)
     if p.spec.control == "slider":
-        soft_low, soft_high = p.softbounds
         # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
         # No fixed_start/fixed_end: the browser would silently drop a typed value beyond them;
         # every value reaches the state, which accepts it or says why not beside the control.
-        slider = pn.widgets.EditableFloatSlider(
-            start=soft_low / factor, end=soft_high / factor, step=step, value=shown,
-            format=number_format(step), width=272, **common)
+        slider = pn.widgets.EditableFloatSlider(width=272, **slider_settings(p, value, units),
+                                                **common)
         widen_value_box(slider)
         return slider
     # A text box, parsed on the server: the browser's number boxes silently turn "2.5" into
     # 25, "0,8" into 08 and an empty box into NaN; here every text gets an answer.
-    common.update(description=description(p), sizing_mode="stretch_width")
-    return TextBox(value=box_text(p, value), placeholder="none" if p.allow_None else "",
-                   **common)
+    return TextBox(value=box_text(p, value, units), placeholder="none" if p.allow_None else "",
+                   label=label(p, units), description=description(p, units),
+                   sizing_mode="stretch_width", **common)
 
 
-def help_icon(p: param.Parameter):
+def help_icon(p: param.Parameter, units: UnitSystem = ENGINEERING):
     """A tooltip icon with the description, for widgets that have no ``description``."""
-    return pn.widgets.TooltipIcon(value=tooltip(description(p)), margin=(24, 6, 0, 0),
+    return pn.widgets.TooltipIcon(value=tooltip(description(p, units)), margin=(24, 6, 0, 0),
                                   width=18)
 
 
@@ -179,9 +189,12 @@ class Controls(pn.viewable.Viewer):
     objects to make (:class:`ErrorLines`).
     """
 
-    def __init__(self, design: Design, on_change, **params):
+    def __init__(self, design: Design, on_change, units: UnitSystem = ENGINEERING, **params):
         super().__init__(**params)
         self._on_change = on_change
+        #: The unit system the controls speak (:meth:`set_units`).
+        self.units = units
+        self._relabelling = False
         self.parameters = type(design).input_parameters()
         self.widgets: dict[str, pn.widgets.Widget] = {}
         self.errors: dict[str, pn.pane.HTML] = ErrorLines()
@@ -190,7 +203,7 @@ class Controls(pn.viewable.Viewer):
         self._received: dict = {}  # the last value each widget sent, in display units
         values = design.inputs()
         for name, p in self.parameters.items():
-            w = make_widget(p, values[name])
+            w = make_widget(p, values[name], units)
             respond_immediately(w)
             answer_in_one_message(w)
             w.param.watch(self._changed, "value")
@@ -256,13 +269,47 @@ class Controls(pn.viewable.Viewer):
         if "description" in w.param:
             w.margin = CARD_CHILD_MARGIN  # where a wrapping column would have put it
             return w
-        return pn.Row(w, help_icon(self.parameters[name]), margin=0,
+        return pn.Row(w, help_icon(self.parameters[name], self.units), margin=0,
                       sizing_mode="stretch_width")
+
+    def set_units(self, units: UnitSystem, design: Design) -> None:
+        """Speak ``units``: every control's label, span, step, tooltip and value (the design's,
+        SI) restated in them (call under ``pn.io.hold``). The values written are not changes
+        of the design: they reach no one."""
+        if units is self.units:
+            return
+        old, self.units = self.units, units
+        values = design.inputs()
+        self._relabelling = True
+        try:
+            for name, p in self.parameters.items():
+                w = self.widgets[name]
+                if is_choice(p):
+                    continue
+                if p.spec.control == "slider":
+                    w.param.update(**slider_settings(p, values[name], units))
+                    if "description" in w.param:
+                        w.description = description(p, units)
+                    else:  # its help icon beside it
+                        self.rows[name].objects[1].value = tooltip(description(p, units))
+                else:
+                    w.param.update(label=label(p, units), description=description(p, units),
+                                   value=box_text(p, values[name], units))
+                received = self._received.get(name)
+                if isinstance(received, float) and math.isfinite(received):  # a refused one
+                    self._received[name] = received * p.spec.size_in(old) / p.spec.size_in(
+                        units)
+        finally:
+            self._relabelling = False
+        shown, self._shown_errors = self._shown_errors, {}
+        self.show_errors({k: v for k, v in shown.items() if v})
 
     def is_box(self, name: str) -> bool:
         return self.parameters[name].spec.control == "box"
 
     def _changed(self, event):
+        if self._relabelling:  # the same value restated in other units: no change
+            return
         name = self._names[id(event.obj)]
         p = self.parameters[name]
         received = box_value(p, event.new) if self.is_box(name) else event.new
@@ -270,14 +317,14 @@ class Controls(pn.viewable.Viewer):
         if isinstance(received, str):  # not a number: the design refuses it, with its message
             self._on_change({name: received})
             return
-        self._on_change({name: to_si(p, received)})
+        self._on_change({name: to_si(p, received, self.units)})
 
     def shows(self, name: str, value) -> bool:
         """Whether the widget of ``name`` shows ``value`` (SI)."""
         p, w = self.parameters[name], self.widgets[name]
         if self.is_box(name):
-            return w.value == box_text(p, value)
-        return to_si(p, w.value) == value
+            return w.value == box_text(p, value, self.units)
+        return to_si(p, w.value, self.units) == value
 
     def show_values(self, design: Design, names) -> None:
         """Write the design's value into those widgets of ``names`` that do not show it (a
@@ -287,8 +334,8 @@ class Controls(pn.viewable.Viewer):
         for name in names:
             p, w = self.parameters[name], self.widgets[name]
             if not self.shows(name, values[name]):
-                w.value = box_text(p, values[name]) if self.is_box(name) else to_display(
-                    p, values[name])
+                w.value = (box_text(p, values[name], self.units) if self.is_box(name)
+                           else to_display(p, values[name], self.units))
 
     def show_errors(self, errors: dict[str, str]) -> None:
         """Show each message beside its control; hide the others. Only changes are sent."""
@@ -313,16 +360,17 @@ class Controls(pn.viewable.Viewer):
             return message
         if message.startswith(f"{name} must be "):
             if received is None:
-                return f"{name} needs a value in {display_range(p)}"
+                return f"{name} needs a value in {display_range(p, self.units)}"
             if isinstance(received, str):
                 what = "an integer" if is_integer_parameter(p) else "a number"
-                return f"{name} must be {what} in {display_range(p)}; got {quoted(received)}"
-        if p.spec.display_factor == 1.0:
+                return (f"{name} must be {what} in {display_range(p, self.units)}; got "
+                        f"{quoted(received)}")
+        if p.spec.size_in(self.units) == 1.0:
             return message
         if message.startswith(f"{name} must be in ") and isinstance(received, (int, float)):
-            return (f"{name} must be in {display_range(p)}; got {received:g} "
-                    f"{p.spec.display_unit}")
-        return f"{message} (SI units; this control is in {p.spec.display_unit})"
+            return (f"{name} must be in {display_range(p, self.units)}; got {received:g} "
+                    f"{p.spec.unit_in(self.units)}")
+        return f"{message} (SI units; this control is in {p.spec.unit_in(self.units)})"
 
     def __panel__(self):
         return pn.Column(*self.cards, sizing_mode="stretch_width")

@@ -27,7 +27,8 @@ from app.ui.figures import lean_all
 from app.ui.map_cells import netcdf_bytes, outline, runs
 from app.ui.widgets import LiveHTML, message_line, say
 from app.ui.map_settings import (VERDICT_LABELS, WARN_CODE, MapData, MapSettings, axis_label,
-                              metric_label)
+                              metric_label, metric_unit)
+from vibring_core.units import ENGINEERING, UnitSystem
 
 #: Verdict colours on the map: sound, with warnings, not sound.
 VERDICT_PALETTE = ("#9BD3B5", "#F5C96B", "#E8897C")
@@ -41,6 +42,20 @@ PREVIEW_RESOLUTION = 24
 REFINE_MS = 250
 #: The colour scale is kept while the map's values span at least this share of it.
 KEEP_FRACTION = 0.9
+
+
+def range_label(axis: str, name: str, units: UnitSystem = ENGINEERING) -> str:
+    """``Map x range (LOW:HIGH, N/µm)``: a range box's label, in the axis' unit."""
+    unit = Design.param[name].spec.unit_in(units)
+    return f"Map {axis} range (LOW:HIGH{'' if unit == '-' else ', ' + unit})"
+
+
+def _number(span, factor: float) -> str:
+    """The hover's number format of an axis spanning ``span`` [SI] shown in units of
+    ``factor``: fixed decimals, or exponent form where the shown values are very small or
+    large (C in F: 1.600e-6, not 0.00000)."""
+    top = max(abs(v) for v in span) / factor
+    return "0.000[00]" if 1e-2 <= top < 1e5 else "0.000e"
 
 
 class DesignMapView(pn.viewable.Viewer):
@@ -132,15 +147,28 @@ class DesignMapView(pn.viewable.Viewer):
         self._caption_shown = ""  # the last full map's caption
         self._axes_shown = None
         self._metric_shown = None
+        self._metric_shown_units = None
+        #: The unit system the map is shown in (:meth:`set_units`).
+        self.units = ENGINEERING
         self.full_resolution = 0  # the resolution of the design's full map (set by DesignMap)
         self.data: MapData | None = None
 
     # -- drawing ----------------------------------------------------------------------
     def _factor(self, name: str) -> float:
-        return Design.param[name].spec.display_factor
+        return Design.param[name].spec.size_in(self.units)
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Show the map in ``units`` (axes, metric, hover): the last map is drawn again."""
+        if units is self.units:
+            return
+        self.units = units
+        self._axes_shown = self._metric_shown_units = None
+        if self.data is not None:
+            data, self.data = self.data, None
+            self.draw(data)
 
     def draw(self, data: MapData) -> None:
-        """Show a computed map (call under ``pn.io.hold``)."""
+        """Show a computed map (call under ``pn.io.hold``), in :attr:`units`."""
         s = self.settings
         fx, fy = self._factor(s.x), self._factor(s.y)
         xs, ys = data.x / fx, data.y / fy
@@ -148,7 +176,7 @@ class DesignMapView(pn.viewable.Viewer):
         dx = (xs[-1] - xs[0]) / (nx - 1)
         dy = (ys[-1] - ys[0]) / (ny - 1)
         frame = dict(x=[xs[0] - dx / 2], y=[ys[0] - dy / 2], dw=[dx * nx], dh=[dy * ny])
-        image = [data.values.astype(np.float32)]
+        image = [(data.values / metric_unit(data.metric, self.units)[1]).astype(np.float32)]
         # "final" once the map is the full one (tests and snapshots wait for it)
         tags = ["preview"] if data.values.shape[0] < self.full_resolution else ["final"]
         if self.image_source.tags != tags:
@@ -174,9 +202,10 @@ class DesignMapView(pn.viewable.Viewer):
         if axes != self._axes_shown:
             self.figure.x_range.update(start=xs[0] - dx / 2, end=xs[-1] + dx / 2)
             self.figure.y_range.update(start=ys[0] - dy / 2, end=ys[-1] + dy / 2)
-            self.figure.xaxis.axis_label = axis_label(s.x)
-            self.figure.yaxis.axis_label = axis_label(s.y)
+            self.figure.xaxis.axis_label = axis_label(s.x, self.units)
+            self.figure.yaxis.axis_label = axis_label(s.y, self.units)
             self._axes_shown = axes
+            self._metric_shown_units = None  # the hover names the axes
         self._colour(data)
         self.data = data
         caption = (
@@ -220,7 +249,8 @@ class DesignMapView(pn.viewable.Viewer):
                 self.mapper.palette = list(Viridis256)
                 if self._metric_shown == "verdict":
                     self._swap_colour_bar(verdict=False)
-            finite = data.values[np.isfinite(data.values)]
+            shown = data.values / metric_unit(data.metric, self.units)[1]
+            finite = shown[np.isfinite(shown)]
             low, high = (float(finite.min()), float(finite.max())) if finite.size else (0, 1)
             if not high > low:
                 low, high = low - 0.5, high + 0.5
@@ -231,13 +261,15 @@ class DesignMapView(pn.viewable.Viewer):
                     and (high - low) >= KEEP_FRACTION * (old_high - old_low))
             if not keep:
                 self.mapper.update(low=low, high=high)
-        if self._metric_shown != data.metric:
-            self.colour_bar.title = metric_label(data.metric)
-            self.hover.tooltips = [(axis_label(self.settings.x), "$x{0.000[00]}"),
-                                   (axis_label(self.settings.y), "$y{0.000[00]}"),
-                                   (metric_label(data.metric), "@image{0.00[00]}"),
-                                   ("checks", "@why{custom}")]
-            self._metric_shown = data.metric
+        if (self._metric_shown, self._metric_shown_units) != (data.metric, self.units):
+            s = self.settings
+            self.colour_bar.title = metric_label(data.metric, self.units)
+            self.hover.tooltips = [
+                (axis_label(s.x, self.units), f"$x{{{_number(s.x_range, self._factor(s.x))}}}"),
+                (axis_label(s.y, self.units), f"$y{{{_number(s.y_range, self._factor(s.y))}}}"),
+                (metric_label(data.metric, self.units), "@image{0.00[00]}"),
+                ("checks", "@why{custom}")]
+            self._metric_shown, self._metric_shown_units = data.metric, self.units
 
     def mark(self, design: Design, others: dict[str, Design]) -> None:
         """Move the markers: this design, and the pinned and named ones (``label → design``)."""
@@ -314,11 +346,11 @@ class DesignMap(pn.viewable.Viewer):
             "x": pn.widgets.Select(label="Map x axis", options=axes, value=s.x, **row),
             "y": pn.widgets.Select(label="Map y axis", options=axes, value=s.y, **row),
             "metric": pn.widgets.Select(label="Map metric", options={
-                metric_label(k): k for k in METRICS}, value=s.metric, **row),
-            "x_range": pn.widgets.TextInput(label="Map x range (LOW:HIGH, display units)",
-                                            value=range_text(s.x, s.x_range), **row),
-            "y_range": pn.widgets.TextInput(label="Map y range (LOW:HIGH, display units)",
-                                            value=range_text(s.y, s.y_range), **row),
+                metric_label(k, s.units): k for k in METRICS}, value=s.metric, **row),
+            "x_range": pn.widgets.TextInput(label=range_label("x", s.x, s.units),
+                                            value=range_text(s.x, s.x_range, s.units), **row),
+            "y_range": pn.widgets.TextInput(label=range_label("y", s.y, s.units),
+                                            value=range_text(s.y, s.y_range, s.units), **row),
         }
         self.message = message_line(name="map_message")
         for name, w in self.widgets.items():
@@ -388,9 +420,13 @@ class DesignMap(pn.viewable.Viewer):
 
         s = self.settings
         with pn.io.hold():
+            for axis, name in (("x", s.x), ("y", s.y)):
+                label = range_label(axis, name, s.units)
+                if self.widgets[f"{axis}_range"].label != label:
+                    self.widgets[f"{axis}_range"].label = label
             for name, value in (("x", s.x), ("y", s.y), ("metric", s.metric),
-                                ("x_range", range_text(s.x, s.x_range)),
-                                ("y_range", range_text(s.y, s.y_range)),
+                                ("x_range", range_text(s.x, s.x_range, s.units)),
+                                ("y_range", range_text(s.y, s.y_range, s.units)),
                                 ("shown", s.shown)):
                 if name in (errors or {}):
                     continue
@@ -398,6 +434,18 @@ class DesignMap(pn.viewable.Viewer):
                     self.widgets[name].value = value
             say(self.message, " ⚠ ".join((errors or {}).values()))
         self.view.layout.visible = s.shown
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Speak ``units``: the range boxes (their labels and texts), the metric names, the
+        map (call under ``pn.io.hold``)."""
+        from app.ui.map_settings import METRICS
+
+        if units is self.settings.units:
+            return
+        self.settings.units = units
+        self.widgets["metric"].options = {metric_label(k, units): k for k in METRICS}
+        self.show_settings()
+        self.view.set_units(units)
 
     def _refresh(self) -> None:
         if self._design is not None:

@@ -12,7 +12,7 @@ from vibring_core.export import checks_json, spectra_csv, spectra_json
 from vibring_core.local_sensitivity import MODES, sensitivity
 
 from app.ui.report import report_html
-from app.ui.series import BANDED, plotted_csv
+from app.ui.series import BANDED, PLOTS_BY_KEY, plotted_csv
 
 
 class Downloads(pn.viewable.Viewer):
@@ -60,7 +60,7 @@ class Downloads(pn.viewable.Viewer):
             s.design, s.spectra, s.checks, given_ring=s.ring is not None,
             named=s.named_results(),
             yield_html=t.yield_line.object if t.result is not None else None,
-            sensitivity=shown))
+            sensitivity=shown, units=s.unit_system))
 
     def plotted_csv(self) -> io.StringIO:
         """What the plots show: the design, every overlay drawn (presets, the pinned
@@ -71,12 +71,11 @@ class Downloads(pn.viewable.Viewer):
         if reference is not None:
             overlays["pinned"] = reference
         overlays.update({name: spectra for name, (spectra, _) in s.named_results().items()})
-        bands = {}
+        bands, run = {}, self.plots.bands_of
         for key in BANDED:
-            view = self.plots.views[key]
-            if view.band_shown:
-                bands[key] = (view.band_source.data["lo"], view.band_source.data["hi"])
-        return io.StringIO(plotted_csv(s.spectra, overlays, bands))
+            if run is not None and self.plots.views[key].band_shown:
+                bands[key] = PLOTS_BY_KEY[key].band(run)
+        return io.StringIO(plotted_csv(s.spectra, overlays, bands, s.unit_system))
 
     def __panel__(self):
         return pn.Column(*self.buttons, sizing_mode="stretch_width", margin=0)

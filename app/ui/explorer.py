@@ -14,6 +14,7 @@ import param
 
 from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
+from vibring_core.units import UNIT_SYSTEMS, unit_system
 from app.patches import bokehjs
 from app.patches import panel as panel_patches
 from app.ui import theme
@@ -46,6 +47,10 @@ TITLE = "vibring · vibration-ring design explorer"
 REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
                    "Report; eq, Table and Fig. numbers cite it.")
 log = logging.getLogger("vibring.explorer")
+#: What the units switch does (its tooltip).
+UNITS_HELP = ("engineering: N/µm, µm/N, µF, mH, mW, mm, kV/mm and spreads in %; SI: N/m, m/N, "
+              "F, H, W, m, V/m and spreads as fractions. The design is the same; links, JSON "
+              "and the spectra CSV are always SI.")
 
 
 class Explorer(pn.viewable.Viewer):
@@ -76,6 +81,15 @@ class Explorer(pn.viewable.Viewer):
                     self.state.set_ring(ring)
                 except ValueError as exc:
                     ring_error = f"Link's ring: {exc}; the design is shown instead."
+        units_error = None
+        if query and "units" in query:  # a view setting of a link: units=SI
+            raw = query["units"]
+            raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+            text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+            try:
+                self.state.units = unit_system(text).name
+            except ValueError as exc:
+                units_error = f"Link value units: {exc}; kept engineering units."
         self.design_map = DesignMap(on_pick=self.pick)
         map_errors = self.design_map.settings.from_query(query) if query else {}
         self.design_map.show_settings(map_errors)
@@ -120,6 +134,15 @@ class Explorer(pn.viewable.Viewer):
         self.named = NamedDesigns(self.state, on_change=lambda: self.refresh(update_url=False),
                                   on_load=self.load_named)
         self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
+        #: The page's unit system (a view setting: ``units=SI`` in a link).
+        self.units_switch = pn.widgets.RadioButtonGroup(
+            label="Units", options=list(UNIT_SYSTEMS), value=self.state.units, color="light",
+            sizing_mode="stretch_width", margin=(2, 8), description=UNITS_HELP)
+        self.units_switch.param.watch(lambda event: self.set_units(event.new), "value")
+        self.units_message = message_line(name="units_message")
+        say(self.units_message, units_error)
+        if self.state.units != "engineering":  # a link's: the views speak it from the start
+            self._speak(self.state.unit_system)
         self.viewport = Viewport()
         self.narrow = False
         self._build_main()
@@ -150,7 +173,8 @@ class Explorer(pn.viewable.Viewer):
             if self.state.ring is None:
                 self.controls.show_applicable(self.state.design)
             else:
-                self.ring_entry.show(self.state.ring, self.state.spectra)
+                self.ring_entry.show(self.state.ring, self.state.spectra,
+                                     self.state.unit_system)
             if outcome.changed:
                 self.refresh(update_url=True)
 
@@ -212,7 +236,7 @@ class Explorer(pn.viewable.Viewer):
                 view.visible = ring is None
         if ring is not None:
             self.plots.set_bands(None)
-        self.ring_entry.show(ring, self.state.spectra)
+        self.ring_entry.show(ring, self.state.spectra, self.state.unit_system)
 
     # -- measured data -------------------------------------------------------------------
     def show_measured(self, records) -> None:
@@ -297,21 +321,49 @@ class Explorer(pn.viewable.Viewer):
         """Add the designs of an uploaded named-designs file (:meth:`NamedDesigns.read`)."""
         self.named.read(data)
 
+    def set_units(self, name: str) -> None:
+        """Show the page in the unit system ``name`` (``"engineering"`` or ``"SI"``): every
+        control, plot, map, card, table and message restated in one batched update; the
+        design, its results and every run's result stay (nothing is computed again but the
+        text). The link carries ``units=SI``; the downloads and the report follow."""
+        units = unit_system(name)
+        with pn.io.hold():
+            self.state.units = units.name
+            if self.units_switch.value != units.name:
+                self.units_switch.value = units.name
+            say(self.units_message, None)
+            self._speak(units)
+            self.refresh(update_url=True)
+
+    def _speak(self, units) -> None:
+        """Every view in ``units`` (the text the next :meth:`refresh` does not redraw)."""
+        self.controls.set_units(units, self.state.shown_design())
+        self.plots.set_units(units)
+        self.design_map.set_units(units)
+        self.sensitivity.set_units(units)
+        self.tolerances.set_units(units)
+        self.find_best.set_units(units)
+        self.front_card.set_units(units)
+        if self.state.ring is not None:
+            self.ring_entry.show(self.state.ring, self.state.spectra, units)
+
     def refresh(self, update_url: bool = True) -> None:
         """Redraw everything from the state in one batched update (last good state)."""
         s = self.state
+        units = s.unit_system
         with pn.io.hold():
             named = s.named_results()
             traces = dict(zip(NAMED, ((name, spectra) for name, (spectra, _) in named.items())))
             self.plots.update(s.spectra, {**s.overlays(), **traces}, s.reference_spectra())
-            self.summary.update(s.spectra, s.checks)
+            self.summary.update(s.spectra, s.checks, units)
             self.named.draw(s.spectra, s.checks, named)
             if self.compare_toggle.value != s.compare_shunts:
                 self.compare_toggle.value = s.compare_shunts  # a preset or a cleared C
             if s.compare_shunts or self.compare_table.visible:
                 if s.compare_shunts:
                     table = named_table_html(s.spectra, s.checks, s.shunt_comparison(),
-                                             title="Shunt circuits on this hardware")
+                                             title="Shunt circuits on this hardware",
+                                             units=units)
                     if self.compare_table.object != table:
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
@@ -385,12 +437,17 @@ class Explorer(pn.viewable.Viewer):
         # carries (a cleared C, a grid back at its default) leaves the URL too.
         query = {k: query_text(v) for k, v in self.state.query().items()}
         query.update(self.design_map.settings.query())
+        if self.state.units != "engineering":  # a view setting; the values stay SI
+            query["units"] = self.state.units
         location.search = "?" + urllib.parse.urlencode(query)
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
         section = dict(margin=(10, 8, 0, 8))
         return [
+            pn.pane.HTML("<b>Units</b> (the page, its files and report; links stay SI)",
+                         **section),
+            self.units_switch, self.units_message,
             *self.controls.cards,
             self.ring_entry.card,
             self.measured.card,
@@ -403,7 +460,8 @@ class Explorer(pn.viewable.Viewer):
             pn.pane.HTML("<b>Compare</b>", **section),
             self.pin_button, self.unpin_button, self.compare_toggle, self.compare_message,
             *self.named.sidebar(),
-            pn.pane.HTML("<b>Export</b> (SI units, as the CLI)", **section),
+            pn.pane.HTML("<b>Export</b> (JSON and spectra CSV in SI units, as the CLI; the "
+                         "plotted data and the report in the page's)", **section),
             *self.export.buttons,
         ]
 

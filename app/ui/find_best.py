@@ -12,6 +12,7 @@ import panel as pn
 
 from vibring_core import Design, optimise
 from vibring_core.checks import TITLES as CHECK_TITLES
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui.cards import lazy_card
 from app.ui.jobs import Job
@@ -28,17 +29,26 @@ NAME = "optimum"
 ROBUST_NAME = "robust optimum"
 
 
-def describe(result) -> str:
-    """What was found and what stops it, as one paragraph of text."""
-    from app.ui.map_settings import METRICS
+def _inputs_text(values: dict, units: UnitSystem, sep: str = " = ") -> str:
+    """``κ = 0.72, k_b = 100 N/µm``: inputs (SI) in ``units``."""
+    return ", ".join(f"{Design.param[n].spec.symbol}{sep}"
+                     f"{units.text(v, Design.param[n].spec.unit)}" for n, v in values.items())
 
-    label, unit, factor = METRICS.get(result.objective, (result.objective, "", 1.0))
+
+def _objective(name: str, units: UnitSystem) -> tuple[str, str, float]:
+    """An objective's label, shown unit and the SI value of one, in ``units``."""
+    from app.ui.map_settings import METRICS, metric_unit
+
+    return (METRICS.get(name, (name,))[0], *metric_unit(name, units))
+
+
+def describe(result, units: UnitSystem = ENGINEERING) -> str:
+    """What was found and what stops it, as one paragraph of text, in ``units``."""
+    label, unit, size = _objective(result.objective, units)
     free = result.record.get("free", ())
-    values = ", ".join(f"{Design.param[n].spec.symbol} = "
-                       f"{getattr(result.design, n) / Design.param[n].spec.display_factor:.4g}"
-                       for n in free)
+    values = _inputs_text({n: getattr(result.design, n) for n in free}, units)
     text = (f"{'Optimum' if result.feasible else 'No design passes every check; closest'}: "
-            f"{label} {result.value * factor:.4g} {unit} at {values} "
+            f"{label} {result.value / size:.4g} {unit} at {values} "
             f"({result.evaluations} designs evaluated).")
     bounds = [f"{Design.param[n].spec.symbol} at its {side} bound" for n, side
               in result.at_bounds.items()]
@@ -50,22 +60,20 @@ def describe(result) -> str:
     return text
 
 
-def robust_html(both: dict) -> str:
+def robust_html(both: dict, units: UnitSystem = ENGINEERING) -> str:
     """The nominal and the robust optimum side by side: inputs, nominal value, yield (no
-    warning) and the 5-95 % of the objective over the same builds."""
-    from app.ui.map_settings import METRICS
-
-    label, unit, factor = METRICS.get(both["objective"], (both["objective"], "", 1.0))
+    warning) and the 5-95 % of the objective over the same builds, in ``units``."""
+    label, unit, size = _objective(both["objective"], units)
     rows = []
     for name, row in (("nominal optimum", both["nominal"]),
                       ("robust optimum", both["robust_optimum"])):
-        inputs = ", ".join(f"{Design.param[n].spec.symbol} {v / Design.param[n].spec.display_factor:.4g}"
-                           for n, v in row["inputs"].items())
+        inputs = _inputs_text(row["inputs"], units, " ")
         lo, _, hi = row["percentiles"]
         rows.append(f"<tr><td>{name}</td><td>{html.escape(inputs)}</td>"
-                    f"<td>{row['value'] * factor:.4g}</td><td>{100 * row['yield_sound']:.1f} %"
-                    f"</td><td>{lo * factor:.4g}–{hi * factor:.4g}</td></tr>")
-    spreads = ", ".join(f"{Design.param[k].spec.symbol} {kind} ±{100 * w:.3g} %"
+                    f"<td>{row['value'] / size:.4g}</td>"
+                    f"<td>{units.fraction(row['yield_sound'], '.3g')}</td>"
+                    f"<td>{lo / size:.4g}–{hi / size:.4g}</td></tr>")
+    spreads = ", ".join(f"{Design.param[k].spec.symbol} {kind} ±{units.fraction(w)}"
                         for k, (kind, w, *_) in both["spreads"].items())
     return (f"<div style='font-size:12px'><b>Under these tolerances</b> ({html.escape(spreads)};"
             f" {both['builds']} builds each, the same draws): the robust optimum is loaded."
@@ -192,14 +200,29 @@ class FindBest(pn.viewable.Viewer):
 
     def _found(self, key, result) -> None:
         self.result = result
-        if isinstance(result, dict):  # under these tolerances: both optima side by side
-            self.result_text.object = robust_html(result)
-            self.result_text.visible = True
-            self._on_found(result)
-            return
-        self.result_text.object = html.escape(describe(result), quote=False)
-        self.result_text.visible = True
+        self._describe()
         self._on_found(result)
+
+    def _describe(self) -> None:
+        """Say what was found (under these tolerances: both optima side by side), in the
+        page's units."""
+        result = self.result
+        if isinstance(result, dict):
+            self.result_text.object = robust_html(result, self.units)
+        else:
+            self.result_text.object = html.escape(describe(result, self.units), quote=False)
+        self.result_text.visible = True
+
+    #: The unit system results are said in (:meth:`set_units`).
+    units = ENGINEERING
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Say the last result again in ``units``."""
+        if units is self.units:
+            return
+        self.units = units
+        if getattr(self, "result", None) is not None:
+            self._describe()
 
     def _failed(self, key, exc) -> None:
         self._say(str(exc))

@@ -24,15 +24,24 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
 from app.ui.jobs import AfterRest, Job
-from app.ui.map_settings import AXES, axis_label
+from app.ui.map_settings import AXES, FRACTION, axis_label
+from vibring_core.units import ENGINEERING, UnitSystem
 from app.ui.widgets import message_line, say
 
 #: The page's front: Sobol points of the first sample (then three rounds around the front).
 PAGE_POINTS = 4096
-#: Objective → (label, display factor, display unit).
-SHOWN = {"peak_ft_db": ("peak FT", 1.0, "dB"), "ft_reduction_db": ("FT reduction", 1.0, "dB"),
-         "peak_power_mean_w": ("peak mean power", 1e3, "mW"),
-         "frequency_shift": ("frequency shift", 100.0, "%")}
+#: Objective → (label, SI unit; ``FRACTION``: a fraction).
+SHOWN = {"peak_ft_db": ("peak FT", "dB"), "ft_reduction_db": ("FT reduction", "dB"),
+         "peak_power_mean_w": ("peak mean power", "W"),
+         "frequency_shift": ("frequency shift", FRACTION)}
+
+
+def shown_unit(name: str, units: UnitSystem = ENGINEERING) -> tuple[str, float]:
+    """A front objective's shown unit in ``units`` and the SI value of one."""
+    unit = SHOWN[name][1]
+    if unit == FRACTION:
+        return units.fraction_unit, units.fraction_size
+    return units.unit(unit), units.size(unit)
 DEFAULT_FREE = Design.optimiser_free()  # (Spec.optimiser_frees)
 
 
@@ -85,6 +94,8 @@ class FrontCard(pn.viewable.Viewer):
         self.job = Job(self._computed, self._failed, self._busy, name="front")
         self.rest = AfterRest()
         self.result = None
+        #: The unit system the front is drawn in (:meth:`set_units`).
+        self.units = ENGINEERING
         self._design: Design | None = None
         self._spectra = None
         self._asked = False
@@ -133,23 +144,31 @@ class FrontCard(pn.viewable.Viewer):
                          slow=True, doc=pn.state.curdoc)
 
     # -- drawing ---------------------------------------------------------------------------
+    def set_units(self, units: UnitSystem) -> None:
+        """Draw the front in ``units`` (the last one again)."""
+        if units is self.units:
+            return
+        self.units = units
+        if self.result is not None:
+            self._computed(None, self.result)
+
     def _computed(self, key, result) -> None:
         self.result = result
         ox, oy = result.objectives
-        fx, fy = SHOWN[ox][1], SHOWN[oy][1]
+        (ux, sx), (uy, sy) = shown_unit(ox, self.units), shown_unit(oy, self.units)
         texts = []
         for i in range(len(result)):
             inputs = "<br>".join(
                 f"{html.escape(Design.param[n].spec.symbol)} = "
-                f"{v[i] / Design.param[n].spec.display_factor:.4g}"
+                f"{html.escape(self.units.text(v[i], Design.param[n].spec.unit))}"
                 for n, v in result.inputs.items())
-            texts.append(f"{inputs}<br>{SHOWN[ox][0]}: {result.values[ox][i] * fx:.4g} "
-                         f"{SHOWN[ox][2]}<br>{SHOWN[oy][0]}: {result.values[oy][i] * fy:.4g} "
-                         f"{SHOWN[oy][2]}<br>verdict: every check passes")
-        self.source.data = {"x": result.values[ox] * fx, "y": result.values[oy] * fy,
+            texts.append(f"{inputs}<br>{SHOWN[ox][0]}: {result.values[ox][i] / sx:.4g} "
+                         f"{ux}<br>{SHOWN[oy][0]}: {result.values[oy][i] / sy:.4g} "
+                         f"{uy}<br>verdict: every check passes")
+        self.source.data = {"x": result.values[ox] / sx, "y": result.values[oy] / sy,
                             "text": texts}
-        self.figure.xaxis.axis_label = f"{SHOWN[ox][0]} [{SHOWN[ox][2]}]"
-        self.figure.yaxis.axis_label = f"{SHOWN[oy][0]} [{SHOWN[oy][2]}]"
+        self.figure.xaxis.axis_label = f"{SHOWN[ox][0]} [{ux}]"
+        self.figure.yaxis.axis_label = f"{SHOWN[oy][0]} [{uy}]"
         self.caption.object = (f"{len(result)} designs on the front, of {result.evaluations} "
                                f"evaluated ({result.feasible} passing every check), over "
                                f"{', '.join(Design.param[n].spec.symbol for n in result.free)}"
@@ -164,7 +183,8 @@ class FrontCard(pn.viewable.Viewer):
         if x is None or y is None:
             self.current.data = {"x": [], "y": []}
             return
-        self.current.data = {"x": [x * SHOWN[ox][1]], "y": [y * SHOWN[oy][1]]}
+        self.current.data = {"x": [x / shown_unit(ox, self.units)[1]],
+                             "y": [y / shown_unit(oy, self.units)[1]]}
 
     def _tapped(self, event) -> None:
         if self.result is None or event.x is None or event.y is None:
@@ -172,7 +192,7 @@ class FrontCard(pn.viewable.Viewer):
         self.pick_nearest(event.x, event.y)
 
     def pick_nearest(self, x: float, y: float) -> None:
-        """Load the front design nearest ``(x, y)`` (display units, each axis scaled by its
+        """Load the front design nearest ``(x, y)`` (as drawn, each axis scaled by its
         span)."""
         data = self.source.data
         xs, ys = np.asarray(data["x"], float), np.asarray(data["y"], float)

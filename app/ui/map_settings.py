@@ -2,8 +2,8 @@
 no widgets: validation, link keys and the grid computed on the batched core.
 
 The map is :func:`vibring_core.sweep` over two design inputs, every other input from the
-current design. Values here are SI, as in the core; the display factors of the inputs' specs
-turn them into the units on screen.
+current design. Values here are SI, as in the core, and so are a link's; the page's
+:class:`~vibring_core.units.UnitSystem` turns them into the units on screen.
 """
 
 from __future__ import annotations
@@ -17,23 +17,35 @@ import param
 from vibring_core.design import Design, is_choice
 from vibring_core.design_space import FREQUENCY_ERROR, sweep
 
-from vibring_core.links import parse_number, quoted
+from vibring_core.links import parse_number, parse_quantity, quoted
+from vibring_core.units import ENGINEERING, SI, UnitSystem
 
 #: Inputs a map axis can be: the sliders and any input that declares a map range
 #: (``Spec.map_range``: the stack capacitance).
 AXES = tuple(n for n, p in Design.input_parameters().items()
              if not is_choice(p) and (p.spec.control == "slider"
                                       or p.spec.map_range is not None))
-#: Metric → (label, display unit, display factor: shown = SI × factor).
+#: Metric → (label, SI unit; ``FRACTION`` for a fraction, ``""`` for the verdict's words).
+FRACTION = "fraction"
 METRICS = {
-    "peak_ft_db": ("Peak FT", "dB", 1.0),
-    "ft_reduction_db": ("FT reduction", "dB", 1.0),
-    FREQUENCY_ERROR: ("Peak-frequency error f_peak/f_n − 1", "%", 100.0),
-    "peak_ring_loss_factor": ("Peak ring loss factor η_vr", "-", 1.0),
-    "peak_power_mean_w": ("Peak mean power P_mean", "mW", 1e3),
-    "peak_stack_voltage_v": ("Peak stack voltage", "V", 1.0),
-    "verdict": ("Verdict", "", 1.0),
+    "peak_ft_db": ("Peak FT", "dB"),
+    "ft_reduction_db": ("FT reduction", "dB"),
+    FREQUENCY_ERROR: ("Peak-frequency error f_peak/f_n − 1", FRACTION),
+    "peak_ring_loss_factor": ("Peak ring loss factor η_vr", "-"),
+    "peak_power_mean_w": ("Peak mean power P_mean", "W"),
+    "peak_stack_voltage_v": ("Peak stack voltage", "V"),
+    "verdict": ("Verdict", ""),
 }
+
+
+def metric_unit(metric: str, units: UnitSystem = ENGINEERING) -> tuple[str, float]:
+    """A metric's shown unit in ``units`` and the SI value of one: ``("mW", 1e-3)``,
+    ``("%", 0.01)`` for the frequency error in engineering units; an objective that is no
+    map metric (the optimiser's) ``("", 1.0)``."""
+    _, unit = METRICS.get(metric, (metric, ""))
+    if unit == FRACTION:
+        return units.fraction_unit, units.fraction_size
+    return (units.unit(unit), units.size(unit)) if unit else ("", 1.0)
 #: What a verdict code means on the map (:data:`vibring_core.checks.VERDICT_CODES`).
 VERDICT_LABELS = ("sound", "sound with warnings", "not sound")
 #: Cells a side: the report's circuit (a few µs a design on the batched path); other circuits
@@ -48,14 +60,16 @@ KEYS = {"x": "map_x", "y": "map_y", "metric": "map_metric", "x_range": "map_xr",
 SHOWN_KEY = "map"
 
 
-def axis_label(name: str) -> str:
-    """``κ [-]``, ``k_b [N/µm]``: the input's symbol and display unit."""
+def axis_label(name: str, units: UnitSystem = ENGINEERING) -> str:
+    """``κ [-]``, ``k_b [N/µm]``: the input's symbol and its unit in ``units``."""
     spec = Design.param[name].spec
-    return f"{spec.symbol} [{spec.display_unit}]"
+    return f"{spec.symbol} [{spec.unit_in(units)}]"
 
 
-def metric_label(metric: str) -> str:
-    label, unit, _ = METRICS[metric]
+def metric_label(metric: str, units: UnitSystem = ENGINEERING) -> str:
+    """``Peak mean power P_mean [mW]``: a metric's label and its unit in ``units``."""
+    label = METRICS[metric][0]
+    unit = metric_unit(metric, units)[0]
     return f"{label} [{unit}]" if unit else label
 
 
@@ -67,35 +81,45 @@ def default_range(name: str) -> tuple[float, float]:
     return (float(low), float(high))
 
 
-def range_text(name: str, values: tuple[float, float]) -> str:
-    """A range in display units, ``0.05:0.99`` (as the CLI's ``START:STOP``)."""
-    factor = Design.param[name].spec.display_factor
+def range_text(name: str, values: tuple[float, float],
+               units: UnitSystem = ENGINEERING) -> str:
+    """A range in ``units``, ``0.05:0.99`` (as the CLI's ``START:STOP``)."""
+    factor = Design.param[name].spec.size_in(units)
     return ":".join(f"{v / factor:.6g}" for v in values)
 
 
-def parse_range(name: str, text: str) -> tuple[float, float]:
-    """``"0.3:0.95"`` (display units) → SI ``(low, high)`` inside the input's bounds.
+def parse_range(name: str, text: str, units: UnitSystem = ENGINEERING) -> tuple[float, float]:
+    """``"0.3:0.95"`` (plain numbers in ``units``, or each with a unit of its input:
+    ``0.1uF:5uF``) → SI ``(low, high)`` inside the input's bounds.
 
     Raises
     ------
     ValueError
-        Not two plain numbers ``LOW:HIGH`` with ``LOW < HIGH`` inside the input's range.
+        Not two numbers ``LOW:HIGH`` with ``LOW < HIGH`` inside the input's range.
     """
     p = Design.param[name]
     parts = str(text).split(":")
     if len(parts) != 2:
         raise ValueError(f"map range of {name} must be LOW:HIGH (e.g. "
-                         f"{range_text(name, default_range(name))}); got {quoted(str(text))}")
+                         f"{range_text(name, default_range(name), units)}); got "
+                         f"{quoted(str(text))}")
+    factor = p.spec.size_in(units)
+
+    def value(part: str) -> float:
+        try:
+            return float(f"{parse_number(part) * factor:.15g}")
+        except ValueError:
+            return parse_quantity(part, p)  # with a unit of its own, or says why not
+
     try:
-        low, high = (parse_number(part) * p.spec.display_factor for part in parts)
+        low, high = (value(part) for part in parts)
     except ValueError as exc:
         raise ValueError(f"map range of {name}: {exc}") from None
     bound_lo, bound_hi = p.bounds
-    factor = p.spec.display_factor
     if not (math.isfinite(low) and math.isfinite(high) and bound_lo <= low < high <= bound_hi):
         raise ValueError(f"map range of {name} must lie in [{bound_lo / factor:g}, "
-                         f"{bound_hi / factor:g}] {p.spec.display_unit} with LOW < HIGH; got "
-                         f"{quoted(str(text))}")
+                         f"{bound_hi / factor:g}] {p.spec.unit_in(units)} with LOW < HIGH; "
+                         f"got {quoted(str(text))}")
     return (low, high)
 
 
@@ -109,12 +133,15 @@ class MapSettings(param.Parameterized):
     y_range = param.NumericTuple(default=default_range("alpha"), length=2)
     shown = param.Boolean(default=True)
 
+    #: The unit system a typed range is read in (the page's); links are SI.
+    units = ENGINEERING
+
     def key(self) -> tuple:
         return (self.x, self.y, self.metric, tuple(self.x_range), tuple(self.y_range))
 
     def change(self, **values) -> dict[str, str]:
         """Apply the valid ones of ``x``, ``y`` (names), ``metric``, ``x_range``, ``y_range``
-        (``LOW:HIGH`` text in display units, or SI tuples); returns name → message for the
+        (``LOW:HIGH`` text in :attr:`units`, or SI tuples); returns name → message for the
         others. A new axis gets its default range unless one is given with it."""
         errors: dict[str, str] = {}
         update: dict = {}
@@ -146,8 +173,8 @@ class MapSettings(param.Parameterized):
             if text is None:
                 continue
             try:
-                update[f"{axis}_range"] = (parse_range(name, text) if isinstance(text, str)
-                                           else _si_range(name, text))
+                update[f"{axis}_range"] = (parse_range(name, text, self.units)
+                                           if isinstance(text, str) else _si_range(name, text))
             except ValueError as exc:
                 errors[f"{axis}_range"] = str(exc)
         if update:
@@ -155,7 +182,8 @@ class MapSettings(param.Parameterized):
         return errors
 
     def query(self) -> dict[str, str]:
-        """Link values of the settings that differ from the defaults."""
+        """Link values of the settings that differ from the defaults (ranges in SI, as every
+        value of a link)."""
         out = {}
         for name in ("x", "y", "metric"):
             if getattr(self, name) != self.param[name].default:
@@ -163,7 +191,8 @@ class MapSettings(param.Parameterized):
         for axis in ("x", "y"):
             name = getattr(self, axis)
             if tuple(getattr(self, f"{axis}_range")) != default_range(name):
-                out[KEYS[f"{axis}_range"]] = range_text(name, getattr(self, f"{axis}_range"))
+                out[KEYS[f"{axis}_range"]] = range_text(name, getattr(self, f"{axis}_range"),
+                                                        SI)
         if not self.shown:
             out[SHOWN_KEY] = "off"
         return out
@@ -178,7 +207,11 @@ class MapSettings(param.Parameterized):
                 raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
                 values[name] = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else (
                     str(raw))
-        errors = self.change(**values)
+        units, self.units = self.units, SI  # a link's ranges are SI
+        try:
+            errors = self.change(**values)
+        finally:
+            self.units = units
         out = {k: f"Link value {KEYS[k]}: {msg}; kept the default." for k, msg in
                errors.items()}
         if SHOWN_KEY in args:
@@ -204,7 +237,7 @@ def _si_range(name: str, values) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class MapData:
-    """One map: cell centres [SI] along each axis, the metric in display units (NaN where it
+    """One map: cell centres [SI] along each axis, the metric [SI] (NaN where it
     is not defined), the verdict and whether any check fails or warns, per cell
     (shape ``(len(y), len(x))``, rows along y as an image), and a note for the caption."""
 
@@ -282,8 +315,7 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
     n = n or resolution(design)
     xs, ys = map_axes(design, settings, n).values()
     sw = sweep(design, **{settings.x: xs, settings.y: ys})
-    _, unit, factor = METRICS[settings.metric]
-    values = np.asarray(sw.metrics[settings.metric], dtype=float).T * factor
+    values = np.asarray(sw.metrics[settings.metric], dtype=float).T
     verdict = np.asarray(sw.metrics["verdict"]).T
     notes = []
     if not np.isfinite(values).all():

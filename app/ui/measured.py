@@ -119,7 +119,8 @@ class MeasuredData(pn.viewable.Viewer):
         self._on_records, self._on_fit, self._start = on_records, on_fit, start
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
         self.dropper = BoundedDropper(
-            most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES, multiple=True, chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
+            most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES, multiple=True,
+            chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
             max_file_size=f"{MAX_RECORD_BYTES // 2 ** 20}MB",
             max_total_file_size=f"{MAX_CAMPAIGN_BYTES // 2 ** 20}MB", layout="compact",
             previews=[], css_classes=["vr-measured-files"], **row)
@@ -217,7 +218,7 @@ class MeasuredData(pn.viewable.Viewer):
 
 def measured_points(records) -> dict:
     """The ring tests' measured points for plots (c) and (e): per plot, columns ``f``,
-    ``y``, ``lo``, ``hi``, ``test``, ``colour`` (display units: η, N/µm)."""
+    ``y``, ``lo``, ``hi``, ``test``, ``colour`` (SI: η [-], Re k [N/m])."""
     out = {"loss": {k: [] for k in ("f", "y", "lo", "hi", "test", "colour")},
            "stiffness": {k: [] for k in ("f", "y", "lo", "hi", "test", "colour")}}
     for i, rec in enumerate(records):
@@ -227,7 +228,7 @@ def measured_points(records) -> dict:
         k, std = rec.stiffness, rec.stiffness_std
         eta = k.imag / k.real
         eta_err = std * np.sqrt(1.0 + eta ** 2) / np.abs(k.real)
-        for key, y, err in (("loss", eta, eta_err), ("stiffness", k.real * 1e-6, std * 1e-6)):
+        for key, y, err in (("loss", eta, eta_err), ("stiffness", k.real, std)):
             col = out[key]
             col["f"] += list(rec.frequency_hz)
             col["y"] += list(y)

@@ -127,7 +127,8 @@ class NamedDesigns(pn.viewable.Viewer):
         one; hidden while none is kept."""
         if not named and not self.table.visible:
             return
-        table = named_tables_html(current, checks, named) if named else ""
+        table = (named_tables_html(current, checks, named, self.state.unit_system) if named
+                 else "")
         if self.table.object != table:
             self.table.object = table
         self.table.visible = bool(named)

@@ -12,6 +12,7 @@ from bokeh.models import (ColumnDataSource, HoverTool, Label, NoOverlap, Range1d
 from bokeh.plotting import figure
 
 from vibring_core.study import Spectra
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import series, theme
 from app.ui.figures import frozen, lean
@@ -54,8 +55,10 @@ class PlotView:
     #: shrink well inside it.
     KEEP_FRACTION = 0.85
 
-    def __init__(self, spec: PlotSpec, x_range: Range1d):
+    def __init__(self, spec: PlotSpec, x_range: Range1d, units: UnitSystem = ENGINEERING):
         self.spec = spec
+        #: The unit system its lines are shown in (:meth:`set_units`).
+        self.units = units
         self.log_y = spec.y_axis == "log"
         empty = np.zeros(0)
         columns = ["f", *(line.column for line in spec.lines)]  # overlays': on first use
@@ -69,7 +72,7 @@ class PlotView:
                      min_border_right=12, min_border_top=8, min_border_bottom=40,
                      output_backend="canvas")
         fig.xaxis.axis_label = "frequency f [Hz]"
-        fig.yaxis.axis_label = spec.y_label
+        fig.yaxis.axis_label = spec.y_label(units)
         for axis in (fig.xaxis, fig.yaxis):
             # Zoomed within a decade, a log axis labels 2500, 3000, …: labels that would
             # touch are left out instead of running together ("25003000").
@@ -94,9 +97,9 @@ class PlotView:
         self.target_span = Span(location=800.0, dimension="height", line_dash="dashed",
                                 line_color=theme.GREY, line_width=1.2)
         fig.add_layout(self.target_span)
-        fig.add_tools(HoverTool(renderers=[self.base_renderers[0]], mode="vline",
-                                tooltips=[("f", "@f{0.0} Hz"),
-                                          (spec.primary.label, spec.hover_format)]))
+        self.hover = HoverTool(renderers=[self.base_renderers[0]], mode="vline",
+                               tooltips=self.tooltips())
+        fig.add_tools(self.hover)
         self.figure = fig
         #: The tolerance band (5-95 %) of a plot whose spec declares one: built with the
         #: plot, hidden, on a source of its own, and shown or hidden by ``visible``. Adding
@@ -117,7 +120,25 @@ class PlotView:
         #: Measured points (load-frame records): a source and two renderers on first use.
         self.points_source = None
         self.points_renderers: list = []
+        self.points_hover = None
         self._drawn: dict = {}  # overlay name → the spectra last drawn there
+
+    def tooltips(self) -> list[tuple[str, str]]:
+        """The hover's readout of the design's line, in the plot's units."""
+        return [("f", "@f{0.0} Hz"), (self.spec.primary.label,
+                                      self.spec.hover_format(self.units))]
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Show the lines in ``units``: the y label and hover now; the data with the next
+        :meth:`update` (every column is drawn again)."""
+        if units is self.units:
+            return
+        self.units = units
+        self.figure.yaxis.axis_label = self.spec.y_label(units)
+        self.hover.tooltips = self.tooltips()
+        self._drawn.clear()
+        if self.points_hover is not None:
+            self.points_hover.tooltips = self.points_tooltips()
 
     def _line(self, fig, column: str, style, visible: bool = True):
         colour, width, dash = style
@@ -147,10 +168,20 @@ class PlotView:
             shown += [np.asarray(pts["lo"], float), np.asarray(pts["hi"], float)]
         return shown
 
+    def points_tooltips(self) -> list[tuple[str, str]]:
+        """The measured points' hover readout, in the plot's units."""
+        n, unit = self.spec.number(self.units), self.spec.unit(self.units)
+        unit = "" if unit == "-" else f" {unit}"
+        return [("measured", "@test"), ("f", "@f{0.0} Hz"),
+                (self.spec.primary.label, f"@y{{{n}}} ± (@lo{{{n}}} … @hi{{{n}}}){unit}")]
+
     def set_points(self, columns: dict | None) -> None:
         """Measured points with ±1σ bars (``f``, ``y``, ``lo``, ``hi``, ``test``, ``colour``;
-        display units), built on first use and detached without any (``None`` or empty)."""
+        SI), built on first use and detached without any (``None`` or empty)."""
         empty = columns is None or not len(columns["f"])
+        if not empty:
+            columns = {**columns, **{k: self.spec.shown(np.asarray(columns[k], dtype=float),
+                                                        self.units) for k in ("y", "lo", "hi")}}
         if empty:
             if self.points_renderers:
                 self.figure.renderers = [r for r in self.figure.renderers
@@ -168,10 +199,8 @@ class PlotView:
                                                 size=6, marker="circle", line_color="colour",
                                                 fill_color="white", line_width=1.4))
                 self.points_renderers = [bars, dots]
-                self.figure.add_tools(HoverTool(renderers=[dots], tooltips=[
-                    ("measured", "@test"), ("f", "@f{0.0} Hz"),
-                    (self.spec.primary.label,
-                     "@y{0.0000} ± (@lo{0.0000} … @hi{0.0000})")]))
+                self.points_hover = HoverTool(renderers=[dots], tooltips=self.points_tooltips())
+                self.figure.add_tools(self.points_hover)
             else:
                 self.points_source.data = columns
             if self.points_renderers[0] not in self.figure.renderers:
@@ -198,7 +227,7 @@ class PlotView:
                 zeros = np.zeros(f.size, dtype=np.float32) if zeros is None else zeros
                 data[name] = zeros
             else:
-                data[name] = self.spec.primary.values(other)
+                data[name] = self.spec.shown(self.spec.primary.values(other), self.units)
             self._drawn[name] = other
         if new_grid and self.band_shown:  # a band of the old grid goes
             self.set_band(None)
@@ -211,7 +240,7 @@ class PlotView:
         return self.band_renderer is not None and self.band_renderer.visible
 
     def set_band(self, band) -> None:
-        """Shade ``(low, high)`` (display units, on the source's grid) or, with ``None`` or a
+        """Shade ``(low, high)`` (the plot's units, on the source's grid) or, with ``None`` or a
         band of another grid, take the shading away. A plot without a band of its own
         (``PlotSpec.band``) ignores it."""
         if self.band_renderer is None:
@@ -297,20 +326,23 @@ class PlotView:
 class SpectraPlots(pn.viewable.Viewer):
     """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
 
-    def __init__(self, extra=None, beside=None, **params):
+    def __init__(self, extra=None, beside=None, units: UnitSystem = ENGINEERING, **params):
         super().__init__(**params)
+        #: The unit system the plots show (:meth:`set_units`).
+        self.units = units
+        #: The tolerance run whose bands are shaded (``None``: none).
+        self.bands_of = None
+        self._points = None  # the measured points shown (SI)
         self.x_range = Range1d(10.0, 10_000.0)
-        self.views = {spec.key: PlotView(spec, self.x_range) for spec in series.PLOTS}
+        self.views = {spec.key: PlotView(spec, self.x_range, units) for spec in series.PLOTS}
         # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a
         # legend's DOM box on every paint, ~14 ms of browser time per slider step for five.
         self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
                                    margin=(0, 10), stylesheets=[theme.CSS], name="legend")
         self._shown_overlays: tuple | None = None
         # The canvases have no text: a visually hidden description of each plot.
-        captions = "".join(f"<p>{html.escape(series.text_alternative(spec))}</p>"
-                           for spec in series.PLOTS)
-        self.captions = pn.pane.HTML(f"{captions}<p>{html.escape(series.NUMBERS_ARE)}</p>",
-                                     height=0, margin=0, name="plot_descriptions",
+        self.captions = pn.pane.HTML(self.captions_html(), height=0, margin=0,
+                                     name="plot_descriptions",
                                      stylesheets=[theme.SCREEN_READER_ONLY_CSS])
         eta = dict(line_dash="dashed", line_width=1.2, dimension="width")
         self.eta_max_span = Span(location=0.0, line_color=theme.SKY, **eta)
@@ -348,6 +380,27 @@ class SpectraPlots(pn.viewable.Viewer):
                                  min_width=560, styles={"flex": "1 1 560px"})
         self.columns = 2
 
+    def captions_html(self) -> str:
+        """The plots' text alternatives, in the plots' units."""
+        captions = "".join(f"<p>{html.escape(series.text_alternative(spec, self.units))}</p>"
+                           for spec in series.PLOTS)
+        return f"{captions}<p>{html.escape(series.NUMBERS_ARE)}</p>"
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Show every plot in ``units`` (call under ``pn.io.hold``, then :meth:`update`): axis
+        labels, hover readouts and text alternatives now, the bands and measured points
+        restated; the lines with the next update."""
+        if units is self.units:
+            return
+        self.units = units
+        for view in self.views.values():
+            view.set_units(units)
+        self.captions.object = self.captions_html()
+        if self.bands_of is not None:
+            self.set_bands(self.bands_of)
+        if self._points is not None:
+            self.set_measured(self._points)
+
     def set_columns(self, n: int) -> None:
         """Two plots a row on a desktop, one on a phone (``n``): the rows wrap by themselves;
         this sets the least width the plots ask for."""
@@ -360,14 +413,17 @@ class SpectraPlots(pn.viewable.Viewer):
         """Shade the tolerance bands (5-95 %) of a :class:`~vibring_core.tolerancing.Tolerance`
         on the plots that declare one (``PlotSpec.band``: (a) and (d)), or take them away
         (``None``)."""
+        self.bands_of = result
         with frozen(self.views["ft"].figure):
             for key in series.BANDED:
-                band = series.PLOTS_BY_KEY[key].band
-                self.views[key].set_band(None if result is None else band(result))
+                spec = series.PLOTS_BY_KEY[key]
+                self.views[key].set_band(None if result is None else spec.shown(
+                    spec.band(result), self.units))
 
     def set_measured(self, points: dict | None) -> None:
         """The load-frame records' points on plots (c) and (e) (:func:`app.ui.measured.
         measured_points`), or none; the legend says they are measured."""
+        self._points = points
         for key in ("loss", "stiffness"):
             self.views[key].set_points(None if points is None else points[key])
         self.measured_shown = bool(points and len(points["loss"]["f"]))
@@ -406,7 +462,7 @@ class SpectraPlots(pn.viewable.Viewer):
                     view.show_overlays([name for name, _ in shown])
             self.legend.object = legend_html(dict(shown), self.measured_shown)
             self._shown_overlays = shown
-        for key, cols in series.columns(spectra).items():
+        for key, cols in series.columns(spectra, self.units).items():
             self.views[key].update(spectra, cols, others)
         target = spectra.derived.f_n_target_hz
         for view in self.views.values():

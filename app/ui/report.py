@@ -15,6 +15,7 @@ from vibring_core.design import LIMITS, SHUNT, is_choice
 from vibring_core.checks import DERATING_NOTE, VERDICT_STATUS, Check, verdict
 from vibring_core.local_sensitivity import Sensitivity, spectra_sensitivity
 from vibring_core.study import Spectra
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import series, theme
 
@@ -51,7 +52,7 @@ def _linear_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
 
 def svg_plot(spec: series.PlotSpec, frequency: np.ndarray,
              lines: list[tuple[np.ndarray, tuple[str, float, str]]],
-             marker_hz: float | None = None) -> str:
+             marker_hz: float | None = None, units: UnitSystem = ENGINEERING) -> str:
     """One plot as SVG: log frequency axis, ``spec``'s y axis, each line with its style; a
     gap (NaN) in a line breaks it."""
     w, h = PLOT_W, PLOT_H
@@ -93,7 +94,8 @@ def svg_plot(spec: series.PlotSpec, frequency: np.ndarray,
     out.append(f'<text x="{(x0 + x1) / 2}" y="{h - 4}" font-size="10" text-anchor="middle">'
                'frequency f [Hz]</text>'
                f'<text x="11" y="{(y0 + y1) / 2}" font-size="10" text-anchor="middle" '
-               f'transform="rotate(-90 11 {(y0 + y1) / 2})">{html.escape(spec.y_label)}</text>')
+               f'transform="rotate(-90 11 {(y0 + y1) / 2})">'
+               f'{html.escape(spec.y_label(units))}</text>')
     if marker_hz is not None and f_lo <= marker_hz <= f_hi:
         x = px(marker_hz)
         out.append(f'<line x1="{x:.1f}" y1="{y1}" x2="{x:.1f}" y2="{y0}" stroke="{theme.GREY}" '
@@ -161,20 +163,20 @@ def _moved(value: float) -> str:
     return "no peak" if not math.isfinite(value) else f"{value:+.2f}".replace("-", "−")
 
 
-def sensitivity_html(result: Sensitivity) -> str:
+def sensitivity_html(result: Sensitivity, units: UnitSystem = ENGINEERING) -> str:
     """The sensitivities in one line: each input ± its tolerance and the peak-FT changes
     [dB] at − and + tolerance, largest first; "no peak" where the move leaves the ring
     unstable or undamped (the page's tornado chart, in numbers)."""
     what = ("each part alone, the circuit's values fixed" if result.mode == "as built"
             else "each design input alone, the ring re-tuned")
     items = " · ".join(f"{html.escape(label)}: {_moved(lo)} / {_moved(hi)}"
-                       for label, lo, hi in zip(result.labels, result.low, result.high))
+                       for label, lo, hi in zip(result.labels(units), result.low, result.high))
     return (f'<div class="parts" id="sensitivity"><b>Sensitivity {html.escape(result.mode)}'
             f'</b> ({html.escape(what)}; Δ peak FT [dB] at − / + tol): {items}</div>')
 
 
-def _margin(c: Check) -> str:
-    text = series.margin_text(c)
+def _margin(c: Check, units: UnitSystem = ENGINEERING) -> str:
+    text = series.margin_text(c, units)
     return f' <span class="margin">[{html.escape(text)}]</span>' if text else ""
 
 
@@ -193,7 +195,8 @@ def stamp() -> str:
 def report_html(design: Design, spectra: Spectra, checks: list[Check],
                 given_ring: bool = False, named: dict | None = None,
                 yield_html: str | None = None,
-                sensitivity: Sensitivity | None = None) -> str:
+                sensitivity: Sensitivity | None = None,
+                units: UnitSystem = ENGINEERING) -> str:
     """The report as a standalone HTML document: its first page prints on one A4 landscape
     page; ``given_ring``: ``spectra`` are of a ring given by its parts (its "Parts as built"
     are the hardware; the inputs' κ, α, β what it implies), not of the ring ``design``
@@ -202,16 +205,17 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
     the page's tolerance line for this design, under the headline (both as the page shows
     them); ``sensitivity``: the one-at-a-time sensitivities to print (the page's, in its
     mode), by default those of the ring ``spectra`` evaluated, as built
-    (:func:`~vibring_core.local_sensitivity.spectra_sensitivity`). Stamped with the version
-    and the date."""
+    (:func:`~vibring_core.local_sensitivity.spectra_sensitivity`); ``units``: the unit system
+    every number is written in, as the page shows it (the sub-title names it). Stamped with
+    the version and the date."""
     m, d = spectra.summary, spectra.derived
     parameters = type(design).input_parameters()
     inputs = "".join(
         f"<tr><td>{html.escape(p.spec.symbol)}</td><td>{html.escape(p.label)}</td>"
-        f"<td>{html.escape(_input_text(p, spectra.inputs[name]))}</td></tr>"
+        f"<td>{html.escape(_input_text(p, spectra.inputs[name], units))}</td></tr>"
         for name, p in parameters.items() if _shown(p, spectra.inputs[name]))
     parts = " · ".join(f'<span title="{html.escape(b)}">{html.escape(a)} = {html.escape(c)}'
-                       f'</span>' for a, b, c in series.parts_rows(spectra))
+                       f'</span>' for a, b, c in series.parts_rows(spectra, units))
     overall = verdict(checks)
     status = VERDICT_STATUS[overall]
     fg, bg = theme.STATUS_COLOURS[status]
@@ -220,26 +224,26 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
     headline = (f'<b>Peak FT: {m.peak_ft_db:.2f} dB</b> · reduction {reduction} · f_n '
                 f'{m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz target'
                 f' · peak ring η_vr {series.ring_loss_text(m)} · peak P_mean '
-                f'{m.peak_power_mean_w * 1e3:.4g} mW · peak ring force '
+                f'{units.text(m.peak_power_mean_w, "W")} · peak ring force '
                 f'{m.peak_radial_force_n:.1f} N')
     if m.peak_stack_voltage_v is not None:  # the circuit and its values: "Parts as built"
         headline += f" · peak stack voltage {m.peak_stack_voltage_v:.3g} V"
     rows = "".join(
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
-        f'<td>{html.escape(c.message)}{_margin(c)}</td></tr>' for c in checks)
+        f'<td>{html.escape(c.message)}{_margin(c, units)}</td></tr>' for c in checks)
     note = (f'<div class="note">{html.escape(DERATING_NOTE)}</div>'
             if any("derated" in c.message for c in checks) else "")
     inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"
                     if given_ring else "Inputs")
     if sensitivity is None:
         sensitivity = spectra_sensitivity(spectra)
-    columns = series.columns(spectra)
+    columns = series.columns(spectra, units)
     plots = []
     for spec in series.PLOTS:
         lines = [(columns[spec.key][line.column], line.style)
                  for line in reversed(spec.lines)]  # the design on top
-        plots.append(svg_plot(spec, spectra.frequency_hz, lines, d.f_n_target_hz))
+        plots.append(svg_plot(spec, spectra.frequency_hz, lines, d.f_n_target_hz, units))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
@@ -247,10 +251,11 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
 <style>{CSS}</style></head><body>
 <h1>Vibration-ring design report</h1>
 <div class="sub">{html.escape(stamp())} · model: <i>The Vibration Ring</i>, NASA Seedling Fund
-Phase 1 Final Report (eq, Table and Fig. numbers cite it) · SI inputs as given</div>
+Phase 1 Final Report (eq, Table and Fig. numbers cite it) · {html.escape(units.name)}
+units</div>
 <div class="headline">{headline}</div>{yield_html or ""}
 <div class="parts" id="parts"><b>Parts as built:</b> {parts}</div>
-{sensitivity_html(sensitivity)}
+{sensitivity_html(sensitivity, units)}
 <div class="top">
 <table class="inputs"><tr><th colspan="3">{inputs_title}</th></tr>{inputs}</table>
 <div><div class="verdict" id="verdict" style="color:{fg};background:{bg};border:1px solid {fg}">
@@ -259,11 +264,12 @@ Verdict: {html.escape(overall)}</div>
 </div>
 <div class="legend">{_legend()}<span class="key">- - target β·f_n,b</span></div>
 <div class="plots">{"".join(plots)}</div>
-{_named_page(spectra, checks, named)}</body></html>
+{_named_page(spectra, checks, named, units)}</body></html>
 """
 
 
-def _named_page(spectra: Spectra, checks: list[Check], named: dict | None) -> str:
+def _named_page(spectra: Spectra, checks: list[Check], named: dict | None,
+                units: UnitSystem = ENGINEERING) -> str:
     """The named designs' page: their results, then their inputs and parts, beside this
     design's (the explorer's own tables)."""
     if not named:
@@ -271,7 +277,7 @@ def _named_page(spectra: Spectra, checks: list[Check], named: dict | None) -> st
     from app.ui.summary import named_tables_html
 
     return ('<div class="named" style="break-before: page">'
-            + named_tables_html(spectra, checks, named) + "</div>\n")
+            + named_tables_html(spectra, checks, named, units) + "</div>\n")
 
 
 def _shown(p, value) -> bool:
@@ -284,11 +290,12 @@ def _shown(p, value) -> bool:
     return True
 
 
-def _input_text(p, value) -> str:
+def _input_text(p, value, units: UnitSystem = ENGINEERING) -> str:
+    """An input as the report lists it, in ``units`` (6 significant digits)."""
     if value is None:
         return "none"
-    unit = p.spec.unit
     if isinstance(value, str):  # a choice (shunt circuit, tuning)
         return value
-    text = repr(value) if isinstance(value, int) else f"{value:.6g}"
-    return text if unit == "-" else f"{text} {unit}"
+    if isinstance(value, int):
+        return repr(value)
+    return units.text(value, p.spec.unit, ".6g")

@@ -14,6 +14,7 @@ import json
 import panel as pn
 
 from vibring_core.ring import PART_RANGES, Ring
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.widgets import message_line, say, TextArea
@@ -51,14 +52,15 @@ def parse_ring_text(text: str) -> Ring:
     return Ring.from_dict(data)
 
 
-def implied_html(spectra) -> str:
-    """The design numbers a ring implies (read-only), from its evaluated ``spectra``."""
+def implied_html(spectra, units: UnitSystem = ENGINEERING) -> str:
+    """The design numbers a ring implies (read-only), from its evaluated ``spectra``, in
+    ``units``."""
     p, d = spectra.inputs, spectra.derived
     rows = [("κ (stack's own)", f"{p['kappa']:.4g}"),
             ("α = k_cage/Re k̃_vr", f"{p['alpha']:.4g}"),
             ("β = f_n/f_n,b", f"{p['beta']:.4g}"),
             ("f_n (natural frequency)", f"{d.f_n_target_hz:.1f} Hz"),
-            ("Re k̃_vr at f_n", f"{d.k_vr_n_n_per_m / 1e6:.4g} N/µm")]
+            ("Re k̃_vr at f_n", units.text(d.k_vr_n_n_per_m, "N/m"))]
     if d.kappa_eff is not None:
         rows.append(("κ_eff through the links", f"{d.kappa_eff:.4g}"))
     body = "".join(f"<tr><td>{html.escape(a)}</td><td>{html.escape(b)}</td></tr>"
@@ -107,7 +109,7 @@ class RingEntry(pn.viewable.Viewer):
         if message and self.card.collapsed:
             self.card.collapsed = False
 
-    def show(self, ring: Ring | None, spectra) -> None:
+    def show(self, ring: Ring | None, spectra, units: UnitSystem = ENGINEERING) -> None:
         """The card as the state is: a ring evaluated (its parts in the box, what it implies),
         or the design's own."""
         self.back_button.disabled = ring is None
@@ -115,7 +117,7 @@ class RingEntry(pn.viewable.Viewer):
             text = json.dumps(ring.to_dict(), indent=1)
             if (self.text.value or "").strip() != text:
                 self.text.value = text
-            self.implied.object = implied_html(spectra)
+            self.implied.object = implied_html(spectra, units)
             if self.card.collapsed:
                 self.card.collapsed = False
         self.implied.visible = ring is not None

@@ -17,6 +17,7 @@ from bokeh.transform import dodge
 
 from vibring_core import Design
 from vibring_core.local_sensitivity import MODES, Sensitivity, sensitivity
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.figures import lean_all
@@ -76,8 +77,9 @@ class SensitivityView(pn.viewable.Viewer):
                                               margin=(0, 4)), self.caption,
                                 sizing_mode="stretch_width", margin=0)
 
-    def draw(self, result: Sensitivity) -> None:
-        labels = list(reversed(result.labels))  # a y factor axis runs bottom to top
+    def draw(self, result: Sensitivity, units: UnitSystem = ENGINEERING) -> None:
+        """The bars of ``result``, each labelled with its tolerance in ``units``."""
+        labels = list(reversed(result.labels(units)))  # a y factor axis runs bottom to top
         low, high = result.low[::-1], result.high[::-1]
         self.source.data = {"label": labels, "low": low, "high": high,
                             "zero": np.zeros(len(labels)),
@@ -174,6 +176,9 @@ class SensitivityPanel(pn.viewable.Viewer):
         self.tolerances: dict = {}
         self._pending = None
         self._design = None
+        #: The unit system of the tolerances' labels (:meth:`set_units`).
+        self.units = ENGINEERING
+        self.result: Sensitivity | None = None  # the one drawn
         self.mode = pn.widgets.RadioButtonGroup(
             label="sensitivity", options=list(MODES), value=MODES[0], color="light",
             margin=(0, 4), description=(
@@ -235,7 +240,16 @@ class SensitivityPanel(pn.viewable.Viewer):
             caption = caption_html(mode)
             if self.view.caption.object != caption:
                 self.view.caption.object = caption
-            self.view.draw(result)
+            self.view.draw(result, self.units)
+        self.result = result
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Label the tolerances in ``units`` (the bars, in dB, stay)."""
+        if units is self.units:
+            return
+        self.units = units
+        if self.result is not None:
+            self.view.draw(self.result, units)
 
     def follow(self, design: Design) -> None:
         self._design = design

@@ -1,8 +1,9 @@
 """What the five plots show, declared once: a :class:`PlotSpec` per plot (report Figs 37-40).
 
-The core is SI; this is where dB, µm and N/µm appear (display layer only). The plots, their
-data columns, hover readouts, the shared legend and the plotted-data CSV all derive from
-:data:`PLOTS`.
+The core is SI, and so are the lines declared here; a plot shows them in the page's
+:class:`~vibring_core.units.UnitSystem` (µm/N, mW, N/µm in engineering units; m/N, W, N/m in
+SI). The plots, their data columns, hover readouts, the shared legend and the plotted-data CSV
+all derive from :data:`PLOTS`.
 """
 
 from __future__ import annotations
@@ -14,13 +15,9 @@ import numpy as np
 
 from vibring_core.checks import Check
 from vibring_core.study import Spectra
-from vibring_core.units import decibels
+from vibring_core.units import ENGINEERING, UnitSystem, decibels
 
 from app.ui import theme
-
-N_PER_UM = 1e6  # N/m per N/µm
-UM_PER_M = 1e6  # µm per m
-MW_PER_W = 1e3  # mW per W
 
 #: Line styles: (colour, width, dash).
 DESIGN_STYLE = (theme.BLUE, 2.4, "solid")
@@ -45,14 +42,14 @@ def baseline_ft_db(s: Spectra) -> np.ndarray:
         return _gap_if_unbounded(decibels(np.abs(s.baseline_force_transmissibility)))
 
 
-def compliance_um_per_n(s: Spectra) -> np.ndarray:
-    """|c| [µm/N]."""
-    return np.abs(s.dynamic_compliance) * UM_PER_M
+def compliance(s: Spectra) -> np.ndarray:
+    """|c| [m/N]."""
+    return np.abs(s.dynamic_compliance)
 
 
-def baseline_compliance_um_per_n(s: Spectra) -> np.ndarray:
-    """Baseline |c| [µm/N], a gap where unbounded."""
-    return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance) * UM_PER_M)
+def baseline_compliance(s: Spectra) -> np.ndarray:
+    """Baseline |c| [m/N], a gap where unbounded."""
+    return _gap_if_unbounded(np.abs(s.baseline_dynamic_compliance))
 
 
 #: The largest ring loss factor plotted where the ring's real stiffness reaches zero [-]: a
@@ -89,19 +86,19 @@ def stack_loss_factor(s: Spectra) -> np.ndarray:
     return _bounded_loss(s.stack_loss_factor, s.stack_stiffness)
 
 
-def power_mean_mw(s: Spectra) -> np.ndarray:
-    """Mean electrical power [mW]."""
-    return s.power_mean * MW_PER_W
+def power_mean(s: Spectra) -> np.ndarray:
+    """Mean electrical power [W]."""
+    return s.power_mean
 
 
-def ring_stiffness_n_per_um(s: Spectra) -> np.ndarray:
-    """Re k~_vr [N/µm]."""
-    return s.ring_stiffness.real / N_PER_UM
+def ring_stiffness(s: Spectra) -> np.ndarray:
+    """Re k~_vr [N/m]."""
+    return s.ring_stiffness.real
 
 
-def stack_stiffness_n_per_um(s: Spectra) -> np.ndarray:
-    """Re k~ [N/µm]."""
-    return s.stack_stiffness.real / N_PER_UM
+def stack_stiffness(s: Spectra) -> np.ndarray:
+    """Re k~ [N/m]."""
+    return s.stack_stiffness.real
 
 
 def ft_band_db(t) -> tuple[np.ndarray, np.ndarray]:
@@ -110,9 +107,9 @@ def ft_band_db(t) -> tuple[np.ndarray, np.ndarray]:
     return t.ft_db_bands[0], t.ft_db_bands[-1]
 
 
-def power_band_mw(t) -> tuple[np.ndarray, np.ndarray]:
-    """5 % and 95 % of the mean power [mW] at each frequency over a tolerance run's builds."""
-    return t.power_mean_bands[0] * MW_PER_W, t.power_mean_bands[-1] * MW_PER_W
+def power_band(t) -> tuple[np.ndarray, np.ndarray]:
+    """5 % and 95 % of the mean power [W] at each frequency over a tolerance run's builds."""
+    return t.power_mean_bands[0], t.power_mean_bands[-1]
 
 
 #: SVG ``stroke-dasharray`` of each Bokeh line dash, for legends and the report's plots.
@@ -143,45 +140,75 @@ class Line:
 
 @dataclass(frozen=True)
 class PlotSpec:
-    """One plot: title, y axis, hover format, the design's line and an optional second line
-    of the same design. Overlays (presets, the pinned design) draw ``primary`` of their own
-    spectra. ``band``: the plot's tolerance band (5 %, 95 %) of a tolerance run, in its
-    unit, where the plot shades one (``None``: none)."""
+    """One plot: title, y quantity and its SI unit, y axis, hover number format, the design's
+    line and an optional second line of the same design (their values SI). Overlays (presets,
+    the pinned design) draw ``primary`` of their own spectra. ``band``: the plot's tolerance
+    band (5 %, 95 %) of a tolerance run [SI], where the plot shades one (``None``: none)."""
 
     key: str
     title: str
-    y_label: str
-    unit: str
+    quantity: str
+    si_unit: str
     y_axis: str
-    hover_format: str
+    number_format: str
     primary: Line
     secondary: Line | None = None
     band: Callable | None = None
+    #: The hover's number format where the values are shown in SI units, if not
+    #: ``number_format`` (N/m: 1.234e+8, not 123400000.0).
+    si_number_format: str | None = None
 
     @property
     def lines(self) -> tuple[Line, ...]:
         return (self.primary,) if self.secondary is None else (self.primary, self.secondary)
+
+    def unit(self, units: UnitSystem = ENGINEERING) -> str:
+        """The y unit shown in ``units`` (``µm/N``; ``-`` for a ratio)."""
+        return units.unit(self.si_unit)
+
+    def y_label(self, units: UnitSystem = ENGINEERING) -> str:
+        """The y axis label in ``units``: ``|c| [µm/N]``."""
+        return f"{self.quantity} [{self.unit(units)}]"
+
+    def hover_format(self, units: UnitSystem = ENGINEERING) -> str:
+        """The hover readout of the design's line: ``@y{0.000e} µm/N``."""
+        unit = self.unit(units)
+        return f"@y{{{self.number(units)}}}" + ("" if unit == "-" else f" {unit}")
+
+    def number(self, units: UnitSystem = ENGINEERING) -> str:
+        """The hover's number format in ``units`` (a Bokeh/numbro format)."""
+        if self.si_number_format is not None and units.size(self.si_unit) == 1.0:
+            return self.si_number_format
+        return self.number_format
+
+    def shown(self, values, units: UnitSystem = ENGINEERING):
+        """SI values (array, or a tuple of arrays) in the unit shown in ``units``."""
+        size = units.size(self.si_unit)
+        if size == 1.0:
+            return values
+        if isinstance(values, tuple):
+            return tuple(v / size for v in values)
+        return values / size
 
 
 _NO_RING = (theme.BLACK, SECONDARY_WIDTH, "dotted")
 _STACK = (theme.SKY, SECONDARY_WIDTH, "dashed")
 
 PLOTS: tuple[PlotSpec, ...] = (
-    PlotSpec("ft", "(a) Force transmissibility FT (eq 4)", "FT [dB]", "dB", "linear",
-             "@y{0.00} dB", Line("y", "ring", ft_db),
+    PlotSpec("ft", "(a) Force transmissibility FT (eq 4)", "FT", "dB", "linear",
+             "0.00", Line("y", "ring", ft_db),
              Line("baseline", "no ring", baseline_ft_db, _NO_RING), band=ft_band_db),
-    PlotSpec("compliance", "(b) Dynamic compliance |c| (step 7)", "|c| [µm/N]", "µm/N", "log",
-             "@y{0.000e} µm/N", Line("y", "ring", compliance_um_per_n),
-             Line("baseline", "no ring", baseline_compliance_um_per_n,
-                  _NO_RING)),
-    PlotSpec("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η [-]", "-", "linear",
-             "@y{0.0000}", Line("y", "ring η_vr", ring_loss_factor),
+    PlotSpec("compliance", "(b) Dynamic compliance |c| (step 7)", "|c|", "m/N", "log",
+             "0.000e", Line("y", "ring", compliance),
+             Line("baseline", "no ring", baseline_compliance, _NO_RING)),
+    PlotSpec("loss", "(c) Loss factor (eqs 29, 50)", "loss factor η", "-", "linear",
+             "0.0000", Line("y", "ring η_vr", ring_loss_factor),
              Line("stack", "stack", stack_loss_factor, _STACK)),
-    PlotSpec("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean [mW]", "mW", "log",
-             "@y{0.000e} mW", Line("y", "P_mean", power_mean_mw), band=power_band_mw),
-    PlotSpec("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k [N/µm]", "N/µm", "linear",
-             "@y{0.0} N/µm", Line("y", "ring k_vr", ring_stiffness_n_per_um),
-             Line("stack", "stack", stack_stiffness_n_per_um, _STACK)),
+    PlotSpec("power", "(d) Mean power |P_L|/2 (eq 15)", "P_mean", "W", "log",
+             "0.000e", Line("y", "P_mean", power_mean), band=power_band),
+    PlotSpec("stiffness", "(e) Stiffness Re k (eqs 20, 42)", "Re k", "N/m", "linear",
+             "0.0", Line("y", "ring k_vr", ring_stiffness),
+             Line("stack", "stack", stack_stiffness, _STACK), si_number_format="0.000e"),
 )
 PLOTS_BY_KEY = {spec.key: spec for spec in PLOTS}
 #: The plots that shade a tolerance band.
@@ -201,43 +228,52 @@ def legend_entries() -> list[tuple[tuple[str, float, str], str]]:
     return entries
 
 
-def columns(s: Spectra) -> dict[str, dict[str, np.ndarray]]:
-    """The current design's columns of every plot (the overlays are added by the plots)."""
-    return {spec.key: {line.column: line.values(s) for line in spec.lines} for spec in PLOTS}
+def columns(s: Spectra, units: UnitSystem = ENGINEERING) -> dict[str, dict[str, np.ndarray]]:
+    """The current design's columns of every plot in ``units`` (the overlays are added by the
+    plots)."""
+    return {spec.key: {line.column: spec.shown(line.values(s), units) for line in spec.lines}
+            for spec in PLOTS}
 
 
-def plotted_table(s: Spectra) -> list[tuple[str, np.ndarray]]:
-    """``(header, values)`` of every plotted line in display units, as the plots show them,
+def plotted_table(s: Spectra, units: UnitSystem = ENGINEERING) -> list[tuple[str, np.ndarray]]:
+    """``(header, values)`` of every plotted line in ``units``, as the plots show them,
     headed ``plot key, line label [unit]`` and led by the frequency."""
     out = [("frequency [Hz]", s.frequency_hz)]
     for spec in PLOTS:
         for line in spec.lines:
             label = "design" if line is spec.primary else line.label
-            out.append((f"{spec.key} {label} [{spec.unit}]", line.values(s)))
+            out.append((f"{spec.key} {label} [{spec.unit(units)}]",
+                        spec.shown(line.values(s), units)))
     return out
 
 
-def plotted_csv(s: Spectra, overlays: dict | None = None, bands: dict | None = None) -> str:
-    """The plotted lines as CSV in display units (:func:`plotted_table`), headed by ``#``
-    lines that give the design's inputs (SI, plain values; an input its circuit does not use
-    is left out), so that the file says which design it shows. ``overlays`` (label →
-    spectra on the same grid: presets, the pinned reference, named designs) add each plot's
-    primary line under their label, ``bands`` (plot key → (5 %, 95 %)) the tolerance band: as
-    the plots show them. A gap in a plotted line (the unbounded baseline sample) is an empty
-    field."""
-    lines = ["# vibring plotted data, display units; design inputs (SI):"]
+def plotted_csv(s: Spectra, overlays: dict | None = None, bands: dict | None = None,
+                units: UnitSystem = ENGINEERING) -> str:
+    """The plotted lines as CSV in ``units`` (:func:`plotted_table`), headed by ``#`` lines
+    that name the units and give the design's inputs (SI, plain values, as in a link; an
+    input its circuit does not use is left out), so that the file says which design it shows.
+    ``overlays`` (label → spectra on the same grid: presets, the pinned reference, named
+    designs) add each plot's primary line under their label, ``bands`` (plot key → (5 %,
+    95 %) [SI]) the tolerance band: as the plots show them. A gap in a plotted line (the
+    unbounded baseline sample) is an empty field."""
+    lines = [f"# vibring plotted data, {units.name} units (each column's unit in its "
+             "header); design inputs (SI):"]
     lines += [f"# {name} = {value}" for name, value in s.inputs.items() if value is not None]
-    table = plotted_table(s)
+    table = plotted_table(s, units)
     for label, other in (overlays or {}).items():
         if other.frequency_hz.shape != s.frequency_hz.shape:
             continue  # not on this grid (it is not plotted either)
         clean = " ".join(str(label).replace(",", " ").split())
         for spec in PLOTS:
-            table.append((f"{spec.key} {clean} [{spec.unit}]", spec.primary.values(other)))
+            table.append((f"{spec.key} {clean} [{spec.unit(units)}]",
+                          spec.shown(spec.primary.values(other), units)))
     for key, (low, high) in (bands or {}).items():
-        unit = PLOTS_BY_KEY[key].unit
-        table.append((f"{key} band 5 % [{unit}]", np.asarray(low, dtype=float)))
-        table.append((f"{key} band 95 % [{unit}]", np.asarray(high, dtype=float)))
+        spec = PLOTS_BY_KEY[key]
+        unit = spec.unit(units)
+        low, high = spec.shown((np.asarray(low, dtype=float), np.asarray(high, dtype=float)),
+                               units)
+        table.append((f"{key} band 5 % [{unit}]", low))
+        table.append((f"{key} band 95 % [{unit}]", high))
     lines.append(",".join(h for h, _ in table))
     for row in zip(*(values for _, values in table)):
         lines.append(",".join(f"{v:.9g}" if np.isfinite(v) else "" for v in row))
@@ -280,10 +316,10 @@ def axis_range(columns, log: bool = False) -> tuple[float, float] | None:
     return (float(10.0**lo), float(10.0**hi)) if log else (float(lo), float(hi))
 
 
-def text_alternative(spec: PlotSpec) -> str:
+def text_alternative(spec: PlotSpec, units: UnitSystem = ENGINEERING) -> str:
     """What a plot shows, in words, for screen readers (the canvas has no text)."""
     lines = " and ".join(line.label for line in spec.lines)
-    return (f"Plot {spec.title}: {spec.y_label} ({spec.y_axis} scale) against frequency "
+    return (f"Plot {spec.title}: {spec.y_label(units)} ({spec.y_axis} scale) against frequency "
             f"f [Hz] (log scale); this design's lines: {lines}.")
 
 
@@ -292,7 +328,7 @@ NUMBERS_ARE = ("The headline above gives this design's numbers; the sidebar's "
                "'Plotted data CSV' download holds every plotted value.")
 
 
-def circuit_text(spectra: Spectra) -> str | None:
+def circuit_text(spectra: Spectra, units: UnitSystem = ENGINEERING) -> str | None:
     """The shunt circuit in words, for any circuit but the report's (``None`` for a resistor at
     R_L^max): ``resonant (optimal): R = 79.64 Ω, L = 27.97 mH, K = 0.457``."""
     c = spectra.circuit
@@ -300,10 +336,10 @@ def circuit_text(spectra: Spectra) -> str | None:
         return None
     parts = [f"R = {c.resistance:.4g} Ω"]
     if c.inductance is not None:
-        parts.append(f"L = {c.inductance * 1e3:.4g} mH")
+        parts.append(f"L = {units.text(c.inductance, 'H')}")
     if c.negative_capacitance is not None:
         ratio = c.negative_capacitance / spectra.inputs["capacitance"]
-        parts.append(f"C_n = {c.negative_capacitance * 1e6:.4g} µF (c = {ratio:.3f})")
+        parts.append(f"C_n = {units.text(c.negative_capacitance, 'F')} (c = {ratio:.3f})")
     if c.modal_coupling is not None:
         parts.append(f"K = {c.modal_coupling:.3f}")
     return f"{c.shunt.replace('_', ' ')} ({c.tuning}): " + ", ".join(parts)
@@ -313,9 +349,10 @@ def circuit_text(spectra: Spectra) -> str | None:
 CIRCUIT_SYMBOLS = {"resistive": "R", "resonant": "R-L", "negative_capacitance": "R, −C_n"}
 
 
-def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
+def parts_rows(spectra: Spectra,
+               units: UnitSystem = ENGINEERING) -> list[tuple[str, str, str]]:
     """The parts of the ring as built, for the report and "Design numbers": ``(symbol, what,
-    value)`` in display units: the shunt circuit and its tuning with the values in use (R, L,
+    value)`` in ``units``: the shunt circuit and its tuning with the values in use (R, L,
     C_n; the report's resistor R_L^max), the links' k_bl and the stack as the ring sees it
     (κ_eff, k_sc), the cage."""
     d, c, p = spectra.derived, spectra.circuit, spectra.inputs
@@ -326,52 +363,48 @@ def parts_rows(spectra: Spectra) -> list[tuple[str, str, str]]:
             rows.append(("R", "shunt resistance in use", f"{d.r_l_ohm:.4g} Ω"))
         else:
             rows.append(("R·C", "the resistor as its time constant (no C given)",
-                         f"{d.rc_s * 1e3:.4g} ms"))
+                         units.text(d.rc_s, "s")))
     else:
         rows.append(("shunt", f"{c.shunt.replace('_', ' ')} · {c.tuning}",
                      f"{CIRCUIT_SYMBOLS[c.shunt]} · {c.tuning}"))
         rows.append(("R", "shunt resistance in use", f"{c.resistance:.4g} Ω"))
         if c.inductance is not None:
-            rows.append(("L", "shunt inductance in use", f"{c.inductance * 1e3:.4g} mH"))
+            rows.append(("L", "shunt inductance in use", units.text(c.inductance, "H")))
         if c.negative_capacitance is not None:
             rows.append(("C_n", "negative capacitance in use (active; "
                          f"c = C_n/C = {c.negative_capacitance / p['capacitance']:.3f})",
-                         f"{c.negative_capacitance * 1e6:.4g} µF"))
+                         units.text(c.negative_capacitance, "F")))
     if p.get("capacitance") is not None:
-        rows.append(("C", "stack capacitance", f"{p['capacitance'] * 1e6:.4g} µF"))
+        rows.append(("C", "stack capacitance", units.text(p["capacitance"], "F")))
     if p.get("link_stiffness") is not None:
-        rows.append(("k_bl", "link blocking stiffness", f"{p['link_stiffness'] / 1e6:.4g} N/µm"))
+        rows.append(("k_bl", "link blocking stiffness", units.text(p["link_stiffness"], "N/m")))
         rows.append(("κ_eff", f"stack coupling through the links (stack {d.stack_kappa:.4f})",
                      f"{d.kappa_eff:.4f}"))
     rows.append(("k_sc", "stack short-circuit stiffness as the ring sees it",
-                 f"{d.k_sc_n_per_m / 1e6:.4g} N/µm"))
-    rows.append(("k_cage", "cage stiffness", f"{d.k_cage_n_per_m / 1e6:.4g} N/µm"))
+                 units.text(d.k_sc_n_per_m, "N/m")))
+    rows.append(("k_cage", "cage stiffness", units.text(d.k_cage_n_per_m, "N/m")))
     built = spectra.built_ring_stiffness_at_fn
     if built is not None:
-        rows.append(("Re k̃_vr", "the ring as built at f_n",
-                     f"{built.real / 1e6:.4g} N/µm"))
+        rows.append(("Re k̃_vr", "the ring as built at f_n", units.text(built.real, "N/m")))
     return rows
 
 
-#: The display unit of a check's margin: SI unit → (shown unit, factor); the "-" checks whose
-#: value is a share are shown in percent (points), the other "-" ones (ratios, κ) as numbers.
-MARGIN_UNITS = {"W": ("mW", 1e3), "V/m": ("V/mm", 1e-3), "H": ("H", 1.0), "N": ("N", 1.0),
-                "V": ("V", 1.0), "dB": ("dB", 1.0), "Hz": ("Hz", 1.0)}
+#: The "-" checks whose value is a share: their margins are fractions (percent points in
+#: engineering units); the other "-" ones (ratios, κ) are numbers.
 SHARE_CHECKS = ("frequency_shift", "link_angle_linearization", "loss_factor_tuning",
                 "realisable_stack")
 
 
-def margin_text(c: Check) -> str:
+def margin_text(c: Check, units: UnitSystem = ENGINEERING) -> str:
     """``"margin +9.31 dB"``, ``"past its limit by 12.4 N"``, ``"margin unbounded"`` or ``""``
-    (no limit to measure against), in display units."""
+    (no limit to measure against), in ``units``."""
     if c.unbounded:
         return "margin unbounded"
     if c.margin is None:
         return ""
     if c.unit == "-":
-        unit, factor = ("%", 100.0) if c.id in SHARE_CHECKS else ("", 1.0)
+        number = (units.fraction(abs(c.margin)) if c.id in SHARE_CHECKS
+                  else f"{abs(c.margin):.3g}")
     else:
-        unit, factor = MARGIN_UNITS.get(c.unit, (c.unit, 1.0))
-    amount = abs(c.margin) * factor
-    number = f"{amount:.3g}" + (f" {unit}" if unit and unit != "%" else unit)
+        number = units.text(abs(c.margin), c.unit, ".3g")
     return f"margin {number}" if c.margin >= 0 else f"past its limit by {number}"

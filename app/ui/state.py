@@ -18,6 +18,7 @@ from vibring_core.checks import Check, spectra_checks
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, DRIVELINE_INPUTS
 from vibring_core.circuit import rule_circuit
 from vibring_core.shunt import SHUNTS
+from vibring_core.units import UNIT_SYSTEMS, UnitSystem
 
 from vibring_core.links import design_query, ring_query
 from app.ui.named import MAX_NAMED, clean_name
@@ -101,6 +102,9 @@ class ExplorerState(param.Parameterized):
     errors = param.Dict(default={}, doc="Parameter name → message of the last rejected value.")
     compare_shunts = param.Boolean(default=False, doc="Overlay the three shunt circuits on "
                                                       "the current hardware.")
+    units = param.Selector(default="engineering", objects=list(UNIT_SYSTEMS), doc=(
+        "The unit system the page shows (vibring_core.units): engineering (N/µm, µF, mW, %) "
+        "or SI. A view setting, not part of the design: a link carries it as units=SI."))
     ring = param.ClassSelector(class_=Ring, allow_None=True, doc=(
         "A ring as built given by its parts, evaluated in the design's driveline with its "
         "ratings and grid instead of the ring the design derives (None: the design's)."))
@@ -114,6 +118,11 @@ class ExplorerState(param.Parameterized):
         self.named: dict[str, Design] = {}
         self._named_cache: dict = {}
         self._recompute()
+
+    @property
+    def unit_system(self) -> UnitSystem:
+        """The :class:`~vibring_core.units.UnitSystem` of :attr:`units`."""
+        return UNIT_SYSTEMS[self.units]
 
     # -- changes -------------------------------------------------------------------------
     def apply(self, changes: dict) -> Outcome:

@@ -8,14 +8,16 @@ import panel as pn
 
 from vibring_core.checks import VERDICT_STATUS, Check, verdict
 from vibring_core.study import Spectra
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.series import circuit_text, margin_text, parts_rows, ring_loss_text
 from app.ui.widgets import LiveHTML
 
 
-def headline_html(s: Spectra) -> str:
-    """The headline numbers as HTML; ``Peak FT: 12.34 dB`` is the CLI's refined number."""
+def headline_html(s: Spectra, units: UnitSystem = ENGINEERING) -> str:
+    """The headline numbers as HTML, in ``units``; ``Peak FT: 12.34 dB`` is the CLI's refined
+    number."""
     m, d = s.summary, s.derived
     shift = m.peak_ft_frequency_hz / d.f_n_target_hz - 1.0
     if m.ft_reduction_db is None:
@@ -27,15 +29,15 @@ def headline_html(s: Spectra) -> str:
         f'<b class="vr-big" id="peak-ft">Peak FT: {m.peak_ft_db:.2f} dB</b>',
         f"<span>{reduction}</span>",
         f"<span>f_n: {m.peak_ft_frequency_hz:.1f} Hz achieved vs {d.f_n_target_hz:.1f} Hz "
-        f"target ({shift:+.1%})</span>",
+        f"target ({units.fraction(shift, '.1f', signed=True)})</span>",
         f"<span>Peak ring η_vr: {ring_loss_text(m)}</span>",
-        f"<span>Peak P_mean: {m.peak_power_mean_w * 1e3:.4g} mW</span>",
+        f"<span>Peak P_mean: {units.text(m.peak_power_mean_w, 'W')}</span>",
         f"<span>Peak ring force: {m.peak_radial_force_n:.1f} N</span>",
     ]
     if d.kappa_eff is not None:
         parts.append(f"<span>κ_eff through the links: {d.kappa_eff:.3f} (κ {d.stack_kappa:.3f})"
                      "</span>")
-    circuit = circuit_text(s)
+    circuit = circuit_text(s, units)
     if circuit is not None:
         parts.append(f"<span>Shunt: {html.escape(circuit)}</span>")
         parts.append(f"<span>Peak stack voltage: {m.peak_stack_voltage_v:.3g} V</span>")
@@ -45,31 +47,33 @@ def headline_html(s: Spectra) -> str:
     return '<div class="vr-headline">' + "".join(parts) + "</div>"
 
 
-def derived_html(s: Spectra) -> str:
-    """The Table 10 steps 2-5 design numbers, in display units."""
+def derived_html(s: Spectra, units: UnitSystem = ENGINEERING) -> str:
+    """The Table 10 steps 2-5 design numbers, in ``units``."""
     d = s.derived
+    k = units.unit("N/m")
     rows = [
         ("m_s", "shaft mass", f"{d.m_s_kg:.4g} kg"),
         ("f_n", "target natural frequency β·f_n,b", f"{d.f_n_target_hz:.1f} Hz"),
-        ("k_vr,n", "ring stiffness at f_n", f"{d.k_vr_n_n_per_m / 1e6:.4g} N/µm"),
-        ("k_cage", "cage stiffness α·k_vr,n", f"{d.k_cage_n_per_m / 1e6:.4g} N/µm"),
+        ("k_vr,n", "ring stiffness at f_n", units.text(d.k_vr_n_n_per_m, "N/m")),
+        ("k_cage", "cage stiffness α·k_vr,n", units.text(d.k_cage_n_per_m, "N/m")),
         ("G", "eq 44, cot²φ", f"{d.g:.4g}"),
-        ("k_sc / k_oc", "stack short / open circuit", f"{d.k_sc_n_per_m / 1e6:.4g} / "
-                                                      f"{d.k_oc_n_per_m / 1e6:.4g} N/µm"),
+        ("k_sc / k_oc", "stack short / open circuit",
+         f"{units.shown(d.k_sc_n_per_m, 'N/m'):.4g} / {units.shown(d.k_oc_n_per_m, 'N/m'):.4g}"
+         f" {k}"),
     ]
     # The eq 30-31 numbers are the resistive shunt's: labelled so for the other circuits.
     own = s.circuit is None or s.circuit.shunt == "resistive"
     tag = "" if own else " — resistive shunt's, for comparison"
     rows += [
-        ("R_L C", f"shunt time constant (eq 30){tag}", f"{d.rc_s * 1e3:.4g} ms"),
+        ("R_L C", f"shunt time constant (eq 30){tag}", units.text(d.rc_s, "s")),
         ("η^max / η_vr^max", f"eqs 31, 50{tag}", f"{d.eta_max:.4f} / {d.eta_vr_max:.4f}"),
     ]
     if d.kappa_eff is not None:
         rows.insert(5, ("k_sc stack", "before the links (Table 8; κ_eff below)",
-                        f"{d.stack_k_sc_n_per_m / 1e6:.4g} N/µm"))
+                        units.text(d.stack_k_sc_n_per_m, "N/m")))
     if d.r_l_ohm is not None and not own:
         rows.append(("R_L^max", f"load resistance (eq 30){tag}", f"{d.r_l_ohm:.4g} Ω"))
-    rows += [(a, b, c) for a, b, c in parts_rows(s) if a not in ("k_sc", "k_cage")]
+    rows += [(a, b, c) for a, b, c in parts_rows(s, units) if a not in ("k_sc", "k_cage")]
     rows = [(html.escape(a), html.escape(b), html.escape(c)) for a, b, c in rows]
     # Two columns: the symbol with its description under it (wraps), the value with its unit
     # (never wraps): three columns were wider than a plot cell at 1280×800 and the values'
@@ -86,9 +90,9 @@ def badge(status: str) -> str:
             f'border:1px solid {fg}">{status}</span>')
 
 
-def checks_html(checks: list[Check]) -> str:
+def checks_html(checks: list[Check], units: UnitSystem = ENGINEERING) -> str:
     def margin(c: Check) -> str:
-        text = margin_text(c)
+        text = margin_text(c, units)
         return f' <span class="vr-margin">{html.escape(text)}</span>' if text else ""
 
     rows = "".join(
@@ -117,11 +121,12 @@ class SummaryPanel(pn.viewable.Viewer):
         self.checks = LiveHTML("", name="checks", margin=(0, 10), **own)
         self.derived = LiveHTML("", name="derived", margin=(6, 8, 0, 8), **own)
 
-    def update(self, spectra: Spectra, checks: list[Check]) -> None:
+    def update(self, spectra: Spectra, checks: list[Check],
+               units: UnitSystem = ENGINEERING) -> None:
         """Swap the HTML of the panes whose text changed (unchanged panes send nothing)."""
-        for pane, text in ((self.headline, headline_html(spectra)),
-                           (self.checks, checks_html(checks)),
-                           (self.derived, derived_html(spectra))):
+        for pane, text in ((self.headline, headline_html(spectra, units)),
+                           (self.checks, checks_html(checks, units)),
+                           (self.derived, derived_html(spectra, units))):
             if pane.object != text:
                 pane.object = text
 
@@ -131,17 +136,19 @@ class SummaryPanel(pn.viewable.Viewer):
 
 def named_table_html(current: Spectra, current_checks: list[Check],
                      named: dict[str, tuple[Spectra, list[Check]]],
-                     title: str = "Named designs") -> str:
+                     title: str = "Named designs",
+                     units: UnitSystem = ENGINEERING) -> str:
     """The named designs side by side with the current one: headline numbers and their
-    differences to the current design, and each verdict (names escaped)."""
+    differences to the current design (in ``units``), and each verdict (names escaped)."""
+    power = units.size("W")
     def row(label, s, checks, delta):
         m, c = s.summary, current.summary
         cells = [html.escape(label), _delta(m.peak_ft_db, c.peak_ft_db, delta, "{:.2f} dB"),
                  "unbounded" if m.ft_reduction_db is None else _delta(
                      m.ft_reduction_db, c.ft_reduction_db, delta, "{:.2f} dB"),
                  _delta(m.peak_ft_frequency_hz, c.peak_ft_frequency_hz, delta, "{:.1f} Hz"),
-                 _delta(m.peak_power_mean_w * 1e3, c.peak_power_mean_w * 1e3, delta,
-                        "{:.4g} mW"),
+                 _delta(m.peak_power_mean_w / power, c.peak_power_mean_w / power, delta,
+                        "{:.4g} " + units.unit("W")),
                  html.escape(verdict(checks))]
         return "<tr>" + "".join(f"<td>{cell}</td>" for cell in cells) + "</tr>"
 
@@ -155,20 +162,17 @@ def named_table_html(current: Spectra, current_checks: list[Check],
             + "".join(rows) + "</table>")
 
 
-def _input_text(name: str, value) -> str:
-    """One input in its display unit (``"0.72"``, ``"1.6 µF"``, ``"none"``)."""
+def _input_text(name: str, value, units: UnitSystem = ENGINEERING) -> str:
+    """One input in ``units`` (``"0.72"``, ``"1.6 µF"``, ``"none"``)."""
     from vibring_core import Design
 
-    if value is None:
-        return "none"
     if isinstance(value, str):
         return value.replace("_", " ")
-    spec = Design.param[name].spec
-    unit = "" if spec.display_unit in ("-", "") else f" {spec.display_unit}"
-    return f"{value / spec.display_factor:.4g}{unit}"
+    return units.text(value, Design.param[name].spec.unit)
 
 
-def named_inputs_html(current: Spectra, named: dict[str, Spectra]) -> str:
+def named_inputs_html(current: Spectra, named: dict[str, Spectra],
+                      units: UnitSystem = ENGINEERING) -> str:
     """The named designs' *inputs* and parts as built side by side with this design's: only
     the rows where any of them differ, the differing cells bold (names escaped)."""
     from vibring_core import Design
@@ -182,8 +186,9 @@ def named_inputs_html(current: Spectra, named: dict[str, Spectra]) -> str:
         values = [s.inputs.get(name) for s in columns.values()]
         if len({repr(v) for v in values}) > 1:
             spec = Design.param[name].spec
-            rows.append((spec.symbol, [_input_text(name, v) for v in values]))
-    parts = [{symbol: value for symbol, _, value in parts_rows(s)} for s in columns.values()]
+            rows.append((spec.symbol, [_input_text(name, v, units) for v in values]))
+    parts = [{symbol: value for symbol, _, value in parts_rows(s, units)}
+             for s in columns.values()]
     inputs_shown = {label for label, _ in rows}
     for symbol in dict.fromkeys(k for p in parts for k in p):
         values = [p.get(symbol, "—") for p in parts]
@@ -204,12 +209,14 @@ def named_inputs_html(current: Spectra, named: dict[str, Spectra]) -> str:
 
 
 def named_tables_html(current: Spectra, current_checks: list[Check],
-                      named: dict[str, tuple[Spectra, list[Check]]]) -> str:
+                      named: dict[str, tuple[Spectra, list[Check]]],
+                      units: UnitSystem = ENGINEERING) -> str:
     """The named designs beside the current one: their results (:func:`named_table_html`),
     then their inputs and parts (:func:`named_inputs_html`); as the page and the report's
     second page show them."""
-    return (named_table_html(current, current_checks, named)
-            + named_inputs_html(current, {n: spectra for n, (spectra, _) in named.items()}))
+    return (named_table_html(current, current_checks, named, units=units)
+            + named_inputs_html(current, {n: spectra for n, (spectra, _) in named.items()},
+                                units))
 
 
 def _delta(value, reference, show: bool, fmt: str) -> str:

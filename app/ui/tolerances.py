@@ -16,6 +16,7 @@ import panel as pn
 
 from vibring_core import Design, tolerance
 from vibring_core.shunt import SHUNTS
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.cards import lazy_card
@@ -100,42 +101,47 @@ def compare_circuits(design: Design, request: Request) -> dict:
     return out
 
 
-def spreads_text(request: Request) -> str:
-    """``κ normal ±2 %, C normal ±5 %``: the spreads as shown."""
-    return ", ".join(f"{SYMBOLS[k]} {kind} ±{w * 100:.3g} %" for k, (kind, w)
+def spreads_text(request: Request, units: UnitSystem = ENGINEERING) -> str:
+    """``κ normal ±2 %, C normal ±5 %``: the spreads as shown (``±0.02`` in SI)."""
+    return ", ".join(f"{SYMBOLS[k]} {kind} ±{units.fraction(w)}" for k, (kind, w)
                      in request.spreads)
 
 
-def yield_html(result, request: Request) -> str:
-    """The headline's yield line."""
+def yield_html(result, request: Request, units: UnitSystem = ENGINEERING) -> str:
+    """The headline's yield line, its shares in ``units`` (percent, or fractions in SI)."""
     p = result.percentiles["peak_ft_db"]
+    share = lambda v: units.fraction(v, ".1f")  # noqa: E731
     # The yield is the docs' and the robust search's: every check passing, no warning;
     # the share that only warns is said beside it, not in bold.
-    parts = [f'<b id="yield">Yield: {result.yield_sound:.1%}</b> of {result.n} builds pass '
-             f"every check without a warning ({result.yield_checks:.1%} with warnings "
+    parts = [f'<b id="yield">Yield: {share(result.yield_sound)}</b> of {result.n} builds pass '
+             f"every check without a warning ({share(result.yield_checks)} with warnings "
              "allowed)"]
     if result.yield_target is not None:
-        parts.append(f"{result.yield_target:.1%} also meet peak FT ≤ {request.target_db:g} dB")
+        parts.append(f"{share(result.yield_target)} also meet peak FT ≤ "
+                     f"{request.target_db:g} dB")
     parts.append(f"peak FT 5/50/95 %: {p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f} dB")
-    parts.append(f"spreads: {html.escape(spreads_text(request))}; seed {request.seed}; "
+    parts.append(f"spreads: {html.escape(spreads_text(request, units))}; seed {request.seed}; "
                  + ("circuit re-tuned per unit" if request.retune else
                     "circuit fixed as built"))
     return ('<div class="vr-headline" style="font-size:13px">'
             + "".join(f"<span>{x}</span>" for x in parts) + "</div>")
 
 
-def comparison_html(results: dict, request: Request) -> str:
+def comparison_html(results: dict, request: Request, units: UnitSystem = ENGINEERING) -> str:
+    """The circuits under the same spreads, side by side (shares in ``units``)."""
     head = ("<tr><th>circuit</th><th>yield (checks)</th><th>yield (target)</th>"
             "<th>peak FT 5 %</th><th>50 %</th><th>95 %</th><th>95−5 %</th></tr>")
     rows = []
     for label, r in results.items():
         p = r.percentiles["peak_ft_db"]
-        target = "—" if r.yield_target is None else f"{r.yield_target:.1%}"
-        rows.append(f"<tr><td>{html.escape(label)}</td><td>{r.yield_checks:.1%}</td>"
+        target = "—" if r.yield_target is None else units.fraction(r.yield_target, ".1f")
+        rows.append(f"<tr><td>{html.escape(label)}</td>"
+                    f"<td>{units.fraction(r.yield_checks, '.1f')}</td>"
                     f"<td>{target}</td><td>{p[0]:.2f} dB</td><td>{p[1]:.2f} dB</td>"
                     f"<td>{p[2]:.2f} dB</td><td>{p[2] - p[0]:.2f} dB</td></tr>")
     return ('<div style="font-size:13px;font-weight:bold;margin:2px 0 4px">Circuits under the '
-            f'same spreads ({html.escape(spreads_text(request))}; {request.n} builds, seed {request.seed})'
+            f'same spreads ({html.escape(spreads_text(request, units))}; {request.n} builds, '
+            f'seed {request.seed})'
             '</div><table class="vr-checks vr-named" id="tolerance-comparison">' + head
             + "".join(rows) + "</table>")
 
@@ -150,14 +156,18 @@ class Tolerances(pn.viewable.Viewer):
         super().__init__(**params)
         self._on_result = on_result
         small = dict(margin=(2, 4), sizing_mode="stretch_width")
+        #: The unit system spreads are typed and said in (:meth:`set_units`).
+        self.units = ENGINEERING
+        self._relabelling = False
+        self.comparison_of = None  # (request, results) of the comparison shown
         self.kinds, self.widths, rows = {}, {}, []
         for name in INPUTS:
             self.kinds[name] = pn.widgets.Select(label=f"{SYMBOLS[name]} spread",
                                                  options=["normal", "uniform"], value="normal",
                                                  width=120, margin=(2, 4, 2, 8))
             self.widths[name] = pn.widgets.FloatInput(
-                label=f"{SYMBOLS[name]} width [%]", value=0.0, start=0.0,
-                end=MAX_WIDTH_PERCENT, step=1.0, width=130, margin=(2, 4))
+                value=0.0, start=0.0, width=130, margin=(2, 4),
+                **self._width_settings(name, self.units))
             rows.append(pn.Row(self.kinds[name], self.widths[name], margin=0))
         self.samples = pn.widgets.IntInput(label="Builds (samples)", value=DEFAULT_SAMPLES,
                                            start=SAMPLES[0], end=SAMPLES[1], **small)
@@ -173,10 +183,10 @@ class Tolerances(pn.viewable.Viewer):
         self.message = message_line(name="tolerance_message")
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
+        self.intro = pn.pane.HTML(self._intro(), margin=(0, 10),
+                                  styles={"font-size": "12px", "color": "#444"})
         self.card = lazy_card("Tolerances", [
-            pn.pane.HTML("Spread per part, relative: σ for normal, half-range for uniform "
-                         "[%]. The design is built once; each build scatters.",
-                         margin=(0, 10), styles={"font-size": "12px", "color": "#444"}),
+            self.intro,
             *rows, self.samples, self.seed, self.target, self.retune, self.show,
             self.compare_button,
             self.progress, self.message])
@@ -198,6 +208,39 @@ class Tolerances(pn.viewable.Viewer):
             w.param.watch(lambda event: self._changed(), "value")
         self.compare_button.on_click(lambda event: self.compare())
 
+    # -- units ------------------------------------------------------------------------
+    def _intro(self) -> str:
+        return ("Spread per part, relative: σ for normal, half-range for uniform "
+                f"[{self.units.fraction_unit}]. The design is built once; each build scatters.")
+
+    @staticmethod
+    def _width_settings(name: str, units: UnitSystem) -> dict:
+        """A spread box's label, largest value and step in ``units`` (% or a fraction)."""
+        size = units.fraction_size
+        return dict(label=f"{SYMBOLS[name]} width [{units.fraction_unit}]",
+                    end=MAX_WIDTH_PERCENT / 100.0 / size, step=0.01 / size)
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Spreads typed and said in ``units``: each box restated (the same spreads: nothing
+        runs again), the yield line and the comparison said again."""
+        if units is self.units:
+            return
+        old, self.units = self.units, units
+        self._relabelling = True
+        try:
+            for name, w in self.widths.items():
+                value = w.value
+                if value is not None and math.isfinite(value):
+                    value = float(f"{value * old.fraction_size / units.fraction_size:.12g}")
+                w.param.update(value=value, **self._width_settings(name, units))
+        finally:
+            self._relabelling = False
+        self.intro.object = self._intro()
+        if self.result is not None and self.request is not None:
+            self.yield_line.object = yield_html(self.result, self.request, units)
+        if self.comparison_of is not None:
+            self.comparison.object = comparison_html(*self.comparison_of, units)
+
     # -- inputs -----------------------------------------------------------------------
     def read(self) -> Request:
         """The request from the widgets.
@@ -205,24 +248,26 @@ class Tolerances(pn.viewable.Viewer):
         Raises
         ------
         ValueError
-            A spread outside [0, 100] %, builds or seed out of range, a target that is not a
-            finite number (each named, with the range and the value).
+            A spread outside [0, 100] % ([0, 1] in SI), builds or seed out of range, a target
+            that is not a finite number (each named, with the range and the value).
         """
         spreads = []
+        size, unit = self.units.fraction_size, self.units.fraction_unit
+        most = MAX_WIDTH_PERCENT / 100.0 / size
         for name in INPUTS:
             width = self.widths[name].value
             if width is None:
                 continue
             width = float(width)
-            if not (math.isfinite(width) and 0.0 <= width <= MAX_WIDTH_PERCENT):
-                raise ValueError(f"spread of {name} must be in [0, {MAX_WIDTH_PERCENT:g}] %; "
-                                 f"got {width:g}")
+            if not (math.isfinite(width) and 0.0 <= width <= most):
+                raise ValueError(f"spread of {name} must be in [0, {most:g}]"
+                                 f"{' %' if unit == '%' else ''}; got {width:g}")
             if width > 0.0:
                 kind = self.kinds[name].value
                 if kind not in ("normal", "uniform"):
                     raise ValueError(f"spread kind of {name} must be normal or uniform; got "
                                      f"{kind!r}")
-                spreads.append((name, (kind, width / 100.0)))
+                spreads.append((name, (kind, float(f"{width * size:.12g}"))))
         n = self.samples.value
         if n is None or not SAMPLES[0] <= int(n) <= SAMPLES[1]:
             raise ValueError(f"builds must be an integer in [{SAMPLES[0]}, {SAMPLES[1]}]; got "
@@ -232,8 +277,8 @@ class Tolerances(pn.viewable.Viewer):
             raise ValueError(f"seed must be an integer in [0, 2147483647]; got {seed}")
         target = parse_peak_ft(self.target.value, "peak-FT target")
         if not spreads:
-            raise ValueError("set at least one spread above 0 % (e.g. C 5 %) to run the "
-                             "tolerance analysis")
+            raise ValueError(f"set at least one spread above 0 (e.g. C "
+                             f"{self.units.fraction(0.05)}) to run the tolerance analysis")
         return Request(tuple(spreads), int(n), int(seed), target, bool(self.retune.value))
 
     def _request(self) -> Request | None:
@@ -250,6 +295,8 @@ class Tolerances(pn.viewable.Viewer):
         say(self.message, message)
 
     def _changed(self) -> None:
+        if self._relabelling:  # the same spreads restated in other units
+            return
         if self._design is not None:
             self.follow(self._design)
 
@@ -305,12 +352,13 @@ class Tolerances(pn.viewable.Viewer):
         request, result = outcome
         self.request, self.result = request, result
         with pn.io.hold():
-            self.yield_line.object = yield_html(result, request)
+            self.yield_line.object = yield_html(result, request, self.units)
             self._on_result(result)
 
     def _compared(self, key, outcome) -> None:
         request, results = outcome
-        self.comparison.object = comparison_html(results, request)
+        self.comparison_of = (results, request)
+        self.comparison.object = comparison_html(results, request, self.units)
         self.comparison.visible = True
 
     def _failed(self, key, exc) -> None:
