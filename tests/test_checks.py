@@ -4,6 +4,7 @@ import pytest
 
 from vibring_core.checks import verdict
 from vibring_core import Design, compute_spectra, design_checks
+from vibring_core.units import SI
 
 
 def _check(design, check_id):
@@ -216,9 +217,12 @@ def test_realisable_stack_states_the_notes_numbers_for_table10_with_c():
     gives 53.9; C = 1.6 µF on the 15.8 mm Table 1 stack implies t ≈ 64 µm."""
     c = _check(Design(capacitance=1.6e-6), "realisable_stack")
     assert c.status == "warn"
-    for text in ("needs 63.6 µm layers", "k_sc·C = 172 N·F/m", "(A²ε33T/(t²s33E) = 53.9",
-                 "change C or k_sc"):
+    for text in ("needs 0.0636 mm layers", "k_sc·C = 172 N·F/m", "(A²ε33T/(t²s33E) = 53.9",
+                 "change C or k_sc", "C = 1.6 µF", "on A = 25 mm²"):
         assert text in c.message, text
+    si = c.message_in(SI)  # the same sentence, its quantities in SI
+    for text in ("needs 6.36e-05 m layers", "C = 1.6e-06 F", "on A = 2.5e-05 m²"):
+        assert text in si, text
 
 
 def test_a_stack_built_from_nce51_layers_is_realisable_and_a_wrong_t_is_said():
@@ -240,4 +244,5 @@ def test_a_stack_built_from_nce51_layers_is_realisable_and_a_wrong_t_is_said():
         assert check.status == status, check.message
     assert check.value == pytest.approx(1 / 1.2 - 1, abs=1e-9) or check.value == \
         pytest.approx(abs(1 / 1.2 - 1), rel=1e-9)
-    assert "change t to about 64 µm" in check.message
+    assert "change t to about 0.064 mm" in check.message
+    assert "change t to about 6.4e-05 m" in check.message_in(SI)

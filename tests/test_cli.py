@@ -280,9 +280,9 @@ def test_the_check_table_has_units_and_its_limits_agree_with_its_messages(capsys
     # The margin column: the limit minus the value, in the unit column's unit.
     assert float(words[4]) == pytest.approx(300.0 - float(words[2]), rel=1e-3)
     assert "375 N preload (limit 300 N: derated)" in rows["stack_compression"]
-    words = rows["resistor_power"].split()
-    assert (words[3], words[5]) == ("0.2", "W")
-    assert "0.25 W rating (limit 0.2 W: derated)" in rows["resistor_power"]
+    words = rows["resistor_power"].split()  # the explorer's units by default (--units)
+    assert (words[3], words[5]) == ("200", "mW")
+    assert "250 mW rating (limit 200 mW: derated)" in rows["resistor_power"]
     assert out[-1] == DERATING_NOTE and "80% of the stack preload" in DERATING_NOTE
 
 

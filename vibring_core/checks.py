@@ -17,6 +17,7 @@ from . import cage, stack
 from .design import Design
 from .shunt import negative_capacitance_limit
 from .study import Spectra, compute_spectra, peak_stack_force, ring_loss_factor_at
+from .units import ENGINEERING, UnitSystem
 
 STATUSES = ("pass", "warn", "fail", "info")
 
@@ -110,6 +111,16 @@ class Check:
     sense: str | None = None
     margin: float | None = None
     unbounded: bool = False
+    #: A message that quotes quantities: its text with ``{0}``, ``{1}`` … for them, and the
+    #: quantities as ``(value [SI], SI unit, format)``; ``message`` is it in engineering
+    #: units, :meth:`message_in` in any (:func:`worded`). ``None``: the message is plain.
+    template: str | None = None
+    quantities: tuple = ()
+
+    def message_in(self, units: UnitSystem = ENGINEERING) -> str:
+        """The message with its quantities in ``units`` (``message`` is the engineering one)."""
+        return self.message if self.template is None else worded(self.template,
+                                                                 self.quantities, units)
 
     def __post_init__(self):
         if self.margin is None:
@@ -123,7 +134,21 @@ class Check:
         return TITLES.get(self.id, self.id.replace("_", " "))
 
     def to_dict(self) -> dict:
-        return {**asdict(self), "title": self.title}
+        out = {k: v for k, v in asdict(self).items() if k not in ("template", "quantities")}
+        return {**out, "title": self.title}
+
+
+def worded(template: str, quantities, units: UnitSystem = ENGINEERING) -> str:
+    """``template`` with each ``{i}`` the quantity ``(value [SI], SI unit, format)`` ``i``
+    written in ``units`` (``"0.25 mW"``)."""
+    return template.format(*(units.text(v, u, f) for v, u, f in quantities))
+
+
+def _said(id_, status, value, limit, unit, template, quantities, sense=None) -> Check:
+    """A :class:`Check` whose message quotes ``quantities`` (see :attr:`Check.template`)."""
+    quantities = tuple(quantities)
+    return Check(id_, status, value, limit, unit, worded(template, quantities), sense,
+                 template=template, quantities=quantities)
 
 
 #: Check id → its name for people.
@@ -391,11 +416,12 @@ def _depolarising_field(p, s: Spectra) -> Check:
     tail = {"pass": ".", "warn": ": above the limit, the bipolar shunt voltage works "
                                  "against the poling (depoling risk).",
             "fail": ": above the coercive field, the stack depoles."}[status]
-    return Check("depolarising_field", status, field_, limit, "V/m",
+    return _said("depolarising_field", status, field_, limit, "V/m",
                  f"The peak shunt voltage {s.summary.peak_stack_voltage_v:.3g} V over "
-                 f"{t * 1e3:g} mm layers is {field_ / 1e3:.3g} V/mm, {field_ / coercive:.1%} of "
-                 f"the {coercive / 1e6:g} kV/mm coercive field (limit {limit / 1e3:.4g} V/mm: "
-                 f"derated){tail}", "max")
+                 f"{{0}} layers is {{1}}, {field_ / coercive:.1%} of the {{2}} coercive field "
+                 f"(limit {{3}}: derated){tail}",
+                 [(t, "m", "g"), (field_, "V/m", ".3g"), (coercive, "V/m", "g"),
+                  (limit, "V/m", ".4g")], "max")
 
 
 def _resistor_power(p, s: Spectra) -> Check:
@@ -403,12 +429,12 @@ def _resistor_power(p, s: Spectra) -> Check:
     frac = power / rating
     status = "pass" if frac <= POWER_PASS_FRACTION else "warn" if frac <= 1.0 else "fail"
     limit = POWER_PASS_FRACTION * rating
-    tail = {"pass": ".", "warn": f"; above the {limit:g} W limit.",
+    tail = {"pass": ".", "warn": "; above the {2} limit.",
             "fail": ": above the rating (a larger resistor, or lower F_in)."}[status]
-    return Check("resistor_power", status, power, limit, "W",
-                 f"The shunt resistor dissipates up to {power * 1e3:.4g} mW mean (eq 15), "
-                 f"{frac:.0%} of its {rating:g} W rating (limit {limit:g} W: derated){tail}",
-                 "max")
+    return _said("resistor_power", status, power, limit, "W",
+                 f"The shunt resistor dissipates up to {{0}} mean (eq 15), {frac:.0%} of its "
+                 f"{{1}} rating (limit {{2}}: derated){tail}",
+                 [(power, "W", ".4g"), (rating, "W", "g"), (limit, "W", "g")], "max")
 
 
 def stack_layer_thicknesses(capacitance, k_sc, area, height):
@@ -438,20 +464,22 @@ def _realisable_stack(p, s: Spectra) -> Check:
     off = max(abs(t_c / t - 1.0), abs(t_kc / t - 1.0))
     ok = off <= REALISABLE_TOLERANCE
     product = area**2 * STACK_PERMITTIVITY / (t**2 * STACK_COMPLIANCE)
-    msg = (f"For NCE51 (ε33T 1850 ε0, s33E 19 pm²/N) on A = {area * 1e6:.3g} mm², h = "
-           f"{height * 1e3:.3g} mm: C = {c * 1e6:.4g} µF needs {t_c * 1e6:.3g} µm layers and "
-           f"k_sc·C = {k_sc * c:.3g} N·F/m (k_sc {k_sc / 1e6:.4g} N/µm) needs "
-           f"{t_kc * 1e6:.3g} µm, against the stated t = {t * 1e6:.3g} µm (A²ε33T/(t²s33E) = "
-           f"{product:.3g} there)")
+    msg = (f"For NCE51 (ε33T 1850 ε0, s33E 19 pm²/N) on A = {{0}}, h = {{1}}: C = {{2}} "
+           f"needs {{3}} layers and k_sc·C = {k_sc * c:.3g} N·F/m (k_sc {{4}}) needs {{5}}, "
+           f"against the stated t = {{6}} (A²ε33T/(t²s33E) = {product:.3g} there)")
+    quantities = [(area, "m²", ".3g"), (height, "m", ".3g"), (c, "F", ".4g"),
+                  (t_c, "m", ".3g"), (k_sc, "N/m", ".4g"), (t_kc, "m", ".3g"),
+                  (t, "m", ".3g")]
     if ok:
         msg += ": C, k_sc and the stack agree (within 10 %)."
     else:
         fix = ("t" if abs(t_c / t_kc - 1.0) <= REALISABLE_TOLERANCE else
                "C or k_sc (κ, α, β size it), or the stack's A and h")
         msg += (f": they cannot be built together (more than 10 % apart); change {fix}"
-                + (f" to about {0.5 * (t_c + t_kc) * 1e6:.3g} µm." if fix == "t" else "."))
-    return Check("realisable_stack", "pass" if ok else "warn", off, REALISABLE_TOLERANCE, "-",
-                 msg, "max")
+                + (" to about {7}." if fix == "t" else "."))
+        quantities.append((0.5 * (t_c + t_kc), "m", ".3g"))
+    return _said("realisable_stack", "pass" if ok else "warn", off, REALISABLE_TOLERANCE,
+                 "-", msg, quantities, "max")
 
 
 #: Checks that apply to one circuit only.

@@ -15,6 +15,7 @@ import numpy as np
 
 from .checks import DERATING_NOTE, Check, verdict
 from .study import Spectra
+from .units import SI, UnitSystem
 
 #: (key in the output, attribute of Spectra, unit), in output order.
 COMPLEX_SERIES = (
@@ -123,19 +124,22 @@ def _csv_attributes(spectra: Spectra) -> list[str]:
     return out + [attr for _, attr, _ in REAL_SERIES]
 
 
-def checks_text(checks: list[Check]) -> str:
+def checks_text(checks: list[Check], units: UnitSystem = SI) -> str:
     """A readable fixed-width table of the checks: value, limit and margin (how far inside its
-    limit, negative past it) in the unit column's unit."""
+    limit, negative past it) in the unit column's unit, ``units``' (SI by default; the
+    messages quote the ratings as the core states them)."""
     lines = [f"verdict: {verdict(checks)}",
              f"{'status':<6}  {'check':<26}  {'value':>12}  {'limit':>10}  {'margin':>10}  "
              f"{'unit':<5}  message"]
     for c in checks:
-        value = "unbounded" if c.unbounded else "" if c.value is None else f"{c.value:.4g}"
-        limit = "" if c.limit is None else f"{c.limit:.4g}"
+        size = units.size(c.unit)
+        value = ("unbounded" if c.unbounded else "" if c.value is None
+                 else f"{c.value / size:.4g}")
+        limit = "" if c.limit is None else f"{c.limit / size:.4g}"
         margin = ("unbounded" if c.unbounded else "" if c.margin is None
-                  else f"{c.margin:+.4g}")
+                  else f"{c.margin / size:+.4g}")
         lines.append(f"{c.status.upper():<6}  {c.id:<26}  {value:>12}  {limit:>10}  "
-                     f"{margin:>10}  {c.unit:<5}  {c.message}")
+                     f"{margin:>10}  {units.unit(c.unit):<5}  {c.message_in(units)}")
     if any("derated" in c.message for c in checks):
         lines.append(DERATING_NOTE)
     return "\n".join(lines) + "\n"

@@ -20,9 +20,11 @@ import os
 import sys
 
 from vibring_core.design import Design
+from vibring_core.units import ENGINEERING
 
 from app.cli import commands
 from app.cli.options import (SEED_RANGE, Parser, add_design_options, add_output, add_ring,
+                             units_option,
                              bound_option, integer_option, number_option, spread_option,
                              target_option)
 from app.cli.output import (EXIT_BAD_INPUT, EXIT_INTERNAL, MissingDependency, Terminated,
@@ -37,6 +39,12 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     parser.set_defaults(design_class=design_class)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
+    def add_units(p, what: str) -> None:
+        p.add_argument("--units", type=units_option, default=ENGINEERING,
+                       metavar="{engineering,SI}",
+                       help=f"the unit system of {what}: engineering (N/µm, µF, mW, %%; the "
+                       "explorer's default) or SI")
+
     sp = sub.add_parser("spectra", help="Table 10 spectra as JSON or CSV")
     add_design_options(sp, design_class)
     sp.add_argument("--format", choices=("json", "csv"), default="json")
@@ -48,6 +56,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
                         "when any check fails")
     add_design_options(ck, design_class)
     ck.add_argument("--format", choices=("json", "text"), default="json")
+    add_units(ck, "the text table (JSON is always SI)")
     add_ring(ck)
     add_output(ck, "the checks")
     ck.set_defaults(func=commands.cmd_check)
@@ -55,6 +64,7 @@ def build_parser(design_class: type[Design] = Design) -> argparse.ArgumentParser
     rp = sub.add_parser("report", help="a printable one-page HTML report: inputs, headline, "
                         "verdict and checks, the five plots")
     add_design_options(rp, design_class)
+    add_units(rp, "the report")
     add_ring(rp)
     add_output(rp, "the report")
     rp.set_defaults(func=commands.cmd_report)

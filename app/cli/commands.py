@@ -29,8 +29,8 @@ def cmd_check(args) -> int:
         from vibring_core.checks import spectra_checks
 
         checks = spectra_checks(spectra_from_args(args))
-    write_output(checks_text(checks) if args.format == "text" else checks_json(checks) + "\n",
-                 args.output)
+    write_output(checks_text(checks, args.units) if args.format == "text"
+                 else checks_json(checks) + "\n", args.output)
     return EXIT_CHECK_FAILED if any(c.status == "fail" for c in checks) else 0
 
 
@@ -45,11 +45,12 @@ def cmd_report(args) -> int:
 
         spectra = spectra_from_args(args)
         write_output(report_html(args.design_class(), spectra, spectra_checks(spectra),
-                                 given_ring=True), args.output)
+                                 given_ring=True, units=args.units), args.output)
         return 0
     design = design_from_args(args, args.design_class)
     spectra = compute_spectra(design)
-    write_output(report_html(design, spectra, design_checks(design, spectra)), args.output)
+    write_output(report_html(design, spectra, design_checks(design, spectra),
+                             units=args.units), args.output)
     return 0
 
 

@@ -302,3 +302,13 @@ def spectra_from_args(args):
     ring, line, reference, settings = ring_from_args(args)
     args.design_class(**settings).validate()  # the grid's and ratings' own rules
     return ring_spectra(ring, line, settings=settings, reference_hz=reference)
+
+
+def units_option(text: str):
+    """``--units``: a :class:`~vibring_core.units.UnitSystem` by name (any case)."""
+    from vibring_core.units import unit_system
+
+    try:
+        return unit_system(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -201,6 +201,7 @@ class Controls(pn.viewable.Viewer):
         self._names: dict[int, str] = {}
         self._shown_errors: dict[str, str | None] = {}
         self._received: dict = {}  # the last value each widget sent, in display units
+        self._said_with: dict = {}  # the value each shown message was about (as received)
         values = design.inputs()
         for name, p in self.parameters.items():
             w = make_widget(p, values[name], units)
@@ -295,14 +296,16 @@ class Controls(pn.viewable.Viewer):
                 else:
                     w.param.update(label=label(p, units), description=description(p, units),
                                    value=box_text(p, values[name], units))
-                received = self._received.get(name)
-                if isinstance(received, float) and math.isfinite(received):  # a refused one
-                    self._received[name] = received * p.spec.size_in(old) / p.spec.size_in(
-                        units)
+                self._received.pop(name, None)
+                said = self._said_with.get(name)
+                if isinstance(said, float) and math.isfinite(said):  # a refused number
+                    self._said_with[name] = said * p.spec.size_in(old) / p.spec.size_in(units)
         finally:
             self._relabelling = False
-        shown, self._shown_errors = self._shown_errors, {}
-        self.show_errors({k: v for k, v in shown.items() if v})
+        for name, message in self._shown_errors.items():  # restated, about the same value
+            if message:
+                text = self.in_display_units(name, message, self._said_with.get(name, ...))
+                self.errors[name].object = f"⚠ {html.escape(text, quote=False)}"
 
     def is_box(self, name: str) -> bool:
         return self.parameters[name].spec.control == "box"
@@ -345,17 +348,17 @@ class Controls(pn.viewable.Viewer):
                 continue
             self._shown_errors[name] = message
             if message:
-                message = self.in_display_units(name, message)
+                self._said_with[name] = self._received.get(name, ...)
+                message = self.in_display_units(name, message, self._said_with[name])
                 self.errors[name].object = f"⚠ {html.escape(message, quote=False)}"
             elif name in self.errors:
                 self.errors[name].object = ""
             self._show_error_line(name)
 
-    def in_display_units(self, name: str, message: str) -> str:
-        """The core's message (SI) as this control speaks: a range error of a scaled control
-        (µF, N/µm) is restated in its display unit with the value it received."""
+    def in_display_units(self, name: str, message: str, received=...) -> str:
+        """The core's message (SI) as this control speaks: a range error is restated in the
+        control's unit with the value it ``received`` (in that unit; ``...``: none)."""
         p = self.parameters[name]
-        received = self._received.get(name, ...)
         if is_choice(p):
             return message
         if message.startswith(f"{name} must be "):
@@ -365,12 +368,15 @@ class Controls(pn.viewable.Viewer):
                 what = "an integer" if is_integer_parameter(p) else "a number"
                 return (f"{name} must be {what} in {display_range(p, self.units)}; got "
                         f"{quoted(received)}")
-        if p.spec.size_in(self.units) == 1.0:
+        unit = p.spec.unit_in(self.units)
+        if unit == "-":
             return message
         if message.startswith(f"{name} must be in ") and isinstance(received, (int, float)):
             return (f"{name} must be in {display_range(p, self.units)}; got {received:g} "
-                    f"{p.spec.unit_in(self.units)}")
-        return f"{message} (SI units; this control is in {p.spec.unit_in(self.units)})"
+                    f"{unit}")
+        if p.spec.size_in(self.units) == 1.0:
+            return message
+        return f"{message} (SI units; this control is in {unit})"
 
     def __panel__(self):
         return pn.Column(*self.cards, sizing_mode="stretch_width")

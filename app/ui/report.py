@@ -231,7 +231,8 @@ def report_html(design: Design, spectra: Spectra, checks: list[Check],
     rows = "".join(
         f'<tr><td class="status" style="color:{theme.STATUS_COLOURS[c.status][0]}">'
         f'{html.escape(c.status)}</td><td><b>{html.escape(c.title)}</b></td>'
-        f'<td>{html.escape(c.message)}{_margin(c, units)}</td></tr>' for c in checks)
+        f'<td>{html.escape(c.message_in(units))}{_margin(c, units)}</td></tr>'
+        for c in checks)
     note = (f'<div class="note">{html.escape(DERATING_NOTE)}</div>'
             if any("derated" in c.message for c in checks) else "")
     inputs_title = ("Inputs (a ring given by its parts: κ, α, β are what it implies)"

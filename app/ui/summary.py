@@ -98,7 +98,7 @@ def checks_html(checks: list[Check], units: UnitSystem = ENGINEERING) -> str:
     rows = "".join(
         f'<tr data-check="{html.escape(c.id)}"><td>{badge(c.status)} '
         f'<b>{html.escape(c.title)}</b> <span class="vr-id">{html.escape(c.id)}</span>'
-        f'{margin(c)}<div class="vr-msg">{html.escape(c.message)}</div></td></tr>'
+        f'{margin(c)}<div class="vr-msg">{html.escape(c.message_in(units))}</div></td></tr>'
         for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
