@@ -82,7 +82,7 @@ def test_invalid_value_keeps_last_good_state(explorer):
     assert explorer.state.design.rated_voltage == 200.0
     assert explorer.controls.widgets["rated_voltage"].value == "200", "the good value shows"
     err = explorer.controls.errors["rated_voltage"]
-    assert err.visible and "rated_voltage must be in [0.001, 100000]; got 0" in err.object
+    assert err.visible and "rated_voltage must be in [0.001, 100000] V; got 0 V" in err.object
     assert explorer.summary.headline.object == headline
     for k, cols in _snapshot(explorer).items():
         np.testing.assert_array_equal(cols["y"], good[k]["y"])
@@ -521,8 +521,9 @@ def test_the_page_sends_no_model_it_does_not_use():
     # and the sensitivity toggle have a help text each too)
     texts = {description(p) for p in Design.input_parameters().values()
              if p.spec.group not in COLLAPSED}
-    texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description}
-    assert 0 < len(texts) < len(Design.input_parameters()) + 2
+    texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description,
+              explorer.units_switch.description}
+    assert 0 < len(texts) < len(Design.input_parameters()) + 3
     tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
     assert len(tooltips) == len(texts)
     assert {t.content for t in tooltips} == texts  # plain strings, one per control

@@ -145,7 +145,7 @@ def test_a_bad_units_link_value_is_said_escaped_and_engineering_is_kept():
 
     e = Explorer(query={"units": [b"<b>cgs</b>"]})
     assert e.state.units == "engineering"
-    shown = e.units_message.object
+    shown = e.units_title.object
     assert "Link value units: units must be one of engineering, SI" in shown
     assert "<b>cgs" not in shown and "&lt;b&gt;" in shown
 

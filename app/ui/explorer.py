@@ -5,6 +5,7 @@ Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 
 from __future__ import annotations
 
+import html
 import logging
 import urllib.parse
 import weakref
@@ -47,6 +48,15 @@ TITLE = "vibring · vibration-ring design explorer"
 REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
                    "Report; eq, Table and Fig. numbers cite it.")
 log = logging.getLogger("vibring.explorer")
+def units_title_html(problem: str | None) -> str:
+    """The units switch's title, and a link's refused units value under it (escaped)."""
+    title = "<b>Units</b> (the page, its files and report; links stay SI)"
+    if not problem:
+        return title
+    return (f'{title}<div role="alert" style="color:#A3190B;font-size:12px">⚠ '
+            f'{html.escape(problem, quote=False)}</div>')
+
+
 #: What the units switch does (its tooltip).
 UNITS_HELP = ("engineering: N/µm, µm/N, µF, mH, mW, mm, kV/mm and spreads in %; SI: N/m, m/N, "
               "F, H, W, m, V/m and spreads as fractions. The design is the same; links, JSON "
@@ -139,8 +149,10 @@ class Explorer(pn.viewable.Viewer):
             label="Units", options=list(UNIT_SYSTEMS), value=self.state.units, color="light",
             sizing_mode="stretch_width", margin=(2, 8), description=UNITS_HELP)
         self.units_switch.param.watch(lambda event: self.set_units(event.new), "value")
-        self.units_message = message_line(name="units_message")
-        say(self.units_message, units_error)
+        # Its title says a link's refused units value too (one pane, not a message line
+        # more in every page).
+        self.units_title = pn.pane.HTML(units_title_html(units_error), name="units_title",
+                                        margin=(10, 8, 0, 8))
         if self.state.units != "engineering":  # a link's: the views speak it from the start
             self._speak(self.state.unit_system)
         self.viewport = Viewport()
@@ -331,7 +343,8 @@ class Explorer(pn.viewable.Viewer):
             self.state.units = units.name
             if self.units_switch.value != units.name:
                 self.units_switch.value = units.name
-            say(self.units_message, None)
+            if self.units_title.object != units_title_html(None):
+                self.units_title.object = units_title_html(None)
             self._speak(units)
             self.refresh(update_url=True)
 
@@ -344,6 +357,7 @@ class Explorer(pn.viewable.Viewer):
         self.tolerances.set_units(units)
         self.find_best.set_units(units)
         self.front_card.set_units(units)
+        self.measured.set_units(units)
         if self.state.ring is not None:
             self.ring_entry.show(self.state.ring, self.state.spectra, units)
 
@@ -445,9 +459,7 @@ class Explorer(pn.viewable.Viewer):
     def sidebar(self) -> list:
         section = dict(margin=(10, 8, 0, 8))
         return [
-            pn.pane.HTML("<b>Units</b> (the page, its files and report; links stay SI)",
-                         **section),
-            self.units_switch, self.units_message,
+            self.units_title, self.units_switch,
             *self.controls.cards,
             self.ring_entry.card,
             self.measured.card,

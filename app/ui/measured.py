@@ -21,6 +21,7 @@ import panel as pn
 
 from vibring_core.loadframe import FREE_PARTS, RecordError, identify
 from vibring_core.loadframe.records import check_campaign, parse_bytes
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.cards import lazy_card
@@ -191,15 +192,30 @@ class MeasuredData(pn.viewable.Viewer):
                                                    driveline=line),
                              slow=True, doc=pn.state.curdoc)
 
+    #: The unit system the fit's parts are said in (:meth:`set_units`).
+    units = ENGINEERING
+
+    def set_units(self, units: UnitSystem) -> None:
+        """Say the calibrated ring's parts again in ``units``."""
+        if units is self.units:
+            return
+        self.units = units
+        if self.fit is not None and self.result.visible:
+            self._describe(self.fit)
+
     def _fitted(self, key, fit) -> None:
         self.fit = fit
+        self._describe(fit)
+        self._on_fit(fit)
+
+    def _describe(self, fit) -> None:
         notes = "".join(f"<p style='color:#8a4b00'>{html.escape(n)}</p>" for n in fit.notes)
         circuit = html.escape(fit.circuit_note)
         self.result.object = (f"<b>Calibrated ring</b> (loaded as the ring as built; kept "
                               f"as “{NAME}”; its circuit: {circuit})"
-                              f"{parts_table(fit, compact=True)}{notes}{residual_svg(fit)}")
+                              f"{parts_table(fit, compact=True, units=self.units)}{notes}"
+                              f"{residual_svg(fit)}")
         self.result.visible = True
-        self._on_fit(fit)
 
     # -- messages ------------------------------------------------------------------------
     def say(self, message: str | None) -> None:

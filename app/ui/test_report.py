@@ -14,6 +14,7 @@ import math
 import zlib
 
 import numpy as np
+from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 
@@ -160,31 +161,32 @@ def svg_xy(title: str, x_label: str, y_label: str, series: list[dict], log_x: bo
     return "".join(out)
 
 
-def _value(p: dict) -> str:
+def _value(p: dict, units: UnitSystem = ENGINEERING) -> str:
     v, s, unit = p["value"], p["std"], p["unit"]
     if v is None:
         return "rigid (∞)"
-    scale, shown = _display(unit)
+    scale, shown = _display(unit, units)
     text = f"{v * scale:.5g}"
     if s is None:
         return text + f" {shown}"
     return f"{text} ± {s * scale:.2g} {shown}"
 
 
-def _display(unit: str) -> tuple[float, str]:
-    """Engineering units for the page: N/µm, µF."""
-    return {"N/m": (1e-6, "N/µm"), "F": (1e6, "µF")}.get(unit, (1.0, "" if unit == "-"
-                                                               else unit))
+def _display(unit: str, units: UnitSystem = ENGINEERING) -> tuple[float, str]:
+    """``(factor, shown unit)`` of an SI ``unit`` in ``units`` (shown = SI × factor)."""
+    shown = units.unit(unit)
+    return 1.0 / units.size(unit), "" if shown == "-" else shown
 
 
-def parts_table(fit, compact: bool = False) -> str:
+def parts_table(fit, compact: bool = False, units: UnitSystem = ENGINEERING) -> str:
     """The parts with their ± and whether the tests identify them, then the combinations;
     ``compact`` (the explorer's sidebar): the meaning as each name's tooltip, not a column."""
     def state_of(name, p):
         if not p["free"]:
             return "fixed (not fitted)"
         if not fit.identifiable[name]:
-            return '<span class="bad" style="color:#b00020">not identifiable from these tests</span>'
+            return ('<span class="bad" style="color:#b00020">not identifiable from these '
+                    'tests</span>')
         rel = "" if not p["std"] or not p["value"] else \
             f" ({100 * p['std'] / abs(p['value']):.2g} %)"
         return ("✓" if compact else "identified") + rel
@@ -195,12 +197,12 @@ def parts_table(fit, compact: bool = False) -> str:
         return (f'<td class="l">{html.escape(name)}</td><td class="l">{html.escape(meaning)}'
                 "</td>")
 
-    rows = [f"<tr>{name_cell(name, p['meaning'])}<td>{html.escape(_value(p))}</td>"
+    rows = [f"<tr>{name_cell(name, p['meaning'])}<td>{html.escape(_value(p, units))}</td>"
             f'<td class="l">{state_of(name, p)}</td></tr>'
             for name, p in fit.parameters.items()]
     combos = "".join(
         f"<tr>{name_cell(c['name'], c['meaning'])}<td>"
-        f"{html.escape(_value({'value': c['value'], 'std': c['std'], 'unit': c['unit']}))}"
+        f"{html.escape(_value({'value': c['value'], 'std': c['std'], 'unit': c['unit']}, units))}"
         f'</td><td class="l">{"✓" if compact and c["identified"] else ""}'
         f'{"" if compact else ("identified" if c["identified"] else "not identified")}'
         f'{"" if c["identified"] or not compact else "not identified"}</td></tr>'
