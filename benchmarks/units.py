@@ -55,7 +55,7 @@ def page_run(browser, url: str) -> dict:
                 started = time.perf_counter()
                 page.get_by_role("button", name=button, exact=True).click()
                 page.wait_for_function(AXIS, arg=axis, timeout=60_000)
-                page.get_by_text(label, exact=True).wait_for(timeout=60_000)
+                page.get_by_text(label + ":").wait_for(timeout=60_000)
                 page.evaluate(FRAMES)
                 out[key] = time.perf_counter() - started
             page.get_by_role("button", name="SI", exact=True).click()

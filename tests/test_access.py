@@ -153,10 +153,10 @@ def test_each_slider_costs_two_tab_stops(page, explorer_url):
         page.keyboard.press("Tab")
         stops += 1
         assert stops < 40, page.evaluate(active)
-    # the header (toggle, title), two a slider, one a box or menu, one a collapsed card (the
-    # ratings; the ring as built, measured data, design map, tolerances, find-the-best and
-    # trade-off front cards).
-    assert stops == 2 + 2 * len(SLIDERS) + len(SHOWN) + len(COLLAPSED) + 6 + 1
+    # the header (toggle, title), the units switch (two buttons), two a slider, one a box or
+    # menu, one a collapsed card (the ratings; the ring as built, measured data, design map,
+    # tolerances, find-the-best and trade-off front cards).
+    assert stops == 2 + 2 + 2 * len(SLIDERS) + len(SHOWN) + len(COLLAPSED) + 6 + 1
     # From a slider's box: its handle (no arrow buttons between), then the next box.
     box = page.get_by_role("textbox", name=label(Design.param["alpha"]), exact=True)
     box.focus()

@@ -521,9 +521,8 @@ def test_the_page_sends_no_model_it_does_not_use():
     # and the sensitivity toggle have a help text each too)
     texts = {description(p) for p in Design.input_parameters().values()
              if p.spec.group not in COLLAPSED}
-    texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description,
-              explorer.units_switch.description}
-    assert 0 < len(texts) < len(Design.input_parameters()) + 3
+    texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description}
+    assert 0 < len(texts) < len(Design.input_parameters()) + 2
     tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
     assert len(tooltips) == len(texts)
     assert {t.content for t in tooltips} == texts  # plain strings, one per control

@@ -312,8 +312,9 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
 #: the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5; 511 before the figures
 #: shared their stateless tickers, formatters, label policies, filters and selection
 #: policies: −62; +10 for the tolerance bands built hidden with plots (a) and (d), which
-#: saves a whole-page layout in the browser when the first band is shown, issue 28 #15).
-MOST_MODELS_AT_FIRST_PAINT = 459
+#: saves a whole-page layout in the browser when the first band is shown, issue 28 #15;
+#: +2 for the units switch and its title line, issue 28).
+MOST_MODELS_AT_FIRST_PAINT = 461
 
 
 def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explorer_url):

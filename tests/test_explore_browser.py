@@ -134,7 +134,7 @@ def test_the_tolerance_band_and_yield(page, explorer_url):
                          {"kappa": ("normal", 0.02), "capacitance": ("normal", 0.05)})
     # Issue 28 #3: the bold yield is the one without a warning (the README's), not the
     # share that passes with warnings.
-    assert page.locator("#yield").inner_text() == f"Yield: {expected.yield_sound:.1%}"
+    assert page.locator("#yield").inner_text() == f"Yield: {100 * expected.yield_sound:.1f} %"
     band = page.evaluate("""() => {
       const d = Bokeh.documents[0].get_model_by_name('band_source_ft').data;
       return [Array.from(d.lo), Array.from(d.hi), d.f.length]}""")

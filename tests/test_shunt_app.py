@@ -169,9 +169,10 @@ def test_choosing_a_shunt_and_comparing_in_the_browser(page, explorer_url):
     page.wait_for_function("() => location.search.includes('shunt=resonant')", timeout=5_000)
     # Manual tuning shows the circuit's boxes, filled with the rule's values.
     page.get_by_role("combobox", name="Shunt tuning").select_option("manual")
-    box = page.get_by_role("textbox", name="L, shunt inductance [H]", exact=True)
+    box = page.get_by_role("textbox", name="L, shunt inductance [mH]", exact=True)
     box.wait_for(state="visible", timeout=10_000)
-    assert float(box.input_value()) == pytest.approx(expected.circuit.inductance, rel=1e-5)
+    assert float(box.input_value()) * 1e-3 == pytest.approx(expected.circuit.inductance,
+                                                            rel=1e-5)
     page.get_by_role("button", name="Compare shunts (resistive, resonant, −C_n)").click()
     page.get_by_text("Shunt circuits on this hardware").wait_for(timeout=10_000)
     legend = page.locator(".vr-legend").inner_text()

@@ -38,10 +38,10 @@ def test_one_click_restates_the_page_in_si_and_the_link_keeps_it(small_page, exp
     k_b, c = Design.param["k_b"], Design.param["capacitance"]
     from vibring_core.units import SI
 
-    assert page.get_by_text(label(k_b), exact=True).count() == 1
+    assert page.get_by_text(label(k_b) + ":").count() == 1
     assert "mW" in page.locator(".vr-headline").first.inner_text()
     page.get_by_role("button", name="SI", exact=True).click()
-    page.get_by_text(label(k_b, SI), exact=True).wait_for(timeout=10_000)
+    page.get_by_text(label(k_b, SI) + ":").wait_for(timeout=10_000)
     headline = page.locator(".vr-headline").first.inner_text()
     assert "mW" not in headline and " W" in headline
     assert page.get_by_label(label(c, SI), exact=True).input_value() == "1.6e-06"
@@ -61,10 +61,10 @@ def test_one_click_restates_the_page_in_si_and_the_link_keeps_it(small_page, exp
     # The link opens in SI.
     page.goto(page.url)
     wait_for_render(page)
-    assert page.get_by_text(label(k_b, SI), exact=True).count() == 1
+    assert page.get_by_text(label(k_b, SI) + ":").count() == 1
     assert page.get_by_label(label(c, SI), exact=True).input_value() == "2e-06"
     page.get_by_role("button", name="engineering", exact=True).click()
-    page.get_by_text(label(k_b), exact=True).wait_for(timeout=10_000)
+    page.get_by_text(label(k_b) + ":").wait_for(timeout=10_000)
     assert page.get_by_label(label(c), exact=True).input_value() == "2"
     assert page.console_errors == []
 
@@ -78,4 +78,4 @@ def test_a_hostile_units_value_in_a_link_is_said_as_text(small_page, explorer_ur
         timeout=10_000)
     assert page.evaluate("() => window.__owned === undefined")
     assert page.locator("img[src=x]").count() == 0
-    assert page.get_by_text(label(Design.param["k_b"]), exact=True).count() == 1
+    assert page.get_by_text(label(Design.param["k_b"]) + ":").count() == 1

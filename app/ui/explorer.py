@@ -50,17 +50,16 @@ REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1
 log = logging.getLogger("vibring.explorer")
 def units_title_html(problem: str | None) -> str:
     """The units switch's title, and a link's refused units value under it (escaped)."""
-    title = "<b>Units</b> (the page, its files and report; links stay SI)"
+    title = ("<b>Units</b> <span style='font-size:12px;color:#444'>of the page, its plotted "
+             "data and report; links stay SI. Engineering: N/µm, µm/N, µF, mH, mW, mm, "
+             "kV/mm, spreads in %; SI: N/m, m/N, F, H, W, m, V/m, spreads as fractions."
+             "</span>")
     if not problem:
         return title
     return (f'{title}<div role="alert" style="color:#A3190B;font-size:12px">⚠ '
             f'{html.escape(problem, quote=False)}</div>')
 
 
-#: What the units switch does (its tooltip).
-UNITS_HELP = ("engineering: N/µm, µm/N, µF, mH, mW, mm, kV/mm and spreads in %; SI: N/m, m/N, "
-              "F, H, W, m, V/m and spreads as fractions. The design is the same; links, JSON "
-              "and the spectra CSV are always SI.")
 
 
 class Explorer(pn.viewable.Viewer):
@@ -147,7 +146,7 @@ class Explorer(pn.viewable.Viewer):
         #: The page's unit system (a view setting: ``units=SI`` in a link).
         self.units_switch = pn.widgets.RadioButtonGroup(
             label="Units", options=list(UNIT_SYSTEMS), value=self.state.units, color="light",
-            sizing_mode="stretch_width", margin=(2, 8), description=UNITS_HELP)
+            sizing_mode="stretch_width", margin=(2, 8))
         self.units_switch.param.watch(lambda event: self.set_units(event.new), "value")
         # Its title says a link's refused units value too (one pane, not a message line
         # more in every page).
