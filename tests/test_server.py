@@ -124,7 +124,7 @@ def test_serve_runs_on_a_c_allocator_unless_told_otherwise(given, runs_on):
 @pytest.mark.parametrize("environ, jemalloc, expected", [
     ({}, "libjemalloc.so.2", {"PYTHONMALLOC": "malloc", "LD_PRELOAD": "libjemalloc.so.2",
                               "MALLOC_CONF": "background_thread:true,dirty_decay_ms:1000,"
-                                             "muzzy_decay_ms:0"}),
+                                             "muzzy_decay_ms:0,oversize_threshold:0"}),
     ({}, None, {"PYTHONMALLOC": "malloc"}),
     ({"LD_PRELOAD": "libfoo.so", "MALLOC_CONF": "narenas:2"}, "libjemalloc.so.2",
      {"PYTHONMALLOC": "malloc", "LD_PRELOAD": "libfoo.so libjemalloc.so.2",
@@ -136,6 +136,23 @@ def test_server_environment(environ, jemalloc, expected):
 
     env = server_environment(environ, jemalloc)
     assert env == (None if expected is None else {**environ, **expected})
+
+
+def test_the_installed_jemalloc_takes_the_servers_settings():
+    """Each of ``JEMALLOC_CONF``'s pairs is one this jemalloc knows (an unknown one is only
+    warned about on stderr, and the allocator would run without it)."""
+    import ctypes.util
+
+    from app.cli.serving import JEMALLOC_CONF
+
+    library = ctypes.util.find_library("jemalloc")
+    if library is None:
+        pytest.skip("jemalloc is not installed here (the server then runs on glibc's malloc)")
+    done = subprocess.run([sys.executable, "-c", "import numpy; numpy.ones(3_000_000).sum()"],
+                          env={**os.environ, "PYTHONMALLOC": "malloc", "LD_PRELOAD": library,
+                               "MALLOC_CONF": JEMALLOC_CONF},
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "jemalloc" not in done.stderr, done.stderr
 
 
 @pytest.mark.browser

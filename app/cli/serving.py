@@ -96,7 +96,13 @@ def _secret_file(path: str | None, flag: str) -> str | None:
 SERVER_ALLOCATOR = "malloc"
 
 
-JEMALLOC_CONF = "background_thread:true,dirty_decay_ms:1000,muzzy_decay_ms:0"
+#: jemalloc's settings: a purging thread, dirty pages handed back after ~1 s, and no dedicated
+#: arena for allocations over 8 MiB (``oversize_threshold:0``). That arena keeps none of its
+#: freed pages, so each of a tolerance run's large arrays was faulted in afresh: the run took
+#: 0.41 s on it against 0.34 s on pymalloc and 0.25 s without it, and 3 s after the work the
+#: process held 84 → 86 MB (``benchmarks/allocator.py``; issue 28 #15's gap).
+JEMALLOC_CONF = ("background_thread:true,dirty_decay_ms:1000,muzzy_decay_ms:0,"
+                 "oversize_threshold:0")
 
 
 def server_environment(environ: dict, jemalloc: str | None) -> dict | None:
