@@ -9,7 +9,8 @@ Servers measured: ``this checkout`` (``vibring serve`` as shipped) and, with ``-
 (repeatable), the explorer at git revision ``REV`` (a temporary worktree). Each run is a fresh
 page at 1600×1000 with C = 1.6 µF, the spreads C ±5 % and κ ±2 % (normal), 1000 builds:
 
-* ``page_s``: the click on "Show band and yield" to ``#yield`` painted;
+* ``page_s``: the click on "Show band and yield" to ``#yield`` painted (both timed in the
+  page, :data:`PAGE_CLOCKS`);
 * ``direct_s``: the same ``tolerance(...)`` called in this process (no page), for scale;
 * ``parts_ms`` (this checkout, whose server logs each slow job's trace with
   ``VIBRING_JOB_TIMES=1``): where the page's time went, on one wall clock: the click to the
@@ -40,10 +41,32 @@ SPREADS = {"capacitance": ("normal", 0.05), "kappa": ("normal", 0.02)}
 BUILDS = 1000
 
 
-#: In the page, before its scripts: the wall-clock time of the click and of each websocket
-#: frame that carries the yield line.
+#: In the page, before its scripts: the wall-clock time of the click, of each websocket frame
+#: that carries the yield line, and of the yield painted: the first animation frame after the
+#: click that finds ``#yield`` (in any shadow root) laid out with a size, plus one frame (its
+#: paint). Timed in the page: Playwright's own wait for a selector retries on a back-off
+#: (0, 20, 100, 100, 500 ms …), which rounded a page's time up by up to 0.5 s.
 PAGE_CLOCKS = """
 window.__vrYield = [];
+window.__vrPainted = 0;
+const vrFind = (root) => {
+  const hit = root.querySelector && root.querySelector('#yield');
+  if (hit && hit.getBoundingClientRect().width > 0) return true;
+  for (const e of root.querySelectorAll ? root.querySelectorAll('*') : [])
+    if (e.shadowRoot && vrFind(e.shadowRoot)) return true;
+  return false;
+};
+window.__vrWatch = () => {
+  window.__vrPainted = 0;
+  const tick = () => {
+    if (vrFind(document)) {
+      requestAnimationFrame(() => { window.__vrPainted = Date.now(); });
+      return;
+    }
+    requestAnimationFrame(tick);
+  };
+  requestAnimationFrame(tick);
+};
 document.addEventListener('click', () => { window.__vrClick = Date.now(); }, true);
 const Socket = window.WebSocket;
 window.WebSocket = class extends Socket {
@@ -92,13 +115,14 @@ def page_run(browser, url: str, log: Path | None = None) -> tuple[float, dict | 
             box.press("Enter")
         page.wait_for_timeout(1500)  # the page at rest (the spreads' own updates done)
         seen = log.read_text().count("tolerance: waited") if log else 0
-        started = time.perf_counter()
+        page.evaluate("() => window.__vrWatch()")
         page.get_by_role("button", name="Show band and yield").click()
-        page.wait_for_selector("#yield", state="visible", timeout=120_000)
-        elapsed, painted = time.perf_counter() - started, time.time()
+        page.wait_for_function("() => window.__vrPainted > 0", timeout=120_000)
+        clicked, frames, painted_ms = page.evaluate(
+            "() => [window.__vrClick, window.__vrYield, window.__vrPainted]")
+        elapsed, painted = (painted_ms - clicked) / 1e3, painted_ms / 1e3
         if log is None:
             return elapsed, None
-        clicked, frames = page.evaluate("() => [window.__vrClick, window.__vrYield]")
         for _ in range(50):  # the trace line is written just after the answer goes out
             lines = [x for x in log.read_text().splitlines() if "tolerance: waited" in x]
             if len(lines) > seen:
