@@ -17,7 +17,6 @@ revision in a temporary worktree), ``--pages`` fresh pages at 1600×1000, interl
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import statistics
 import sys
@@ -28,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from room import browser_for, servers_side_by_side  # noqa: E402
+from room import pages_side_by_side  # noqa: E402
 from run import E2E_JS  # noqa: E402
 
 FRAMES = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
@@ -99,16 +98,8 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.pages < 1:
         parser.error(f"--pages must be in [1, inf); got {args.pages}")
-    with contextlib.ExitStack() as stack:
-        urls = {name: url for name, (url, _) in servers_side_by_side(stack, args.compare).items()}
-        browser = browser_for(stack)
-        runs = {name: [] for name in urls}
-        for _ in range(args.pages):  # interleaved: the machine's drift falls on all alike
-            for name, url in urls.items():
-                runs[name].append(page_run(browser, url))
-    result = {"pages": args.pages, "servers": {
-        name: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
-        for name, rs in runs.items()}}
+    result = {"pages": args.pages,
+              "servers": pages_side_by_side(args.compare, args.pages, page_run)}
     for name, r in result["servers"].items():
         print(f"{name:14} first pin {r['first_pin_s']:.2f} s, clear {r['clear_s']:.2f} s, "
               f"pin again {r['pin_again_s']:.2f} s; κ key p50 {r['kappa_fresh_ms']:.1f} ms "

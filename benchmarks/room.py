@@ -449,6 +449,23 @@ def browser_for(stack: contextlib.ExitStack):
     return browser
 
 
+def pages_side_by_side(revs, pages: int, page_run) -> dict[str, dict]:
+    """``page_run(browser, url) -> dict`` on ``pages`` fresh pages of each server of
+    :func:`servers_side_by_side` (this checkout, then each of ``revs``), interleaved so that
+    the machine's drift falls on all alike; name → the p50 of each of its keys."""
+    import statistics
+
+    with contextlib.ExitStack() as stack:
+        urls = {name: url for name, (url, _) in servers_side_by_side(stack, revs).items()}
+        browser = browser_for(stack)
+        runs = {name: [] for name in urls}
+        for _ in range(pages):
+            for name, url in urls.items():
+                runs[name].append(page_run(browser, url))
+    return {name: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
+            for name, rs in runs.items()}
+
+
 def worktree(stack: contextlib.ExitStack, rev: str) -> Path:
     path = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "tree"
     subprocess.run(["git", "worktree", "add", "--detach", "-q", str(path), rev], cwd=ROOT,

@@ -17,9 +17,7 @@ revision in a temporary worktree), ``--pages`` fresh pages at 1600×1000, interl
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -29,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from overlays import FRAMES, kappa_presses  # noqa: E402
-from room import browser_for, servers_side_by_side  # noqa: E402
+from room import pages_side_by_side  # noqa: E402
 
 AXIS = ("l => Bokeh.documents[0].get_model_by_name('plot_stiffness').left[0].axis_label"
         " === l")
@@ -75,16 +73,8 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     if args.pages < 1:
         parser.error(f"--pages must be in [1, inf); got {args.pages}")
-    with contextlib.ExitStack() as stack:
-        urls = {name: url for name, (url, _) in servers_side_by_side(stack, args.compare).items()}
-        browser = browser_for(stack)
-        runs = {name: [] for name in urls}
-        for _ in range(args.pages):  # interleaved: the machine's drift falls on all alike
-            for name, url in urls.items():
-                runs[name].append(page_run(browser, url))
-    result = {"pages": args.pages, "servers": {
-        name: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
-        for name, rs in runs.items()}}
+    result = {"pages": args.pages,
+              "servers": pages_side_by_side(args.compare, args.pages, page_run)}
     for name, r in result["servers"].items():
         line = f"{name:14} κ key p50 {r['kappa_ms']:.1f} ms"
         if "to_si_s" in r:
