@@ -22,7 +22,7 @@ from app.ui import theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
 from app.ui.downloads import Downloads
-from app.ui.figures import share_stateless
+from app.ui.figures import frozen, share_stateless
 from app.ui.widgets import LiveHTML, message_line, say
 from vibring_core.links import parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
@@ -338,7 +338,9 @@ class Explorer(pn.viewable.Viewer):
         design, its results and every run's result stay (nothing is computed again but the
         text). The link carries ``units=SI``; the downloads and the report follow."""
         units = unit_system(name)
-        with pn.io.hold():
+        # One walk of Bokeh's model graph for the whole switch, not one per new model (a
+        # slider's number format and each tooltip are models: 13 walks, ~1.3 s on the server).
+        with pn.io.hold(), frozen(self.plots.views["ft"].figure):
             self.state.units = units.name
             if self.units_switch.value != units.name:
                 self.units_switch.value = units.name
