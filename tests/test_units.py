@@ -60,6 +60,7 @@ def explorer():
     return Explorer(query=dict(TABLE1_LIKE))
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_switching_to_si_restates_every_view_and_computes_nothing(explorer):
     e = explorer
     design, spectra = e.state.design, e.state.spectra
@@ -103,6 +104,7 @@ def test_switching_to_si_restates_every_view_and_computes_nothing(explorer):
             "checks": e.summary.checks.object} == engineering
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_a_value_typed_in_si_is_taken_in_si(explorer):
     e = explorer
     e.set_units("SI")
@@ -116,6 +118,7 @@ def test_a_value_typed_in_si_is_taken_in_si(explorer):
     assert e.state.design.capacitance == 2e-6
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_a_refused_value_is_restated_when_the_units_change(explorer):
     e = explorer
     e.controls.widgets["capacitance"].value = "5000000"  # µF: 5 F, out of range
@@ -125,6 +128,7 @@ def test_a_refused_value_is_restated_when_the_units_change(explorer):
     assert message.endswith("capacitance must be in [1e-12, 1] F; got 5 F"), message
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_the_link_says_si_as_a_view_setting_and_its_values_stay_si(explorer):
     from app.ui.explorer import Explorer
 
@@ -140,6 +144,7 @@ def test_the_link_says_si_as_a_view_setting_and_its_values_stay_si(explorer):
     assert again.plots.views["power"].figure.yaxis.axis_label == "P_mean [W]"
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_a_bad_units_link_value_is_said_escaped_and_engineering_is_kept():
     from app.ui.explorer import Explorer
 
@@ -150,6 +155,7 @@ def test_a_bad_units_link_value_is_said_escaped_and_engineering_is_kept():
     assert "<b>cgs" not in shown and "&lt;b&gt;" in shown
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_the_plotted_data_and_the_report_follow_the_page(explorer):
     e = explorer
     e.set_units("SI")
@@ -180,6 +186,7 @@ def test_tolerance_spreads_are_typed_as_fractions_in_si():
         t.read()
 
 
+@pytest.mark.slow  # builds an explorer (~1 s)
 def test_the_sensitivity_labels_and_the_map_follow_the_units(explorer):
     from vibring_core.local_sensitivity import spectra_sensitivity
 
