@@ -69,9 +69,9 @@ def served_explorer(port: int | None = None, **options):
         wait_until_live(f"http://127.0.0.1:{port}/liveness")
         yield f"http://127.0.0.1:{port}"
     finally:
-        from app.patches.panel import open_session_ids
+        from app.serve import sessions
 
-        left = open_session_ids(server)
+        left = sessions.open_on(server.asyncio_loop)  # (Panel's thread: its public loop)
         server.stop()
         server.join(timeout=10)
         forget_sessions(left)

@@ -319,10 +319,11 @@ def test_a_changed_description_internal_is_caught(monkeypatch):
 
 @pytest.mark.slow
 def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypatch):
-    """Internals 12: a threaded server stopped with a session still open (a plain GET's,
-    unused) has it counted closed, so the next server of the run starts from the true count
-    (the collections go by it). The count is the process's: a page of another
-    test's server may close meanwhile, so this server's own session is followed by its id."""
+    """A threaded server stopped with a session still open (a plain GET's, unused) has it
+    counted closed, so the next server of the run starts from the true count (the
+    collections go by it). The count is the process's: a page of another test's server may
+    close meanwhile, so this server's own session is followed by its id and its server's
+    event loop (public Bokeh and Panel attributes; this was private-API workaround 12)."""
     import urllib.request
 
     from app import headless
@@ -340,14 +341,6 @@ def test_a_stopped_test_server_leaves_the_session_count_as_it_found_it(monkeypat
     assert len(forgotten) == 1, "the GET's session was still open when the server stopped"
     assert sessions.was_closed(forgotten[0])
     assert sessions.open_sessions() <= before
-
-
-def test_a_changed_server_registry_is_caught(monkeypatch):
-    from panel.io.state import state as panel_state
-
-    monkeypatch.setattr(panel_state, "_servers", None)
-    with pytest.raises(guard.InternalChanged, match=r"no longer keeps its servers"):
-        panel_patches.check_open_sessions()
 
 
 @pytest.fixture
@@ -525,7 +518,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
 QUARANTINE = ("app/patches/", "app/ui/widgets.py")
 #: Distinct private library names touched today. The issue's target is at most 8: not met yet;
 #: this ratchet keeps the count from growing while it is brought down.
-MOST_PRIVATE_NAMES = 22
+MOST_PRIVATE_NAMES = 19
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
 #: takes its script as ``_esm``): not private.
 DOCUMENTED = {"_esm"}

@@ -19,14 +19,13 @@ from .guard import TESTED, InternalChanged, tested
 from .guard import check_at_start as _check_at_start
 from .panel import (check_busy_count, check_change_event, check_debounce, check_doc_route,
                     check_html_update, check_link_registry, check_login_validate,
-                    check_open_sessions,
                     check_property_updates, check_text_descriptions, check_value_box)
 
 
 def workaround_checks() -> dict:
     """Each workaround's name (as it asks :func:`.guard.enabled`) → its library and the check of
     the internal it relies on. The BokehJS ones (3, 6) are checked in the browser by the
-    tests; 12 serves the tests only."""
+    tests."""
     return {"respond_immediately": ("panel", check_debounce),
             "answer_in_one_message": ("panel", check_change_event),
             "widen_value_box": ("panel", check_value_box),
@@ -61,7 +60,6 @@ def check_all() -> None:
     check_property_updates()
     check_class_defaults()
     check_text_descriptions()
-    check_open_sessions()
     check_patch_serializer()
     check_busy_count()
     check_login_validate()

@@ -285,38 +285,6 @@ def check_text_descriptions() -> None:
                               "description into a Tooltip")
 
 
-# -- 12. Panel/Bokeh: the sessions a threaded test server still has (``state._servers``) -------
-#: A stopped server does not close the sessions it still has, so the process's session count
-#: (``app.serve.sessions``) would stay up for the next server of a test run;
-#: :func:`app.headless.served_explorer` counts them closed (:func:`app.headless.forget_sessions`).
-def open_session_ids(thread) -> list[str]:
-    """The ids of the sessions a threaded server (Panel's ``StoppableThread``) has now."""
-    from panel.io.state import state as panel_state
-
-    entry = panel_state._servers.get(getattr(thread, "server_id", None))
-    if not entry:
-        return []
-    return [s.id for context in list(entry[0]._tornado._applications.values())
-            for s in list(context.sessions)]
-
-
-def check_open_sessions() -> None:
-    """Panel still registers each server as ``(server, ...)`` by id, and Bokeh's server still
-    keeps its application contexts, each with its sessions."""
-    from bokeh.server.contexts import ApplicationContext
-    from bokeh.server.server import BaseServer
-    from bokeh.server.tornado import BokehTornado
-    from panel.io.state import state as panel_state
-
-    if not isinstance(getattr(panel_state, "_servers", None), dict):
-        raise InternalChanged("panel.state no longer keeps its servers by id")
-    if ("self._applications" not in inspect.getsource(BokehTornado.__init__)
-            or "self._tornado = " not in inspect.getsource(BaseServer.__init__)
-            or not isinstance(ApplicationContext.__dict__.get("sessions"), property)):
-        raise InternalChanged("bokeh's server no longer keeps its application contexts' "
-                              "sessions")
-
-
 # -- 15. Panel: no process-wide "busy" count for every browser change (``_busy__ignore``) ----
 #: Panel counts each browser change in a process-wide busy list (``state._add_busy_event`` /
 #: ``_remove_busy_event``: the list copied and filtered, every ``state`` parameter made

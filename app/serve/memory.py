@@ -169,7 +169,7 @@ def install(state, release=None) -> None:
     if doc is None or doc.session_context is None:
         return
     state.onload(freeze_built_objects)
-    sessions.opened()
+    sessions.opened(doc.session_context.id, sessions.session_loop(doc.session_context))
     sessions.expire_when_left(doc)
 
     def closed(session_context):

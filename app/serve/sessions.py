@@ -30,6 +30,9 @@ BUSY_PAGE = """<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
 _lock = threading.Lock()
 _open = {"count": 0, "opened": 0, "closed": 0}
 _builds: dict[str, list[float]] = {}
+#: The open sessions: id → the event loop of the server that serves them (a test's threaded
+#: server counts its own closed when it stops, :func:`open_on`).
+_open_ids: dict[str, object] = {}
 #: The ids of the sessions closed last (most recent last), for whoever needs to know that one
 #: session in particular has gone (the count alone moves with every other session's close).
 _closed_ids: collections.deque[str] = collections.deque(maxlen=1000)
@@ -74,22 +77,40 @@ def has_left(session_id: str) -> bool:
         return session_id in _left
 
 
-def opened() -> None:
-    """Count (and log) a session opened."""
+def opened(session_id: str | None = None, loop=None) -> None:
+    """Count (and log) a session opened: ``session_id``, served on the event loop ``loop``."""
     with _lock:
         _open["count"] += 1
         _open["opened"] += 1
         count = _open["count"]
+        if session_id is not None:
+            _open_ids[session_id] = loop
     log.info("session opened (%d open)", count)
 
 
 def closed(session_id: str) -> None:
     with _lock:
+        _open_ids.pop(session_id, None)
         _open["count"] = max(_open["count"] - 1, 0)
         _open["closed"] += 1
         _closed_ids.append(session_id)
         count = _open["count"]
     log.info("session closed (%d open)", count)
+
+
+def open_on(loop) -> list[str]:
+    """The ids of the sessions open on the server whose event loop is ``loop`` (an asyncio
+    loop: a threaded server's ``asyncio_loop``)."""
+    with _lock:
+        return [session_id for session_id, own in _open_ids.items() if own is loop]
+
+
+def session_loop(session_context):
+    """The asyncio event loop of the server a session is served on (Bokeh's public
+    ``server_context.application_context.io_loop``), or ``None``."""
+    application = getattr(session_context.server_context, "application_context", None)
+    io_loop = getattr(application, "io_loop", None)
+    return getattr(io_loop, "asyncio_loop", io_loop)
 
 
 def expire_when_left(doc) -> None:
