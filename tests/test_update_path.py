@@ -184,11 +184,12 @@ def test_memory_hooks_only_in_a_session(monkeypatch):
     doc._session_context = lambda: BokehSessionContext("sid", None, doc)
     monkeypatch.setattr(sessions, "expire_when_left", lambda doc: None)
     opened = []
-    monkeypatch.setattr(sessions, "opened", lambda: opened.append(1))
+    monkeypatch.setattr(sessions, "opened",
+                        lambda session_id=None, loop=None: opened.append((session_id, loop)))
     state = _RecordingState(doc)
     memory.install(state)  # a served session: freeze once built, count it, free it at close
     assert state.loads == [memory.freeze_built_objects] and len(state.destroys) == 1
-    assert opened == [1]
+    assert opened == [("sid", None)]  # by its id (no server here: no event loop)
 
 
 def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
