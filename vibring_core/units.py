@@ -26,6 +26,11 @@ def decibels_scalar(magnitude: float) -> float:
     return 20.0 * math.log10(magnitude)
 
 
+#: The "unit" of a fraction (a spread, a share, a relative error): ``%`` in engineering units,
+#: ``-`` (a plain number) in SI; :meth:`UnitSystem.unit` and :meth:`UnitSystem.size` take it.
+FRACTION = "fraction"
+
+
 @dataclass(frozen=True)
 class UnitSystem:
     """How a quantity held in SI is shown: the unit it is written in, and how a fraction (a
@@ -52,11 +57,17 @@ class UnitSystem:
     percent: bool = False
 
     def unit(self, si_unit: str) -> str:
-        """The shown unit of a quantity held in ``si_unit`` (``"N/m"`` → ``"N/µm"``)."""
+        """The shown unit of a quantity held in ``si_unit`` (``"N/m"`` → ``"N/µm"``;
+        :data:`FRACTION` → ``"%"`` or ``"-"``)."""
+        if si_unit == FRACTION:
+            return self.fraction_unit
         return self.sizes.get(si_unit, (si_unit, 1.0))[0]
 
     def size(self, si_unit: str) -> float:
-        """SI value of one shown unit of a quantity held in ``si_unit`` (``"N/m"`` → 1e6)."""
+        """SI value of one shown unit of a quantity held in ``si_unit`` (``"N/m"`` → 1e6;
+        :data:`FRACTION` → 0.01 or 1)."""
+        if si_unit == FRACTION:
+            return self.fraction_size
         return self.sizes.get(si_unit, (si_unit, 1.0))[1]
 
     def shown(self, value, si_unit: str):

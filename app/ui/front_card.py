@@ -24,8 +24,8 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.figures import lean_all
 from app.ui.jobs import AfterRest, Job
-from app.ui.map_settings import AXES, FRACTION, axis_label
-from vibring_core.units import ENGINEERING, UnitSystem
+from app.ui.map_settings import AXES, axis_label
+from vibring_core.units import ENGINEERING, FRACTION, UnitSystem
 from app.ui.widgets import message_line, say
 
 #: The page's front: Sobol points of the first sample (then three rounds around the front).
@@ -39,8 +39,6 @@ SHOWN = {"peak_ft_db": ("peak FT", "dB"), "ft_reduction_db": ("FT reduction", "d
 def shown_unit(name: str, units: UnitSystem = ENGINEERING) -> tuple[str, float]:
     """A front objective's shown unit in ``units`` and the SI value of one."""
     unit = SHOWN[name][1]
-    if unit == FRACTION:
-        return units.fraction_unit, units.fraction_size
     return units.unit(unit), units.size(unit)
 DEFAULT_FREE = Design.optimiser_free()  # (Spec.optimiser_frees)
 

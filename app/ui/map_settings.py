@@ -18,7 +18,7 @@ from vibring_core.design import Design, is_choice
 from vibring_core.design_space import FREQUENCY_ERROR, sweep
 
 from vibring_core.links import parse_number, parse_quantity, quoted
-from vibring_core.units import ENGINEERING, SI, UnitSystem
+from vibring_core.units import ENGINEERING, FRACTION, SI, UnitSystem
 
 #: Inputs a map axis can be: the sliders and any input that declares a map range
 #: (``Spec.map_range``: the stack capacitance).
@@ -26,7 +26,6 @@ AXES = tuple(n for n, p in Design.input_parameters().items()
              if not is_choice(p) and (p.spec.control == "slider"
                                       or p.spec.map_range is not None))
 #: Metric → (label, SI unit; ``FRACTION`` for a fraction, ``""`` for the verdict's words).
-FRACTION = "fraction"
 METRICS = {
     "peak_ft_db": ("Peak FT", "dB"),
     "ft_reduction_db": ("FT reduction", "dB"),
@@ -43,8 +42,6 @@ def metric_unit(metric: str, units: UnitSystem = ENGINEERING) -> tuple[str, floa
     ``("%", 0.01)`` for the frequency error in engineering units; an objective that is no
     map metric (the optimiser's) ``("", 1.0)``."""
     _, unit = METRICS.get(metric, (metric, ""))
-    if unit == FRACTION:
-        return units.fraction_unit, units.fraction_size
     return (units.unit(unit), units.size(unit)) if unit else ("", 1.0)
 #: What a verdict code means on the map (:data:`vibring_core.checks.VERDICT_CODES`).
 VERDICT_LABELS = ("sound", "sound with warnings", "not sound")
