@@ -32,6 +32,13 @@ def quoted(text: str) -> str:
     return repr(text[:QUOTE_CHARS]) + f"… ({len(text)} characters)"
 
 
+def link_text(raw) -> str:
+    """A URL query argument's text: ``str`` or ``bytes`` (UTF-8, undecodable bytes replaced),
+    or a list of them, the last one counting."""
+    raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
+    return raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+
+
 def is_integer_parameter(parameter: param.Parameter) -> bool:
     return isinstance(parameter, param.Integer)
 
@@ -125,9 +132,7 @@ def parse_query(args: dict, design_class: type[Design] = Design) -> tuple[dict, 
     for key, name in link_keys(design_class).items():
         if key not in args:
             continue
-        raw = args[key]
-        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-        text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
+        text = link_text(args[key])
         if parameters[name].allow_None and text.strip() == "":
             values[name] = None
             continue
@@ -209,8 +214,7 @@ def parse_ring_query(args: dict):
     for key, raw in args.items():
         if not (isinstance(key, str) and key.startswith(RING_PREFIX)):
             continue
-        raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-        text = (raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)).strip()
+        text = link_text(raw).strip()
         name = key[len(RING_PREFIX):]
         if name == "shunt":
             parts[name] = text

@@ -24,7 +24,7 @@ from app.ui.design_map import DesignMap
 from app.ui.downloads import Downloads
 from app.ui.figures import frozen, share_stateless
 from app.ui.widgets import LiveHTML, message_line, say
-from vibring_core.links import parse_query, parse_ring_query, query_text
+from vibring_core.links import link_text, parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.ui.named_card import NAMED_FILE_LABEL, NamedDesigns
 from app.ui.lost_server import install_lost_server_notice
@@ -48,6 +48,8 @@ TITLE = "vibring · vibration-ring design explorer"
 REPORT_CITATION = ("Model: <i>The Vibration Ring</i>, NASA Seedling Fund Phase 1 Final "
                    "Report; eq, Table and Fig. numbers cite it.")
 log = logging.getLogger("vibring.explorer")
+
+
 def units_title_html(problem: str | None) -> str:
     """The units switch's title, and a link's refused units value under it (escaped)."""
     title = ("<b>Units</b> <span style='font-size:12px;color:#444'>of the page, its plotted "
@@ -58,8 +60,6 @@ def units_title_html(problem: str | None) -> str:
         return title
     return (f'{title}<div role="alert" style="color:#A3190B;font-size:12px">⚠ '
             f'{html.escape(problem, quote=False)}</div>')
-
-
 
 
 class Explorer(pn.viewable.Viewer):
@@ -92,11 +92,8 @@ class Explorer(pn.viewable.Viewer):
                     ring_error = f"Link's ring: {exc}; the design is shown instead."
         units_error = None
         if query and "units" in query:  # a view setting of a link: units=SI
-            raw = query["units"]
-            raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-            text = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw)
             try:
-                self.state.units = unit_system(text).name
+                self.state.units = unit_system(link_text(query["units"])).name
             except ValueError as exc:
                 units_error = f"Link value units: {exc}; kept engineering units."
         self.design_map = DesignMap(on_pick=self.pick)

@@ -17,7 +17,7 @@ import param
 from vibring_core.design import Design, is_choice
 from vibring_core.design_space import FREQUENCY_ERROR, sweep
 
-from vibring_core.links import parse_number, parse_quantity, quoted
+from vibring_core.links import link_text, parse_number, parse_quantity, quoted
 from vibring_core.units import ENGINEERING, FRACTION, SI, UnitSystem
 
 #: Inputs a map axis can be: the sliders and any input that declares a map range
@@ -200,10 +200,7 @@ class MapSettings(param.Parameterized):
         values = {}
         for name, key in KEYS.items():
             if key in args:
-                raw = args[key]
-                raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-                values[name] = raw.decode("utf-8", "replace") if isinstance(raw, bytes) else (
-                    str(raw))
+                values[name] = link_text(args[key])
         units, self.units = self.units, SI  # a link's ranges are SI
         try:
             errors = self.change(**values)
@@ -212,9 +209,7 @@ class MapSettings(param.Parameterized):
         out = {k: f"Link value {KEYS[k]}: {msg}; kept the default." for k, msg in
                errors.items()}
         if SHOWN_KEY in args:
-            raw = args[SHOWN_KEY]
-            raw = raw[-1] if isinstance(raw, (list, tuple)) else raw
-            text = (raw.decode("utf-8", "replace") if isinstance(raw, bytes) else str(raw))
+            text = link_text(args[SHOWN_KEY])
             if text in ("on", "off"):
                 self.shown = text == "on"
             else:
