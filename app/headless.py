@@ -93,7 +93,9 @@ def wait_for_render(page, timeout_ms: int = 30_000) -> None:
     page.wait_for_selector("#peak-ft", timeout=timeout_ms)
     page.wait_for_function(
         "() => window.Bokeh && Bokeh.documents.length > 0 && "
-        "Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null", timeout=timeout_ms)
+        "Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null && "
+        # what is below the fold, which follows the first paint (Explorer.show_rest)
+        "Bokeh.documents[0].get_model_by_name('plot_sensitivity') !== null", timeout=timeout_ms)
     page.wait_for_function(
         "() => document.documentElement.hasAttribute('data-vibring-width')",
         timeout=timeout_ms)

@@ -194,7 +194,12 @@ def _text_box(page, name, text):
     label = Design.param[name]
     from app.ui.controls import label as control_label
 
+    from app.ui.controls import COLLAPSED
+
     box = page.get_by_label(control_label(label), exact=True)
+    if label.spec.group in COLLAPSED and box.count() == 0:  # its card opened first
+        page.get_by_text(label.spec.group, exact=True).click()
+        box.wait_for(timeout=10_000)
     box.fill(text)
     box.press("Enter")
 
@@ -307,21 +312,39 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
     page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
 
 
-#: Bokeh models in the document when the headline is painted. Issue 26 asks for at most 250:
-#: not met yet; this ratchet keeps the page from growing while it is brought down (506 before
-#: the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5; 511 before the figures
-#: shared their stateless tickers, formatters, label policies, filters and selection
-#: policies: −62; +10 for the tolerance bands built hidden with plots (a) and (d), which
-#: saves a whole-page layout in the browser when the first band is shown, issue 28 #15;
-#: +2 for the units switch and its title line, issue 28).
-MOST_MODELS_AT_FIRST_PAINT = 461
+#: Bokeh models in the document the browser first builds and paints. Issue 26 asks for at
+#: most 250: not met yet; this ratchet keeps the page from growing while it is brought down
+#: (506 before the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5; 511 before
+#: the figures shared their stateless tickers, formatters, label policies, filters and
+#: selection policies: −62; +10 for the tolerance bands built hidden with plots (a) and (d),
+#: issue 28 #15; +2 for the units switch; 461 before what is below the fold followed the
+#: first paint, `Explorer.show_rest`: −87; −8 for the zoom boxes' shared handles; −8 for
+#: the frequency grid's card collapsed).
+MOST_MODELS_AT_FIRST_PAINT = 360
+#: The whole page once what is below the fold has followed (the collapsed cards are filled
+#: when opened).
+MOST_MODELS_IN_ALL = 452
+
+#: Counts the models of the first document the page builds, before any update reaches it.
+FIRST_DOCUMENT = """
+window.__vibringFirst = null
+const poll = setInterval(() => {
+  const d = window.Bokeh && window.Bokeh.documents && window.Bokeh.documents[0]
+  if (d) { window.__vibringFirst = d._all_models.size; clearInterval(poll) }
+}, 1)
+"""
 
 
 def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explorer_url):
+    page.add_init_script(FIRST_DOCUMENT)
     page.goto(explorer_url + "/")
     page.wait_for_selector("#peak-ft")
-    at_paint = page.evaluate("() => Bokeh.documents[0]._all_models.size")
     wait_for_render(page)
+    first = page.evaluate("() => window.__vibringFirst")
     after = page.evaluate("() => Bokeh.documents[0]._all_models.size")
-    assert at_paint <= MOST_MODELS_AT_FIRST_PAINT, at_paint
-    assert after <= MOST_MODELS_AT_FIRST_PAINT, after  # the cards are filled when opened
+    assert first is not None and first <= MOST_MODELS_AT_FIRST_PAINT, first
+    # What is below the fold followed: the sensitivities, the exports, the named designs.
+    assert page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_sensitivity') "
+                         "!== null")
+    assert page.get_by_text("Spectra CSV", exact=True).count() == 1
+    assert first < after <= MOST_MODELS_IN_ALL, (first, after)

@@ -100,7 +100,9 @@ const helpOnFocus = (icon, targets, help) => {
 const fix = () => {
   const seq = sequence()
   const handles = seq.filter(el => has(el, 'noUi-handle'))
-  if (handles.length < labels.length && tries++ < 100) { setTimeout(fix, 100); return }
+  // The file chooser is below the fold: it follows the first paint (Explorer.show_rest).
+  const file = seq.some(el => el.tagName === 'INPUT' && el.type === 'file')
+  if ((handles.length < labels.length || !file) && tries++ < 100) { setTimeout(fix, 100); return }
   let k = 0, input = null, spins = [], slider = null
   for (const el of seq) {
     if (el.tagName === 'INPUT' && el.type === 'file') {

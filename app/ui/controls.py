@@ -19,7 +19,7 @@ import math
 import panel as pn
 import param
 
-from vibring_core.design import LIMITS, Design, is_choice
+from vibring_core.design import GRID, LIMITS, Design, is_choice
 from vibring_core.units import ENGINEERING, UnitSystem
 from vibring_core.validation import format_range
 
@@ -161,10 +161,11 @@ def help_icon(p: param.Parameter, units: UnitSystem = ENGINEERING):
 #: column gave it (top, right, bottom, left), so the page keeps its look without one.
 CARD_CHILD_MARGIN = (12, 14, 12, 18)
 
-#: Groups whose card starts collapsed (the ratings the checks use: rarely changed); their
-#: controls are sent to the browser only once the card is first opened
-#: (:func:`app.ui.cards.lazy_card`: 12 fewer models to build, send and draw on every join).
-COLLAPSED = {LIMITS}
+#: Groups whose card starts collapsed (the ratings the checks use and the frequency grid:
+#: rarely changed); their controls are sent to the browser only once the card is first
+#: opened (:func:`app.ui.cards.lazy_card`: 12 + 8 fewer models to build, send and draw on
+#: every join). A message about one of their values opens the card.
+COLLAPSED = {LIMITS, GRID}
 
 
 class ErrorLines(dict):

@@ -153,6 +153,8 @@ class Explorer(pn.viewable.Viewer):
             self._speak(self.state.unit_system)
         self.viewport = Viewport()
         self.narrow = False
+        #: The sidebar below the design's controls, filled by :meth:`show_rest`.
+        self._rest = pn.Column(sizing_mode="stretch_width", margin=0)
         self._build_main()
         if self.state.ring is not None:
             self.show_ring_mode()
@@ -455,10 +457,14 @@ class Explorer(pn.viewable.Viewer):
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
+        """The sidebar: the units and the design's controls at first paint, then the rest
+        (:meth:`show_rest`)."""
+        return [self.units_title, self.units_switch, *self.controls.cards, self._rest]
+
+    def rest_of_sidebar(self) -> list:
+        """What the sidebar holds below the design's controls (below the fold)."""
         section = dict(margin=(10, 8, 0, 8))
         return [
-            self.units_title, self.units_switch,
-            *self.controls.cards,
             self.ring_entry.card,
             self.measured.card,
             self.design_map.card,
@@ -490,9 +496,23 @@ class Explorer(pn.viewable.Viewer):
                                 sizing_mode="stretch_width")
         self._main = pn.Column(self.viewport, self.summary.headline,
                                self.tolerances.yield_line, self._body,
-                               self.tolerances.comparison, self.compare_table,
-                               self.named.table, sizing_mode="stretch_width")
+                               sizing_mode="stretch_width")
+        self._main_rest = [self.tolerances.comparison, self.compare_table, self.named.table]
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
+
+    def show_rest(self) -> None:
+        """Put what is below the fold in the page (once): the sidebar's cards, presets,
+        comparison, named designs and exports, the design numbers and the sensitivities, the
+        tables under the plots. Everything exists in Python from the start (the explorer sets
+        it; a link's messages are in it); it reaches the browser after the first paint
+        (:func:`create_app`: ``pn.state.onload``), so the first page builds, sends and lays
+        out ~170 fewer models before the headline shows."""
+        if self._rest.objects:
+            return
+        with pn.io.hold():
+            self._rest.objects = self.rest_of_sidebar()
+            self._main.extend(self._main_rest)
+            self.plots.show_extra()
 
     def set_narrow(self, narrow: bool) -> None:
         """One column on a phone (plots stacked, the checks under them), two on a desktop."""
@@ -513,6 +533,7 @@ class Explorer(pn.viewable.Viewer):
                                                   "flex": "0 0 auto"})
 
     def __panel__(self):
+        self.show_rest()
         return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)
 
 
@@ -542,6 +563,8 @@ def create_app() -> pn.template.BaseTemplate:
         meta_viewport="width=device-width, initial-scale=1",
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
+    # What is below the fold follows the first paint (at once where there is no session).
+    pn.state.onload(explorer.show_rest)
     return template
 
 

@@ -50,10 +50,18 @@ def _key(model):
     return type(model), tuple(sorted((k, repr(v)) for k, v in values.items()))
 
 
+def _handles_key(handles):
+    """:func:`_key` of a zoom box's ``BoxInteractionHandles``, its visuals compared by value."""
+    values = handles.properties_with_values(include_defaults=False)
+    return type(handles), tuple(sorted((k, repr(v) if k != "all" or v is None else _key(v))
+                                       for k, v in values.items()))
+
+
 def share_stateless(*figures) -> int:
     """Let ``figures`` share one instance of each stateless default model they hold (axis
     tickers, tick formatters and label policies, each renderer's ``AllIndices`` filter and
-    its source's ``UnionRenderers`` selection policy) where their settings are equal; returns
+    its source's ``UnionRenderers`` selection policy, the zoom boxes' handles, drawn only on
+    an editable box) where their settings are equal; returns
     how many models the page no longer holds.
 
     Bokeh gives every axis, renderer and source its own instances (~65 of the page's ~510
@@ -63,7 +71,7 @@ def share_stateless(*figures) -> int:
     mutates a shared one. Not shared: scales, views (``CDSView`` caches its indices per
     source), selections and tools, which keep state in the browser.
     """
-    from bokeh.models import Axis, ColumnDataSource, GlyphRenderer
+    from bokeh.models import Axis, BoxAnnotation, ColumnDataSource, GlyphRenderer
 
     shared: dict = {}
     before = set()
@@ -83,4 +91,14 @@ def share_stateless(*figures) -> int:
                 model.view.filter = one(model.view.filter)
             elif isinstance(model, ColumnDataSource):
                 model.selection_policy = one(model.selection_policy)
+            elif (isinstance(model, BoxAnnotation) and not model.editable
+                  and model.handles is not None):
+                # The zoom box's handles and their visuals, drawn only on an editable box.
+                handles = model.handles
+                key = _handles_key(handles)
+                first = shared.setdefault(key, handles)
+                before.update(m.id for m in (handles, handles.all) if m is not None)
+                if first is handles and handles.all is not None:
+                    shared[(key, "all")] = handles.all
+                model.handles = first
     return len(before) - len({m.id for m in shared.values()})

@@ -359,9 +359,9 @@ class SpectraPlots(pn.viewable.Viewer):
                                      margin=(0, 4)) for view in self.views.values()]
         if beside is not None:  # the cell beside the first plot (the design map)
             self._cells.insert(1, beside)
-        for cell in (extra if isinstance(extra, (list, tuple)) else [extra]):
-            if cell is not None:
-                self._cells.append(cell)
+        self._extra = [cell for cell in (extra if isinstance(extra, (list, tuple))
+                                         else [extra]) if cell is not None]
+        self._cells.extend(self._extra)
         # Two cells a row, each row wrapping to one a line where two do not fit (a phone): the
         # plots never move between layouts. Moving a pane re-parents its figure, and Panel's
         # clean-up of the old parent clears the figure's Python event callbacks (the map's
@@ -375,10 +375,19 @@ class SpectraPlots(pn.viewable.Viewer):
         # A FlexBox, not a Row: Panel gives a stretching Row the sum of its cells' least
         # widths as its own, so it would never wrap.
         rows = [pn.FlexBox(*self._cells[i:i + 2], flex_wrap="wrap", sizing_mode="stretch_width")
-                for i in range(0, len(self._cells), 2)]
+                for i in range(0, len(self._cells) - len(self._extra), 2)]
+        # The extra cells (below the fold) reach the browser after the first paint
+        # (:meth:`show_extra`); their row is there from the start, empty.
+        self._extra_row = pn.FlexBox(flex_wrap="wrap", sizing_mode="stretch_width")
+        rows.append(self._extra_row)
         self._layout = pn.Column(self.legend, self.captions, *rows, sizing_mode="stretch_width",
                                  min_width=560, styles={"flex": "1 1 560px"})
         self.columns = 2
+
+    def show_extra(self) -> None:
+        """Put the extra cells (``extra``: below the fold) in the page; once."""
+        if not self._extra_row.objects and self._extra:
+            self._extra_row.objects = self._cells[len(self._cells) - len(self._extra):]
 
     def captions_html(self) -> str:
         """The plots' text alternatives, in the plots' units."""
