@@ -518,7 +518,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
 QUARANTINE = ("app/patches/", "app/ui/widgets.py")
 #: Distinct private library names touched today. The issue's target is at most 8: not met yet;
 #: this ratchet keeps the count from growing while it is brought down.
-MOST_PRIVATE_NAMES = 19
+MOST_PRIVATE_NAMES = 13
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
 #: takes its script as ``_esm``): not private.
 DOCUMENTED = {"_esm"}

@@ -76,15 +76,24 @@ def check_class_defaults() -> None:
         raise InternalChanged("bokeh Property.themed_default no longer copies the overridden "
                               "default it reads")
     method = PropertyDescriptor.has_unstable_default
-    code = inspect.getsource(getattr(method, "vibring_original", method))
+    method = getattr(method, "vibring_original", method)
+    code = inspect.getsource(method)
     code = "\n".join(line for line in code.splitlines()[1:] if not line.strip().startswith("#"))
     if (code.count("obj") != 1 or "obj.__overridden_defaults__.get(self.name" not in code
             or "self.property._may_have_unstable_default()" not in code):
         raise InternalChanged("bokeh PropertyDescriptor.has_unstable_default no longer depends "
                               "on the property and its class's overrides only")
-    if "callable(self._default)" not in inspect.getsource(Property._may_have_unstable_default):
-        raise InternalChanged("bokeh Property._may_have_unstable_default no longer depends on "
-                              "the property's default only")
+    # By what it does: on a figure's every model, each property's answer is its class's
+    # (a fresh model of the same class answers alike).
+    from bokeh.plotting import figure
+
+    for model in figure().references():
+        other = type(model)()
+        for name in model.properties():
+            descriptor = type(model).lookup(name)
+            if method(descriptor, model) != method(descriptor, other):
+                raise InternalChanged(f"bokeh {type(model).__name__}.{name}: whether its "
+                                      "default is unstable differs between two models")
 
 
 # -- 14. Bokeh: a patch refers to the page's models without copying all their refs (``PATCH-DOC``)
@@ -110,15 +119,16 @@ def _patch_serializer():
             if not isinstance(obj, Model):
                 return False
             models = self._models
-            return models._models.get(obj._id) is obj and obj not in models._new_models
+            return models.get_by_id(obj.id) is obj and obj not in models._new_models
 
         def has_ref(self, obj) -> bool:
-            return id(obj) in self._references or self._synced(obj)
+            return super().has_ref(obj) or self._synced(obj)
 
         def get_ref(self, obj):
-            ref = self._references.get(id(obj))
+            ref = super().get_ref(obj)
             if ref is None and self._synced(obj):
-                ref = self._references[id(obj)] = obj.ref
+                ref = obj.ref
+                self.add_ref(obj, ref)
             return ref
 
     return SyncedRefsSerializer

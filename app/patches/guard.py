@@ -71,7 +71,7 @@ def enabled(package: str, what: str) -> bool:
 
 def check_at_start(checks: dict) -> dict[str, str]:
     """Check every workaround's internal (``checks``: name → (library, check)) when the
-    server starts (~25 ms), before any is installed: one that is not as tested, or whose
+    server starts (~50 ms), before any is installed: one that is not as tested, or whose
     library is outside the tested range, is turned off with one logged line (the explorer
     works without it, only slower). Returns the workarounds turned off, name → why."""
     for what, (package, check) in checks.items():

@@ -310,17 +310,30 @@ def install_no_busy_count() -> bool:
 
 
 def check_busy_count() -> None:
-    """``Syncable._process_events`` still counts an event busy only if it is not in
-    ``_busy__ignore``, and Panel's busy flag still has no other reader than its indicators."""
-    source = inspect.getsource(Syncable._process_events)
-    if ("if any(e for e in events if e not in self._busy__ignore):" not in source
-            or "state._add_busy_event(busy_event_id)" not in source):
-        raise InternalChanged("panel Syncable._process_events no longer skips the events in "
-                              "_busy__ignore")
-    from panel.io.state import _state
+    """Tried on a throwaway slider in its own document, by what it does: a change of its model
+    (as from the browser) reaches the widget and is counted busy in Panel's process-wide
+    ``state.busy``, and with ``_busy__ignore`` holding every event name it is not."""
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc, state
 
-    if "indicator.value = self.busy" not in inspect.getsource(_state._update_busy):
-        raise InternalChanged("panel state._update_busy no longer only sets the indicators")
+    widget = pn.widgets.FloatSlider(start=0, end=1, value=0.5)
+    doc = Document()
+    with set_curdoc(doc):
+        model = widget.get_root(doc)
+    seen: list = []
+    watcher = state.param.watch(lambda event: seen.append(event.new), "busy")
+    try:
+        with set_curdoc(doc):
+            model.value = 0.25
+            counted = list(seen)
+            widget._busy__ignore = _EveryEvent()
+            seen.clear()
+            model.value = 0.75
+    finally:
+        state.param.unwatch(watcher)
+    if widget.value != 0.75 or counted != [True, False] or seen:
+        raise InternalChanged("panel no longer counts a browser change busy unless its name "
+                              f"is in _busy__ignore (busy went {counted}, then {seen})")
 
 
 # -- 16. Panel: the basic login's own check of a password (``BasicLoginHandler._validate``) ---
