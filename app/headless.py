@@ -89,7 +89,8 @@ def forget_sessions(session_ids) -> None:
 
 def wait_for_render(page, timeout_ms: int = 30_000) -> None:
     """Wait until the headline, all five plots and the design map are drawn, the page has reported its width
-    (the layout that follows from it is done) and the accessibility pass has run."""
+    (the layout that follows from it is done), the accessibility pass has run and the
+    file chooser is guarded."""
     page.wait_for_selector("#peak-ft", timeout=timeout_ms)
     page.wait_for_function(
         "() => window.Bokeh && Bokeh.documents.length > 0 && "
@@ -100,10 +101,8 @@ def wait_for_render(page, timeout_ms: int = 30_000) -> None:
         "() => document.documentElement.hasAttribute('data-vibring-width')",
         timeout=timeout_ms)
     page.wait_for_function(
-        "() => { let n = 0; const walk = (r) => { for (const e of r.querySelectorAll('*')) {"
-        " if (e.hasAttribute && e.hasAttribute('data-vibring-label')) n++;"
-        " if (e.shadowRoot) walk(e.shadowRoot) } }; walk(document); return n > 0 }",
-        timeout=timeout_ms)
+        "() => document.documentElement.hasAttribute('data-vibring-accessible') && "
+        "document.documentElement.hasAttribute('data-vibring-guarded')", timeout=timeout_ms)
     # The design map is computed after the first paint (a next-tick job): wait for its image.
     page.wait_for_function(
         "() => { const d = Bokeh.documents[0], m = d.get_model_by_name('source_map');"

@@ -37,7 +37,7 @@ SHOWN = ("n => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
 
 def kappa_presses(page, presses: int = 30) -> float:
     """p50 [ms] of κ arrow key → headline and plots repainted (5 warm-up presses dropped)."""
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     latencies = []
     for i in range(presses + 5):
         page.evaluate(E2E_JS, ["source_ft", "headline"])

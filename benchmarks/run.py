@@ -369,7 +369,7 @@ def bench_browser(presses: int, loads: int, sessions: int) -> dict:
                 page.wait_for_timeout(500)
                 lat = []
                 bytes_per = []
-                handle = page.locator(".noUi-handle").first
+                handle = page.get_by_role("slider").first
                 handle.focus()
                 windows = []  # each measured press, on the monotonic clock the server shares
                 for n in range(presses + 5):

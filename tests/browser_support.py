@@ -35,14 +35,14 @@ def set_box(page, name: str, value):
               box.value = value;
               return true
             }""", [label(params[name]), str(value)])
-    sliders = [n for n, p in params.items() if p.spec.control == "slider"]
     return page.evaluate(
-        """([index, value, count]) => {
-          const boxes = [...Bokeh.documents[0].all_models].filter(
-            m => m.type === 'Spinner' && !m.title);  // a slider's box; labelled ones are others
-          boxes[index].value = value;
-          return boxes.length === count
-        }""", [sliders.index(name), value, len(sliders)])
+        """([title, value]) => {
+          const sliders = [...Bokeh.documents[0].all_models].filter(
+            m => m.label === title && m.step !== undefined);  // the slider's data model
+          if (sliders.length !== 1) return false
+          sliders[0].value = value;
+          return true
+        }""", [label(params[name]), value])
 
 
 def kappa_key_is_answered(page, timeout_ms: int = 15_000) -> None:

@@ -44,7 +44,7 @@ def test_kappa_slider_by_keyboard_changes_plots_and_peak(page, explorer_url):
     _open(page, explorer_url)
     before_y = _js_column(page, "source_ft", "y")
     before_text = _peak_text(page)
-    handle = page.locator(".noUi-handle").first
+    handle = page.get_by_role("slider").first
     handle.focus()
     for _ in range(5):
         page.keyboard.press("ArrowRight")
@@ -120,7 +120,7 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
       const paint = PV.prototype.paint;
       PV.prototype.paint = function () { window.__paints++; return paint.call(this) } }""")
     before = _peak_text(page)
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     page.keyboard.press("ArrowRight")
     page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
     page.wait_for_timeout(500)
@@ -142,7 +142,7 @@ def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_ur
                   ".setv({start: -5, end: 5})")
     page.wait_for_timeout(300)  # the zoom reaches the server
     before = _peak_text(page)
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     for _ in range(3):
         page.keyboard.press("ArrowLeft")
     page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
@@ -161,8 +161,10 @@ def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_ur
 def test_fast_drag_ends_on_the_released_value(page, explorer_url):
     """A quick drag sends a burst of changes; each is answered at once (no debounce), bursts
     coalesce, and when the hand stops the page shows the design at the released value."""
+    from app.ui.controls import label
+
     _open(page, explorer_url)
-    handle = page.locator(".noUi-handle").first
+    handle = page.get_by_role("slider").first
     box = handle.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
@@ -175,8 +177,8 @@ def test_fast_drag_ends_on_the_released_value(page, explorer_url):
         page.wait_for_timeout(200)
         text = _peak_text(page)
         kappa = page.evaluate(
-            "() => [...Bokeh.documents[0].all_models].find(m => m.type === 'Slider' && "
-            "m.start === 0.05 && m.end === 0.99).value")  # the κ slider (CONTROL_SPECS)
+            "(title) => [...Bokeh.documents[0].all_models].find(m => m.label === title && "
+            "m.step !== undefined).value", label(Design.param["kappa"]))  # the κ slider
         expected = compute_spectra(Design(kappa=round(kappa, 2))).summary.peak_ft_db
         if text == f"Peak FT: {expected:.2f} dB":
             break
@@ -212,7 +214,7 @@ def test_a_zoomed_frequency_axis_stays_while_kappa_moves(page, explorer_url):
                   ".setv({start: 212, end: 3278})")  # what a box zoom does
     page.wait_for_timeout(300)
     before = _peak_text(page)
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     for _ in range(3):
         page.keyboard.press("ArrowRight")
     page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
@@ -248,7 +250,7 @@ def test_a_rejected_value_message_goes_with_the_next_accepted_edit(page, explore
     _text_box(page, "f_min", "20000")
     message = page.get_by_text("f_min must be less than f_max=10000 Hz")
     message.wait_for(timeout=10_000)
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     page.keyboard.press("ArrowRight")
     message.wait_for(state="detached", timeout=10_000)
 
@@ -285,7 +287,7 @@ def test_named_designs_in_the_page(page, explorer_url):
     box.press("Enter")
     page.get_by_role("button", name="Save as named design").click()
     page.get_by_text("Named designs (Δ to this design)").wait_for(timeout=10_000)
-    page.locator(".noUi-handle").first.focus()
+    page.get_by_role("slider").first.focus()
     page.keyboard.press("ArrowRight")
     page.locator(".vr-named td", has_text="ceramic <i>κ</i>").wait_for(timeout=10_000)
     page.locator(".vr-legend", has_text="ceramic <i>κ</i>").wait_for(timeout=10_000)
@@ -312,18 +314,16 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
     page.locator("#peak-ft", has_text=f"Peak FT: {expected:.2f} dB").wait_for(timeout=10_000)
 
 
-#: Bokeh models in the document the browser first builds and paints. Issue 26 asks for at
-#: most 250: not met yet; this ratchet keeps the page from growing while it is brought down
-#: (506 before the FlexBoxes that let the plots wrap on a phone, issue 28 #7: +5; 511 before
-#: the figures shared their stateless tickers, formatters, label policies, filters and
-#: selection policies: −62; +10 for the tolerance bands built hidden with plots (a) and (d),
-#: issue 28 #15; +2 for the units switch; 461 before what is below the fold followed the
-#: first paint, `Explorer.show_rest`: −87; −8 for the zoom boxes' shared handles; −8 for
-#: the frequency grid's card collapsed).
-MOST_MODELS_AT_FIRST_PAINT = 360
+#: Bokeh models in the document the browser first builds and paints: issue 26 asks for at
+#: most 250 (236 measured: 511 before the figures shared their stateless models; 461 before
+#: what is below the fold followed the first paint, `Explorer.show_rest`; 360 with the zoom
+#: boxes' handles shared and the frequency grid's card collapsed; 290 with each slider one
+#: component, `app.ui.slider`, and the hand-tuned circuit's boxes joining on first showing;
+#: 236 with the design map, computed after the first paint anyway, following it).
+MOST_MODELS_AT_FIRST_PAINT = 240
 #: The whole page once what is below the fold has followed (the collapsed cards are filled
-#: when opened).
-MOST_MODELS_IN_ALL = 452
+#: when opened; 383 measured).
+MOST_MODELS_IN_ALL = 390
 
 #: Counts the models of the first document the page builds, before any update reaches it.
 FIRST_DOCUMENT = """
@@ -343,8 +343,8 @@ def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explor
     first = page.evaluate("() => window.__vibringFirst")
     after = page.evaluate("() => Bokeh.documents[0]._all_models.size")
     assert first is not None and first <= MOST_MODELS_AT_FIRST_PAINT, first
-    # What is below the fold followed: the sensitivities, the exports, the named designs.
-    assert page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_sensitivity') "
-                         "!== null")
+    # What followed the first paint came: the design map, the sensitivities, the exports.
+    for name in ("source_map", "plot_sensitivity"):
+        assert page.evaluate("(n) => Bokeh.documents[0].get_model_by_name(n) !== null", name)
     assert page.get_by_text("Spectra CSV", exact=True).count() == 1
     assert first < after <= MOST_MODELS_IN_ALL, (first, after)

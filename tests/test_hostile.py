@@ -146,7 +146,12 @@ WEBSOCKET_VALUES = [
 def test_values_sent_through_the_websocket_are_validated_on_the_server(page, explorer_url):
     """Each value is refused with the message the page gives, the design stays, and the
     session goes on (one page, the values in turn)."""
+    from app.ui.controls import label
+    from vibring_core.design import GRID
+
     _open(page, explorer_url, {})
+    page.get_by_text(GRID, exact=True).click()  # its card starts collapsed: points, f_min
+    page.get_by_label(label(Design.param["points"]), exact=True).wait_for(timeout=10_000)
     before = page.locator("#peak-ft").inner_text()
     alpha = 0.2
     for name, value, message in WEBSOCKET_VALUES:
@@ -154,7 +159,7 @@ def test_values_sent_through_the_websocket_are_validated_on_the_server(page, exp
         page.get_by_text(message).wait_for(timeout=10_000)
         assert page.locator("#peak-ft").inner_text() == before, name
         # The session is not poisoned: a good move still works, and the message goes.
-        handle = page.locator(".noUi-handle").nth(1)  # α
+        handle = page.get_by_role("slider").nth(1)  # α
         handle.focus()
         page.keyboard.press("ArrowRight")
         alpha = round(alpha + 0.01, 2)

@@ -41,26 +41,6 @@ def test_a_changed_debounce_internal_is_caught(monkeypatch):
         panel_patches.check_debounce()
 
 
-def test_a_changed_value_box_internal_is_caught(monkeypatch):
-    original = pn.widgets.EditableFloatSlider.__init__
-
-    def without_box(self, **params):
-        original(self, **params)
-        del self._value_edit
-
-    monkeypatch.setattr(pn.widgets.EditableFloatSlider, "__init__", without_box)
-    with pytest.raises(guard.InternalChanged, match=r"EditableFloatSlider\._value_edit"):
-        panel_patches.check_value_box()
-
-
-def test_the_value_box_is_widened_with_room_for_the_arrows():
-    slider = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5, width=272)
-    panel_patches.widen_value_box(slider)
-    box = slider._value_edit
-    assert box.width == panel_patches.VALUE_BOX_PX > 272 // 4
-    assert panel_patches.VALUE_BOX_CSS in box.stylesheets
-
-
 def test_a_changed_html_update_internal_is_caught(monkeypatch):
     monkeypatch.setattr(pn.pane.HTML, "_update", lambda self, model: None)
     with pytest.raises(guard.InternalChanged, match=r"HTML\._update\(self, ref, model\)"):
@@ -137,7 +117,9 @@ def test_the_lowest_versions_ci_runs_are_the_declared_lower_bounds():
 
 
 @pytest.mark.slow
-def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
+def test_a_page_registers_no_jslinks_and_a_closed_explorer_goes():
+    """Panel's jslinks stay in its global registry (the editable sliders' did, and kept every
+    session's explorer alive until workaround 5 released them): the page makes none."""
     import gc
     import weakref
 
@@ -145,14 +127,12 @@ def test_release_links_drops_the_registry_entries_that_keep_a_session_alive():
 
     from app.ui.explorer import Explorer
 
+    before = len(Callback.registry)
     explorer = Explorer()
-    widgets = list(explorer.controls.widgets.values())
-    parts = [p for w in widgets for p in w.select(pn.widgets.Widget)]
-    assert any(p in Callback.registry for p in parts), "the editable sliders jslink their parts"
-    assert panel_patches.release_links(widgets) >= 9
-    assert not any(p in Callback.registry for p in parts)
+    explorer.show_rest()
+    assert len(Callback.registry) == before
     ref = weakref.ref(explorer)
-    del explorer, widgets, parts
+    del explorer
     # A permanent reference fails this; a transient one (a worker thread of an earlier test
     # still finishing, seen once in CI at the lowest versions) is waited out for 2 s.
     deadline = time.monotonic() + 2.0
@@ -505,7 +485,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
     off = [line for line in log.splitlines() if "turned off at start" in line]
     panel_workarounds = [w for w, (package, _) in patches.workaround_checks().items()
                          if package == "panel"]
-    assert len(off) == len(panel_workarounds) >= 8, log
+    assert len(off) == len(panel_workarounds) >= 7, log
     for name in panel_workarounds:
         assert any(f"'{name}' turned off at start: panel 1.99.0 is outside the tested range"
                    in line for line in off), name
@@ -518,7 +498,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
 QUARANTINE = ("app/patches/", "app/ui/widgets.py")
 #: Distinct private library names touched today. The issue's target is at most 8: not met yet;
 #: this ratchet keeps the count from growing while it is brought down.
-MOST_PRIVATE_NAMES = 13
+MOST_PRIVATE_NAMES = 10
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
 #: takes its script as ``_esm``): not private.
 DOCUMENTED = {"_esm"}

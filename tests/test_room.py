@@ -16,6 +16,7 @@ from app.serve.config import ServerConfig
 from app.ui.explorer import Explorer
 from app.headless import served_explorer
 from app.ui.state import MAX_POINTS
+from vibring_core import Design
 from websocket_support import (PAGE_THREAD, closed_by_server, open_websocket, protocol_page,
                                session_token)
 
@@ -169,8 +170,9 @@ def test_the_explorer_caps_points_with_a_clear_message():
 
 
 def test_a_slider_step_goes_out_as_one_message(monkeypatch):
-    """A κ step from a page: the plots, the headline and the slider's own value box go to
-    the page in one message (each message costs a pass over every model of the document)."""
+    """A κ step from a page: the plots and the headline go to the page in one message (each
+    message costs a pass over every model of the document), and nothing is echoed to the
+    slider that sent it."""
     import threading
 
     from bokeh.protocol.messages.patch_doc import patch_doc
@@ -188,11 +190,14 @@ def test_a_slider_step_goes_out_as_one_message(monkeypatch):
 
     monkeypatch.setattr(patch_doc, "create", classmethod(recording))
     answered = threading.Event()
+    from app.ui.controls import label
+
+    kappa_label = label(Design.param["kappa"])
 
     def step(session, loop):
         doc = session.document
-        slider = next(m for m in doc.models if type(m).__name__ == "Slider"
-                      and m.start == 0.05 and m.end == 0.99)
+        slider = next(m for m in doc.models if getattr(m, "label", None) == kappa_label
+                      and hasattr(m, "step"))
         head = next(m for m in doc.models if type(m).__name__ == "HTML"
                     and "peak-ft" in str(getattr(m, "text", "")))
 
@@ -212,4 +217,5 @@ def test_a_slider_step_goes_out_as_one_message(monkeypatch):
     assert answered.is_set(), "the κ step was never answered"
     carrying = [models for models in sent if "ColumnDataSource" in models]
     assert len(carrying) == 1 and sent[0] is carrying[0], sent
-    assert {"ColumnDataSource", "HTML", "Spinner"} <= carrying[0], carrying
+    assert {"ColumnDataSource", "HTML"} <= carrying[0], carrying
+    assert not any("NumberSlider" in name for name in carrying[0]), carrying  # no echo

@@ -71,8 +71,8 @@ def test_browser_sessions_closed_are_freed(chromium, quick_expiry_server):
 
 
 def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
-    """Building a session's document: Bokeh walks its ~600 models once, not once per jslink
-    added (16 walks before, ~45 % of a page build)."""
+    """Building a session's document: Bokeh walks its models once, not once per root and
+    jslink added (16 walks when the sliders had jslinks, ~45 % of a page build; 7 now)."""
     import logging
 
     from bokeh.document import Document
@@ -96,11 +96,11 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
                     attach(template, doc)
                 else:  # the page as Panel attaches it by itself
                     template.server_doc(doc)
-            assert len(doc.models) > 400  # the whole page
+            assert len(doc.models) > 300  # the whole page (no session: all of it at once)
             if frozen:
                 assert len(walks) == 1, walks
             else:
-                assert len(walks) > 10, walks
+                assert len(walks) > 3, walks
     finally:
         logging.getLogger("panel").disabled = False
 

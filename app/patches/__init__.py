@@ -17,9 +17,8 @@ from __future__ import annotations
 from .bokeh import check_class_defaults, check_patch_serializer
 from .guard import TESTED, InternalChanged, tested
 from .guard import check_at_start as _check_at_start
-from .panel import (check_busy_count, check_change_event, check_debounce, check_doc_route,
-                    check_html_update, check_link_registry, check_login_validate,
-                    check_property_updates, check_text_descriptions, check_value_box)
+from .panel import (check_busy_count, check_debounce, check_doc_route, check_html_update,
+                    check_login_validate, check_property_updates, check_text_descriptions)
 
 
 def workaround_checks() -> dict:
@@ -27,11 +26,8 @@ def workaround_checks() -> dict:
     the internal it relies on. The BokehJS ones (3, 6) are checked in the browser by the
     tests."""
     return {"respond_immediately": ("panel", check_debounce),
-            "answer_in_one_message": ("panel", check_change_event),
-            "widen_value_box": ("panel", check_value_box),
             "LiveHTML": ("panel", check_html_update),
             "request limits": ("panel", check_doc_route),
-            "release_links": ("panel", check_link_registry),
             "lean property updates": ("panel", check_property_updates),
             "class defaults cache": ("bokeh", check_class_defaults),
             "plain-text descriptions": ("panel", check_text_descriptions),
@@ -52,11 +48,8 @@ def check_all() -> None:
         if not tested(package):
             raise InternalChanged(f"{package} is outside the tested range {TESTED[package]}")
     check_debounce()
-    check_change_event()
-    check_value_box()
     check_html_update()
     check_doc_route()
-    check_link_registry()
     check_property_updates()
     check_class_defaults()
     check_text_descriptions()

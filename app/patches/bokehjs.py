@@ -44,12 +44,14 @@ def install_stylesheet_fix(doc: Document | None) -> None:
     doc.js_on_event("document_ready", CustomJS(code=SKIP_UNCHANGED_STYLESHEET_WRITES))
 
 
-# -- 6. BokehJS: screen readers and keyboard (noUiSlider handles, spinners, "?" icons) --------
-#: Marker set on each labelled handle (tests look for it).
+# -- 6. BokehJS: screen readers and keyboard ("?" icons of Panel's inputs, the file chooser) --
+#: Marker set on each slider's range input (by :mod:`app.ui.slider`; tests look for it).
 LABELLED = "data-vibring-label"
+#: Marker set on the page's root element once this pass has run (tests wait for it).
+DONE = "data-vibring-accessible"
 
 ACCESSIBILITY = """
-const labels = LABELS, helps = HELPS
+const helps = HELPS
 let tries = 0
 const sequence = () => {
   const seq = []
@@ -63,25 +65,6 @@ const sequence = () => {
   return seq
 }
 const has = (el, cls) => el.classList && el.classList.contains(cls)
-// noUiSlider writes aria-valuenow/min/max rounded to one decimal (x/a reads 0.0 / 0.0 / 0.0):
-// rewrite them with the slider's own numbers whenever it writes them.
-const precise = (handle) => {
-  const target = handle.closest('.noUi-target')
-  const api = target && target.noUiSlider
-  if (!api) return
-  const write = () => {
-    const r = api.options.range
-    const values = {'aria-valuenow': api.get(true), 'aria-valuemin': r.min, 'aria-valuemax': r.max}
-    for (const [k, v] of Object.entries(values)) {
-      // 12 significant digits: a step's float sum (0.7000000000000001) reads as 0.7.
-      const text = String(Number(Number(Array.isArray(v) ? v[0] : v).toPrecision(12)))
-      if (handle.getAttribute(k) !== text) handle.setAttribute(k, text)
-    }
-  }
-  new MutationObserver(write).observe(handle, {attributes: true,
-                                               attributeFilter: ['aria-valuenow']})
-  write()
-}
 // The "?" help shows when its control gets keyboard focus (not a mouse's: a drag left it over
 // plot (a)'s title and legend, issue 28 #9), not only on mouse hover, and goes at the first
 // key that works the control (an arrow, a digit, Escape) or when focus leaves; its text is
@@ -99,59 +82,40 @@ const helpOnFocus = (icon, targets, help) => {
 }
 const fix = () => {
   const seq = sequence()
-  const handles = seq.filter(el => has(el, 'noUi-handle'))
   // The file chooser is below the fold: it follows the first paint (Explorer.show_rest).
   const file = seq.some(el => el.tagName === 'INPUT' && el.type === 'file')
-  if ((handles.length < labels.length || !file) && tries++ < 100) { setTimeout(fix, 100); return }
-  let k = 0, input = null, spins = [], slider = null
+  if (!file && tries++ < 100) { setTimeout(fix, 100); return }
   for (const el of seq) {
     if (el.tagName === 'INPUT' && el.type === 'file') {
       el.setAttribute('aria-label', FILE_LABEL)
     } else if (el.tagName === 'INPUT' && has(el, 'bk-input')) {
-      input = el; spins = []
       const root = el.getRootNode()
       const title = root.querySelector && root.querySelector('label')
       const name = title ? title.textContent.trim().replace(/:$/, '') : ''
       const icon = root.querySelector && root.querySelector('.bk-description')
-      if (name && icon) { helpOnFocus(icon, [el], helps[name]); slider = null }
-    } else if (has(el, 'bk-spin-btn')) {
-      spins.push(el)
-    } else if (has(el, 'noUi-handle') && k < labels.length) {
-      const name = labels[k++]
-      el.setAttribute('aria-label', name)
-      el.setAttribute('MARKER', '1')
-      precise(el)
-      // One tab stop for the value box and one for the handle: the spinner's arrow buttons
-      // repeat what the arrow keys do in the box.
-      for (const b of spins) { b.tabIndex = -1; b.setAttribute('aria-hidden', 'true') }
-      if (input) input.setAttribute('aria-label', name)
-      slider = {name, targets: input ? [input, el] : [el]}
-    } else if (has(el, 'bk-description') && slider) {
-      helpOnFocus(el, slider.targets, helps[slider.name])
-      slider = null
+      if (name && icon) helpOnFocus(icon, [el], helps[name])
     }
   }
+  document.documentElement.setAttribute('DONE', '1')
 }
 fix()
-""".replace("MARKER", LABELLED)
+""".replace("DONE", DONE)
 
 
-def install_accessibility(doc: Document | None, sliders: list[str], helps: dict[str, str],
+def install_accessibility(doc: Document | None, helps: dict[str, str],
                           file_label: str) -> None:
-    """Screen-reader names and keyboard help for Bokeh's widgets, run once the page is drawn:
+    """Screen-reader names and keyboard help for Panel's inputs, run once the page is drawn
+    (the sliders name themselves, :mod:`app.ui.slider`):
 
-    - each slider handle (noUiSlider, ``role=slider`` without a name) and its value box get the
-      control's name (``sliders``, in the order of the sliders on the page);
-    - ``aria-valuenow/min/max`` carry the slider's numbers in full, not rounded to 0.1;
-    - the spinners' arrow buttons leave the tab order (the arrow keys step the box);
-    - each "?" help (``helps``: control name → text) becomes the control's accessible
-      description and shows when the control gets keyboard focus, until its first key;
+    - each "?" help of a text box or menu (``helps``: control name → text) becomes the
+      control's accessible description and shows when the control gets keyboard focus,
+      until its first key;
     - the file chooser gets ``file_label``.
     """
     if doc is None or not enabled("bokeh", "accessibility"):
         return
     import json
 
-    code = (ACCESSIBILITY.replace("LABELS", json.dumps(sliders))
-            .replace("HELPS", json.dumps(helps)).replace("FILE_LABEL", json.dumps(file_label)))
+    code = (ACCESSIBILITY.replace("HELPS", json.dumps(helps))
+            .replace("FILE_LABEL", json.dumps(file_label)))
     doc.js_on_event("document_ready", CustomJS(code=code))

@@ -1,4 +1,4 @@
-"""Panel workarounds (1, 1b, 1c, 2, 4, 5, 9, 11, 12, 15 of docs/patches.md): each one function
+"""Panel workarounds (1, 2, 4, 9, 11, 15, 16 of docs/patches.md): each one function
 with its check; guarded by :mod:`.guard`."""
 
 from __future__ import annotations
@@ -29,74 +29,13 @@ def respond_immediately(widget) -> None:
     """Drop Panel's debounce of browser changes for ``widget`` and its parts."""
     if not enabled("panel", "respond_immediately"):
         return
-    for part in widget.select(pn.widgets.Widget):
+    for part in widget.select(Syncable):
         part._debounce = DEBOUNCE_MS
 
 
 def debounce_of(widget) -> list[int]:
     """The debounce [ms] of ``widget`` and each of its parts (for tests)."""
-    return [part._debounce for part in widget.select(pn.widgets.Widget)]
-
-
-# -- 1c. Panel: a browser change answered in one message (``Syncable._change_event``) ----------
-#: Panel runs a browser change's Python callbacks (``_change_event``) without holding the
-#: document: the explorer's update goes out as one message, then the editable slider's own
-#: echo (its value box) as another. Each message costs Bokeh a pass over all of the
-#: document's ~600 models (its references), so a control's whole answer is held and sent
-#: as one.
-def check_change_event() -> None:
-    """``_change_coroutine`` still calls ``self._change_event(doc)`` (looked up on the
-    instance, so a widget's own wins)."""
-    source = inspect.getsource(Syncable._change_coroutine)
-    if "self._change_event(doc)" not in source:
-        raise InternalChanged("panel Syncable._change_coroutine no longer calls "
-                              "self._change_event(doc)")
-
-
-def answer_in_one_message(widget) -> None:
-    """Hold the document while ``widget`` (and each of its parts) handles a browser change,
-    so that everything it changes goes out in one message."""
-    if not enabled("panel", "answer_in_one_message"):
-        return
-    from panel.io.document import hold
-
-    for part in widget.select(pn.widgets.Widget):
-        change_event = part._change_event
-
-        def held(doc, change_event=change_event):
-            with hold(doc):
-                change_event(doc)
-
-        part._change_event = held
-
-
-# -- 1b. Panel: the editable slider's value box (``EditableFloatSlider._value_edit``) -------------
-#: Width [px] of the typed-value box beside a slider's label (Panel: a quarter of the widget's
-#: width, 68 px here, where "0.0020" ran under the spinner's arrows), and room kept for them.
-VALUE_BOX_PX = 84
-#: Room for the arrows, and a focus ring: Panel draws the box without a border or outline, so
-#: a keyboard user could not see the box had focus (issue 28 #14).
-VALUE_BOX_CSS = (":host(.slider-edit) .bk-input-group .bk-input { padding-right: 16px; }"
-                 ":host(.slider-edit) .bk-input-group .bk-input:focus { outline: 2px solid "
-                 "#0072B2; outline-offset: 1px; border-radius: 2px; }")
-
-
-def check_value_box() -> None:
-    """``EditableFloatSlider`` builds its value box as ``_value_edit`` (a widget with
-    ``width`` and ``stylesheets``)."""
-    w = pn.widgets.EditableFloatSlider(start=0, end=1, value=0.5)
-    box = getattr(w, "_value_edit", None)
-    if not isinstance(box, pn.widgets.Widget) or "stylesheets" not in box.param:
-        raise InternalChanged("panel EditableFloatSlider._value_edit is gone or changed")
-
-
-def widen_value_box(widget) -> None:
-    """Give an editable slider's value box room for its digits beside the spinner arrows, and
-    a focus ring."""
-    if not enabled("panel", "widen_value_box"):
-        return
-    box = widget._value_edit
-    box.param.update(width=VALUE_BOX_PX, stylesheets=[*box.stylesheets, VALUE_BOX_CSS])
+    return [part._debounce for part in widget.select(Syncable)]
 
 
 # -- 2. Panel: an HTML pane that sends only its text (``HTML._update``) --------------------------
@@ -194,38 +133,6 @@ def install_request_limits(admit=None) -> None:
             return super().prepare()
 
     per_app_patterns[i] = (per_app_patterns[i][0], BoundedDocHandler, *per_app_patterns[i][2:])
-
-
-# -- 5. Panel: a closed session's jslinks are released (``panel.links.Callback.registry``) --------
-def check_link_registry() -> None:
-    """``panel.links.Callback.registry`` is the weak-key dict of jslinks Panel 1.9 keeps."""
-    import weakref
-
-    from panel.links import Callback
-
-    if not isinstance(getattr(Callback, "registry", None), weakref.WeakKeyDictionary):
-        raise InternalChanged("panel.links.Callback.registry is gone or no longer weak-keyed")
-
-
-def release_links(widgets) -> int:
-    """Drop the jslinks of ``widgets`` (and their parts) from Panel's global registry; returns
-    how many entries went.
-
-    Panel's ``EditableFloatSlider`` links its parts in the browser with ``jslink``; the
-    registry holds each link under its source widget *weakly*, but the link holds the source
-    strongly, so the entry never goes, and with it every session's explorer stays alive
-    (4-6 MB a page view, measured). Called when a session closes.
-    """
-    if not enabled("panel", "release_links"):
-        return 0
-    from panel.links import Callback
-
-    gone = 0
-    for widget in widgets:
-        for part in widget.select(pn.widgets.Widget):
-            if Callback.registry.pop(part, None) is not None:
-                gone += 1
-    return gone
 
 
 # -- 9. Panel: a property update looks up the design's stylesheets only when they changed ----

@@ -161,7 +161,8 @@ def install(state, release=None) -> None:
     """Register both with Panel for the current session (``pn.state``); no-op outside one.
 
     ``release`` is called when the session closes, before the collection: it drops what
-    would keep the session's objects alive (see :func:`app.patches.panel.release_links`).
+    would keep the session's objects alive (the page has nothing of the kind today: Panel's
+    jslinks would, and it makes none).
     """
     from app.serve import sessions
 

@@ -181,7 +181,7 @@ def serve_page() -> None:
     from app.ui.explorer import attach, create_app
 
     template = create_app()
-    memory.install(pn.state, release=template.explorer.release)
+    memory.install(pn.state)
     attach(template, pn.state.curdoc)
 
 

@@ -26,7 +26,8 @@ from vibring_core.validation import format_range
 from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.widgets import Choice, TextBox, tooltip
-from app.patches.panel import answer_in_one_message, respond_immediately, widen_value_box
+from app.patches.panel import respond_immediately
+from app.ui.slider import NumberSlider
 from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
 
 
@@ -137,13 +138,10 @@ def make_widget(p: param.Parameter, value, units: UnitSystem = ENGINEERING):
         return Choice(options=list(p.objects), value=value, description=description(p),
                       sizing_mode="stretch_width", label=label(p), **common)
     if p.spec.control == "slider":
-        # A fixed width (not stretch) gives the typed-value box a quarter of it: 4-5 digits.
-        # No fixed_start/fixed_end: the browser would silently drop a typed value beyond them;
-        # every value reaches the state, which accepts it or says why not beside the control.
-        slider = pn.widgets.EditableFloatSlider(width=272, **slider_settings(p, value, units),
-                                                **common)
-        widen_value_box(slider)
-        return slider
+        # Any typed value reaches the state (beyond the range too), which accepts it or says
+        # why not beside the control.
+        return NumberSlider(sizing_mode="stretch_width", description=description(p, units),
+                            **slider_settings(p, value, units), **common)
     # A text box, parsed on the server: the browser's number boxes silently turn "2.5" into
     # 25, "0,8" into 08 and an empty box into NaN; here every text gets an answer.
     return TextBox(value=box_text(p, value, units), placeholder="none" if p.allow_None else "",
@@ -207,8 +205,10 @@ class Controls(pn.viewable.Viewer):
         for name, p in self.parameters.items():
             w = make_widget(p, values[name], units)
             respond_immediately(w)
-            answer_in_one_message(w)
             w.param.watch(self._changed, "value")
+            if isinstance(w, NumberSlider):  # text typed in its box that is not a number
+                w.on_typed(lambda text, name=name, p=p: self._received_value(
+                    name, box_value(p, text)))
             self.widgets[name] = w
             self._names[id(w)] = name
         #: Each input's control (its widget, with its help icon if it has no tooltip of its
@@ -225,7 +225,15 @@ class Controls(pn.viewable.Viewer):
                                sizing_mode="stretch_width", margin=(4, 2))
             self.cards.append(card)
             self._card_of.update(dict.fromkeys(names, card))
+        #: Controls hidden from the start (the hand-tuned circuit's values) join their card
+        #: the first time they show: 6 fewer models on every join.
+        self._absent: set[str] = set()
         self.show_applicable(design)
+        for name, row in self.rows.items():
+            card = self._card_of[name]
+            if not row.visible and any(o is row for o in card.objects):
+                card.objects = [o for o in card.objects if o is not row]
+                self._absent.add(name)
 
     def show_applicable(self, design: Design) -> None:
         """Show the circuit-value boxes (R, L, C_n) only where they apply: tuned by hand, and
@@ -235,9 +243,29 @@ class Controls(pn.viewable.Viewer):
         for name in {n for values in Design.MANUAL_VALUES.values() for n in values}:
             if name in self.rows:
                 visible = manual and name in wanted
+                if visible and name in self._absent:  # its first showing: it joins its card
+                    self._join_card(name)
                 if self.rows[name].visible != visible:
                     self.rows[name].visible = visible
                     self._show_error_line(name)
+
+    def _join_card(self, name: str) -> None:
+        """Put the control of ``name`` in its card, in the group's order (after the controls
+        before it and their error lines)."""
+        self._absent.discard(name)
+        card = self._card_of[name]
+        order = list(type(self).group_order(self.parameters, card, self._card_of))
+        before = set(order[:order.index(name)])
+        at = 0
+        for i, o in enumerate(card.objects):
+            if any(o is self.rows[n] or o is self.errors.get(n) for n in before):
+                at = i + 1
+        card.insert(at, self.rows[name])
+
+    @staticmethod
+    def group_order(parameters, card, card_of) -> list:
+        """The names of ``card``'s controls, in the declaration's order."""
+        return [n for n in parameters if card_of[n] is card]
 
     def show_cards(self) -> None:
         """Show a card only while one of its controls shows (a ring as built hides every
@@ -315,8 +343,13 @@ class Controls(pn.viewable.Viewer):
         if self._relabelling:  # the same value restated in other units: no change
             return
         name = self._names[id(event.obj)]
+        self._received_value(name, box_value(self.parameters[name], event.new)
+                             if self.is_box(name) else event.new)
+
+    def _received_value(self, name: str, received) -> None:
+        """A value (in display units) or a text that is not one, received from the control of
+        ``name``: the state takes it or refuses it with its message."""
         p = self.parameters[name]
-        received = box_value(p, event.new) if self.is_box(name) else event.new
         self._received[name] = received
         if isinstance(received, str):  # not a number: the design refuses it, with its message
             self._on_change({name: received})

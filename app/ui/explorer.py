@@ -17,7 +17,6 @@ from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.units import UNIT_SYSTEMS, unit_system
 from app.patches import bokehjs
-from app.patches import panel as panel_patches
 from app.ui import theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
@@ -159,11 +158,6 @@ class Explorer(pn.viewable.Viewer):
         if self.state.ring is not None:
             self.show_ring_mode()
         self.refresh(update_url=False)
-
-    def release(self) -> None:
-        """Drop what would keep this explorer alive once its page has gone (the editable
-        sliders' jslinks in Panel's global registry: :func:`app.patches.panel.release_links`)."""
-        panel_patches.release_links(list(self.controls.widgets.values()))
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -546,9 +540,9 @@ def create_app() -> pn.template.BaseTemplate:
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     bokehjs.install_stylesheet_fix(pn.state.curdoc)
     inputs = Design.input_parameters().values()
-    bokehjs.install_accessibility(
-        pn.state.curdoc, sliders=[label(p) for p in inputs if p.spec.control == "slider"],
-        helps={label(p): description(p) for p in inputs}, file_label=NAMED_FILE_LABEL)
+    bokehjs.install_accessibility(  # (the sliders name themselves: app.ui.slider)
+        pn.state.curdoc, helps={label(p): description(p) for p in inputs},
+        file_label=NAMED_FILE_LABEL)
     install_upload_guard(pn.state.curdoc, NAMED_MAX_FILE_BYTES, "named-designs file")
     install_lost_server_notice(pn.state.curdoc)
     explorer = build_explorer(query)
@@ -570,9 +564,9 @@ def create_app() -> pn.template.BaseTemplate:
 
 def attach(template, doc) -> None:
     """Attach ``template`` to ``doc`` (Panel's public ``server_doc``) with Bokeh's model graph
-    frozen (``Document.models.freeze``): each of the page's jslinks (the editable sliders'
-    boxes) otherwise makes Bokeh walk all ~600 models again as it is added (16 walks; 1.4 →
-    0.8 s of the session's build here)."""
+    frozen (``Document.models.freeze``): each root the template adds otherwise makes Bokeh
+    walk all the page's models again (7 walks; 0.30-0.45 → 0.24 s of a build here; 16 walks
+    and 1.4 → 0.8 s when the sliders had jslinks)."""
     with doc.models.freeze():
         template.server_doc(doc, title=TITLE)
 
@@ -593,5 +587,4 @@ def build_explorer(query: dict | None = None) -> Explorer:
 
 if pn.state.served:  # `panel serve app/ui/explorer.py`: Panel's own server, without vibring's
     _template = create_app()  # runtime (app.serve.server wires the sessions for `vibring serve`)
-    pn.state.on_session_destroyed(lambda session_context: _template.explorer.release())
     _template.servable(title=TITLE)

@@ -323,6 +323,11 @@ class PlotView:
             self.source.data.update(changed)
 
 
+#: Height [px] the cell beside the first plot keeps before its content comes: the design
+#: map's (its figure and caption), so nothing moves when it does.
+BESIDE_MIN_HEIGHT = 314
+
+
 class SpectraPlots(pn.viewable.Viewer):
     """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
 
@@ -357,8 +362,15 @@ class SpectraPlots(pn.viewable.Viewer):
             loss.add_layout(item)
         self._cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
                                      margin=(0, 4)) for view in self.views.values()]
-        if beside is not None:  # the cell beside the first plot (the design map)
-            self._cells.insert(1, beside)
+        # The cell beside the first plot (the design map) holds its place from the first
+        # paint and gets the map after it (:meth:`show_extra`): the map's cells are computed
+        # after the first paint anyway, and its ~45 models follow them.
+        self._beside = beside
+        self._beside_cell = None
+        if beside is not None:
+            self._beside_cell = pn.Column(min_height=BESIDE_MIN_HEIGHT, margin=0,
+                                          sizing_mode="stretch_width")
+            self._cells.insert(1, self._beside_cell)
         self._extra = [cell for cell in (extra if isinstance(extra, (list, tuple))
                                          else [extra]) if cell is not None]
         self._cells.extend(self._extra)
@@ -385,7 +397,13 @@ class SpectraPlots(pn.viewable.Viewer):
         self.columns = 2
 
     def show_extra(self) -> None:
-        """Put the extra cells (``extra``: below the fold) in the page; once."""
+        """Put the cell beside the first plot (``beside``) and the extra cells (``extra``:
+        below the fold) in the page; once."""
+        if self._beside_cell is not None and not self._beside_cell.objects:
+            beside = self._beside
+            while isinstance(beside, pn.viewable.Viewer):  # a component: its layout
+                beside = beside.__panel__()
+            self._beside_cell.objects = [beside]
         if not self._extra_row.objects and self._extra:
             self._extra_row.objects = self._cells[len(self._cells) - len(self._extra):]
 

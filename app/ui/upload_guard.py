@@ -3,7 +3,8 @@
 Bokeh's file chooser reads the whole file and sends it base64-encoded in one websocket
 message; a named-designs file over ~750 kB passed the server's 1 MB message limit, the
 server closed the socket (1006) and the page went dead without a word. This script, run
-once the page is drawn (Bokeh's public ``document_ready`` event), stops the chooser's
+once the page is drawn (Bokeh's public ``document_ready`` event) and until the chooser has
+come (it follows the first paint), stops the chooser's
 ``change`` before Bokeh reads a file over the limit, clears the chooser and says why beside
 it (as text: a file's name is untrusted). The server checks the size again
 (:func:`app.ui.named.from_json`): a browser need not run this script.
@@ -17,10 +18,12 @@ from bokeh.models import CustomJS
 
 GUARD = """
 const most = MOST, what = WHAT
+let tries = 0, found = false
 const guard = (el) => {
   // The load-frame dropper (Panel's FileDropper) sends files in chunks, with its own limits.
   if (el.__vrSizeGuard || (el.closest && el.closest('.filepond--root'))) return
   el.__vrSizeGuard = true
+  found = true
   // A capture listener on the target runs before Bokeh's own (registered earlier, bubbling).
   el.addEventListener('change', (event) => {
     const root = el.getRootNode()
@@ -55,6 +58,14 @@ for (const type of ['pointerdown', 'focusin', 'dragenter']) {
     if (el && el.tagName === 'INPUT' && el.type === 'file') guard(el)
   }, true)
 }
+// The named-designs chooser is below the fold: it follows the first paint
+// (Explorer.show_rest); looked for until it is there (then the page says so: tests wait).
+const rescan = () => {
+  scan(document)
+  if (found) document.documentElement.setAttribute('data-vibring-guarded', '1')
+  else if (tries++ < 100) setTimeout(rescan, 100)
+}
+rescan()
 setTimeout(() => scan(document), 2000)
 """
 
