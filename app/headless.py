@@ -87,27 +87,32 @@ def forget_sessions(session_ids) -> None:
         sessions.closed(session_id)
 
 
-def wait_for_render(page, timeout_ms: int = 30_000) -> None:
-    """Wait until the headline, all five plots and the design map are drawn, the page has reported its width
-    (the layout that follows from it is done), the accessibility pass has run and the
-    file chooser is guarded."""
+def wait_for_render(page, timeout_ms: int = 30_000, whole_page: bool = True) -> None:
+    """Wait until the headline, all five plots and the design map are drawn and the page has
+    reported its width (the layout that follows from it is done); with ``whole_page``, also
+    until what follows the first paint has come (the sensitivities), the accessibility pass
+    has run and the file chooser is guarded. ``whole_page=False`` waits only for what pages
+    of earlier revisions have too (benchmarks compare them)."""
     page.wait_for_selector("#peak-ft", timeout=timeout_ms)
+    rest = ("&& Bokeh.documents[0].get_model_by_name('plot_sensitivity') !== null"
+            if whole_page else "")
     page.wait_for_function(
         "() => window.Bokeh && Bokeh.documents.length > 0 && "
-        "Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null && "
-        # what is below the fold, which follows the first paint (Explorer.show_rest)
-        "Bokeh.documents[0].get_model_by_name('plot_sensitivity') !== null", timeout=timeout_ms)
+        f"Bokeh.documents[0].get_model_by_name('plot_stiffness') !== null {rest}",
+        timeout=timeout_ms)
     page.wait_for_function(
         "() => document.documentElement.hasAttribute('data-vibring-width')",
         timeout=timeout_ms)
-    page.wait_for_function(
-        "() => document.documentElement.hasAttribute('data-vibring-accessible') && "
-        "document.documentElement.hasAttribute('data-vibring-guarded')", timeout=timeout_ms)
-    # The design map is computed after the first paint (a next-tick job): wait for its image.
+    if whole_page:
+        page.wait_for_function(
+            "() => document.documentElement.hasAttribute('data-vibring-accessible') && "
+            "document.documentElement.hasAttribute('data-vibring-guarded')", timeout=timeout_ms)
+    # The design map is computed after the first paint (a next-tick job), and follows it:
+    # wait for its image (or its boxes hidden: a ring as built has no map).
     page.wait_for_function(
         "() => { const d = Bokeh.documents[0], m = d.get_model_by_name('source_map');"
         " const boxes = [...d.all_models].filter(b => b.name === 'design_map');"
-        " return m === null || m.tags.includes('final') ||"
+        " return (m !== null && m.tags.includes('final')) ||"
         " (boxes.length > 0 && boxes.every(b => !b.visible)) }",
         timeout=timeout_ms)
     page.wait_for_timeout(400)  # one paint after the last layout

@@ -13,10 +13,14 @@ page is timed from navigation to:
 
 * ``first_byte_s``: the server's answer to ``GET /`` (it builds the session's page first);
 * ``scripts_s``: the page's scripts loaded and run (``DOMContentLoaded``);
-* ``headline_s``: the headline's peak FT painted (``#peak-ft`` visible): the page is usable;
+* ``painted_s``: the frame in which the headline is first laid out, in the page (the paint
+  follows it at once): what a user sees;
+* ``headline_s``: Playwright sees the headline's peak FT (``#peak-ft`` visible): the page
+  answers a test script (it can lag ``painted_s`` while the browser draws the plots);
 * ``drawn_s``: every plot and the design map drawn (:func:`app.headless.wait_for_render`);
 
-and the page's Bokeh models are counted when the headline shows (``models``).
+and the page's Bokeh models are counted in the first document the browser builds, before any
+update reaches it (``models``: what the first paint draws; later parts follow it).
 """
 
 from __future__ import annotations
@@ -37,9 +41,34 @@ from room import browser_for, servers_side_by_side  # noqa: E402
 
 TIMING = """() => {
     const n = performance.getEntriesByType('navigation')[0];
-    return [n.responseStart / 1e3, n.domContentLoadedEventEnd / 1e3,
-            Bokeh.documents[0]._all_models.size];
+    return [n.responseStart / 1e3, n.domContentLoadedEventEnd / 1e3, window.__vibringFirst,
+            window.__vibringHeadline / 1e3];
 }"""
+#: Counts the models of the first document the page builds (as tests/test_browser.py does),
+#: and notes the frame in which the headline is first laid out, just before it is painted
+#: (``requestAnimationFrame`` runs before each paint): Playwright's own wait for it can lag by
+#: a second or more while the browser's main thread draws the plots.
+FIRST_DOCUMENT = """
+window.__vibringFirst = null
+window.__vibringHeadline = null
+const poll = setInterval(() => {
+  const d = window.Bokeh && window.Bokeh.documents && window.Bokeh.documents[0]
+  if (d) { window.__vibringFirst = d._all_models.size; clearInterval(poll) }
+}, 1)
+const find = (root) => {
+  for (const e of root.querySelectorAll('*')) {
+    if (e.id === 'peak-ft') return e
+    if (e.shadowRoot) { const f = find(e.shadowRoot); if (f) return f }
+  }
+  return null
+}
+const frame = () => {
+  const h = document.body ? find(document) : null
+  if (h && h.getBoundingClientRect().height > 0) window.__vibringHeadline = performance.now()
+  else requestAnimationFrame(frame)
+}
+requestAnimationFrame(frame)
+"""
 
 
 def open_page(browser, url: str) -> dict:
@@ -49,17 +78,18 @@ def open_page(browser, url: str) -> dict:
     context = browser.new_context(viewport={"width": 1600, "height": 1000})
     try:
         page = context.new_page()
+        page.add_init_script(FIRST_DOCUMENT)
         started = time.perf_counter()
         page.goto(url, wait_until="commit")
         page.wait_for_selector("#peak-ft", state="visible", timeout=120_000)
         headline = time.perf_counter() - started
-        first_byte, scripts, models = page.evaluate(TIMING)
-        wait_for_render(page, timeout_ms=120_000)
+        first_byte, scripts, models, painted = page.evaluate(TIMING)
+        wait_for_render(page, timeout_ms=120_000, whole_page=False)
         drawn = time.perf_counter() - started
     finally:
         context.close()
-    return {"first_byte_s": first_byte, "scripts_s": scripts, "headline_s": headline,
-            "drawn_s": drawn, "models": models}
+    return {"first_byte_s": first_byte, "scripts_s": scripts, "painted_s": painted,
+            "headline_s": headline, "drawn_s": drawn, "models": models}
 
 
 def main(argv=None) -> dict:
@@ -84,15 +114,17 @@ def main(argv=None) -> dict:
     result = {"pages": args.pages, "query": args.query, "servers": {}}
     for name, runs in pages.items():
         summary = {key: statistics.median(run[key] for run in runs)
-                   for key in ("first_byte_s", "scripts_s", "headline_s", "drawn_s")}
+                   for key in ("first_byte_s", "scripts_s", "painted_s", "headline_s",
+                               "drawn_s")}
         summary.update(headline_max_s=max(run["headline_s"] for run in runs),
                        models=runs[-1]["models"])
         result["servers"][name] = summary
-    print(f"{'server':16} {'models':>7} {'first byte':>11} {'scripts':>8} "
+    print(f"{'server':16} {'models':>7} {'first byte':>11} {'scripts':>8} {'painted':>8} "
           f"{'headline p50 / max [s]':>23} {'all drawn':>10}")
     for name, r in result["servers"].items():
         print(f"{name:16} {r['models']:7d} {r['first_byte_s']:11.2f} {r['scripts_s']:8.2f} "
-              f"{r['headline_s']:14.2f} / {r['headline_max_s']:5.2f} {r['drawn_s']:10.2f}")
+              f"{r['painted_s']:8.2f} {r['headline_s']:14.2f} / {r['headline_max_s']:5.2f} "
+              f"{r['drawn_s']:10.2f}")
     args.output.write_text(json.dumps(result, indent=2) + "\n")
     return result
 

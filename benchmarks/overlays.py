@@ -56,7 +56,7 @@ def page_run(browser, url: str) -> dict:
         context = browser.new_context(viewport={"width": 1600, "height": 1000})
         page = context.new_page()
         page.goto(url)
-        wait_for_render(page, timeout_ms=120_000)
+        wait_for_render(page, timeout_ms=120_000, whole_page=False)
         page.wait_for_timeout(800)
         return context, page
 

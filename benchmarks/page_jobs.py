@@ -107,7 +107,7 @@ def page_run(browser, url: str, log: Path | None = None) -> tuple[float, dict | 
         context.add_init_script(PAGE_CLOCKS)
         page = context.new_page()
         page.goto(url + "?capacitance=1.6e-06")
-        wait_for_render(page, timeout_ms=120_000)
+        wait_for_render(page, timeout_ms=120_000, whole_page=False)
         page.get_by_text("Tolerances", exact=True).click()
         for name, width in (("C width [%]", "5"), ("κ width [%]", "2")):
             box = page.get_by_role("textbox", name=name)

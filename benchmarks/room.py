@@ -499,7 +499,7 @@ def run(args, url: str, pids: list[int]) -> dict:
         page = ctx.new_page()
         start = time.perf_counter()
         page.goto(url)
-        wait_for_render(page)
+        wait_for_render(page, whole_page=False)
         result["page_load_alone_s"] = time.perf_counter() - start
         time.sleep(2.0)
         result["rss_before_mb"] = rss()

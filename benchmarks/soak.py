@@ -58,7 +58,7 @@ def one_tab(browser, url: str) -> None:
     page = browser.new_page()
     page.set_viewport_size({"width": 1400, "height": 900})
     page.goto(url)
-    wait_for_render(page)
+    wait_for_render(page, whole_page=False)
     old = page.inner_text("#peak-ft")
     page.get_by_role("slider", name=label(Design.param["kappa"]), exact=True).focus()
     page.keyboard.press("ArrowRight")

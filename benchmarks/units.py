@@ -41,7 +41,7 @@ def page_run(browser, url: str) -> dict:
     out = {}
     try:
         page.goto(url)
-        wait_for_render(page, timeout_ms=120_000)
+        wait_for_render(page, timeout_ms=120_000, whole_page=False)
         page.wait_for_timeout(800)
         out["kappa_ms"] = kappa_presses(page)
         switch = page.get_by_role("button", name="SI", exact=True)

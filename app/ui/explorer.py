@@ -498,9 +498,9 @@ class Explorer(pn.viewable.Viewer):
         """Put what is below the fold in the page (once): the sidebar's cards, presets,
         comparison, named designs and exports, the design numbers and the sensitivities, the
         tables under the plots. Everything exists in Python from the start (the explorer sets
-        it; a link's messages are in it); it reaches the browser after the first paint
-        (:func:`create_app`: ``pn.state.onload``), so the first page builds, sends and lays
-        out ~170 fewer models before the headline shows."""
+        it; a link's messages are in it); it reaches the browser once the page reports its first paint
+        (:func:`create_app`: :attr:`~app.ui.viewport.Viewport.painted`), so the first page
+        builds, sends and lays out ~150 fewer models before the headline shows."""
         if self._rest.objects:
             return
         with pn.io.hold():
@@ -557,8 +557,14 @@ def create_app() -> pn.template.BaseTemplate:
         meta_viewport="width=device-width, initial-scale=1",
         header_background=theme.BLUE, busy_indicator=None)
     template.explorer = explorer  # for tests and snapshots
-    # What is below the fold follows the first paint (at once where there is no session).
-    pn.state.onload(explorer.show_rest)
+    # What is below the fold follows the first paint, which the page reports (it would
+    # compete with it in the browser; sent at Panel's onload, it came before the paint in 7
+    # of 8 pages here); at once where there is no session.
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        explorer.show_rest()
+    else:
+        explorer.viewport.param.watch(lambda event: explorer.show_rest(), "painted")
     return template
 
 

@@ -1,7 +1,8 @@
 """The browser window's width, for the phone layout.
 
 The server cannot know how wide the page is; this invisible component reports the window's
-width once the page is drawn and again when a resize crosses :data:`NARROW_PX`. On a narrow
+width once the page is drawn and again when a resize crosses :data:`NARROW_PX`, and when the
+page's first paint is done (``painted``: what is below the fold follows it). On a narrow
 window it also collapses the template's sidebar (the toggle in the header opens it again), so a
 phone first shows the headline and the plots, not the controls.
 """
@@ -30,6 +31,11 @@ export function render({ model }) {
     if (toggle) toggle.setAttribute('aria-expanded', 'false')
   }
   report()
+  // A frame after the first one has begun: the page is painted, and what follows the first
+  // paint may come (a hidden tab paints nothing: it comes when shown, or after 3 s at most).
+  const painted = () => { if (!model.painted) model.painted = true }
+  requestAnimationFrame(() => requestAnimationFrame(painted))
+  setTimeout(painted, 3000)
   let was = narrow(), timer = null
   const resized = () => {
     clearTimeout(timer)
@@ -48,6 +54,7 @@ class Viewport(JSComponent):
     """Reports ``width`` [px] of the browser window (0 until the page is drawn)."""
 
     width = param.Integer(default=0, bounds=(0, None), doc="Browser window width [px].")
+    painted = param.Boolean(default=False, doc="The page's first paint is done.")
 
     _esm = _ESM
 
