@@ -19,22 +19,33 @@ pytestmark = pytest.mark.server
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_a_signal_mid_write_leaves_no_temporary(tmp_path, signum):
+    """The signal lands while the sweep's CSV is being written. A write can finish between
+    the moment it is seen and the signal (seen once in a full run): then the sweep is run
+    again, larger, up to three times; one of them must be interrupted."""
     target = tmp_path / "sweep.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "app", "sweep", "--kappa", "0.1:0.9:400",
-                             "--alpha", "0:0.5:400", "--output", str(target)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:  # until it is writing
-        if any(p.name.startswith(".vibring-") and p.stat().st_size > 0
-               for p in tmp_path.iterdir()):
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, "the sweep ended before it was seen writing"
-    proc.send_signal(signum)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == (130 if signum == signal.SIGINT else 128 + signum), err
-    assert list(tmp_path.iterdir()) == [], "a temporary (or a partial target) was left"
-    assert "Traceback" not in err
+    for size in (400, 800, 1200):
+        proc = subprocess.Popen([sys.executable, "-m", "app", "sweep", "--kappa",
+                                 f"0.1:0.9:{size}", "--alpha", f"0:0.5:{size}", "--output",
+                                 str(target)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:  # until it is writing
+            if any(p.name.startswith(".vibring-") and p.stat().st_size > 0
+                   for p in tmp_path.iterdir()):
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it was seen writing"
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=120)
+        if proc.returncode == 0:  # it finished first: the whole target, no temporary
+            assert [p.name for p in tmp_path.iterdir()] == ["sweep.csv"]
+            target.unlink()
+            continue
+        assert proc.returncode == (130 if signum == signal.SIGINT else 128 + signum), err
+        assert list(tmp_path.iterdir()) == [], "a temporary (or a partial target) was left"
+        assert "Traceback" not in err
+        return
+    pytest.fail("every sweep finished its write before the signal reached it")
 
 
 def test_num_procs_children_end_with_the_parent():
