@@ -138,6 +138,11 @@ def join(url: str):
     # What BokehJS sends once the page is drawn: Panel runs its on-load work and from then
     # on batches each update into one message, as for a browser.
     session.document.callbacks.send_event(DocumentReady())
+    # And, once it has painted, that it has (the explorer then sends what follows the first
+    # paint, as to a browser; pages of earlier revisions have no such report).
+    for model in session.document.models:
+        if "painted" in model.properties() and "width" in model.properties():
+            model.painted = True
     seconds = time.perf_counter() - start
     build = sum(CLIENT_BUILD_S)
     parts = {"connect_s": connected - start, "client_build_s": build,
@@ -146,8 +151,11 @@ def join(url: str):
 
 
 def _kappa_slider(doc):
-    return next(m for m in doc.models if type(m).__name__ == "Slider"
-                and m.start == 0.05 and m.end == 0.99)
+    """The κ slider's model: the slider's own (``app.ui.slider``), or the noUiSlider of
+    Panel's editable slider in pages of earlier revisions."""
+    return next(m for m in doc.models
+                if (type(m).__name__ == "Slider" and m.start == 0.05 and m.end == 0.99)
+                or (str(getattr(m, "label", "")).startswith("κ,") and "step" in m.properties()))
 
 
 def _headline(doc):
@@ -267,7 +275,8 @@ PRESS_STATE_JS = """
   const doc = Bokeh.documents[0];
   const models = [...doc.all_models];
   const heads = models.filter(m => typeof m.text === "string" && m.text.includes("peak-ft"));
-  const kappa = models.find(m => m.type === "Slider" && m.start === 0.05 && m.end === 0.99);
+  const kappa = models.find(m => (m.type === "Slider" && m.start === 0.05 && m.end === 0.99)
+    || (typeof m.label === "string" && m.label.startsWith("κ,") && m.step !== undefined));
   const active = document.activeElement;
   return {headlines: heads.length, kappa: kappa ? kappa.value : null,
           peak_ft: heads.length ? heads[0].text.replace(/<[^>]*>/g, " ").slice(0, 120) : null,

@@ -519,13 +519,21 @@ def test_the_page_sends_no_model_it_does_not_use():
     pn.Column(explorer).server_doc(doc)
     # (the collapsed ratings card's controls join the page once it is opened; the ring box
     # and the sensitivity toggle have a help text each too)
-    texts = {description(p) for p in Design.input_parameters().values()
-             if p.spec.group not in COLLAPSED}
+    # and the sensitivity toggle have a help text each too; the sliders carry theirs as a
+    # property of their own component, and the hand-tuned circuit's boxes join the page when
+    # they first show)
+    shown = [p for n, p in Design.input_parameters().items() if p.spec.group not in COLLAPSED
+             and n not in explorer.controls._absent]
+    texts = {description(p) for p in shown if p.spec.control != "slider"}
     texts |= {explorer.ring_entry.text.description, explorer.sensitivity.mode.description}
     assert 0 < len(texts) < len(Design.input_parameters()) + 2
     tooltips = [m for m in doc.models if isinstance(m, Tooltip)]
     assert len(tooltips) == len(texts)
     assert {t.content for t in tooltips} == texts  # plain strings, one per control
+    sliders = [m for m in doc.models if "description" in m.properties()
+               and "step" in m.properties()]
+    assert {m.description for m in sliders} == {description(p) for p in shown
+                                                 if p.spec.control == "slider"}
     renderers = [m for m in doc.models if isinstance(m, GlyphRenderer)]
     assert len(renderers) >= 15
     assert all(r.nonselection_glyph == "auto" and r.muted_glyph == "auto" for r in renderers)

@@ -6,6 +6,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 import urllib.request
 from pathlib import Path
 
@@ -331,11 +332,19 @@ def test_the_served_page_passes_bokehs_validation():
     seen = {}
 
     def body(session, loop):
-        seen["models"] = list(session.document.models)
-        session.close()
+        started = time.monotonic()
+
+        def whole():  # what follows the first paint has come
+            if len(session.document.models) > 300 or time.monotonic() - started > 30:
+                seen["models"] = list(session.document.models)
+                session.close()
+            else:
+                loop.call_later(0.1, whole)
+
+        whole()
 
     with served_explorer() as url:
-        protocol_page(url, body)
+        protocol_page(url, body, painted=True)
     assert len(seen["models"]) > 300  # the whole page, not an empty document
     assert _validation_issues(seen["models"]) == ([], [])
 

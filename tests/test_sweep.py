@@ -535,3 +535,18 @@ def test_peak_frequency_error_is_the_shift_check_quantity(kappa_alpha_map):
     s = compute_spectra(resonant.copy(kappa=0.6))
     assert one.metrics[FREQUENCY_ERROR][0] == pytest.approx(
         s.summary.peak_ft_frequency_hz / s.derived.f_n_target_hz - 1.0, rel=1e-12)
+
+
+def test_split_peaks_closer_than_the_samples_are_the_one_design_path_s():
+    """Found by hypothesis: a resonant shunt on a nearly uncoupled stack (κ = 0.001) splits the
+    mode in two peaks 0.07 % apart, closer than the split search's samples; the batch took
+    the lower one (63.0077 against 63.0138 dB): it now starts Newton from the one sampled
+    maximum as the one-design path does."""
+    design = Design(kappa=0.001, capacitance=1e-12, rated_voltage=0.001, shunt="resonant",
+                    alpha=0.0, link_angle=0.1, deflection_ratio=1e-06, beta=0.01, f_nb=1.0,
+                    k_b=1.0, eta_b=0.0, f_in=1e-06, f_min=0.001, f_max=1e7, points=2)
+    summary = compute_spectra(design).summary
+    sw = sample(design, kappa=[0.001])
+    assert sw.metrics["peak_ft_db"][0] == pytest.approx(summary.peak_ft_db, rel=1e-12)
+    assert sw.metrics["peak_ft_frequency_hz"][0] == pytest.approx(
+        summary.peak_ft_frequency_hz, rel=1e-9)

@@ -77,9 +77,12 @@ def closed_by_server(sock: socket.socket, seconds: float) -> tuple[bool, bytes]:
 PAGE_THREAD = "page"
 
 
-def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True) -> None:
+def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True,
+                  painted: bool = False) -> None:
     """A page of the explorer at ``url`` over Bokeh's protocol client, drawn as a browser says
-    ("document ready"; not with ``drawn=False``: a page still drawing), on a thread and event
+    ("document ready"; not with ``drawn=False``: a page still drawing) and, with ``painted``,
+    painted as the page reports it (the server then sends what follows the first paint),
+    on a thread and event
     loop of its own (Playwright may own this thread's): ``body(session, loop)`` runs once the
     document is pulled, then the client's loop until ``body`` (or a callback it scheduled)
     closes the session."""
@@ -96,6 +99,10 @@ def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True) -> 
         session = pull_session(url=url + "/", io_loop=loop)
         if drawn:
             session.document.callbacks.send_event(DocumentReady())
+        if painted:
+            for model in list(session.document.models):
+                if "painted" in model.properties() and "width" in model.properties():
+                    model.painted = True
         body(session, loop)
         session._connection.loop_until_closed()
 

@@ -148,13 +148,16 @@ def _split_starts(num, den, scale, grid, k, present):
     inner = rz[:, 1:-1]
     local = (inner >= rz[:, :-2]) & (inner >= rz[:, 2:])
     ranked = np.where(local, inner, -np.inf)
-    # Only where the samples show two maxima: with one, Newton from the coarse vertex has it.
+    # The largest sampled maxima, up to two, as the one-design path takes them: with one only
+    # (two peaks closer than the samples), Newton from it may find the higher of the two
+    # where Newton from the coarse vertex finds the lower (hypothesis: κ = 0.001, resonant).
+    have = present & (local.sum(axis=1) >= 1)
     two = present & (local.sum(axis=1) >= 2)
     out = []
-    for _ in range(2):
+    for shown in (have, two):
         j = ranked.argmax(axis=1)
         ranked[idx, j] = -np.inf
-        out.append((np.where(two, zoom[idx, j + 1], np.nan), zoom[idx, j], zoom[idx, j + 2]))
+        out.append((np.where(shown, zoom[idx, j + 1], np.nan), zoom[idx, j], zoom[idx, j + 2]))
     return out
 
 

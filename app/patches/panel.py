@@ -231,6 +231,7 @@ def check_busy_count() -> None:
     watcher = state.param.watch(lambda event: seen.append(event.new), "busy")
     try:
         with set_curdoc(doc):
+            widget._busy__ignore = []  # Panel's own (this workaround may be installed)
             model.value = 0.25
             counted = list(seen)
             widget._busy__ignore = _EveryEvent()

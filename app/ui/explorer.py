@@ -488,10 +488,14 @@ class Explorer(pn.viewable.Viewer):
         # layouts (see SpectraPlots).
         self._body = pn.FlexBox(self.plots, self._checks, flex_wrap="nowrap",
                                 sizing_mode="stretch_width")
-        self._main = pn.Column(self.viewport, self.summary.headline,
-                               self.tolerances.yield_line, self._body,
-                               sizing_mode="stretch_width")
+        # The tables under the plots follow the first paint (:meth:`show_rest`) into a column
+        # there from the start (added to the main column itself, they pushed the checks
+        # beside the plots off the page in BokehJS's layout).
         self._main_rest = [self.tolerances.comparison, self.compare_table, self.named.table]
+        self._under = pn.Column(sizing_mode="stretch_width", margin=0)
+        self._main = pn.Column(self.viewport, self.summary.headline,
+                               self.tolerances.yield_line, self._body, self._under,
+                               sizing_mode="stretch_width")
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
     def show_rest(self) -> None:
@@ -505,7 +509,7 @@ class Explorer(pn.viewable.Viewer):
             return
         with pn.io.hold():
             self._rest.objects = self.rest_of_sidebar()
-            self._main.extend(self._main_rest)
+            self._under.objects = list(self._main_rest)
             self.plots.show_extra()
 
     def set_narrow(self, narrow: bool) -> None:
