@@ -151,8 +151,9 @@ def bench_server_update(repeat: int) -> dict:
     with set_curdoc(doc):
         template = create_app()
         template.server_doc(doc)
-    slider = template.explorer.controls.widgets["kappa"]._slider  # the part with the model
-    model = next(iter(slider._models.values()))[0]
+    slider = template.explorer.controls.widgets["kappa"]
+    model = next(m for m in doc.models  # the slider's data model, as the browser changes it
+                 if getattr(m, "label", None) == slider.label and "step" in m.properties())
     values = [0.71, 0.72]
     i = [0]
 
