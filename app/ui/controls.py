@@ -25,7 +25,7 @@ from vibring_core.validation import format_range
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.ui.widgets import Choice, TextBox, tooltip
+from app.ui.widgets import Choice, TextBox
 from app.patches.panel import respond_immediately
 from app.ui.slider import NumberSlider
 from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
@@ -149,12 +149,6 @@ def make_widget(p: param.Parameter, value, units: UnitSystem = ENGINEERING):
                    sizing_mode="stretch_width", **common)
 
 
-def help_icon(p: param.Parameter, units: UnitSystem = ENGINEERING):
-    """A tooltip icon with the description, for widgets that have no ``description``."""
-    return pn.widgets.TooltipIcon(value=tooltip(description(p, units)), margin=(24, 6, 0, 0),
-                                  width=18)
-
-
 #: A control placed straight in its card [px]: its own margin plus the 10 px a wrapping
 #: column gave it (top, right, bottom, left), so the page keeps its look without one.
 CARD_CHILD_MARGIN = (12, 14, 12, 18)
@@ -211,8 +205,8 @@ class Controls(pn.viewable.Viewer):
                     name, box_value(p, text)))
             self.widgets[name] = w
             self._names[id(w)] = name
-        #: Each input's control (its widget, with its help icon if it has no tooltip of its
-        #: own), shown or hidden with its error line.
+        #: Each input's control (its widget, placed in its card), shown or hidden with its
+        #: error line.
         self.rows = {n: self._with_help(n) for n in self.parameters}
         self.cards = []
         self._card_of: dict[str, pn.Card] = {}
@@ -254,18 +248,13 @@ class Controls(pn.viewable.Viewer):
         before it and their error lines)."""
         self._absent.discard(name)
         card = self._card_of[name]
-        order = list(type(self).group_order(self.parameters, card, self._card_of))
+        order = [n for n in self.parameters if self._card_of[n] is card]
         before = set(order[:order.index(name)])
         at = 0
         for i, o in enumerate(card.objects):
             if any(o is self.rows[n] or o is self.errors.get(n) for n in before):
                 at = i + 1
         card.insert(at, self.rows[name])
-
-    @staticmethod
-    def group_order(parameters, card, card_of) -> list:
-        """The names of ``card``'s controls, in the declaration's order."""
-        return [n for n in parameters if card_of[n] is card]
 
     def show_cards(self) -> None:
         """Show a card only while one of its controls shows (a ring as built hides every
@@ -295,12 +284,9 @@ class Controls(pn.viewable.Viewer):
         return self._card_of[name]
 
     def _with_help(self, name):
-        w = self.widgets[name]
-        if "description" in w.param:
-            w.margin = CARD_CHILD_MARGIN  # where a wrapping column would have put it
-            return w
-        return pn.Row(w, help_icon(self.parameters[name], self.units), margin=0,
-                      sizing_mode="stretch_width")
+        w = self.widgets[name]  # (every control carries its help: its description)
+        w.margin = CARD_CHILD_MARGIN  # where a wrapping column would have put it
+        return w
 
     def set_units(self, units: UnitSystem, design: Design) -> None:
         """Speak ``units``: every control's label, span, step, tooltip and value (the design's,
@@ -317,11 +303,8 @@ class Controls(pn.viewable.Viewer):
                 if is_choice(p):
                     continue
                 if p.spec.control == "slider":
-                    w.param.update(**slider_settings(p, values[name], units))
-                    if "description" in w.param:
-                        w.description = description(p, units)
-                    else:  # its help icon beside it
-                        self.rows[name].objects[1].value = tooltip(description(p, units))
+                    w.param.update(**slider_settings(p, values[name], units),
+                                   description=description(p, units))
                 else:
                     w.param.update(label=label(p, units), description=description(p, units),
                                    value=box_text(p, values[name], units))
