@@ -20,7 +20,9 @@ page is timed from navigation to:
 * ``drawn_s``: every plot and the design map drawn (:func:`app.headless.wait_for_render`);
 
 and the page's Bokeh models are counted in the first document the browser builds, before any
-update reaches it (``models``: what the first paint draws; later parts follow it).
+update reaches it (``models``: what the first paint draws; later parts follow it); once it is
+drawn, what it fetched: ``requests`` and ``fetched_mb`` (the decoded bodies of the page and
+every resource, from the browser's resource timing).
 """
 
 from __future__ import annotations
@@ -70,6 +72,12 @@ const frame = () => {
 requestAnimationFrame(frame)
 """
 
+FETCHED = """() => {
+    const all = [...performance.getEntriesByType('navigation'),
+                 ...performance.getEntriesByType('resource')];
+    return [all.length, all.reduce((s, e) => s + (e.decodedBodySize || 0), 0)];
+}"""
+
 
 def open_page(browser, url: str) -> dict:
     """One page from a fresh context, timed (see the module's docstring)."""
@@ -86,10 +94,12 @@ def open_page(browser, url: str) -> dict:
         first_byte, scripts, models, painted = page.evaluate(TIMING)
         wait_for_render(page, timeout_ms=120_000, whole_page=False)
         drawn = time.perf_counter() - started
+        requests, fetched = page.evaluate(FETCHED)
     finally:
         context.close()
     return {"first_byte_s": first_byte, "scripts_s": scripts, "painted_s": painted,
-            "headline_s": headline, "drawn_s": drawn, "models": models}
+            "headline_s": headline, "drawn_s": drawn, "models": models,
+            "requests": requests, "fetched_mb": fetched / 2 ** 20}
 
 
 def main(argv=None) -> dict:
@@ -117,14 +127,15 @@ def main(argv=None) -> dict:
                    for key in ("first_byte_s", "scripts_s", "painted_s", "headline_s",
                                "drawn_s")}
         summary.update(headline_max_s=max(run["headline_s"] for run in runs),
-                       models=runs[-1]["models"])
+                       models=runs[-1]["models"], requests=runs[-1]["requests"],
+                       fetched_mb=round(runs[-1]["fetched_mb"], 2))
         result["servers"][name] = summary
     print(f"{'server':16} {'models':>7} {'first byte':>11} {'scripts':>8} {'painted':>8} "
-          f"{'headline p50 / max [s]':>23} {'all drawn':>10}")
+          f"{'headline p50 / max [s]':>23} {'all drawn':>10} {'requests':>9} {'MB':>6}")
     for name, r in result["servers"].items():
         print(f"{name:16} {r['models']:7d} {r['first_byte_s']:11.2f} {r['scripts_s']:8.2f} "
               f"{r['painted_s']:8.2f} {r['headline_s']:14.2f} / {r['headline_max_s']:5.2f} "
-              f"{r['drawn_s']:10.2f}")
+              f"{r['drawn_s']:10.2f} {r['requests']:9d} {r['fetched_mb']:6.2f}")
     args.output.write_text(json.dumps(result, indent=2) + "\n")
     return result
 

@@ -22,7 +22,7 @@ def phase2_example_files():
 
 def test_dropped_records_are_read_and_shown_on_plots_c_and_e(phase2_example_files):
     e = Explorer()
-    e.measured.dropper.value = dict(phase2_example_files)
+    e.measured.dropper.set_files(phase2_example_files)
     assert len(e.measured.records) == 7 and not e.measured.message.visible
     assert not e.measured.fit_button.disabled
     ring_tests = [r for r in e.measured.records if r.test == "ring"]
@@ -39,7 +39,7 @@ def test_dropped_records_are_read_and_shown_on_plots_c_and_e(phase2_example_file
 @pytest.mark.slow
 def test_fit_loads_the_calibrated_ring_and_keeps_it(phase2_example_files):
     e = Explorer()
-    e.measured.dropper.value = dict(phase2_example_files)
+    e.measured.dropper.set_files(phase2_example_files)
     e.measured.run_fit()
     fit = e.measured.fit
     assert fit is not None and e.state.ring == fit.ring
@@ -59,7 +59,7 @@ def test_a_bad_record_is_said_and_the_good_ones_stay(phase2_example_files):
     files["angle.csv"] = files["cage.csv"].replace("# link_angle_deg: 45.0",
                                                    "# link_angle_deg: 30")
     e = Explorer()
-    e.measured.dropper.value = files
+    e.measured.dropper.set_files(files)
     assert len(e.measured.records) == 7
     shown = e.measured.message.object
     assert "&lt;img src=x onerror=alert(1)&gt;.csv: header: a ring test needs '# shunt:" \
@@ -71,19 +71,20 @@ def test_a_bad_record_is_said_and_the_good_ones_stay(phase2_example_files):
 
 def test_the_server_bounds_what_a_client_can_send():
     """A client that ignores the dropper's browser limits is stopped on the server."""
-    from types import SimpleNamespace
+    import base64
 
-    from app.ui.measured import MAX_CAMPAIGN_BYTES
-    from app.ui.widgets import BoundedDropper
+    from app.ui.measured import MeasuredData
 
-    d = BoundedDropper(multiple=True, most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES)
+    m = MeasuredData(on_records=lambda r: None, on_fit=lambda f: None, start=lambda: None)
+    d = m.dropper
+    seen = []
+    d.on_files(seen.append)
     for i in range(MAX_RECORDS + 2):
-        d._process_event(SimpleNamespace(event_name="upload_event", data={
-            "name": f"f{i}.csv", "chunk": 1, "total_chunks": 1, "data": b"x",
-            "type": "text/csv"}))
-    assert len(d.value) == MAX_RECORDS
-    assert d.refused and "refused" in d.refused
-
+        d.receive({"name": f"f{i}.csv", "chunk": 1, "total": 1, "type": "text/csv",
+                   "data": base64.b64encode(b"x").decode()})
+    assert len(d.files) == MAX_RECORDS and d.received == MAX_RECORDS + 2
+    assert "refused" in d.refused and "12 records" in d.refused
+    assert len(seen[-1]) == MAX_RECORDS
 
 @pytest.mark.browser
 def test_upload_the_example_campaign_fit_and_read_the_parts(page, explorer_url):
@@ -94,9 +95,8 @@ def test_upload_the_example_campaign_fit_and_read_the_parts(page, explorer_url):
     page.goto(explorer_url + "/")
     wait_for_render(page)
     page.get_by_text("Measured data (load frame)", exact=True).click()
-    # The dropper's own input (FilePond's, in the card's shadow root), not the
-    # named-designs chooser.
-    inputs = page.locator(".filepond--root input[type=file]")
+    # The dropper's own input (in its shadow root), not the named-designs chooser.
+    inputs = page.locator("input[type=file][data-vr-chunked]")
     inputs.first.wait_for(state="attached", timeout=10_000)
     inputs.first.set_input_files([str(p) for p in EXAMPLE])
     # The page answers while the records arrive and are read (a worker thread reads them).

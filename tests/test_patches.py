@@ -485,7 +485,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
     off = [line for line in log.splitlines() if "turned off at start" in line]
     panel_workarounds = [w for w, (package, _) in patches.workaround_checks().items()
                          if package == "panel"]
-    assert len(off) == len(panel_workarounds) >= 7, log
+    assert len(off) == len(panel_workarounds) >= 6, log
     for name in panel_workarounds:
         assert any(f"'{name}' turned off at start: panel 1.99.0 is outside the tested range"
                    in line for line in off), name
@@ -496,9 +496,9 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
 #: Where a private name of Panel, Bokeh or Tornado may be touched: the patches, and the
 #: widgets the app defines on Panel's (issue 26).
 QUARANTINE = ("app/patches/", "app/ui/widgets.py")
-#: Distinct private library names touched today. The issue's target is at most 8: not met yet;
-#: this ratchet keeps the count from growing while it is brought down.
-MOST_PRIVATE_NAMES = 10
+#: Distinct private library names touched today (issue 26 asks at most 8); a ratchet: the
+#: count may fall, not grow.
+MOST_PRIVATE_NAMES = 7
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
 #: takes its script as ``_esm``): not private.
 DOCUMENTED = {"_esm"}
@@ -609,5 +609,5 @@ def test_private_library_names_are_touched_only_in_the_quarantine_and_counted():
     outside = {n: sorted(p for p in paths if not p.startswith(QUARANTINE))
                for n, paths in names.items()}
     assert {n: p for n, p in outside.items() if p} == {}
-    assert {"_debounce", "_update", "_process_param_change", "_validate"} <= set(names)
+    assert {"_debounce", "_update", "_process_param_change"} <= set(names)
     assert len(names) <= MOST_PRIVATE_NAMES, sorted(names)

@@ -83,10 +83,12 @@ const helpOnFocus = (icon, targets, help) => {
 const fix = () => {
   const seq = sequence()
   // The file chooser is below the fold: it follows the first paint (Explorer.show_rest).
-  const file = seq.some(el => el.tagName === 'INPUT' && el.type === 'file')
+  const chooser = (el) => el.tagName === 'INPUT' && el.type === 'file' &&
+                          !el.hasAttribute('data-vr-chunked')  // the dropper names its own
+  const file = seq.some(chooser)
   if (!file && tries++ < 100) { setTimeout(fix, 100); return }
   for (const el of seq) {
-    if (el.tagName === 'INPUT' && el.type === 'file') {
+    if (chooser(el)) {
       el.setAttribute('aria-label', FILE_LABEL)
     } else if (el.tagName === 'INPUT' && has(el, 'bk-input')) {
       const root = el.getRootNode()

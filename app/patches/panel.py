@@ -1,4 +1,4 @@
-"""Panel workarounds (1, 2, 4, 9, 11, 15, 16 of docs/patches.md): each one function
+"""Panel workarounds (1, 2, 4, 9, 11, 15 of docs/patches.md): each one function
 with its check; guarded by :mod:`.guard`."""
 
 from __future__ import annotations
@@ -242,27 +242,3 @@ def check_busy_count() -> None:
     if widget.value != 0.75 or counted != [True, False] or seen:
         raise InternalChanged("panel no longer counts a browser change busy unless its name "
                               f"is in _busy__ignore (busy went {counted}, then {seen})")
-
-
-# -- 16. Panel: the basic login's own check of a password (``BasicLoginHandler._validate``) ---
-#: Panel's basic login answers a wrong password with its login page again, and keeps no count:
-#: a script can try passwords as fast as the server answers. The explorer's login handler
-#: (:class:`app.serve.login.GuardedLoginHandler`) counts the failed attempts per client; to
-#: tell a failed attempt, it asks Panel's own check of the password.
-def login_is_valid(handler, username: str, password: str) -> bool | None:
-    """Whether Panel's basic login ``handler`` accepts ``username`` and ``password`` (its own
-    check); ``None`` where this workaround is off (the attempt is not counted)."""
-    if not enabled("panel", "failed logins counted"):
-        return None
-    return bool(handler._validate(username, password))
-
-
-def check_login_validate() -> None:
-    """``panel.auth.BasicLoginHandler._validate(self, username, password)`` exists."""
-    from panel.auth import BasicLoginHandler
-
-    validate = getattr(BasicLoginHandler, "_validate", None)
-    if validate is None or list(inspect.signature(validate).parameters) != [
-            "self", "username", "password"]:
-        raise InternalChanged("panel BasicLoginHandler._validate(self, username, password) is "
-                              "gone or changed")

@@ -16,8 +16,6 @@ import time
 
 from panel.auth import BasicLoginHandler
 
-from app.patches.panel import login_is_valid
-
 log = logging.getLogger("vibring.sessions")
 
 #: Failed logins one client address may make per :data:`WINDOW_S` seconds.
@@ -60,12 +58,18 @@ class GuardedLoginHandler(BasicLoginHandler):
             self.set_header("Retry-After", str(wait))
             self.finish(f"Too many failed logins from this address: try again in {wait} s.")
             return None
-        username = self.get_argument("username", "")
-        password = self.get_argument("password", "")
-        if login_is_valid(self, username, password) is False:
+        # Panel's handler calls its public ``set_current_user`` with the name on a good
+        # password and never on a wrong one: that tells a failed attempt (no private check).
+        self.vibring_accepted = False
+        answer = super().post()
+        if not self.vibring_accepted:
             with _lock:
                 _recent(client, now).append(now)
-        return super().post()
+        return answer
+
+    def set_current_user(self, user):
+        self.vibring_accepted = bool(user)
+        return super().set_current_user(user)
 
     def set_cookie(self, name, value, *args, **kwargs):
         kwargs.setdefault("samesite", "Lax")

@@ -540,7 +540,7 @@ def create_app() -> pn.template.BaseTemplate:
     # The page font is global; the explorer's own classes are given only to the panes that
     # use them (raw_css would be copied into the shadow root of every one of ~200 components,
     # and the browser matches it in each on every style pass).
-    pn.extension("filedropper", global_css=[theme.PAGE_CSS], notifications=False)
+    pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     bokehjs.install_stylesheet_fix(pn.state.curdoc)
     inputs = Design.input_parameters().values()

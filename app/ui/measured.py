@@ -1,8 +1,8 @@
 """The "Measured data" card: load-frame records in, the calibrated ring out.
 
 Records (the CSV contract or TDMS, :mod:`vibring_core.loadframe.records`) are dropped or
-chosen in a chunked file dropper (Panel's ``FileDropper``: a record of many MB crosses the
-websocket in pieces under its 1 MB message limit), read and checked on a worker thread, each
+chosen in a file dropper that sends them in pieces (:class:`app.ui.dropper.RecordsDropper`: a
+record of many MB crosses the websocket under its 1 MB message limit), read and checked on a worker thread, each
 problem said beside the card with the file and line; the good records stay. "Fit the ring"
 identifies the parts from all of them at once on a worker thread (the page answers
 meanwhile), loads the calibrated ring as the ring as built and keeps it as the named design
@@ -27,12 +27,13 @@ from app.ui import theme
 from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from app.ui.test_report import COLOURS, parts_table, svg_xy
-from app.ui.widgets import BoundedDropper, message_line, say
+from app.ui.dropper import RecordsDropper
+from app.ui.widgets import message_line, say
 
 #: The calibrated ring's name among the named designs.
 NAME = "calibrated"
 #: The most records a campaign takes in the page, and their size (each, all) [bytes]: the
-#: dropper refuses more in the browser, and the server again (:class:`BoundedDropper`).
+#: dropper refuses more in the browser, and the server again (:class:`RecordsDropper`).
 MAX_RECORDS = 12
 MAX_RECORD_BYTES = 50 * 1024 * 1024
 MAX_CAMPAIGN_BYTES = 100 * 1024 * 1024
@@ -119,12 +120,10 @@ class MeasuredData(pn.viewable.Viewer):
         super().__init__(**params)
         self._on_records, self._on_fit, self._start = on_records, on_fit, start
         row = dict(sizing_mode="stretch_width", margin=(2, 8))
-        self.dropper = BoundedDropper(
-            most_files=MAX_RECORDS, most_bytes=MAX_CAMPAIGN_BYTES, multiple=True,
-            chunk_size=CHUNK_BYTES, max_files=MAX_RECORDS,
-            max_file_size=f"{MAX_RECORD_BYTES // 2 ** 20}MB",
-            max_total_file_size=f"{MAX_CAMPAIGN_BYTES // 2 ** 20}MB", layout="compact",
-            previews=[], css_classes=["vr-measured-files"], **row)
+        self.dropper = RecordsDropper(
+            most_files=MAX_RECORDS, most_file_bytes=MAX_RECORD_BYTES,
+            most_bytes=MAX_CAMPAIGN_BYTES, chunk_bytes=CHUNK_BYTES, accept=".csv,.txt,.tdms",
+            label="Load-frame records (CSV or TDMS)", css_classes=["vr-measured-files"], **row)
         self.free = pn.widgets.MultiChoice(label="Parts to identify", value=list(FREE_PARTS),
                                            options=list(FREE_PARTS), **row)
         self.fit_button = pn.widgets.Button(label="Fit the ring to these tests",
@@ -143,7 +142,7 @@ class MeasuredData(pn.viewable.Viewer):
         self.fit = None
         self.read_job = Job(self._read, self._failed, self._busy, name="records read")
         self.fit_job = Job(self._fitted, self._failed, self._busy, name="fit")
-        self.dropper.param.watch(lambda event: self.read(event.new), "value")
+        self.dropper.on_files(self.read)
         self.fit_button.on_click(lambda event: self.run_fit())
         self.card = lazy_card("Measured data (load frame)", [
             pn.pane.HTML("Drop load-frame records (CSV as <code>vibring identify</code> "
@@ -156,8 +155,7 @@ class MeasuredData(pn.viewable.Viewer):
     # -- records -------------------------------------------------------------------------
     def read(self, files: dict) -> None:
         """Read the dropped files on a worker thread (each checked; problems said)."""
-        refused = self.dropper.refused
-        self.dropper.refused = None
+        refused = self.dropper.refused or None
         files = dict(files or {})
         key = tuple((k, len(v)) for k, v in files.items())
         self.read_job.request(key, lambda: (*read_uploads(files), refused), slow=True,

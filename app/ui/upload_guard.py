@@ -20,8 +20,8 @@ GUARD = """
 const most = MOST, what = WHAT
 let tries = 0, found = false
 const guard = (el) => {
-  // The load-frame dropper (Panel's FileDropper) sends files in chunks, with its own limits.
-  if (el.__vrSizeGuard || (el.closest && el.closest('.filepond--root'))) return
+  // The load-frame dropper (app.ui.dropper) sends files in pieces, with its own limits.
+  if (el.__vrSizeGuard || el.hasAttribute('data-vr-chunked')) return
   el.__vrSizeGuard = true
   found = true
   // A capture listener on the target runs before Bokeh's own (registered earlier, bubbling).

@@ -1,6 +1,6 @@
 """The widgets the explorer defines: an HTML pane that sends only its text (:class:`LiveHTML`),
 inputs whose help is a plain-text tooltip (:class:`TextBox`, :class:`Choice`,
-:class:`TextArea`) and a file dropper bounded on the server too (:class:`BoundedDropper`).
+:class:`TextArea`); the load-frame records' dropper is :mod:`app.ui.dropper`.
 Each is Panel's own where its workaround is off (:mod:`app.patches`)."""
 
 from __future__ import annotations
@@ -83,34 +83,3 @@ class Choice(_TextDescription, pn.widgets.Select):
 
 class TextArea(_TextDescription, pn.widgets.TextAreaInput):
     """A text area whose help is a plain-text tooltip."""
-
-
-class BoundedDropper(pn.widgets.FileDropper):
-    """Panel's chunked file dropper, bounded on the server too: the browser's limits
-    (``max_files``, ``max_file_size``, ``max_total_file_size``) are the dropper's own, and a
-    client that ignores them is stopped here before it can buffer more than ``most_bytes``
-    in all or ``most_files`` files (Panel buffers every chunk it is sent)."""
-
-    def __init__(self, *, most_files: int, most_bytes: int, **params):
-        super().__init__(**params)
-        self._most_files, self._most_bytes = int(most_files), int(most_bytes)
-
-    def _process_event(self, event):
-        data = event.data
-        if event.event_name == "upload_event":
-            chunk = data.get("data") or b""
-            held = sum(len(c) for parts in self._file_buffer.values() for c in parts)
-            held += sum(len(v) for v in self.value.values())
-            name = data.get("name")
-            new = name not in self._file_buffer and name not in self.value
-            if (held + len(chunk) > self._most_bytes
-                    or len(self.value) + len(self._file_buffer) + new > self._most_files):
-                self._file_buffer.pop(data.get("name"), None)
-                self.refused = (f"{str(data.get('name'))[:80]}: refused, the campaign would "
-                                f"pass {self._most_files} records or "
-                                f"{self._most_bytes // 2 ** 20} MB")
-                self.param.trigger("value")
-                return
-        super()._process_event(event)
-
-    refused: str | None = None
