@@ -498,7 +498,7 @@ def test_a_server_on_an_untested_panel_says_which_workarounds_it_turned_off_and_
 QUARANTINE = ("app/patches/", "app/ui/widgets.py")
 #: Distinct private library names touched today (issue 26 asks at most 8); a ratchet: the
 #: count may fall, not grow.
-MOST_PRIVATE_NAMES = 7
+MOST_PRIVATE_NAMES = 8
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
 #: takes its script as ``_esm``): not private.
 DOCUMENTED = {"_esm"}
@@ -520,15 +520,18 @@ def private_library_names() -> dict[str, set]:
                if isinstance(node, ast.ClassDef)}
 
     def base_names(node):
-        return [b.id if isinstance(b, ast.Name) else b.attr if isinstance(b, ast.Attribute)
-                else "" for b in node.bases]
+        # A dotted base (``pn.pane.HTML``) is a library's, whatever the app calls its own.
+        return [b.id if isinstance(b, ast.Name) else "library:" + b.attr
+                if isinstance(b, ast.Attribute) else "" for b in node.bases]
 
     # A class is the app's own unless it is built on a library's class or mixed into one.
     facing = {name for name, node in classes.items()
               if any(b not in classes and b not in ("object", "") for b in base_names(node))}
     grown = True
-    while grown:
+    while grown:  # mixins of a facing class, and classes built on one, face it too
         more = {b for name in facing for b in base_names(classes[name]) if b in classes}
+        more |= {name for name, node in classes.items()
+                 if any(b in facing for b in base_names(node))}
         grown = not more <= facing
         facing |= more
     own = set()  # names the app defines for itself
@@ -611,3 +614,37 @@ def test_private_library_names_are_touched_only_in_the_quarantine_and_counted():
     assert {n: p for n, p in outside.items() if p} == {}
     assert {"_debounce", "_update", "_process_param_change"} <= set(names)
     assert len(names) <= MOST_PRIVATE_NAMES, sorted(names)
+
+
+def test_no_html_of_the_page_typesets_tex_and_the_page_asks_for_no_mathjax():
+    """Every HTML model of a page, its later parts and opened cards included, has math off
+    (a user's ``$$…$$`` is shown as written), so that the page's scripts leave out MathJax
+    (workaround 17)."""
+    import panel as pn
+    import panel.io.resources as resources
+    from bokeh.document import Document
+    from bokeh.resources import Resources
+    from panel.models.markup import HTML as PanelHTML
+
+    from app.patches.panel import install_mathjax_if_used
+    from app.ui.explorer import Explorer
+
+    doc = Document()
+    explorer = Explorer()
+    page = pn.Column(explorer)
+    page.server_doc(doc)
+    explorer.show_rest()
+    cards = page.select(pn.Card)
+    assert len(cards) > 5
+    for card in cards:  # a lazy card's contents join the page when it is opened
+        card.collapsed = False
+    htmls = [m for m in doc.models if isinstance(m, PanelHTML)]
+    assert len(htmls) > 20
+    assert [m.name or m.text[:40] for m in htmls if not m.disable_math] == []
+    saved = resources._panel_use_mathjax
+    try:
+        assert install_mathjax_if_used()
+        bundle = resources.bundle_resources(doc.roots, Resources(mode="server"))
+    finally:
+        resources._panel_use_mathjax = saved
+    assert bundle.js_files and not any("mathjax" in str(f) for f in bundle.js_files)

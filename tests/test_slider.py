@@ -88,7 +88,7 @@ def _open(page, url, query=None):
 
 def test_typed_values_and_keys_in_chromium(page, explorer_url):
     """The box takes a number beyond the slider's span (the design's range allows it), the
-    range's arrow keys step it, and typed markup is refused as text, never as HTML."""
+    range's arrow keys step it, and typed markup is refused as text, never as HTML or TeX."""
     _open(page, explorer_url)
     name = label(Design.param["kappa"])
     box = page.get_by_role("textbox", name=name, exact=True)
@@ -104,6 +104,10 @@ def test_typed_values_and_keys_in_chromium(page, explorer_url):
     page.get_by_text("kappa must be a number in [0.001, 0.999]; got").wait_for(timeout=10_000)
     assert page.evaluate("() => window.__typed === undefined")
     assert page.locator("img[src=x]").count() == 0
+    box.fill("$$x^2$$")  # TeX is shown as typed, never typeset (and no MathJax is loaded)
+    box.press("Enter")
+    page.get_by_text("got '$$x^2$$'", exact=False).wait_for(timeout=10_000)
+    assert page.evaluate("() => typeof window.MathJax === 'undefined'")
     range_ = page.get_by_role("slider", name=name, exact=True)
     range_.focus()
     page.keyboard.press("ArrowLeft")  # from the thumb's place (the span's end): 0.98

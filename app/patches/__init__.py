@@ -18,7 +18,7 @@ from .bokeh import check_class_defaults, check_patch_serializer
 from .guard import TESTED, InternalChanged, tested
 from .guard import check_at_start as _check_at_start
 from .panel import (check_busy_count, check_debounce, check_doc_route, check_html_update,
-                    check_property_updates, check_text_descriptions)
+                    check_mathjax_choice, check_property_updates, check_text_descriptions)
 
 
 def workaround_checks() -> dict:
@@ -32,7 +32,8 @@ def workaround_checks() -> dict:
             "class defaults cache": ("bokeh", check_class_defaults),
             "plain-text descriptions": ("panel", check_text_descriptions),
             "lean patch serializer": ("bokeh", check_patch_serializer),
-            "no busy count": ("panel", check_busy_count)}
+            "no busy count": ("panel", check_busy_count),
+            "MathJax if used": ("panel", check_mathjax_choice)}
 
 
 def check_at_start() -> dict[str, str]:
@@ -54,3 +55,4 @@ def check_all() -> None:
     check_text_descriptions()
     check_patch_serializer()
     check_busy_count()
+    check_mathjax_choice()

@@ -1,4 +1,4 @@
-"""Panel workarounds (1, 2, 4, 9, 11, 15 of docs/patches.md): each one function
+"""Panel workarounds (1, 2, 4, 9, 11, 15, 17 of docs/patches.md): each one function
 with its check; guarded by :mod:`.guard`."""
 
 from __future__ import annotations
@@ -242,3 +242,59 @@ def check_busy_count() -> None:
     if widget.value != 0.75 or counted != [True, False] or seen:
         raise InternalChanged("panel no longer counts a browser change busy unless its name "
                               f"is in _busy__ignore (busy went {counted}, then {seen})")
+
+
+# -- 17. Panel: MathJax only for an HTML pane that may typeset (``_panel_use_mathjax``) -------
+#: Panel's page asks for BokehJS's MathJax bundle (1.7 MB of script to fetch, parse and run)
+#: when the document holds any Panel HTML model at all ("may need MathJax"), even one with
+#: ``disable_math`` set, although Bokeh's own test for its Div asks for it only where math is
+#: on. Every HTML pane of the explorer sets ``disable_math`` (:class:`app.ui.widgets.HTML`:
+#: a user's text is never typeset); with this, Panel asks for MathJax only where a pane leaves
+#: math on. Measured (``benchmarks/first_paint.py --compare``, 10 pages each, interleaved):
+#: a first page 5.08 → 3.37 MB fetched, painted 1.15 → 1.09 s, headline 1.89 → 1.71 s.
+def _needs_mathjax(roots) -> bool:
+    """Whether any HTML model of the page (the roots and every model they refer to; Panel
+    looks at the roots only) has math on."""
+    from panel.models.markup import HTML as PanelHTML
+
+    return any(isinstance(m, PanelHTML) and not m.disable_math
+               for root in roots for m in root.references())
+
+
+def install_mathjax_if_used() -> bool:
+    """Panel asks for MathJax only where an HTML model has math on; ``False`` where skipped
+    (an untested version)."""
+    if not enabled("panel", "MathJax if used"):
+        return False
+    import panel.io.resources as resources
+
+    resources._panel_use_mathjax = _needs_mathjax
+    return True
+
+
+def check_mathjax_choice() -> None:
+    """Panel's page resources still ask ``_panel_use_mathjax(roots)`` whether any HTML model
+    may need MathJax: on a document of one math-on HTML model and one math-off one, the
+    bundle has MathJax, and without the first it has not (this workaround installed)."""
+    import panel.io.resources as resources
+    from bokeh.document import Document
+    from bokeh.resources import Resources
+    from panel.models.markup import HTML as PanelHTML
+
+    if not callable(getattr(resources, "_panel_use_mathjax", None)):
+        raise InternalChanged("panel.io.resources._panel_use_mathjax(roots) is gone")
+    saved = resources._panel_use_mathjax
+    resources._panel_use_mathjax = _needs_mathjax
+    try:
+        got = []
+        for maths in ((True, False), (True,)):
+            doc = Document()
+            for off in maths:
+                doc.add_root(PanelHTML(text="x", disable_math=off))
+            bundle = resources.bundle_resources(doc.roots, Resources(mode="server"))
+            got.append(any("mathjax" in str(f) for f in bundle.js_files))
+    finally:
+        resources._panel_use_mathjax = saved
+    if got != [True, False]:
+        raise InternalChanged("panel's page resources no longer ask _panel_use_mathjax "
+                              f"whether MathJax is needed (MathJax in the bundles: {got})")

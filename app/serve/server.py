@@ -147,13 +147,15 @@ def make_server(port: int, address: str = "127.0.0.1",
                                               "idle_connection_timeout": HEADER_TIMEOUT_S,
                                               "body_timeout": BODY_TIMEOUT_S})
     from app.patches.bokeh import install_class_defaults_cache, install_lean_patch_serializer
-    from app.patches.panel import install_lean_property_updates, install_no_busy_count
+    from app.patches.panel import (install_lean_property_updates, install_mathjax_if_used,
+                                   install_no_busy_count)
 
     skip_document_validation()  # validated once by the tests, not on every join
     install_lean_property_updates()  # an update does not look up the page's stylesheets
     install_class_defaults_cache()  # nor Bokeh each class's overridden defaults, each time
     install_lean_patch_serializer()  # nor a ref of every model of the page, each update
     install_no_busy_count()  # nor Panel a process-wide "busy" count of every browser change
+    install_mathjax_if_used()  # nor the page MathJax, which no pane of it typesets
     from app.serve.resource_routes import component_routes
 
     # Before Panel's own routes: a URL may not import a module (app.serve.resource_routes), and a

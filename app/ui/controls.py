@@ -25,7 +25,7 @@ from vibring_core.validation import format_range
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.ui.widgets import Choice, TextBox
+from app.ui.widgets import Choice, HTML, TextBox
 from app.patches.panel import respond_immediately
 from app.ui.slider import NumberSlider
 from vibring_core.links import is_integer_parameter, option_flag, parse_number, quoted
@@ -164,8 +164,8 @@ class ErrorLines(dict):
     """Each input's error line (name → pane), made when first asked for: a Panel pane is ~2 ms
     of a join to build, and most inputs never have a message."""
 
-    def __missing__(self, name: str) -> pn.pane.HTML:
-        pane = self[name] = pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+    def __missing__(self, name: str) -> HTML:
+        pane = self[name] = HTML("", visible=False, css_classes=["vr-error"],
                                           stylesheets=[theme.ERROR_CSS,
                                                        theme.CONTROL_ERROR_CSS],
                                           margin=(0, 10), name=f"error_{name}",
@@ -190,7 +190,7 @@ class Controls(pn.viewable.Viewer):
         self._relabelling = False
         self.parameters = type(design).input_parameters()
         self.widgets: dict[str, pn.widgets.Widget] = {}
-        self.errors: dict[str, pn.pane.HTML] = ErrorLines()
+        self.errors: dict[str, HTML] = ErrorLines()
         self._names: dict[int, str] = {}
         self._shown_errors: dict[str, str | None] = {}
         self._received: dict = {}  # the last value each widget sent, in display units

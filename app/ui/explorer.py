@@ -22,7 +22,7 @@ from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
 from app.ui.downloads import Downloads
 from app.ui.figures import frozen, share_stateless
-from app.ui.widgets import LiveHTML, message_line, say
+from app.ui.widgets import HTML, LiveHTML, message_line, say
 from vibring_core.links import link_text, parse_query, parse_ring_query, query_text
 from app.ui.named import MAX_FILE_BYTES as NAMED_MAX_FILE_BYTES
 from app.ui.named_card import NAMED_FILE_LABEL, NamedDesigns
@@ -146,7 +146,7 @@ class Explorer(pn.viewable.Viewer):
         self.units_switch.param.watch(lambda event: self.set_units(event.new), "value")
         # Its title says a link's refused units value too (one pane, not a message line
         # more in every page).
-        self.units_title = pn.pane.HTML(units_title_html(units_error), name="units_title",
+        self.units_title = HTML(units_title_html(units_error), name="units_title",
                                         margin=(10, 8, 0, 8))
         if self.state.units != "engineering":  # a link's: the views speak it from the start
             self._speak(self.state.unit_system)
@@ -465,12 +465,12 @@ class Explorer(pn.viewable.Viewer):
             self.tolerances.card,
             self.find_best.card,
             self.front_card.card,
-            pn.pane.HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
+            HTML("<b>Presets</b> (report Tables 1, 8, 10)", **section),
             *self._presets.values(),
-            pn.pane.HTML("<b>Compare</b>", **section),
+            HTML("<b>Compare</b>", **section),
             self.pin_button, self.unpin_button, self.compare_toggle, self.compare_message,
             *self.named.sidebar(),
-            pn.pane.HTML("<b>Export</b> (JSON and spectra CSV in SI units, as the CLI; the "
+            HTML("<b>Export</b> (JSON and spectra CSV in SI units, as the CLI; the "
                          "plotted data and the report in the page's)", **section),
             *self.export.buttons,
         ]
@@ -480,7 +480,7 @@ class Explorer(pn.viewable.Viewer):
 
     def _build_main(self) -> None:
         self._checks = pn.Column(
-            pn.pane.HTML(f"<b>Design checks</b><div style='font-size:11px;color:#555'>"
+            HTML(f"<b>Design checks</b><div style='font-size:11px;color:#555'>"
                          f"{REPORT_CITATION}</div>", margin=(4, 10, 0, 10)),
             self.summary.checks, width=340, margin=(0, 0, 0, 6),
             styles={"border-left": "1px solid #ddd", "flex": "0 0 auto"})

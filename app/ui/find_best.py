@@ -18,7 +18,7 @@ from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from vibring_core.links import parse_peak_ft
 from app.ui.map_settings import AXES, axis_label
-from app.ui.widgets import message_line, say
+from app.ui.widgets import HTML, message_line, say
 
 #: Objective label → (metric, needs the peak-FT limit as a constraint).
 OBJECTIVES = {"least peak FT": ("peak_ft_db", False),
@@ -107,11 +107,11 @@ class FindBest(pn.viewable.Viewer):
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
         self.message = message_line(name="best_message")
-        self.result_text = pn.pane.HTML("", visible=False, margin=(2, 10),
+        self.result_text = HTML("", visible=False, margin=(2, 10),
                                         sizing_mode="stretch_width", name="best_result",
                                         styles={"font-size": "12px"})
         self.card = lazy_card("Find the best design", [
-            pn.pane.HTML("Every check must pass (no failure, no warning); ranges are the "
+            HTML("Every check must pass (no failure, no warning); ranges are the "
                          "sliders'.", margin=(0, 10), styles={"font-size": "12px",
                                                               "color": "#444"}),
             self.free, self.objective, self.limit, self.robust, self.run_button, self.progress,

@@ -26,7 +26,7 @@ from app.ui.figures import lean_all
 from app.ui.jobs import AfterRest, Job
 from app.ui.map_settings import AXES, axis_label
 from vibring_core.units import ENGINEERING, FRACTION, UnitSystem
-from app.ui.widgets import message_line, say
+from app.ui.widgets import HTML, message_line, say
 
 #: The page's front: Sobol points of the first sample (then three rounds around the front).
 PAGE_POINTS = 4096
@@ -71,7 +71,7 @@ class FrontCard(pn.viewable.Viewer):
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
         self.message = message_line(name="front_message")
-        self.caption = pn.pane.HTML("", margin=(0, 10), styles={"font-size": "12px"},
+        self.caption = HTML("", margin=(0, 10), styles={"font-size": "12px"},
                                     name="front_caption", sizing_mode="stretch_width")
         self.source = ColumnDataSource(data={"x": [], "y": [], "text": []},
                                        name="source_front")
@@ -101,7 +101,7 @@ class FrontCard(pn.viewable.Viewer):
         for w in (self.x, self.y, self.free):
             w.param.watch(lambda event: self._asked and self.run(), "value")
         self.card = lazy_card("Trade-off front", [
-            pn.pane.HTML("The designs no other beats on both objectives, every check passing "
+            HTML("The designs no other beats on both objectives, every check passing "
                          "(hover: a design; click: load it; ✕ this design).", margin=(0, 10),
                          styles={"font-size": "12px", "color": "#444"}),
             self.x, self.y, self.free, self.run_button, self.progress, self.message,

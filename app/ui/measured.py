@@ -28,7 +28,7 @@ from app.ui.cards import lazy_card
 from app.ui.jobs import Job
 from app.ui.test_report import COLOURS, parts_table, svg_xy
 from app.ui.dropper import RecordsDropper
-from app.ui.widgets import message_line, say
+from app.ui.widgets import HTML, message_line, say
 
 #: The calibrated ring's name among the named designs.
 NAME = "calibrated"
@@ -131,10 +131,10 @@ class MeasuredData(pn.viewable.Viewer):
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
         self.message = message_line(name="measured_message")
-        self.records_view = pn.pane.HTML("", visible=False, margin=(2, 10),
+        self.records_view = HTML("", visible=False, margin=(2, 10),
                                          stylesheets=[theme.CSS], sizing_mode="stretch_width",
                                          name="measured_records")
-        self.result = pn.pane.HTML("", visible=False, margin=(2, 6),
+        self.result = HTML("", visible=False, margin=(2, 6),
                                    stylesheets=[theme.CSS, PARTS_CSS],
                                    sizing_mode="stretch_width", name="measured_fit",
                                    styles={"font-size": "11px", "overflow-x": "auto"})
@@ -145,7 +145,7 @@ class MeasuredData(pn.viewable.Viewer):
         self.dropper.on_files(self.read)
         self.fit_button.on_click(lambda event: self.run_fit())
         self.card = lazy_card("Measured data (load frame)", [
-            pn.pane.HTML("Drop load-frame records (CSV as <code>vibring identify</code> "
+            HTML("Drop load-frame records (CSV as <code>vibring identify</code> "
                          "reads them, or TDMS): one test per file, a ring's cage, blocked, "
                          "short, open and shunted tests.", margin=(0, 10),
                          styles={"font-size": "12px", "color": "#444"}),

@@ -15,7 +15,7 @@ from app.ui.named import clean_name
 from app.ui.named import from_json as named_from_json
 from app.ui.named import to_json as named_to_json
 from app.ui.summary import named_tables_html
-from app.ui.widgets import LiveHTML, message_line, say
+from app.ui.widgets import HTML, LiveHTML, message_line, say
 
 log = logging.getLogger("vibring.explorer")
 
@@ -138,7 +138,7 @@ class NamedDesigns(pn.viewable.Viewer):
         return [self.name_input, self.save_button, self.select,
                 pn.Row(self.load_button, self.remove_button, margin=(0, 4),
                        sizing_mode="stretch_width"),
-                self.message, pn.pane.HTML(NAMED_FILE_LABEL + ":", margin=(4, 10, 0, 10)),
+                self.message, HTML(NAMED_FILE_LABEL + ":", margin=(4, 10, 0, 10)),
                 self.file, self.download]
 
     def __panel__(self):

@@ -18,6 +18,7 @@ from app.ui import series, theme
 from app.ui.figures import frozen, lean
 from app.ui.named import MAX_NAMED
 from app.ui.series import PlotSpec, swatch
+from app.ui.widgets import HTML
 
 OVERLAYS = ("p0", "p1", "p2")
 REFERENCE = "ref"
@@ -342,11 +343,11 @@ class SpectraPlots(pn.viewable.Viewer):
         self.views = {spec.key: PlotView(spec, self.x_range, units) for spec in series.PLOTS}
         # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a
         # legend's DOM box on every paint, ~14 ms of browser time per slider step for five.
-        self.legend = pn.pane.HTML(legend_html({}), sizing_mode="stretch_width",
+        self.legend = HTML(legend_html({}), sizing_mode="stretch_width",
                                    margin=(0, 10), stylesheets=[theme.CSS], name="legend")
         self._shown_overlays: tuple | None = None
         # The canvases have no text: a visually hidden description of each plot.
-        self.captions = pn.pane.HTML(self.captions_html(), height=0, margin=0,
+        self.captions = HTML(self.captions_html(), height=0, margin=0,
                                      name="plot_descriptions",
                                      stylesheets=[theme.SCREEN_READER_ONLY_CSS])
         eta = dict(line_dash="dashed", line_width=1.2, dimension="width")

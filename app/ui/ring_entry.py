@@ -17,7 +17,7 @@ from vibring_core.ring import PART_RANGES, Ring
 from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
-from app.ui.widgets import message_line, say, TextArea
+from app.ui.widgets import HTML, message_line, say, TextArea
 
 #: The most text the ring box takes (a ring is a dozen numbers; the browser stops more, and the
 #: server refuses it unread).
@@ -92,7 +92,7 @@ class RingEntry(pn.viewable.Viewer):
         self.back_button = pn.widgets.Button(label="Back to the design", color="light",
                                              disabled=True, **row)
         self.message = message_line(name="ring_message")
-        self.implied = pn.pane.HTML("", visible=False, margin=(4, 10),
+        self.implied = HTML("", visible=False, margin=(4, 10),
                                     stylesheets=[theme.CSS], sizing_mode="stretch_width",
                                     name="ring_implied")
         self.evaluate_button.on_click(lambda event: on_evaluate(self.text.value_input

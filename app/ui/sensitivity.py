@@ -21,6 +21,7 @@ from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.figures import lean_all
+from app.ui.widgets import HTML
 
 
 def caption_html(mode: str, problem: str | None = None) -> str:
@@ -70,7 +71,7 @@ class SensitivityView(pn.viewable.Viewer):
         self.figure = lean_all(fig)
         # What the bars are, under the chart: an HTML line wraps where the canvas's title and
         # axis label were cut at 1280×800 (issue 28 #5).
-        self.caption = pn.pane.HTML(caption_html(MODES[0]), name="sensitivity_caption",
+        self.caption = HTML(caption_html(MODES[0]), name="sensitivity_caption",
                                     margin=(0, 10), sizing_mode="stretch_width",
                                     styles={"font-size": "12px", "color": "#444"})
         self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
@@ -129,7 +130,7 @@ class SobolView:
                                                             "@st_text")]))
         fig.ygrid.visible = False
         self.figure = lean_all(fig)
-        self.sentence = pn.pane.HTML("", margin=(0, 10), styles={"font-size": "12px"},
+        self.sentence = HTML("", margin=(0, 10), styles={"font-size": "12px"},
                                      name="sobol_sentence", sizing_mode="stretch_width")
         self.layout = pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width", min_width=270,
                                               margin=(0, 4)), self.sentence,
@@ -194,7 +195,7 @@ class SensitivityPanel(pn.viewable.Viewer):
         self.sobol: SobolView | None = None
         self.sobol_job = Job(lambda key, result: self._sobol_drawn(result), self._sobol_failed,
                              name="sobol")
-        self.sobol_message = pn.pane.HTML("", visible=False, margin=(0, 10),
+        self.sobol_message = HTML("", visible=False, margin=(0, 10),
                                           styles={"font-size": "12px", "color": "#8a4b00"},
                                           name="sobol_message")
         self.layout.append(self.sobol_message)

@@ -20,7 +20,7 @@ from vibring_core.units import ENGINEERING, UnitSystem
 
 from app.ui import theme
 from app.ui.cards import lazy_card
-from app.ui.widgets import LiveHTML, message_line, say
+from app.ui.widgets import HTML, LiveHTML, message_line, say
 from app.ui.jobs import Job
 from vibring_core.links import parse_peak_ft
 
@@ -183,7 +183,7 @@ class Tolerances(pn.viewable.Viewer):
         self.message = message_line(name="tolerance_message")
         self.progress = pn.indicators.Progress(active=True, value=-1, visible=False, height=6,
                                                sizing_mode="stretch_width", margin=(2, 10))
-        self.intro = pn.pane.HTML(self._intro(), margin=(0, 10),
+        self.intro = HTML(self._intro(), margin=(0, 10),
                                   styles={"font-size": "12px", "color": "#444"})
         self.card = lazy_card("Tolerances", [
             self.intro,

@@ -8,27 +8,38 @@ from __future__ import annotations
 import html
 
 import panel as pn
+import param
 
 from app.patches.guard import enabled
 from app.ui import theme
 
 
-def message_line(**params) -> pn.pane.HTML:
+class HTML(pn.pane.HTML):
+    """Panel's HTML pane that never typesets TeX: ``$$…$$`` or ``\\(…\\)`` in what a user
+    typed, linked or uploaded (quoted in a message, a file's name) is shown as written, and
+    the page need not load MathJax for it (:func:`app.patches.panel.install_mathjax_if_used`).
+    Every HTML pane of the explorer is one."""
+
+    disable_math = param.Boolean(default=True, doc="Never typeset TeX (the explorer's own "
+                                                   "text has none; a user's is shown as is).")
+
+
+def message_line(**params) -> HTML:
     """A card's message line under its controls (a refusal, an error), hidden while it has
     nothing to say; :func:`say` fills it. ``params`` go to the pane (its ``name``)."""
-    return pn.pane.HTML("", visible=False, css_classes=["vr-error"],
+    return HTML("", visible=False, css_classes=["vr-error"],
                         stylesheets=[theme.ERROR_CSS], margin=(0, 10),
                         sizing_mode="stretch_width", **params)
 
 
-def say(line: pn.pane.HTML, message: str | None) -> None:
+def say(line: HTML, message: str | None) -> None:
     """Show ``message`` on a :func:`message_line` after a ⚠, escaped (it may quote what a
     user typed or uploaded), or hide the line (``None`` or empty)."""
     line.object = "" if not message else "⚠ " + html.escape(message, quote=False)
     line.visible = bool(message)
 
 
-class LiveHTML(pn.pane.HTML):
+class LiveHTML(HTML):
     """An HTML pane for text that changes on every slider move.
 
     A change of ``object`` makes :class:`panel.pane.HTML` recompute every property of its model
