@@ -463,3 +463,18 @@ def test_the_map_downloads_as_vibring_sweep_writes_it(tmp_path):
     shown = dm.view.data.values  # the map's metric in display units, rows along y
     np.testing.assert_allclose(page["peak_ft_db"].values.T, shown, rtol=1e-6)
     assert page["peak_ft_db"].attrs["units"] == "dB"
+
+
+def test_the_link_follows_the_design_map_s_settings():
+    """A map setting changed in its card (axis, range, metric, shown) reaches the link: the
+    explorer watches the settings' parameters (no hook set on the map afterwards)."""
+    e = Explorer()
+    scheduled = []
+    e._schedule_url = lambda: scheduled.append(dict(e.design_map.settings.query()))
+    e.design_map.widgets["metric"].value = "verdict"
+    e.design_map.widgets["x"].value = "beta"
+    e.design_map.widgets["x_range"].value = "oops"  # refused: nothing new for the link
+    assert [q.get("map_metric") for q in scheduled] == ["verdict", "verdict"]
+    assert scheduled[-1]["map_x"] == "beta"
+    e.design_map.widgets["shown"].value = False
+    assert len(scheduled) == 3 and scheduled[-1].get("map") == "off"

@@ -363,7 +363,6 @@ class DesignMap(pn.viewable.Viewer):
 
         self._rest = AfterRest(REFINE_MS)
         self._refining = None  # the key whose full map waits for the design to rest
-        self.on_settings = None  # the explorer's hook: the URL follows the settings
 
     # -- the map out of the page --------------------------------------------------------
     def _downloads(self) -> list:
@@ -450,8 +449,6 @@ class DesignMap(pn.viewable.Viewer):
     def _refresh(self) -> None:
         if self._design is not None:
             self.follow(self._design, self._others)
-        if self.on_settings is not None:
-            self.on_settings()
 
     # -- following the design ---------------------------------------------------------
     def follow(self, design: Design, others: dict[str, Design]) -> None:

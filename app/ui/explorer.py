@@ -5,6 +5,7 @@ Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 
 from __future__ import annotations
 
+import contextlib
 import html
 import logging
 import urllib.parse
@@ -98,7 +99,10 @@ class Explorer(pn.viewable.Viewer):
         self.design_map = DesignMap(on_pick=self.pick)
         map_errors = self.design_map.settings.from_query(query) if query else {}
         self.design_map.show_settings(map_errors)
-        self.design_map.on_settings = self._schedule_url
+        # The link follows the map's settings (its axes, ranges, metric, shown).
+        settings = self.design_map.settings
+        settings.param.watch(lambda *events: self._schedule_url(),
+                             [n for n in settings.param if n != "name"])
         self.summary = SummaryPanel()
         self.sensitivity = SensitivityPanel()
         self.tolerances = Tolerances(on_result=self._tolerance_result)
@@ -507,7 +511,11 @@ class Explorer(pn.viewable.Viewer):
         builds, sends and lays out ~150 fewer models before the headline shows."""
         if self._rest.objects:
             return
-        with pn.io.hold():
+        doc = pn.state.curdoc
+        # One walk of the page's models for the three parts, not one each (Bokeh's public
+        # ``Document.models.freeze``, as :func:`attach`).
+        frozen = doc.models.freeze() if doc is not None else contextlib.nullcontext()
+        with frozen, pn.io.hold():
             self._rest.objects = self.rest_of_sidebar()
             self._under.objects = list(self._main_rest)
             self.plots.show_extra()
