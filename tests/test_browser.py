@@ -319,8 +319,9 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
 #: what is below the fold followed the first paint, `Explorer.show_rest`; 360 with the zoom
 #: boxes' handles shared and the frequency grid's card collapsed; 290 with each slider one
 #: component, `app.ui.slider`, and the hand-tuned circuit's boxes joining on first showing;
-#: 236 with the design map, computed after the first paint anyway, following it).
-MOST_MODELS_AT_FIRST_PAINT = 240
+#: 236 with the design map, computed after the first paint anyway, following it; 131 with
+#: the four plots after the first following it too).
+MOST_MODELS_AT_FIRST_PAINT = 135
 #: The whole page once what is below the fold has followed (the collapsed cards are filled
 #: when opened; 383 measured).
 MOST_MODELS_IN_ALL = 390
@@ -328,9 +329,15 @@ MOST_MODELS_IN_ALL = 390
 #: Counts the models of the first document the page builds, before any update reaches it.
 FIRST_DOCUMENT = """
 window.__vibringFirst = null
+window.__vibringFirstPlots = null
 const poll = setInterval(() => {
   const d = window.Bokeh && window.Bokeh.documents && window.Bokeh.documents[0]
-  if (d) { window.__vibringFirst = d._all_models.size; clearInterval(poll) }
+  if (d) {
+    window.__vibringFirst = d._all_models.size
+    window.__vibringFirstPlots = [...d._all_models.values()]
+      .filter(m => m.type === "Figure").map(m => m.name)
+    clearInterval(poll)
+  }
 }, 1)
 """
 
@@ -343,6 +350,10 @@ def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explor
     first = page.evaluate("() => window.__vibringFirst")
     after = page.evaluate("() => Bokeh.documents[0]._all_models.size")
     assert first is not None and first <= MOST_MODELS_AT_FIRST_PAINT, first
+    # The first paint has the verdict's plot; the four others follow it.
+    assert page.evaluate("() => window.__vibringFirstPlots") == ["plot_ft"]
+    for name in ("plot_compliance", "plot_loss", "plot_power", "plot_stiffness"):
+        assert page.evaluate("(n) => Bokeh.documents[0].get_model_by_name(n) !== null", name)
     # What followed the first paint came: the design map, the sensitivities, the exports.
     for name in ("source_map", "plot_sensitivity"):
         assert page.evaluate("(n) => Bokeh.documents[0].get_model_by_name(n) !== null", name)

@@ -412,9 +412,9 @@ class DesignMap(pn.viewable.Viewer):
         if not errors:
             self._refresh()
 
-    def show_settings(self, errors: dict | None = None) -> None:
+    def show_settings(self, errors: dict | None = None, keep_message: bool = False) -> None:
         """Write the settings into the widgets (a new axis brings its range) and say what was
-        refused."""
+        refused (``keep_message``: what was said stays, as when only the units change)."""
         from app.ui.map_settings import range_text
 
         s = self.settings
@@ -431,7 +431,8 @@ class DesignMap(pn.viewable.Viewer):
                     continue
                 if self.widgets[name].value != value:
                     self.widgets[name].value = value
-            say(self.message, " ⚠ ".join((errors or {}).values()))
+            if not keep_message:
+                say(self.message, " ⚠ ".join((errors or {}).values()))
         self.view.layout.visible = s.shown
 
     def set_units(self, units: UnitSystem) -> None:
@@ -443,7 +444,7 @@ class DesignMap(pn.viewable.Viewer):
             return
         self.settings.units = units
         self.widgets["metric"].options = {metric_label(k, units): k for k in METRICS}
-        self.show_settings()
+        self.show_settings(keep_message=True)  # a link's refused value is still said
         self.view.set_units(units)
 
     def _refresh(self) -> None:

@@ -72,7 +72,10 @@ class Explorer(pn.viewable.Viewer):
     #: How many explorers this process has built.
     built = 0
 
-    def __init__(self, query: dict | None = None, **params):
+    def __init__(self, query: dict | None = None, defer: bool = False, **params):
+        """The explorer of a link's ``query`` (``None``: the default design). With ``defer``
+        (a live session's page), the parts below the fold are built by :meth:`show_rest`,
+        after the page's first paint, not before its first byte."""
         params.setdefault("state", ExplorerState())
         super().__init__(**params)
         Explorer.live.add(self)
@@ -96,22 +99,11 @@ class Explorer(pn.viewable.Viewer):
                 self.state.units = unit_system(link_text(query["units"])).name
             except ValueError as exc:
                 units_error = f"Link value units: {exc}; kept engineering units."
-        self.design_map = DesignMap(on_pick=self.pick)
-        map_errors = self.design_map.settings.from_query(query) if query else {}
-        self.design_map.show_settings(map_errors)
-        # The link follows the map's settings (its axes, ranges, metric, shown).
-        settings = self.design_map.settings
-        settings.param.watch(lambda *events: self._schedule_url(),
-                             [n for n in settings.param if n != "name"])
+        self._query = query or {}
         self.summary = SummaryPanel()
-        self.sensitivity = SensitivityPanel()
-        self.tolerances = Tolerances(on_result=self._tolerance_result)
-        self.find_best = FindBest(on_found=self.load_optimum, spreads=self.tolerance_spreads)
-        self.front_card = FrontCard(on_pick=self._apply)
-        self.plots = SpectraPlots(extra=[self.summary.derived, self.sensitivity],
-                                  beside=self.design_map)
-        share_stateless(*(view.figure for view in self.plots.views.values()),
-                        self.design_map.view.figure, self.sensitivity.view.figure)
+        self.plots = SpectraPlots()
+        #: Whether the parts below the fold exist yet (:meth:`build_rest`).
+        self.rest_built = False
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
         self.ring_entry = RingEntry(self.evaluate_ring, self.fill_ring, self.back_to_design)
@@ -142,7 +134,6 @@ class Explorer(pn.viewable.Viewer):
                                       visible=False)
         self.named = NamedDesigns(self.state, on_change=lambda: self.refresh(update_url=False),
                                   on_load=self.load_named)
-        self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
         #: The page's unit system (a view setting: ``units=SI`` in a link).
         self.units_switch = pn.widgets.RadioButtonGroup(
             label="Units", options=list(UNIT_SYSTEMS), value=self.state.units, color="light",
@@ -152,16 +143,53 @@ class Explorer(pn.viewable.Viewer):
         # more in every page).
         self.units_title = HTML(units_title_html(units_error), name="units_title",
                                         margin=(10, 8, 0, 8))
-        if self.state.units != "engineering":  # a link's: the views speak it from the start
-            self._speak(self.state.unit_system)
         self.viewport = Viewport()
         self.narrow = False
         #: The sidebar below the design's controls, filled by :meth:`show_rest`.
         self._rest = pn.Column(sizing_mode="stretch_width", margin=0)
         self._build_main()
+        if defer:  # the plots' figures share what they can now; the rest's, when built
+            share_stateless(*self.plots.figures.values())
+        else:
+            self.build_rest(catch_up=False)  # what follows covers them
+        if self.state.units != "engineering":  # a link's: the views speak it from the start
+            self._speak(self.state.unit_system)
         if self.state.ring is not None:
             self.show_ring_mode()
         self.refresh(update_url=False)
+
+    def build_rest(self, catch_up: bool = True) -> None:
+        """Build the parts below the fold (once): the design map, the sensitivities, the
+        Tolerances, Find best and front cards and the exports. A live page builds them after
+        its first paint (:meth:`show_rest`): ~1/3 of a page's build on the server, and the
+        answer to its first request comes that much sooner."""
+        if self.rest_built:
+            return
+        self.design_map = DesignMap(on_pick=self.pick)
+        map_errors = self.design_map.settings.from_query(self._query) if self._query else {}
+        self.design_map.show_settings(map_errors)
+        # The link follows the map's settings (its axes, ranges, metric, shown).
+        settings = self.design_map.settings
+        settings.param.watch(lambda *events: self._schedule_url(),
+                             [n for n in settings.param if n != "name"])
+        self.sensitivity = SensitivityPanel()
+        self.tolerances = Tolerances(on_result=self._tolerance_result)
+        self.find_best = FindBest(on_found=self.load_optimum, spreads=self.tolerance_spreads)
+        self.front_card = FrontCard(on_pick=self._apply)
+        self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
+        self.plots.add(beside=self.design_map, extra=[self.summary.derived, self.sensitivity])
+        share_stateless(*self.plots.figures.values(), self.design_map.view.figure,
+                        self.sensitivity.view.figure)
+        self._yield_cell.objects = [self.tolerances.yield_line]
+        self._main_rest = [self.tolerances.comparison, self.compare_table, self.named.table]
+        self.rest_built = True
+        if catch_up:  # built after the explorer: they follow its units, ring and design
+            with pn.io.hold():
+                if self.state.units != "engineering":
+                    self._speak(self.state.unit_system)
+                if self.state.ring is not None:
+                    self.show_ring_mode()
+                self.refresh(update_url=False)
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -238,8 +266,10 @@ class Explorer(pn.viewable.Viewer):
         # The map, the tolerances, the sensitivities and the optimiser analyse a design: with
         # a ring given by its parts they are put away (nothing of another ring is shown).
         self.controls.show_cards()
-        for view in (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
-                     self.find_best.card, self.front_card.card, self.sensitivity.layout):
+        views = (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
+                 self.find_best.card, self.front_card.card,
+                 self.sensitivity.layout) if self.rest_built else ()
+        for view in views:
             if view.visible != (ring is None):
                 view.visible = ring is None
         if ring is not None:
@@ -350,11 +380,12 @@ class Explorer(pn.viewable.Viewer):
         """Every view in ``units`` (the text the next :meth:`refresh` does not redraw)."""
         self.controls.set_units(units, self.state.shown_design())
         self.plots.set_units(units)
-        self.design_map.set_units(units)
-        self.sensitivity.set_units(units)
-        self.tolerances.set_units(units)
-        self.find_best.set_units(units)
-        self.front_card.set_units(units)
+        if self.rest_built:
+            self.design_map.set_units(units)
+            self.sensitivity.set_units(units)
+            self.tolerances.set_units(units)
+            self.find_best.set_units(units)
+            self.front_card.set_units(units)
         self.measured.set_units(units)
         if self.state.ring is not None:
             self.ring_entry.show(self.state.ring, self.state.spectra, units)
@@ -379,7 +410,7 @@ class Explorer(pn.viewable.Viewer):
                     if self.compare_table.object != table:
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
-            if s.ring is None:  # they analyse a design (its intent and its build)
+            if s.ring is None and self.rest_built:  # they analyse a design (its build)
                 self.design_map.follow(s.design, self.marked_designs())
                 self.sensitivity.follow(s.design)
                 self.tolerances.follow(s.design)
@@ -448,6 +479,7 @@ class Explorer(pn.viewable.Viewer):
         # The whole query is written (not merged into the old one): a key the design no longer
         # carries (a cleared C, a grid back at its default) leaves the URL too.
         query = {k: query_text(v) for k, v in self.state.query().items()}
+        self.build_rest()  # (built by now but on the quickest hands: the map's settings)
         query.update(self.design_map.settings.query())
         if self.state.units != "engineering":  # a view setting; the values stay SI
             query["units"] = self.state.units
@@ -495,10 +527,11 @@ class Explorer(pn.viewable.Viewer):
         # The tables under the plots follow the first paint (:meth:`show_rest`) into a column
         # there from the start (added to the main column itself, they pushed the checks
         # beside the plots off the page in BokehJS's layout).
-        self._main_rest = [self.tolerances.comparison, self.compare_table, self.named.table]
         self._under = pn.Column(sizing_mode="stretch_width", margin=0)
+        # The tolerance run's yield line, in its place from the start (its card's part).
+        self._yield_cell = pn.Column(sizing_mode="stretch_width", margin=0)
         self._main = pn.Column(self.viewport, self.summary.headline,
-                               self.tolerances.yield_line, self._body, self._under,
+                               self._yield_cell, self._body, self._under,
                                sizing_mode="stretch_width")
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
@@ -516,6 +549,7 @@ class Explorer(pn.viewable.Viewer):
         # ``Document.models.freeze``, as :func:`attach`).
         frozen = doc.models.freeze() if doc is not None else contextlib.nullcontext()
         with frozen, pn.io.hold():
+            self.build_rest()
             self._rest.objects = self.rest_of_sidebar()
             self._under.objects = list(self._main_rest)
             self.plots.show_extra()
@@ -557,7 +591,9 @@ def create_app() -> pn.template.BaseTemplate:
         file_label=NAMED_FILE_LABEL)
     install_upload_guard(pn.state.curdoc, NAMED_MAX_FILE_BYTES, "named-designs file")
     install_lost_server_notice(pn.state.curdoc)
-    explorer = build_explorer(query)
+    doc = pn.state.curdoc
+    live = doc is not None and doc.session_context is not None
+    explorer = build_explorer(query, defer=live)
 
     # Bootstrap: no web fonts to fetch (the Fast and Vanilla designs load Google fonts). The
     # sidebar is one root, not one per item: each root makes Bokeh walk the whole model graph
@@ -572,8 +608,7 @@ def create_app() -> pn.template.BaseTemplate:
     # What is below the fold follows the first paint, which the page reports (it would
     # compete with it in the browser; sent at Panel's onload, it came before the paint in 7
     # of 8 pages here); at once where there is no session.
-    doc = pn.state.curdoc
-    if doc is None or doc.session_context is None:
+    if not live:
         explorer.show_rest()
     else:
         explorer.viewport.param.watch(lambda event: explorer.show_rest(), "painted")
@@ -589,13 +624,14 @@ def attach(template, doc) -> None:
         template.server_doc(doc, title=TITLE)
 
 
-def build_explorer(query: dict | None = None) -> Explorer:
-    """The explorer of a link's ``query``; the default design if the link breaks it."""
+def build_explorer(query: dict | None = None, defer: bool = False) -> Explorer:
+    """The explorer of a link's ``query``; the default design if the link breaks it
+    (``defer``: :class:`Explorer`'s)."""
     try:
-        return Explorer(query=query)
+        return Explorer(query=query, defer=defer)
     except Exception:  # never a traceback in the page: the default design, and why
         log.exception("the link %r could not be applied; serving the default design", query)
-        explorer = Explorer()
+        explorer = Explorer(defer=defer)
         first = next(iter(explorer.controls.widgets))
         explorer.state.errors = {first: "The link could not be applied; showing the default "
                                         "design."}

@@ -23,6 +23,12 @@ from app.ui.widgets import HTML
 OVERLAYS = ("p0", "p1", "p2")
 REFERENCE = "ref"
 
+#: A plot's height [px].
+PLOT_HEIGHT = 265
+#: How many of the plots are in the page's first paint (the others follow it: each is
+#: ~25 models and its share of the browser's first layout).
+FIRST_PAINT_PLOTS = 1
+
 #: Line styles of the overlays (presets) and the pinned reference.
 OVERLAY_STYLES = {name: (colour, 1.7, "solid") for name, colour in
                   zip(OVERLAYS, theme.PRESET_COLOURS)}
@@ -67,7 +73,7 @@ class PlotView:
                                        name=f"source_{spec.key}")
         y_range = Range1d(1e-3, 1.0) if self.log_y else Range1d(0.0, 1.0)
         fig = figure(title=spec.title, x_axis_type="log", y_axis_type=spec.y_axis,
-                     x_range=x_range, y_range=y_range, height=265, min_width=270,
+                     x_range=x_range, y_range=y_range, height=PLOT_HEIGHT, min_width=270,
                      sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save",
                      toolbar_location="right", name=f"plot_{spec.key}", min_border_left=64,
                      min_border_right=12, min_border_top=8, min_border_bottom=40,
@@ -361,52 +367,72 @@ class SpectraPlots(pn.viewable.Viewer):
         for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
                      self.eta_vr_label):
             loss.add_layout(item)
-        self._cells = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
-                                     margin=(0, 4)) for view in self.views.values()]
+        panes = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
+                               margin=(0, 4)) for view in self.views.values()]
+        # The first plot (transmissibility, the verdict's) is in the first paint; the others'
+        # cells hold their place from it and get their figures after it (:meth:`show_extra`).
+        self._later = [(pn.Column(min_height=PLOT_HEIGHT, min_width=270, margin=0,
+                                  sizing_mode="stretch_width"), pane)
+                       for pane in panes[FIRST_PAINT_PLOTS:]]
+        self._cells = [*panes[:FIRST_PAINT_PLOTS], *(cell for cell, _ in self._later)]
         # The cell beside the first plot (the design map) holds its place from the first
         # paint and gets the map after it (:meth:`show_extra`): the map's cells are computed
-        # after the first paint anyway, and its ~45 models follow them.
-        self._beside = beside
-        self._beside_cell = None
-        if beside is not None:
-            self._beside_cell = pn.Column(min_height=BESIDE_MIN_HEIGHT, margin=0,
-                                          sizing_mode="stretch_width")
-            self._cells.insert(1, self._beside_cell)
-        self._extra = [cell for cell in (extra if isinstance(extra, (list, tuple))
-                                         else [extra]) if cell is not None]
-        self._cells.extend(self._extra)
+        # after the first paint anyway, and its ~45 models follow them. It and the extra
+        # cells may be given after the plots (:meth:`add`: built after the first paint).
+        self._beside = None
+        self._beside_cell = pn.Column(min_height=BESIDE_MIN_HEIGHT, margin=0,
+                                      sizing_mode="stretch_width")
+        self._cells.insert(1, self._beside_cell)
+        self._extra = []
         # Two cells a row, each row wrapping to one a line where two do not fit (a phone): the
         # plots never move between layouts. Moving a pane re-parents its figure, and Panel's
         # clean-up of the old parent clears the figure's Python event callbacks (the map's
         # click did nothing on a phone; docs/upstream/panel-moved-pane-callbacks.md).
-        cell_style = {"flex": "1 1 270px"}
-        for i, cell in enumerate(self._cells):
-            while isinstance(cell, pn.viewable.Viewer):  # a component: its layout
-                cell = cell.__panel__()
-            cell.styles = {**cell.styles, **cell_style}
-            self._cells[i] = cell
+        self._cells = [self._styled(cell) for cell in self._cells]
         # A FlexBox, not a Row: Panel gives a stretching Row the sum of its cells' least
         # widths as its own, so it would never wrap.
         rows = [pn.FlexBox(*self._cells[i:i + 2], flex_wrap="wrap", sizing_mode="stretch_width")
-                for i in range(0, len(self._cells) - len(self._extra), 2)]
+                for i in range(0, len(self._cells), 2)]
         # The extra cells (below the fold) reach the browser after the first paint
         # (:meth:`show_extra`); their row is there from the start, empty.
         self._extra_row = pn.FlexBox(flex_wrap="wrap", sizing_mode="stretch_width")
         rows.append(self._extra_row)
         self._layout = pn.Column(self.legend, self.captions, *rows, sizing_mode="stretch_width",
                                  min_width=560, styles={"flex": "1 1 560px"})
+        if beside is not None or extra is not None:
+            self.add(beside, extra)
         self.columns = 2
 
+    @staticmethod
+    def _styled(cell):
+        """``cell`` as a flex item of its row (a component: its layout)."""
+        while isinstance(cell, pn.viewable.Viewer):
+            cell = cell.__panel__()
+        cell.styles = {**cell.styles, "flex": "1 1 270px"}
+        return cell
+
+    def add(self, beside=None, extra=None) -> None:
+        """Give the cell beside the first plot (``beside``: the design map) and the extra
+        cells (``extra``: below the fold); they reach the page with :meth:`show_extra`."""
+        if beside is not None:
+            self._beside = beside
+        extra = [cell for cell in (extra if isinstance(extra, (list, tuple)) else [extra])
+                 if cell is not None]
+        self._extra.extend(self._styled(cell) for cell in extra)
+
     def show_extra(self) -> None:
-        """Put the cell beside the first plot (``beside``) and the extra cells (``extra``:
-        below the fold) in the page; once."""
-        if self._beside_cell is not None and not self._beside_cell.objects:
+        """Put the plots after the first, the cell beside the first plot and the extra cells
+        (below the fold) in the page; once."""
+        for cell, pane in self._later:
+            if not cell.objects:
+                cell.objects = [pane]
+        if self._beside is not None and not self._beside_cell.objects:
             beside = self._beside
             while isinstance(beside, pn.viewable.Viewer):  # a component: its layout
                 beside = beside.__panel__()
             self._beside_cell.objects = [beside]
         if not self._extra_row.objects and self._extra:
-            self._extra_row.objects = self._cells[len(self._cells) - len(self._extra):]
+            self._extra_row.objects = list(self._extra)
 
     def captions_html(self) -> str:
         """The plots' text alternatives, in the plots' units."""
