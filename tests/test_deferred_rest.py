@@ -8,6 +8,7 @@ What they show must be what an explorer built whole shows: the same design, unit
 and link settings.
 """
 
+import numpy as np
 import pytest
 
 from vibring_core.ring import Ring
@@ -30,7 +31,7 @@ def _plot_cells(explorer):
     from bokeh.models import Plot
 
     out = [cell.objects[0].object if cell.objects else None
-           for cell, _ in explorer.plots._later]
+           for cell in explorer.plots._later.values()]
     return out, [o for o in explorer.plots._cells if hasattr(o, "object")
                  and isinstance(o.object, Plot)]
 
@@ -42,6 +43,7 @@ def test_a_deferred_page_builds_the_rest_only_when_shown():
         assert not hasattr(e, name), name
     later, first = _plot_cells(e)
     assert [p.name for p in (f.object for f in first)] == ["plot_ft"]
+    assert list(e.plots.views) == ["ft"]  # the others' figures are not even built yet
     assert later == [None] * 4  # the four other plots' cells hold their place, empty
     assert e._yield_cell.objects == [] and e._under.objects == [] and e._rest.objects == []
     e.show_rest()
@@ -56,16 +58,23 @@ def test_a_deferred_page_builds_the_rest_only_when_shown():
 
 
 def test_a_design_moved_before_the_rest_is_built_is_the_one_it_shows():
-    e = _explorer()
-    e.controls.widgets["kappa"].value = 0.85
+    e, whole = _explorer(), _explorer(defer=False)
+    for one in (e, whole):
+        one.pin()
+        one.controls.widgets["kappa"].value = 0.85
     e.show_rest()
-    whole = _explorer(defer=False)
-    whole.controls.widgets["kappa"].value = 0.85
     assert e.state.design.inputs() == whole.state.design.inputs()
     assert e.state.design.kappa == 0.85
     assert e.design_map.view.design_source.data == whole.design_map.view.design_source.data
     assert e.tolerances._design is e.state.design and e.find_best._design is e.state.design
     assert whole.tolerances._design is whole.state.design
+    # The plots built after the move show it, and the pinned reference, as a whole page's.
+    for key, source in whole.plots.sources.items():
+        for column, values in source.data.items():
+            np.testing.assert_array_equal(e.plots.sources[key].data[column], values,
+                                          err_msg=f"{key}.{column}")
+        renderers = e.plots.views[key].overlay_renderers
+        assert "ref" in renderers and renderers["ref"].visible, key
 
 
 def test_a_links_map_settings_and_units_reach_the_rest_when_it_is_built():

@@ -101,7 +101,7 @@ class Explorer(pn.viewable.Viewer):
                 units_error = f"Link value units: {exc}; kept engineering units."
         self._query = query or {}
         self.summary = SummaryPanel()
-        self.plots = SpectraPlots()
+        self.plots = SpectraPlots(defer=defer)
         #: Whether the parts below the fold exist yet (:meth:`build_rest`).
         self.rest_built = False
         self.controls = Controls(self.state.design, self._apply)
@@ -178,6 +178,7 @@ class Explorer(pn.viewable.Viewer):
         self.front_card = FrontCard(on_pick=self._apply)
         self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
         self.plots.add(beside=self.design_map, extra=[self.summary.derived, self.sensitivity])
+        self.plots.build_views()
         share_stateless(*self.plots.figures.values(), self.design_map.view.figure,
                         self.sensitivity.view.figure)
         self._yield_cell.objects = [self.tolerances.yield_line]

@@ -338,7 +338,10 @@ BESIDE_MIN_HEIGHT = 314
 class SpectraPlots(pn.viewable.Viewer):
     """Five linked log-frequency plots with hover, target-frequency marker and overlays."""
 
-    def __init__(self, extra=None, beside=None, units: UnitSystem = ENGINEERING, **params):
+    def __init__(self, extra=None, beside=None, units: UnitSystem = ENGINEERING,
+                 defer: bool = False, **params):
+        """``defer``: only the first :data:`FIRST_PAINT_PLOTS` plots are built now, the others
+        by :meth:`build_views` (a live page's, after its first paint)."""
         super().__init__(**params)
         #: The unit system the plots show (:meth:`set_units`).
         self.units = units
@@ -346,7 +349,7 @@ class SpectraPlots(pn.viewable.Viewer):
         self.bands_of = None
         self._points = None  # the measured points shown (SI)
         self.x_range = Range1d(10.0, 10_000.0)
-        self.views = {spec.key: PlotView(spec, self.x_range, units) for spec in series.PLOTS}
+        self._last = None  # the last update's arguments, for the plots built after it
         # One HTML legend above the plots, not a Bokeh legend in each: BokehJS measures a
         # legend's DOM box on every paint, ~14 ms of browser time per slider step for five.
         self.legend = HTML(legend_html({}), sizing_mode="stretch_width",
@@ -363,18 +366,19 @@ class SpectraPlots(pn.viewable.Viewer):
                                    text_color=theme.SKY, y_offset=-14)
         self.eta_vr_label = Label(x=12.0, y=0.0, text="(1−α)η^max", text_font_size="11px",
                                   text_color=theme.BLUE, y_offset=-14)
-        loss = self.views["loss"].figure
-        for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
-                     self.eta_vr_label):
-            loss.add_layout(item)
-        panes = [pn.pane.Bokeh(view.figure, sizing_mode="stretch_width", min_width=270,
-                               margin=(0, 4)) for view in self.views.values()]
+        #: The plots built so far (key → :class:`PlotView`; all of them unless ``defer``).
+        self.views = {}
+        self._panes = {}
+        for spec in series.PLOTS[:FIRST_PAINT_PLOTS]:
+            self._add_view(spec)
         # The first plot (transmissibility, the verdict's) is in the first paint; the others'
         # cells hold their place from it and get their figures after it (:meth:`show_extra`).
-        self._later = [(pn.Column(min_height=PLOT_HEIGHT, min_width=270, margin=0,
-                                  sizing_mode="stretch_width"), pane)
-                       for pane in panes[FIRST_PAINT_PLOTS:]]
-        self._cells = [*panes[:FIRST_PAINT_PLOTS], *(cell for cell, _ in self._later)]
+        self._later = {spec.key: pn.Column(min_height=PLOT_HEIGHT, min_width=270, margin=0,
+                                           sizing_mode="stretch_width")
+                       for spec in series.PLOTS[FIRST_PAINT_PLOTS:]}
+        self._cells = [*self._panes.values(), *self._later.values()]
+        if not defer:
+            self.build_views()
         # The cell beside the first plot (the design map) holds its place from the first
         # paint and gets the map after it (:meth:`show_extra`): the map's cells are computed
         # after the first paint anyway, and its ~45 models follow them. It and the extra
@@ -403,6 +407,31 @@ class SpectraPlots(pn.viewable.Viewer):
             self.add(beside, extra)
         self.columns = 2
 
+    def _add_view(self, spec) -> None:
+        view = self.views[spec.key] = PlotView(spec, self.x_range, self.units)
+        if spec.key == "loss":
+            for item in (self.eta_max_span, self.eta_vr_span, self.eta_max_label,
+                         self.eta_vr_label):
+                view.figure.add_layout(item)
+        self._panes[spec.key] = pn.pane.Bokeh(view.figure, sizing_mode="stretch_width",
+                                              min_width=270, margin=(0, 4))
+
+    def build_views(self) -> None:
+        """Build the plots not built yet (once), showing what the others show: the last
+        update's lines and overlays, the tolerance bands and the measured points."""
+        missing = [spec for spec in series.PLOTS if spec.key not in self.views]
+        if not missing:
+            return
+        for spec in missing:
+            self._add_view(spec)
+        if self._last is not None:
+            self._shown_overlays = None  # the new plots' overlays too
+            self.update(*self._last)
+        if self.bands_of is not None:
+            self.set_bands(self.bands_of)
+        if self._points is not None:
+            self.set_measured(self._points)
+
     @staticmethod
     def _styled(cell):
         """``cell`` as a flex item of its row (a component: its layout)."""
@@ -423,9 +452,10 @@ class SpectraPlots(pn.viewable.Viewer):
     def show_extra(self) -> None:
         """Put the plots after the first, the cell beside the first plot and the extra cells
         (below the fold) in the page; once."""
-        for cell, pane in self._later:
+        self.build_views()
+        for key, cell in self._later.items():
             if not cell.objects:
-                cell.objects = [pane]
+                cell.objects = [self._panes[key]]
         if self._beside is not None and not self._beside_cell.objects:
             beside = self._beside
             while isinstance(beside, pn.viewable.Viewer):  # a component: its layout
@@ -470,6 +500,8 @@ class SpectraPlots(pn.viewable.Viewer):
         self.bands_of = result
         with frozen(self.views["ft"].figure):
             for key in series.BANDED:
+                if key not in self.views:  # (built later, with the bands)
+                    continue
                 spec = series.PLOTS_BY_KEY[key]
                 self.views[key].set_band(None if result is None else spec.shown(
                     spec.band(result), self.units))
@@ -479,7 +511,8 @@ class SpectraPlots(pn.viewable.Viewer):
         measured_points`), or none; the legend says they are measured."""
         self._points = points
         for key in ("loss", "stiffness"):
-            self.views[key].set_points(None if points is None else points[key])
+            if key in self.views:  # (built later, with the points)
+                self.views[key].set_points(None if points is None else points[key])
         self.measured_shown = bool(points and len(points["loss"]["f"]))
         self.legend.object = legend_html(dict(self._shown_overlays or ()),
                                          self.measured_shown)
@@ -501,6 +534,7 @@ class SpectraPlots(pn.viewable.Viewer):
         ``overlays`` maps ``p0..p2`` to ``(label, spectra)`` on the same grid; ``reference`` is
         the pinned design's spectra, or ``None``.
         """
+        self._last = (spectra, overlays, reference)
         slots = (*OVERLAYS, *NAMED)
         others = {name: overlays[name][1] if name in overlays else None for name in slots}
         others[REFERENCE] = reference
@@ -517,7 +551,8 @@ class SpectraPlots(pn.viewable.Viewer):
             self.legend.object = legend_html(dict(shown), self.measured_shown)
             self._shown_overlays = shown
         for key, cols in series.columns(spectra, self.units).items():
-            self.views[key].update(spectra, cols, others)
+            if key in self.views:  # (the others, once built: :meth:`build_views`)
+                self.views[key].update(spectra, cols, others)
         target = spectra.derived.f_n_target_hz
         for view in self.views.values():
             view.target_span.location = target
