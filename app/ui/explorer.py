@@ -187,10 +187,11 @@ class Explorer(pn.viewable.Viewer):
         if catch_up:  # built after the explorer: they follow its units, ring and design
             with pn.io.hold():
                 if self.state.units != "engineering":
-                    self._speak(self.state.unit_system)
-                if self.state.ring is not None:
-                    self.show_ring_mode()
-                self.refresh(update_url=False)
+                    self._speak_rest(self.state.unit_system)
+                if self.state.ring is None:
+                    self._follow()
+                else:
+                    self._show_analyses(False)
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -264,18 +265,20 @@ class Explorer(pn.viewable.Viewer):
                 if row is not None and name not in Design.CIRCUIT_VALUES and not row.visible:
                     row.visible = True
             self.controls.show_applicable(self.state.design)
-        # The map, the tolerances, the sensitivities and the optimiser analyse a design: with
-        # a ring given by its parts they are put away (nothing of another ring is shown).
         self.controls.show_cards()
-        views = (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
-                 self.find_best.card, self.front_card.card,
-                 self.sensitivity.layout) if self.rest_built else ()
-        for view in views:
-            if view.visible != (ring is None):
-                view.visible = ring is None
+        if self.rest_built:
+            self._show_analyses(ring is None)
         if ring is not None:
             self.plots.set_bands(None)
         self.ring_entry.show(ring, self.state.spectra, self.state.unit_system)
+
+    def _show_analyses(self, shown: bool) -> None:
+        """The map, the tolerances, the sensitivities and the optimiser analyse a design: with
+        a ring given by its parts they are put away (nothing of another ring is shown)."""
+        for view in (self.design_map.card, self.design_map.view.layout, self.tolerances.card,
+                     self.find_best.card, self.front_card.card, self.sensitivity.layout):
+            if view.visible != shown:
+                view.visible = shown
 
     # -- measured data -------------------------------------------------------------------
     def show_measured(self, records) -> None:
@@ -382,14 +385,18 @@ class Explorer(pn.viewable.Viewer):
         self.controls.set_units(units, self.state.shown_design())
         self.plots.set_units(units)
         if self.rest_built:
-            self.design_map.set_units(units)
-            self.sensitivity.set_units(units)
-            self.tolerances.set_units(units)
-            self.find_best.set_units(units)
-            self.front_card.set_units(units)
+            self._speak_rest(units)
         self.measured.set_units(units)
         if self.state.ring is not None:
             self.ring_entry.show(self.state.ring, self.state.spectra, units)
+
+    def _speak_rest(self, units) -> None:
+        """:meth:`_speak` for the parts below the fold (:meth:`build_rest`)."""
+        self.design_map.set_units(units)
+        self.sensitivity.set_units(units)
+        self.tolerances.set_units(units)
+        self.find_best.set_units(units)
+        self.front_card.set_units(units)
 
     def refresh(self, update_url: bool = True) -> None:
         """Redraw everything from the state in one batched update (last good state)."""
@@ -412,13 +419,18 @@ class Explorer(pn.viewable.Viewer):
                         self.compare_table.object = table
                 self.compare_table.visible = s.compare_shunts
             if s.ring is None and self.rest_built:  # they analyse a design (its build)
-                self.design_map.follow(s.design, self.marked_designs())
-                self.sensitivity.follow(s.design)
-                self.tolerances.follow(s.design)
-                self.find_best.follow(s.design)
-                self.front_card.follow(s.design, s.spectra)
+                self._follow()
         if update_url:
             self._schedule_url()
+
+    def _follow(self) -> None:
+        """The parts that analyse a design follow the state's (:meth:`refresh`)."""
+        s = self.state
+        self.design_map.follow(s.design, self.marked_designs())
+        self.sensitivity.follow(s.design)
+        self.tolerances.follow(s.design)
+        self.find_best.follow(s.design)
+        self.front_card.follow(s.design, s.spectra)
 
     def load_optimum(self, result) -> None:
         """The optimiser's result: load its free inputs and keep it as the named design

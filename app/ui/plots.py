@@ -433,10 +433,16 @@ class SpectraPlots(pn.viewable.Viewer):
             self.set_measured(self._points)
 
     @staticmethod
-    def _styled(cell):
-        """``cell`` as a flex item of its row (a component: its layout)."""
+    def _layout_of(cell):
+        """``cell``, or a component's layout."""
         while isinstance(cell, pn.viewable.Viewer):
             cell = cell.__panel__()
+        return cell
+
+    @classmethod
+    def _styled(cls, cell):
+        """``cell`` as a flex item of its row (a component: its layout)."""
+        cell = cls._layout_of(cell)
         cell.styles = {**cell.styles, "flex": "1 1 270px"}
         return cell
 
@@ -457,10 +463,7 @@ class SpectraPlots(pn.viewable.Viewer):
             if not cell.objects:
                 cell.objects = [self._panes[key]]
         if self._beside is not None and not self._beside_cell.objects:
-            beside = self._beside
-            while isinstance(beside, pn.viewable.Viewer):  # a component: its layout
-                beside = beside.__panel__()
-            self._beside_cell.objects = [beside]
+            self._beside_cell.objects = [self._layout_of(self._beside)]
         if not self._extra_row.objects and self._extra:
             self._extra_row.objects = list(self._extra)
 
