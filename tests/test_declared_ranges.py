@@ -129,3 +129,26 @@ def test_the_corner_a_ci_run_found_evaluates():
     s = compute_spectra(design)
     _finite_summary(s)
     assert all(c.value is None or math.isfinite(c.value) for c in design_checks(design, s))
+
+
+def test_a_negative_capacitance_equal_to_the_stacks_makes_its_loss_factor_unbounded():
+    """Found by the test above: C_n = C cancels the stack's real stiffness exactly (Re H = 0),
+    so its loss factor Im/Re is unbounded: inf in the result, said as null in JSON and an
+    empty field in CSV, without a warning (warnings are errors here) and nothing else lost."""
+    import json
+
+    design = Design(kappa=0.5, capacitance=1e-12, shunt="negative_capacitance",
+                    shunt_tuning="manual", resistance=0.001, negative_capacitance=1e-12)
+    s = compute_spectra(design)
+    zero = s.stack_stiffness.real == 0.0
+    assert zero[0] and zero.sum() > 1000  # (at κ 0.7 the cancellation leaves 1e-8 N/m)
+    np.testing.assert_array_equal(np.isinf(s.stack_loss_factor), zero)
+    assert np.all(np.isfinite(s.ring_loss_factor)) and np.all(np.isfinite(s.power_mean))
+    data = json.loads(spectra_json(s))
+    assert [v is None for v in data["stack_loss_factor"]] == zero.tolist()
+    assert all(math.isfinite(v) for v in data["ring_loss_factor"])
+    header, first = spectra_csv(s).splitlines()[:2]
+    names = header.split(",")
+    column = names.index(next(h for h in names if h.startswith("stack_loss_factor")))
+    assert first.split(",")[column] == ""
+    checks_json(design_checks(design, s))

@@ -1,9 +1,11 @@
 """Serialisation of results: the JSON and CSV formats of the CLI and of the explorer's downloads.
 
 SI units throughout; complex arrays as ``{"re": [...], "im": [...]}``. Output never holds NaN
-or infinity. The one unbounded value the model has, the undamped baseline (``η_b = 0``) exactly
-at ``f = f_n,b``, is written as ``null`` in JSON and as an empty field in CSV; any other
-non-finite number makes :func:`spectra_json` and :func:`spectra_csv` raise ``ValueError``.
+or infinity. The unbounded values the model has, the undamped baseline (``η_b = 0``) exactly
+at ``f = f_n,b`` and a loss factor where its real stiffness is exactly zero
+(:func:`~vibring_core.study.loss_factor`), are written as ``null`` in JSON and as an empty
+field in CSV; any other non-finite number makes :func:`spectra_json` and :func:`spectra_csv`
+raise ``ValueError``.
 """
 
 from __future__ import annotations
@@ -36,8 +38,10 @@ REAL_SERIES = (
 )
 
 
-#: Series that may be unbounded (``inf``): the undamped baseline at its resonance.
-UNBOUNDED_OK = {"baseline_force_transmissibility", "baseline_dynamic_compliance"}
+#: Series that may be unbounded (``inf``): the undamped baseline at its resonance, a loss
+#: factor where its real stiffness is exactly zero.
+UNBOUNDED_OK = {"baseline_force_transmissibility", "baseline_dynamic_compliance",
+                "stack_loss_factor", "ring_loss_factor"}
 
 
 def _as_list(values: np.ndarray, attr: str) -> list:

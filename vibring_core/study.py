@@ -34,6 +34,19 @@ from .units import TWO_PI, decibels, decibels_scalar
 from .validation import as_float, check_array
 
 
+def loss_factor(k):
+    """Loss factor ``Im k / Re k`` [-] of a complex stiffness (or stiffness factor) ``k``
+    (eqs 20, 29).
+
+    Where ``Re k`` is exactly zero (a negative-capacitance shunt equal to the stack's
+    capacitance cancels the stack's real stiffness) it is unbounded: ``±inf``, without a
+    warning, as the undamped baseline at its resonance.
+    """
+    k = np.asarray(k)
+    with np.errstate(divide="ignore"):
+        return k.imag / k.real
+
+
 def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=None,
                       baseline: bool = True, load_impedance=None) -> dict:
     """Spectra of the ring in the driveline (Table 10 steps 6-8).
@@ -102,8 +115,8 @@ def driveline_spectra(frequency_hz, tuning: RingTuning, force_in, capacitance=No
         "force_transmissibility": ft,
         "external_force": f_ext,
         "stack_force": f_stack,
-        "stack_loss_factor": h.imag / h.real,
-        "ring_loss_factor": k_ring.imag / k_ring.real,
+        "stack_loss_factor": loss_factor(h),
+        "ring_loss_factor": loss_factor(k_ring),
         "power_peak": power_peak,
         "power_mean": power_mean,
     }
