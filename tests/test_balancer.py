@@ -119,6 +119,10 @@ def test_the_recipe_refuses_component_urls_of_other_modules_itself(balanced):
         while not _routed(access_log, path) and time.monotonic() < deadline:
             time.sleep(0.05)
         assert [(status, up) for status, up, _ in _routed(access_log, path)] == [("404", "-")]
+    # the explorer's own components' scripts (its sliders') pass to a backend
+    with urllib.request.urlopen(url + "/components/app.ui.slider/NumberSlider/_bundle_path/"
+                                      "slider.js", timeout=10) as r:
+        assert r.status == 200 and b"export function render" in r.read()
     assert all(p.poll() is None for p in procs)
 
 

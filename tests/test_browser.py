@@ -320,8 +320,8 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
 #: boxes' handles shared and the frequency grid's card collapsed; 290 with each slider one
 #: component, `app.ui.slider`, and the hand-tuned circuit's boxes joining on first showing;
 #: 236 with the design map, computed after the first paint anyway, following it; 131 with
-#: the four plots after the first following it too).
-MOST_MODELS_AT_FIRST_PAINT = 135
+#: the four plots after the first following it too; 130 without the browser-info model).
+MOST_MODELS_AT_FIRST_PAINT = 130
 #: The whole page once what is below the fold has followed (the collapsed cards are filled
 #: when opened; 383 measured).
 MOST_MODELS_IN_ALL = 390
@@ -359,3 +359,29 @@ def test_the_page_holds_at_most_the_ratchet_s_models_at_first_paint(page, explor
         assert page.evaluate("(n) => Bokeh.documents[0].get_model_by_name(n) !== null", name)
     assert page.get_by_text("Spectra CSV", exact=True).count() == 1
     assert first < after <= MOST_MODELS_IN_ALL, (first, after)
+
+
+def test_the_components_scripts_come_once_each_as_files_not_in_the_page(page, explorer_url):
+    """The sliders', the viewport's and the dropper's scripts are files the page fetches once
+    each (Panel's ``_bundle``), not their text sent and compiled with every component; the
+    page asks for no browser info."""
+    page.goto(explorer_url + "/")
+    page.wait_for_selector("#peak-ft")
+    wait_for_render(page)
+    esm = page.evaluate("""() => [...Bokeh.documents[0]._all_models.values()]
+        .filter(m => m.type === 'panel.models.esm.ReactiveESM')
+        .map(m => [m.class_name, m.bundle, m.esm])""")
+    # (the dropper is in the load frame's card, sent when that card is first opened)
+    assert {"NumberSlider", "Viewport"} <= {name for name, _, _ in esm} <= {
+        "NumberSlider", "Viewport", "RecordsDropper"}
+    assert len([e for e in esm if e[0] == "NumberSlider"]) >= 9
+    for name, bundle, script in esm:
+        assert bundle == "url" and script.startswith("./components/app.ui.") and \
+            script.endswith(".js"), (name, bundle, script[:80])
+    fetched = page.evaluate("""() => performance.getEntriesByType('resource')
+        .map(e => new URL(e.name).pathname).filter(p => p.startsWith('/components/app.ui.'))""")
+    assert sorted(fetched) == sorted({script[1:] for _, _, script in esm}), fetched
+    assert page.evaluate("""() => [...Bokeh.documents[0]._all_models.values()]
+        .filter(m => m.type === 'panel.models.browser.BrowserInfo').length""") == 0
+    # the sliders work from their file: the first one shows its value and its range
+    assert page.get_by_role("slider").count() >= 9

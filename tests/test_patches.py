@@ -500,8 +500,9 @@ QUARANTINE = ("app/patches/", "app/ui/widgets.py")
 #: count may fall, not grow.
 MOST_PRIVATE_NAMES = 8
 #: Underscored names a library documents as its extension points (Panel's ``JSComponent``
-#: takes its script as ``_esm``): not private.
-DOCUMENTED = {"_esm"}
+#: takes its script as ``_esm``, a built one as ``_bundle``, its CSS as ``_stylesheets``):
+#: not private.
+DOCUMENTED = {"_esm", "_bundle", "_stylesheets"}
 
 
 def private_library_names() -> dict[str, set]:

@@ -24,7 +24,15 @@ PANEL_FILE = "/components/panel.template.bootstrap/BootstrapTemplate/_css/bootst
 HOSTILE = ["/components/app.__main__/x/y/z", "/components/this/x/y/z",
            "/components/app.cli/main/x/y", "/components/antigravity/x/y/z",
            "/components/panel.nonexistent_module/x/y/z",
-           "/components/panel.template.bootstrap/BootstrapTemplate/_css/../../../../etc/passwd"]
+           "/components/panel.template.bootstrap/BootstrapTemplate/_css/../../../../etc/passwd",
+           # the explorer's own components serve their script and nothing else
+           "/components/app.ui.slider/NumberSlider/_bundle_path/../state.py",
+           "/components/app.ui.slider/NumberSlider/_bundle_path/slider.py",
+           "/components/app.ui.slider/NumberSlider/__init__/x",
+           "/components/app.ui.state/DesignState/_bundle_path/state.py",
+           "/components/app.ui/slider/_bundle_path/slider.js"]
+#: The slider's script, as its page loads it (:attr:`app.ui.slider.NumberSlider._bundle`).
+SLIDER_SCRIPT = "/components/app.ui.slider/NumberSlider/_bundle_path/slider.js"
 
 
 def _stop(proc):
@@ -42,7 +50,9 @@ def test_importing_the_command_line_module_runs_nothing():
 
 @pytest.mark.parametrize("module,allowed", [
     ("panel.template.bootstrap", True), ("app.__main__", False), ("this", False),
-    ("panelist", False), ("panel.surely_not_a_module", False), ("", False)])
+    ("panelist", False), ("panel.surely_not_a_module", False), ("", False),
+    ("app.ui.slider", True), ("app.ui.viewport", True), ("app.ui", False),
+    ("app.ui.state", False), ("app.ui.slider.x", False), ("app", False)])
 def test_only_imported_panel_modules_are_allowed(module, allowed):
     importlib.import_module("panel.template.bootstrap")
     assert allowed_module(module) is allowed
@@ -58,6 +68,8 @@ def test_no_get_imports_a_module_or_stops_the_server():
             assert proc.poll() is None, f"the server exited after GET {path}"
         with urllib.request.urlopen(base + PANEL_FILE, timeout=10) as r:
             assert r.status == 200 and b"{" in r.read()  # a CSS file, served
+        with urllib.request.urlopen(base + SLIDER_SCRIPT, timeout=10) as r:
+            assert r.status == 200 and b"export function render" in r.read()
         assert _status(base + "/liveness")[0] == 200
         assert _status(base + "/")[0] == 200
     finally:

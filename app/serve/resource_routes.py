@@ -5,9 +5,10 @@ Panel serves a component's own files at ``/components/<module>/<class>/<attribut
 Any installed module can be named that way, so a GET ran module top levels on the server:
 ``/components/app.__main__/x/y/z`` started a second ``vibring serve`` that took the process
 down, ``/components/this/x/y/z`` printed the Zen of Python into the log. The explorer's
-page loads no such file (its stylesheets are inline), so this route serves only modules of
-the packages in :data:`COMPONENT_PACKAGES` that are *already imported*, never importing one,
-and, when the server has a login, only to a visitor who is logged in.
+page loads only its own components' scripts that way (``app/ui/slider.js`` and the like), so
+this route serves only modules of the packages in :data:`COMPONENT_PACKAGES` and the modules
+in :data:`COMPONENT_MODULES` that are *already imported*, never importing one, and, when the
+server has a login, only to a visitor who is logged in.
 
 The route is one of :func:`panel.serve`'s public ``extra_patterns``: it is tried before
 Panel's own ``/components`` route, which then never sees a request.
@@ -23,12 +24,16 @@ from tornado.web import HTTPError
 
 #: Top-level packages whose components' files a page may load through ``/components``.
 COMPONENT_PACKAGES = ("panel",)
+#: The explorer's own modules whose components' scripts a page loads (each its ``_bundle``).
+COMPONENT_MODULES = ("app.ui.slider", "app.ui.viewport", "app.ui.dropper")
 
 
 def allowed_module(name: str) -> bool:
     """Whether ``/components`` may serve a file of module ``name``: one of
-    :data:`COMPONENT_PACKAGES` (or a submodule) that is already imported."""
-    return name.split(".", 1)[0] in COMPONENT_PACKAGES and name in sys.modules
+    :data:`COMPONENT_PACKAGES` (or a submodule) or of :data:`COMPONENT_MODULES`, already
+    imported. (Panel's handler then serves only the files the named component lists.)"""
+    return ((name.split(".", 1)[0] in COMPONENT_PACKAGES or name in COMPONENT_MODULES)
+            and name in sys.modules)
 
 
 class BoundedComponentHandler(ComponentResourceHandler, AuthenticatedStaticFileHandler):

@@ -594,8 +594,10 @@ def create_app() -> pn.template.BaseTemplate:
     """One session's page: the template with the explorer, state from the URL query."""
     # The page font is global; the explorer's own classes are given only to the panes that
     # use them (raw_css would be copied into the shadow root of every one of ~200 components,
-    # and the browser matches it in each on every style pass).
-    pn.extension(global_css=[theme.PAGE_CSS], notifications=False)
+    # and the browser matches it in each on every style pass). No browser info (time zone,
+    # dark mode, WebGL) is asked for: nothing uses it, and its probe of WebGL took 39 ms of
+    # the browser's first-page build (docs/performance.md).
+    pn.extension(global_css=[theme.PAGE_CSS], notifications=False, browser_info=False)
     query = dict(pn.state.session_args) if pn.state.curdoc is not None else {}
     bokehjs.install_stylesheet_fix(pn.state.curdoc)
     inputs = Design.input_parameters().values()

@@ -15,48 +15,17 @@ from panel.custom import JSComponent
 #: Below this window width [px] the explorer stacks everything in one column.
 NARROW_PX = 760
 
-_ESM = """
-export function render({ model }) {
-  const narrow = () => window.innerWidth < NARROW
-  const report = () => {
-    model.width = window.innerWidth
-    // For tests and snapshots: the page has measured itself (its layout may follow).
-    document.documentElement.setAttribute('data-vibring-width', String(window.innerWidth))
-  }
-  // The template's sidebar starts open; on a phone it would cover the plots.
-  const sidebar = document.getElementById('sidebar')
-  const toggle = document.getElementById('sidebar-toggle')
-  if (narrow() && sidebar && sidebar.classList.contains('show')) {
-    sidebar.classList.remove('show')
-    if (toggle) toggle.setAttribute('aria-expanded', 'false')
-  }
-  report()
-  // A frame after the first one has begun: the page is painted, and what follows the first
-  // paint may come (a hidden tab paints nothing: it comes when shown, or after 3 s at most).
-  const painted = () => { if (!model.painted) model.painted = true }
-  requestAnimationFrame(() => requestAnimationFrame(painted))
-  setTimeout(painted, 3000)
-  let was = narrow(), timer = null
-  const resized = () => {
-    clearTimeout(timer)
-    timer = setTimeout(() => { if (narrow() !== was) { was = narrow(); report() } }, 250)
-  }
-  window.addEventListener('resize', resized)
-  model.on('remove', () => window.removeEventListener('resize', resized))
-  const el = document.createElement('div')
-  el.setAttribute('aria-hidden', 'true')
-  return el
-}
-""".replace("NARROW", str(NARROW_PX))
-
 
 class Viewport(JSComponent):
     """Reports ``width`` [px] of the browser window (0 until the page is drawn)."""
 
     width = param.Integer(default=0, bounds=(0, None), doc="Browser window width [px].")
     painted = param.Boolean(default=False, doc="The page's first paint is done.")
+    narrow_below = param.Integer(default=NARROW_PX, constant=True,
+                                 doc="Below this window width [px] the page is narrow.")
 
-    _esm = _ESM
+    #: Its script, an ES module served as a file (Panel's ``_bundle``: see app/ui/slider.py).
+    _esm = _bundle = "viewport.js"
 
     def __init__(self, **params):
         params.setdefault("height", 0)
