@@ -320,8 +320,9 @@ def test_every_slider_handle_has_its_controls_name_for_screen_readers(page, expl
 #: boxes' handles shared and the frequency grid's card collapsed; 290 with each slider one
 #: component, `app.ui.slider`, and the hand-tuned circuit's boxes joining on first showing;
 #: 236 with the design map, computed after the first paint anyway, following it; 131 with
-#: the four plots after the first following it too; 130 without the browser-info model).
-MOST_MODELS_AT_FIRST_PAINT = 130
+#: the four plots after the first following it too; 130 without the browser-info model;
+#: 109 with the controls' cards below the fold following it, `FIRST_PAINT_CARDS`).
+MOST_MODELS_AT_FIRST_PAINT = 110
 #: The whole page once what is below the fold has followed (the collapsed cards are filled
 #: when opened; 383 measured).
 MOST_MODELS_IN_ALL = 390

@@ -1,9 +1,10 @@
 """A live page builds what is below the fold after its first paint (issue 26: a lighter page).
 
 ``Explorer(defer=True)`` (a session's page, :func:`app.ui.explorer.create_app`) builds the
-controls, headline, checks and the first plot before the page's first byte; the design map,
-the sensitivities, the Tolerances, Find best and front cards and the exports are built by
-``show_rest`` (the page's report of its first paint), and the other four plots join then.
+first cards of controls, headline, checks and the first plot before the page's first byte;
+the design map, the sensitivities, the Tolerances, Find best and front cards and the exports
+are built by ``show_rest`` (the page's report of its first paint), and the other cards of
+controls (made with the first) and the other four plots join the page then.
 What they show must be what an explorer built whole shows: the same design, units, ring
 and link settings.
 """
@@ -55,6 +56,29 @@ def test_a_deferred_page_builds_the_rest_only_when_shown():
     assert e._under.objects and e._rest.objects
     e.show_rest()  # once
     assert [f.name for f in _plot_cells(e)[0]] == [f.name for f in later]
+
+
+def test_the_first_paint_holds_the_first_cards_of_controls_and_the_rest_follows():
+    from app.ui.explorer import FIRST_PAINT_CARDS
+
+    e = _explorer()
+    first, later = e.controls.cards[:FIRST_PAINT_CARDS], e.controls.cards[FIRST_PAINT_CARDS:]
+    assert [c.title for c in later] == ["Driveline", "Ratings", "Frequency grid"]
+    sidebar = e.sidebar()
+    assert all(any(c is o for o in sidebar) for c in first)
+    assert not any(c is o for c in later for o in sidebar)
+    e.show_rest()
+    assert [o for o in e._rest.objects[:len(later)]] == later  # first below the fold
+
+
+def test_a_links_refused_value_in_a_later_card_is_said_there_when_it_comes():
+    e = _explorer({"k_b": "bad<b>"})
+    card = next(c for c in e.controls.cards if c.title == "Driveline")
+    line = e.controls.errors["k_b"]
+    assert line.visible and "bad&lt;b&gt;" in line.object and "<b>" not in line.object
+    assert any(o is line for o in card.objects)
+    e.show_rest()
+    assert any(o is card for o in e._rest.objects)
 
 
 def test_a_design_moved_before_the_rest_is_built_is_the_one_it_shows():

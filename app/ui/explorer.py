@@ -500,14 +500,17 @@ class Explorer(pn.viewable.Viewer):
 
     # -- layout --------------------------------------------------------------------------
     def sidebar(self) -> list:
-        """The sidebar: the units and the design's controls at first paint, then the rest
-        (:meth:`show_rest`)."""
-        return [self.units_title, self.units_switch, *self.controls.cards, self._rest]
+        """The sidebar: the units and the design's first :data:`FIRST_PAINT_CARDS` cards of
+        controls at first paint, then the rest (:meth:`show_rest`)."""
+        return [self.units_title, self.units_switch,
+                *self.controls.cards[:FIRST_PAINT_CARDS], self._rest]
 
     def rest_of_sidebar(self) -> list:
-        """What the sidebar holds below the design's controls (below the fold)."""
+        """What the sidebar holds below the fold: the design's other controls, then the
+        rest."""
         section = dict(margin=(10, 8, 0, 8))
         return [
+            *self.controls.cards[FIRST_PAINT_CARDS:],
             self.ring_entry.card,
             self.measured.card,
             self.design_map.card,
@@ -549,7 +552,8 @@ class Explorer(pn.viewable.Viewer):
         self.viewport.param.watch(lambda event: self.set_narrow(self.viewport.narrow), "width")
 
     def show_rest(self) -> None:
-        """Put what is below the fold in the page (once): the sidebar's cards, presets,
+        """Put what is below the fold in the page (once): the sidebar's cards (the design's
+        controls after the first :data:`FIRST_PAINT_CARDS`, then the others), presets,
         comparison, named designs and exports, the design numbers and the sensitivities, the
         tables under the plots. Everything exists in Python from the start (the explorer sets
         it; a link's messages are in it); it reaches the browser once the page reports its first paint
@@ -588,6 +592,12 @@ class Explorer(pn.viewable.Viewer):
     def __panel__(self):
         self.show_rest()
         return pn.Row(pn.Column(*self.sidebar(), width=330), self._main)
+
+
+#: The cards of controls the first paint holds: what a 1600×1000 window shows of the sidebar
+#: (the stack and shunt, the circuit, the cage); the others (driveline, ratings, frequency
+#: grid) follow the paint with the rest (docs/performance.md: 34 fewer models to build first).
+FIRST_PAINT_CARDS = 3
 
 
 def create_app() -> pn.template.BaseTemplate:
