@@ -596,7 +596,7 @@ class Explorer(pn.viewable.Viewer):
 
 #: The cards of controls the first paint holds: what a 1600×1000 window shows of the sidebar
 #: (the stack and shunt, the circuit, the cage); the others (driveline, ratings, frequency
-#: grid) follow the paint with the rest (docs/performance.md: 34 fewer models to build first).
+#: grid) follow the paint with the rest (docs/performance.md: 21 fewer models to build first).
 FIRST_PAINT_CARDS = 3
 
 
