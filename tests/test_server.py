@@ -180,6 +180,8 @@ def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tm
         wait_for_render(page)
         expected = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
         assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"
+        # the sliders drawn from their script file (Panel's own /components route)
+        assert page.get_by_role("slider").count() >= 9
         assert errors == []
         context.close()
     finally:
