@@ -452,8 +452,7 @@ def circuit_ring_loss_peak(t: RingTuning, capacitance: float, circuit: Circuit,
     (eqs 20, 42, 50), by the dense search of :func:`~vibring_core.peaks.refine_maxima`."""
     def evaluate(f, which):
         h = stack.stiffness_factor(t.kappa, f, capacitance, circuit.impedance(f))
-        k_ring = cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g)
-        return k_ring.imag / k_ring.real
+        return loss_factor(cage.ring_complex_stiffness(t.k_cage, t.k_sc * h, t.g))
 
     found = refine_maxima(evaluate, band[0], band[1], 1)
     return found[0][0], found[1][0]
