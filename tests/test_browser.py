@@ -132,6 +132,58 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     assert 6 <= paints <= 9, f"{paints} paints for 6-7 plots"
 
 
+POSITIONS_JS = """() => { const out = []; const walk = (root) => {
+  for (const el of root.querySelectorAll('*')) { if (el.shadowRoot) {
+    const sheet = [...el.shadowRoot.querySelectorAll('style')].find(s => s.dataset.css === 'position')
+    if (el.className === 'bk-GlyphRenderer' && sheet) out.push(sheet.textContent.replace(/\\s+/g, ' '))
+    walk(el.shadowRoot) } } }
+  walk(document); return out }"""
+
+
+def test_stylesheet_fix_writes_a_position_after_the_task_and_other_sheets_at_once(
+        page, explorer_url):
+    """Workaround 3: a renderer's ``position`` sheet takes its new text in a task after the
+    one that wrote it (a frame's paints read clean styles); any other sheet at once; a
+    write of the same text is no write."""
+    _open(page, explorer_url)
+    seen = page.evaluate("""async () => {
+      const Sheet = Bokeh.require('core/dom').InlineStyleSheet
+      const position = new Sheet('', 'position'), other = new Sheet('')
+      document.head.append(position.el, other.el)
+      position.replace(':host { top: 1px; }'); other.replace(':host { top: 2px; }')
+      const during = [position.el.textContent, other.el.textContent]
+      position.replace(':host { top: 3px; }')  // the last of a task's writes is the one kept
+      await new Promise(resolve => setTimeout(resolve, 0))
+      const after = position.el.textContent
+      let writes = 0
+      new MutationObserver(() => writes++).observe(other.el, {childList: true, characterData: true, subtree: true})
+      other.replace(':host { top: 2px; }')
+      await new Promise(resolve => setTimeout(resolve, 0))
+      position.el.remove(); other.el.remove()
+      return {during, after, writes} }""")
+    assert seen["during"] == ["", ":host { top: 2px; }"]
+    assert seen["after"] == ":host { top: 3px; }"
+    assert seen["writes"] == 0
+
+
+def test_glyph_renderers_take_their_new_boxes_after_a_step(page, explorer_url):
+    """With their writes after the paint, the glyph renderers' elements still follow the data:
+    a κ step moves the FT line's box, and every written box is a finite one."""
+    _open(page, explorer_url)
+    before = page.evaluate(POSITIONS_JS)
+    assert any("top:" in text for text in before)
+    previous = _peak_text(page)
+    page.get_by_role("slider").first.focus()
+    for _ in range(3):
+        page.keyboard.press("ArrowLeft")
+    page.locator("#peak-ft").filter(has_not_text=previous).wait_for(timeout=10_000)
+    page.wait_for_timeout(500)
+    after = page.evaluate(POSITIONS_JS)
+    assert len(after) == len(before)
+    assert after != before, "the boxes follow the new data"
+    assert not any("NaN" in text or "Infinity" in text for text in after)
+
+
 def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_url):
     """Zoom a plot's y axis in the browser, move κ: the zoom stays; the reset tool then fits the
     current data (the server keeps the reset target up to date)."""

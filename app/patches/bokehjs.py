@@ -8,17 +8,30 @@ from bokeh.document import Document
 from bokeh.models import CustomJS
 from .guard import enabled
 
-# -- 3. BokehJS: skip unchanged stylesheet writes (``InlineStyleSheet._update``) -----------------
+# -- 3. BokehJS: stylesheet writes, unchanged ones skipped, positions after the paint ---------
 #: Marker set on the patched prototype (tests look for it).
 MARKER = "__vibring_skip_unchanged__"
 
-#: Every renderer of a Bokeh plot (glyphs, axes, grids, title) rewrites its ``position``
-#: stylesheet on every paint, with the same text when nothing moved (BokehJS 3.9
-#: ``core/dom.ts``: ``InlineStyleSheet._update`` sets ``textContent`` unconditionally). Each
-#: write makes Chromium re-resolve the styles of that plot's shadow root, and the next visual
-#: property read forces it: ~35 ms of main-thread work per slider step for five plots
-#: (Chrome CPU profile, docs/performance.md). Skipping writes of unchanged text keeps exactly the text the
-#: stylesheet would have had. If the internal is missing, the page says so in the console.
+#: Every renderer of a Bokeh plot (glyphs, axes, grids, title) and every canvas panel rewrites
+#: its ``position`` stylesheet (``data-css="position"``) on every paint (BokehJS 3.9
+#: ``core/dom.ts``: ``InlineStyleSheet._update`` sets ``textContent`` unconditionally; a
+#: glyph renderer's position is its data's screen box, so it changes with the data). Each
+#: write invalidates the styles of the page, and the next visual property read of the same
+#: paint (``getComputedStyle``, every ``get_line_color``/``get_text_color``) forces Chromium
+#: to resolve them again: 3-4 ms each, eight to ten a κ step (a Chrome trace: ``UpdateLayoutTree``
+#: from ``_get_css_value``, "Style rule change" on ``bk-GlyphRenderer``).
+#:
+#: The fix, on the one internal: a write of unchanged text is skipped (nothing to do), and a
+#: changed *position* is written in a task of its own after the current one (``setTimeout``
+#: 0), so the paints of a frame (one animation-frame callback a plot: a microtask after each
+#: would still dirty the styles between two plots) read styles that stay clean. What a
+#: renderer's element shows is drawn on the canvas, so what is seen is the same; the
+#: elements take their new boxes a task later, and a synchronous read of a renderer
+#: element's own box in between sees the box before it (Bokeh's legend does that for its
+#: click areas; the explorer has no Bokeh legend). Other sheets (layouts, widgets) are
+#: written at once, as before. Measured in Chromium (``docs/performance.md``): κ key →
+#: painted p50 126.0 → 101.7 ms, 90 presses each, pages alternating, the same server.
+#: If the internal is missing, the page says so in the console.
 SKIP_UNCHANGED_STYLESHEET_WRITES = f"""
 const dom = (typeof Bokeh !== "undefined" && Bokeh.require) ? Bokeh.require("core/dom") : null
 const proto = dom != null && dom.InlineStyleSheet != null ? dom.InlineStyleSheet.prototype : null
@@ -26,8 +39,22 @@ if (proto == null || typeof proto._update !== "function") {{
   console.warn("vibring: BokehJS InlineStyleSheet._update not found; stylesheet fix not applied")
 }} else if (!proto.{MARKER}) {{
   const update = proto._update
+  let pending = new Map(), armed = false
+  const flush = () => {{
+    armed = false
+    const writes = pending
+    pending = new Map()
+    for (const [sheet, css] of writes) {{
+      if (sheet.el.textContent !== css) update.call(sheet, css)
+    }}
+  }}
   proto._update = function (css) {{
-    if (this.el.textContent !== css) {{
+    if (this.el.dataset.css === "position") {{
+      if (pending.has(this) || this.el.textContent !== css) {{
+        pending.set(this, css)
+        if (!armed) {{ armed = true; setTimeout(flush, 0) }}
+      }}
+    }} else if (this.el.textContent !== css) {{
       update.call(this, css)
     }}
   }}
