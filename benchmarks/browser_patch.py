@@ -16,7 +16,7 @@ browser after it is drawn (the steps measured are the page's updates, not its fi
 Beside them, the framework floor (``benchmarks/floor_app.py``: one slider, one 2001-point
 line, one text pane), for the issue's ratio. Each press is timed in the page from the key's
 ``keydown`` to two animation frames after the FT plot's data and the headline both changed
-(``benchmarks/run.py``'s ``E2E_JS``); 5 warm-up presses a page are dropped. The order of the
+(``benchmarks/run.py``'s ``kappa_latencies``); 5 warm-up presses a page are dropped. The order of the
 variants turns round every round.
 """
 
@@ -50,21 +50,6 @@ def serve(argv, port):
     return proc
 
 
-def presses(page, n: int) -> list[float]:
-    from benchmarks.run import E2E_JS
-
-    page.get_by_role("slider").first.focus()
-    out = []
-    for i in range(n + 5):
-        page.evaluate(E2E_JS, ["source_ft", "headline"])
-        page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
-        value = page.evaluate("() => window.__done")
-        page.wait_for_timeout(40)
-        if i >= 5:
-            out.append(value)
-    return out
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=6)
@@ -75,6 +60,7 @@ def main(argv=None) -> int:
     from playwright.sync_api import sync_playwright
 
     from app.headless import free_port, launch, wait_for_render
+    from benchmarks.run import kappa_latencies
     from app.patches.bokehjs import SKIP_UNCHANGED_STYLESHEET_WRITES
 
     variants = {"none": None, "skip unchanged": SKIP_UNCHANGED_ONLY,
@@ -106,7 +92,7 @@ def main(argv=None) -> int:
                             page.evaluate("(code) => { (new Function(code))() }",
                                           variants[name])
                     page.wait_for_timeout(800)
-                    samples[name] += presses(page, args.presses)
+                    samples[name] += kappa_latencies(page, args.presses)
                     ctx.close()
                     time.sleep(1.5)  # the closed session's cleanup, outside the next page
             browser.close()

@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from room import pages_side_by_side  # noqa: E402
-from run import E2E_JS  # noqa: E402
+from run import kappa_latencies  # noqa: E402
 
 FRAMES = "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
 SHOWN = ("n => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
@@ -37,16 +37,7 @@ SHOWN = ("n => Bokeh.documents[0].get_model_by_name('plot_ft').renderers"
 
 def kappa_presses(page, presses: int = 30) -> float:
     """p50 [ms] of κ arrow key → headline and plots repainted (5 warm-up presses dropped)."""
-    page.get_by_role("slider").first.focus()
-    latencies = []
-    for i in range(presses + 5):
-        page.evaluate(E2E_JS, ["source_ft", "headline"])
-        page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
-        value = page.evaluate("() => window.__done")
-        page.wait_for_timeout(40)
-        if i >= 5:
-            latencies.append(value)
-    return statistics.median(latencies)
+    return statistics.median(kappa_latencies(page, presses))
 
 
 def page_run(browser, url: str) -> dict:

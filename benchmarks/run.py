@@ -221,6 +221,21 @@ E2E_JS = """
 """
 
 
+def kappa_latencies(page, presses: int, warmup: int = 5) -> list[float]:
+    """κ arrow key → headline and plots repainted [ms] (:data:`E2E_JS`), ``presses`` of them
+    after ``warmup`` dropped, right and left in turn, 40 ms apart."""
+    page.get_by_role("slider").first.focus()
+    out = []
+    for i in range(presses + warmup):
+        page.evaluate(E2E_JS, ["source_ft", "headline"])
+        page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
+        value = page.evaluate("() => window.__done")
+        page.wait_for_timeout(40)
+        if i >= warmup:
+            out.append(value)
+    return out
+
+
 #: Like :data:`E2E_JS`, and also until the design map's image has changed (when there is one).
 MAP_JS = """
 ([withMap]) => { window.__done = new Promise(resolve => {

@@ -132,6 +132,15 @@ def test_stylesheet_fix_is_active_and_plots_repaint_once_per_update(page, explor
     assert 6 <= paints <= 9, f"{paints} paints for 6-7 plots"
 
 
+def _kappa_left(page, steps: int) -> None:
+    """κ ``steps`` arrow keys to the left, and the headline changed."""
+    before = _peak_text(page)
+    page.get_by_role("slider").first.focus()
+    for _ in range(steps):
+        page.keyboard.press("ArrowLeft")
+    page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
+
+
 POSITIONS_JS = """() => { const out = []; const walk = (root) => {
   for (const el of root.querySelectorAll('*')) { if (el.shadowRoot) {
     const sheet = [...el.shadowRoot.querySelectorAll('style')].find(s => s.dataset.css === 'position')
@@ -172,11 +181,7 @@ def test_glyph_renderers_take_their_new_boxes_after_a_step(page, explorer_url):
     _open(page, explorer_url)
     before = page.evaluate(POSITIONS_JS)
     assert any("top:" in text for text in before)
-    previous = _peak_text(page)
-    page.get_by_role("slider").first.focus()
-    for _ in range(3):
-        page.keyboard.press("ArrowLeft")
-    page.locator("#peak-ft").filter(has_not_text=previous).wait_for(timeout=10_000)
+    _kappa_left(page, 3)
     page.wait_for_timeout(500)
     after = page.evaluate(POSITIONS_JS)
     assert len(after) == len(before)
@@ -193,11 +198,7 @@ def test_zoomed_y_axis_survives_a_slider_step_and_reset_refits(page, explorer_ur
     page.evaluate("() => Bokeh.documents[0].get_model_by_name('plot_ft').y_range"
                   ".setv({start: -5, end: 5})")
     page.wait_for_timeout(300)  # the zoom reaches the server
-    before = _peak_text(page)
-    page.get_by_role("slider").first.focus()
-    for _ in range(3):
-        page.keyboard.press("ArrowLeft")
-    page.locator("#peak-ft").filter(has_not_text=before).wait_for(timeout=10_000)
+    _kappa_left(page, 3)
     page.wait_for_timeout(300)
     assert page.evaluate(get) == [-5, 5], "the user's zoom is kept"
     # What the reset tool does to a Range1d.
