@@ -26,7 +26,6 @@ import argparse
 import json
 import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -42,14 +41,6 @@ proto._update = function (css) { if (this.el.textContent !== css) update.call(th
 """
 
 
-def serve(argv, port):
-    from app.headless import wait_until_live
-
-    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=90)
-    return proc
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=6)
@@ -60,7 +51,7 @@ def main(argv=None) -> int:
     from playwright.sync_api import sync_playwright
 
     from app.headless import free_port, launch, wait_for_render
-    from benchmarks.run import kappa_latencies
+    from benchmarks.run import _start, _stop, kappa_latencies
     from app.patches.bokehjs import SKIP_UNCHANGED_STYLESHEET_WRITES
 
     variants = {"none": None, "skip unchanged": SKIP_UNCHANGED_ONLY,
@@ -69,8 +60,8 @@ def main(argv=None) -> int:
     unfixed = ("import sys; import app.patches.bokehjs as b; b.install_stylesheet_fix = "
                "lambda doc: None; from app.cli import main; "
                f"sys.exit(main(['serve', '--port', '{port}']))")
-    servers = [serve([sys.executable, "-c", unfixed], port),
-               serve([sys.executable, str(ROOT / "benchmarks" / "floor_app.py"),
+    servers = [_start([sys.executable, "-c", unfixed], port),
+               _start([sys.executable, str(ROOT / "benchmarks" / "floor_app.py"),
                       str(floor_port)], floor_port)]
     samples = {name: [] for name in [*variants, "floor"]}
     try:
@@ -98,8 +89,7 @@ def main(argv=None) -> int:
             browser.close()
     finally:
         for proc in servers:
-            proc.terminate()
-            proc.wait(timeout=15)
+            _stop(proc)
 
     floor = statistics.median(samples["floor"])
     out = {"machine": {"python": platform.python_version(), "platform": platform.platform()},
