@@ -9,6 +9,8 @@ What they show must be what an explorer built whole shows: the same design, unit
 and link settings.
 """
 
+import time
+
 import numpy as np
 import pytest
 
@@ -127,3 +129,94 @@ def test_a_ring_link_puts_the_design_s_analyses_away_when_they_come():
     e.show_rest()
     assert not e.design_map.card.visible and not e.tolerances.card.visible
     assert not e.sensitivity.layout.visible
+
+
+def _live_doc(monkeypatch):
+    """A document as a session's (a session context, no server), whose timeout callbacks are
+    recorded instead of run: ``(doc, context, [(callback, milliseconds), ...])`` of the
+    explorer's steps (the analyses' own waits for the design to rest are left out)."""
+    from bokeh.document import Document
+    from bokeh.server.contexts import BokehSessionContext
+
+    class Request:
+        arguments: dict = {}
+
+    doc = Document()
+    context = BokehSessionContext("sid", None, doc)
+    context._request = Request()
+    doc._session_context = lambda: context
+    later = []
+    monkeypatch.setattr(doc, "add_timeout_callback",
+                        lambda cb, ms: later.append((cb, ms)) if cb.__name__ == "next_step" else None)
+    return doc, context, later
+
+
+def test_a_live_page_builds_the_rest_a_step_at_a_time_with_the_loop_free_between(monkeypatch):
+    """In a session the rest is built and sent a step at a time (built in one piece it held
+    the server ~0.4-0.9 s at every join, and the process's other users waited), each step
+    followed by a pause of the server's loop at least as long as the step; the page it makes
+    is the one built at once."""
+    from panel.io.state import set_curdoc
+
+    from app.ui.steps import PAUSE_MS
+
+    whole = _explorer()
+    whole.show_rest()
+    doc, _, later = _live_doc(monkeypatch)
+    e = _explorer()
+    with set_curdoc(doc):
+        e.show_rest()
+        steps = 1
+        assert not e.rest_built and e._rest.objects == []  # one step done, the others later
+        while later:
+            callback, ms = later.pop()
+            assert ms >= PAUSE_MS
+            assert not later
+            callback()
+            steps += 1
+        e.show_rest()  # once
+    assert not later
+    assert steps >= 8, steps
+    assert e.rest_built
+    assert [type(o).__name__ for o in e._rest.objects] == [
+        type(o).__name__ for o in whole._rest.objects]
+    assert [f.name for f in _plot_cells(e)[0]] == [f.name for f in _plot_cells(whole)[0]]
+    assert e._under.objects == list(e._main_rest)
+    assert e.plots._beside_cell.objects and e.plots._extra_row.objects
+
+
+def test_a_page_closed_while_its_rest_is_built_stops_building_it(monkeypatch):
+    from panel.io.state import set_curdoc
+
+    doc, context, later = _live_doc(monkeypatch)
+    e = _explorer()
+    with set_curdoc(doc):
+        e.show_rest()
+        later.pop()[0]()  # a second step
+        callback, _ = later.pop()
+        monkeypatch.setattr(type(context), "destroyed", property(lambda self: True))
+        callback()  # the page has gone: nothing more is built or scheduled
+    assert not later and not e.rest_built and e._rest.objects == []
+
+
+def test_a_step_that_comes_due_late_waits_for_a_quiet_moment(monkeypatch):
+    """A step whose callback runs late (the server's loop was busy with other sessions'
+    updates) does not run then: it waits again, and runs once the wait is long enough."""
+    from panel.io.state import set_curdoc
+
+    from app.ui import steps
+
+    doc, _, later = _live_doc(monkeypatch)
+    e = _explorer()
+    with set_curdoc(doc):
+        e.show_rest()
+        done = e._rest_steps_done
+        callback, ms = later.pop()
+        time.sleep((ms + 3 * steps.BUSY_MS) / 1e3)
+        callback()  # late: put off
+        assert e._rest_steps_done == done and len(later) == 1
+        monkeypatch.setattr(steps, "MAX_WAIT_MS", 0.0)
+        callback, ms = later.pop()
+        time.sleep((ms + 3 * steps.BUSY_MS) / 1e3)
+        callback()  # late again, but it has waited its most: it runs
+        assert e._rest_steps_done == done + 1 and len(later) == 1

@@ -219,3 +219,79 @@ def test_a_slider_step_goes_out_as_one_message(monkeypatch):
     assert len(carrying) == 1 and sent[0] is carrying[0], sent
     assert {"ColumnDataSource", "HTML"} <= carrying[0], carrying
     assert not any("NumberSlider" in name for name in carrying[0]), carrying  # no echo
+
+
+def test_a_page_s_update_is_answered_while_another_page_s_rest_is_still_being_built():
+    """A page's rest (what is below the fold) is built after its first paint a step at a time,
+    the server's loop free between steps: another page's κ step sent just after that paint
+    is answered before the rest has all arrived. Built in one piece (~0.4 s here idle, twice
+    that loaded), the answer came after all of it: each join held every other user of the
+    process that long (``benchmarks/room.py``)."""
+    import asyncio
+    import threading
+
+    from bokeh.client import pull_session
+    from bokeh.events import DocumentReady
+    from tornado.ioloop import IOLoop
+
+    from app.ui.controls import label
+
+    kappa_label = label(Design.param["kappa"])
+    seen: dict = {"painted": None, "answered": None, "grew": []}
+    first_ready, first_loop = threading.Event(), {}
+
+    def paint(session):
+        session.document.callbacks.send_event(DocumentReady())
+        for model in list(session.document.models):
+            if "painted" in model.properties() and "width" in model.properties():
+                model.painted = True
+
+    def page(url, body):  # a page of its own, on a thread and loop of its own
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        loop = IOLoop.current()
+        session = pull_session(url=url + "/", io_loop=loop)
+        body(session, loop)
+        loop.call_later(9.0, session.close)
+        session._connection.loop_until_closed()
+
+    def first(session, loop):
+        paint(session)
+        doc = session.document
+        slider = next(m for m in doc.models
+                      if getattr(m, "label", None) == kappa_label and hasattr(m, "step"))
+        head = next(m for m in doc.models if type(m).__name__ == "HTML"
+                    and "peak-ft" in str(getattr(m, "text", "")))
+        head.on_change("text", lambda attr, old, new: seen.__setitem__("answered",
+                                                                        time.monotonic()))
+        first_loop.update(loop=loop, move=lambda: setattr(slider, "value", 0.71))
+        first_ready.set()
+
+    def second(session, loop):
+        doc, count = session.document, {"models": len(session.document.models)}
+
+        def counted():  # (once the patch is applied: the client adds its models after)
+            if len(doc.models) > count["models"]:
+                count["models"] = len(doc.models)
+                seen["grew"].append(time.monotonic())
+
+        doc.on_change(lambda event: loop.add_callback(counted))
+
+        def join():
+            paint(session)  # this page reports its paint: its rest is built now
+            seen["painted"] = time.monotonic()
+            other = first_loop["loop"]  # and the first page moves κ 50 ms later
+            other.add_callback(lambda: other.call_later(0.05, first_loop["move"]))
+
+        first_ready.wait(60)
+        loop.call_later(3.0, join)  # the first page's own rest long done
+
+    with served_explorer() as url:
+        threads = [threading.Thread(target=page, args=(url, body), daemon=True,
+                                    name=PAGE_THREAD) for body in (first, second)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(timeout=60)
+    assert seen["answered"] is not None, "the κ step was never answered"
+    assert len(seen["grew"]) >= 4, seen["grew"]  # the rest arrived in steps
+    assert seen["painted"] < seen["answered"] < seen["grew"][-1], seen

@@ -18,7 +18,7 @@ from vibring_core.design import Design
 from vibring_core.ring import DESIGN_INPUTS_REPLACED, Ring
 from vibring_core.units import UNIT_SYSTEMS, unit_system
 from app.patches import bokehjs
-from app.ui import theme
+from app.ui import steps, theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
 from app.ui.downloads import Downloads
@@ -104,6 +104,9 @@ class Explorer(pn.viewable.Viewer):
         self.plots = SpectraPlots(defer=defer)
         #: Whether the parts below the fold exist yet (:meth:`build_rest`).
         self.rest_built = False
+        self._rest_steps_done = 0
+        #: Whether :meth:`show_rest` has begun.
+        self._showing = False
         self.controls = Controls(self.state.design, self._apply)
         self.controls.show_errors(self.state.errors)
         self.ring_entry = RingEntry(self.evaluate_ring, self.fill_ring, self.back_to_design)
@@ -161,37 +164,48 @@ class Explorer(pn.viewable.Viewer):
     def build_rest(self, catch_up: bool = True) -> None:
         """Build the parts below the fold (once): the design map, the sensitivities, the
         Tolerances, Find best and front cards and the exports. A live page builds them after
-        its first paint (:meth:`show_rest`): ~1/3 of a page's build on the server, and the
-        answer to its first request comes that much sooner."""
-        if self.rest_built:
-            return
-        self.design_map = DesignMap(on_pick=self.pick)
-        map_errors = self.design_map.settings.from_query(self._query) if self._query else {}
-        self.design_map.show_settings(map_errors)
-        # The link follows the map's settings (its axes, ranges, metric, shown).
-        settings = self.design_map.settings
-        settings.param.watch(lambda *events: self._schedule_url(),
-                             [n for n in settings.param if n != "name"])
-        self.sensitivity = SensitivityPanel()
-        self.tolerances = Tolerances(on_result=self._tolerance_result)
-        self.find_best = FindBest(on_found=self.load_optimum, spreads=self.tolerance_spreads)
-        self.front_card = FrontCard(on_pick=self._apply)
-        self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
-        self.plots.add(beside=self.design_map, extra=[self.summary.derived, self.sensitivity])
-        self.plots.build_views()
-        share_stateless(*self.plots.figures.values(), self.design_map.view.figure,
-                        self.sensitivity.view.figure)
-        self._yield_cell.objects = [self.tolerances.yield_line]
-        self._main_rest = [self.tolerances.comparison, self.compare_table, self.named.table]
-        self.rest_built = True
-        if catch_up:  # built after the explorer: they follow its units, ring and design
-            with pn.io.hold():
-                if self.state.units != "engineering":
-                    self._speak_rest(self.state.unit_system)
-                if self.state.ring is None:
-                    self._follow()
-                else:
-                    self._show_analyses(False)
+        its first paint (:meth:`show_rest`, a part at a time): ~1/3 of a page's build on the
+        server, and the answer to its first request comes that much sooner."""
+        while not self.rest_built:
+            self._build_rest_step(catch_up)
+
+    def _build_rest_step(self, catch_up: bool = True) -> None:
+        """The next of :meth:`build_rest`'s steps (20-110 ms each here, idle)."""
+        step = self._rest_steps_done
+        self._rest_steps_done += 1
+        if step == 0:
+            self.design_map = DesignMap(on_pick=self.pick)
+            map_errors = self.design_map.settings.from_query(self._query) if self._query else {}
+            self.design_map.show_settings(map_errors)
+            # The link follows the map's settings (its axes, ranges, metric, shown).
+            settings = self.design_map.settings
+            settings.param.watch(lambda *events: self._schedule_url(),
+                                 [n for n in settings.param if n != "name"])
+        elif step == 1:
+            self.sensitivity = SensitivityPanel()
+            self.tolerances = Tolerances(on_result=self._tolerance_result)
+        elif step == 2:
+            self.find_best = FindBest(on_found=self.load_optimum, spreads=self.tolerance_spreads)
+            self.front_card = FrontCard(on_pick=self._apply)
+            self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
+        elif step == 3:
+            self.plots.add(beside=self.design_map, extra=[self.summary.derived, self.sensitivity])
+            self.plots.build_views()
+        else:
+            share_stateless(*self.plots.figures.values(), self.design_map.view.figure,
+                            self.sensitivity.view.figure)
+            self._yield_cell.objects = [self.tolerances.yield_line]
+            self._main_rest = [self.tolerances.comparison, self.compare_table,
+                               self.named.table]
+            self.rest_built = True
+            if catch_up:  # built after the explorer: they follow its units, ring and design
+                with pn.io.hold():
+                    if self.state.units != "engineering":
+                        self._speak_rest(self.state.unit_system)
+                    if self.state.ring is None:
+                        self._follow()
+                    else:
+                        self._show_analyses(False)
 
     # -- actions -------------------------------------------------------------------------
     def _apply(self, changes: dict) -> None:
@@ -558,17 +572,38 @@ class Explorer(pn.viewable.Viewer):
         tables under the plots. Everything exists in Python from the start (the explorer sets
         it; a link's messages are in it); it reaches the browser once the page reports its first paint
         (:func:`create_app`: :attr:`~app.ui.viewport.Viewport.painted`), so the first page
-        builds, sends and lays out ~150 fewer models before the headline shows."""
-        if self._rest.objects:
+        builds, sends and lays out ~150 fewer models before the headline shows.
+
+        In a live session this is done a step at a time (:func:`app.ui.steps.run_in_steps`:
+        each step 25-100 ms here, idle, with the server's loop free between them): built in
+        one piece (~430 ms idle, twice that on a loaded machine) it held every other user
+        of the process that long each time someone joined (``benchmarks/joins.py``: another
+        page's κ updates during joins, p95 501-824 → 212-402 ms in three runs)."""
+        if self._showing:
             return
+        self._showing = True
+        steps.run_in_steps(pn.state.curdoc, self._rest_in_steps())
+
+    def _rest_in_steps(self):
+        """:meth:`show_rest`'s work, a step per ``yield``: the parts built, then put in the
+        page in four pieces."""
+        while not self.rest_built:
+            self._build_rest_step()
+            yield True
+        sidebar = self.rest_of_sidebar()
+        cut = sidebar.index(self.tolerances.card) + 1  # the controls and the first cards
+        self._rest.objects = sidebar[:cut]
+        yield True
+        self._rest.objects = sidebar
+        yield True
+        self._under.objects = list(self._main_rest)
+        yield True
+        # Six cells filled, one walk of the page's models (Bokeh's public
+        # ``Document.models.freeze``, as :func:`attach`), ended before the held events go
+        # out: a patch sent while frozen defines the new models, and once thawed Bokeh
+        # counts them as new still, so the next patch defined them again.
         doc = pn.state.curdoc
-        # One walk of the page's models for the three parts, not one each (Bokeh's public
-        # ``Document.models.freeze``, as :func:`attach`).
-        frozen = doc.models.freeze() if doc is not None else contextlib.nullcontext()
-        with frozen, pn.io.hold():
-            self.build_rest()
-            self._rest.objects = self.rest_of_sidebar()
-            self._under.objects = list(self._main_rest)
+        with doc.models.freeze() if doc is not None else contextlib.nullcontext():
             self.plots.show_extra()
 
     def set_narrow(self, narrow: bool) -> None:
