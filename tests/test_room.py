@@ -18,7 +18,7 @@ from app.headless import served_explorer
 from app.ui.state import MAX_POINTS
 from vibring_core import Design
 from websocket_support import (PAGE_THREAD, closed_by_server, open_websocket, protocol_page,
-                               session_token)
+                               report_painted, session_token)
 
 
 #: Each test here starts a real server, or runs beside tests that do.
@@ -242,9 +242,7 @@ def test_a_page_s_update_is_answered_while_another_page_s_rest_is_still_being_bu
 
     def paint(session):
         session.document.callbacks.send_event(DocumentReady())
-        for model in list(session.document.models):
-            if "painted" in model.properties() and "width" in model.properties():
-                model.painted = True
+        report_painted(session)
 
     def page(url, body):  # a page of its own, on a thread and loop of its own
         asyncio.set_event_loop(asyncio.new_event_loop())

@@ -77,6 +77,14 @@ def closed_by_server(sock: socket.socket, seconds: float) -> tuple[bool, bytes]:
 PAGE_THREAD = "page"
 
 
+def report_painted(session) -> None:
+    """What a page reports once it has painted (the explorer's viewport), from a protocol
+    client's ``session``: the server then sends what follows the first paint."""
+    for model in list(session.document.models):
+        if "painted" in model.properties() and "width" in model.properties():
+            model.painted = True
+
+
 def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True,
                   painted: bool = False) -> None:
     """A page of the explorer at ``url`` over Bokeh's protocol client, drawn as a browser says
@@ -100,9 +108,7 @@ def protocol_page(url: str, body, timeout: float = 60.0, drawn: bool = True,
         if drawn:
             session.document.callbacks.send_event(DocumentReady())
         if painted:
-            for model in list(session.document.models):
-                if "painted" in model.properties() and "width" in model.properties():
-                    model.painted = True
+            report_painted(session)
         body(session, loop)
         session._connection.loop_until_closed()
 
