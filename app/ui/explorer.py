@@ -5,7 +5,6 @@ Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
 
 from __future__ import annotations
 
-import contextlib
 import html
 import logging
 import urllib.parse
@@ -170,7 +169,7 @@ class Explorer(pn.viewable.Viewer):
             self._build_rest_step(catch_up)
 
     def _build_rest_step(self, catch_up: bool = True) -> None:
-        """The next of :meth:`build_rest`'s steps (20-110 ms each here, idle)."""
+        """The next of :meth:`build_rest`'s steps (25-100 ms each here, idle)."""
         step = self._rest_steps_done
         self._rest_steps_done += 1
         if step == 0:
@@ -598,12 +597,11 @@ class Explorer(pn.viewable.Viewer):
         yield True
         self._under.objects = list(self._main_rest)
         yield True
-        # Six cells filled, one walk of the page's models (Bokeh's public
-        # ``Document.models.freeze``, as :func:`attach`), ended before the held events go
-        # out: a patch sent while frozen defines the new models, and once thawed Bokeh
-        # counts them as new still, so the next patch defined them again.
-        doc = pn.state.curdoc
-        with doc.models.freeze() if doc is not None else contextlib.nullcontext():
+        # Six cells filled, one walk of the page's models (the first plot is in the page),
+        # ended before the held events go out: a patch sent while frozen defines the new
+        # models, and once thawed Bokeh counts them as new still, so the next patch
+        # defined them again.
+        with frozen(self.plots.views["ft"].figure):
             self.plots.show_extra()
 
     def set_narrow(self, narrow: bool) -> None:
