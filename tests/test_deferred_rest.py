@@ -120,6 +120,31 @@ def test_a_links_map_settings_and_units_reach_the_rest_when_it_is_built():
     assert e.tolerances.units.name == "SI"
 
 
+def test_the_link_written_before_the_rest_is_built_keeps_the_links_map_settings():
+    """A slider moved before the rest has arrived writes the page's URL (250 ms later): it
+    holds the link's map settings, and writing it does not build the rest (it did, in one
+    piece: 0.1-0.5 s of the server's loop on a loaded room, at c0993a7)."""
+    from types import SimpleNamespace
+    from urllib.parse import parse_qs
+
+    query = {"map_x": ["beta"], "map_xr": ["0.6:0.95"], "map_metric": ["power_max_mw"]}
+    e = _explorer(query)
+    e.controls.widgets["kappa"].value = 0.85
+    location = SimpleNamespace(search="")
+    e._write_url(location)
+    assert not e.rest_built and not hasattr(e, "design_map")
+    written = parse_qs(location.search[1:])
+    assert written["kappa"] == ["0.85"]
+    assert written["map_x"] == ["beta"] and written["map_xr"] == ["0.6:0.95"]
+    e.show_rest()
+    after = SimpleNamespace(search="")
+    e._write_url(after)
+    assert parse_qs(after.search[1:]) == written  # the map built from the same settings
+    e.design_map.settings.change(x="k_b")  # and the link follows the map's own changes
+    e._write_url(after)
+    assert parse_qs(after.search[1:])["map_x"] == ["k_b"]
+
+
 def test_a_ring_link_puts_the_design_s_analyses_away_when_they_come():
     ring = _explorer(defer=False).state.design.build()[0]
     assert isinstance(ring, Ring)

@@ -20,6 +20,7 @@ from app.patches import bokehjs
 from app.ui import steps, theme
 from app.ui.controls import Controls, description, label
 from app.ui.design_map import DesignMap
+from app.ui.map_settings import MapSettings
 from app.ui.downloads import Downloads
 from app.ui.figures import frozen, share_stateless
 from app.ui.widgets import HTML, LiveHTML, message_line, say
@@ -99,6 +100,10 @@ class Explorer(pn.viewable.Viewer):
             except ValueError as exc:
                 units_error = f"Link value units: {exc}; kept engineering units."
         self._query = query or {}
+        #: The map's settings, the link's read now: the page's URL is written from them
+        #: (:meth:`_write_url`) before the map itself is built (:meth:`build_rest`).
+        self.map_settings = MapSettings()
+        self._map_errors = self.map_settings.from_query(self._query) if self._query else {}
         self.summary = SummaryPanel()
         self.plots = SpectraPlots(defer=defer)
         #: Whether the parts below the fold exist yet (:meth:`build_rest`).
@@ -173,11 +178,10 @@ class Explorer(pn.viewable.Viewer):
         step = self._rest_steps_done
         self._rest_steps_done += 1
         if step == 0:
-            self.design_map = DesignMap(on_pick=self.pick)
-            map_errors = self.design_map.settings.from_query(self._query) if self._query else {}
-            self.design_map.show_settings(map_errors)
+            self.design_map = DesignMap(on_pick=self.pick, settings=self.map_settings)
+            self.design_map.show_settings(self._map_errors)
             # The link follows the map's settings (its axes, ranges, metric, shown).
-            settings = self.design_map.settings
+            settings = self.map_settings
             settings.param.watch(lambda *events: self._schedule_url(),
                                  [n for n in settings.param if n != "name"])
         elif step == 1:
@@ -189,11 +193,14 @@ class Explorer(pn.viewable.Viewer):
             self.export = Downloads(self.state, self.plots, self.tolerances, self.sensitivity)
         elif step == 3:
             self.plots.add(beside=self.design_map, extra=[self.summary.derived, self.sensitivity])
+            self.plots.build_views(most=2)
+        elif step == 4:
             self.plots.build_views()
-        else:
+        elif step == 5:
             share_stateless(*self.plots.figures.values(), self.design_map.view.figure,
                             self.sensitivity.view.figure)
             self._yield_cell.objects = [self.tolerances.yield_line]
+        else:
             self._main_rest = [self.tolerances.comparison, self.compare_table,
                                self.named.table]
             self.rest_built = True
@@ -505,8 +512,9 @@ class Explorer(pn.viewable.Viewer):
         # The whole query is written (not merged into the old one): a key the design no longer
         # carries (a cleared C, a grid back at its default) leaves the URL too.
         query = {k: query_text(v) for k, v in self.state.query().items()}
-        self.build_rest()  # (built by now but on the quickest hands: the map's settings)
-        query.update(self.design_map.settings.query())
+        # The map's settings, built or not: building the rest here, in one piece, held the
+        # server's loop 0.1-0.5 s for a user who moved a slider before it had arrived.
+        query.update(self.map_settings.query())
         if self.state.units != "engineering":  # a view setting; the values stay SI
             query["units"] = self.state.units
         location.search = "?" + urllib.parse.urlencode(query)
@@ -585,24 +593,26 @@ class Explorer(pn.viewable.Viewer):
 
     def _rest_in_steps(self):
         """:meth:`show_rest`'s work, a step per ``yield``: the parts built, then put in the
-        page in four pieces."""
+        page a few parts a step."""
         while not self.rest_built:
             self._build_rest_step()
             yield True
         sidebar = self.rest_of_sidebar()
-        cut = sidebar.index(self.tolerances.card) + 1  # the controls and the first cards
-        self._rest.objects = sidebar[:cut]
-        yield True
-        self._rest.objects = sidebar
-        yield True
+        # The sidebar grows in three steps (~35-60 ms each here; in two they took 110-120 ms
+        # each on a loaded server): the controls and the first cards, to the Tolerances card,
+        # then the rest.
+        for card in (self.measured.card, self.tolerances.card, None):
+            self._rest.objects = sidebar if card is None else sidebar[:sidebar.index(card) + 1]
+            yield True
         self._under.objects = list(self._main_rest)
-        yield True
-        # Six cells filled, one walk of the page's models (the first plot is in the page),
-        # ended before the held events go out: a patch sent while frozen defines the new
-        # models, and once thawed Bokeh counts them as new still, so the next patch
-        # defined them again.
-        with frozen(self.plots.views["ft"].figure):
-            self.plots.show_extra()
+        # The plots' cells filled a few a step, each step one walk of the page's models (the
+        # first plot is in the page), ended before the held events go out: a patch sent
+        # while frozen defines the new models, and once thawed Bokeh counts them as new
+        # still, so the next patch defined them again.
+        for part in self.plots.extra_parts():
+            yield True
+            with frozen(self.plots.views["ft"].figure):
+                part()
 
     def set_narrow(self, narrow: bool) -> None:
         """One column on a phone (plots stacked, the checks under them), two on a desktop."""

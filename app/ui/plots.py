@@ -416,14 +416,17 @@ class SpectraPlots(pn.viewable.Viewer):
         self._panes[spec.key] = pn.pane.Bokeh(view.figure, sizing_mode="stretch_width",
                                               min_width=270, margin=(0, 4))
 
-    def build_views(self) -> None:
-        """Build the plots not built yet (once), showing what the others show: the last
-        update's lines and overlays, the tolerance bands and the measured points."""
+    def build_views(self, most: int | None = None) -> bool:
+        """Build the plots not built yet (once; ``most`` of them a call, all by default),
+        showing what the others show once the last is built: the last update's lines and
+        overlays, the tolerance bands and the measured points. True once all are built."""
         missing = [spec for spec in series.PLOTS if spec.key not in self.views]
         if not missing:
-            return
-        for spec in missing:
+            return True
+        for spec in missing[:most]:
             self._add_view(spec)
+        if most is not None and len(missing) > most:
+            return False
         if self._last is not None:
             self._shown_overlays = None  # the new plots' overlays too
             self.update(*self._last)
@@ -431,6 +434,7 @@ class SpectraPlots(pn.viewable.Viewer):
             self.set_bands(self.bands_of)
         if self._points is not None:
             self.set_measured(self._points)
+        return True
 
     @staticmethod
     def _layout_of(cell):
@@ -458,14 +462,27 @@ class SpectraPlots(pn.viewable.Viewer):
     def show_extra(self) -> None:
         """Put the plots after the first, the cell beside the first plot and the extra cells
         (below the fold) in the page; once."""
+        for part in self.extra_parts():
+            part()
+
+    def extra_parts(self) -> list:
+        """:meth:`show_extra` in parts, each a function to call (a live page's server calls
+        them a few at a time): two of the later plots a part, then the cell beside the first
+        plot (the design map), then the extra cells; none once shown."""
         self.build_views()
-        for key, cell in self._later.items():
+        later = [(key, cell) for key, cell in self._later.items() if not cell.objects]
+        parts = [lambda pair=later[i:i + 2]: self._fill(pair) for i in range(0, len(later), 2)]
+        if self._beside is not None and not self._beside_cell.objects:
+            parts.append(lambda: setattr(self._beside_cell, "objects",
+                                         [self._layout_of(self._beside)]))
+        if not self._extra_row.objects and self._extra:
+            parts.append(lambda: setattr(self._extra_row, "objects", list(self._extra)))
+        return parts
+
+    def _fill(self, cells) -> None:
+        for key, cell in cells:
             if not cell.objects:
                 cell.objects = [self._panes[key]]
-        if self._beside is not None and not self._beside_cell.objects:
-            self._beside_cell.objects = [self._layout_of(self._beside)]
-        if not self._extra_row.objects and self._extra:
-            self._extra_row.objects = list(self._extra)
 
     def captions_html(self) -> str:
         """The plots' text alternatives, in the plots' units."""
