@@ -41,7 +41,7 @@ def page():
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
-    from app.ui.explorer import create_app
+    from app.ui.page import create_app
 
     doc = Document()
     with set_curdoc(doc):

@@ -145,7 +145,7 @@ def bench_server_update(repeat: int) -> dict:
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
-    from app.ui.explorer import create_app
+    from app.ui.page import create_app
 
     doc = Document()
     with set_curdoc(doc):

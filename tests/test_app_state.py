@@ -288,6 +288,7 @@ def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceb
         monkeypatch):
     """Whatever goes wrong applying a link, the page is the default design with a message."""
     import app.ui.explorer as explorer_module
+    import app.ui.page as page_module
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
@@ -303,7 +304,7 @@ def test_a_link_that_breaks_the_build_serves_the_default_design_without_a_traceb
     with set_curdoc(doc):
         monkeypatch.setattr(type(explorer_module.pn.state), "session_args",
                             property(lambda self: {"kappa": [b"0.9"]}))
-        template = explorer_module.create_app()
+        template = page_module.create_app()
     e = template.explorer
     assert e.state.design.inputs() == Design().inputs()
     assert "could not be applied" in e.controls.errors["kappa"].object

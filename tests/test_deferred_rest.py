@@ -1,6 +1,6 @@
 """A live page builds what is below the fold after its first paint (issue 26: a lighter page).
 
-``Explorer(defer=True)`` (a session's page, :func:`app.ui.explorer.create_app`) builds the
+``Explorer(defer=True)`` (a session's page, :func:`app.ui.page.create_app`) builds the
 first cards of controls, headline, checks and the first plot before the page's first byte;
 the design map, the sensitivities, the Tolerances, Find best and front cards and the exports
 are built by ``show_rest`` (the page's report of its first paint), and the other cards of
@@ -61,7 +61,7 @@ def test_a_deferred_page_builds_the_rest_only_when_shown():
 
 
 def test_the_first_paint_holds_the_first_cards_of_controls_and_the_rest_follows():
-    from app.ui.explorer import FIRST_PAINT_CARDS
+    from app.ui.layout import FIRST_PAINT_CARDS
 
     e = _explorer()
     first, later = e.controls.cards[:FIRST_PAINT_CARDS], e.controls.cards[FIRST_PAINT_CARDS:]

@@ -148,7 +148,7 @@ def test_the_page_never_imports_the_servers_runtime():
     explorer it serves (``app.serve.server.serve_page`` wires each session's lifecycle)."""
     graph = {name: _imports(name, path) for name, path in _modules()}
     page = [name for name in graph if name.startswith("app.ui")]
-    assert "app.ui.explorer" in page and len(page) > 20
+    assert "app.ui.page" in page and len(page) > 20
     reached, todo = set(), list(page)
     while todo:
         name = todo.pop()
@@ -160,7 +160,7 @@ def test_the_page_never_imports_the_servers_runtime():
     assert runtime == [], runtime
     from_page = {target for name, targets in graph.items() if name.startswith("app.serve")
                  for target in targets if target.startswith("app.ui")}
-    assert from_page == {"app.ui.explorer"}, from_page
+    assert from_page == {"app.ui.page"}, from_page
 
 
 def test_every_package_of_the_tree_is_one_the_project_installs():

@@ -328,7 +328,7 @@ def page_document():
     """The explorer's whole page in a document, as a session's (``vibring serve``)."""
     from panel.io.state import set_curdoc
 
-    from app.ui.explorer import create_app
+    from app.ui.page import create_app
 
     doc = Document()
     with set_curdoc(doc):

@@ -79,7 +79,7 @@ def test_a_page_attaches_with_the_model_graph_walked_once(monkeypatch):
     from bokeh.document.models import DocumentModelManager
     from panel.io.state import set_curdoc
 
-    from app.ui.explorer import attach, create_app
+    from app.ui.page import attach, create_app
 
     walks = []
     recompute = DocumentModelManager.recompute

@@ -106,7 +106,7 @@ def make_server(port: int, address: str = "127.0.0.1",
     """
     import panel as pn
 
-    from app.ui.explorer import TITLE
+    from app.ui.page import TITLE
     from app.patches.panel import MAX_URI_CHARS, install_request_limits
     from app.patches import check_at_start
 
@@ -173,14 +173,14 @@ def make_server(port: int, address: str = "127.0.0.1",
 
 def serve_page() -> None:
     """The page :func:`panel.serve` makes for each session: the explorer's template
-    (:func:`app.ui.explorer.create_app`) with the session's lifecycle wired by the runtime
+    (:func:`app.ui.page.create_app`) with the session's lifecycle wired by the runtime
     (:func:`app.serve.memory.install`: counted, its objects frozen once built, released and
     collected when it closes), attached to the session's document
-    (:func:`app.ui.explorer.attach`; ``None`` returned: Panel keeps that document)."""
+    (:func:`app.ui.page.attach`; ``None`` returned: Panel keeps that document)."""
     import panel as pn
 
     from app.serve import memory
-    from app.ui.explorer import attach, create_app
+    from app.ui.page import attach, create_app
 
     template = create_app()
     memory.install(pn.state)
