@@ -158,13 +158,13 @@ def test_the_installed_jemalloc_takes_the_servers_settings():
 
 @pytest.mark.browser
 def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tmp_path):
-    """The README's ``panel serve app/ui/explorer.py`` serves the whole explorer (it once served
+    """``panel serve app/ui/page.py`` (docs/explorer.md) serves the whole explorer (it once served
     a blank page: a relative import failed when Panel ran the file as a script)."""
     from app.headless import wait_for_render
     from vibring_core import Design, compute_spectra
 
     port = free_port()
-    argv = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "ui" / "explorer.py"),
+    argv = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "ui" / "page.py"),
             "--port", str(port), "--liveness", "--allow-websocket-origin",
             f"127.0.0.1:{port}"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -176,7 +176,7 @@ def test_panel_serve_of_the_module_renders_the_explorer_in_chromium(chromium, tm
         errors = []
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-        page.goto(f"http://127.0.0.1:{port}/explorer?kappa=0.9")
+        page.goto(f"http://127.0.0.1:{port}/page?kappa=0.9")
         wait_for_render(page)
         expected = compute_spectra(Design(kappa=0.9)).summary.peak_ft_db
         assert page.locator("#peak-ft").inner_text() == f"Peak FT: {expected:.2f} dB"

@@ -1,7 +1,6 @@
 """The vibration-ring design explorer: a Panel app over vibring_core.
 
-Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``. Its page: :mod:`app.ui.layout`
-(where its parts sit), :mod:`app.ui.page` (a session's page).
+Its page: :mod:`app.ui.layout` (where its parts sit), :mod:`app.ui.page` (a session's page).
 """
 
 from __future__ import annotations
@@ -455,7 +454,3 @@ class Explorer(ExplorerLayout, pn.viewable.Viewer):
             query["units"] = self.state.units
         location.search = "?" + urllib.parse.urlencode(query)
 
-
-if pn.state.served:  # `panel serve app/ui/explorer.py`: Panel's own server, without vibring's
-    from app.ui.page import TITLE, create_app  # runtime (app.serve.server wires the sessions
-    create_app().servable(title=TITLE)  # for `vibring serve`)

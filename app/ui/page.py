@@ -1,7 +1,7 @@
 """One session's page: the explorer in its template (:func:`create_app`), attached to the
 session's document (:func:`attach`).
 
-Run with ``vibring serve`` or ``panel serve app/ui/explorer.py``.
+Run with ``vibring serve``, or ``panel serve app/ui/page.py`` (Panel's own server, at ``/page``).
 """
 
 from __future__ import annotations
@@ -87,3 +87,7 @@ def build_explorer(query: dict | None = None, defer: bool = False) -> Explorer:
         explorer.controls.show_errors(explorer.state.errors)
         return explorer
 
+
+if pn.state.served:  # `panel serve app/ui/page.py`: Panel's own server, without vibring's
+    _template = create_app()  # runtime (app.serve.server wires the sessions for `vibring serve`)
+    _template.servable(title=TITLE)
