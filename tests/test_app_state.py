@@ -6,7 +6,7 @@ import pytest
 
 from app.ui.explorer import Explorer
 from vibring_core.links import parse_query
-from app.ui.plots import OVERLAYS
+from app.ui.plot_view import OVERLAYS
 from app.ui.series import PLOTS
 from app.ui.state import ExplorerState
 from vibring_core import Design, compute_spectra

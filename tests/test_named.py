@@ -7,7 +7,7 @@ import pytest
 
 from app.ui.explorer import Explorer
 from app.ui.named import MAX_NAMED, clean_name, from_json, to_json
-from app.ui.plots import NAMED
+from app.ui.plot_view import NAMED
 from vibring_core import Design, compute_spectra
 
 

@@ -115,7 +115,7 @@ def test_a_named_trace_is_drawn_with_the_model_graph_walked_once(monkeypatch):
 
     from app.ui import figures
     from app.ui.explorer import Explorer
-    from app.ui.plots import NAMED
+    from app.ui.plot_view import NAMED
 
     walks = []
     recompute = DocumentModelManager.recompute

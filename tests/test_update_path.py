@@ -12,7 +12,7 @@ from app.ui import series
 from app.ui.explorer import Explorer
 from app.patches.panel import DEBOUNCE_MS
 from app.ui.widgets import LiveHTML
-from app.ui.plots import OVERLAYS, legend_html
+from app.ui.plot_view import OVERLAYS, legend_html
 
 
 @pytest.fixture
@@ -108,7 +108,7 @@ def test_overlays_join_a_plot_when_first_shown_and_stay_hidden_after(explorer):
     hidden by ``visible``: a change of a figure's renderers makes BokehJS lay the whole page
     out again (benchmarks/overlays.py: first pin 1.36 → 0.97 s, clearing it 0.93 → 0.22 s
     in Chromium), while a hidden line costs the κ key nothing measurable."""
-    from app.ui.plots import REFERENCE
+    from app.ui.plot_view import REFERENCE
 
     for key, fig in explorer.plots.figures.items():
         view = explorer.plots.views[key]

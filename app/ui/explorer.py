@@ -23,7 +23,8 @@ from app.ui.layout import ExplorerLayout
 from app.ui.widgets import HTML, LiveHTML, message_line, say
 from vibring_core.links import link_text, parse_query, parse_ring_query, query_text
 from app.ui.named_card import NamedDesigns
-from app.ui.plots import NAMED, SpectraPlots
+from app.ui.plot_view import NAMED
+from app.ui.plots import SpectraPlots
 from app.ui.measured import NAME as CALIBRATED
 from app.ui.measured import MeasuredData, measured_points
 from app.ui.ring_entry import RingEntry, parse_ring_text
