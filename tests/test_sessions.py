@@ -127,9 +127,10 @@ def test_a_named_trace_is_drawn_with_the_model_graph_walked_once(monkeypatch):
         doc.add_root(explorer.plots.__panel__().get_root(doc))
         if not freeze:
             monkeypatch.setattr(figures, "frozen", lambda model: contextlib.nullcontext())
+            import app.ui.plot_view
             import app.ui.plots
-            monkeypatch.setattr(app.ui.plots, "frozen",
-                                lambda model: contextlib.nullcontext())
+            for module in (app.ui.plots, app.ui.plot_view):
+                monkeypatch.setattr(module, "frozen", lambda model: contextlib.nullcontext())
         view = explorer.plots.views["ft"]
         walks.clear()
         view.show_overlays([name])  # built on first use (frozen), then attached: one walk
