@@ -253,6 +253,34 @@ def _status(url):
             return e.code, e.headers
 
 
+@pytest.mark.server
+def test_a_server_process_freezes_its_own_objects_and_collects_closed_sessions():
+    """``vibring serve`` freezes what it imported as it starts (no collection walks it again)
+    and runs the full collections itself: two protocol sessions opened and closed are each
+    collected, each collection a session's objects, not the server's ~160 000."""
+    from bokeh.client import pull_session
+
+    import app.ui.explorer  # noqa: F401  (the page's component types, for the client)
+
+    port = free_port()
+    proc = _serve([], port)
+    try:
+        for _ in range(2):
+            session = pull_session(url=f"http://127.0.0.1:{port}/")
+            assert session.document.roots
+            session.close()
+        time.sleep(5.0)  # the last close's collection (no session open) within ~2 s
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=20)
+    frozen = re.search(r"full collections are the server's own: (\d+) objects frozen", out)
+    assert frozen and int(frozen.group(1)) > 100_000, out
+    freed = [int(n) for n in re.findall(r"closed sessions collected \([^)]*\): (\d+) objects "
+                                        r"freed", out)]
+    assert freed and sum(freed) > 2 * 5_000, out  # each session's own objects
+    assert all(n < 100_000 for n in freed), freed  # never the server's frozen ones again
+
+
 def test_signed_session_ids_refuse_a_forged_session():
     port = free_port()
     proc = _serve(["--session-ids", "signed"], port, {"BOKEH_SECRET_KEY": "s" * 44})

@@ -1,6 +1,9 @@
 """The fast update path: what each fix promises, checked without a browser."""
 
 import gc
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +16,8 @@ from app.ui.explorer import Explorer
 from app.patches.panel import DEBOUNCE_MS
 from app.ui.widgets import LiveHTML
 from app.ui.plot_view import OVERLAYS, legend_html
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture
@@ -187,8 +192,8 @@ def test_memory_hooks_only_in_a_session(monkeypatch):
     monkeypatch.setattr(sessions, "opened",
                         lambda session_id=None, loop=None: opened.append((session_id, loop)))
     state = _RecordingState(doc)
-    memory.install(state)  # a served session: freeze once built, count it, free it at close
-    assert state.loads == [memory.freeze_built_objects] and len(state.destroys) == 1
+    memory.install(state)  # a served session: count it, free it at close
+    assert state.loads == [] and len(state.destroys) == 1
     assert opened == [("sid", None)]  # by its id (no server here: no event loop)
 
 
@@ -263,14 +268,89 @@ def test_why_collect_follows_the_policy(open_sessions, cores, pending, waited, r
     assert memory.why_collect(open_sessions, cores, pending, waited) == reason
 
 
+@pytest.mark.parametrize(("cores", "pending", "since_full", "reason"), [
+    (0.05, 0, None, None),  # Python runs the full collections: nothing of the server's own
+    (0.05, 0, 30.0, None),  # a lull, but the last collection was recent
+    (0.05, 0, 61.0, "the old generation, in a lull"),
+    (0.5, 0, 61.0, None),  # busy: it waits
+    (None, 0, 61.0, None),  # no CPU figure yet
+    (0.5, 0, 240.0, "the old generation, 240 s since the last"),  # time bound
+    (0.5, 4, 5.0, "4 closed sessions waiting"),  # closed sessions: their own rules
+])
+def test_the_server_s_own_full_collections_follow_the_policy(cores, pending, since_full,
+                                                             reason):
+    assert memory.FULL_EVERY_S == 60.0
+    assert memory.why_collect(3, cores, pending, 1.0, since_full) == reason
+
+
 @pytest.mark.slow
-def test_collect_closed_session_collects_and_refreezes():
+def test_with_sessions_open_and_none_closing_the_old_generation_is_collected_in_lulls(
+        monkeypatch):
+    """The server's own full collections (:func:`memory.own_full_collections`): with
+    sessions open and nobody leaving, what reached the old generation is still collected, in
+    a lull once :data:`~app.serve.memory.FULL_EVERY_S` has passed, and the checks go on."""
+    import asyncio
+    import concurrent.futures
+    import time as clock
+
+    from tornado.ioloop import IOLoop
+
+    from app.serve import sessions
+
+    monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.02)
+    monkeypatch.setattr(memory, "FULL_EVERY_S", 0.1)
+    monkeypatch.setattr(sessions, "open_sessions", lambda: 2)
+    monkeypatch.setitem(memory._collect, "owned", True)
+    monkeypatch.setitem(memory._collect, "last_full", clock.monotonic())
+    runs = []
+    collect = memory.collect_now
+    monkeypatch.setattr(memory, "collect_now",
+                        lambda reason="now": (runs.append(reason), collect(reason)))
+
+    async def room_stays():
+        memory.watch(IOLoop.current())
+        await asyncio.sleep(0.6)
+
+    try:
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            pool.submit(asyncio.run, room_stays()).result(timeout=30)
+    finally:
+        memory._collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
+    assert len(runs) >= 2 and set(runs) == {"the old generation, in a lull"}, runs
+
+
+@pytest.mark.slow
+def test_a_collection_leaves_frozen_objects_alone_and_frees_a_closed_session_s_cycles():
+    """The objects a server froze as it started stay frozen (never walked again); what a
+    closed session left in cycles is freed."""
+    import weakref
+
+    class Part:
+        pass
+
     gc.freeze()
-    before = gc.get_freeze_count()
-    memory.collect_closed_session(None)
-    assert gc.get_freeze_count() > 0
-    gc.unfreeze()
-    assert before > 0
+    try:
+        before = gc.get_freeze_count()
+        part = Part()
+        part.me = part  # a cycle: freed by a collection only
+        gone = weakref.ref(part)
+        del part
+        memory.collect_closed_session(None)  # no loop here: at once
+        assert gone() is None
+        assert gc.get_freeze_count() == before > 0
+    finally:
+        gc.unfreeze()
+
+
+def test_own_full_collections_freezes_the_server_and_turns_pythons_full_ones_off():
+    """In a process of its own (it changes the interpreter's collector for good)."""
+    code = ("import gc; from app.serve import memory; memory.own_full_collections(); "
+            "print(gc.get_freeze_count(), gc.get_threshold()[2], memory._collect['owned'])")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
+    frozen, threshold, owned = done.stdout.split()
+    assert int(frozen) > 10_000 and int(threshold) == memory.AUTOMATIC_FULL_OFF
+    assert owned == "True"
 
 
 # -- one-way update path ---------------------------------------------------------------------------

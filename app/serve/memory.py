@@ -1,13 +1,21 @@
-"""Keep Python's full garbage collections off the slider's update path.
+"""Keep Python's full garbage collections off the slider's update path, and short.
 
-A session holds ~500 Bokeh/Panel models and ~53 000 Python objects for as long as it is open.
-A full (generation 2) collection walks all of them, every session's: ~80 ms with one page
-built and ~300 ms with a dozen on this machine, idle (``benchmarks/room.py`` logs each), and
-every update waits for it. Once a page is built its objects are moved out of the collector's
-view (:func:`gc.freeze`); when sessions close they are handed back and collected once, later
-and off the update path: at once when no session is left open, else in a lull, else after
-four closes or a minute (:func:`why_collect`). Closed sessions do not leak, and a busy
-room is not paused at every tab that leaves.
+A session holds ~500 Bokeh/Panel models and ~36 000 Python objects for as long as it is
+open; what a server process imported (Panel, Bokeh, numpy, the model: ~160 000 objects) for
+as long as it runs. A full (generation 2) collection walks every object not frozen
+(:func:`gc.freeze`), and every update waits for it. A ``vibring serve`` process freezes
+its own objects once, as it starts, and takes the full collections over
+(:func:`own_full_collections`: Python's automatic ones off, its young generations collected
+as before): no collection walks the server's own objects again. Closed sessions are
+collected once, later and off the update path: at once when no session is left open, else
+in a lull, else after four closes or a minute; with sessions open and none closing, what
+reached the old generation is collected in a lull a minute after the last collection, or
+after four (:func:`why_collect`). Closed sessions do not leak, and a busy room is not paused
+at every tab that leaves.
+
+Before, each built page was frozen and everything unfrozen to collect, so each collection
+walked the server's own objects too: six pages open, 166 → 70 ms a collection here, idle;
+four of them closed and freed, 207 → 100 ms (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -21,9 +29,26 @@ import time
 log = logging.getLogger("vibring.sessions")
 
 
-def freeze_built_objects() -> None:
-    """Exempt every object alive now (the page just built) from automatic collection."""
+#: Python's threshold for its automatic full collections, once the server runs them itself
+#: (a count of young collections no server reaches: ~7 000 allocations each).
+AUTOMATIC_FULL_OFF = 2**30
+
+
+def own_full_collections() -> None:
+    """Freeze every object alive now (the server's imports: no collection walks them again)
+    and turn Python's automatic full collections off, the young generations collected as
+    before; the server's checks run the full ones (:func:`why_collect`). Once, as a server
+    process starts (``vibring serve``, before ``--num-procs`` forks: the workers share the
+    frozen objects' pages); not in the tests' in-process servers, whose process holds every
+    test's objects."""
+    gc.collect()
     gc.freeze()
+    young, middle, _ = gc.get_threshold()
+    gc.set_threshold(young, middle, AUTOMATIC_FULL_OFF)
+    _collect["owned"] = True
+    _collect["last_full"] = time.monotonic()
+    log.info("full collections are the server's own: %d objects frozen at its start",
+             gc.get_freeze_count())
 
 
 def _malloc_trim():
@@ -54,8 +79,14 @@ CHECK_PERIOD_S = 0.5
 IDLE_CORES = 0.1
 MAX_PENDING = 4
 MAX_WAIT_S = 60.0
+#: With sessions open and none closing (the server's full collections its own): what reached
+#: the old generation is collected in a lull once this long has passed since the last
+#: collection, or at four times this whatever the load [s]. A collection of the old
+#: generation walks the open sessions' objects (~12 ms each here, idle); what it frees is
+#: what the updates left there (~100 objects in 300 updates here).
+FULL_EVERY_S = 60.0
 _collect = {"handle": None, "loop": None, "first": None, "pending": 0, "runs": 0,
-            "cpu": None}
+            "cpu": None, "owned": False, "last_full": None}
 
 
 def collect_now(reason: str = "now") -> None:
@@ -68,10 +99,9 @@ def collect_now(reason: str = "now") -> None:
     _collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
     _collect["runs"] += 1
     start = time.perf_counter()
-    gc.unfreeze()
-    freed = gc.collect()
-    gc.freeze()
+    freed = gc.collect()  # (the objects frozen at the start stay so: never walked again)
     collected = time.perf_counter()
+    _collect["last_full"] = time.monotonic()
     if _TRIM is not None:
         _TRIM(0)
     log.info("closed sessions collected (%s): %d objects freed in %.0f ms, heap trimmed in "
@@ -80,8 +110,8 @@ def collect_now(reason: str = "now") -> None:
 
 
 def why_collect(open_sessions: int, cores_used: float | None, pending: int,
-                waited_s: float) -> str | None:
-    """Whether closed sessions are collected now, and why (``None``: not yet).
+                waited_s: float, since_full_s: float | None = None) -> str | None:
+    """Whether to collect now, and why (``None``: not yet).
 
     Parameters
     ----------
@@ -93,8 +123,18 @@ def why_collect(open_sessions: int, cores_used: float | None, pending: int,
         Sessions closed since the last collection.
     waited_s : float
         Time since the first of them closed [s].
+    since_full_s : float, optional
+        Time since the last full collection [s], where the server runs them itself
+        (:func:`own_full_collections`); ``None``: Python does.
     """
     if pending <= 0:
+        if since_full_s is None:
+            return None
+        if (since_full_s >= FULL_EVERY_S and cores_used is not None
+                and cores_used < IDLE_CORES):
+            return "the old generation, in a lull"
+        if since_full_s >= 4 * FULL_EVERY_S:
+            return f"the old generation, {since_full_s:.0f} s since the last"
         return None
     if open_sessions <= 0:
         return "no session open"
@@ -121,11 +161,16 @@ def _check(handle_of) -> None:
     last = _collect["cpu"]
     cores = None if last is None else (cpu - last[1]) / max(now - last[0], 1e-6)
     _collect["cpu"] = (now, cpu)
-    reason = why_collect(sessions.open_sessions(), cores, _collect["pending"],
-                         now - _collect["first"])
+    open_sessions = sessions.open_sessions()
+    since_full = (time.monotonic() - _collect["last_full"]
+                  if _collect["owned"] and _collect["last_full"] is not None else None)
+    waited = now - _collect["first"] if _collect["first"] is not None else 0.0
+    reason = why_collect(open_sessions, cores, _collect["pending"], waited, since_full)
     if reason is not None:
         collect_now(reason)
-    else:
+        if _collect["owned"] and open_sessions > 0:  # the old generation's checks go on
+            watch(loop)
+    elif _collect["pending"] > 0 or (_collect["owned"] and open_sessions > 0):
         _schedule_check(loop)
 
 
@@ -135,30 +180,45 @@ def _schedule_check(loop) -> None:
     _collect["handle"] = handle_of[0]
 
 
-def collect_closed_session(session_context) -> None:
-    """After a session closes: its objects are collected later, on the server's loop and never
-    inside another session's update, when :func:`why_collect` says (a room leaving is one
-    pause, not one per tab). Without a running loop (a script, a test): at once."""
+def _running_loop():
+    """The server's loop running here (Tornado's), or ``None`` (a script, a test)."""
     import asyncio
 
     from tornado.ioloop import IOLoop
 
     try:
         asyncio.get_running_loop()
-    except RuntimeError:  # no loop running here (a script, a test): at once
-        collect_now()
-        return
-    loop = IOLoop.current()
-    if _collect["loop"] is not loop:  # the first close since a collection (or another loop)
-        _collect.update(handle=None, loop=loop, first=loop.time(), pending=0, cpu=None)
-    _collect["pending"] += 1
+    except RuntimeError:
+        return None
+    return IOLoop.current()
+
+
+def watch(loop) -> None:
+    """Have the server's periodic check (:func:`_check`) running on ``loop``."""
+    if _collect["loop"] is not loop:  # the first since a collection (or another loop)
+        _collect.update(handle=None, loop=loop, first=None, pending=0, cpu=None)
     if _collect["handle"] is None:
         _collect["cpu"] = (loop.time(), time.process_time())
         _schedule_check(loop)
 
 
+def collect_closed_session(session_context) -> None:
+    """After a session closes: its objects are collected later, on the server's loop and never
+    inside another session's update, when :func:`why_collect` says (a room leaving is one
+    pause, not one per tab). Without a running loop (a script, a test): at once."""
+    loop = _running_loop()
+    if loop is None:  # no loop running here (a script, a test): at once
+        collect_now()
+        return
+    watch(loop)
+    if _collect["pending"] == 0:
+        _collect["first"] = loop.time()
+    _collect["pending"] += 1
+
+
 def install(state, release=None) -> None:
-    """Register both with Panel for the current session (``pn.state``); no-op outside one.
+    """Count the current session (``pn.state``) and collect it once it has closed; no-op
+    outside one.
 
     ``release`` is called when the session closes, before the collection: it drops what
     would keep the session's objects alive (the page has nothing of the kind today: Panel's
@@ -169,8 +229,11 @@ def install(state, release=None) -> None:
     doc = state.curdoc
     if doc is None or doc.session_context is None:
         return
-    state.onload(freeze_built_objects)
     sessions.opened(doc.session_context.id, sessions.session_loop(doc.session_context))
+    if _collect["owned"]:  # what reaches the old generation is collected by the checks
+        loop = _running_loop()
+        if loop is not None:
+            watch(loop)
     sessions.expire_when_left(doc)
 
     def closed(session_context):

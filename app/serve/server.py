@@ -166,6 +166,10 @@ def make_server(port: int, address: str = "127.0.0.1",
 
         routes += login_routes()
     options["extra_patterns"] = [*routes, *options.get("extra_patterns", [])]
+    if not threaded:  # a server process of its own: its objects frozen, its collections ours
+        from app.serve import memory
+
+        memory.own_full_collections()
     return pn.serve({"/": serve_page}, port=port, address=address, websocket_origin=origins,
                     num_procs=num_procs, show=False, start=threaded, threaded=threaded,
                     title=TITLE, liveness=True, verbose=False, **options)
