@@ -258,17 +258,28 @@ def test_a_server_process_freezes_its_own_objects_and_collects_closed_sessions()
     """``vibring serve`` freezes what it imported as it starts (no collection walks it again)
     and runs the full collections itself: two protocol sessions opened and closed are each
     collected, each collection a session's objects, not the server's ~160 000."""
+    import asyncio
+    import concurrent.futures
+
     from bokeh.client import pull_session
 
     import app.ui.explorer  # noqa: F401  (the page's component types, for the client)
 
+    def visit(url):
+        """A protocol session opened and closed, on a loop of its own (Playwright may own
+        this thread's)."""
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        session = pull_session(url=url)
+        roots = len(session.document.roots)
+        session.close()
+        return roots
+
     port = free_port()
     proc = _serve([], port)
     try:
-        for _ in range(2):
-            session = pull_session(url=f"http://127.0.0.1:{port}/")
-            assert session.document.roots
-            session.close()
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            for _ in range(2):
+                assert pool.submit(visit, f"http://127.0.0.1:{port}/").result(timeout=60)
         time.sleep(5.0)  # the last close's collection (no session open) within ~2 s
     finally:
         proc.send_signal(signal.SIGTERM)

@@ -299,6 +299,8 @@ def test_with_sessions_open_and_none_closing_the_old_generation_is_collected_in_
 
     monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.02)
     monkeypatch.setattr(memory, "FULL_EVERY_S", 0.1)
+    # every check a lull (this process's CPU is the whole test run's: other tests' threads)
+    monkeypatch.setattr(memory, "IDLE_CORES", 1e9)
     monkeypatch.setattr(sessions, "open_sessions", lambda: 2)
     monkeypatch.setitem(memory._collect, "owned", True)
     monkeypatch.setitem(memory._collect, "last_full", clock.monotonic())
@@ -309,7 +311,9 @@ def test_with_sessions_open_and_none_closing_the_old_generation_is_collected_in_
 
     async def room_stays():
         memory.watch(IOLoop.current())
-        await asyncio.sleep(0.6)
+        deadline = clock.monotonic() + 10.0
+        while len(runs) < 2 and clock.monotonic() < deadline:
+            await asyncio.sleep(0.05)
 
     try:
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
@@ -335,7 +339,7 @@ def test_a_collection_leaves_frozen_objects_alone_and_frees_a_closed_session_s_c
         part.me = part  # a cycle: freed by a collection only
         gone = weakref.ref(part)
         del part
-        memory.collect_closed_session(None)  # no loop here: at once
+        memory.collect_now("a test")
         assert gone() is None
         assert gc.get_freeze_count() == before > 0
     finally:
