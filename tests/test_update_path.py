@@ -335,13 +335,17 @@ def test_a_collection_leaves_frozen_objects_alone_and_frees_a_closed_session_s_c
     gc.freeze()
     try:
         before = gc.get_freeze_count()
+        kept = [[] for _ in range(1000)]  # made after the freeze, alive, not frozen
         part = Part()
         part.me = part  # a cycle: freed by a collection only
         gone = weakref.ref(part)
         del part
         memory.collect_now("a test")
         assert gone() is None
-        assert gc.get_freeze_count() == before > 0
+        # Not unfrozen and frozen again (that would freeze ``kept`` too); a frozen object
+        # may still die by its reference count (7 in one CI run).
+        after = gc.get_freeze_count()
+        assert before - 1000 < after <= before and len(kept) == 1000
     finally:
         gc.unfreeze()
 

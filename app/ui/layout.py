@@ -43,7 +43,7 @@ class ExplorerLayout:
             self._build_rest_step(catch_up)
 
     def _build_rest_step(self, catch_up: bool = True) -> None:
-        """The next of :meth:`build_rest`'s steps (25-100 ms each here, idle)."""
+        """The next of :meth:`build_rest`'s steps (25-60 ms each here, idle)."""
         step = self._rest_steps_done
         self._rest_steps_done += 1
         if step == 0:
@@ -144,7 +144,7 @@ class ExplorerLayout:
         builds, sends and lays out ~150 fewer models before the headline shows.
 
         In a live session this is done a step at a time (:func:`app.ui.steps.run_in_steps`:
-        each step 25-100 ms here, idle, with the server's loop free between them): built in
+        each step 25-60 ms here, idle, with the server's loop free between them): built in
         one piece (~430 ms idle, twice that on a loaded machine) it held every other user
         of the process that long each time someone joined (``benchmarks/joins.py``: another
         page's κ updates during joins, p95 501-824 → 212-402 ms in three runs)."""
