@@ -162,16 +162,15 @@ def _check(handle_of) -> None:
     cores = None if last is None else (cpu - last[1]) / max(now - last[0], 1e-6)
     _collect["cpu"] = (now, cpu)
     open_sessions = sessions.open_sessions()
-    since_full = (time.monotonic() - _collect["last_full"]
-                  if _collect["owned"] and _collect["last_full"] is not None else None)
+    since_full = time.monotonic() - _collect["last_full"] if _collect["owned"] else None
     waited = now - _collect["first"] if _collect["first"] is not None else 0.0
     reason = why_collect(open_sessions, cores, _collect["pending"], waited, since_full)
     if reason is not None:
         collect_now(reason)
-        if _collect["owned"] and open_sessions > 0:  # the old generation's checks go on
-            watch(loop)
-    elif _collect["pending"] > 0 or (_collect["owned"] and open_sessions > 0):
-        _schedule_check(loop)
+    # Closed sessions still waiting, or (the server's full collections its own) the old
+    # generation's checks while sessions are open: the next check.
+    if _collect["pending"] > 0 or (_collect["owned"] and open_sessions > 0):
+        watch(loop)
 
 
 def _schedule_check(loop) -> None:
