@@ -327,6 +327,29 @@ def test_the_ratings_card_sends_its_boxes_when_opened_and_they_answer(page, expl
     assert page.console_errors == []
 
 
+def test_the_checks_are_a_list_whose_items_are_laid_out_when_in_view(page, explorer_url):
+    """The checks pane is redrawn at every step: one list item a check, each laid out only
+    when it is in view (``content-visibility: auto``); scrolled to, the last one shows whole,
+    and a step's new margins are in the items."""
+    _open(page, explorer_url)
+    checks = design_checks(Design())
+    items = page.locator("li[data-check]")
+    assert items.count() == len(checks)
+    assert items.first.evaluate("el => getComputedStyle(el).contentVisibility") == "auto"
+    last = items.nth(len(checks) - 1)
+    last.scroll_into_view_if_needed()
+    assert last.bounding_box()["height"] > 20
+    assert checks[-1].title in last.inner_text()
+    assert checks[-1].message_in() in last.inner_text()
+    first = items.first.inner_text()
+    page.get_by_role("slider").first.focus()
+    page.keyboard.press("ArrowLeft")
+    moved = design_checks(Design(kappa=0.69))[0]
+    page.locator("li[data-check]", has_text=moved.message_in()).first.wait_for(timeout=10_000)
+    assert items.first.inner_text() != first
+    assert page.console_errors == []
+
+
 def test_the_verdict_says_when_a_ring_makes_things_worse(page, explorer_url):
     _open(page, explorer_url, {"kappa": "0.03"})
     assert page.locator("#verdict").inner_text() == "Verdict: not sound"

@@ -78,6 +78,38 @@ def test_a_click_on_the_map_moves_kappa_and_alpha(page, explorer_url):
     assert page.console_errors == []
 
 
+def test_moving_an_axis_input_moves_the_marker_without_drawing_the_cells_again(page,
+                                                                               explorer_url):
+    """κ is the map's x axis: a step of it moves the marker only. The marker is drawn on the
+    plot's overlay layer, so the cells, regions and colour bar (the primary layer) are not
+    painted again at every step; the marker is seen where the design is."""
+    _open(page, explorer_url)
+    page.evaluate("""() => {
+      const v = Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot_map'));
+      window.__paints = {primary: 0, overlays: 0};
+      for (const layer of ['primary', 'overlays']) {
+        const canvas = v.canvas_view[layer], prepare = canvas.prepare.bind(canvas);
+        canvas.prepare = () => { window.__paints[layer] += 1; return prepare(); };
+      }
+    }""")
+    assert set_box(page, "kappa", 0.5)
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('source_map_design')"
+                           ".data.x[0] === 0.5", timeout=10_000)
+    page.wait_for_function("() => window.__paints.primary + window.__paints.overlays > 0",
+                           timeout=5_000)
+    page.wait_for_timeout(300)
+    paints = page.evaluate("() => window.__paints")
+    assert paints["primary"] == 0 and paints["overlays"] >= 1, paints
+    # the marker's white fill is on the overlay canvas where the design is (κ 0.5, α 0.2)
+    alpha = page.evaluate("""() => {
+      const v = Bokeh.index.find_one(Bokeh.documents[0].get_model_by_name('plot_map'));
+      const layer = v.canvas_view.overlays, ratio = layer.pixel_ratio;
+      const x = v.frame.x_scale.compute(0.5) * ratio, y = v.frame.y_scale.compute(0.2) * ratio;
+      return layer.canvas.getContext('2d').getImageData(x, y, 1, 1).data[3] }""")
+    assert alpha > 200
+    assert page.console_errors == []
+
+
 def test_moving_beta_recomputes_the_map(page, explorer_url):
     _open(page, explorer_url)
     before = _map_image(page)

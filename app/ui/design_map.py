@@ -118,7 +118,7 @@ class DesignMapView(pn.viewable.Viewer):
                  x_offset=6, y_offset=-4, text_color=theme.BLACK)
         fig.scatter("x", "y", source=self.design_source, size=13, marker="circle_cross",
                     fill_color="white", line_color=theme.BLACK, line_width=2.0,
-                    name="map_design")
+                    name="map_design", level="overlay")
         # The check that fails or warns in a cell, by name (its code's text, in the page).
         self.why_format = CustomJSHover(args={"names": [], "warn": WARN_CODE}, code=(
             "const c = Math.round(value); if (!(c >= 0)) return 'every check passes'; "

@@ -96,9 +96,9 @@ def checks_html(checks: list[Check], units: UnitSystem = ENGINEERING) -> str:
         return f' <span class="vr-margin">{html.escape(text)}</span>' if text else ""
 
     rows = "".join(
-        f'<tr data-check="{html.escape(c.id)}"><td>{badge(c.status)} '
+        f'<li data-check="{html.escape(c.id)}">{badge(c.status)} '
         f'<b>{html.escape(c.title)}</b> <span class="vr-id">{html.escape(c.id)}</span>'
-        f'{margin(c)}<div class="vr-msg">{html.escape(c.message_in(units))}</div></td></tr>'
+        f'{margin(c)}<div class="vr-msg">{html.escape(c.message_in(units))}</div></li>'
         for c in checks)
     counts = {s: sum(c.status == s for c in checks) for s in theme.STATUS_COLOURS}
     tally = " · ".join(f"{n} {s}" for s, n in counts.items() if n)
@@ -108,7 +108,7 @@ def checks_html(checks: list[Check], units: UnitSystem = ENGINEERING) -> str:
     return (f'<div class="vr-verdict" id="verdict" style="color:{fg};background:{bg};'
             f'border:1px solid {fg}">Verdict: {overall}</div>'
             f'<div style="font-size:12px;color:#555;margin-bottom:4px">{tally}</div>'
-            f'<table class="vr-checks">{rows}</table>')
+            f'<ul class="vr-check-list">{rows}</ul>')
 
 
 class SummaryPanel(pn.viewable.Viewer):

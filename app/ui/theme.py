@@ -61,4 +61,14 @@ table.vr-checks .vr-value {{ text-align: right; white-space: nowrap; }}
 table.vr-checks .vr-margin {{ font-size: 11px; color: #444; white-space: nowrap;
                              margin-left: 4px; }}
 table.vr-checks .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
+/* The checks, one item each; redrawn at every step: an item off screen is laid out only when
+   scrolled to (content-visibility), so a step lays out the ones in view, not all 14. */
+ul.vr-check-list {{ list-style: none; margin: 0; padding: 0; font-size: 13px; }}
+ul.vr-check-list > li {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5;
+                        content-visibility: auto; contain-intrinsic-size: auto 90px; }}
+ul.vr-check-list .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 10px;
+                          color: #777; }}
+ul.vr-check-list .vr-margin {{ font-size: 11px; color: #444; white-space: nowrap;
+                              margin-left: 4px; }}
+ul.vr-check-list .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
 """
