@@ -591,6 +591,10 @@ def run(args, url: str, pids: list[int]) -> dict:
         result["unanswered_presses"] = list(UNANSWERED)
         UNANSWERED.clear()
         result["crowd_updates"] = stats([seconds for _, seconds in out["updates"]])
+        # The same, only those answered in the loaded window (everyone joined, the joiner
+        # coming and going): without the crowd's own arrival and its leaving.
+        result["crowd_updates_in_window"] = stats(
+            [seconds for at, seconds in out["updates"] if t_start <= at <= t_stop])
         result["crowd_stalled_over_2s"] = out["stalled"]
         result["crowd_joins"] = stats(out["joins"])
         result["periodic_joins"] = stats(out["joins_periodic"])
@@ -613,8 +617,12 @@ def report(args, result: dict) -> None:
           f" {b['p50_ms']:7.0f} / {b['p95_ms']:4.0f} ms, max {b['max_ms']:.0f} ms; "
           f"{a.get('unanswered', 0) + b.get('unanswered', 0)} presses unanswered in "
           f"{PRESS_TIMEOUT_S:.0f} s")
-    print(f"{'crowd updates p50 / p95 / max':44} {'':>12} {c['p50_ms']:5.0f} / {c['p95_ms']:4.0f}"
+    print(f"{'crowd updates p50 / p95 / max (all)':44} {'':>12} {c['p50_ms']:5.0f} / {c['p95_ms']:4.0f}"
           f" / {c['max_ms']:.0f} ms, {result['crowd_stalled_over_2s']} stalled > 2 s")
+    if result.get("crowd_updates_in_window", {}).get("n"):
+        w = result["crowd_updates_in_window"]
+        print(f"{'  of which in the loaded window':44} {'':>12} {w['p50_ms']:5.0f} / "
+              f"{w['p95_ms']:4.0f} / {w['max_ms']:.0f} ms ({w['n']} of {c['n']})")
     print(f"{'joins: crowd median / max':44} {'':>12} {j['p50_ms'] / 1e3:5.1f} / "
           f"{j['max_ms'] / 1e3:.1f} s")
     print(f"{'joins: every 4 s, median / max':44} {result['page_load_alone_s']:9.1f} s "
