@@ -25,11 +25,11 @@ PING_TIMEOUT_S = 20
 #: The socket's messages are compressed (permessage-deflate, zlib level 1: the page's
 #: 348 kB document goes as ~125 kB, in ~10 ms). On a 10 kB/s link the ping queued behind the
 #: uncompressed document (35 s) timed the connection out; now it waits ~12 s at most.
-#: zlib's own memory level (8): a κ step's seven float32 columns (56 kB, which deflate hardly
-#: shrinks) compress in 1.7 ms instead of 3.2 ms at level 5, and the document as small
-#: (245 kB as 35.9 kB against 36.0 kB); 112 kB more a socket.
+#: Memory level 5, not zlib's own 8: at 8 a step's seven float32 columns compress in 1.7 ms
+#: instead of 3.2 ms here, yet the κ key → painted p50 was 115 ms against 95 ms at 5 (4 × 15
+#: presses, pages alternating, the same run; benchmarks/paint.py).
 WEBSOCKET_COMPRESSION_LEVEL = 1
-WEBSOCKET_COMPRESSION_MEM_LEVEL = 8
+WEBSOCKET_COMPRESSION_MEM_LEVEL = 5
 #: A session no browser has connected to (a plain ``GET /``) is dropped after this [ms], and
 #: sessions are checked this often [ms]: one whose page has gone (its websocket closed) is
 #: dropped at the next check (:func:`app.serve.sessions.expire_when_left`).
