@@ -48,6 +48,13 @@ def test_a_signal_mid_write_leaves_no_temporary(tmp_path, signum):
     pytest.fail("every sweep finished its write before the signal reached it")
 
 
+def _is_python(process) -> bool:
+    try:
+        return process.name().startswith("python")
+    except psutil.NoSuchProcess:  # a helper that has ended meanwhile
+        return False
+
+
 def test_num_procs_children_end_with_the_parent():
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
@@ -57,7 +64,10 @@ def test_num_procs_children_end_with_the_parent():
     children = []
     try:
         wait_until_live(f"http://127.0.0.1:{port}/liveness", timeout=90)
-        children = psutil.Process(proc.pid).children(recursive=True)
+        # the two worker processes (a child may run a helper for a moment, such as the
+        # ``ldconfig`` that looking up a C library starts: not a worker)
+        children = [c for c in psutil.Process(proc.pid).children(recursive=True)
+                    if _is_python(c)]
         assert len(children) == 2
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
@@ -71,3 +81,4 @@ def test_num_procs_children_end_with_the_parent():
                 p.kill()
             except psutil.NoSuchProcess:
                 pass
+        proc.wait(timeout=30)

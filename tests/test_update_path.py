@@ -199,9 +199,9 @@ def test_memory_hooks_only_in_a_session(monkeypatch):
 
 def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
     """``closes`` sessions close 10 ms apart on a loop of its own (Playwright may own this
-    thread's), which then runs ``wait_s``; the threads the collections ran on, and the
-    closes' own thread (a collection inside a close would be on it before the close
-    returned)."""
+    thread's), which then runs ``wait_s``; the reasons of the collections that loop ran (none
+    inside a close: one would be on its thread before the close returned). A test server
+    of the same test run collects its own closed sessions on its own loop: not counted."""
     import asyncio
 
     import concurrent.futures
@@ -224,7 +224,7 @@ def _closes_on_a_loop(monkeypatch, closes: int, wait_s: float) -> list:
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         here = pool.submit(asyncio.run, room_leaves()).result(timeout=30)
     gc.unfreeze()
-    return [(thread == here, reason) for thread, reason in runs]
+    return [reason for thread, reason in runs if thread == here]
 
 
 @pytest.mark.slow
@@ -235,7 +235,7 @@ def test_closes_in_a_burst_are_one_collection_on_the_loop(monkeypatch):
 
     monkeypatch.setattr(memory, "CHECK_PERIOD_S", 0.05)
     monkeypatch.setattr(sessions, "open_sessions", lambda: 0)
-    assert _closes_on_a_loop(monkeypatch, 3, 0.3) == [(True, "no session open")]
+    assert _closes_on_a_loop(monkeypatch, 3, 0.3) == ["no session open"]
 
 
 @pytest.mark.slow
@@ -251,7 +251,7 @@ def test_a_busy_room_is_not_paused_at_every_close(monkeypatch):
     assert _closes_on_a_loop(monkeypatch, 3, 0.2) == []
     assert memory._collect["pending"] == 3  # still waiting, held
     memory._collect.update(handle=None, loop=None, first=None, pending=0, cpu=None)
-    assert _closes_on_a_loop(monkeypatch, 4, 0.2) == [(True, "4 closed sessions waiting")]
+    assert _closes_on_a_loop(monkeypatch, 4, 0.2) == ["4 closed sessions waiting"]
 
 
 @pytest.mark.parametrize(("open_sessions", "cores", "pending", "waited", "reason"), [
