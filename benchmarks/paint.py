@@ -14,7 +14,6 @@ import argparse
 import contextlib
 import json
 import platform
-import statistics
 import subprocess
 import sys
 import time
@@ -38,7 +37,6 @@ def main(argv=None) -> dict:
 
     from app.headless import free_port, wait_for_render
 
-    latencies: dict[str, list[float]] = {}
     with contextlib.ExitStack() as stack:
         urls = {name: url for name, (url, _) in servers_side_by_side(stack, args.compare)
                 .items()}
@@ -48,7 +46,7 @@ def main(argv=None) -> dict:
         stack.callback(_stop, floor)
         urls["floor"] = f"http://127.0.0.1:{port}/"
         browser = browser_for(stack)
-        latencies = {name: [] for name in urls}
+        latencies: dict[str, list[float]] = {name: [] for name in urls}
         for _ in range(args.rounds):
             for name, url in urls.items():
                 context = browser.new_context(viewport={"width": 1600, "height": 1000})
@@ -61,9 +59,9 @@ def main(argv=None) -> dict:
                 page.wait_for_timeout(500)
                 latencies[name] += [ms / 1e3 for ms in kappa_latencies(page, args.presses)]
                 context.close()
-    floor_p50 = statistics.median(latencies["floor"]) * 1e3
-    results = {name: {**stats(v), "over_floor_p50": stats(v)["p50_ms"] / floor_p50}
-               for name, v in latencies.items()}
+    results = {name: stats(v) for name, v in latencies.items()}
+    for r in results.values():
+        r["over_floor_p50"] = r["p50_ms"] / results["floor"]["p50_ms"]
     out = {"when": time.strftime("%Y-%m-%d %H:%M"), "commit": _commit(),
            "machine": {"python": platform.python_version(), "platform": platform.platform()},
            "rounds": args.rounds, "presses_a_page": args.presses, "results": results}

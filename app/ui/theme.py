@@ -54,13 +54,8 @@ CSS = f"""
                margin: 0 0 4px 0; }}
 table.vr-checks {{ border-collapse: collapse; width: 100%; font-size: 13px; }}
 table.vr-checks td {{ padding: 3px 6px; border-bottom: 1px solid #e5e5e5; vertical-align: top; }}
-table.vr-checks .vr-id {{ font-family: DejaVu Sans Mono, monospace; font-size: 10px;
-                         color: #777; }}
 table.vr-checks .vr-desc {{ color: #555; font-size: 12px; }}
 table.vr-checks .vr-value {{ text-align: right; white-space: nowrap; }}
-table.vr-checks .vr-margin {{ font-size: 11px; color: #444; white-space: nowrap;
-                             margin-left: 4px; }}
-table.vr-checks .vr-msg {{ margin: 2px 0 0 2px; color: #333; line-height: 1.3; }}
 /* The checks, one item each; redrawn at every step: an item off screen is laid out only when
    scrolled to (content-visibility), so a step lays out the ones in view, not all 14. */
 ul.vr-check-list {{ list-style: none; margin: 0; padding: 0; font-size: 13px; }}
