@@ -160,8 +160,14 @@ def _live_doc(monkeypatch):
     """A document as a session's (a session context, no server), whose timeout callbacks are
     recorded instead of run: ``(doc, context, [(callback, milliseconds), ...])`` of the
     explorer's steps (the analyses' own waits for the design to rest are left out)."""
+    import threading
+
     from bokeh.document import Document
     from bokeh.server.contexts import BokehSessionContext
+
+    from app.ui import steps
+
+    monkeypatch.setattr(steps, "_local", threading.local())  # this test's turns alone
 
     class Request:
         arguments: dict = {}
