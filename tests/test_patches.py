@@ -230,6 +230,77 @@ def test_cached_unstable_defaults_are_bokehs_own():
     assert pairs > 5000
 
 
+def _built_models():
+    """One model of every Bokeh class that builds without arguments (Panel's left out)."""
+    from bokeh.model import Model
+
+    for cls in Model.model_class_reverse_map.values():
+        if getattr(cls, "__abstract__", False) or cls.__view_module__.startswith("panel"):
+            continue
+        try:
+            yield cls()
+        except Exception:  # a model that needs arguments
+            continue
+
+
+def test_cached_stable_defaults_are_bokehs_own_and_each_models_own():
+    """A property left at a stable default reads as Bokeh prepares it, for every class and
+    property; one that can be changed in place is each model's own copy, so that changing
+    one model's leaves another's as it was."""
+    from bokeh.core.property.descriptors import PropertyDescriptor, UnsetValueError
+
+    assert bokeh_patches.install_class_defaults_cache()
+    cached = PropertyDescriptor.instance_default
+    compute = cached.vibring_original
+    pairs, copied = 0, 0
+    for model in _built_models():
+        other = type(model)()
+        for name in type(model).properties():
+            descriptor = type(model).lookup(name)
+            if (getattr(type(descriptor), "instance_default", None) is not cached
+                    or descriptor.has_unstable_default(model)):
+                continue
+            try:
+                first, second = getattr(model, name), getattr(model, name)
+            except UnsetValueError:  # (Bokeh's Undefined: no value to read)
+                continue
+            assert repr(first) == repr(compute(descriptor, model)), (type(model), name)
+            if not bokeh_patches._immutable(first):
+                assert first is not second and first is not getattr(other, name)
+                if isinstance(first, list):
+                    first.append("changed")
+                    assert "changed" not in getattr(other, name), (type(model), name)
+                copied += 1
+            pairs += 1
+    assert pairs > 5000 and copied > 50, (pairs, copied)
+
+
+def test_a_themed_model_gets_its_themes_default_with_the_cache():
+    from bokeh.document import Document
+    from bokeh.plotting import figure
+    from bokeh.themes import Theme
+
+    assert bokeh_patches.install_class_defaults_cache()
+    assert figure().outline_line_alpha == 1.0  # the class's, now cached
+    doc = Document()
+    doc.theme = Theme(json={"attrs": {"Plot": {"outline_line_alpha": 0.25}}})
+    themed = figure()
+    doc.add_root(themed)
+    assert themed.outline_line_alpha == 0.25
+    assert figure().outline_line_alpha == 1.0
+
+
+def test_an_instance_default_internal_that_reads_the_instance_is_caught(monkeypatch):
+    from bokeh.core.property.descriptors import PropertyDescriptor
+
+    def per_instance(self, obj):
+        return obj._property_values.get(self.name)
+
+    monkeypatch.setattr(PropertyDescriptor, "instance_default", per_instance)
+    with pytest.raises(guard.InternalChanged, match=r"instance_default no longer prepares"):
+        bokeh_patches.check_class_defaults()
+
+
 def test_a_changed_class_defaults_internal_is_caught(monkeypatch):
     from bokeh.core.property.bases import Property
 

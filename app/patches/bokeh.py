@@ -3,6 +3,7 @@ by :mod:`.guard`."""
 
 from __future__ import annotations
 
+import copy
 import inspect
 
 from .guard import InternalChanged, enabled
@@ -15,6 +16,12 @@ from .guard import InternalChanged, enabled
 #: property's type tree walked again), although both are fixed once the class exists. Both
 #: are kept per class instead: a page's build and first serialization 1.20 → 1.12 s with the
 #: first, 1.19 → 1.05 s more with the second (medians of 12, interleaved, in one process).
+#: And every read of a property left at its default (~15 000 a session's rest here) copied,
+#: validated and transformed the class's default again (``PropertyDescriptor.instance_default``
+#: → ``Property.themed_default`` → ``prepare_value``), for a value that is the class's alone:
+#: it is prepared once per class (an unthemed model, a stable default) and shared if it
+#: cannot be changed in place, else copied as Bokeh copies it; a page's build and
+#: serialization 658 → 603 ms (medians of 20, interleaved, in one process).
 def install_class_defaults_cache() -> bool:
     """Compute each class's overridden defaults, and each property's "unstable default" per
     class, once; ``False`` where skipped (an untested version)."""
@@ -46,13 +53,43 @@ def install_class_defaults_cache() -> bool:
         except KeyError:
             return known.setdefault(cls, unstable(self, obj))
 
+    default_of = PropertyDescriptor.instance_default
+
+    def instance_default(self, obj):
+        # A stable default of an unthemed model is the class's: prepared (copied, validated,
+        # transformed) once, then shared where it cannot be changed in place, else copied
+        # (Bokeh's own copy is as shallow).
+        if obj.themed_values() is not None or self.has_unstable_default(obj):
+            return default_of(self, obj)
+        known = self.__dict__.get("_vibring_stable")
+        if known is None:
+            known = self.__dict__.setdefault("_vibring_stable", {})
+        try:
+            value, shared = known[type(obj)]
+        except KeyError:
+            value = default_of(self, obj)
+            shared = _immutable(value)
+            known[type(obj)] = (value, shared)
+        return value if shared else copy.copy(value)
+
     for patched, original in ((_overridden_defaults, current),
-                              (has_unstable_default, unstable)):
+                              (has_unstable_default, unstable),
+                              (instance_default, default_of)):
         patched.vibring_cached = True
         patched.vibring_original = original
     HasProps._overridden_defaults = classmethod(_overridden_defaults)
     PropertyDescriptor.has_unstable_default = has_unstable_default
+    PropertyDescriptor.instance_default = instance_default
     return True
+
+
+def _immutable(value) -> bool:
+    """Whether ``value`` cannot be changed in place (so one object may serve every model)."""
+    from bokeh.core.property.singletons import Intrinsic, Undefined
+
+    return (value is None or value is Undefined or value is Intrinsic
+            or type(value) in (bool, int, float, str)
+            or (type(value) is tuple and all(_immutable(v) for v in value)))
 
 
 def check_class_defaults() -> None:
@@ -83,8 +120,18 @@ def check_class_defaults() -> None:
             or "self.property._may_have_unstable_default()" not in code):
         raise InternalChanged("bokeh PropertyDescriptor.has_unstable_default no longer depends "
                               "on the property and its class's overrides only")
+    default_of = PropertyDescriptor.instance_default
+    default_of = getattr(default_of, "vibring_original", default_of)
+    code = inspect.getsource(default_of)
+    copied = inspect.getsource(Property)  # (its copy of a default: "return copy(default)")
+    if ("self.property.themed_default(obj.__class__, self.name, obj.themed_values())"
+            not in code or "return copy(default)" not in copied
+            or "return self.prepare_value(cls, name, default)" not in caller):
+        raise InternalChanged("bokeh PropertyDescriptor.instance_default no longer prepares "
+                              "a shallow copy of the class's default when the model is "
+                              "unthemed")
     # By what it does: on a figure's every model, each property's answer is its class's
-    # (a fresh model of the same class answers alike).
+    # (a fresh model of the same class answers alike), and so is its default where stable.
     from bokeh.plotting import figure
 
     for model in figure().references():
@@ -94,6 +141,10 @@ def check_class_defaults() -> None:
             if method(descriptor, model) != method(descriptor, other):
                 raise InternalChanged(f"bokeh {type(model).__name__}.{name}: whether its "
                                       "default is unstable differs between two models")
+            if (not method(descriptor, model) and model.themed_values() is None
+                    and repr(default_of(descriptor, model)) != repr(default_of(descriptor, other))):
+                raise InternalChanged(f"bokeh {type(model).__name__}.{name}: its stable "
+                                      "default differs between two models")
 
 
 # -- 14. Bokeh: a patch refers to the page's models without copying all their refs (``PATCH-DOC``)
