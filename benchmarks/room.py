@@ -5,7 +5,7 @@ measured, a crowd of Bokeh protocol clients moving κ, and a user joining and le
 one process per core), side by side in the one run.
 
     python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced | --only-balanced]
-                               [--compare REV] [--output ...room.json]
+                               [--compare REV [--compare-first]] [--output ...room.json]
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
 websocket protocol as a browser, without drawing), each in a process of its own: each moves
@@ -327,6 +327,9 @@ def main(argv=None) -> int:
                         help="only the two processes behind nginx (not one process before)")
     parser.add_argument("--compare", metavar="REV",
                         help="the same measurements of git revision REV (a worktree), after")
+    parser.add_argument("--compare-first", action="store_true",
+                        help="measure --compare's revision before this checkout (the one "
+                             "measured first has done better here: run both orders)")
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
     args = parser.parse_args(argv)
 
@@ -336,6 +339,8 @@ def main(argv=None) -> int:
         if args.compare:
             tree = worktree(stack, args.compare)
             checkouts[f" at {args.compare}"] = (tree, {**os.environ, "PYTHONPATH": str(tree)})
+            if args.compare_first:
+                checkouts = dict(reversed(list(checkouts.items())))
         results = {}
         for suffix, (cwd, env) in checkouts.items():
             if not args.only_balanced:
