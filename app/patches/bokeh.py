@@ -23,8 +23,9 @@ from .guard import InternalChanged, enabled
 #: cannot be changed in place, else copied as Bokeh copies it; a page's build and
 #: serialization 658 → 603 ms (medians of 20, interleaved, in one process).
 def install_class_defaults_cache() -> bool:
-    """Compute each class's overridden defaults, and each property's "unstable default" per
-    class, once; ``False`` where skipped (an untested version)."""
+    """Compute each class's overridden defaults, each property's "unstable default" per
+    class, and each stable default of an unthemed model per class, once; ``False`` where
+    skipped (an untested version)."""
     if not enabled("bokeh", "class defaults cache"):
         return False
     from bokeh.core.has_props import HasProps
@@ -95,7 +96,9 @@ def _immutable(value) -> bool:
 def check_class_defaults() -> None:
     """``HasProps._overridden_defaults`` still depends on the class only (its MRO's
     ``__overridden_defaults__``), its one caller still copies what it reads, and
-    ``has_unstable_default`` still depends on the property and the class's overrides only."""
+    ``has_unstable_default`` still depends on the property and the class's overrides only;
+    ``instance_default`` still prepares a shallow copy of the class's default for an
+    unthemed model, alike for two models of a class."""
     from bokeh.core.has_props import HasProps
     from bokeh.core.property.bases import Property
     from bokeh.core.property.descriptors import PropertyDescriptor
