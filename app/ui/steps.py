@@ -36,10 +36,11 @@ MAX_WAIT_MS = 3000.0
 
 
 class _Work:
-    """One session's steps: its document, the iterator, and whether they have ended."""
+    """One session's steps: its document and the iterator (running while it holds its
+    :class:`_Turns`' turn)."""
 
     def __init__(self, doc, steps: Iterator):
-        self.doc, self.steps, self.ended = doc, steps, False
+        self.doc, self.steps = doc, steps
 
     @property
     def gone(self) -> bool:
@@ -68,7 +69,6 @@ class _Turns:
             self.waiting.append(work)
 
     def left(self, work: _Work) -> None:
-        work.ended = True
         if work is self.current:
             self.next()
         else:
@@ -116,10 +116,9 @@ def run_in_steps(doc, steps: Iterator) -> None:
 def _step(turns: _Turns, work: _Work, due: float | None = None, waited_ms: float = 0.0) -> None:
     """One of ``work``'s steps (or, if it comes due late, a later try); then the next, or
     the turn to the next session."""
-    if work.ended or turns.current is not work:
+    if turns.current is not work:  # its turn has ended (a work never gets it back)
         return
     if work.gone:  # the page has gone
-        work.ended = True
         turns.next()
         return
     now = time.perf_counter()
@@ -132,7 +131,6 @@ def _step(turns: _Turns, work: _Work, due: float | None = None, waited_ms: float
         with pn.io.hold(work.doc):
             more = next(work.steps, StopIteration) is not StopIteration
     except Exception:
-        work.ended = True
         turns.next()
         raise
     # the loop is the other sessions' for as long again
@@ -140,7 +138,6 @@ def _step(turns: _Turns, work: _Work, due: float | None = None, waited_ms: float
     if more:
         _later(turns, work, pause_ms, 0.0)
     else:
-        work.ended = True
         turns.next(pause_ms)
 
 
