@@ -5,10 +5,12 @@ measured, a crowd of Bokeh protocol clients moving κ, and a user joining and le
 one process per core), side by side in the one run.
 
     python benchmarks/room.py [--crowd 7] [--seconds 30] [--balanced | --only-balanced]
-                               [--compare REV [--compare-first]] [--output ...room.json]
+                               [--compare REV [--compare-first]] [--client-nagle]
+                               [--output ...room.json]
 
 The crowd are Bokeh protocol clients (``bokeh.client``: the page's own models, over the same
-websocket protocol as a browser, without drawing), each in a process of its own: each moves
+websocket protocol as a browser, without drawing, each frame sent at once as a browser sends
+it: ``--client-nagle`` to keep Tornado's default), each in a process of its own: each moves
 κ 4 times a second and waits for the new headline. The measured user is a real headless
 Chromium page: κ arrow key → the Peak FT text changed and painted. Every figure comes from this one run, alone and under load
 side by side.
@@ -118,6 +120,15 @@ def _client_loop():
     return IOLoop.current()
 
 
+#: Set (``--client-nagle``), the protocol clients leave Nagle's algorithm on, as Tornado's
+#: client does by default: a Bokeh message is several frames, and each update's frames after
+#: the first waited ~40 ms for the server's delayed acknowledgement (one client alone, idle:
+#: κ → headline 71-78 ms with it, 34 ms without). A browser sends each frame at once (Chromium
+#: sets ``TCP_NODELAY`` on its sockets; the server saw a page's three frames within 0.2 ms),
+#: so by default the crowd does too; before 2026-12-25 every crowd figure included the delay.
+CLIENT_NAGLE_ENV = "VIBRING_ROOM_CLIENT_NAGLE"
+
+
 def join(url: str):
     """A new session over the protocol, as ``bokeh.client.pull_session`` makes it, timed in
     its parts: ``(session, seconds it took, loop, parts)``, where ``parts`` are
@@ -132,6 +143,8 @@ def join(url: str):
     start = time.perf_counter()
     session = ClientSession(websocket_url=websocket_url_for_server_url(url), io_loop=loop)
     session.connect()
+    if not os.environ.get(CLIENT_NAGLE_ENV):  # as a browser's socket (see CLIENT_NAGLE_ENV)
+        session._connection._socket._socket.protocol.set_nodelay(True)
     connected = time.perf_counter()
     CLIENT_BUILD_S.clear()
     session.pull()  # connected already: the page asked for, received and built
@@ -330,8 +343,13 @@ def main(argv=None) -> int:
     parser.add_argument("--compare-first", action="store_true",
                         help="measure --compare's revision before this checkout (the one "
                              "measured first has done better here: run both orders)")
+    parser.add_argument("--client-nagle", action="store_true",
+                        help="the protocol clients keep Nagle's algorithm on, as the crowd did "
+                             "before 2026-12-25 (see CLIENT_NAGLE_ENV)")
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "room.json"))
     args = parser.parse_args(argv)
+    if args.client_nagle:  # the users' processes are spawned: they read it from the environment
+        os.environ[CLIENT_NAGLE_ENV] = "1"
 
     serve_args = ("--max-builds-per-client", "1000", *args.serve_args.split())
     checkouts = {"": (ROOT, None)}
@@ -505,7 +523,8 @@ def run(args, url: str, pids: list[int]) -> dict:
     from app.headless import launch, wait_for_render, wait_until_live
 
     rss = lambda: sum(rss_mb(pid) for pid in pids)  # noqa: E731
-    result: dict = {"crowd": args.crowd, "seconds": args.seconds}
+    result: dict = {"crowd": args.crowd, "seconds": args.seconds,
+                    "client_nagle": bool(os.environ.get(CLIENT_NAGLE_ENV))}
     wait_until_live(url + "liveness")
     with sync_playwright() as pw:
         browser = launch(pw)

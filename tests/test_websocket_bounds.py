@@ -158,3 +158,57 @@ def test_the_bucket_lets_a_burst_through_then_the_rate():
     assert bucket.wait(now=0.0) == pytest.approx(0.1)
     assert bucket.wait(now=1.0) == 0.0  # refilled
     assert BURST_FRAGMENTS >= 3 * 60  # a fast drag's second of messages fits the burst
+
+
+def test_the_socket_sends_each_frame_as_written():
+    """The socket handler (the explorer's mixin over a real Tornado websocket handler) turns
+    Nagle's algorithm off on its connection: a Bokeh message is several frames, and a frame
+    after the first waited for the browser's delayed acknowledgement (neither Bokeh nor Panel
+    sets ``TCP_NODELAY``; Tornado leaves it off by default)."""
+    import asyncio
+    import socket
+    import threading
+
+    import tornado.web
+    import tornado.websocket
+
+    from app.serve.websocket import BoundedSocket
+
+    seen = {}
+
+    class Base(tornado.websocket.WebSocketHandler):
+        def open(self):
+            stream = self.ws_connection.stream
+            seen["nodelay"] = stream.socket.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)
+
+    class Handler(BoundedSocket, Base):
+        pass
+
+    port = free_port()
+    ready, done = threading.Event(), threading.Event()
+
+    def serve():
+        async def main():
+            app = tornado.web.Application([("/ws", Handler)])
+            server = app.listen(port, address="127.0.0.1")
+            ready.set()
+            while not done.is_set():
+                await asyncio.sleep(0.02)
+            server.stop()
+
+        asyncio.run(main())
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        assert ready.wait(10)
+        status, sock = open_websocket(f"http://127.0.0.1:{port}", token="not-a-session")
+        with sock:
+            deadline = time.monotonic() + 10
+            while "nodelay" not in seen and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert status == b"HTTP/1.1 101 Switching Protocols"
+        assert seen.get("nodelay"), seen
+    finally:
+        done.set()
+        thread.join(10)

@@ -16,6 +16,11 @@ puts its own subclass) and:
 * meters each socket's messages (a token bucket of :data:`RATE_FRAGMENTS_PER_S` fragments a
   second, :data:`BURST_FRAGMENTS` at once): beyond it the socket's next message waits
   (backpressure on that socket alone, nothing dropped: a Bokeh message is several fragments);
+* sends each message's frames as they are written (``TCP_NODELAY``, Tornado's
+  :meth:`~tornado.websocket.WebSocketHandler.set_nodelay`, which neither Bokeh nor Panel
+  calls): a Bokeh message is several frames, and with Nagle's algorithm on, a frame after the
+  first could wait for the browser's delayed acknowledgement (a browser sets no-delay on its
+  own side). Headless Chromium, one page alone, κ key → painted: p50 143-147 → 126 ms;
 * sends ERROR replies without the traceback and with a fixed text;
 * and the log gets one line per refused message, at most one a connection every
   :data:`LOG_EVERY_S` (:class:`OneLineRefusals`, a :class:`logging.Filter`).
@@ -111,6 +116,7 @@ class BoundedSocket:
     def open(self, *args, **kwargs):
         from app.serve import sessions
 
+        self.set_nodelay(True)  # each frame sent as written (see the module's docstring)
         session_id = session_id_of(self.request)
         self._vibring = Connection(self.request.remote_ip or "?")
         if session_id is not None and not self._session_exists(session_id):
