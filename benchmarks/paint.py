@@ -1,10 +1,12 @@
 """One user's κ arrow key → headline and plots repainted, this checkout against git
 revisions and the framework floor (``benchmarks/floor_app.py``, a bare Panel app), side by
 side in one run: a fresh page of each server in turn, ``--rounds`` times, each page drawn
-whole and rested 0.5 s, then ``--presses`` measured presses (after 5 dropped), 40 ms apart
-(:func:`run.kappa_latencies`). The servers' ratios to the floor are of the p50s.
+whole and rested 0.5 s, then ``--presses`` measured presses (after 5 dropped), ``--gap-ms``
+apart (default 40; :func:`run.kappa_latencies`). The servers' ratios to the floor are of the
+p50s. Presses 40 ms apart are a hand on the key; 150 ms apart, as ``room.py``'s page, are
+where Nagle's algorithm on a server's socket showed (``app.serve.websocket``).
 
-    python benchmarks/paint.py [--compare REV ...] [--rounds 4] [--presses 15]
+    python benchmarks/paint.py [--compare REV ...] [--rounds 4] [--presses 15] [--gap-ms 40]
                                [--output benchmarks/paint.json]
 """
 
@@ -32,6 +34,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--compare", nargs="*", default=[], metavar="REV")
     parser.add_argument("--rounds", type=int, default=4)
     parser.add_argument("--presses", type=int, default=15)
+    parser.add_argument("--gap-ms", type=float, default=40.0)
     parser.add_argument("--output", default=str(ROOT / "benchmarks" / "paint.json"))
     args = parser.parse_args(argv)
 
@@ -57,14 +60,16 @@ def main(argv=None) -> dict:
                 else:
                     wait_for_render(page)
                 page.wait_for_timeout(500)
-                latencies[name] += [ms / 1e3 for ms in kappa_latencies(page, args.presses)]
+                latencies[name] += [ms / 1e3 for ms in kappa_latencies(page, args.presses,
+                                                             gap_ms=args.gap_ms)]
                 context.close()
     results = {name: stats(v) for name, v in latencies.items()}
     for r in results.values():
         r["over_floor_p50"] = r["p50_ms"] / results["floor"]["p50_ms"]
     out = {"when": time.strftime("%Y-%m-%d %H:%M"), "commit": _commit(),
            "machine": {"python": platform.python_version(), "platform": platform.platform()},
-           "rounds": args.rounds, "presses_a_page": args.presses, "results": results}
+           "rounds": args.rounds, "presses_a_page": args.presses, "gap_ms": args.gap_ms,
+           "results": results}
     for name, r in results.items():
         print(f"{name:16s} p50 {r['p50_ms']:6.1f} ms  p95 {r['p95_ms']:6.1f} ms  "
               f"{r['over_floor_p50']:.2f}× the floor  (n {r['n']})")

@@ -221,16 +221,16 @@ E2E_JS = """
 """
 
 
-def kappa_latencies(page, presses: int, warmup: int = 5) -> list[float]:
+def kappa_latencies(page, presses: int, warmup: int = 5, gap_ms: float = 40) -> list[float]:
     """κ arrow key → headline and plots repainted [ms] (:data:`E2E_JS`), ``presses`` of them
-    after ``warmup`` dropped, right and left in turn, 40 ms apart."""
+    after ``warmup`` dropped, right and left in turn, ``gap_ms`` apart."""
     page.get_by_role("slider").first.focus()
     out = []
     for i in range(presses + warmup):
         page.evaluate(E2E_JS, ["source_ft", "headline"])
         page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
         value = page.evaluate("() => window.__done")
-        page.wait_for_timeout(40)
+        page.wait_for_timeout(gap_ms)
         if i >= warmup:
             out.append(value)
     return out

@@ -88,6 +88,31 @@ def test_the_map_is_the_batched_sweep_transposed_as_an_image():
     assert data.batched and data.note == "12×12 designs"
 
 
+def test_a_map_is_computed_once_for_every_page_that_shows_it():
+    """Pages of one link (a room opening it, a preset, a design come back to) get the same
+    map, computed once; the design's own values of the two axes are not part of it (the sweep
+    replaces them); another value of any other input is another map; it cannot be changed in
+    place (the pages share it); the process keeps the last MAP_CACHE_ITEMS."""
+    from app.ui import map_settings
+
+    settings = MapSettings()
+    first = compute_map(Design(beta=0.71), settings, n=6)
+    assert compute_map(Design(beta=0.71), MapSettings(), n=6) is first
+    assert compute_map(Design(beta=0.71, kappa=0.3, alpha=0.5), settings, n=6) is first
+    fresh = map_settings._compute_map(Design(beta=0.71), settings, 6)
+    np.testing.assert_array_equal(first.values, fresh.values)
+    other = compute_map(Design(beta=0.72), settings, n=6)
+    assert other is not first and not np.array_equal(other.values, first.values)
+    assert compute_map(Design(beta=0.71), settings, n=7) is not first
+    with pytest.raises(ValueError, match="read-only"):
+        first.values[0, 0] = 0.0
+    for i in range(map_settings.MAP_CACHE_ITEMS):
+        compute_map(Design(beta=0.5 + 0.001 * i), settings, n=3)
+    again = compute_map(Design(beta=0.71), settings, n=6)
+    assert again is not first and np.array_equal(again.values, first.values)
+    assert len(map_settings._MAPS) == map_settings.MAP_CACHE_ITEMS
+
+
 def test_map_metrics_in_display_units_and_blank_where_undefined():
     s = MapSettings()
     s.change(metric="peak_power_mean_w")

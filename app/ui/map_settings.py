@@ -8,7 +8,9 @@ current design. Values here are SI, as in the core, and so are a link's; the pag
 
 from __future__ import annotations
 
+import collections
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -296,8 +298,15 @@ def map_sweep(design: Design, settings, n: int | None = None):
     return sweep(design, **map_axes(design, settings, n))
 
 
+#: Maps kept by :func:`compute_map`, the process's last ones (~0.1 MB each at 64×64).
+MAP_CACHE_ITEMS = 32
+
+
 def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> MapData:
-    """The map of ``settings.metric`` over the two axes around ``design``.
+    """The map of ``settings.metric`` over the two axes around ``design``: the same map for
+    every page of the process that shows it (a link opened by a room, a preset, a design come
+    back to) is computed once, the last :data:`MAP_CACHE_ITEMS` kept. The design's values of
+    the two axes are not part of it (the sweep replaces them); its arrays are read-only.
 
     Raises
     ------
@@ -305,6 +314,34 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
         A combination the design refuses over the map (e.g. ``f_min >= f_max``).
     """
     n = n or resolution(design)
+    key = (type(design), tuple((k, v) for k, v in design.inputs().items()
+                               if k not in (settings.x, settings.y)),
+           settings.x, tuple(settings.x_range), settings.y, tuple(settings.y_range),
+           settings.metric, n)
+    with _MAPS_LOCK:
+        data = _MAPS.get(key)
+        if data is not None:
+            _MAPS.move_to_end(key)
+            return data
+    data = _compute_map(design, settings, n)  # (two pages at once may both compute it)
+    for array in (data.x, data.y, data.values, data.verdict, data.why):
+        if array is not None:
+            array.setflags(write=False)
+    with _MAPS_LOCK:
+        _MAPS[key] = data
+        while len(_MAPS) > MAP_CACHE_ITEMS:
+            _MAPS.popitem(last=False)
+    return data
+
+
+# The cache of :func:`compute_map`, least recently used first, and its lock (the pages'
+# maps are computed on worker threads too). By hand, not functools.lru_cache: the design
+# itself is not part of the key, only its class and values but the axes.
+_MAPS: collections.OrderedDict = collections.OrderedDict()
+_MAPS_LOCK = threading.Lock()
+
+
+def _compute_map(design: Design, settings, n: int) -> MapData:
     xs, ys = map_axes(design, settings, n).values()
     sw = sweep(design, **{settings.x: xs, settings.y: ys})
     values = np.asarray(sw.metrics[settings.metric], dtype=float).T
