@@ -26,6 +26,42 @@ def pytest_collection_modifyitems(config, items):
                     item.add_marker(marker)
 
 
+@pytest.fixture
+def session_docs(monkeypatch):
+    """Documents as a live session's (a session context, no server) for the page's steps
+    (``app.ui.steps``), this test's turns alone: ``(steps, session, later)``. ``session()``
+    makes one, ``(doc, context)``; the steps' timeout callbacks of every such document are
+    recorded in ``later`` as ``(doc, callback, ms)`` instead of run (others, such as the
+    analyses' waits for the design to rest, are dropped)."""
+    import threading
+
+    from bokeh.document import Document
+    from bokeh.server.contexts import BokehSessionContext
+
+    from app.ui import steps
+
+    monkeypatch.setattr(steps, "_local", threading.local())
+    later = []
+
+    class Request:
+        arguments: dict = {}
+
+    def record(doc, callback, ms):
+        if callback.__name__ == "next_step":
+            later.append((doc, callback, ms))
+
+    def session():
+        doc = Document()
+        context = BokehSessionContext(f"sid{id(doc)}", None, doc)
+        context._request = Request()
+        doc._session_context = lambda: context
+        monkeypatch.setattr(doc, "add_timeout_callback",
+                            lambda cb, ms, doc=doc: record(doc, cb, ms))
+        return doc, context
+
+    return steps, session, later
+
+
 CASE1_KAPPAS = (0.5, 0.7, 0.9)  # Sec. 3.4.4, Figs 37-38
 CASE2_ALPHAS = (0.3, 0.2, 0.1)  # Sec. 3.4.5, Figs 39-40
 

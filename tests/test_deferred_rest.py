@@ -156,33 +156,15 @@ def test_a_ring_link_puts_the_design_s_analyses_away_when_they_come():
     assert not e.sensitivity.layout.visible
 
 
-def _live_doc(monkeypatch):
-    """A document as a session's (a session context, no server), whose timeout callbacks are
-    recorded instead of run: ``(doc, context, [(callback, milliseconds), ...])`` of the
-    explorer's steps (the analyses' own waits for the design to rest are left out)."""
-    import threading
-
-    from bokeh.document import Document
-    from bokeh.server.contexts import BokehSessionContext
-
-    from app.ui import steps
-
-    monkeypatch.setattr(steps, "_local", threading.local())  # this test's turns alone
-
-    class Request:
-        arguments: dict = {}
-
-    doc = Document()
-    context = BokehSessionContext("sid", None, doc)
-    context._request = Request()
-    doc._session_context = lambda: context
-    later = []
-    monkeypatch.setattr(doc, "add_timeout_callback",
-                        lambda cb, ms: later.append((cb, ms)) if cb.__name__ == "next_step" else None)
+def _live_doc(session_docs):
+    """One session's document (``tests/conftest.py``: ``session_docs``): ``(doc, context,
+    later)``, ``later`` the steps it scheduled, ``(doc, callback, ms)``."""
+    _, session, later = session_docs
+    doc, context = session()
     return doc, context, later
 
 
-def test_a_live_page_builds_the_rest_a_step_at_a_time_with_the_loop_free_between(monkeypatch):
+def test_a_live_page_builds_the_rest_a_step_at_a_time_with_the_loop_free_between(session_docs):
     """In a session the rest is built and sent a step at a time (built in one piece it held
     the server ~0.4-0.9 s at every join, and the process's other users waited), each step
     followed by a pause of the server's loop at least as long as the step; the page it makes
@@ -193,14 +175,14 @@ def test_a_live_page_builds_the_rest_a_step_at_a_time_with_the_loop_free_between
 
     whole = _explorer()
     whole.show_rest()
-    doc, _, later = _live_doc(monkeypatch)
+    doc, _, later = _live_doc(session_docs)
     e = _explorer()
     with set_curdoc(doc):
         e.show_rest()
         steps = 1
         assert not e.rest_built and e._rest.objects == []  # one step done, the others later
         while later:
-            callback, ms = later.pop()
+            _, callback, ms = later.pop()
             assert ms >= PAUSE_MS
             assert not later
             callback()
@@ -216,38 +198,38 @@ def test_a_live_page_builds_the_rest_a_step_at_a_time_with_the_loop_free_between
     assert e.plots._beside_cell.objects and e.plots._extra_row.objects
 
 
-def test_a_page_closed_while_its_rest_is_built_stops_building_it(monkeypatch):
+def test_a_page_closed_while_its_rest_is_built_stops_building_it(session_docs, monkeypatch):
     from panel.io.state import set_curdoc
 
-    doc, context, later = _live_doc(monkeypatch)
+    doc, context, later = _live_doc(session_docs)
     e = _explorer()
     with set_curdoc(doc):
         e.show_rest()
-        later.pop()[0]()  # a second step
-        callback, _ = later.pop()
+        later.pop()[1]()  # a second step
+        _, callback, _ = later.pop()
         monkeypatch.setattr(type(context), "destroyed", property(lambda self: True))
         callback()  # the page has gone: nothing more is built or scheduled
     assert not later and not e.rest_built and e._rest.objects == []
 
 
-def test_a_step_that_comes_due_late_waits_for_a_quiet_moment(monkeypatch):
+def test_a_step_that_comes_due_late_waits_for_a_quiet_moment(session_docs, monkeypatch):
     """A step whose callback runs late (the server's loop was busy with other sessions'
     updates) does not run then: it waits again, and runs once the wait is long enough."""
     from panel.io.state import set_curdoc
 
     from app.ui import steps
 
-    doc, _, later = _live_doc(monkeypatch)
+    doc, _, later = _live_doc(session_docs)
     e = _explorer()
     with set_curdoc(doc):
         e.show_rest()
         done = e._rest_steps_done
-        callback, ms = later.pop()
+        _, callback, ms = later.pop()
         time.sleep((ms + 3 * steps.BUSY_MS) / 1e3)
         callback()  # late: put off
         assert e._rest_steps_done == done and len(later) == 1
         monkeypatch.setattr(steps, "MAX_WAIT_MS", 0.0)
-        callback, ms = later.pop()
+        _, callback, ms = later.pop()
         time.sleep((ms + 3 * steps.BUSY_MS) / 1e3)
         callback()  # late again, but it has waited its most: it runs
         assert e._rest_steps_done == done + 1 and len(later) == 1

@@ -10,26 +10,10 @@ import pytest
 
 
 @pytest.fixture
-def turns(monkeypatch):
-    """This test's turns alone, and a maker of session documents whose timeout callbacks are
-    recorded (``later``: ``[(doc, callback, ms), ...]``) instead of run."""
-    from bokeh.document import Document
-    from bokeh.server.contexts import BokehSessionContext
-
-    from app.ui import steps
-
-    monkeypatch.setattr(steps, "_local", threading.local())
-    later = []
-
-    def session():
-        doc = Document()
-        context = BokehSessionContext(f"sid{len(later)}", None, doc)
-        doc._session_context = lambda: context
-        monkeypatch.setattr(doc, "add_timeout_callback",
-                            lambda cb, ms, doc=doc: later.append((doc, cb, ms)))
-        return doc, context
-
-    return steps, session, later
+def turns(session_docs):
+    """This test's turns alone, a maker of session documents and the steps they scheduled
+    (``tests/conftest.py``: ``session_docs``)."""
+    return session_docs
 
 
 def _close(doc, context, monkeypatch):
