@@ -3,7 +3,12 @@ one after another on a server where one other page stays open and moves κ (a ro
 user, and nothing else running), for several servers side by side in one run (their joins
 interleaved, so the machine's drift falls on all alike).
 
-    python benchmarks/joins.py [--joins 12] [--compare REV] [--output benchmarks/joins.json]
+    python benchmarks/joins.py [--joins 12] [--compare REV] [--link QUERY]
+                               [--output benchmarks/joins.json]
+
+``--link`` joins the page of a link (its query, e.g. ``shunt=resonant&capacitance=1.6e-6``:
+a circuit whose map is computed on a worker thread, ~0.35 s here), every join the same link,
+as a room opening a link that was shared.
 
 Servers measured:
 
@@ -124,8 +129,13 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--joins", type=int, default=12)
     parser.add_argument("--compare", metavar="REV")
+    parser.add_argument("--link", metavar="QUERY", default="",
+                        help="the joining pages open this link (its query string)")
     parser.add_argument("--output", type=Path, default=ROOT / "benchmarks" / "joins.json")
     args = parser.parse_args(argv)
+    from urllib.parse import parse_qsl
+
+    link = dict(parse_qsl(args.link.lstrip("?"), strict_parsing=True)) if args.link else None
     if args.joins < 1:
         parser.error(f"--joins must be in [1, inf); got {args.joins}")
     from bokeh.document import Document
@@ -140,7 +150,7 @@ def main(argv=None) -> dict:
                    for name, (cwd, env, extra) in servers.items()}
         for url, _ in running.values():  # warm: imports, caches, first page
             for _ in range(2):
-                session, _, loop, _ = join(url)
+                session, _, loop, _ = join(url, link)
                 deliver_ready(loop)
                 session.close()
         stop = threading.Event()
@@ -157,7 +167,7 @@ def main(argv=None) -> dict:
                     # collection) to be done: it would slow this one's.
                     time.sleep(SETTLE_S)
                     started = time.monotonic()
-                    session, took, loop, _ = join(url)
+                    session, took, loop, _ = join(url, link)
                     models[name] = len(session.document.models)  # at first paint
                     deliver_ready(loop)
                     session.close()
@@ -182,7 +192,7 @@ def main(argv=None) -> dict:
         during = open_pages[name].during(spans[name])
         held = sorted(took for _, took in during)
         result[name] = {
-            "models": models[name], "joins": args.joins,
+            "models": models[name], "joins": args.joins, "link": args.link,
             "join_p50_s": statistics.median(seconds[name]), "join_max_s": max(seconds[name]),
             "server_cpu_per_join_s": cpu[name] / args.joins,
             "other_page_updates_during_joins": len(held),

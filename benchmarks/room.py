@@ -129,9 +129,10 @@ def _client_loop():
 CLIENT_NAGLE_ENV = "VIBRING_ROOM_CLIENT_NAGLE"
 
 
-def join(url: str):
-    """A new session over the protocol, as ``bokeh.client.pull_session`` makes it, timed in
-    its parts: ``(session, seconds it took, loop, parts)``, where ``parts`` are
+def join(url: str, arguments: dict | None = None):
+    """A new session over the protocol, as ``bokeh.client.pull_session`` makes it (of the
+    link whose query is ``arguments``, if given), timed in its parts: ``(session, seconds it
+    took, loop, parts)``, where ``parts`` are
     ``connect_s`` (the websocket opened and acknowledged: the server has made the session
     and its page), ``send_s`` (the page asked for until it has arrived: the server
     serialising it, and the transfer) and ``client_build_s`` (this client building it)."""
@@ -141,7 +142,8 @@ def join(url: str):
 
     loop = _client_loop()
     start = time.perf_counter()
-    session = ClientSession(websocket_url=websocket_url_for_server_url(url), io_loop=loop)
+    session = ClientSession(websocket_url=websocket_url_for_server_url(url), io_loop=loop,
+                            arguments=arguments)
     session.connect()
     if not os.environ.get(CLIENT_NAGLE_ENV):  # as a browser's socket (see CLIENT_NAGLE_ENV)
         session._connection._socket._socket.protocol.set_nodelay(True)
