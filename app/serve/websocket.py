@@ -20,9 +20,10 @@ puts its own subclass) and:
   :meth:`~tornado.websocket.WebSocketHandler.set_nodelay`, which neither Bokeh nor Panel
   calls): a Bokeh message is several frames, and with Nagle's algorithm on, a frame after the
   first could wait for the browser's delayed acknowledgement (a browser sets no-delay on its
-  own side). Headless Chromium, one page alone, κ key → painted, presses 150 ms apart (as
-  ``benchmarks/room.py``'s page): p50 129-147 → 103-126 ms in six runs; presses 40 ms apart
-  (``benchmarks/paint.py``, its next message carries the acknowledgement): 119 → 117 ms;
+  own side). Headless Chromium, κ key → painted, presses 150 ms apart (as
+  ``benchmarks/room.py``'s page): p50 135 → 118 ms (``benchmarks/paint.py --gap-ms 150``,
+  against bc22742; one page alone, four runs each way: 129-147 → 103-126 ms); presses 40 ms
+  apart (``paint.py``'s default): 119 → 117 ms, no change seen;
 * sends ERROR replies without the traceback and with a fixed text;
 * and the log gets one line per refused message, at most one a connection every
   :data:`LOG_EVERY_S` (:class:`OneLineRefusals`, a :class:`logging.Filter`).
