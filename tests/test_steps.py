@@ -9,13 +9,6 @@ import threading
 import pytest
 
 
-@pytest.fixture
-def turns(session_docs):
-    """This test's turns alone, a maker of session documents and the steps they scheduled
-    (``tests/conftest.py``: ``session_docs``)."""
-    return session_docs
-
-
 def _close(doc, context, monkeypatch):
     """The session's close as the server makes it: destroyed, then its document's
     ``on_session_destroyed`` callbacks (its scheduled callbacks are dropped with it)."""
@@ -32,8 +25,8 @@ def _steps(name, n, done, fail_at=None):
         yield True
 
 
-def test_a_page_that_joins_while_another_builds_waits_its_turn(turns):
-    steps, session, later = turns
+def test_a_page_that_joins_while_another_builds_waits_its_turn(session_docs):
+    steps, session, later = session_docs
     (a, _), (b, _) = session(), session()
     done = []
     steps.run_in_steps(a, _steps("a", 3, done))
@@ -47,8 +40,8 @@ def test_a_page_that_joins_while_another_builds_waits_its_turn(turns):
     assert done == [("a", 0), ("a", 1), ("a", 2), ("b", 0), ("b", 1)]
 
 
-def test_the_page_holding_the_turn_closes_and_the_next_one_builds(turns, monkeypatch):
-    steps, session, later = turns
+def test_the_page_holding_the_turn_closes_and_the_next_one_builds(session_docs, monkeypatch):
+    steps, session, later = session_docs
     (a, context_a), (b, _), (c, context_c) = session(), session(), session()
     done = []
     for name, doc in (("a", a), ("b", b), ("c", c)):
@@ -62,8 +55,8 @@ def test_the_page_holding_the_turn_closes_and_the_next_one_builds(turns, monkeyp
     assert done == [("a", 0), ("b", 0), ("b", 1)]
 
 
-def test_a_step_that_fails_hands_the_turn_on(turns):
-    steps, session, later = turns
+def test_a_step_that_fails_hands_the_turn_on(session_docs):
+    steps, session, later = session_docs
     (a, _), (b, _) = session(), session()
     done = []
     steps.run_in_steps(a, _steps("a", 3, done, fail_at=1))
@@ -75,10 +68,10 @@ def test_a_step_that_fails_hands_the_turn_on(turns):
     assert done == [("a", 0), ("b", 0)]
 
 
-def test_a_page_arriving_after_the_holder_has_gone_unnoticed_builds_at_once(turns, monkeypatch):
+def test_a_page_arriving_after_the_holder_has_gone_unnoticed_builds_at_once(session_docs, monkeypatch):
     """The holder's session destroyed before its close was told (the callbacks run after):
     a page arriving then does not wait behind it."""
-    steps, session, later = turns
+    steps, session, later = session_docs
     (a, context_a), (b, _) = session(), session()
     done = []
     steps.run_in_steps(a, _steps("a", 3, done))
@@ -87,8 +80,8 @@ def test_a_page_arriving_after_the_holder_has_gone_unnoticed_builds_at_once(turn
     assert done == [("a", 0), ("b", 0)]
 
 
-def test_each_server_loop_thread_has_turns_of_its_own(turns):
-    steps, session, later = turns
+def test_each_server_loop_thread_has_turns_of_its_own(session_docs):
+    steps, session, later = session_docs
     (a, _), (b, _) = session(), session()
     done = []
     steps.run_in_steps(a, _steps("a", 2, done))

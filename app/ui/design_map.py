@@ -454,15 +454,14 @@ class DesignMap(pn.viewable.Viewer):
     # -- following the design ---------------------------------------------------------
     def follow(self, design: Design, others: dict[str, Design]) -> None:
         """Move the markers now; recompute the map when anything but its two axes changed."""
-        from app.ui.map_settings import compute_map, is_report_circuit, resolution
+        from app.ui.map_settings import compute_map, is_report_circuit, map_key, resolution
 
         self._design, self._others = design, others
         if not self.settings.shown:
             return
         self.view.mark(design, others)
         s = self.settings
-        inputs = {k: v for k, v in design.inputs().items() if k not in (s.x, s.y)}
-        key = (s.key(), tuple(inputs.items()))
+        key = map_key(design, s)  # (the map's own cache has the same)
         if key in (self.job.wanted, self.job.done_key, self._refining):
             return  # shown, being computed, or its refinement is on its way
         # Plain values to the worker (it builds its own Design): the session's thread only

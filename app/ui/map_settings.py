@@ -136,6 +136,7 @@ class MapSettings(param.Parameterized):
     units = ENGINEERING
 
     def key(self) -> tuple:
+        """The settings a map depends on (the first part of :func:`map_key`)."""
         return (self.x, self.y, self.metric, tuple(self.x_range), tuple(self.y_range))
 
     def change(self, **values) -> dict[str, str]:
@@ -298,6 +299,16 @@ def map_sweep(design: Design, settings, n: int | None = None):
     return sweep(design, **map_axes(design, settings, n))
 
 
+def map_key(design: Design, settings) -> tuple:
+    """What the map of ``design`` under ``settings`` depends on (but the design's class and
+    the resolution): the settings (:meth:`MapSettings.key`) and the design's inputs but the
+    two axes, whose values the sweep replaces."""
+    axes = (settings.x, settings.y)
+    return (settings.x, settings.y, settings.metric, tuple(settings.x_range),
+            tuple(settings.y_range),
+            tuple((k, v) for k, v in design.inputs().items() if k not in axes))
+
+
 #: Maps kept by :func:`compute_map`, the process's last ones (~0.1 MB each at 64×64).
 MAP_CACHE_ITEMS = 32
 
@@ -314,10 +325,7 @@ def compute_map(design: Design, settings: MapSettings, n: int | None = None) -> 
         A combination the design refuses over the map (e.g. ``f_min >= f_max``).
     """
     n = n or resolution(design)
-    key = (type(design), tuple((k, v) for k, v in design.inputs().items()
-                               if k not in (settings.x, settings.y)),
-           settings.x, tuple(settings.x_range), settings.y, tuple(settings.y_range),
-           settings.metric, n)
+    key = (type(design), map_key(design, settings), n)
     with _MAPS_LOCK:
         data = _MAPS.get(key)
         if data is not None:
